@@ -1,0 +1,364 @@
+//! Gymnasium-faithful environments in pure Rust: the same dynamics, float for float, as
+//! `gymnasium.make(id)` (the env with its `TimeLimit`), checked against recorded Gymnasium
+//! trajectories by `tests/fidelity.rs`.
+
+mod acrobot;
+mod cartpole;
+mod exact_f64;
+mod numpy;
+mod pendulum;
+mod time_limit;
+mod vec_env;
+
+pub use vec_env::{FinishedEpisode, VecEnv, VecStep};
+
+use time_limit::{Dynamics, TimeLimit};
+
+/// Observation or action space, as Gymnasium's spaces.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum Space {
+    /// The integers `0..n`.
+    Discrete {
+        /// Number of choices.
+        n: usize,
+    },
+    /// A box of `f32` vectors, bounded per component (bounds may be infinite).
+    Box {
+        /// Lower bound of each component.
+        low: Vec<f32>,
+        /// Upper bound of each component.
+        high: Vec<f32>,
+    },
+}
+
+impl Space {
+    /// Number of `f32` values an element takes in a flat buffer: the box's length, or 1 for a
+    /// discrete index.
+    pub fn dim(&self) -> usize {
+        match self {
+            Space::Discrete { .. } => 1,
+            Space::Box { low, .. } => low.len(),
+        }
+    }
+
+    /// Checks that `action` fits this space taken as `env`'s action space: an index below `n`, or
+    /// a finite vector of the box's length. Values outside a box's bounds are accepted, because the
+    /// envs clip them as Gymnasium's do.
+    pub fn check_action(&self, env: &'static str, action: Action<'_>) -> Result<(), EnvError> {
+        match self {
+            Space::Discrete { n } => discrete_action(env, *n, action).map(drop),
+            Space::Box { low, .. } => continuous_action(env, low.len(), action).map(drop),
+        }
+    }
+}
+
+/// An action for one env: an index for a discrete space, a vector for a Box space.
+#[derive(Debug, Clone, Copy)]
+pub enum Action<'a> {
+    /// Index into a [`Space::Discrete`].
+    Discrete(usize),
+    /// Vector for a [`Space::Box`].
+    Continuous(&'a [f32]),
+}
+
+/// What one env step returns (Gymnasium's step tuple without info).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Step {
+    /// Observation after the step.
+    pub obs: Vec<f32>,
+    /// Reward of the step.
+    pub reward: f64,
+    /// The episode reached a terminal state of the task.
+    pub terminated: bool,
+    /// The episode hit the time limit (can be true together with `terminated`, as in Gymnasium).
+    pub truncated: bool,
+}
+
+/// Everything an environment can refuse.
+#[derive(Debug, thiserror::Error)]
+pub enum EnvError {
+    /// `make` was given an id that is not registered.
+    #[error("unknown environment `{id}`; known environments: {known}")]
+    UnknownEnv {
+        /// The id asked for.
+        id: String,
+        /// The registered ids, comma-separated.
+        known: String,
+    },
+    /// `set_state` got the wrong number of values.
+    #[error("{env} state takes {expected} values [{layout}], got {got}")]
+    BadState {
+        /// Env id.
+        env: &'static str,
+        /// Names of the state's components, in order.
+        layout: String,
+        /// Number of values the state has.
+        expected: usize,
+        /// Number of values given.
+        got: usize,
+    },
+    /// The action does not belong to the env's action space.
+    #[error("{env} cannot take action {got}; allowed: {allowed}")]
+    BadAction {
+        /// Env id.
+        env: &'static str,
+        /// The action given.
+        got: String,
+        /// What the action space accepts.
+        allowed: String,
+    },
+    /// A state or action contained NaN or an infinity.
+    #[error("{env} {what} contains NaN or infinity; only finite numbers are allowed")]
+    NonFinite {
+        /// Env id.
+        env: &'static str,
+        /// `"state"` or `"action"`.
+        what: &'static str,
+    },
+    /// `step` or `set_state` before the first `reset` (Gymnasium's `ResetNeeded`).
+    #[error("{env}: call reset before {operation}")]
+    ResetNeeded {
+        /// Env id.
+        env: &'static str,
+        /// The call that came too early.
+        operation: &'static str,
+    },
+    /// A vector env got a different number of actions than it has envs.
+    #[error(
+        "got {got} actions for {expected} environments; give exactly one action per environment"
+    )]
+    ActionCount {
+        /// Number of envs.
+        expected: usize,
+        /// Number of actions given.
+        got: usize,
+    },
+    /// A vector env of zero envs was asked for.
+    #[error("a vector env needs at least 1 environment, got 0")]
+    NoEnvs,
+    /// `restore` got a value that is not a snapshot of this kind of env.
+    #[error("invalid snapshot: {0}")]
+    BadSnapshot(String),
+}
+
+/// A Gymnasium environment with its TimeLimit applied, as `gymnasium.make` returns it.
+pub trait Env: Send {
+    /// Gymnasium id, e.g. `"CartPole-v1"`.
+    fn id(&self) -> &'static str;
+    /// Space of the observations.
+    fn observation_space(&self) -> Space;
+    /// Space of the actions.
+    fn action_space(&self) -> Space;
+    /// Steps after which the time limit truncates an episode.
+    fn max_episode_steps(&self) -> usize;
+    /// Starts an episode. `Some(seed)` reseeds the env's own RNG (as Gymnasium's reset(seed=...));
+    /// `None` continues its stream. An env that was never seeded draws its seed from the OS, as
+    /// Gymnasium's does.
+    fn reset(&mut self, seed: Option<u64>) -> Vec<f32>;
+    /// Advances one step. A wrong action, or a step before the first reset, is an error, never a
+    /// panic. Stepping on after the episode ended is allowed and follows Gymnasium.
+    fn step(&mut self, action: Action<'_>) -> Result<Step, EnvError>;
+    /// Overwrite the physical state after reset (CartPole [x, x_dot, theta, theta_dot]; Pendulum
+    /// [theta, theta_dot]; Acrobot [theta1, theta2, dtheta1, dtheta2]); returns the observation of
+    /// that state. Validates length and finiteness. The elapsed step count is left alone, as when
+    /// Gymnasium's `env.unwrapped.state` is assigned.
+    fn set_state(&mut self, state: &[f64]) -> Result<Vec<f32>, EnvError>;
+    /// Full state (physics, elapsed steps, RNG) as JSON so that a training run can resume
+    /// bit-exactly, also through JSON text; restore() is its inverse.
+    fn snapshot(&self) -> serde_json::Value;
+    /// Puts back a state taken by `snapshot` of an env with the same id.
+    fn restore(&mut self, snapshot: &serde_json::Value) -> Result<(), EnvError>;
+}
+
+/// One registry row: an id and how to build its env.
+struct Registered {
+    id: &'static str,
+    make: fn() -> Box<dyn Env>,
+}
+
+const fn register<D: Dynamics>() -> Registered {
+    Registered {
+        id: D::ID,
+        make: TimeLimit::<D>::boxed,
+    }
+}
+
+/// Every env `make` knows; adding one is its `mod` line above and its line here.
+const REGISTRY: &[Registered] = &[
+    register::<cartpole::CartPole>(),
+    register::<pendulum::Pendulum>(),
+    register::<acrobot::Acrobot>(),
+];
+
+const IDS: [&str; REGISTRY.len()] = {
+    let mut ids = [""; REGISTRY.len()];
+    let mut i = 0;
+    while i < ids.len() {
+        ids[i] = REGISTRY[i].id;
+        i += 1;
+    }
+    ids
+};
+
+/// The registry: builds the env registered under `id`, not yet reset.
+pub fn make(id: &str) -> Result<Box<dyn Env>, EnvError> {
+    REGISTRY
+        .iter()
+        .find(|entry| entry.id == id)
+        .map(|entry| (entry.make)())
+        .ok_or_else(|| EnvError::UnknownEnv {
+            id: id.to_owned(),
+            known: ids().join(", "),
+        })
+}
+
+/// The ids `make` accepts, in registration order.
+pub fn ids() -> &'static [&'static str] {
+    &IDS
+}
+
+/// The index inside a discrete action, if it is one and below `n`.
+fn discrete_action(env: &'static str, n: usize, action: Action<'_>) -> Result<usize, EnvError> {
+    match action {
+        Action::Discrete(index) if index < n => Ok(index),
+        _ => Err(EnvError::BadAction {
+            env,
+            got: describe(action),
+            allowed: format!(
+                "a discrete action, an integer in 0..={}",
+                n.saturating_sub(1)
+            ),
+        }),
+    }
+}
+
+/// The vector inside a continuous action, if it is one of length `dim` and finite.
+fn continuous_action<'a>(
+    env: &'static str,
+    dim: usize,
+    action: Action<'a>,
+) -> Result<&'a [f32], EnvError> {
+    match action {
+        Action::Continuous(values) if values.len() == dim => {
+            if values.iter().all(|v| v.is_finite()) {
+                Ok(values)
+            } else {
+                Err(EnvError::NonFinite {
+                    env,
+                    what: "action",
+                })
+            }
+        }
+        _ => Err(EnvError::BadAction {
+            env,
+            got: describe(action),
+            allowed: format!("a continuous action, a list of {dim} finite numbers"),
+        }),
+    }
+}
+
+fn describe(action: Action<'_>) -> String {
+    match action {
+        Action::Discrete(index) => format!("{index} (discrete)"),
+        Action::Continuous(values) => format!("{values:?} (continuous, {} values)", values.len()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn make_builds_every_registered_id_and_nothing_else() {
+        assert_eq!(ids(), ["CartPole-v1", "Pendulum-v1", "Acrobot-v1"]);
+        for id in ids() {
+            assert_eq!(make(id).map(|env| env.id()).ok(), Some(*id));
+        }
+        let message = make("CartPole-v0")
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert_eq!(
+            message,
+            "unknown environment `CartPole-v0`; known environments: CartPole-v1, Pendulum-v1, Acrobot-v1"
+        );
+    }
+
+    #[test]
+    fn space_dim_is_box_length_or_one_for_discrete() {
+        assert_eq!(Space::Discrete { n: 3 }.dim(), 1);
+        assert_eq!(
+            Space::Box {
+                low: vec![0.0; 4],
+                high: vec![1.0; 4]
+            }
+            .dim(),
+            4
+        );
+    }
+
+    #[test]
+    fn space_serializes_with_a_type_tag() {
+        let json = serde_json::to_value(Space::Discrete { n: 2 }).ok();
+        assert_eq!(json, Some(serde_json::json!({"type": "discrete", "n": 2})));
+        let json = serde_json::to_value(Space::Box {
+            low: vec![-2.0],
+            high: vec![2.0],
+        })
+        .ok();
+        assert_eq!(
+            json,
+            Some(serde_json::json!({"type": "box", "low": [-2.0], "high": [2.0]}))
+        );
+    }
+
+    #[test]
+    fn check_action_names_the_problem_and_the_allowed_values() {
+        let discrete = Space::Discrete { n: 3 };
+        assert!(
+            discrete
+                .check_action("Acrobot-v1", Action::Discrete(2))
+                .is_ok()
+        );
+        let message = discrete
+            .check_action("Acrobot-v1", Action::Discrete(3))
+            .err()
+            .map(|e| e.to_string());
+        assert_eq!(
+            message.as_deref(),
+            Some(
+                "Acrobot-v1 cannot take action 3 (discrete); allowed: a discrete action, an integer in 0..=2"
+            )
+        );
+
+        let boxed = Space::Box {
+            low: vec![-2.0],
+            high: vec![2.0],
+        };
+        assert!(
+            boxed
+                .check_action("Pendulum-v1", Action::Continuous(&[7.0]))
+                .is_ok()
+        );
+        let message = boxed
+            .check_action("Pendulum-v1", Action::Continuous(&[1.0, 2.0]))
+            .err()
+            .map(|e| e.to_string());
+        assert_eq!(
+            message.as_deref(),
+            Some(
+                "Pendulum-v1 cannot take action [1.0, 2.0] (continuous, 2 values); \
+                 allowed: a continuous action, a list of 1 finite numbers"
+            )
+        );
+        assert!(matches!(
+            boxed.check_action("Pendulum-v1", Action::Continuous(&[f32::NAN])),
+            Err(EnvError::NonFinite { what: "action", .. })
+        ));
+        assert!(matches!(
+            boxed.check_action("Pendulum-v1", Action::Discrete(0)),
+            Err(EnvError::BadAction { .. })
+        ));
+    }
+}

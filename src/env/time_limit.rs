@@ -1,0 +1,300 @@
+//! What `gymnasium.make` adds around an env's own dynamics: the time limit, the seeded RNG and the
+//! reset-before-step rule. Written once here so each env file holds only its physics.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+use super::{Action, Env, EnvError, Space, Step};
+
+/// One environment's own dynamics, Gymnasium's `env.unwrapped`: no time limit, no RNG of its own.
+pub(super) trait Dynamics: Default + Serialize + DeserializeOwned + Send + 'static {
+    /// Gymnasium id.
+    const ID: &'static str;
+    /// `max_episode_steps` of the Gymnasium registration.
+    const MAX_EPISODE_STEPS: usize;
+    /// Names of the physical state's components, in `set_state` order.
+    const STATE: &'static [&'static str];
+
+    fn observation_space() -> Space;
+    fn action_space() -> Space;
+    /// Draws a fresh initial state from `rng`; returns its observation.
+    fn reset(&mut self, rng: &mut ChaCha8Rng) -> Vec<f32>;
+    /// One step; `truncated` is left false for the time limit to decide.
+    fn step(&mut self, action: Action<'_>) -> Result<Step, EnvError>;
+    /// Takes a state already checked to have `STATE.len()` finite values; returns its observation.
+    fn set_state(&mut self, state: &[f64]) -> Vec<f32>;
+}
+
+/// An env as `gymnasium.make` returns it: Gymnasium's `TimeLimit` (truncation once
+/// `MAX_EPISODE_STEPS` steps have elapsed) and `OrderEnforcing` (reset first), plus the RNG that
+/// Gymnasium keeps in `Env.np_random`.
+#[derive(Serialize, Deserialize)]
+pub(super) struct TimeLimit<D> {
+    env: D,
+    rng: ChaCha8Rng,
+    /// `None` until the first reset, so that stepping before it can be refused.
+    elapsed_steps: Option<usize>,
+}
+
+/// The JSON form of a snapshot: the id guards against restoring one env's state into another.
+#[derive(Serialize)]
+struct Snapshot<'a, T> {
+    id: &'static str,
+    env: &'a T,
+}
+
+impl<D: Dynamics> TimeLimit<D> {
+    pub(super) fn boxed() -> Box<dyn Env> {
+        Box::new(TimeLimit {
+            env: D::default(),
+            rng: ChaCha8Rng::from_rng(&mut rand::rng()),
+            elapsed_steps: None,
+        })
+    }
+}
+
+impl<D: Dynamics> Env for TimeLimit<D> {
+    fn id(&self) -> &'static str {
+        D::ID
+    }
+
+    fn observation_space(&self) -> Space {
+        D::observation_space()
+    }
+
+    fn action_space(&self) -> Space {
+        D::action_space()
+    }
+
+    fn max_episode_steps(&self) -> usize {
+        D::MAX_EPISODE_STEPS
+    }
+
+    fn reset(&mut self, seed: Option<u64>) -> Vec<f32> {
+        if let Some(seed) = seed {
+            self.rng = ChaCha8Rng::seed_from_u64(seed);
+        }
+        self.elapsed_steps = Some(0);
+        self.env.reset(&mut self.rng)
+    }
+
+    fn step(&mut self, action: Action<'_>) -> Result<Step, EnvError> {
+        let elapsed = self.elapsed_steps.ok_or(EnvError::ResetNeeded {
+            env: D::ID,
+            operation: "step",
+        })?;
+        let mut step = self.env.step(action)?;
+        let elapsed = elapsed + 1;
+        self.elapsed_steps = Some(elapsed);
+        // `>=`, as Gymnasium: steps taken past the limit stay truncated.
+        step.truncated = elapsed >= D::MAX_EPISODE_STEPS;
+        Ok(step)
+    }
+
+    fn set_state(&mut self, state: &[f64]) -> Result<Vec<f32>, EnvError> {
+        if self.elapsed_steps.is_none() {
+            return Err(EnvError::ResetNeeded {
+                env: D::ID,
+                operation: "set_state",
+            });
+        }
+        if state.len() != D::STATE.len() {
+            return Err(EnvError::BadState {
+                env: D::ID,
+                layout: D::STATE.join(", "),
+                expected: D::STATE.len(),
+                got: state.len(),
+            });
+        }
+        if !state.iter().all(|v| v.is_finite()) {
+            return Err(EnvError::NonFinite {
+                env: D::ID,
+                what: "state",
+            });
+        }
+        Ok(self.env.set_state(state))
+    }
+
+    fn snapshot(&self) -> serde_json::Value {
+        let snapshot = Snapshot {
+            id: D::ID,
+            env: self,
+        };
+        // Only numbers, strings and the ChaCha state (u128 word position below 2^64 for any run
+        // that fits in time) go in, which serde_json always accepts.
+        serde_json::to_value(snapshot).expect("env state serializes to JSON")
+    }
+
+    fn restore(&mut self, snapshot: &serde_json::Value) -> Result<(), EnvError> {
+        let id = snapshot.get("id").and_then(serde_json::Value::as_str);
+        if id != Some(D::ID) {
+            return Err(EnvError::BadSnapshot(format!(
+                "expected a snapshot of {}, got one of {}",
+                D::ID,
+                id.unwrap_or("no env id")
+            )));
+        }
+        *self = Self::deserialize(&snapshot["env"])
+            .map_err(|e| EnvError::BadSnapshot(format!("{} snapshot: {e}", D::ID)))?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{Action, EnvError, ids, make};
+
+    /// An action every registered env accepts, picked from its action space.
+    fn some_action(env: &dyn super::Env) -> Action<'static> {
+        match env.action_space() {
+            super::Space::Discrete { .. } => Action::Discrete(1),
+            super::Space::Box { .. } => Action::Continuous(&[0.5]),
+        }
+    }
+
+    #[test]
+    fn step_and_set_state_before_reset_are_refused() {
+        for id in ids() {
+            let mut env = make(id).expect("registered");
+            let action = some_action(env.as_ref());
+            assert!(matches!(
+                env.step(action),
+                Err(EnvError::ResetNeeded {
+                    operation: "step",
+                    ..
+                })
+            ));
+            assert!(matches!(
+                env.set_state(&[0.0; 4]),
+                Err(EnvError::ResetNeeded {
+                    operation: "set_state",
+                    ..
+                })
+            ));
+        }
+    }
+
+    #[test]
+    fn truncation_comes_exactly_at_max_episode_steps_and_stays() {
+        let mut env = make("Pendulum-v1").expect("registered");
+        env.reset(Some(3));
+        for step in 1..=env.max_episode_steps() {
+            let outcome = env.step(Action::Continuous(&[0.0])).expect("valid action");
+            assert_eq!(outcome.truncated, step == 200, "step {step}");
+        }
+        assert!(
+            env.step(Action::Continuous(&[0.0]))
+                .expect("valid action")
+                .truncated
+        );
+        env.reset(None);
+        assert!(
+            !env.step(Action::Continuous(&[0.0]))
+                .expect("valid action")
+                .truncated
+        );
+    }
+
+    #[test]
+    fn same_seed_gives_same_reset_and_none_continues_the_stream() {
+        for id in ids() {
+            let mut a = make(id).expect("registered");
+            let mut b = make(id).expect("registered");
+            let first = a.reset(Some(42));
+            assert_eq!(first, b.reset(Some(42)));
+            let second = a.reset(None);
+            assert_ne!(first, second, "{id}");
+            assert_eq!(second, b.reset(None));
+        }
+    }
+
+    #[test]
+    fn set_state_checks_length_and_finiteness() {
+        for id in ids() {
+            let mut env = make(id).expect("registered");
+            env.reset(Some(0));
+            let err = env
+                .set_state(&[0.0; 3])
+                .err()
+                .map(|e| e.to_string())
+                .unwrap_or_default();
+            let expected_start = format!("{id} state takes ");
+            assert!(err.starts_with(&expected_start), "{err}");
+            assert!(err.ends_with("got 3"), "{err}");
+            let len = if *id == "Pendulum-v1" { 2 } else { 4 };
+            let mut state = vec![0.0; len];
+            state[len - 1] = f64::INFINITY;
+            assert!(matches!(
+                env.set_state(&state),
+                Err(EnvError::NonFinite { what: "state", .. })
+            ));
+        }
+    }
+
+    #[test]
+    fn state_errors_list_the_layout() {
+        let mut env = make("Acrobot-v1").expect("registered");
+        env.reset(Some(0));
+        let err = env.set_state(&[0.0]).err().map(|e| e.to_string());
+        assert_eq!(
+            err.as_deref(),
+            Some("Acrobot-v1 state takes 4 values [theta1, theta2, dtheta1, dtheta2], got 1")
+        );
+    }
+
+    #[test]
+    fn restore_through_json_text_resumes_bit_exactly() {
+        for id in ids() {
+            let mut env = make(id).expect("registered");
+            env.reset(Some(9));
+            for _ in 0..7 {
+                env.step(some_action(env.as_ref())).expect("valid action");
+            }
+            // Through text, as a checkpoint on disk would be, not only through a Value.
+            let text = env.snapshot().to_string();
+            let snapshot: serde_json::Value = serde_json::from_str(&text).expect("valid JSON");
+            let mut resumed = make(id).expect("registered");
+            resumed.restore(&snapshot).expect("own snapshot");
+            for _ in 0..300 {
+                let action = some_action(env.as_ref());
+                let (a, b) = (env.step(action), resumed.step(action));
+                let (a, b) = (a.expect("valid"), b.expect("valid"));
+                assert_eq!(
+                    a.obs.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                    b.obs.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                    "{id}"
+                );
+                assert_eq!(a.reward.to_bits(), b.reward.to_bits(), "{id}");
+                assert_eq!(
+                    (a.terminated, a.truncated),
+                    (b.terminated, b.truncated),
+                    "{id}"
+                );
+                if a.terminated || a.truncated {
+                    assert_eq!(env.reset(None), resumed.reset(None), "{id}: RNG restored");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn restore_refuses_another_envs_snapshot_and_garbage() {
+        let mut cartpole = make("CartPole-v1").expect("registered");
+        let mut acrobot = make("Acrobot-v1").expect("registered");
+        acrobot.reset(Some(1));
+        let err = cartpole
+            .restore(&acrobot.snapshot())
+            .err()
+            .map(|e| e.to_string());
+        assert_eq!(
+            err.as_deref(),
+            Some("invalid snapshot: expected a snapshot of CartPole-v1, got one of Acrobot-v1")
+        );
+        assert!(matches!(
+            cartpole.restore(&serde_json::json!({"id": "CartPole-v1"})),
+            Err(EnvError::BadSnapshot(_))
+        ));
+    }
+}

@@ -1,0 +1,390 @@
+//! `n` envs of one id stepped in lockstep with automatic reset, as Stable-Baselines3's
+//! `DummyVecEnv` under its `Monitor`: the layout PPO's rollouts are collected in.
+
+use serde::{Deserialize, Serialize};
+
+use super::{Action, Env, EnvError, Space, exact_f64, make};
+
+/// A batch of envs of one id. Env `i` is seeded `seed + i` (SB3's convention); an env whose
+/// episode ends is reset at once, continuing its own RNG stream.
+pub struct VecEnv {
+    id: &'static str,
+    envs: Vec<Box<dyn Env>>,
+    action_space: Space,
+    obs_dim: usize,
+    /// Current observation of every env, flat: env `i` at `i * obs_dim..(i + 1) * obs_dim`.
+    obs: Vec<f32>,
+    /// Reward summed over each env's episode so far.
+    episode_returns: Vec<f64>,
+    /// Steps taken in each env's episode so far.
+    episode_lengths: Vec<usize>,
+}
+
+/// What one step of every env returns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VecStep {
+    /// Observations after the step, flat `[n * obs_dim]`; an env whose episode just ended shows
+    /// the first observation of its next episode.
+    pub obs: Vec<f32>,
+    /// Reward of each env.
+    pub rewards: Vec<f64>,
+    /// Whether each env's episode reached a terminal state.
+    pub terminated: Vec<bool>,
+    /// Whether each env's episode hit the time limit.
+    pub truncated: Vec<bool>,
+    /// For each env whose episode just ended, its last real observation (the one to bootstrap a
+    /// truncated episode's value from); `None` for the others.
+    pub final_obs: Vec<Option<Vec<f32>>>,
+    /// The episodes that ended in this step, in env order.
+    pub finished: Vec<FinishedEpisode>,
+}
+
+/// An episode that ended, with its statistics (SB3's `Monitor` episode info).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FinishedEpisode {
+    /// Index of the env it ran in.
+    pub env: usize,
+    /// Undiscounted sum of its rewards.
+    pub episode_return: f64,
+    /// Number of steps it took.
+    pub length: usize,
+    /// Whether it ended at the time limit without reaching a terminal state.
+    pub truncated: bool,
+}
+
+/// The JSON form of a `VecEnv` snapshot.
+#[derive(Serialize, Deserialize)]
+struct Snapshot {
+    id: String,
+    envs: Vec<serde_json::Value>,
+    /// The f32 observations widened to f64, which `exact_f64` carries through text exactly.
+    #[serde(with = "exact_f64")]
+    obs: Vec<f64>,
+    #[serde(with = "exact_f64")]
+    episode_returns: Vec<f64>,
+    episode_lengths: Vec<usize>,
+}
+
+impl VecEnv {
+    /// `n` envs of `id`, not yet reset.
+    pub fn new(id: &str, n: usize) -> Result<Self, EnvError> {
+        if n == 0 {
+            return Err(EnvError::NoEnvs);
+        }
+        let envs = (0..n).map(|_| make(id)).collect::<Result<Vec<_>, _>>()?;
+        let first = &envs[0];
+        let (id, action_space) = (first.id(), first.action_space());
+        let obs_dim = first.observation_space().dim();
+        Ok(Self {
+            id,
+            envs,
+            action_space,
+            obs_dim,
+            obs: vec![0.0; n * obs_dim],
+            episode_returns: vec![0.0; n],
+            episode_lengths: vec![0; n],
+        })
+    }
+
+    /// Gymnasium id of the envs.
+    pub fn id(&self) -> &'static str {
+        self.id
+    }
+
+    /// Number of envs.
+    pub fn num_envs(&self) -> usize {
+        self.envs.len()
+    }
+
+    /// Space of one env's observation.
+    pub fn observation_space(&self) -> Space {
+        self.envs[0].observation_space()
+    }
+
+    /// Space of one env's action.
+    pub fn action_space(&self) -> &Space {
+        &self.action_space
+    }
+
+    /// Current observations, flat `[n * obs_dim]`.
+    pub fn obs(&self) -> &[f32] {
+        &self.obs
+    }
+
+    /// Starts an episode in every env: `Some(seed)` seeds env `i` with `seed + i`; `None` continues
+    /// each env's stream. Returns the flat observations.
+    pub fn reset(&mut self, seed: Option<u64>) -> Vec<f32> {
+        for (i, env) in self.envs.iter_mut().enumerate() {
+            let obs = env.reset(seed.map(|s| s.wrapping_add(i as u64)));
+            self.obs[i * self.obs_dim..(i + 1) * self.obs_dim].copy_from_slice(&obs);
+        }
+        self.episode_returns.fill(0.0);
+        self.episode_lengths.fill(0);
+        self.obs.clone()
+    }
+
+    /// Steps env `i` with `actions[i]`, resetting the envs whose episode ends. All actions are
+    /// checked before any env moves, so an error leaves every env as it was.
+    pub fn step(&mut self, actions: &[Action<'_>]) -> Result<VecStep, EnvError> {
+        let n = self.envs.len();
+        if actions.len() != n {
+            return Err(EnvError::ActionCount {
+                expected: n,
+                got: actions.len(),
+            });
+        }
+        for &action in actions {
+            self.action_space.check_action(self.id, action)?;
+        }
+        let mut out = VecStep {
+            obs: Vec::new(),
+            rewards: Vec::with_capacity(n),
+            terminated: Vec::with_capacity(n),
+            truncated: Vec::with_capacity(n),
+            final_obs: vec![None; n],
+            finished: Vec::new(),
+        };
+        for (i, (env, &action)) in self.envs.iter_mut().zip(actions).enumerate() {
+            let step = env.step(action)?;
+            self.episode_returns[i] += step.reward;
+            self.episode_lengths[i] += 1;
+            let obs = if step.terminated || step.truncated {
+                out.finished.push(FinishedEpisode {
+                    env: i,
+                    episode_return: self.episode_returns[i],
+                    length: self.episode_lengths[i],
+                    truncated: !step.terminated,
+                });
+                self.episode_returns[i] = 0.0;
+                self.episode_lengths[i] = 0;
+                out.final_obs[i] = Some(step.obs);
+                env.reset(None)
+            } else {
+                step.obs
+            };
+            self.obs[i * self.obs_dim..(i + 1) * self.obs_dim].copy_from_slice(&obs);
+            out.rewards.push(step.reward);
+            out.terminated.push(step.terminated);
+            out.truncated.push(step.truncated);
+        }
+        out.obs = self.obs.clone();
+        Ok(out)
+    }
+
+    /// Full state of every env and of the episode statistics, as JSON; `from_snapshot` or
+    /// `restore` continues bit-exactly from it.
+    pub fn snapshot(&self) -> serde_json::Value {
+        let snapshot = Snapshot {
+            id: self.id.to_owned(),
+            envs: self.envs.iter().map(|env| env.snapshot()).collect(),
+            obs: self.obs.iter().map(|&v| f64::from(v)).collect(),
+            episode_returns: self.episode_returns.clone(),
+            episode_lengths: self.episode_lengths.clone(),
+        };
+        // Only JSON values and strings go in, which serde_json always accepts.
+        serde_json::to_value(snapshot).expect("vector env state serializes to JSON")
+    }
+
+    /// Rebuilds a `VecEnv` from a `snapshot`, with as many envs as it had.
+    pub fn from_snapshot(snapshot: &serde_json::Value) -> Result<Self, EnvError> {
+        let snapshot = Snapshot::deserialize(snapshot)
+            .map_err(|e| EnvError::BadSnapshot(format!("vector env snapshot: {e}")))?;
+        let mut vec_env = Self::new(&snapshot.id, snapshot.envs.len())
+            .map_err(|e| EnvError::BadSnapshot(format!("vector env snapshot: {e}")))?;
+        let n = vec_env.num_envs();
+        if snapshot.obs.len() != n * vec_env.obs_dim
+            || snapshot.episode_returns.len() != n
+            || snapshot.episode_lengths.len() != n
+        {
+            return Err(EnvError::BadSnapshot(format!(
+                "vector env snapshot of {n} {} envs needs {} observation values and {n} \
+                 episode returns and lengths",
+                vec_env.id,
+                n * vec_env.obs_dim
+            )));
+        }
+        for (env, env_snapshot) in vec_env.envs.iter_mut().zip(&snapshot.envs) {
+            env.restore(env_snapshot)?;
+        }
+        vec_env.obs = snapshot.obs.iter().map(|&v| v as f32).collect();
+        vec_env.episode_returns = snapshot.episode_returns;
+        vec_env.episode_lengths = snapshot.episode_lengths;
+        Ok(vec_env)
+    }
+
+    /// Replaces this `VecEnv` by the one `snapshot` describes; on error it is left unchanged.
+    pub fn restore(&mut self, snapshot: &serde_json::Value) -> Result<(), EnvError> {
+        *self = Self::from_snapshot(snapshot)?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bits(values: &[f32]) -> Vec<u32> {
+        values.iter().map(|v| v.to_bits()).collect()
+    }
+
+    /// Pushes every cart right, which ends CartPole episodes within a few dozen steps.
+    fn push_right(n: usize) -> Vec<Action<'static>> {
+        vec![Action::Discrete(1); n]
+    }
+
+    #[test]
+    fn an_ended_episode_keeps_its_final_obs_and_the_env_starts_anew() {
+        let mut envs = VecEnv::new("CartPole-v1", 3).expect("registered");
+        envs.reset(Some(0));
+        let mut reference = make("CartPole-v1").expect("registered");
+        reference.reset(Some(1));
+        let mut steps = 0;
+        loop {
+            let out = envs.step(&push_right(3)).expect("valid actions");
+            let expected = reference.step(Action::Discrete(1)).expect("valid action");
+            steps += 1;
+            if out.terminated[1] {
+                assert!(expected.terminated);
+                assert_eq!(out.final_obs[1].as_deref(), Some(expected.obs.as_slice()));
+                let fresh = reference.reset(None);
+                assert_eq!(&out.obs[4..8], fresh.as_slice());
+                assert!(fresh.iter().all(|v| v.abs() < 0.05));
+                let episode = out.finished.iter().find(|e| e.env == 1).expect("reported");
+                assert_eq!(
+                    *episode,
+                    FinishedEpisode {
+                        env: 1,
+                        episode_return: steps as f64,
+                        length: steps,
+                        truncated: false,
+                    }
+                );
+                break;
+            }
+            assert_eq!(out.final_obs[1], None);
+            assert_eq!(&out.obs[4..8], expected.obs.as_slice());
+        }
+    }
+
+    #[test]
+    fn env_i_is_seeded_seed_plus_i() {
+        let mut envs = VecEnv::new("Acrobot-v1", 4).expect("registered");
+        let obs = envs.reset(Some(10));
+        for i in 0..4 {
+            let mut env = make("Acrobot-v1").expect("registered");
+            assert_eq!(
+                &obs[i * 6..(i + 1) * 6],
+                env.reset(Some(10 + i as u64)).as_slice()
+            );
+        }
+    }
+
+    #[test]
+    fn same_seed_gives_the_same_trajectory() {
+        let run = || {
+            let mut envs = VecEnv::new("Pendulum-v1", 2).expect("registered");
+            let first = bits(&envs.reset(Some(7)));
+            let steps: Vec<(Vec<u32>, Vec<u64>)> = (0..450)
+                .map(|t| {
+                    let torque = [(t % 5) as f32 - 2.0];
+                    let actions = [Action::Continuous(&torque), Action::Continuous(&torque)];
+                    let out = envs.step(&actions).expect("valid actions");
+                    (
+                        bits(&out.obs),
+                        out.rewards.iter().map(|r| r.to_bits()).collect(),
+                    )
+                })
+                .collect();
+            (first, steps)
+        };
+        assert_eq!(run(), run());
+    }
+
+    #[test]
+    fn truncated_episodes_are_reported_as_truncated() {
+        let mut envs = VecEnv::new("Pendulum-v1", 2).expect("registered");
+        envs.reset(Some(0));
+        let actions = [Action::Continuous(&[0.0]), Action::Continuous(&[0.0])];
+        for _ in 0..199 {
+            assert!(envs.step(&actions).expect("valid").finished.is_empty());
+        }
+        let out = envs.step(&actions).expect("valid");
+        assert_eq!(out.truncated, vec![true, true]);
+        assert_eq!(out.finished.len(), 2);
+        assert!(out.finished.iter().all(|e| e.truncated && e.length == 200));
+        assert!(out.final_obs.iter().all(Option::is_some));
+    }
+
+    #[test]
+    fn a_bad_action_moves_no_env() {
+        let mut envs = VecEnv::new("CartPole-v1", 2).expect("registered");
+        envs.reset(Some(3));
+        let before = envs.snapshot();
+        let err = envs.step(&[Action::Discrete(0), Action::Discrete(2)]);
+        assert!(matches!(err, Err(EnvError::BadAction { .. })));
+        assert!(matches!(
+            envs.step(&push_right(1)),
+            Err(EnvError::ActionCount {
+                expected: 2,
+                got: 1
+            })
+        ));
+        assert_eq!(envs.snapshot(), before);
+    }
+
+    #[test]
+    fn zero_envs_is_an_error() {
+        assert!(matches!(
+            VecEnv::new("CartPole-v1", 0),
+            Err(EnvError::NoEnvs)
+        ));
+        assert!(matches!(
+            VecEnv::new("Nope-v0", 2),
+            Err(EnvError::UnknownEnv { .. })
+        ));
+    }
+
+    #[test]
+    fn a_snapshot_through_json_text_resumes_bit_exactly() {
+        let mut envs = VecEnv::new("CartPole-v1", 3).expect("registered");
+        envs.reset(Some(11));
+        let alternate = |t: usize| {
+            vec![
+                Action::Discrete(t % 2),
+                Action::Discrete(1),
+                Action::Discrete(0),
+            ]
+        };
+        for t in 0..40 {
+            envs.step(&alternate(t)).expect("valid actions");
+        }
+        let text = envs.snapshot().to_string();
+        let mut resumed = VecEnv::from_snapshot(&serde_json::from_str(&text).expect("JSON"))
+            .expect("own snapshot");
+        assert_eq!(resumed.obs(), envs.obs());
+        for t in 40..400 {
+            let (a, b) = (envs.step(&alternate(t)), resumed.step(&alternate(t)));
+            let (a, b) = (a.expect("valid"), b.expect("valid"));
+            assert_eq!(a, b);
+        }
+    }
+
+    #[test]
+    fn restoring_a_broken_snapshot_leaves_the_env_unchanged() {
+        let mut envs = VecEnv::new("Acrobot-v1", 2).expect("registered");
+        envs.reset(Some(0));
+        let before = envs.snapshot();
+        let mut broken = before.clone();
+        broken["envs"][1] = serde_json::json!({"id": "Acrobot-v1", "env": 3});
+        assert!(matches!(
+            envs.restore(&broken),
+            Err(EnvError::BadSnapshot(_))
+        ));
+        broken["envs"] = serde_json::json!([]);
+        assert!(matches!(
+            envs.restore(&broken),
+            Err(EnvError::BadSnapshot(_))
+        ));
+        assert_eq!(envs.snapshot(), before);
+    }
+}
