@@ -1,0 +1,494 @@
+//! Training configuration: one serde struct shared by the CLI, the service and the experiments,
+//! with the paper's per-environment presets (Table 2) as defaults.
+//!
+//! A run is described by a [`ConfigOverrides`] (every field optional, as a user types it) that
+//! [`ConfigOverrides::resolve`] turns into a complete, validated [`TrainConfig`]: the preset of
+//! the environment and algorithm, then each given field on top. A job posted over HTTP and a
+//! `cp-ppo train` with the same fields therefore are the same run.
+
+use serde::{Deserialize, Serialize};
+
+use super::conformal::{CalibrationMode, CalibratorConfig};
+
+/// How q-hat follows the stream: the paper's sliding window, or ACI on top of it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Calibration {
+    /// The paper: q-hat at the fixed level alpha over the newest N_cal tuples.
+    #[default]
+    Window,
+    /// Adaptive conformal inference (Gibbs & Candes 2021): the level moves with the measured
+    /// online miscoverage, for coverage that holds under drift.
+    Aci,
+}
+
+/// PPO or CP-PPO. They share one code path; the algorithm only picks the defaults of the
+/// ablation switches (paper Table 4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum Algorithm {
+    #[serde(rename = "ppo")]
+    Ppo,
+    #[default]
+    #[serde(rename = "cp-ppo")]
+    CpPpo,
+}
+
+impl Algorithm {
+    pub fn name(self) -> &'static str {
+        match self {
+            Algorithm::Ppo => "ppo",
+            Algorithm::CpPpo => "cp-ppo",
+        }
+    }
+}
+
+impl std::str::FromStr for Algorithm {
+    type Err = ConfigError;
+    fn from_str(s: &str) -> Result<Self, ConfigError> {
+        match s {
+            "ppo" => Ok(Algorithm::Ppo),
+            "cp-ppo" | "cpppo" | "cp_ppo" => Ok(Algorithm::CpPpo),
+            other => Err(ConfigError::Invalid {
+                field: "algorithm",
+                message: format!("unknown algorithm '{other}'; allowed: ppo, cp-ppo"),
+            }),
+        }
+    }
+}
+
+/// The burn backend that runs the networks, chosen at run time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum BackendKind {
+    /// burn-flex: single-threaded, the lowest per-op overhead at these network sizes.
+    #[default]
+    Flex,
+    /// burn-ndarray: deprecated upstream, kept for comparison (needs the `ndarray` feature).
+    Ndarray,
+}
+
+/// A complete, validated training configuration. Names follow Stable-Baselines3.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfig {
+    pub env: String,
+    pub algorithm: Algorithm,
+    pub seed: u64,
+    pub total_steps: u64,
+    // --- PPO (Table 2, upper half) ---
+    pub learning_rate: f64,
+    pub gamma: f64,
+    pub gae_lambda: f64,
+    pub clip_range: f64,
+    pub vf_coef: f64,
+    pub ent_coef: f64,
+    pub n_epochs: usize,
+    pub batch_size: usize,
+    pub hidden_dim: usize,
+    pub n_envs: usize,
+    pub n_steps: usize,
+    pub max_grad_norm: f64,
+    pub normalize_advantage: bool,
+    // --- CP-PPO (Table 2, lower half) ---
+    /// Miscoverage rate: the intervals target 1 - alpha coverage.
+    pub alpha: f64,
+    /// lambda of eq. 6: the scale of the adaptive entropy bonus.
+    #[serde(rename = "lambda")]
+    pub exploration_lambda: f64,
+    pub n_cal: usize,
+    pub n_min: usize,
+    pub n_update: usize,
+    pub calibration: Calibration,
+    /// ACI's step size eta (per rollout); used only with `calibration = "aci"`.
+    pub aci_eta: f64,
+    // --- ablation switches (Table 4) ---
+    pub uncertainty_head: bool,
+    pub conformal: bool,
+    pub adaptive_entropy: bool,
+    // --- evaluation protocol (paper 5.1) ---
+    /// Number of evaluations over the run: one every floor(total_steps / n_evaluations) steps.
+    pub n_evaluations: usize,
+    pub eval_episodes: usize,
+    pub backend: BackendKind,
+}
+
+/// Every field of [`TrainConfig`] as optional: what a user posts or types.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConfigOverrides {
+    pub env: Option<String>,
+    pub algorithm: Option<Algorithm>,
+    pub seed: Option<u64>,
+    pub total_steps: Option<u64>,
+    pub learning_rate: Option<f64>,
+    pub gamma: Option<f64>,
+    pub gae_lambda: Option<f64>,
+    pub clip_range: Option<f64>,
+    pub vf_coef: Option<f64>,
+    pub ent_coef: Option<f64>,
+    pub n_epochs: Option<usize>,
+    pub batch_size: Option<usize>,
+    pub hidden_dim: Option<usize>,
+    pub n_envs: Option<usize>,
+    pub n_steps: Option<usize>,
+    pub max_grad_norm: Option<f64>,
+    pub normalize_advantage: Option<bool>,
+    pub alpha: Option<f64>,
+    #[serde(rename = "lambda")]
+    pub exploration_lambda: Option<f64>,
+    pub n_cal: Option<usize>,
+    pub n_min: Option<usize>,
+    pub n_update: Option<usize>,
+    pub calibration: Option<Calibration>,
+    pub aci_eta: Option<f64>,
+    pub uncertainty_head: Option<bool>,
+    pub conformal: Option<bool>,
+    pub adaptive_entropy: Option<bool>,
+    pub n_evaluations: Option<usize>,
+    pub eval_episodes: Option<usize>,
+    pub backend: Option<BackendKind>,
+}
+
+/// A configuration that cannot run, with the field and the allowed values.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    #[error("unknown environment '{0}'; allowed: {allowed}", allowed = PRESET_ENVS.join(", "))]
+    UnknownEnv(String),
+    #[error("missing field 'env'; allowed: {allowed}", allowed = PRESET_ENVS.join(", "))]
+    MissingEnv,
+    #[error("invalid {field}: {message}")]
+    Invalid {
+        field: &'static str,
+        message: String,
+    },
+}
+
+/// The environments that have a Table 2 preset.
+pub const PRESET_ENVS: &[&str] = &[
+    "CartPole-v1",
+    "Pendulum-v1",
+    "Acrobot-v1",
+    "LunarLander-v3",
+    "BipedalWalker-v3",
+];
+
+/// Hard cap on one run's length, so a typo cannot occupy a worker for days.
+pub const MAX_TOTAL_STEPS: u64 = 100_000_000;
+
+impl TrainConfig {
+    /// The paper's Table 2 preset for `env` and `algorithm`.
+    pub fn preset(env: &str, algorithm: Algorithm) -> Result<TrainConfig, ConfigError> {
+        // (lr, gamma, gae_lambda, ent_coef, n_epochs, batch, n_envs, n_steps, total, lambda)
+        let (lr, gamma, gae, ent, epochs, batch, n_envs, n_steps, total, lam) = match env {
+            "CartPole-v1" => (2.5e-4, 0.99, 0.95, 0.01, 4, 64, 1, 2048, 200_000, 0.05),
+            "Pendulum-v1" => (1e-3, 0.9, 0.95, 0.0, 10, 64, 4, 1024, 100_000, 0.1),
+            "Acrobot-v1" => (2.5e-4, 0.99, 0.95, 0.01, 4, 64, 1, 2048, 200_000, 0.1),
+            "LunarLander-v3" => (1e-3, 0.999, 0.98, 0.0, 4, 256, 8, 128, 1_000_000, 0.05),
+            "BipedalWalker-v3" => (3e-4, 0.99, 0.95, 0.001, 10, 64, 4, 2048, 1_000_000, 0.1),
+            other => return Err(ConfigError::UnknownEnv(other.to_string())),
+        };
+        let cp = algorithm == Algorithm::CpPpo;
+        Ok(TrainConfig {
+            env: env.to_string(),
+            algorithm,
+            seed: 0,
+            total_steps: total,
+            learning_rate: lr,
+            gamma,
+            gae_lambda: gae,
+            clip_range: 0.2,
+            vf_coef: 0.5,
+            ent_coef: ent,
+            n_epochs: epochs,
+            batch_size: batch,
+            hidden_dim: 64,
+            n_envs,
+            n_steps,
+            max_grad_norm: 0.5,
+            normalize_advantage: true,
+            alpha: 0.1,
+            exploration_lambda: lam,
+            n_cal: 500,
+            n_min: 100,
+            n_update: 15,
+            calibration: Calibration::Window,
+            aci_eta: 0.05,
+            uncertainty_head: cp,
+            conformal: cp,
+            adaptive_entropy: cp,
+            n_evaluations: 20,
+            eval_episodes: 10,
+            backend: BackendKind::default(),
+        })
+    }
+
+    /// Env steps between two evaluations: floor(total_steps / n_evaluations), at least 1.
+    pub fn eval_interval(&self) -> u64 {
+        (self.total_steps / self.n_evaluations as u64).max(1)
+    }
+
+    /// Env steps collected per rollout (all envs together).
+    pub fn rollout_size(&self) -> usize {
+        self.n_steps * self.n_envs
+    }
+
+    /// Whether this run builds intervals and reports coverage at all. Vanilla PPO (no head,
+    /// no calibration) has no interval to report.
+    pub fn measures_coverage(&self) -> bool {
+        self.uncertainty_head || self.conformal
+    }
+
+    /// The calibrator's share of the config.
+    pub fn calibrator_config(&self) -> CalibratorConfig {
+        CalibratorConfig {
+            alpha: self.alpha,
+            n_cal: self.n_cal,
+            n_min: self.n_min,
+            n_update: self.n_update,
+            mode: match self.calibration {
+                Calibration::Window => CalibrationMode::Window,
+                Calibration::Aci => CalibrationMode::Aci { eta: self.aci_eta },
+            },
+            conformal: self.conformal,
+        }
+    }
+
+    /// Checks every field against its allowed range; the message names the field and the range.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        fn invalid(field: &'static str, message: String) -> Result<(), ConfigError> {
+            Err(ConfigError::Invalid { field, message })
+        }
+        fn open_unit(field: &'static str, v: f64) -> Result<(), ConfigError> {
+            if v.is_finite() && v > 0.0 && v < 1.0 {
+                Ok(())
+            } else {
+                invalid(field, format!("{v} is outside the allowed range (0, 1)"))
+            }
+        }
+        fn at_least(
+            field: &'static str,
+            v: usize,
+            min: usize,
+            max: usize,
+        ) -> Result<(), ConfigError> {
+            if (min..=max).contains(&v) {
+                Ok(())
+            } else {
+                invalid(
+                    field,
+                    format!("{v} is outside the allowed range [{min}, {max}]"),
+                )
+            }
+        }
+        fn non_negative(field: &'static str, v: f64, max: f64) -> Result<(), ConfigError> {
+            if v.is_finite() && (0.0..=max).contains(&v) {
+                Ok(())
+            } else {
+                invalid(
+                    field,
+                    format!("{v} is outside the allowed range [0, {max}]"),
+                )
+            }
+        }
+        if !PRESET_ENVS.contains(&self.env.as_str()) {
+            return Err(ConfigError::UnknownEnv(self.env.clone()));
+        }
+        if self.total_steps == 0 || self.total_steps > MAX_TOTAL_STEPS {
+            return invalid(
+                "total_steps",
+                format!(
+                    "{} is outside the allowed range [1, {MAX_TOTAL_STEPS}]",
+                    self.total_steps
+                ),
+            );
+        }
+        if !(self.learning_rate.is_finite()
+            && self.learning_rate > 0.0
+            && self.learning_rate <= 1.0)
+        {
+            return invalid(
+                "learning_rate",
+                format!("{} is outside the allowed range (0, 1]", self.learning_rate),
+            );
+        }
+        if !(self.gamma.is_finite() && self.gamma > 0.0 && self.gamma <= 1.0) {
+            return invalid(
+                "gamma",
+                format!("{} is outside the allowed range (0, 1]", self.gamma),
+            );
+        }
+        if !(self.gae_lambda.is_finite() && (0.0..=1.0).contains(&self.gae_lambda)) {
+            return invalid(
+                "gae_lambda",
+                format!("{} is outside the allowed range [0, 1]", self.gae_lambda),
+            );
+        }
+        open_unit("clip_range", self.clip_range)?;
+        open_unit("alpha", self.alpha)?;
+        non_negative("vf_coef", self.vf_coef, 100.0)?;
+        non_negative("ent_coef", self.ent_coef, 10.0)?;
+        non_negative("lambda", self.exploration_lambda, 10.0)?;
+        if !(self.max_grad_norm.is_finite() && self.max_grad_norm > 0.0) {
+            return invalid(
+                "max_grad_norm",
+                format!("{} must be a positive number", self.max_grad_norm),
+            );
+        }
+        at_least("n_epochs", self.n_epochs, 1, 100)?;
+        at_least("hidden_dim", self.hidden_dim, 1, 4096)?;
+        at_least("n_envs", self.n_envs, 1, 256)?;
+        at_least("n_steps", self.n_steps, 1, 1_000_000)?;
+        // SB3 warns below 2 (advantage normalisation of one sample is undefined).
+        at_least("batch_size", self.batch_size, 2, self.rollout_size().max(2))?;
+        at_least("n_cal", self.n_cal, 1, 1_000_000)?;
+        at_least("n_min", self.n_min, 1, self.n_cal).map_err(|_| ConfigError::Invalid {
+            field: "n_min",
+            message: format!(
+                "{} must be in [1, n_cal = {}] (N_cal < N_min would never calibrate)",
+                self.n_min, self.n_cal
+            ),
+        })?;
+        at_least("n_update", self.n_update, 1, 1_000_000)?;
+        at_least("n_evaluations", self.n_evaluations, 1, 10_000)?;
+        at_least("eval_episodes", self.eval_episodes, 1, 10_000)?;
+        if !(self.aci_eta.is_finite() && self.aci_eta > 0.0 && self.aci_eta <= 1.0) {
+            return invalid(
+                "aci_eta",
+                format!("{} is outside the allowed range (0, 1]", self.aci_eta),
+            );
+        }
+        if self.adaptive_entropy && !self.uncertainty_head {
+            return invalid(
+                "adaptive_entropy",
+                "needs uncertainty_head = true (beta(s) is built from sigma(s), eq. 6)".to_string(),
+            );
+        }
+        Ok(())
+    }
+}
+
+impl ConfigOverrides {
+    /// The preset for the env and algorithm with every given field on top, validated.
+    pub fn resolve(&self) -> Result<TrainConfig, ConfigError> {
+        let env = self.env.as_deref().ok_or(ConfigError::MissingEnv)?;
+        let mut c = TrainConfig::preset(env, self.algorithm.unwrap_or_default())?;
+        macro_rules! apply {
+            ($($field:ident),* $(,)?) => {
+                $(if let Some(v) = &self.$field { c.$field = v.clone(); })*
+            };
+        }
+        apply!(
+            seed,
+            total_steps,
+            learning_rate,
+            gamma,
+            gae_lambda,
+            clip_range,
+            vf_coef,
+            ent_coef,
+            n_epochs,
+            batch_size,
+            hidden_dim,
+            n_envs,
+            n_steps,
+            max_grad_norm,
+            normalize_advantage,
+            alpha,
+            exploration_lambda,
+            n_cal,
+            n_min,
+            n_update,
+            calibration,
+            aci_eta,
+            uncertainty_head,
+            conformal,
+            adaptive_entropy,
+            n_evaluations,
+            eval_episodes,
+            backend,
+        );
+        c.validate()?;
+        Ok(c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_follow_table_2() {
+        let p = TrainConfig::preset("Pendulum-v1", Algorithm::CpPpo).unwrap();
+        assert_eq!(
+            (p.learning_rate, p.gamma, p.n_epochs, p.n_envs, p.n_steps),
+            (1e-3, 0.9, 10, 4, 1024)
+        );
+        assert_eq!(
+            (p.total_steps, p.exploration_lambda, p.ent_coef),
+            (100_000, 0.1, 0.0)
+        );
+        let l = TrainConfig::preset("LunarLander-v3", Algorithm::Ppo).unwrap();
+        assert_eq!(
+            (l.gamma, l.gae_lambda, l.batch_size, l.n_envs, l.n_steps),
+            (0.999, 0.98, 256, 8, 128)
+        );
+        assert!(!l.uncertainty_head && !l.conformal && !l.adaptive_entropy);
+        for env in PRESET_ENVS {
+            let c = TrainConfig::preset(env, Algorithm::CpPpo).unwrap();
+            assert_eq!((c.alpha, c.n_cal, c.n_min, c.n_update), (0.1, 500, 100, 15));
+            assert!(c.uncertainty_head && c.conformal && c.adaptive_entropy);
+            c.validate().unwrap();
+        }
+    }
+
+    #[test]
+    fn overrides_apply_field_by_field() {
+        let o: ConfigOverrides = serde_json::from_str(
+            r#"{"env": "CartPole-v1", "algorithm": "ppo", "seed": 7, "lambda": 0.2, "n_cal": 250}"#,
+        )
+        .unwrap();
+        let c = o.resolve().unwrap();
+        assert_eq!((c.seed, c.exploration_lambda, c.n_cal), (7, 0.2, 250));
+        assert_eq!(c.learning_rate, 2.5e-4, "untouched fields keep the preset");
+        assert_eq!(c.algorithm, Algorithm::Ppo);
+    }
+
+    #[test]
+    fn unknown_fields_are_rejected() {
+        let err =
+            serde_json::from_str::<ConfigOverrides>(r#"{"env": "CartPole-v1", "alpah": 0.1}"#)
+                .unwrap_err();
+        assert!(err.to_string().contains("alpah"), "{err}");
+    }
+
+    #[test]
+    fn bad_values_name_the_field_and_range() {
+        let bad = |json: &str| {
+            serde_json::from_str::<ConfigOverrides>(json)
+                .unwrap()
+                .resolve()
+                .unwrap_err()
+                .to_string()
+        };
+        let e = bad(r#"{"env": "CartPole-v1", "alpha": 1.5}"#);
+        assert!(e.contains("alpha") && e.contains("(0, 1)"), "{e}");
+        let e = bad(r#"{"env": "CartPole-v1", "n_cal": 50, "n_min": 100}"#);
+        assert!(e.contains("n_min") && e.contains("n_cal = 50"), "{e}");
+        let e = bad(r#"{"env": "CartPole-v1", "total_steps": 0}"#);
+        assert!(e.contains("total_steps"), "{e}");
+        let e = bad(r#"{"env": "MountainCar-v0"}"#);
+        assert!(
+            e.contains("MountainCar-v0") && e.contains("CartPole-v1"),
+            "{e}"
+        );
+        let e = bad(r#"{"env": "Pendulum-v1", "algorithm": "ppo", "adaptive_entropy": true}"#);
+        assert!(e.contains("uncertainty_head"), "{e}");
+    }
+
+    #[test]
+    fn config_round_trips_through_json() {
+        let c = TrainConfig::preset("Acrobot-v1", Algorithm::CpPpo).unwrap();
+        let back: TrainConfig = serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
+        assert_eq!(c, back);
+    }
+}

@@ -1,0 +1,114 @@
+//! The evaluation protocol of paper 5.1: episodes with the deterministic policy (argmax / mean)
+//! on a separate env, mean and std of the return; plus `coverage_eval`, the fraction of visited
+//! states whose Monte-Carlo discounted return lies in the conformal interval.
+
+use burn::tensor::{Device, Tensor, TensorData};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::conformal::CoverageMeter;
+use super::model::{ActorCritic, PolicyKind, sample_action};
+use crate::env::{Action, Env, EnvError};
+
+/// The result of one evaluation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    pub reward_mean: f64,
+    /// Population std over episodes (numpy's default, as SB3's `evaluate_policy`).
+    pub reward_std: f64,
+    pub returns: Vec<f64>,
+    pub lengths: Vec<usize>,
+    /// None when the run builds no intervals.
+    pub coverage_eval: Option<f64>,
+}
+
+/// What an evaluation needs of the conformal state: q-hat and the discount of the returns.
+pub struct IntervalSpec {
+    pub q_hat: f64,
+    pub gamma: f64,
+}
+
+/// Plays `episodes` episodes, episode i reset with seed `seed_base + i`, so every evaluation of
+/// a run starts from the same initial states and curves compare like with like.
+pub fn evaluate(
+    model: &ActorCritic,
+    policy: &PolicyKind,
+    env: &mut dyn Env,
+    episodes: usize,
+    seed_base: u64,
+    intervals: Option<&IntervalSpec>,
+    device: &Device,
+) -> Result<Evaluation, EnvError> {
+    let obs_dim = env.observation_space().dim();
+    let log_std: Vec<f32> = model
+        .log_std()
+        .map(|t| t.into_data().try_into_vec::<f32>().unwrap_or_default())
+        .unwrap_or_default();
+    // Deterministic actions draw nothing; the RNG only satisfies the sampler's signature.
+    let mut unused_rng = ChaCha8Rng::seed_from_u64(0);
+    let mut coverage = CoverageMeter::new();
+    let (mut returns, mut lengths) = (Vec::new(), Vec::new());
+    for episode in 0..episodes {
+        let mut obs = env.reset(Some(seed_base + episode as u64));
+        // (V, sigma, reward) per visited state, for the Monte-Carlo returns afterwards.
+        let mut visited: Vec<(f64, f64, f64)> = Vec::new();
+        let (mut total, mut length) = (0.0, 0usize);
+        loop {
+            let heads = model.forward(Tensor::from_data(
+                TensorData::new(obs.clone(), [1, obs_dim]),
+                device,
+            ));
+            let head_row = heads
+                .policy
+                .into_data()
+                .try_into_vec::<f32>()
+                .unwrap_or_default();
+            let action = sample_action(policy, &head_row, &log_std, true, &mut unused_rng);
+            let step = match policy {
+                PolicyKind::Categorical { .. } => {
+                    env.step(Action::Discrete(action.env_action[0] as usize))?
+                }
+                PolicyKind::Gaussian { .. } => env.step(Action::Continuous(&action.env_action))?,
+            };
+            if intervals.is_some() {
+                let value = heads.value.into_scalar::<f32>() as f64;
+                let sigma = heads.sigma.map_or(1.0, |s| s.into_scalar::<f32>() as f64);
+                visited.push((value, sigma, step.reward));
+            }
+            total += step.reward;
+            length += 1;
+            obs = step.obs;
+            if step.terminated || step.truncated {
+                break;
+            }
+        }
+        if let Some(spec) = intervals {
+            // Backwards: G_t = r_t + gamma * G_{t+1}; a truncated episode's tail is not
+            // bootstrapped, so late states of truncated episodes see a shortened return.
+            let mut g = 0.0;
+            for &(value, sigma, reward) in visited.iter().rev() {
+                g = reward + spec.gamma * g;
+                let half = spec.q_hat * sigma.max(1e-6);
+                coverage.add(value - half, value + half, g);
+            }
+        }
+        lengths.push(length);
+        returns.push(total);
+    }
+    let n = returns.len() as f64;
+    let reward_mean = returns.iter().sum::<f64>() / n;
+    let reward_std = (returns
+        .iter()
+        .map(|r| (r - reward_mean).powi(2))
+        .sum::<f64>()
+        / n)
+        .sqrt();
+    Ok(Evaluation {
+        reward_mean,
+        reward_std,
+        returns,
+        lengths,
+        coverage_eval: intervals.and_then(|_| coverage.fraction()),
+    })
+}

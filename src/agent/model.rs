@@ -1,0 +1,438 @@
+//! The networks: Stable-Baselines3's `MlpPolicy` actor-critic (separate 2 x 64 tanh MLPs,
+//! orthogonal init) plus CP-PPO's uncertainty head (paper 4.2), and the action distributions.
+//!
+//! Weights are initialised here from the run's own seeded RNG rather than burn's initialisers:
+//! burn's seed is global to a backend, which two workers training at once would share.
+
+use burn::module::{Module, Param};
+use burn::nn::Linear;
+use burn::tensor::activation::{log_softmax, relu, softplus, tanh};
+use burn::tensor::{Device, Int, Tensor, TensorData};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use crate::env::Space;
+
+/// ln(2 pi) / 2, the constant of the Gaussian log-density.
+const HALF_LN_2PI: f32 = 0.918_938_5;
+
+/// What the policy head outputs: the action distribution family and its size.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PolicyKind {
+    /// Categorical over `n` actions (the head outputs logits).
+    Categorical { n: usize },
+    /// Diagonal Gaussian over `dim` actions with a state-independent log-std (SB3's
+    /// `DiagGaussianDistribution`); samples are clipped to `[low, high]` before the env sees them.
+    Gaussian {
+        dim: usize,
+        low: Vec<f32>,
+        high: Vec<f32>,
+    },
+}
+
+impl PolicyKind {
+    pub fn from_space(space: &Space) -> PolicyKind {
+        match space {
+            Space::Discrete { n } => PolicyKind::Categorical { n: *n },
+            Space::Box { low, high } => PolicyKind::Gaussian {
+                dim: low.len(),
+                low: low.clone(),
+                high: high.clone(),
+            },
+        }
+    }
+
+    /// Width of the policy head's output.
+    pub fn head_dim(&self) -> usize {
+        match self {
+            PolicyKind::Categorical { n } => *n,
+            PolicyKind::Gaussian { dim, .. } => *dim,
+        }
+    }
+
+    /// Floats stored per action in a rollout (an index is stored as one float).
+    pub fn action_width(&self) -> usize {
+        match self {
+            PolicyKind::Categorical { .. } => 1,
+            PolicyKind::Gaussian { dim, .. } => *dim,
+        }
+    }
+}
+
+/// Shapes of the networks of one run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelSpec {
+    pub obs_dim: usize,
+    pub hidden: usize,
+    pub policy: PolicyKind,
+    pub uncertainty_head: bool,
+}
+
+/// Two tanh hidden layers: the body of SB3's actor and of its critic.
+#[derive(Module, Debug)]
+pub struct Trunk {
+    hidden1: Linear,
+    hidden2: Linear,
+}
+
+impl Trunk {
+    fn forward(&self, obs: Tensor<2>) -> Tensor<2> {
+        tanh(self.hidden2.forward(tanh(self.hidden1.forward(obs))))
+    }
+}
+
+/// sigma(s): Linear + ReLU, Linear, softplus, on the critic's last hidden features (paper 4.2).
+#[derive(Module, Debug)]
+pub struct UncertaintyHead {
+    hidden: Linear,
+    out: Linear,
+}
+
+impl UncertaintyHead {
+    fn forward(&self, features: Tensor<2>) -> Tensor<2> {
+        softplus(self.out.forward(relu(self.hidden.forward(features))), 1.0)
+    }
+}
+
+/// Actor, critic and (for CP-PPO) the uncertainty head.
+#[derive(Module, Debug)]
+pub struct ActorCritic {
+    actor: Trunk,
+    action_head: Linear,
+    critic: Trunk,
+    value_head: Linear,
+    uncertainty: Option<UncertaintyHead>,
+    log_std: Option<Param<Tensor<1>>>,
+}
+
+/// The three heads evaluated on a batch of observations.
+pub struct Heads {
+    /// Logits (categorical) or means (Gaussian), [batch, head_dim].
+    pub policy: Tensor<2>,
+    /// V(s), [batch, 1].
+    pub value: Tensor<2>,
+    /// sigma(s), [batch, 1], when the run has an uncertainty head.
+    pub sigma: Option<Tensor<2>>,
+}
+
+impl ActorCritic {
+    /// SB3's initialisation: orthogonal weights with gain sqrt(2) on hidden layers, 0.01 on the
+    /// policy output and 1.0 on the value output, zero biases, log-std 0. The uncertainty head
+    /// has no SB3 counterpart; it is initialised like the critic (sqrt(2) hidden, 1.0 output).
+    pub fn new(spec: &ModelSpec, rng: &mut ChaCha8Rng, device: &Device) -> ActorCritic {
+        let hidden_gain = std::f32::consts::SQRT_2;
+        let h = spec.hidden;
+        let trunk = |rng: &mut ChaCha8Rng| Trunk {
+            hidden1: orthogonal_linear(spec.obs_dim, h, hidden_gain, rng, device),
+            hidden2: orthogonal_linear(h, h, hidden_gain, rng, device),
+        };
+        let actor = trunk(rng);
+        let critic = trunk(rng);
+        let action_head = orthogonal_linear(h, spec.policy.head_dim(), 0.01, rng, device);
+        let value_head = orthogonal_linear(h, 1, 1.0, rng, device);
+        let uncertainty = spec.uncertainty_head.then(|| UncertaintyHead {
+            hidden: orthogonal_linear(h, h, hidden_gain, rng, device),
+            out: orthogonal_linear(h, 1, 1.0, rng, device),
+        });
+        let log_std = match &spec.policy {
+            PolicyKind::Gaussian { dim, .. } => {
+                Some(Param::from_tensor(Tensor::zeros([*dim], device)))
+            }
+            PolicyKind::Categorical { .. } => None,
+        };
+        ActorCritic {
+            actor,
+            action_head,
+            critic,
+            value_head,
+            uncertainty,
+            log_std,
+        }
+    }
+
+    /// Evaluates all heads on `obs` [batch, obs_dim].
+    pub fn forward(&self, obs: Tensor<2>) -> Heads {
+        let policy = self.action_head.forward(self.actor.forward(obs.clone()));
+        let features = self.critic.forward(obs);
+        let sigma = self
+            .uncertainty
+            .as_ref()
+            .map(|u| u.forward(features.clone()));
+        Heads {
+            policy,
+            value: self.value_head.forward(features),
+            sigma,
+        }
+    }
+
+    /// The Gaussian policy's log-std, [dim] (None for a categorical policy).
+    pub fn log_std(&self) -> Option<Tensor<1>> {
+        self.log_std.as_ref().map(|p| p.val())
+    }
+}
+
+/// A Linear layer with torch's `orthogonal_` init of its [out, in] weight (burn stores it as
+/// [in, out]) and a zero bias.
+fn orthogonal_linear(
+    d_in: usize,
+    d_out: usize,
+    gain: f32,
+    rng: &mut ChaCha8Rng,
+    device: &Device,
+) -> Linear {
+    let w_out_in = orthogonal(d_out, d_in, gain, rng);
+    let mut w_in_out = vec![0.0f32; d_in * d_out];
+    for o in 0..d_out {
+        for i in 0..d_in {
+            w_in_out[i * d_out + o] = w_out_in[o * d_in + i];
+        }
+    }
+    Linear {
+        weight: Param::from_tensor(Tensor::from_data(
+            TensorData::new(w_in_out, [d_in, d_out]),
+            device,
+        )),
+        bias: Some(Param::from_tensor(Tensor::zeros([d_out], device))),
+    }
+}
+
+/// A `rows x cols` matrix (row-major) with orthonormal rows or columns, whichever are fewer,
+/// times `gain`: torch's `nn.init.orthogonal_` (QR of a Gaussian matrix with the signs of R's
+/// diagonal folded into Q). Gram-Schmidt yields R with a positive diagonal, which is exactly
+/// that sign convention.
+pub fn orthogonal(rows: usize, cols: usize, gain: f32, rng: &mut ChaCha8Rng) -> Vec<f32> {
+    // Orthonormalise the columns of a tall m x n matrix (m >= n), then transpose back if needed.
+    let (m, n) = if rows >= cols {
+        (rows, cols)
+    } else {
+        (cols, rows)
+    };
+    let mut q: Vec<Vec<f64>> = (0..n)
+        .map(|_| (0..m).map(|_| StandardNormal.sample(rng)).collect())
+        .collect();
+    for j in 0..n {
+        for k in 0..j {
+            let dot: f64 = (0..m).map(|i| q[j][i] * q[k][i]).sum();
+            for i in 0..m {
+                q[j][i] -= dot * q[k][i];
+            }
+        }
+        let norm = q[j].iter().map(|x| x * x).sum::<f64>().sqrt();
+        q[j].iter_mut().for_each(|x| *x /= norm);
+    }
+    let mut out = vec![0.0f32; rows * cols];
+    for (j, column) in q.iter().enumerate() {
+        for (i, &x) in column.iter().enumerate() {
+            // Column j of the tall matrix is column j of the result, or row j when transposed.
+            let (r, c) = if rows >= cols { (i, j) } else { (j, i) };
+            out[r * cols + c] = gain * x as f32;
+        }
+    }
+    out
+}
+
+/// Log-probability of `actions` and the entropy, per sample ([batch, 1] each), on device.
+/// `actions` holds indices (categorical, as [batch, 1] Int) or values (Gaussian, [batch, dim]).
+pub fn log_prob_and_entropy(
+    policy: &PolicyKind,
+    heads_policy: Tensor<2>,
+    log_std: Option<Tensor<1>>,
+    actions: ActionsTensor,
+) -> (Tensor<2>, Tensor<2>) {
+    match (policy, actions, log_std) {
+        (PolicyKind::Categorical { .. }, ActionsTensor::Indices(idx), _) => {
+            let log_p = log_softmax(heads_policy, 1);
+            let entropy = log_p.clone().exp().mul(log_p.clone()).sum_dim(1).neg();
+            (log_p.gather(1, idx), entropy)
+        }
+        (PolicyKind::Gaussian { .. }, ActionsTensor::Values(a), Some(log_std)) => {
+            let log_std = log_std.unsqueeze::<2>();
+            let z = a.sub(heads_policy).div(log_std.clone().exp());
+            let log_p = z
+                .square()
+                .mul_scalar(-0.5)
+                .sub(log_std.clone())
+                .sub_scalar(HALF_LN_2PI)
+                .sum_dim(1);
+            // The Gaussian entropy does not depend on the state: sum(log_std + 1/2 + ln(2 pi)/2).
+            let entropy = log_std.add_scalar(0.5 + HALF_LN_2PI).sum_dim(1);
+            let batch = log_p.dims()[0];
+            (log_p, entropy.expand([batch, 1]))
+        }
+        _ => unreachable!("actions tensor kind always follows the policy kind"),
+    }
+}
+
+/// A minibatch of actions on device, in the form the policy kind needs.
+pub enum ActionsTensor {
+    Indices(Tensor<2, Int>),
+    Values(Tensor<2>),
+}
+
+impl ActionsTensor {
+    /// Builds the tensor from the rollout's float storage (`width` floats per action).
+    pub fn from_host(policy: &PolicyKind, actions: &[f32], device: &Device) -> ActionsTensor {
+        let width = policy.action_width();
+        let rows = actions.len() / width;
+        match policy {
+            PolicyKind::Categorical { .. } => {
+                let idx: Vec<i64> = actions.iter().map(|&a| a as i64).collect();
+                ActionsTensor::Indices(Tensor::from_data(TensorData::new(idx, [rows, 1]), device))
+            }
+            PolicyKind::Gaussian { .. } => ActionsTensor::Values(Tensor::from_data(
+                TensorData::new(actions.to_vec(), [rows, width]),
+                device,
+            )),
+        }
+    }
+}
+
+/// An action drawn by the behaviour policy on the host, with its log-probability.
+pub struct SampledAction {
+    /// What the rollout stores and the loss re-evaluates (unclipped for a Gaussian, as SB3).
+    pub stored: Vec<f32>,
+    /// What the env receives (clipped to the bounds for a Gaussian).
+    pub env_action: Vec<f32>,
+    pub log_prob: f32,
+}
+
+/// Samples (or, `deterministic`, takes argmax / the mean) from one row of policy-head output.
+/// Done on the host with the run's RNG, so that sampling is seeded per run and costs no tensor op.
+pub fn sample_action(
+    policy: &PolicyKind,
+    head_row: &[f32],
+    log_std: &[f32],
+    deterministic: bool,
+    rng: &mut ChaCha8Rng,
+) -> SampledAction {
+    match policy {
+        PolicyKind::Categorical { .. } => {
+            let max = head_row.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
+            let log_z = max + head_row.iter().map(|l| (l - max).exp()).sum::<f32>().ln();
+            let index = if deterministic {
+                argmax(head_row)
+            } else {
+                let u: f32 = rng.random();
+                let mut cumulative = 0.0f32;
+                let mut chosen = head_row.len() - 1;
+                for (i, l) in head_row.iter().enumerate() {
+                    cumulative += (l - log_z).exp();
+                    if u < cumulative {
+                        chosen = i;
+                        break;
+                    }
+                }
+                chosen
+            };
+            SampledAction {
+                stored: vec![index as f32],
+                env_action: vec![index as f32],
+                log_prob: head_row[index] - log_z,
+            }
+        }
+        PolicyKind::Gaussian { low, high, .. } => {
+            let mut stored = Vec::with_capacity(head_row.len());
+            let mut log_prob = 0.0f32;
+            for (&mean, &ls) in head_row.iter().zip(log_std) {
+                let z: f32 = if deterministic {
+                    0.0
+                } else {
+                    StandardNormal.sample(rng)
+                };
+                stored.push(mean + ls.exp() * z);
+                log_prob += -0.5 * z * z - ls - HALF_LN_2PI;
+            }
+            let env_action = stored
+                .iter()
+                .zip(low.iter().zip(high))
+                .map(|(&a, (&lo, &hi))| a.clamp(lo, hi))
+                .collect();
+            SampledAction {
+                stored,
+                env_action,
+                log_prob,
+            }
+        }
+    }
+}
+
+fn argmax(xs: &[f32]) -> usize {
+    xs.iter()
+        .enumerate()
+        .fold((0, f32::NEG_INFINITY), |best, (i, &x)| {
+            if x > best.1 { (i, x) } else { best }
+        })
+        .0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn orthogonal_rows_or_columns_are_orthonormal_times_gain() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for (rows, cols) in [(64, 4), (2, 64), (64, 64)] {
+            let w = orthogonal(rows, cols, 2.0, &mut rng);
+            let (short, long, by_row) = if rows <= cols {
+                (rows, cols, true)
+            } else {
+                (cols, rows, false)
+            };
+            let at = |a: usize, k: usize| if by_row { w[a * cols + k] } else { w[k * cols + a] } as f64;
+            for a in 0..short {
+                for b in 0..short {
+                    let dot: f64 = (0..long).map(|k| at(a, k) * at(b, k)).sum();
+                    let expected = if a == b { 4.0 } else { 0.0 };
+                    assert!(
+                        (dot - expected).abs() < 1e-4,
+                        "{rows}x{cols} ({a},{b}): {dot}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn categorical_sampling_follows_the_softmax() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let policy = PolicyKind::Categorical { n: 3 };
+        let logits = [0.0f32, (2.0f32).ln(), (3.0f32).ln()]; // probabilities 1/6, 2/6, 3/6
+        let mut counts = [0usize; 3];
+        for _ in 0..60_000 {
+            let s = sample_action(&policy, &logits, &[], false, &mut rng);
+            counts[s.stored[0] as usize] += 1;
+            let p = (s.log_prob as f64).exp();
+            assert!((p - (s.stored[0] as f64 + 1.0) / 6.0).abs() < 1e-5);
+        }
+        for (i, &c) in counts.iter().enumerate() {
+            let expected = 60_000.0 * (i as f64 + 1.0) / 6.0;
+            assert!(
+                (c as f64 - expected).abs() < 5.0 * expected.sqrt(),
+                "{counts:?}"
+            );
+        }
+        assert_eq!(
+            sample_action(&policy, &logits, &[], true, &mut rng).stored,
+            vec![2.0]
+        );
+    }
+
+    #[test]
+    fn gaussian_actions_are_clipped_for_the_env_but_stored_unclipped() {
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let policy = PolicyKind::Gaussian {
+            dim: 1,
+            low: vec![-2.0],
+            high: vec![2.0],
+        };
+        let s = sample_action(&policy, &[5.0], &[0.0], true, &mut rng);
+        assert_eq!((s.stored[0], s.env_action[0]), (5.0, 2.0));
+        assert!(
+            (s.log_prob + HALF_LN_2PI).abs() < 1e-6,
+            "density at the mean of N(0,1)"
+        );
+    }
+}

@@ -1,0 +1,320 @@
+//! The PPO / CP-PPO update: one code path, the CP-PPO terms switched by the config.
+//!
+//! Loss minimised per minibatch (the paper's eq. 7 with the sign made consistent):
+//!   L = -L_CLIP + c1 L_VF + c1 L_UNC - mean((c2 + beta(s)) H(pi(.|s)))
+//! with L_CLIP the clipped surrogate (eq. 1), L_VF = mean((G - V)^2) (SB3, no value clipping),
+//! L_UNC = mean((sigma - |V - G|)^2) with V and G detached (eq. 3), and beta(s) the adaptive
+//! entropy of eq. 6. Vanilla PPO is the case without head and without beta.
+
+use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
+use burn::optim::{GradientsParams, ModuleOptimizer};
+use burn::tensor::{Device, Tensor, TensorData};
+use rand_chacha::ChaCha8Rng;
+
+use super::config::TrainConfig;
+use super::model::{ActionsTensor, ActorCritic, PolicyKind, log_prob_and_entropy};
+use super::rollout::{RolloutBuffer, normalize_advantages};
+
+/// Means over the minibatches of one update, as SB3 logs them.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct UpdateStats {
+    pub policy_loss: f64,
+    pub value_loss: f64,
+    /// Eq. 3; None without an uncertainty head.
+    pub uncertainty_loss: Option<f64>,
+    /// Mean policy entropy H(pi(.|s)).
+    pub entropy: f64,
+    /// Mean adaptive entropy bonus beta(s) (eq. 6); None when adaptive entropy is off.
+    pub beta_mean: Option<f64>,
+    /// Fraction of samples whose ratio left [1 - eps, 1 + eps].
+    pub clip_fraction: f64,
+    /// SB3's estimator mean((r - 1) - log r).
+    pub approx_kl: f64,
+}
+
+/// The hyperparameters of one update, taken once from the config.
+struct LossWeights {
+    clip_range: f64,
+    vf_coef: f64,
+    ent_coef: f64,
+    /// Some(lambda) when adaptive entropy is on.
+    exploration_lambda: Option<f64>,
+}
+
+/// Runs `n_epochs` passes of minibatch SGD over the rollout (Algorithm 1, lines 12-15) and
+/// returns the updated model. `q_hat` is the conformal quantile in force for this update.
+#[allow(clippy::too_many_arguments)]
+pub fn update(
+    mut model: ActorCritic,
+    optim: &mut ModuleOptimizer,
+    policy: &PolicyKind,
+    buffer: &RolloutBuffer,
+    q_hat: f64,
+    config: &TrainConfig,
+    rng: &mut ChaCha8Rng,
+    device: &Device,
+) -> (ActorCritic, UpdateStats) {
+    let weights = LossWeights {
+        clip_range: config.clip_range,
+        vf_coef: config.vf_coef,
+        ent_coef: config.ent_coef,
+        exploration_lambda: config.adaptive_entropy.then_some(config.exploration_lambda),
+    };
+    let mut sums = StatSums::default();
+    for _ in 0..config.n_epochs {
+        for indices in buffer.minibatch_indices(config.batch_size, rng) {
+            let batch =
+                Minibatch::gather(buffer, &indices, config.normalize_advantage, policy, device);
+            let (loss, parts) = minibatch_loss(&model, policy, batch, q_hat, &weights);
+            let mut grads = GradientsParams::from_grads(loss.backward(), &model);
+            clip_global_grad_norm(&model, &mut grads, config.max_grad_norm);
+            model = optim.step(config.learning_rate, model, grads);
+            sums.add(parts);
+        }
+    }
+    (model, sums.mean())
+}
+
+/// A minibatch uploaded to the device.
+struct Minibatch {
+    obs: Tensor<2>,
+    actions: ActionsTensor,
+    old_log_probs: Tensor<2>,
+    advantages: Tensor<2>,
+    returns: Tensor<2>,
+}
+
+impl Minibatch {
+    fn gather(
+        buffer: &RolloutBuffer,
+        indices: &[usize],
+        normalize: bool,
+        policy: &PolicyKind,
+        device: &Device,
+    ) -> Minibatch {
+        let n = indices.len();
+        let rows = |data: &[f32], width: usize| -> Vec<f32> {
+            indices
+                .iter()
+                .flat_map(|&i| data[i * width..(i + 1) * width].iter().copied())
+                .collect()
+        };
+        let column = |data: Vec<f32>| Tensor::<2>::from_data(TensorData::new(data, [n, 1]), device);
+        let mut advantages = rows(&buffer.advantages, 1);
+        if normalize {
+            normalize_advantages(&mut advantages);
+        }
+        Minibatch {
+            obs: Tensor::from_data(
+                TensorData::new(rows(&buffer.obs, buffer.obs_dim), [n, buffer.obs_dim]),
+                device,
+            ),
+            actions: ActionsTensor::from_host(
+                policy,
+                &rows(&buffer.actions, buffer.action_width),
+                device,
+            ),
+            old_log_probs: column(rows(&buffer.log_probs, 1)),
+            advantages: column(advantages),
+            returns: column(rows(&buffer.returns, 1)),
+        }
+    }
+}
+
+/// The scalar parts of one minibatch's loss, read back once per minibatch.
+struct LossParts {
+    policy_loss: Tensor<1>,
+    value_loss: Tensor<1>,
+    uncertainty_loss: Option<Tensor<1>>,
+    entropy: Tensor<1>,
+    beta_mean: Option<Tensor<1>>,
+    clip_fraction: Tensor<1>,
+    approx_kl: Tensor<1>,
+}
+
+fn minibatch_loss(
+    model: &ActorCritic,
+    policy: &PolicyKind,
+    batch: Minibatch,
+    q_hat: f64,
+    w: &LossWeights,
+) -> (Tensor<1>, LossParts) {
+    let heads = model.forward(batch.obs);
+    let (log_prob, entropy) =
+        log_prob_and_entropy(policy, heads.policy, model.log_std(), batch.actions);
+
+    // Eq. 1: the clipped surrogate, maximised, so its negative is minimised.
+    let log_ratio = log_prob.sub(batch.old_log_probs);
+    let ratio = log_ratio.clone().exp();
+    let surrogate = ratio.clone().mul(batch.advantages.clone());
+    let clipped = ratio
+        .clone()
+        .clamp(1.0 - w.clip_range, 1.0 + w.clip_range)
+        .mul(batch.advantages);
+    let policy_loss = surrogate.min_pair(clipped).mean().neg();
+
+    let value_loss = batch
+        .returns
+        .clone()
+        .sub(heads.value.clone())
+        .square()
+        .mean();
+    let mut loss = policy_loss
+        .clone()
+        .add(value_loss.clone().mul_scalar(w.vf_coef));
+
+    // Eq. 3: sigma(s) regresses onto the absolute error of the (detached) value prediction.
+    let uncertainty_loss = heads.sigma.as_ref().map(|sigma| {
+        let error = heads
+            .value
+            .clone()
+            .detach()
+            .sub(batch.returns.clone())
+            .abs();
+        sigma.clone().sub(error).square().mean()
+    });
+    if let Some(l_unc) = &uncertainty_loss {
+        loss = loss.add(l_unc.clone().mul_scalar(w.vf_coef));
+    }
+
+    // Eq. 6-7: the entropy bonus, per state c2 + beta(s) when adaptive.
+    let beta = match (w.exploration_lambda, &heads.sigma) {
+        (Some(lambda), Some(sigma)) => {
+            Some(adaptive_entropy_beta(sigma.clone().detach(), q_hat, lambda))
+        }
+        _ => None,
+    };
+    let entropy_bonus = match &beta {
+        Some(beta) => beta
+            .clone()
+            .add_scalar(w.ent_coef)
+            .mul(entropy.clone())
+            .mean(),
+        None => entropy.clone().mean().mul_scalar(w.ent_coef),
+    };
+    loss = loss.sub(entropy_bonus);
+
+    let clip_fraction = ratio
+        .clone()
+        .sub_scalar(1.0)
+        .abs()
+        .greater_elem(w.clip_range)
+        .float()
+        .mean();
+    let approx_kl = ratio.sub_scalar(1.0).sub(log_ratio).mean();
+    let parts = LossParts {
+        policy_loss: policy_loss.detach(),
+        value_loss: value_loss.detach(),
+        uncertainty_loss: uncertainty_loss.map(Tensor::detach),
+        entropy: entropy.mean().detach(),
+        beta_mean: beta.map(|b| b.mean()),
+        clip_fraction: clip_fraction.detach(),
+        approx_kl: approx_kl.detach(),
+    };
+    (loss, parts)
+}
+
+/// Eq. 6: beta(s) = lambda * (w - w_min) / (w_max - w_min + 1e-6) over the minibatch, with
+/// w(s) = 2 q sigma(s). Note that q cancels up to the 1e-6: beta is, in effect,
+/// lambda * minmax(sigma). An infinite q (k > n) is taken in that limit.
+fn adaptive_entropy_beta(sigma: Tensor<2>, q_hat: f64, lambda: f64) -> Tensor<2> {
+    let scale = if q_hat.is_finite() { 2.0 * q_hat } else { 1.0 };
+    let width = sigma.mul_scalar(scale);
+    let w_min = width.clone().min().unsqueeze::<2>();
+    let w_max = width.clone().max().unsqueeze::<2>();
+    let span = w_max.sub(w_min.clone()).add_scalar(1e-6);
+    width.sub(w_min).div(span).mul_scalar(lambda)
+}
+
+/// Scales all gradients together so that their global L2 norm is at most `max_norm`
+/// (torch's `clip_grad_norm_`, as SB3 uses it). burn's own `GradientClipping::Norm` clips each
+/// tensor separately, which is a different (and, for PPO, non-standard) update.
+fn clip_global_grad_norm(model: &ActorCritic, grads: &mut GradientsParams, max_norm: f64) {
+    let mut squares = SumOfSquares { grads, total: None };
+    model.visit(&mut squares);
+    let Some(total) = squares.total else { return };
+    let norm = total.into_scalar::<f32>().sqrt() as f64;
+    // torch: clip_coef = max_norm / (norm + 1e-6), applied when below 1.
+    let coef = max_norm / (norm + 1e-6);
+    if coef < 1.0 {
+        model.clone().map(&mut ScaleGrads {
+            grads,
+            factor: coef,
+        });
+    }
+}
+
+struct SumOfSquares<'a> {
+    grads: &'a GradientsParams,
+    total: Option<Tensor<1>>,
+}
+
+impl ModuleVisitor for SumOfSquares<'_> {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        if let Some(grad) = self.grads.get::<D>(param.id) {
+            let sq = grad.square().sum();
+            self.total = Some(match self.total.take() {
+                Some(t) => t.add(sq),
+                None => sq,
+            });
+        }
+    }
+}
+
+struct ScaleGrads<'a> {
+    grads: &'a mut GradientsParams,
+    factor: f64,
+}
+
+impl ModuleMapper for ScaleGrads<'_> {
+    fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+        if let Some(grad) = self.grads.remove::<D>(param.id) {
+            self.grads.register(param.id, grad.mul_scalar(self.factor));
+        }
+        param
+    }
+}
+
+/// Running sums of the minibatch losses.
+#[derive(Default)]
+struct StatSums {
+    n: usize,
+    policy_loss: f64,
+    value_loss: f64,
+    uncertainty_loss: Option<f64>,
+    entropy: f64,
+    beta_mean: Option<f64>,
+    clip_fraction: f64,
+    approx_kl: f64,
+}
+
+impl StatSums {
+    fn add(&mut self, parts: LossParts) {
+        let read = |t: Tensor<1>| t.into_scalar::<f32>() as f64;
+        self.n += 1;
+        self.policy_loss += read(parts.policy_loss);
+        self.value_loss += read(parts.value_loss);
+        if let Some(u) = parts.uncertainty_loss {
+            *self.uncertainty_loss.get_or_insert(0.0) += read(u);
+        }
+        self.entropy += read(parts.entropy);
+        if let Some(b) = parts.beta_mean {
+            *self.beta_mean.get_or_insert(0.0) += read(b);
+        }
+        self.clip_fraction += read(parts.clip_fraction);
+        self.approx_kl += read(parts.approx_kl);
+    }
+
+    fn mean(self) -> UpdateStats {
+        let n = self.n.max(1) as f64;
+        UpdateStats {
+            policy_loss: self.policy_loss / n,
+            value_loss: self.value_loss / n,
+            uncertainty_loss: self.uncertainty_loss.map(|s| s / n),
+            entropy: self.entropy / n,
+            beta_mean: self.beta_mean.map(|s| s / n),
+            clip_fraction: self.clip_fraction / n,
+            approx_kl: self.approx_kl / n,
+        }
+    }
+}

@@ -1,0 +1,664 @@
+//! The training loop (Algorithm 1), its metrics, checkpoints and exact resume.
+//!
+//! The trainer knows nothing of HTTP, SQL or tokio: it reports through an [`Observer`] and
+//! honours a cancel flag. It always stops at a rollout boundary: a cancel in the middle of a
+//! rollout rolls the envs and RNG back to the rollout's start (the networks, the optimizer and
+//! the calibration window only change between rollouts), so [`Trainer::checkpoint`] is exact
+//! whenever `run` has returned.
+
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use burn::module::Module;
+use burn::optim::{AdamConfig, ModuleOptimizer};
+use burn::store::ModuleRecord;
+use burn::tensor::{Bytes, Device, Tensor, TensorData};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::config::{BackendKind, TrainConfig};
+use super::conformal::{CalibrationTuple, Calibrator};
+use super::eval::{Evaluation, IntervalSpec, evaluate};
+use super::model::{ActorCritic, ModelSpec, PolicyKind, sample_action};
+use super::ppo::{UpdateStats, update};
+use super::rollout::RolloutBuffer;
+use crate::env::{self, Action, Env, EnvError, VecEnv};
+
+/// Errors of a training run.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    #[error(transparent)]
+    Config(#[from] super::config::ConfigError),
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    #[error("backend '{0:?}' is not compiled into this binary (build with --features {feature})", feature = backend_feature(*.0))]
+    BackendUnavailable(BackendKind),
+    #[error("invalid checkpoint: {0}")]
+    Checkpoint(String),
+}
+
+fn backend_feature(kind: BackendKind) -> &'static str {
+    match kind {
+        BackendKind::Flex => "flex",
+        BackendKind::Ndarray => "ndarray",
+    }
+}
+
+/// The plain (inference) device of a backend; `.autodiff()` of it trains.
+pub fn device_for(kind: BackendKind) -> Result<Device, TrainError> {
+    match kind {
+        #[cfg(feature = "flex")]
+        BackendKind::Flex => Ok(Device::flex()),
+        #[cfg(feature = "ndarray")]
+        #[allow(deprecated)]
+        BackendKind::Ndarray => Ok(Device::ndarray()),
+        #[allow(unreachable_patterns)]
+        other => Err(TrainError::BackendUnavailable(other)),
+    }
+}
+
+/// One metric point, emitted after every update. Field names are the same in the CLI's
+/// `--json`, the service's API and stream, and the store. Coverage fields are None for a run
+/// without intervals (vanilla PPO); eval fields are set on the updates that evaluated.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MetricPoint {
+    /// Env steps done (all envs).
+    pub step: u64,
+    /// Updates (rollouts) done.
+    pub update: u64,
+    /// Training episodes finished.
+    pub episode: u64,
+    /// Mean return of the last 100 finished training episodes (SB3's `ep_rew_mean`).
+    pub train_reward: Option<f64>,
+    pub eval_reward_mean: Option<f64>,
+    pub eval_reward_std: Option<f64>,
+    /// The conformal quantile after this update (None while infinite or without intervals).
+    pub q_hat: Option<f64>,
+    /// Out-of-sample coverage of this update's rollout, before it entered the window.
+    pub coverage_online: Option<f64>,
+    /// The same, cumulated over the run so far.
+    pub coverage_online_cumulative: Option<f64>,
+    /// In-sample coverage of the calibration window by its own q-hat.
+    pub coverage_window: Option<f64>,
+    /// Coverage of Monte-Carlo returns on this evaluation's episodes.
+    pub coverage_eval: Option<f64>,
+    /// Mean interval width 2 q sigma over this rollout.
+    pub interval_width: Option<f64>,
+    /// ACI's current level (equals alpha in window mode).
+    pub alpha_t: Option<f64>,
+    pub entropy: f64,
+    pub policy_loss: f64,
+    pub value_loss: f64,
+    pub uncertainty_loss: Option<f64>,
+    pub beta_mean: Option<f64>,
+    pub clip_fraction: f64,
+    pub approx_kl: f64,
+    /// Training env steps per second of training wall time (evaluation excluded), cumulative.
+    pub steps_per_second: f64,
+}
+
+/// The summary of a finished run (the last line of `cp-ppo train --json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainResult {
+    pub env: String,
+    pub algorithm: String,
+    pub seed: u64,
+    pub total_steps: u64,
+    pub episodes: u64,
+    /// The last evaluation's mean return (paper 5.1: "final reported reward").
+    pub final_reward: f64,
+    pub final_reward_std: f64,
+    pub coverage_online: Option<f64>,
+    pub coverage_window: Option<f64>,
+    pub coverage_eval: Option<f64>,
+    pub q_hat: Option<f64>,
+    pub interval_width: Option<f64>,
+    pub steps_per_second: f64,
+    pub wall_seconds: f64,
+}
+
+/// How a call to [`Trainer::run`] ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    Finished(TrainResult),
+    /// The cancel flag was raised; the trainer sits at the last rollout boundary.
+    Cancelled,
+}
+
+/// What the trainer reports while it runs.
+pub trait Observer {
+    fn metric(&mut self, _point: &MetricPoint) {}
+    /// A checkpoint taken after an evaluation (and at the end).
+    fn checkpoint(&mut self, _checkpoint: &Checkpoint, _evaluation: &Evaluation) {}
+}
+
+/// An observer that ignores everything.
+pub struct NoObserver;
+impl Observer for NoObserver {}
+
+/// Counters that place a run in time.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Progress {
+    pub steps: u64,
+    pub updates: u64,
+    pub episodes: u64,
+    pub evaluations: u64,
+    /// Training wall time so far (rollouts and updates, evaluation excluded).
+    pub train_seconds: f64,
+    /// Wall time so far, evaluation included.
+    pub wall_seconds: f64,
+}
+
+/// Everything but the networks and the optimizer, serialised as JSON in a checkpoint.
+#[derive(Serialize, Deserialize)]
+struct TrainerState {
+    config: TrainConfig,
+    progress: Progress,
+    rng: ChaCha8Rng,
+    calibrator: Option<Calibrator>,
+    envs: serde_json::Value,
+    obs: Vec<f32>,
+    starts: Vec<bool>,
+    recent_returns: VecDeque<f64>,
+    last_evaluation: Option<Evaluation>,
+}
+
+const CHECKPOINT_MAGIC: &[u8; 8] = b"CPPOCKP1";
+
+/// A serialised trainer: networks (burn record), Adam state, and the rest as JSON.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Checkpoint {
+    pub step: u64,
+    pub eval_reward: Option<f64>,
+    state: Vec<u8>,
+    model: Vec<u8>,
+    optimizer: Vec<u8>,
+}
+
+impl Checkpoint {
+    /// `CPPOCKP1` then three length-prefixed (u64 little-endian) sections: state, model, optimizer.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out =
+            Vec::with_capacity(32 + self.state.len() + self.model.len() + self.optimizer.len());
+        out.extend_from_slice(CHECKPOINT_MAGIC);
+        for section in [&self.state, &self.model, &self.optimizer] {
+            out.extend_from_slice(&(section.len() as u64).to_le_bytes());
+            out.extend_from_slice(section);
+        }
+        out
+    }
+
+    pub fn from_bytes(bytes: &[u8]) -> Result<Checkpoint, TrainError> {
+        let bad = |what: &str| TrainError::Checkpoint(what.to_string());
+        let rest = bytes
+            .strip_prefix(CHECKPOINT_MAGIC)
+            .ok_or_else(|| bad("not a cp-ppo checkpoint"))?;
+        let mut sections = Vec::with_capacity(3);
+        let mut at = 0usize;
+        for _ in 0..3 {
+            let len_bytes: [u8; 8] = rest
+                .get(at..at + 8)
+                .and_then(|s| s.try_into().ok())
+                .ok_or_else(|| bad("truncated"))?;
+            let len = u64::from_le_bytes(len_bytes) as usize;
+            at += 8;
+            let section = rest
+                .get(at..at.saturating_add(len))
+                .ok_or_else(|| bad("truncated"))?;
+            sections.push(section.to_vec());
+            at += len;
+        }
+        let optimizer = sections.pop().unwrap_or_default();
+        let model = sections.pop().unwrap_or_default();
+        let state = sections.pop().unwrap_or_default();
+        let parsed: TrainerState = serde_json::from_slice(&state)
+            .map_err(|e| TrainError::Checkpoint(format!("state: {e}")))?;
+        Ok(Checkpoint {
+            step: parsed.progress.steps,
+            eval_reward: parsed.last_evaluation.as_ref().map(|e| e.reward_mean),
+            state,
+            model,
+            optimizer,
+        })
+    }
+
+    /// The run's configuration.
+    pub fn config(&self) -> Result<TrainConfig, TrainError> {
+        Ok(self.trainer_state()?.config)
+    }
+
+    /// The networks, loaded for inference on `device`.
+    pub fn load_model(&self, device: &Device) -> Result<(ActorCritic, ModelSpec), TrainError> {
+        let config = self.config()?;
+        let spec = model_spec(&config)?;
+        let model = load_record(&spec, &self.model, device)?;
+        Ok((model, spec))
+    }
+
+    /// q-hat and the window size at the time of the checkpoint (None without intervals).
+    pub fn calibration(&self) -> Result<Option<Calibrator>, TrainError> {
+        Ok(self.trainer_state()?.calibrator)
+    }
+
+    fn trainer_state(&self) -> Result<TrainerState, TrainError> {
+        serde_json::from_slice(&self.state)
+            .map_err(|e| TrainError::Checkpoint(format!("state: {e}")))
+    }
+}
+
+fn model_spec(config: &TrainConfig) -> Result<ModelSpec, TrainError> {
+    let probe = env::make(&config.env)?;
+    Ok(ModelSpec {
+        obs_dim: probe.observation_space().dim(),
+        hidden: config.hidden_dim,
+        policy: PolicyKind::from_space(&probe.action_space()),
+        uncertainty_head: config.uncertainty_head,
+    })
+}
+
+fn load_record(spec: &ModelSpec, bytes: &[u8], device: &Device) -> Result<ActorCritic, TrainError> {
+    let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes.to_vec()))
+        .map_err(|e| TrainError::Checkpoint(format!("model: {e:?}")))?;
+    // The shapes come from the config; the weights (and parameter ids) from the record.
+    let mut scratch = ChaCha8Rng::seed_from_u64(0);
+    ActorCritic::new(spec, &mut scratch, device)
+        .try_load_record(record)
+        .map_err(|e| TrainError::Checkpoint(format!("model: {e:?}")))
+}
+
+/// A CP-PPO (or PPO) training run.
+pub struct Trainer {
+    config: TrainConfig,
+    spec: ModelSpec,
+    infer_device: Device,
+    train_device: Device,
+    model: Option<ActorCritic>,
+    optim: ModuleOptimizer,
+    calibrator: Option<Calibrator>,
+    rng: ChaCha8Rng,
+    envs: VecEnv,
+    eval_env: Box<dyn Env>,
+    obs: Vec<f32>,
+    starts: Vec<bool>,
+    buffer: RolloutBuffer,
+    progress: Progress,
+    recent_returns: VecDeque<f64>,
+    last_evaluation: Option<Evaluation>,
+    /// Mean interval width of the latest rollout (for the summary).
+    last_width: Option<f64>,
+}
+
+/// Seeds of the evaluation episodes sit far from the training envs' seeds.
+const EVAL_SEED_OFFSET: u64 = 1_000_000;
+/// Window of finished training episodes behind `train_reward`.
+const RECENT_EPISODES: usize = 100;
+
+impl Trainer {
+    /// A fresh run: networks initialised from `config.seed`, envs seeded `seed + i`.
+    pub fn new(config: TrainConfig) -> Result<Trainer, TrainError> {
+        config.validate()?;
+        let spec = model_spec(&config)?;
+        let infer_device = device_for(config.backend)?;
+        let train_device = infer_device.clone().autodiff();
+        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+        let model = ActorCritic::new(&spec, &mut rng, &train_device);
+        let mut envs = VecEnv::new(&config.env, config.n_envs)?;
+        let obs = envs.reset(Some(config.seed));
+        let calibrator = config
+            .measures_coverage()
+            .then(|| Calibrator::new(config.calibrator_config()));
+        Ok(Trainer {
+            buffer: RolloutBuffer::new(
+                config.n_steps,
+                config.n_envs,
+                spec.obs_dim,
+                spec.policy.action_width(),
+            ),
+            eval_env: env::make(&config.env)?,
+            starts: vec![true; config.n_envs],
+            optim: adam(),
+            model: Some(model),
+            calibrator,
+            rng,
+            envs,
+            obs,
+            progress: Progress::default(),
+            recent_returns: VecDeque::new(),
+            last_evaluation: None,
+            last_width: None,
+            spec,
+            infer_device,
+            train_device,
+            config,
+        })
+    }
+
+    /// Continues a run from a checkpoint: the rest of the run is the same as if it had not stopped.
+    pub fn resume(checkpoint: &Checkpoint) -> Result<Trainer, TrainError> {
+        let state = checkpoint.trainer_state()?;
+        let mut trainer = Trainer::new(state.config.clone())?;
+        let model = load_record(&trainer.spec, &checkpoint.model, &trainer.train_device)?;
+        trainer.optim = adam()
+            .from_bytes(Bytes::from_bytes_vec(checkpoint.optimizer.clone()))
+            .map_err(|e| TrainError::Checkpoint(format!("optimizer: {e:?}")))?;
+        trainer.model = Some(model);
+        trainer.envs.restore(&state.envs)?;
+        trainer.progress = state.progress;
+        trainer.rng = state.rng;
+        trainer.calibrator = state.calibrator;
+        trainer.obs = state.obs;
+        trainer.starts = state.starts;
+        trainer.recent_returns = state.recent_returns;
+        trainer.last_evaluation = state.last_evaluation;
+        Ok(trainer)
+    }
+
+    pub fn config(&self) -> &TrainConfig {
+        &self.config
+    }
+
+    pub fn progress(&self) -> &Progress {
+        &self.progress
+    }
+
+    /// The run's full state at the current rollout boundary.
+    pub fn checkpoint(&self) -> Result<Checkpoint, TrainError> {
+        let model = self
+            .model
+            .as_ref()
+            .ok_or_else(|| TrainError::Checkpoint("model missing".into()))?;
+        let state = TrainerState {
+            config: self.config.clone(),
+            progress: self.progress.clone(),
+            rng: self.rng.clone(),
+            calibrator: self.calibrator.clone(),
+            envs: self.envs.snapshot(),
+            obs: self.obs.clone(),
+            starts: self.starts.clone(),
+            recent_returns: self.recent_returns.clone(),
+            last_evaluation: self.last_evaluation.clone(),
+        };
+        let record_err = |e| TrainError::Checkpoint(format!("{e:?}"));
+        Ok(Checkpoint {
+            step: self.progress.steps,
+            eval_reward: self.last_evaluation.as_ref().map(|e| e.reward_mean),
+            state: serde_json::to_vec(&state).map_err(|e| TrainError::Checkpoint(e.to_string()))?,
+            model: model
+                .clone()
+                .into_record()
+                .into_bytes()
+                .map_err(record_err)?
+                .to_vec(),
+            optimizer: self.optim.into_bytes().map_err(record_err)?.to_vec(),
+        })
+    }
+
+    /// Trains until `total_steps` (rounded up to whole rollouts, as SB3) or until `cancel`.
+    pub fn run(
+        &mut self,
+        observer: &mut dyn Observer,
+        cancel: &AtomicBool,
+    ) -> Result<Outcome, TrainError> {
+        let eval_interval = self.config.eval_interval();
+        while self.progress.steps < self.config.total_steps {
+            let started = Instant::now();
+            let Some(finished) = self.collect_rollout(cancel)? else {
+                return Ok(Outcome::Cancelled);
+            };
+            let calibration = self.calibrate(finished.len());
+            let stats = self.learn();
+            self.progress.steps += self.config.rollout_size() as u64;
+            self.progress.updates += 1;
+            self.progress.episodes += finished.len() as u64;
+            for r in finished {
+                if self.recent_returns.len() == RECENT_EPISODES {
+                    self.recent_returns.pop_front();
+                }
+                self.recent_returns.push_back(r);
+            }
+            let train_time = started.elapsed().as_secs_f64();
+            self.progress.train_seconds += train_time;
+            let mut point = self.metric_point(&stats, calibration);
+            self.last_width = point.interval_width;
+
+            let due = self.progress.steps / eval_interval > self.progress.evaluations
+                || self.progress.steps >= self.config.total_steps;
+            if due {
+                let evaluation = self.evaluate()?;
+                point.eval_reward_mean = Some(evaluation.reward_mean);
+                point.eval_reward_std = Some(evaluation.reward_std);
+                point.coverage_eval = evaluation.coverage_eval;
+                self.progress.evaluations = self.progress.steps / eval_interval;
+                self.last_evaluation = Some(evaluation.clone());
+                self.progress.wall_seconds += started.elapsed().as_secs_f64();
+                observer.checkpoint(&self.checkpoint()?, &evaluation);
+            } else {
+                self.progress.wall_seconds += started.elapsed().as_secs_f64();
+            }
+            observer.metric(&point);
+        }
+        Ok(Outcome::Finished(self.result()))
+    }
+
+    /// Algorithm 1 line 3: n_steps steps of every env with the current policy, without autodiff.
+    /// Returns the returns of the episodes finished, or None (rolled back) on cancel.
+    fn collect_rollout(&mut self, cancel: &AtomicBool) -> Result<Option<Vec<f64>>, TrainError> {
+        let rollback = (
+            self.envs.snapshot(),
+            self.rng.clone(),
+            self.obs.clone(),
+            self.starts.clone(),
+        );
+        let model = self
+            .model
+            .as_ref()
+            .expect("model present between updates")
+            .valid();
+        let log_std = host_log_std(&model);
+        let (n_envs, obs_dim) = (self.config.n_envs, self.spec.obs_dim);
+        let gamma = self.config.gamma as f32;
+        self.buffer.clear();
+        let mut finished = Vec::new();
+        for _ in 0..self.config.n_steps {
+            if cancel.load(Ordering::Relaxed) {
+                let (envs, rng, obs, starts) = rollback;
+                self.envs.restore(&envs)?;
+                (self.rng, self.obs, self.starts) = (rng, obs, starts);
+                return Ok(None);
+            }
+            let heads = self.forward_host(&model, &self.obs, n_envs);
+            let mut env_actions = Vec::with_capacity(n_envs);
+            for e in 0..n_envs {
+                let row = &heads.policy
+                    [e * self.spec.policy.head_dim()..(e + 1) * self.spec.policy.head_dim()];
+                let sampled = sample_action(&self.spec.policy, row, &log_std, false, &mut self.rng);
+                self.buffer.actions.extend_from_slice(&sampled.stored);
+                self.buffer.log_probs.push(sampled.log_prob);
+                env_actions.push(sampled.env_action);
+            }
+            let actions: Vec<Action<'_>> = env_actions
+                .iter()
+                .map(|a| match self.spec.policy {
+                    PolicyKind::Categorical { .. } => Action::Discrete(a[0] as usize),
+                    PolicyKind::Gaussian { .. } => Action::Continuous(a),
+                })
+                .collect();
+            let step = self.envs.step(&actions)?;
+            let mut rewards: Vec<f32> = step.rewards.iter().map(|&r| r as f32).collect();
+            // SB3: a time-limit cut (truncated, not terminated) is bootstrapped with
+            // gamma * V(final observation) folded into the reward.
+            for e in 0..n_envs {
+                if step.truncated[e] && !step.terminated[e] {
+                    if let Some(final_obs) = &step.final_obs[e] {
+                        rewards[e] += gamma * self.forward_host(&model, final_obs, 1).values[0];
+                    }
+                }
+            }
+            self.buffer.obs.extend_from_slice(&self.obs);
+            self.buffer.values.extend_from_slice(&heads.values);
+            self.buffer.sigmas.extend_from_slice(&heads.sigmas);
+            self.buffer.rewards.extend_from_slice(&rewards);
+            self.buffer.episode_starts.extend_from_slice(&self.starts);
+            for e in 0..n_envs {
+                self.starts[e] = step.terminated[e] || step.truncated[e];
+            }
+            finished.extend(step.finished.iter().map(|f| f.episode_return));
+            self.obs = step.obs;
+            debug_assert_eq!(self.obs.len(), n_envs * obs_dim);
+        }
+        let last = self.forward_host(&model, &self.obs, n_envs);
+        self.buffer.compute_returns_and_advantage(
+            &last.values,
+            &self.starts,
+            gamma,
+            self.config.gae_lambda as f32,
+        );
+        Ok(Some(finished))
+    }
+
+    /// Algorithm 1 lines 5-11: the rollout's (V, G, sigma) enter the window; q-hat follows.
+    fn calibrate(
+        &mut self,
+        finished_episodes: usize,
+    ) -> Option<super::conformal::RolloutCalibration> {
+        let calibrator = self.calibrator.as_mut()?;
+        let tuples: Vec<CalibrationTuple> = (0..self.buffer.len())
+            .map(|i| CalibrationTuple {
+                value: self.buffer.values[i],
+                target: self.buffer.returns[i],
+                sigma: self.buffer.sigmas[i],
+            })
+            .collect();
+        Some(calibrator.observe_rollout(&tuples, finished_episodes))
+    }
+
+    fn learn(&mut self) -> UpdateStats {
+        let q_hat = self.calibrator.as_ref().map_or(1.0, Calibrator::q_hat);
+        let model = self.model.take().expect("model present between updates");
+        let (model, stats) = update(
+            model,
+            &mut self.optim,
+            &self.spec.policy,
+            &self.buffer,
+            q_hat,
+            &self.config,
+            &mut self.rng,
+            &self.train_device,
+        );
+        self.model = Some(model);
+        stats
+    }
+
+    fn evaluate(&mut self) -> Result<Evaluation, TrainError> {
+        let model = self
+            .model
+            .as_ref()
+            .expect("model present between updates")
+            .valid();
+        let intervals = self.calibrator.as_ref().map(|c| IntervalSpec {
+            q_hat: c.q_hat(),
+            gamma: self.config.gamma,
+        });
+        Ok(evaluate(
+            &model,
+            &self.spec.policy,
+            self.eval_env.as_mut(),
+            self.config.eval_episodes,
+            self.config.seed + EVAL_SEED_OFFSET,
+            intervals.as_ref(),
+            &self.infer_device,
+        )?)
+    }
+
+    /// One forward of the inference copy, read back to the host.
+    fn forward_host(&self, model: &ActorCritic, obs: &[f32], rows: usize) -> HostHeads {
+        let input = Tensor::from_data(
+            TensorData::new(obs.to_vec(), [rows, self.spec.obs_dim]),
+            &self.infer_device,
+        );
+        let heads = model.forward(input);
+        let read = |t: Tensor<2>| t.into_data().try_into_vec::<f32>().expect("f32 tensor");
+        HostHeads {
+            policy: read(heads.policy),
+            values: read(heads.value),
+            sigmas: heads.sigma.map_or_else(|| vec![1.0; rows], read),
+        }
+    }
+
+    fn metric_point(
+        &self,
+        stats: &UpdateStats,
+        calibration: Option<super::conformal::RolloutCalibration>,
+    ) -> MetricPoint {
+        let finite = |x: f64| x.is_finite().then_some(x);
+        let calibrator = self.calibrator.as_ref();
+        MetricPoint {
+            step: self.progress.steps,
+            update: self.progress.updates,
+            episode: self.progress.episodes,
+            train_reward: (!self.recent_returns.is_empty()).then(|| {
+                self.recent_returns.iter().sum::<f64>() / self.recent_returns.len() as f64
+            }),
+            eval_reward_mean: None,
+            eval_reward_std: None,
+            q_hat: calibrator.and_then(|c| finite(c.q_hat())),
+            coverage_online: calibration.and_then(|c| finite(c.coverage_online)),
+            coverage_online_cumulative: calibrator.and_then(Calibrator::coverage_online_cumulative),
+            coverage_window: calibrator.and_then(Calibrator::coverage_window),
+            coverage_eval: None,
+            interval_width: calibration.and_then(|c| finite(c.mean_width)),
+            alpha_t: calibrator.map(Calibrator::alpha_t),
+            entropy: stats.entropy,
+            policy_loss: stats.policy_loss,
+            value_loss: stats.value_loss,
+            uncertainty_loss: stats.uncertainty_loss,
+            beta_mean: stats.beta_mean,
+            clip_fraction: stats.clip_fraction,
+            approx_kl: stats.approx_kl,
+            steps_per_second: self.progress.steps as f64 / self.progress.train_seconds.max(1e-9),
+        }
+    }
+
+    fn result(&self) -> TrainResult {
+        let finite = |x: f64| x.is_finite().then_some(x);
+        let calibrator = self.calibrator.as_ref();
+        let last = self.last_evaluation.as_ref();
+        TrainResult {
+            env: self.config.env.clone(),
+            algorithm: self.config.algorithm.name().to_string(),
+            seed: self.config.seed,
+            total_steps: self.progress.steps,
+            episodes: self.progress.episodes,
+            final_reward: last.map_or(f64::NAN, |e| e.reward_mean),
+            final_reward_std: last.map_or(f64::NAN, |e| e.reward_std),
+            coverage_online: calibrator.and_then(Calibrator::coverage_online_cumulative),
+            coverage_window: calibrator.and_then(Calibrator::coverage_window),
+            coverage_eval: last.and_then(|e| e.coverage_eval),
+            q_hat: calibrator.and_then(|c| finite(c.q_hat())),
+            interval_width: self.last_width,
+            steps_per_second: self.progress.steps as f64 / self.progress.train_seconds.max(1e-9),
+            wall_seconds: self.progress.wall_seconds,
+        }
+    }
+}
+
+/// The heads of one forward, on the host.
+struct HostHeads {
+    policy: Vec<f32>,
+    values: Vec<f32>,
+    sigmas: Vec<f32>,
+}
+
+fn host_log_std(model: &ActorCritic) -> Vec<f32> {
+    model
+        .log_std()
+        .map(|t| t.into_data().try_into_vec::<f32>().expect("f32 tensor"))
+        .unwrap_or_default()
+}
+
+fn adam() -> ModuleOptimizer {
+    // SB3's PPO: torch Adam with eps 1e-5, no weight decay, no per-tensor clipping.
+    AdamConfig::new().with_epsilon(1e-5).init()
+}
