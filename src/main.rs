@@ -1,0 +1,432 @@
+//! The `cp-ppo` command line. Thin: parses, calls the library, turns errors into a message and
+//! a non-zero exit.
+
+use std::io::{BufRead, IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::AtomicBool;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use cp_ppo::agent::eval::Evaluation;
+use cp_ppo::agent::{
+    Algorithm, BackendKind, Checkpoint, ConfigOverrides, MetricPoint, Observer, Outcome, Trainer,
+};
+use cp_ppo::env::{self, Action, Space};
+use indicatif::{ProgressBar, ProgressStyle};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Deserialize;
+
+#[derive(Parser)]
+#[command(
+    name = "cp-ppo",
+    version,
+    about = "Conformalized PPO: train, serve and inspect"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Train PPO or CP-PPO on one environment with the paper's preset (Table 2).
+    Train(TrainArgs),
+    /// Inspect the environments.
+    #[command(subcommand)]
+    Env(EnvCommand),
+}
+
+#[derive(Args)]
+struct TrainArgs {
+    /// Environment id, e.g. CartPole-v1.
+    #[arg(long)]
+    env: String,
+    /// ppo or cp-ppo.
+    #[arg(long, default_value = "cp-ppo")]
+    algo: Algorithm,
+    #[arg(long)]
+    seed: Option<u64>,
+    #[arg(long)]
+    total_steps: Option<u64>,
+    /// Miscoverage rate in (0, 1).
+    #[arg(long)]
+    alpha: Option<f64>,
+    /// Adaptive entropy scale lambda (eq. 6).
+    #[arg(long)]
+    lambda: Option<f64>,
+    /// Calibration window size N_cal.
+    #[arg(long)]
+    n_cal: Option<usize>,
+    /// JSON file with further overrides of any config field (SB3 names), e.g. {"n_envs": 8}.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Backend running the networks.
+    #[arg(long, value_enum)]
+    backend: Option<BackendArg>,
+    /// Continue from a checkpoint file written by --out (its config wins).
+    #[arg(long, conflicts_with = "config")]
+    resume: Option<PathBuf>,
+    /// Directory for metrics.jsonl, summary.json, config.json and the final checkpoint.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// One JSON line per evaluation, then a summary line, on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum BackendArg {
+    Flex,
+    Ndarray,
+}
+
+#[derive(Subcommand)]
+enum EnvCommand {
+    /// Set a physical state and step actions; reads {"env", "state", "actions"} on stdin.
+    Replay,
+    /// Play episodes with a seeded policy; one {"return", "length"} line per episode.
+    Stats(StatsArgs),
+}
+
+#[derive(Args)]
+struct StatsArgs {
+    #[arg(long)]
+    env: String,
+    #[arg(long, value_enum, default_value = "random")]
+    policy: StatsPolicy,
+    #[arg(long, default_value_t = 100)]
+    episodes: usize,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum StatsPolicy {
+    Random,
+    Heuristic,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Train(args) => train(args),
+        Command::Env(EnvCommand::Replay) => replay(),
+        Command::Env(EnvCommand::Stats(args)) => stats(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+type CliResult = Result<(), String>;
+
+fn train(args: TrainArgs) -> CliResult {
+    let mut trainer = match &args.resume {
+        Some(path) => {
+            let bytes =
+                std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+            let checkpoint = Checkpoint::from_bytes(&bytes).map_err(|e| e.to_string())?;
+            Trainer::resume(&checkpoint).map_err(|e| e.to_string())?
+        }
+        None => Trainer::new(overrides(&args)?.resolve().map_err(|e| e.to_string())?)
+            .map_err(|e| e.to_string())?,
+    };
+    let out = args.out.as_deref();
+    if let Some(dir) = out {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        let config = serde_json::to_string_pretty(trainer.config()).map_err(|e| e.to_string())?;
+        write_file(&dir.join("config.json"), config.as_bytes())?;
+    }
+    let total = trainer.config().total_steps;
+    let bar = progress_bar(total, args.json);
+    bar.set_position(trainer.progress().steps.min(total));
+    let mut observer = CliObserver::new(out, args.json, bar.clone(), trainer.progress().steps)?;
+    let outcome = trainer
+        .run(&mut observer, &AtomicBool::new(false))
+        .map_err(|e| e.to_string())?;
+    bar.finish_and_clear();
+    observer.flush_error()?;
+    let Outcome::Finished(result) = outcome else {
+        return Err("training was cancelled".into());
+    };
+    let summary = serde_json::to_string(&result).map_err(|e| e.to_string())?;
+    if let Some(dir) = out {
+        write_file(&dir.join("summary.json"), summary.as_bytes())?;
+        let checkpoint = trainer.checkpoint().map_err(|e| e.to_string())?;
+        write_file(&dir.join("checkpoint.cppo"), &checkpoint.to_bytes())?;
+    }
+    if args.json {
+        println!("{summary}");
+    } else {
+        let opt = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.3}"));
+        eprintln!(
+            "{} {} seed {}: final reward {:.1} +- {:.1} | coverage online {} window {} eval {} | q-hat {} | {:.0} steps/s, {:.1} s",
+            result.env,
+            result.algorithm,
+            result.seed,
+            result.final_reward,
+            result.final_reward_std,
+            opt(result.coverage_online),
+            opt(result.coverage_window),
+            opt(result.coverage_eval),
+            opt(result.q_hat),
+            result.steps_per_second,
+            result.wall_seconds
+        );
+    }
+    Ok(())
+}
+
+fn overrides(args: &TrainArgs) -> Result<ConfigOverrides, String> {
+    let mut o = match &args.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?
+        }
+        None => ConfigOverrides::default(),
+    };
+    o.env = Some(args.env.clone());
+    o.algorithm = Some(args.algo);
+    macro_rules! take {
+        ($($field:ident <- $arg:expr),*) => { $(if let Some(v) = $arg { o.$field = Some(v); })* };
+    }
+    take!(seed <- args.seed, total_steps <- args.total_steps, alpha <- args.alpha,
+          exploration_lambda <- args.lambda, n_cal <- args.n_cal);
+    if let Some(b) = args.backend {
+        o.backend = Some(match b {
+            BackendArg::Flex => BackendKind::Flex,
+            BackendArg::Ndarray => BackendKind::Ndarray,
+        });
+    }
+    Ok(o)
+}
+
+fn progress_bar(total: u64, json: bool) -> ProgressBar {
+    if json || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} steps  {msg}  [{elapsed_precise} < {eta}]",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+/// Streams metrics to the terminal and to `--out`.
+struct CliObserver {
+    json: bool,
+    bar: ProgressBar,
+    metrics: Option<std::io::BufWriter<std::fs::File>>,
+    error: Option<String>,
+}
+
+impl CliObserver {
+    fn new(
+        out: Option<&Path>,
+        json: bool,
+        bar: ProgressBar,
+        resumed_at: u64,
+    ) -> Result<Self, String> {
+        let metrics = match out {
+            Some(dir) => {
+                let path = dir.join("metrics.jsonl");
+                // A resumed run appends to the history it continues.
+                let file = std::fs::OpenOptions::new()
+                    .create(true)
+                    .append(resumed_at > 0)
+                    .write(true)
+                    .truncate(resumed_at == 0)
+                    .open(&path)
+                    .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+                Some(std::io::BufWriter::new(file))
+            }
+            None => None,
+        };
+        Ok(CliObserver {
+            json,
+            bar,
+            metrics,
+            error: None,
+        })
+    }
+
+    fn flush_error(&mut self) -> CliResult {
+        if let Some(w) = self.metrics.as_mut() {
+            w.flush().map_err(|e| e.to_string())?;
+        }
+        self.error.take().map_or(Ok(()), Err)
+    }
+}
+
+impl Observer for CliObserver {
+    fn metric(&mut self, point: &MetricPoint) {
+        self.bar
+            .set_position(point.step.min(self.bar.length().unwrap_or(u64::MAX)));
+        if let Some(reward) = point.eval_reward_mean {
+            let q = point
+                .q_hat
+                .map_or(String::new(), |q| format!("  q-hat {q:.2}"));
+            self.bar.set_message(format!("eval {reward:.1}{q}"));
+        }
+        let line = match serde_json::to_string(point) {
+            Ok(line) => line,
+            Err(e) => {
+                self.error = Some(e.to_string());
+                return;
+            }
+        };
+        if self.json && point.eval_reward_mean.is_some() {
+            println!("{line}");
+        }
+        if let Some(w) = self.metrics.as_mut() {
+            if let Err(e) = writeln!(w, "{line}") {
+                self.error.get_or_insert(e.to_string());
+            }
+        }
+    }
+
+    fn checkpoint(&mut self, _checkpoint: &Checkpoint, _evaluation: &Evaluation) {}
+}
+
+fn write_file(path: &Path, bytes: &[u8]) -> CliResult {
+    std::fs::write(path, bytes).map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ReplayInput {
+    env: String,
+    state: Vec<f64>,
+    actions: Vec<serde_json::Value>,
+}
+
+fn replay() -> CliResult {
+    let mut input = String::new();
+    for line in std::io::stdin().lock().lines() {
+        input.push_str(&line.map_err(|e| format!("cannot read stdin: {e}"))?);
+        input.push('\n');
+    }
+    let request: ReplayInput = serde_json::from_str(&input).map_err(|e| {
+        format!(
+            r#"stdin must be one JSON object {{"env": ID, "state": [..], "actions": [..]}}: {e}"#
+        )
+    })?;
+    let mut env = env::make(&request.env).map_err(|e| e.to_string())?;
+    env.reset(Some(0));
+    env.set_state(&request.state).map_err(|e| e.to_string())?;
+    let space = env.action_space();
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    for (i, raw) in request.actions.iter().enumerate() {
+        let parsed = parse_action(&space, raw).map_err(|e| format!("action {i}: {e}"))?;
+        let step = env
+            .step(parsed.as_action())
+            .map_err(|e| format!("action {i}: {e}"))?;
+        let obs: Vec<f64> = step.obs.iter().map(|&x| x as f64).collect();
+        let line = serde_json::json!({
+            "obs": obs, "reward": step.reward, "terminated": step.terminated, "truncated": step.truncated,
+        });
+        writeln!(out, "{line}").map_err(|e| e.to_string())?;
+        if step.terminated || step.truncated {
+            break;
+        }
+    }
+    Ok(())
+}
+
+/// An action parsed from JSON, owning its values.
+enum OwnedAction {
+    Discrete(usize),
+    Continuous(Vec<f32>),
+}
+
+impl OwnedAction {
+    fn as_action(&self) -> Action<'_> {
+        match self {
+            OwnedAction::Discrete(i) => Action::Discrete(*i),
+            OwnedAction::Continuous(v) => Action::Continuous(v),
+        }
+    }
+}
+
+fn parse_action(space: &Space, raw: &serde_json::Value) -> Result<OwnedAction, String> {
+    match space {
+        Space::Discrete { n } => raw
+            .as_u64()
+            .filter(|&a| (a as usize) < *n)
+            .map(|a| OwnedAction::Discrete(a as usize))
+            .ok_or_else(|| format!("{raw} is not an integer in [0, {})", n)),
+        Space::Box { low, .. } => {
+            let values: Option<Vec<f32>> = raw.as_array().map(|a| {
+                a.iter()
+                    .filter_map(|v| v.as_f64().map(|x| x as f32))
+                    .collect()
+            });
+            match values {
+                Some(v)
+                    if v.len() == low.len()
+                        && raw.as_array().is_some_and(|a| a.len() == v.len()) =>
+                {
+                    Ok(OwnedAction::Continuous(v))
+                }
+                _ => Err(format!("{raw} is not a list of {} numbers", low.len())),
+            }
+        }
+    }
+}
+
+fn stats(args: StatsArgs) -> CliResult {
+    let mut env = env::make(&args.env).map_err(|e| e.to_string())?;
+    if let StatsPolicy::Heuristic = args.policy {
+        return Err(format!(
+            "{} has no heuristic controller; heuristic controllers exist for LunarLander-v3 and BipedalWalker-v3",
+            args.env
+        ));
+    }
+    if args.episodes == 0 {
+        return Err("--episodes must be at least 1".into());
+    }
+    let space = env.action_space();
+    let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    for episode in 0..args.episodes {
+        // Seed once, then let the env's stream continue, as a Gymnasium script would.
+        env.reset((episode == 0).then_some(args.seed));
+        let (mut ret, mut length) = (0.0f64, 0usize);
+        loop {
+            let action = match &space {
+                Space::Discrete { n } => OwnedAction::Discrete(rng.random_range(0..*n)),
+                Space::Box { low, high } => OwnedAction::Continuous(
+                    low.iter()
+                        .zip(high)
+                        .map(|(&l, &h)| rng.random_range(l..=h))
+                        .collect(),
+                ),
+            };
+            let step = env.step(action.as_action()).map_err(|e| e.to_string())?;
+            ret += step.reward;
+            length += 1;
+            if step.terminated || step.truncated {
+                break;
+            }
+        }
+        writeln!(
+            out,
+            "{}",
+            serde_json::json!({"return": ret, "length": length})
+        )
+        .map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
