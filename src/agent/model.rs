@@ -78,8 +78,22 @@ pub struct Trunk {
 
 impl Trunk {
     fn forward(&self, obs: Tensor<2>) -> Tensor<2> {
-        tanh(self.hidden2.forward(tanh(self.hidden1.forward(obs))))
+        tanh_reusing_output(
+            self.hidden2
+                .forward(tanh_reusing_output(self.hidden1.forward(obs))),
+        )
     }
+}
+
+/// tanh whose backward reuses the forward's output: value exactly `tanh(x)`, gradient exactly
+/// `1 - tanh(x)^2`. burn's own tanh recomputes tanh of the input in the backward pass (a scalar
+/// libm call per element), which made it the largest single cost of a PPO minibatch here.
+/// `x - x.detach()` is exactly zero, so the forward value is `t` bit for bit; only the
+/// gradient flows through the product with the detached slope.
+fn tanh_reusing_output(x: Tensor<2>) -> Tensor<2> {
+    let t = tanh(x.clone().detach());
+    let slope = t.clone().square().neg().add_scalar(1.0);
+    x.clone().sub(x.detach()).mul(slope).add(t)
 }
 
 /// sigma(s): Linear + ReLU, Linear, softplus, on the critic's last hidden features (paper 4.2).
@@ -153,17 +167,27 @@ impl ActorCritic {
 
     /// Evaluates all heads on `obs` [batch, obs_dim].
     pub fn forward(&self, obs: Tensor<2>) -> Heads {
-        let policy = self.action_head.forward(self.actor.forward(obs.clone()));
+        let (value, sigma) = self.critic(obs.clone());
+        Heads {
+            policy: self.policy(obs),
+            value,
+            sigma,
+        }
+    }
+
+    /// The policy head alone (logits or means): all a rollout step needs to act.
+    pub fn policy(&self, obs: Tensor<2>) -> Tensor<2> {
+        self.action_head.forward(self.actor.forward(obs))
+    }
+
+    /// V(s) and sigma(s) (when the run has an uncertainty head).
+    pub fn critic(&self, obs: Tensor<2>) -> (Tensor<2>, Option<Tensor<2>>) {
         let features = self.critic.forward(obs);
         let sigma = self
             .uncertainty
             .as_ref()
             .map(|u| u.forward(features.clone()));
-        Heads {
-            policy,
-            value: self.value_head.forward(features),
-            sigma,
-        }
+        (self.value_head.forward(features), sigma)
     }
 
     /// The Gaussian policy's log-std, [dim] (None for a categorical policy).

@@ -69,7 +69,7 @@ pub fn update(
             let mut grads = GradientsParams::from_grads(loss.backward(), &model);
             clip_global_grad_norm(&model, &mut grads, config.max_grad_norm);
             model = optim.step(config.learning_rate, model, grads);
-            sums.add(parts);
+            sums.add(parts, config.clip_range);
         }
     }
     (model, sums.mean())
@@ -127,9 +127,9 @@ struct LossParts {
     value_loss: Tensor<1>,
     uncertainty_loss: Option<Tensor<1>>,
     entropy: Tensor<1>,
-    beta_mean: Option<Tensor<1>>,
-    clip_fraction: Tensor<1>,
-    approx_kl: Tensor<1>,
+    beta_mean: Option<f64>,
+    /// pi_new / pi_old per sample, for SB3's clip fraction and approximate KL.
+    ratio: Vec<f32>,
 }
 
 fn minibatch_loss(
@@ -144,8 +144,7 @@ fn minibatch_loss(
         log_prob_and_entropy(policy, heads.policy, model.log_std(), batch.actions);
 
     // Eq. 1: the clipped surrogate, maximised, so its negative is minimised.
-    let log_ratio = log_prob.sub(batch.old_log_probs);
-    let ratio = log_ratio.clone().exp();
+    let ratio = log_prob.sub(batch.old_log_probs).exp();
     let surrogate = ratio.clone().mul(batch.advantages.clone());
     let clipped = ratio
         .clone()
@@ -177,39 +176,34 @@ fn minibatch_loss(
         loss = loss.add(l_unc.clone().mul_scalar(w.vf_coef));
     }
 
-    // Eq. 6-7: the entropy bonus, per state c2 + beta(s) when adaptive.
+    // Eq. 6-7: the entropy bonus, per state c2 + beta(s) when adaptive. beta is built from the
+    // detached sigma of this minibatch; as a constant of the loss it is computed on the host,
+    // which replaces a dozen tiny device ops by one read and one upload.
     let beta = match (w.exploration_lambda, &heads.sigma) {
         (Some(lambda), Some(sigma)) => {
-            Some(adaptive_entropy_beta(sigma.clone().detach(), q_hat, lambda))
+            Some(adaptive_entropy_beta(&host_column(sigma), q_hat, lambda))
         }
         _ => None,
     };
     let entropy_bonus = match &beta {
-        Some(beta) => beta
-            .clone()
-            .add_scalar(w.ent_coef)
-            .mul(entropy.clone())
-            .mean(),
+        Some(beta) => {
+            let weights: Vec<f32> = beta.iter().map(|b| (b + w.ent_coef) as f32).collect();
+            let rows = weights.len();
+            let weights =
+                Tensor::<2>::from_data(TensorData::new(weights, [rows, 1]), &entropy.device());
+            weights.mul(entropy.clone()).mean()
+        }
         None => entropy.clone().mean().mul_scalar(w.ent_coef),
     };
     loss = loss.sub(entropy_bonus);
 
-    let clip_fraction = ratio
-        .clone()
-        .sub_scalar(1.0)
-        .abs()
-        .greater_elem(w.clip_range)
-        .float()
-        .mean();
-    let approx_kl = ratio.sub_scalar(1.0).sub(log_ratio).mean();
     let parts = LossParts {
         policy_loss: policy_loss.detach(),
         value_loss: value_loss.detach(),
         uncertainty_loss: uncertainty_loss.map(Tensor::detach),
         entropy: entropy.mean().detach(),
-        beta_mean: beta.map(|b| b.mean()),
-        clip_fraction: clip_fraction.detach(),
-        approx_kl: approx_kl.detach(),
+        beta_mean: beta.map(|b| b.iter().sum::<f64>() / b.len().max(1) as f64),
+        ratio: host_column(&ratio),
     };
     (loss, parts)
 }
@@ -217,13 +211,27 @@ fn minibatch_loss(
 /// Eq. 6: beta(s) = lambda * (w - w_min) / (w_max - w_min + 1e-6) over the minibatch, with
 /// w(s) = 2 q sigma(s). Note that q cancels up to the 1e-6: beta is, in effect,
 /// lambda * minmax(sigma). An infinite q (k > n) is taken in that limit.
-fn adaptive_entropy_beta(sigma: Tensor<2>, q_hat: f64, lambda: f64) -> Tensor<2> {
+fn adaptive_entropy_beta(sigma: &[f32], q_hat: f64, lambda: f64) -> Vec<f64> {
     let scale = if q_hat.is_finite() { 2.0 * q_hat } else { 1.0 };
-    let width = sigma.mul_scalar(scale);
-    let w_min = width.clone().min().unsqueeze::<2>();
-    let w_max = width.clone().max().unsqueeze::<2>();
-    let span = w_max.sub(w_min.clone()).add_scalar(1e-6);
-    width.sub(w_min).div(span).mul_scalar(lambda)
+    let widths: Vec<f64> = sigma.iter().map(|&s| scale * s as f64).collect();
+    let (w_min, w_max) = widths
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &w| {
+            (lo.min(w), hi.max(w))
+        });
+    widths
+        .iter()
+        .map(|w| lambda * (w - w_min) / (w_max - w_min + 1e-6))
+        .collect()
+}
+
+/// A detached [batch, 1] tensor read back to the host.
+fn host_column(t: &Tensor<2>) -> Vec<f32> {
+    t.clone()
+        .detach()
+        .into_data()
+        .try_into_vec::<f32>()
+        .expect("f32 tensor")
 }
 
 /// Scales all gradients together so that their global L2 norm is at most `max_norm`
@@ -289,7 +297,7 @@ struct StatSums {
 }
 
 impl StatSums {
-    fn add(&mut self, parts: LossParts) {
+    fn add(&mut self, parts: LossParts, clip_range: f64) {
         let read = |t: Tensor<1>| t.into_scalar::<f32>() as f64;
         self.n += 1;
         self.policy_loss += read(parts.policy_loss);
@@ -299,10 +307,22 @@ impl StatSums {
         }
         self.entropy += read(parts.entropy);
         if let Some(b) = parts.beta_mean {
-            *self.beta_mean.get_or_insert(0.0) += read(b);
+            *self.beta_mean.get_or_insert(0.0) += b;
         }
-        self.clip_fraction += read(parts.clip_fraction);
-        self.approx_kl += read(parts.approx_kl);
+        let n = parts.ratio.len().max(1) as f64;
+        let clipped = parts
+            .ratio
+            .iter()
+            .filter(|&&r| (r as f64 - 1.0).abs() > clip_range)
+            .count();
+        self.clip_fraction += clipped as f64 / n;
+        // SB3's low-variance estimator of KL(old || new): mean((r - 1) - ln r).
+        self.approx_kl += parts
+            .ratio
+            .iter()
+            .map(|&r| (r as f64 - 1.0) - (r as f64).ln())
+            .sum::<f64>()
+            / n;
     }
 
     fn mean(self) -> UpdateStats {

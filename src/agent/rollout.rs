@@ -69,15 +69,11 @@ impl RolloutBuffer {
 
     /// Number of transitions stored.
     pub fn len(&self) -> usize {
-        self.values.len()
+        self.rewards.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.values.is_empty()
-    }
-
-    pub fn is_full(&self) -> bool {
-        self.len() == self.n_steps * self.n_envs
+        self.rewards.is_empty()
     }
 
     /// GAE(lambda) backwards over the rollout (Schulman et al. 2016; SB3's loop):
@@ -215,7 +211,7 @@ mod tests {
     #[test]
     fn minibatches_cover_every_index_once() {
         let b = RolloutBuffer {
-            values: vec![0.0; 10],
+            rewards: vec![0.0; 10],
             ..RolloutBuffer::new(10, 1, 1, 1)
         };
         let mut rng = <ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);

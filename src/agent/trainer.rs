@@ -457,10 +457,12 @@ impl Trainer {
             .expect("model present between updates")
             .valid();
         let log_std = host_log_std(&model);
-        let (n_envs, obs_dim) = (self.config.n_envs, self.spec.obs_dim);
-        let gamma = self.config.gamma as f32;
+        let n_envs = self.config.n_envs;
+        let head_dim = self.spec.policy.head_dim();
         self.buffer.clear();
         let mut finished = Vec::new();
+        // Time-limit cuts (truncated, not terminated): buffer index and final observation.
+        let mut truncations: Vec<(usize, Vec<f32>)> = Vec::new();
         for _ in 0..self.config.n_steps {
             if cancel.load(Ordering::Relaxed) {
                 let (envs, rng, obs, starts) = rollback;
@@ -468,11 +470,10 @@ impl Trainer {
                 (self.rng, self.obs, self.starts) = (rng, obs, starts);
                 return Ok(None);
             }
-            let heads = self.forward_host(&model, &self.obs, n_envs);
+            // Acting needs only the actor; V and sigma come in one batched pass afterwards.
+            let policy_out = read_host(model.policy(self.host_tensor(&self.obs, n_envs)));
             let mut env_actions = Vec::with_capacity(n_envs);
-            for e in 0..n_envs {
-                let row = &heads.policy
-                    [e * self.spec.policy.head_dim()..(e + 1) * self.spec.policy.head_dim()];
+            for row in policy_out.chunks(head_dim) {
                 let sampled = sample_action(&self.spec.policy, row, &log_std, false, &mut self.rng);
                 self.buffer.actions.extend_from_slice(&sampled.stored);
                 self.buffer.log_probs.push(sampled.log_prob);
@@ -486,36 +487,56 @@ impl Trainer {
                 })
                 .collect();
             let step = self.envs.step(&actions)?;
-            let mut rewards: Vec<f32> = step.rewards.iter().map(|&r| r as f32).collect();
-            // SB3: a time-limit cut (truncated, not terminated) is bootstrapped with
-            // gamma * V(final observation) folded into the reward.
             for e in 0..n_envs {
                 if step.truncated[e] && !step.terminated[e] {
                     if let Some(final_obs) = &step.final_obs[e] {
-                        rewards[e] += gamma * self.forward_host(&model, final_obs, 1).values[0];
+                        truncations.push((self.buffer.rewards.len() + e, final_obs.clone()));
                     }
                 }
             }
             self.buffer.obs.extend_from_slice(&self.obs);
-            self.buffer.values.extend_from_slice(&heads.values);
-            self.buffer.sigmas.extend_from_slice(&heads.sigmas);
-            self.buffer.rewards.extend_from_slice(&rewards);
+            self.buffer
+                .rewards
+                .extend(step.rewards.iter().map(|&r| r as f32));
             self.buffer.episode_starts.extend_from_slice(&self.starts);
             for e in 0..n_envs {
                 self.starts[e] = step.terminated[e] || step.truncated[e];
             }
             finished.extend(step.finished.iter().map(|f| f.episode_return));
             self.obs = step.obs;
-            debug_assert_eq!(self.obs.len(), n_envs * obs_dim);
         }
-        let last = self.forward_host(&model, &self.obs, n_envs);
+        self.evaluate_critic(&model, &truncations);
+        Ok(Some(finished))
+    }
+
+    /// V and sigma of every rollout state, of the state after the last step and of the final
+    /// states of time-limit cuts, in one forward; then SB3's bootstrap of the cuts
+    /// (reward += gamma * V(final observation)) and GAE.
+    fn evaluate_critic(&mut self, model: &ActorCritic, truncations: &[(usize, Vec<f32>)]) {
+        let (n, n_envs) = (self.buffer.len(), self.config.n_envs);
+        let mut rows = self.buffer.obs.clone();
+        rows.extend_from_slice(&self.obs);
+        for (_, final_obs) in truncations {
+            rows.extend_from_slice(final_obs);
+        }
+        let total = n + n_envs + truncations.len();
+        let (values, sigmas) = model.critic(self.host_tensor(&rows, total));
+        let values = read_host(values);
+        let gamma = self.config.gamma as f32;
+        for (k, (index, _)) in truncations.iter().enumerate() {
+            self.buffer.rewards[*index] += gamma * values[n + n_envs + k];
+        }
+        self.buffer.values = values[..n].to_vec();
+        self.buffer.sigmas = match sigmas {
+            Some(s) => read_host(s)[..n].to_vec(),
+            None => vec![1.0; n],
+        };
         self.buffer.compute_returns_and_advantage(
-            &last.values,
+            &values[n..n + n_envs],
             &self.starts,
             gamma,
             self.config.gae_lambda as f32,
         );
-        Ok(Some(finished))
     }
 
     /// Algorithm 1 lines 5-11: the rollout's (V, G, sigma) enter the window; q-hat follows.
@@ -572,19 +593,12 @@ impl Trainer {
         )?)
     }
 
-    /// One forward of the inference copy, read back to the host.
-    fn forward_host(&self, model: &ActorCritic, obs: &[f32], rows: usize) -> HostHeads {
-        let input = Tensor::from_data(
-            TensorData::new(obs.to_vec(), [rows, self.spec.obs_dim]),
+    /// Rows of observations as a tensor on the inference device.
+    fn host_tensor(&self, rows: &[f32], count: usize) -> Tensor<2> {
+        Tensor::from_data(
+            TensorData::new(rows.to_vec(), [count, self.spec.obs_dim]),
             &self.infer_device,
-        );
-        let heads = model.forward(input);
-        let read = |t: Tensor<2>| t.into_data().try_into_vec::<f32>().expect("f32 tensor");
-        HostHeads {
-            policy: read(heads.policy),
-            values: read(heads.value),
-            sigmas: heads.sigma.map_or_else(|| vec![1.0; rows], read),
-        }
+        )
     }
 
     fn metric_point(
@@ -644,11 +658,8 @@ impl Trainer {
     }
 }
 
-/// The heads of one forward, on the host.
-struct HostHeads {
-    policy: Vec<f32>,
-    values: Vec<f32>,
-    sigmas: Vec<f32>,
+fn read_host(t: Tensor<2>) -> Vec<f32> {
+    t.into_data().try_into_vec::<f32>().expect("f32 tensor")
 }
 
 fn host_log_std(model: &ActorCritic) -> Vec<f32> {
