@@ -12,6 +12,7 @@ use cp_ppo::agent::{
     Algorithm, BackendKind, Checkpoint, ConfigOverrides, MetricPoint, Observer, Outcome, Trainer,
 };
 use cp_ppo::env::{self, Action, Space};
+use cp_ppo::service::{Server, ServiceConfig};
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -35,6 +36,29 @@ enum Command {
     /// Inspect the environments.
     #[command(subcommand)]
     Env(EnvCommand),
+    /// Run the training service: REST API, WebSocket stream, worker pool, SQLite store.
+    Serve(ServeArgs),
+    /// Print the service's OpenAPI document.
+    Openapi,
+}
+
+#[derive(Args)]
+struct ServeArgs {
+    /// Address to listen on.
+    #[arg(long, env = "CP_PPO_ADDR", default_value = "127.0.0.1:8080")]
+    addr: std::net::SocketAddr,
+    /// The SQLite database (created if missing).
+    #[arg(long, env = "CP_PPO_DATABASE", default_value = "sqlite://cp-ppo.db")]
+    database: String,
+    /// Training worker threads (default: the number of cores).
+    #[arg(long, env = "CP_PPO_WORKERS")]
+    workers: Option<usize>,
+    /// Require `Authorization: Bearer <token>` on every route but /health.
+    #[arg(long, env = "CP_PPO_API_TOKEN", hide_env_values = true)]
+    api_token: Option<String>,
+    /// Refuse new jobs (429) once this many are queued.
+    #[arg(long, env = "CP_PPO_MAX_QUEUED", default_value_t = 1000)]
+    max_queued: i64,
 }
 
 #[derive(Args)]
@@ -113,6 +137,8 @@ fn main() -> ExitCode {
         Command::Train(args) => train(args),
         Command::Env(EnvCommand::Replay) => replay(),
         Command::Env(EnvCommand::Stats(args)) => stats(args),
+        Command::Serve(args) => serve(args),
+        Command::Openapi => openapi(),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -124,6 +150,68 @@ fn main() -> ExitCode {
 }
 
 type CliResult = Result<(), String>;
+
+fn serve(args: ServeArgs) -> CliResult {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| "info,sqlx=warn".into()),
+        )
+        .init();
+    let workers = args
+        .workers
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if workers == 0 {
+        return Err("--workers must be at least 1".into());
+    }
+    let config = ServiceConfig {
+        api_token: args.api_token,
+        max_queued: args.max_queued,
+        ..Default::default()
+    };
+    let runtime = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
+    runtime.block_on(async {
+        let server = Server::start(args.addr, &args.database, workers, config)
+            .await
+            .map_err(|e| format!("cannot start the service: {e}"))?;
+        tracing::info!(
+            "cp-ppo serving on http://{} with {workers} worker(s), database {}",
+            server.addr,
+            args.database
+        );
+        shutdown_signal().await;
+        tracing::info!("shutting down: checkpointing running jobs");
+        server.stop().await;
+        Ok(())
+    })
+}
+
+/// Ctrl-C or SIGTERM.
+async fn shutdown_signal() {
+    let ctrl_c = tokio::signal::ctrl_c();
+    #[cfg(unix)]
+    {
+        let mut term =
+            match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+                Ok(s) => s,
+                Err(_) => return ctrl_c.await.unwrap_or(()),
+            };
+        tokio::select! {
+            _ = ctrl_c => {},
+            _ = term.recv() => {},
+        }
+    }
+    #[cfg(not(unix))]
+    ctrl_c.await.unwrap_or(());
+}
+
+fn openapi() -> CliResult {
+    let doc = cp_ppo::service::openapi()
+        .to_pretty_json()
+        .map_err(|e| e.to_string())?;
+    println!("{doc}");
+    Ok(())
+}
 
 fn train(args: TrainArgs) -> CliResult {
     let mut trainer = match &args.resume {

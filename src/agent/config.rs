@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use super::conformal::{CalibrationMode, CalibratorConfig};
 
 /// How q-hat follows the stream: the paper's sliding window, or ACI on top of it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Calibration {
     /// The paper: q-hat at the fixed level alpha over the newest N_cal tuples.
@@ -24,7 +24,7 @@ pub enum Calibration {
 
 /// PPO or CP-PPO. They share one code path; the algorithm only picks the defaults of the
 /// ablation switches (paper Table 4).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, utoipa::ToSchema)]
 pub enum Algorithm {
     #[serde(rename = "ppo")]
     Ppo,
@@ -57,7 +57,7 @@ impl std::str::FromStr for Algorithm {
 }
 
 /// The burn backend that runs the networks, chosen at run time.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum BackendKind {
     /// burn-flex: single-threaded, the lowest per-op overhead at these network sizes.
@@ -68,7 +68,7 @@ pub enum BackendKind {
 }
 
 /// A complete, validated training configuration. Names follow Stable-Baselines3.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TrainConfig {
     pub env: String,
@@ -113,7 +113,7 @@ pub struct TrainConfig {
 }
 
 /// Every field of [`TrainConfig`] as optional: what a user posts or types.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ConfigOverrides {
     pub env: Option<String>,

@@ -4,6 +4,7 @@
 pub mod config;
 pub mod conformal;
 pub mod eval;
+pub mod inference;
 pub mod model;
 pub mod ppo;
 pub mod rollout;

@@ -62,7 +62,7 @@ pub fn device_for(kind: BackendKind) -> Result<Device, TrainError> {
 /// One metric point, emitted after every update. Field names are the same in the CLI's
 /// `--json`, the service's API and stream, and the store. Coverage fields are None for a run
 /// without intervals (vanilla PPO); eval fields are set on the updates that evaluated.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct MetricPoint {
     /// Env steps done (all envs).
     pub step: u64,
@@ -100,7 +100,7 @@ pub struct MetricPoint {
 }
 
 /// The summary of a finished run (the last line of `cp-ppo train --json`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct TrainResult {
     pub env: String,
     pub algorithm: String,
@@ -425,19 +425,23 @@ impl Trainer {
 
             let due = self.progress.steps / eval_interval > self.progress.evaluations
                 || self.progress.steps >= self.config.total_steps;
-            if due {
+            let evaluation = if due {
                 let evaluation = self.evaluate()?;
                 point.eval_reward_mean = Some(evaluation.reward_mean);
                 point.eval_reward_std = Some(evaluation.reward_std);
                 point.coverage_eval = evaluation.coverage_eval;
                 self.progress.evaluations = self.progress.steps / eval_interval;
                 self.last_evaluation = Some(evaluation.clone());
-                self.progress.wall_seconds += started.elapsed().as_secs_f64();
-                observer.checkpoint(&self.checkpoint()?, &evaluation);
+                Some(evaluation)
             } else {
-                self.progress.wall_seconds += started.elapsed().as_secs_f64();
-            }
+                None
+            };
+            self.progress.wall_seconds += started.elapsed().as_secs_f64();
+            // The point before its checkpoint: whoever persists both commits them together.
             observer.metric(&point);
+            if let Some(evaluation) = evaluation {
+                observer.checkpoint(&self.checkpoint()?, &evaluation);
+            }
         }
         Ok(Outcome::Finished(self.result()))
     }

@@ -1,0 +1,402 @@
+//! `/jobs`: create, list, inspect and cancel training jobs; their metrics and checkpoints.
+
+use axum::extract::{Path, State};
+use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use serde::{Deserialize, Serialize};
+use utoipa::{IntoParams, ToSchema};
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
+
+use super::AppState;
+use super::error::{ApiError, ApiJson, ApiQuery, Problem};
+use crate::agent::{ConfigOverrides, MetricPoint, TrainConfig, TrainResult};
+use crate::store::notify::{StatusEvent, StreamMessage};
+use crate::store::{CancelOutcome, CheckpointInfo, JobFilter, JobRecord, JobStatus};
+
+pub fn router() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new()
+        .routes(routes!(create_job, list_jobs))
+        .routes(routes!(get_job))
+        .routes(routes!(cancel_job))
+        .routes(routes!(get_metrics))
+        .routes(routes!(list_checkpoints))
+        .routes(routes!(download_checkpoint))
+}
+
+/// A job: its resolved configuration, state, progress and results.
+#[derive(Debug, Serialize, Deserialize, ToSchema)]
+pub struct Job {
+    pub id: i64,
+    pub status: JobStatus,
+    pub env: String,
+    pub algorithm: String,
+    /// The full configuration the job trains with (the preset plus the posted fields).
+    pub config: TrainConfig,
+    pub progress: JobProgress,
+    /// The latest metric point.
+    pub latest_metrics: Option<MetricPoint>,
+    /// The summary of a finished job (`final_reward` and the rest of `train --json`).
+    pub result: Option<TrainResult>,
+    /// Why a failed job failed.
+    pub error: Option<String>,
+    pub cancel_requested: bool,
+    /// How many times a worker started the job (more than one after a restart).
+    pub attempts: i64,
+    pub created_at: String,
+    pub started_at: Option<String>,
+    pub finished_at: Option<String>,
+    pub updated_at: String,
+}
+
+#[derive(Debug, Serialize, Deserialize, ToSchema)]
+pub struct JobProgress {
+    pub steps_done: u64,
+    pub total_steps: u64,
+    /// steps_done / total_steps, in [0, 1].
+    pub fraction: f64,
+    /// Estimated seconds left at the job's training speed (None until it has one).
+    pub eta_seconds: Option<f64>,
+}
+
+impl From<JobRecord> for Job {
+    fn from(j: JobRecord) -> Job {
+        let total = j.config.total_steps;
+        let speed = (j.train_seconds > 0.0).then(|| j.steps_done as f64 / j.train_seconds);
+        let eta = match j.status {
+            JobStatus::Running | JobStatus::Queued => {
+                speed.map(|s| total.saturating_sub(j.steps_done) as f64 / s)
+            }
+            _ => Some(0.0).filter(|_| j.status == JobStatus::Succeeded),
+        };
+        Job {
+            id: j.id,
+            status: j.status,
+            env: j.config.env.clone(),
+            algorithm: j.config.algorithm.name().to_string(),
+            progress: JobProgress {
+                steps_done: j.steps_done,
+                total_steps: total,
+                fraction: (j.steps_done as f64 / total.max(1) as f64).min(1.0),
+                eta_seconds: eta,
+            },
+            config: j.config,
+            latest_metrics: j.latest_metrics,
+            result: j.result,
+            error: j.error,
+            cancel_requested: j.cancel_requested,
+            attempts: j.attempts,
+            created_at: j.created_at,
+            started_at: j.started_at,
+            finished_at: j.finished_at,
+            updated_at: j.updated_at,
+        }
+    }
+}
+
+/// Create a training job.
+///
+/// Every field but `env` is optional and defaults to the paper's preset for the env
+/// (Table 2); unknown fields are rejected. Send an `Idempotency-Key` header to make a retried
+/// POST return the job the first one created instead of a second job.
+#[utoipa::path(
+    post, path = "/jobs", tag = "jobs", operation_id = "create_job",
+    request_body = ConfigOverrides,
+    params(("Idempotency-Key" = Option<String>, Header, description = "Makes retries safe: the same key and body return the same job")),
+    responses(
+        (status = 201, description = "The job was queued", body = Job,
+         headers(("Location" = String, description = "URL of the new job"))),
+        (status = 200, description = "A retry with a known Idempotency-Key: the job created before", body = Job),
+        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "A field is unknown or out of range", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "Too many jobs queued", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn create_job(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    ApiJson(spec): ApiJson<ConfigOverrides>,
+) -> Result<Response, ApiError> {
+    let config = spec
+        .resolve()
+        .map_err(|e| ApiError::Unprocessable(e.to_string()))?;
+    let key = match headers.get("idempotency-key") {
+        Some(v) => Some(
+            v.to_str()
+                .ok()
+                .filter(|k| !k.is_empty() && k.len() <= 255)
+                .ok_or_else(|| {
+                    ApiError::BadRequest(
+                        "Idempotency-Key must be 1 to 255 visible ASCII characters".into(),
+                    )
+                })?,
+        ),
+        None => None,
+    };
+    // The canonical form of the request: the same fields give the same text, whatever the order.
+    let canonical = serde_json::to_string(&spec).map_err(|e| ApiError::Internal(e.to_string()))?;
+    let (job, created) = state
+        .store
+        .create_job(
+            &config,
+            key.map(|k| (k, canonical.as_str())),
+            state.config.max_queued,
+        )
+        .await?;
+    if created {
+        state.control.ring();
+    }
+    let location = format!("/jobs/{}", job.id);
+    let status = if created {
+        StatusCode::CREATED
+    } else {
+        StatusCode::OK
+    };
+    let mut response = (status, axum::Json(Job::from(job))).into_response();
+    if let Ok(value) = HeaderValue::from_str(&location) {
+        response.headers_mut().insert(header::LOCATION, value);
+    }
+    Ok(response)
+}
+
+#[derive(Debug, Deserialize, IntoParams)]
+#[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
+pub struct ListQuery {
+    /// Only jobs in this state.
+    pub status: Option<JobStatus>,
+    /// Only jobs on this environment.
+    pub env: Option<String>,
+    /// `next_cursor` of the previous page.
+    pub cursor: Option<String>,
+    /// Page size, 1 to 200 (default 50).
+    pub limit: Option<i64>,
+}
+
+#[derive(Debug, Serialize, Deserialize, ToSchema)]
+pub struct JobList {
+    pub jobs: Vec<Job>,
+    pub meta: ListMeta,
+}
+
+#[derive(Debug, Serialize, Deserialize, ToSchema)]
+pub struct ListMeta {
+    /// Jobs matching the filter, on all pages.
+    pub total: i64,
+    /// Pass as `cursor` for the next page; None on the last page.
+    pub next_cursor: Option<String>,
+}
+
+/// List jobs, newest first.
+#[utoipa::path(
+    get, path = "/jobs", tag = "jobs", operation_id = "list_jobs",
+    params(ListQuery),
+    responses(
+        (status = 200, description = "One page of jobs", body = JobList),
+        (status = 400, description = "A bad filter or cursor", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn list_jobs(
+    State(state): State<AppState>,
+    ApiQuery(query): ApiQuery<ListQuery>,
+) -> Result<axum::Json<JobList>, ApiError> {
+    let limit = query.limit.unwrap_or(50);
+    if !(1..=200).contains(&limit) {
+        return Err(ApiError::BadRequest(format!(
+            "limit {limit} is outside the allowed range [1, 200]"
+        )));
+    }
+    let before_id = query
+        .cursor
+        .as_deref()
+        .map(|c| {
+            c.parse::<i64>().map_err(|_| {
+                ApiError::BadRequest(format!("cursor '{c}' is not one this API issued"))
+            })
+        })
+        .transpose()?;
+    let filter = JobFilter {
+        status: query.status,
+        env: query.env,
+        before_id,
+        limit,
+    };
+    let (jobs, more) = state.store.list_jobs(&filter).await?;
+    let total = state.store.count_jobs(&filter).await?;
+    let next_cursor = more
+        .then(|| jobs.last().map(|j| j.id.to_string()))
+        .flatten();
+    Ok(axum::Json(JobList {
+        jobs: jobs.into_iter().map(Job::from).collect(),
+        meta: ListMeta { total, next_cursor },
+    }))
+}
+
+pub(super) async fn find_job(state: &AppState, id: i64) -> Result<JobRecord, ApiError> {
+    state
+        .store
+        .job(id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("job {id} does not exist")))
+}
+
+/// Get one job: status, progress with ETA, latest metrics, result or error.
+#[utoipa::path(
+    get, path = "/jobs/{id}", tag = "jobs", operation_id = "get_job",
+    params(("id" = i64, Path, description = "Job id")),
+    responses(
+        (status = 200, description = "The job", body = Job),
+        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn get_job(
+    State(state): State<AppState>,
+    Path(id): Path<i64>,
+) -> Result<axum::Json<Job>, ApiError> {
+    Ok(axum::Json(find_job(&state, id).await?.into()))
+}
+
+/// Cancel a job.
+///
+/// A queued job never starts. A running job stops within a second; it keeps its metrics and
+/// its last checkpoint and ends `cancelled`.
+#[utoipa::path(
+    post, path = "/jobs/{id}/cancel", tag = "jobs", operation_id = "cancel_job",
+    params(("id" = i64, Path, description = "Job id")),
+    responses(
+        (status = 200, description = "The queued job is cancelled", body = Job),
+        (status = 202, description = "The running job is being stopped", body = Job),
+        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "The job has already ended", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn cancel_job(
+    State(state): State<AppState>,
+    Path(id): Path<i64>,
+) -> Result<Response, ApiError> {
+    let outcome = state
+        .store
+        .request_cancel(id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("job {id} does not exist")))?;
+    let status = match outcome {
+        CancelOutcome::AlreadyEnded(s) => {
+            return Err(ApiError::Conflict(format!(
+                "job {id} has already ended ({})",
+                s.as_str()
+            )));
+        }
+        CancelOutcome::Requested => {
+            state.control.cancel(id);
+            StatusCode::ACCEPTED
+        }
+        CancelOutcome::CancelledWhileQueued => StatusCode::OK,
+    };
+    let job = find_job(&state, id).await?;
+    if outcome == CancelOutcome::CancelledWhileQueued {
+        state.notifier.publish(
+            id,
+            StreamMessage::Status(StatusEvent {
+                status: JobStatus::Cancelled,
+                steps_done: job.steps_done,
+                total_steps: job.config.total_steps,
+                error: None,
+                result: None,
+            }),
+        );
+        state.notifier.close(id);
+    }
+    Ok((status, axum::Json(Job::from(job))).into_response())
+}
+
+#[derive(Debug, Deserialize, IntoParams)]
+#[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
+pub struct MetricsQuery {
+    /// Only points with a step above this one (default: all).
+    pub since: Option<u64>,
+}
+
+#[derive(Debug, Serialize, Deserialize, ToSchema)]
+pub struct MetricHistory {
+    pub job_id: i64,
+    pub points: Vec<MetricPoint>,
+}
+
+/// The metric history of a job, one point per update, in step order.
+#[utoipa::path(
+    get, path = "/jobs/{id}/metrics", tag = "jobs", operation_id = "get_metrics",
+    params(("id" = i64, Path, description = "Job id"), MetricsQuery),
+    responses(
+        (status = 200, description = "The points", body = MetricHistory),
+        (status = 400, description = "A bad query", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn get_metrics(
+    State(state): State<AppState>,
+    Path(id): Path<i64>,
+    ApiQuery(query): ApiQuery<MetricsQuery>,
+) -> Result<axum::Json<MetricHistory>, ApiError> {
+    find_job(&state, id).await?;
+    let points = state
+        .store
+        .metrics_since(id, query.since.unwrap_or(0))
+        .await?;
+    Ok(axum::Json(MetricHistory { job_id: id, points }))
+}
+
+/// The checkpoints of a job (one per evaluation, and at the end).
+#[utoipa::path(
+    get, path = "/jobs/{id}/checkpoints", tag = "jobs", operation_id = "list_checkpoints",
+    params(("id" = i64, Path, description = "Job id")),
+    responses(
+        (status = 200, description = "The checkpoints, oldest first", body = Vec<CheckpointInfo>),
+        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn list_checkpoints(
+    State(state): State<AppState>,
+    Path(id): Path<i64>,
+) -> Result<axum::Json<Vec<CheckpointInfo>>, ApiError> {
+    find_job(&state, id).await?;
+    Ok(axum::Json(state.store.checkpoints(id).await?))
+}
+
+/// Download checkpoint `n` of a job: the bytes `cp-ppo train --resume` reads.
+#[utoipa::path(
+    get, path = "/jobs/{id}/checkpoints/{n}", tag = "jobs", operation_id = "download_checkpoint",
+    params(("id" = i64, Path, description = "Job id"), ("n" = i64, Path, description = "Checkpoint number")),
+    responses(
+        (status = 200, description = "The checkpoint file", content_type = "application/octet-stream", body = Vec<u8>),
+        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such job or checkpoint", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn download_checkpoint(
+    State(state): State<AppState>,
+    Path((id, n)): Path<(i64, i64)>,
+) -> Result<Response, ApiError> {
+    find_job(&state, id).await?;
+    let (_, data) = state
+        .store
+        .checkpoint_data(id, Some(n))
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("job {id} has no checkpoint {n}")))?;
+    let disposition = format!("attachment; filename=\"job-{id}-checkpoint-{n}.cppo\"");
+    Ok((
+        [
+            (header::CONTENT_TYPE, "application/octet-stream".to_string()),
+            (header::CONTENT_DISPOSITION, disposition),
+        ],
+        data,
+    )
+        .into_response())
+}

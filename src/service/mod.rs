@@ -1,0 +1,188 @@
+//! The HTTP service: axum routes per resource, RFC 7807 errors, bearer-token auth, OpenAPI.
+
+pub mod auth;
+pub mod envs;
+pub mod error;
+pub mod jobs;
+pub mod predict;
+pub mod stream;
+
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::time::Duration;
+
+use axum::Router;
+use axum::extract::DefaultBodyLimit;
+use axum::http::StatusCode;
+use tower_http::timeout::TimeoutLayer;
+use utoipa::OpenApi;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_swagger_ui::SwaggerUi;
+
+use crate::store::Store;
+use crate::store::notify::{LocalNotifier, Notifier};
+use crate::worker::{JobControl, WorkerContext, WorkerPool};
+use auth::BearerScheme;
+
+/// Limits and options of one service process.
+#[derive(Debug, Clone)]
+pub struct ServiceConfig {
+    /// When set, every route but `/health` needs `Authorization: Bearer <token>`.
+    pub api_token: Option<String>,
+    /// `POST /jobs` answers 429 once this many jobs are queued.
+    pub max_queued: i64,
+    /// Most states in one `POST /predict`.
+    pub max_predict_states: usize,
+    /// Largest request body, in bytes.
+    pub max_body_bytes: usize,
+    /// Time limit of a request (the WebSocket stream excepted).
+    pub request_timeout: Duration,
+}
+
+impl Default for ServiceConfig {
+    fn default() -> Self {
+        ServiceConfig {
+            api_token: None,
+            max_queued: 1000,
+            max_predict_states: 1024,
+            max_body_bytes: 1 << 20,
+            request_timeout: Duration::from_secs(30),
+        }
+    }
+}
+
+/// What every handler shares.
+#[derive(Clone)]
+pub struct AppState {
+    pub store: Store,
+    pub notifier: Arc<dyn Notifier>,
+    pub control: Arc<JobControl>,
+    pub predictors: Arc<predict::PredictorCache>,
+    pub config: Arc<ServiceConfig>,
+}
+
+#[derive(OpenApi)]
+#[openapi(
+    info(
+        title = "cp-ppo",
+        description = "Training as a service for Conformalized PPO: post training jobs, watch reward, \
+                       coverage and q-hat live, and get calibrated value intervals for states."
+    ),
+    components(schemas(error::Problem, crate::store::notify::StreamMessage)),
+    modifiers(&BearerScheme),
+    security(("bearer" = [])),
+    tags(
+        (name = "jobs", description = "Training jobs, their metrics and checkpoints"),
+        (name = "predict", description = "Calibrated value intervals from a trained job"),
+        (name = "meta", description = "Environments and health"),
+    )
+)]
+pub struct ApiDoc;
+
+/// The routes with a request timeout, the long-lived stream route, and the OpenAPI document
+/// of both.
+fn routes() -> (Router<AppState>, Router<AppState>, utoipa::openapi::OpenApi) {
+    let (timed, mut openapi) = OpenApiRouter::with_openapi(ApiDoc::openapi())
+        .merge(jobs::router())
+        .merge(predict::router())
+        .merge(envs::router())
+        .split_for_parts();
+    let (stream, stream_doc) = stream::router().split_for_parts();
+    openapi.merge(stream_doc);
+    (timed, stream, openapi)
+}
+
+/// The OpenAPI document of the service (what `cp-ppo openapi` prints).
+pub fn openapi() -> utoipa::openapi::OpenApi {
+    routes().2
+}
+
+/// The application: routes, docs, auth, limits.
+pub fn app(state: AppState) -> Router {
+    let (timed, stream, openapi) = routes();
+    let timeout =
+        TimeoutLayer::with_status_code(StatusCode::REQUEST_TIMEOUT, state.config.request_timeout);
+    Router::new()
+        .merge(timed.layer(timeout))
+        .merge(stream)
+        .merge(SwaggerUi::new("/docs").url("/openapi.json", openapi))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            auth::require_token,
+        ))
+        .layer(DefaultBodyLimit::max(state.config.max_body_bytes))
+        .with_state(state)
+}
+
+/// A running service: the bound address and the means to stop it.
+pub struct Server {
+    pub addr: SocketAddr,
+    control: Arc<JobControl>,
+    shutdown: tokio::sync::watch::Sender<bool>,
+    task: tokio::task::JoinHandle<std::io::Result<()>>,
+    workers: WorkerPool,
+}
+
+impl Server {
+    /// Opens the store, requeues jobs a dead process left running, starts `workers` worker
+    /// threads and serves on `addr` (port 0: any free port).
+    pub async fn start(
+        addr: SocketAddr,
+        database: &str,
+        workers: usize,
+        config: ServiceConfig,
+    ) -> Result<Server, Box<dyn std::error::Error + Send + Sync>> {
+        let store = Store::connect(database).await?;
+        let requeued = store.requeue_interrupted().await?;
+        if requeued > 0 {
+            tracing::info!(
+                "{requeued} interrupted job(s) requeued; they resume from their latest checkpoint"
+            );
+        }
+        let notifier: Arc<dyn Notifier> = Arc::new(LocalNotifier::new(1024));
+        let control = Arc::new(JobControl::default());
+        let pool = WorkerPool::start(
+            workers,
+            WorkerContext {
+                store: store.clone(),
+                notifier: notifier.clone(),
+                runtime: tokio::runtime::Handle::current(),
+                control: control.clone(),
+            },
+        )?;
+        let state = AppState {
+            store,
+            notifier,
+            control: control.clone(),
+            predictors: Arc::new(predict::PredictorCache::new(16)),
+            config: Arc::new(config),
+        };
+        let listener = tokio::net::TcpListener::bind(addr).await?;
+        let addr = listener.local_addr()?;
+        let (shutdown, mut stopped) = tokio::sync::watch::channel(false);
+        let app = app(state);
+        let task = tokio::spawn(async move {
+            axum::serve(listener, app)
+                .with_graceful_shutdown(async move {
+                    let _ = stopped.wait_for(|s| *s).await;
+                })
+                .await
+        });
+        Ok(Server {
+            addr,
+            control,
+            shutdown,
+            task,
+            workers: pool,
+        })
+    }
+
+    /// Graceful stop: running jobs are checkpointed and requeued, then the server closes.
+    pub async fn stop(self) {
+        self.control.shutdown();
+        let workers = self.workers;
+        let _ = tokio::task::spawn_blocking(move || workers.join()).await;
+        let _ = self.shutdown.send(true);
+        let _ = self.task.await;
+    }
+}

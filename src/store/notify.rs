@@ -1,0 +1,144 @@
+//! Live job events, from the workers to the stream subscribers.
+//!
+//! Workers reach subscribers only through the store (history) and a [`Notifier`] (news), never
+//! through memory only one process has: with PostgreSQL the same trait is implemented over
+//! LISTEN/NOTIFY. Events are published after the data they announce is committed, so a
+//! subscriber that reads the history and then follows the events misses nothing.
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+
+use serde::{Deserialize, Serialize};
+use tokio::sync::broadcast;
+
+use super::{CheckpointInfo, JobStatus};
+use crate::agent::{MetricPoint, TrainResult};
+
+/// One WebSocket message of `GET /jobs/{id}/stream`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum StreamMessage {
+    /// A metric point (one per update), with all fields of `MetricPoint`.
+    Metric(MetricPoint),
+    /// The job's state; the last message of a stream is a terminal status.
+    Status(StatusEvent),
+    /// A checkpoint was stored.
+    Checkpoint(CheckpointInfo),
+    /// A line of the job's log.
+    Log { message: String },
+    /// This subscriber fell behind and `missed` events were dropped for it; the stream
+    /// re-sends the metric history since the last point it delivered.
+    Lagged { missed: u64 },
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct StatusEvent {
+    pub status: JobStatus,
+    pub steps_done: u64,
+    pub total_steps: u64,
+    pub error: Option<String>,
+    pub result: Option<TrainResult>,
+}
+
+/// Publishes job events and lets subscribers follow one job.
+pub trait Notifier: Send + Sync + 'static {
+    fn publish(&self, job_id: i64, message: StreamMessage);
+    fn subscribe(&self, job_id: i64) -> broadcast::Receiver<Arc<StreamMessage>>;
+    /// The job ended: no more events; subscribers drain what is buffered, then see the end.
+    fn close(&self, job_id: i64);
+}
+
+/// The in-process notifier of a single `cp-ppo serve`: one bounded broadcast channel per job.
+/// A slow subscriber never blocks the publisher: it lags and is told so.
+pub struct LocalNotifier {
+    channels: Mutex<HashMap<i64, broadcast::Sender<Arc<StreamMessage>>>>,
+    capacity: usize,
+}
+
+impl LocalNotifier {
+    pub fn new(capacity: usize) -> LocalNotifier {
+        LocalNotifier {
+            channels: Mutex::new(HashMap::new()),
+            capacity,
+        }
+    }
+
+    fn sender(&self, job_id: i64) -> broadcast::Sender<Arc<StreamMessage>> {
+        let mut channels = self.channels.lock().unwrap_or_else(|e| e.into_inner());
+        channels
+            .entry(job_id)
+            .or_insert_with(|| broadcast::channel(self.capacity).0)
+            .clone()
+    }
+}
+
+impl Notifier for LocalNotifier {
+    fn publish(&self, job_id: i64, message: StreamMessage) {
+        // No receiver is not an error: nobody is watching this job right now.
+        let _ = self.sender(job_id).send(Arc::new(message));
+    }
+
+    fn subscribe(&self, job_id: i64) -> broadcast::Receiver<Arc<StreamMessage>> {
+        self.sender(job_id).subscribe()
+    }
+
+    fn close(&self, job_id: i64) {
+        self.channels
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .remove(&job_id);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn log(n: usize) -> StreamMessage {
+        StreamMessage::Log {
+            message: n.to_string(),
+        }
+    }
+
+    #[test]
+    fn a_slow_subscriber_lags_without_blocking_the_publisher_or_others() {
+        let notifier = LocalNotifier::new(4);
+        let mut slow = notifier.subscribe(1);
+        let mut fast = notifier.subscribe(1);
+        for i in 0..3 {
+            notifier.publish(1, log(i));
+            assert_eq!(*fast.try_recv().unwrap(), log(i));
+        }
+        for i in 3..10 {
+            notifier.publish(1, log(i));
+        }
+        assert!(matches!(
+            slow.try_recv(),
+            Err(broadcast::error::TryRecvError::Lagged(6))
+        ));
+        assert_eq!(
+            *slow.try_recv().unwrap(),
+            log(6),
+            "then the newest buffered events"
+        );
+    }
+
+    #[test]
+    fn close_ends_the_stream_after_buffered_events() {
+        let notifier = LocalNotifier::new(4);
+        let mut rx = notifier.subscribe(7);
+        notifier.publish(7, log(1));
+        notifier.close(7);
+        assert_eq!(*rx.try_recv().unwrap(), log(1));
+        assert!(matches!(
+            rx.try_recv(),
+            Err(broadcast::error::TryRecvError::Closed)
+        ));
+    }
+
+    #[test]
+    fn messages_carry_a_type_tag() {
+        let json = serde_json::to_value(StreamMessage::Lagged { missed: 3 }).unwrap();
+        assert_eq!(json, serde_json::json!({"type": "lagged", "missed": 3}));
+    }
+}

@@ -1,0 +1,343 @@
+//! The worker pool: N dedicated OS threads (never tokio's async threads) that claim queued jobs
+//! from the store, run the trainer, persist its events in batches and announce them.
+//!
+//! A worker talks to the API only through the store and the notifier, plus [`JobControl`] for
+//! the cancel flags of the jobs running in this process.
+
+use std::collections::HashMap;
+use std::panic::AssertUnwindSafe;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Condvar, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use crate::agent::eval::Evaluation;
+use crate::agent::{Checkpoint, MetricPoint, Observer, Outcome, TrainResult, Trainer};
+use crate::store::notify::{Notifier, StatusEvent, StreamMessage};
+use crate::store::{ClaimedJob, JobStatus, Store};
+
+/// Metric points are committed at least this often while a job runs (one transaction each):
+/// often enough for a live dashboard, rarely enough to cost training nothing measurable.
+const FLUSH_INTERVAL: Duration = Duration::from_millis(250);
+
+/// The cancel flags of the jobs running in this process, the shutdown flag, and the bell that
+/// wakes idle workers when a job is queued.
+#[derive(Default)]
+pub struct JobControl {
+    running: Mutex<HashMap<i64, Arc<AtomicBool>>>,
+    shutdown: AtomicBool,
+    bell: (Mutex<u64>, Condvar),
+}
+
+impl JobControl {
+    /// Raises the cancel flag of a job running here; false when it does not run here.
+    pub fn cancel(&self, job_id: i64) -> bool {
+        let running = self.running.lock().unwrap_or_else(|e| e.into_inner());
+        running
+            .get(&job_id)
+            .map(|flag| flag.store(true, Ordering::Relaxed))
+            .is_some()
+    }
+
+    /// Stops every worker: running jobs are checkpointed and go back to the queue.
+    pub fn shutdown(&self) {
+        self.shutdown.store(true, Ordering::SeqCst);
+        for flag in self
+            .running
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .values()
+        {
+            flag.store(true, Ordering::Relaxed);
+        }
+        self.ring();
+    }
+
+    pub fn is_shutting_down(&self) -> bool {
+        self.shutdown.load(Ordering::SeqCst)
+    }
+
+    /// A job was queued: wake idle workers.
+    pub fn ring(&self) {
+        let (count, bell) = &self.bell;
+        *count.lock().unwrap_or_else(|e| e.into_inner()) += 1;
+        bell.notify_all();
+    }
+
+    fn wait_for_work(&self, timeout: Duration) {
+        let (count, bell) = &self.bell;
+        let guard = count.lock().unwrap_or_else(|e| e.into_inner());
+        let seen = *guard;
+        let _ = bell.wait_timeout_while(guard, timeout, |c| *c == seen && !self.is_shutting_down());
+    }
+
+    fn register(&self, job_id: i64) -> Arc<AtomicBool> {
+        let flag = Arc::new(AtomicBool::new(self.is_shutting_down()));
+        self.running
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .insert(job_id, flag.clone());
+        flag
+    }
+
+    fn unregister(&self, job_id: i64) {
+        self.running
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .remove(&job_id);
+    }
+}
+
+/// What a worker needs.
+#[derive(Clone)]
+pub struct WorkerContext {
+    pub store: Store,
+    pub notifier: Arc<dyn Notifier>,
+    /// The service's runtime: workers block on store calls through it from their own threads.
+    pub runtime: tokio::runtime::Handle,
+    pub control: Arc<JobControl>,
+}
+
+pub struct WorkerPool {
+    handles: Vec<JoinHandle<()>>,
+}
+
+impl WorkerPool {
+    pub fn start(workers: usize, ctx: WorkerContext) -> std::io::Result<WorkerPool> {
+        let handles = (0..workers)
+            .map(|i| {
+                let ctx = ctx.clone();
+                std::thread::Builder::new()
+                    .name(format!("cp-ppo-worker-{i}"))
+                    .spawn(move || worker_loop(&ctx))
+            })
+            .collect::<std::io::Result<Vec<_>>>()?;
+        Ok(WorkerPool { handles })
+    }
+
+    /// Waits for every worker to finish (after [`JobControl::shutdown`]).
+    pub fn join(self) {
+        for handle in self.handles {
+            let _ = handle.join();
+        }
+    }
+}
+
+fn worker_loop(ctx: &WorkerContext) {
+    while !ctx.control.is_shutting_down() {
+        match ctx.runtime.block_on(ctx.store.claim_job()) {
+            Ok(Some(job)) => run_job(ctx, job),
+            Ok(None) => ctx.control.wait_for_work(Duration::from_millis(500)),
+            Err(e) => {
+                tracing::error!("claiming a job failed: {e}");
+                ctx.control.wait_for_work(Duration::from_secs(1));
+            }
+        }
+    }
+}
+
+/// How a job's run ended, as far as the worker is concerned.
+enum JobEnd {
+    Succeeded(TrainResult),
+    Cancelled,
+    /// Shutdown: checkpointed, back to the queue.
+    Interrupted,
+}
+
+fn run_job(ctx: &WorkerContext, job: ClaimedJob) {
+    let id = job.id;
+    let flag = ctx.control.register(id);
+    publish_status(ctx, id, JobStatus::Running, None, None);
+    // A panic in the trainer ends this job as failed; it never takes the server down.
+    let outcome = std::panic::catch_unwind(AssertUnwindSafe(|| train(ctx, &job, &flag)))
+        .unwrap_or_else(|panic| Err(format!("trainer panicked: {}", panic_message(&panic))));
+    ctx.control.unregister(id);
+    let (status, result, error) = match outcome {
+        Ok(JobEnd::Succeeded(result)) => (JobStatus::Succeeded, Some(result), None),
+        Ok(JobEnd::Cancelled) => (JobStatus::Cancelled, None, None),
+        Ok(JobEnd::Interrupted) => {
+            if let Err(e) = ctx.runtime.block_on(ctx.store.requeue(id)) {
+                tracing::error!("job {id}: requeue failed: {e}");
+            }
+            publish_status(ctx, id, JobStatus::Queued, None, None);
+            return;
+        }
+        Err(error) => (JobStatus::Failed, None, Some(error)),
+    };
+    if let Some(e) = &error {
+        tracing::warn!("job {id} failed: {e}");
+    }
+    if let Err(e) =
+        ctx.runtime.block_on(
+            ctx.store
+                .finish_job(id, status, result.as_ref(), error.as_deref()),
+        )
+    {
+        tracing::error!("job {id}: recording its end failed: {e}");
+    }
+    publish_status(ctx, id, status, result, error);
+    ctx.notifier.close(id);
+}
+
+fn train(ctx: &WorkerContext, job: &ClaimedJob, cancel: &AtomicBool) -> Result<JobEnd, String> {
+    let mut trainer = match &job.checkpoint {
+        Some(bytes) => {
+            let checkpoint = Checkpoint::from_bytes(bytes).map_err(|e| e.to_string())?;
+            let trainer = Trainer::resume(&checkpoint).map_err(|e| e.to_string())?;
+            log(
+                ctx,
+                job.id,
+                format!("resumed from the checkpoint at step {}", checkpoint.step),
+            );
+            trainer
+        }
+        None => {
+            let trainer = Trainer::new(job.config.clone()).map_err(|e| e.to_string())?;
+            log(
+                ctx,
+                job.id,
+                format!(
+                    "started {} on {}",
+                    job.config.algorithm.name(),
+                    job.config.env
+                ),
+            );
+            trainer
+        }
+    };
+    let mut observer = StoreObserver::new(ctx, job.id, cancel);
+    let outcome = trainer
+        .run(&mut observer, cancel)
+        .map_err(|e| e.to_string())?;
+    observer.flush(None)?;
+    match outcome {
+        Outcome::Finished(result) => Ok(JobEnd::Succeeded(result)),
+        Outcome::Cancelled if ctx.control.is_shutting_down() => {
+            let checkpoint = trainer.checkpoint().map_err(|e| e.to_string())?;
+            observer.flush(Some(&checkpoint))?;
+            Ok(JobEnd::Interrupted)
+        }
+        Outcome::Cancelled => Ok(JobEnd::Cancelled),
+    }
+}
+
+/// Persists the trainer's events in batches and announces them once committed.
+struct StoreObserver<'a> {
+    ctx: &'a WorkerContext,
+    job_id: i64,
+    pending: Vec<MetricPoint>,
+    last_flush: Instant,
+    /// A store failure stops the run through the cancel flag and fails the job.
+    failure: Option<String>,
+    cancel: &'a AtomicBool,
+}
+
+impl<'a> StoreObserver<'a> {
+    fn new(ctx: &'a WorkerContext, job_id: i64, cancel: &'a AtomicBool) -> Self {
+        StoreObserver {
+            ctx,
+            job_id,
+            pending: Vec::new(),
+            last_flush: Instant::now(),
+            failure: None,
+            cancel,
+        }
+    }
+
+    /// Commits the pending points (and a checkpoint) in one transaction, then publishes them.
+    fn flush(&mut self, checkpoint: Option<&Checkpoint>) -> Result<(), String> {
+        if let Some(failure) = self.failure.take() {
+            return Err(failure);
+        }
+        if self.pending.is_empty() && checkpoint.is_none() {
+            return Ok(());
+        }
+        let train_seconds = self
+            .pending
+            .last()
+            .map_or(0.0, |p| p.step as f64 / p.steps_per_second.max(1e-9));
+        let bytes = checkpoint.map(Checkpoint::to_bytes);
+        let stored = self
+            .ctx
+            .runtime
+            .block_on(
+                self.ctx.store.record_progress(
+                    self.job_id,
+                    &self.pending,
+                    train_seconds,
+                    checkpoint
+                        .zip(bytes.as_deref())
+                        .map(|(c, b)| (c.step, c.eval_reward, b)),
+                ),
+            )
+            .map_err(|e| format!("storing progress failed: {e}"))?;
+        for point in self.pending.drain(..) {
+            self.ctx
+                .notifier
+                .publish(self.job_id, StreamMessage::Metric(point));
+        }
+        if let Some(info) = stored {
+            self.ctx
+                .notifier
+                .publish(self.job_id, StreamMessage::Checkpoint(info));
+        }
+        self.last_flush = Instant::now();
+        Ok(())
+    }
+
+    fn flush_or_stop(&mut self, checkpoint: Option<&Checkpoint>) {
+        if let Err(e) = self.flush(checkpoint) {
+            self.failure = Some(e);
+            self.cancel.store(true, Ordering::Relaxed);
+        }
+    }
+}
+
+impl Observer for StoreObserver<'_> {
+    fn metric(&mut self, point: &MetricPoint) {
+        self.pending.push(point.clone());
+        if self.last_flush.elapsed() >= FLUSH_INTERVAL {
+            self.flush_or_stop(None);
+        }
+    }
+
+    fn checkpoint(&mut self, checkpoint: &Checkpoint, _evaluation: &Evaluation) {
+        self.flush_or_stop(Some(checkpoint));
+    }
+}
+
+fn publish_status(
+    ctx: &WorkerContext,
+    id: i64,
+    status: JobStatus,
+    result: Option<TrainResult>,
+    error: Option<String>,
+) {
+    let (steps_done, total_steps) = match ctx.runtime.block_on(ctx.store.job(id)) {
+        Ok(Some(job)) => (job.steps_done, job.config.total_steps),
+        _ => (0, 0),
+    };
+    ctx.notifier.publish(
+        id,
+        StreamMessage::Status(StatusEvent {
+            status,
+            steps_done,
+            total_steps,
+            error,
+            result,
+        }),
+    );
+}
+
+fn log(ctx: &WorkerContext, id: i64, message: String) {
+    tracing::info!("job {id}: {message}");
+    ctx.notifier.publish(id, StreamMessage::Log { message });
+}
+
+fn panic_message(panic: &Box<dyn std::any::Any + Send>) -> String {
+    panic
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| panic.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".to_string())
+}

@@ -1,0 +1,168 @@
+//! Crash safety of the real binary: SIGKILL or SIGTERM while a job trains, start again, and the
+//! job finishes with the same metric history as a run that was never interrupted.
+
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::AtomicBool;
+use std::time::{Duration, Instant};
+
+use cp_ppo::agent::{MetricPoint, Observer, TrainConfig, Trainer};
+use serde_json::{Value, json};
+
+struct Service {
+    child: Child,
+    base: String,
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+fn start(db: &str, port: u16) -> Service {
+    let child = Command::new(env!("CARGO_BIN_EXE_cp-ppo"))
+        .args([
+            "serve",
+            "--addr",
+            &format!("127.0.0.1:{port}"),
+            "--database",
+            db,
+            "--workers",
+            "1",
+        ])
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let base = format!("http://127.0.0.1:{port}");
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while reqwest::blocking::get(format!("{base}/health")).is_err() {
+        assert!(Instant::now() < deadline, "the service did not come up");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    Service { child, base }
+}
+
+fn get(url: &str) -> Value {
+    reqwest::blocking::get(url).unwrap().json().unwrap()
+}
+
+fn wait_for(url: &str, timeout: Duration, done: impl Fn(&Value) -> bool) -> Value {
+    let deadline = Instant::now() + timeout;
+    loop {
+        let v = get(url);
+        if done(&v) {
+            return v;
+        }
+        assert!(Instant::now() < deadline, "timed out waiting on {url}: {v}");
+        std::thread::sleep(Duration::from_millis(30));
+    }
+}
+
+/// A job of ~20 updates with a checkpoint every 4.
+fn job() -> Value {
+    json!({"env": "Pendulum-v1", "total_steps": 20 * 1024, "n_steps": 256, "n_epochs": 2,
+           "n_min": 50, "n_update": 2, "n_evaluations": 5, "eval_episodes": 2, "seed": 9})
+}
+
+/// The metric history of the same config trained in one go, in this process.
+fn reference(config: TrainConfig) -> Vec<Value> {
+    struct Collect(Vec<MetricPoint>);
+    impl Observer for Collect {
+        fn metric(&mut self, point: &MetricPoint) {
+            self.0.push(point.clone());
+        }
+    }
+    let mut collect = Collect(Vec::new());
+    Trainer::new(config)
+        .unwrap()
+        .run(&mut collect, &AtomicBool::new(false))
+        .unwrap();
+    collect
+        .0
+        .iter()
+        .map(|p| without_timing(serde_json::to_value(p).unwrap()))
+        .collect()
+}
+
+fn without_timing(mut point: Value) -> Value {
+    point["steps_per_second"] = json!(0.0);
+    point
+}
+
+fn interrupt_then_finish(signal: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let db = format!("sqlite://{}/jobs.db", dir.path().display());
+    let port = free_port();
+    let mut first = start(&db, port);
+    let client = reqwest::blocking::Client::new();
+    let created: Value = client
+        .post(format!("{}/jobs", first.base))
+        .json(&job())
+        .send()
+        .unwrap()
+        .json()
+        .unwrap();
+    let id = created["id"].as_i64().unwrap();
+    let config: TrainConfig = serde_json::from_value(created["config"].clone()).unwrap();
+    // Past the first checkpoint (step 4096), and mid-way to the next.
+    wait_for(
+        &format!("{}/jobs/{id}", first.base),
+        Duration::from_secs(60),
+        |j| j["progress"]["steps_done"].as_u64().unwrap_or(0) >= 5 * 1024,
+    );
+    let status = Command::new("kill")
+        .args([signal, &first.child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let exit = first.child.wait().unwrap();
+    if signal == "-TERM" {
+        assert!(
+            exit.success(),
+            "a graceful shutdown exits cleanly: {exit:?}"
+        );
+    }
+
+    let second = start(&db, free_port());
+    let done = wait_for(
+        &format!("{}/jobs/{id}", second.base),
+        Duration::from_secs(120),
+        |j| j["status"] == "succeeded" || j["status"] == "failed",
+    );
+    assert_eq!(done["status"], "succeeded", "{done}");
+    assert_eq!(
+        done["attempts"], 2,
+        "started twice: before and after the {signal}"
+    );
+    let history = get(&format!("{}/jobs/{id}/metrics", second.base));
+    let got: Vec<Value> = history["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .cloned()
+        .map(without_timing)
+        .collect();
+    let expected = reference(config);
+    assert_eq!(got.len(), expected.len(), "no point lost, none twice");
+    assert_eq!(
+        got, expected,
+        "the resumed run is the run that was never interrupted"
+    );
+    let mut second = second;
+    second.child.kill().unwrap();
+    second.child.wait().unwrap();
+}
+
+#[test]
+fn a_job_killed_with_sigkill_resumes_from_its_checkpoint_and_finishes_identically() {
+    interrupt_then_finish("-KILL");
+}
+
+#[test]
+fn sigterm_checkpoints_running_jobs_and_they_finish_identically_after_a_restart() {
+    interrupt_then_finish("-TERM");
+}

@@ -1,0 +1,709 @@
+//! The service over real HTTP and a real WebSocket: a server on a random port with a fresh
+//! SQLite file per test.
+
+use std::time::{Duration, Instant};
+
+use cp_ppo::service::{Server, ServiceConfig};
+use futures_util::StreamExt;
+use reqwest::StatusCode;
+use serde_json::{Value, json};
+use tokio_tungstenite::tungstenite::Message;
+
+struct TestServer {
+    server: Server,
+    base: String,
+    client: reqwest::Client,
+    _dir: tempfile::TempDir,
+}
+
+async fn spawn(workers: usize, config: ServiceConfig) -> TestServer {
+    let dir = tempfile::tempdir().unwrap();
+    let db = format!("sqlite://{}/test.db", dir.path().display());
+    let server = Server::start("127.0.0.1:0".parse().unwrap(), &db, workers, config)
+        .await
+        .unwrap();
+    let base = format!("http://{}", server.addr);
+    TestServer {
+        server,
+        base,
+        client: reqwest::Client::new(),
+        _dir: dir,
+    }
+}
+
+/// A CartPole job of a few seconds: 8 updates of 256 steps, an evaluation every 2.
+fn short_job() -> Value {
+    json!({"env": "CartPole-v1", "total_steps": 2048, "n_steps": 256, "n_epochs": 1,
+           "n_min": 50, "n_update": 2, "n_evaluations": 4, "eval_episodes": 2, "seed": 5})
+}
+
+impl TestServer {
+    fn url(&self, path: &str) -> String {
+        format!("{}{path}", self.base)
+    }
+
+    async fn post(&self, path: &str, body: &Value) -> reqwest::Response {
+        self.client
+            .post(self.url(path))
+            .json(body)
+            .send()
+            .await
+            .unwrap()
+    }
+
+    async fn get(&self, path: &str) -> reqwest::Response {
+        self.client.get(self.url(path)).send().await.unwrap()
+    }
+
+    async fn create(&self, body: &Value) -> i64 {
+        let r = self.post("/jobs", body).await;
+        assert_eq!(r.status(), StatusCode::CREATED);
+        r.json::<Value>().await.unwrap()["id"].as_i64().unwrap()
+    }
+
+    /// Polls a job until `done` says so (or panics after `timeout`).
+    async fn wait_for(&self, id: i64, timeout: Duration, done: impl Fn(&Value) -> bool) -> Value {
+        let start = Instant::now();
+        loop {
+            let job: Value = self.get(&format!("/jobs/{id}")).await.json().await.unwrap();
+            if done(&job) {
+                return job;
+            }
+            assert!(
+                start.elapsed() < timeout,
+                "job {id} did not get there in time: {job}"
+            );
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    }
+}
+
+fn status_is(s: &'static str) -> impl Fn(&Value) -> bool {
+    move |job| job["status"] == s
+}
+
+async fn assert_problem(response: reqwest::Response, status: StatusCode, detail_contains: &str) {
+    assert_eq!(response.status(), status);
+    assert_eq!(
+        response.headers()["content-type"],
+        "application/problem+json"
+    );
+    let problem: Value = response.json().await.unwrap();
+    assert_eq!(problem["status"], status.as_u16());
+    let detail = problem["detail"].as_str().unwrap();
+    assert!(
+        detail.contains(detail_contains),
+        "detail '{detail}' lacks '{detail_contains}'"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_goes_from_queued_to_succeeded_with_metrics_checkpoints_and_a_result() {
+    let t = spawn(1, ServiceConfig::default()).await;
+    let r = t.post("/jobs", &short_job()).await;
+    assert_eq!(r.status(), StatusCode::CREATED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let job: Value = r.json().await.unwrap();
+    let id = job["id"].as_i64().unwrap();
+    assert_eq!(location, format!("/jobs/{id}"));
+    assert_eq!(
+        job["config"]["learning_rate"], 2.5e-4,
+        "missing fields take the Table 2 preset"
+    );
+    assert_eq!(job["config"]["total_steps"], 2048);
+    assert_eq!(job["algorithm"], "cp-ppo");
+
+    let done = t
+        .wait_for(id, Duration::from_secs(60), status_is("succeeded"))
+        .await;
+    assert_eq!(done["progress"]["fraction"], 1.0);
+    assert!(done["started_at"].is_string() && done["finished_at"].is_string());
+    let result = &done["result"];
+    for field in [
+        "final_reward",
+        "coverage_online",
+        "coverage_window",
+        "coverage_eval",
+        "q_hat",
+        "steps_per_second",
+    ] {
+        assert!(
+            result[field].is_number(),
+            "result.{field} missing: {result}"
+        );
+    }
+
+    let metrics: Value = t
+        .get(&format!("/jobs/{id}/metrics"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    let points = metrics["points"].as_array().unwrap();
+    let steps: Vec<u64> = points.iter().map(|p| p["step"].as_u64().unwrap()).collect();
+    assert_eq!(steps, (1..=8).map(|k| k * 256).collect::<Vec<_>>());
+    assert!(
+        points
+            .iter()
+            .all(|p| p["q_hat"].is_number() && p["coverage_online"].is_number())
+    );
+    let since: Value = t
+        .get(&format!("/jobs/{id}/metrics?since=1024"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(since["points"].as_array().unwrap().len(), 4);
+
+    let checkpoints: Vec<Value> = t
+        .get(&format!("/jobs/{id}/checkpoints"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(checkpoints.len(), 4, "one per evaluation");
+    assert_eq!(checkpoints.last().unwrap()["step"], 2048);
+    let blob = t
+        .get(&format!("/jobs/{id}/checkpoints/4"))
+        .await
+        .bytes()
+        .await
+        .unwrap();
+    assert!(blob.starts_with(b"CPPOCKP1"));
+
+    let list: Value = t
+        .get("/jobs?status=succeeded&env=CartPole-v1")
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(list["meta"]["total"], 1);
+    assert_eq!(list["jobs"][0]["id"], id);
+    t.server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn listing_pages_with_a_cursor_newest_first() {
+    let t = spawn(0, ServiceConfig::default()).await;
+    let mut ids = Vec::new();
+    for _ in 0..3 {
+        ids.push(t.create(&short_job()).await);
+    }
+    let page1: Value = t.get("/jobs?limit=2").await.json().await.unwrap();
+    assert_eq!(page1["meta"]["total"], 3);
+    let cursor = page1["meta"]["next_cursor"].as_str().unwrap().to_string();
+    let page2: Value = t
+        .get(&format!("/jobs?limit=2&cursor={cursor}"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    let mut seen: Vec<i64> = page1["jobs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .chain(page2["jobs"].as_array().unwrap())
+        .map(|j| j["id"].as_i64().unwrap())
+        .collect();
+    assert!(page2["meta"]["next_cursor"].is_null());
+    assert!(
+        seen.windows(2).all(|w| w[0] > w[1]),
+        "newest first: {seen:?}"
+    );
+    seen.sort();
+    let mut expected = ids.clone();
+    expected.sort();
+    assert_eq!(seen, expected);
+    assert_problem(
+        t.get("/jobs?limit=0").await,
+        StatusCode::BAD_REQUEST,
+        "[1, 200]",
+    )
+    .await;
+    assert_problem(
+        t.get("/jobs?cursor=abc").await,
+        StatusCode::BAD_REQUEST,
+        "cursor",
+    )
+    .await;
+    assert_problem(
+        t.get("/jobs?status=sleeping").await,
+        StatusCode::BAD_REQUEST,
+        "status",
+    )
+    .await;
+    t.server.stop().await;
+}
+
+/// Reads a stream to its end: every message, parsed.
+async fn read_stream(url: String) -> Vec<Value> {
+    let (mut ws, _) = tokio_tungstenite::connect_async(url).await.unwrap();
+    let mut messages = Vec::new();
+    while let Some(message) = tokio::time::timeout(Duration::from_secs(60), ws.next())
+        .await
+        .unwrap()
+    {
+        match message.unwrap() {
+            Message::Text(text) => messages.push(serde_json::from_str(&text).unwrap()),
+            Message::Close(_) => break,
+            _ => {}
+        }
+    }
+    messages
+}
+
+fn metric_steps(messages: &[Value]) -> Vec<u64> {
+    messages
+        .iter()
+        .filter(|m| m["type"] == "metric")
+        .map(|m| m["step"].as_u64().unwrap())
+        .collect()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_stream_sends_history_then_live_events_to_every_subscriber_and_ends_with_the_status() {
+    let t = spawn(1, ServiceConfig::default()).await;
+    let id = t.create(&short_job()).await;
+    let ws_url = format!("ws://{}/jobs/{id}/stream", t.server.addr);
+    // Two subscribers from the start, a third once some history exists.
+    let first = tokio::spawn(read_stream(ws_url.clone()));
+    let second = tokio::spawn(read_stream(ws_url.clone()));
+    t.wait_for(id, Duration::from_secs(60), |j| {
+        j["progress"]["steps_done"].as_u64() >= Some(512)
+    })
+    .await;
+    let late = tokio::spawn(read_stream(ws_url.clone()));
+    let all_steps: Vec<u64> = (1..=8).map(|k| k * 256).collect();
+    for handle in [first, second, late] {
+        let messages = handle.await.unwrap();
+        assert_eq!(
+            messages[0]["type"], "status",
+            "a stream opens with the job's status"
+        );
+        assert_eq!(
+            metric_steps(&messages),
+            all_steps,
+            "the whole curve, once, in order"
+        );
+        let last = messages.last().unwrap();
+        assert_eq!(
+            (last["type"].as_str(), last["status"].as_str()),
+            (Some("status"), Some("succeeded"))
+        );
+        assert!(messages.iter().any(|m| m["type"] == "checkpoint"));
+        let metric = messages.iter().find(|m| m["type"] == "metric").unwrap();
+        for field in [
+            "q_hat",
+            "coverage_online",
+            "coverage_window",
+            "interval_width",
+            "entropy",
+            "steps_per_second",
+        ] {
+            assert!(metric.get(field).is_some(), "metric message lacks {field}");
+        }
+    }
+    // After the end, a newcomer still gets the whole history and the final status.
+    let after = read_stream(ws_url).await;
+    assert_eq!(metric_steps(&after), all_steps);
+    assert_eq!(after.last().unwrap()["status"], "succeeded");
+    t.server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn cancel_stops_a_running_job_quickly_and_a_queued_one_never_starts() {
+    let t = spawn(1, ServiceConfig::default()).await;
+    let long =
+        json!({"env": "CartPole-v1", "total_steps": 2_000_000, "n_evaluations": 400, "seed": 1});
+    let running = t.create(&long).await;
+    let queued = t.create(&short_job()).await;
+    // Wait until the long job has stored a checkpoint, so there is something to keep.
+    t.wait_for(running, Duration::from_secs(60), |j| {
+        j["progress"]["steps_done"].as_u64() >= Some(10240)
+    })
+    .await;
+
+    let r = t.post(&format!("/jobs/{queued}/cancel"), &json!({})).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    assert_eq!(r.json::<Value>().await.unwrap()["status"], "cancelled");
+
+    let asked = Instant::now();
+    let r = t.post(&format!("/jobs/{running}/cancel"), &json!({})).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let ended = t
+        .wait_for(running, Duration::from_secs(5), status_is("cancelled"))
+        .await;
+    assert!(
+        asked.elapsed() < Duration::from_millis(1500),
+        "stopped in {:?}",
+        asked.elapsed()
+    );
+    assert!(ended["cancel_requested"].as_bool().unwrap());
+
+    let metrics: Value = t
+        .get(&format!("/jobs/{running}/metrics"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert!(
+        !metrics["points"].as_array().unwrap().is_empty(),
+        "metrics are kept"
+    );
+    let checkpoints: Vec<Value> = t
+        .get(&format!("/jobs/{running}/checkpoints"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert!(!checkpoints.is_empty(), "checkpoints are kept");
+
+    // The queued job never ran.
+    tokio::time::sleep(Duration::from_millis(700)).await;
+    let never: Value = t
+        .get(&format!("/jobs/{queued}"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(
+        (never["status"].as_str(), never["attempts"].as_i64()),
+        (Some("cancelled"), Some(0))
+    );
+    assert_problem(
+        t.post(&format!("/jobs/{queued}/cancel"), &json!({})).await,
+        StatusCode::CONFLICT,
+        "already ended",
+    )
+    .await;
+    assert_problem(
+        t.post("/jobs/999/cancel", &json!({})).await,
+        StatusCode::NOT_FOUND,
+        "999",
+    )
+    .await;
+    t.server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn predict_returns_intervals_around_the_value_and_says_what_is_wrong() {
+    let t = spawn(1, ServiceConfig::default()).await;
+    let id = t.create(&short_job()).await;
+    t.wait_for(id, Duration::from_secs(60), status_is("succeeded"))
+        .await;
+    let r = t
+        .post(
+            "/predict",
+            &json!({"job_id": id, "states": [[0.0, 0.1, 0.02, -0.1], [0.5, 0.0, -0.1, 0.3]]}),
+        )
+        .await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let body: Value = r.json().await.unwrap();
+    assert_eq!(body["checkpoint"], 4, "the latest checkpoint by default");
+    let predictions = body["predictions"].as_array().unwrap();
+    assert_eq!(predictions.len(), 2);
+    for p in predictions {
+        let (lo, v, hi) = (
+            p["lower"].as_f64().unwrap(),
+            p["value"].as_f64().unwrap(),
+            p["upper"].as_f64().unwrap(),
+        );
+        assert!(lo <= v && v <= hi, "{p}");
+        let q = p["q_hat"].as_f64().unwrap();
+        let sigma = p["sigma"].as_f64().unwrap();
+        assert!(
+            ((hi - lo) - 2.0 * q * sigma.max(1e-6)).abs() < 1e-6 * (1.0 + hi - lo),
+            "width is 2 q sigma"
+        );
+        assert_eq!(p["alpha"], 0.1);
+        let probs: f64 = p["probabilities"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .sum();
+        assert!((probs - 1.0).abs() < 1e-5);
+        assert!(p["action"].as_u64().unwrap() < 2);
+    }
+    let older: Value = t
+        .post(
+            "/predict",
+            &json!({"job_id": id, "checkpoint": 1, "states": [[0.0, 0.0, 0.0, 0.0]]}),
+        )
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(older["checkpoint"], 1);
+
+    assert_problem(
+        t.post("/predict", &json!({"job_id": id, "states": [[0.0, 1.0]]}))
+            .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "expects 4",
+    )
+    .await;
+    assert_problem(
+        t.post(
+            "/predict",
+            &json!({"job_id": id, "states": [[0.0, 1.0, 1e39, 0.0]]}),
+        )
+        .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "non-finite",
+    )
+    .await;
+    assert_problem(
+        t.post("/predict", &json!({"job_id": id, "states": []}))
+            .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "1 to 1024",
+    )
+    .await;
+    assert_problem(
+        t.post(
+            "/predict",
+            &json!({"job_id": 4242, "states": [[0.0, 0.0, 0.0, 0.0]]}),
+        )
+        .await,
+        StatusCode::NOT_FOUND,
+        "4242",
+    )
+    .await;
+    assert_problem(
+        t.post(
+            "/predict",
+            &json!({"job_id": id, "checkpoint": 99, "states": [[0.0, 0.0, 0.0, 0.0]]}),
+        )
+        .await,
+        StatusCode::NOT_FOUND,
+        "checkpoint 99",
+    )
+    .await;
+    let r = t
+        .client
+        .post(t.url("/predict"))
+        .header("content-type", "application/json")
+        .body(r#"{"job_id": 1, "states": [[NaN, 0, 0, 0]]}"#)
+        .send()
+        .await
+        .unwrap();
+    assert_problem(r, StatusCode::BAD_REQUEST, "").await;
+    t.server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn predict_on_a_job_without_checkpoint_is_a_conflict() {
+    let t = spawn(0, ServiceConfig::default()).await;
+    let id = t.create(&short_job()).await;
+    assert_problem(
+        t.post(
+            "/predict",
+            &json!({"job_id": id, "states": [[0.0, 0.0, 0.0, 0.0]]}),
+        )
+        .await,
+        StatusCode::CONFLICT,
+        "no checkpoint",
+    )
+    .await;
+    t.server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_error_is_a_problem_document_with_the_right_status() {
+    let config = ServiceConfig {
+        max_queued: 2,
+        max_body_bytes: 4096,
+        ..Default::default()
+    };
+    let t = spawn(0, config).await;
+    let raw = |body: &'static str| {
+        t.client
+            .post(t.url("/jobs"))
+            .header("content-type", "application/json")
+            .body(body)
+            .send()
+    };
+    assert_problem(raw("{not json").await.unwrap(), StatusCode::BAD_REQUEST, "").await;
+    assert_problem(
+        t.post("/jobs", &json!({"env": "CartPole-v1", "alpah": 0.1}))
+            .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "alpah",
+    )
+    .await;
+    assert_problem(
+        t.post("/jobs", &json!({"env": "CartPole-v1", "alpha": 1.5}))
+            .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "(0, 1)",
+    )
+    .await;
+    assert_problem(
+        t.post("/jobs", &json!({"env": "Doom-v0"})).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "CartPole-v1",
+    )
+    .await;
+    assert_problem(
+        t.post(
+            "/jobs",
+            &json!({"env": "CartPole-v1", "n_cal": 10, "n_min": 100}),
+        )
+        .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "n_min",
+    )
+    .await;
+    assert_problem(
+        t.post("/jobs", &json!({"env": "CartPole-v1", "total_steps": 0}))
+            .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "total_steps",
+    )
+    .await;
+    assert_problem(
+        t.post("/jobs", &json!({"algorithm": "ppo"})).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "env",
+    )
+    .await;
+    let r = t
+        .client
+        .post(t.url("/jobs"))
+        .body(r#"{"env": "CartPole-v1"}"#)
+        .send()
+        .await
+        .unwrap();
+    assert_problem(r, StatusCode::UNSUPPORTED_MEDIA_TYPE, "application/json").await;
+    let big = json!({"env": "CartPole-v1", "padding": "x".repeat(10_000)});
+    let r = t.post("/jobs", &big).await;
+    assert_eq!(r.status(), StatusCode::PAYLOAD_TOO_LARGE);
+    assert_problem(t.get("/jobs/77").await, StatusCode::NOT_FOUND, "job 77").await;
+    assert_problem(
+        t.get("/jobs/77/metrics").await,
+        StatusCode::NOT_FOUND,
+        "job 77",
+    )
+    .await;
+
+    t.create(&short_job()).await;
+    t.create(&short_job()).await;
+    assert_problem(
+        t.post("/jobs", &short_job()).await,
+        StatusCode::TOO_MANY_REQUESTS,
+        "queue is full",
+    )
+    .await;
+    let list: Value = t.get("/jobs").await.json().await.unwrap();
+    assert_eq!(list["meta"]["total"], 2, "refused requests stored nothing");
+    t.server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_idempotency_key_makes_a_retried_post_return_the_same_job() {
+    let t = spawn(0, ServiceConfig::default()).await;
+    let post = |body: Value, key: &'static str| {
+        t.client
+            .post(t.url("/jobs"))
+            .header("Idempotency-Key", key)
+            .json(&body)
+            .send()
+    };
+    let first = post(short_job(), "abc").await.unwrap();
+    assert_eq!(first.status(), StatusCode::CREATED);
+    let id = first.json::<Value>().await.unwrap()["id"].clone();
+    let again = post(short_job(), "abc").await.unwrap();
+    assert_eq!(again.status(), StatusCode::OK);
+    assert_eq!(again.json::<Value>().await.unwrap()["id"], id);
+    let other = post(json!({"env": "Pendulum-v1"}), "abc").await.unwrap();
+    assert_problem(other, StatusCode::UNPROCESSABLE_ENTITY, "Idempotency-Key").await;
+    let list: Value = t.get("/jobs").await.json().await.unwrap();
+    assert_eq!(list["meta"]["total"], 1);
+    t.server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn with_a_token_every_route_but_health_needs_it() {
+    let t = spawn(
+        0,
+        ServiceConfig {
+            api_token: Some("s3cret".into()),
+            ..Default::default()
+        },
+    )
+    .await;
+    assert_eq!(t.get("/health").await.status(), StatusCode::OK);
+    assert_problem(t.get("/jobs").await, StatusCode::UNAUTHORIZED, "bearer").await;
+    let wrong = t
+        .client
+        .get(t.url("/jobs"))
+        .bearer_auth("guess")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(wrong.status(), StatusCode::UNAUTHORIZED);
+    let ok = t
+        .client
+        .get(t.url("/jobs"))
+        .bearer_auth("s3cret")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(ok.status(), StatusCode::OK);
+    let r = t
+        .client
+        .post(t.url("/jobs"))
+        .bearer_auth("s3cret")
+        .json(&short_job())
+        .send()
+        .await
+        .unwrap();
+    let id = r.json::<Value>().await.unwrap()["id"].as_i64().unwrap();
+    let base = format!("ws://{}/jobs/{id}/stream", t.server.addr);
+    assert!(
+        tokio_tungstenite::connect_async(base.clone())
+            .await
+            .is_err(),
+        "no token, no stream"
+    );
+    let (mut ws, _) = tokio_tungstenite::connect_async(format!("{base}?token=s3cret"))
+        .await
+        .unwrap();
+    let first = ws.next().await.unwrap().unwrap();
+    assert!(first.to_text().unwrap().contains("\"status\""));
+    assert_eq!(
+        t.get("/openapi.json").await.status(),
+        StatusCode::UNAUTHORIZED
+    );
+    t.server.stop().await;
+
+    let open = spawn(0, ServiceConfig::default()).await;
+    assert_eq!(
+        open.get("/jobs").await.status(),
+        StatusCode::OK,
+        "no token configured: open"
+    );
+    open.server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn envs_health_docs_and_openapi_are_served() {
+    let t = spawn(0, ServiceConfig::default()).await;
+    let envs: Vec<Value> = t.get("/envs").await.json().await.unwrap();
+    let cartpole = envs.iter().find(|e| e["id"] == "CartPole-v1").unwrap();
+    assert_eq!(cartpole["max_episode_steps"], 500);
+    assert_eq!(cartpole["preset"]["n_steps"], 2048);
+    let health: Value = t.get("/health").await.json().await.unwrap();
+    assert_eq!(health["status"], "ok");
+    let spec: Value = t.get("/openapi.json").await.json().await.unwrap();
+    assert!(spec["openapi"].as_str().unwrap().starts_with("3.1"));
+    assert!(spec["paths"]["/jobs/{id}/stream"].is_object());
+    let docs = t.get("/docs/").await;
+    assert_eq!(docs.status(), StatusCode::OK);
+    assert!(
+        docs.text().await.unwrap().contains("swagger"),
+        "the docs UI is embedded"
+    );
+    t.server.stop().await;
+}
