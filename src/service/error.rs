@@ -84,7 +84,7 @@ impl IntoResponse for ApiError {
             other => other.to_string(),
         };
         let problem = Problem {
-            kind: format!("https://cp-ppo.dev/problems/{}", self.slug()),
+            kind: format!("urn:cp-ppo:problem:{}", self.slug()),
             title: status.canonical_reason().unwrap_or("error").to_string(),
             status: status.as_u16(),
             detail,

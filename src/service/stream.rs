@@ -91,16 +91,20 @@ async fn send_history(
     Ok(())
 }
 
-async fn follow(state: AppState, id: i64, mut socket: WebSocket) -> Result<(), String> {
-    // Subscribe before reading the history, so nothing falls between the two; what both
-    // deliver is told apart by its step.
-    let mut events = state.notifier.subscribe(id);
-    let job = state
+async fn load_job(state: &AppState, id: i64) -> Result<JobRecord, String> {
+    state
         .store
         .job(id)
         .await
         .map_err(|e| e.to_string())?
-        .ok_or("job vanished")?;
+        .ok_or_else(|| format!("job {id} vanished"))
+}
+
+async fn follow(state: AppState, id: i64, mut socket: WebSocket) -> Result<(), String> {
+    // Subscribe before reading the history, so nothing falls between the two; what both
+    // deliver is told apart by its step.
+    let mut events = state.notifier.subscribe(id);
+    let job = load_job(&state, id).await?;
     send(&mut socket, &status_of(&job)).await?;
     for checkpoint in state
         .store
@@ -147,12 +151,7 @@ async fn follow(state: AppState, id: i64, mut socket: WebSocket) -> Result<(), S
             Err(RecvError::Closed) => {
                 // The job ended (or this process stopped announcing it): the store has the end.
                 send_history(&state, id, &mut socket, &mut last_step).await?;
-                let job = state
-                    .store
-                    .job(id)
-                    .await
-                    .map_err(|e| e.to_string())?
-                    .ok_or("job vanished")?;
+                let job = load_job(&state, id).await?;
                 if job.status.is_terminal() {
                     send(&mut socket, &status_of(&job)).await?;
                     return socket.close().await.map_err(|e| e.to_string());

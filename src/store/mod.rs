@@ -174,6 +174,15 @@ impl Store {
         Ok(Store { pool })
     }
 
+    /// A transaction that takes SQLite's write lock at once. A deferred one that reads first
+    /// fails with SQLITE_BUSY (no waiting) when another connection writes before it upgrades;
+    /// BEGIN IMMEDIATE waits for the lock instead (busy_timeout).
+    async fn write_transaction(
+        &self,
+    ) -> Result<sqlx::Transaction<'static, sqlx::Sqlite>, StoreError> {
+        Ok(self.pool.begin_with("BEGIN IMMEDIATE").await?)
+    }
+
     /// Inserts a queued job. With an idempotency key already seen for the same body, returns
     /// the job created then (and `false`); with another body, an error.
     pub async fn create_job(
@@ -182,7 +191,7 @@ impl Store {
         idempotency: Option<(&str, &str)>,
         max_queued: i64,
     ) -> Result<(JobRecord, bool), StoreError> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_transaction().await?;
         if let Some((key, hash)) = idempotency {
             let row =
                 sqlx::query("SELECT request_hash, job_id FROM idempotency_keys WHERE key = ?")
@@ -283,7 +292,7 @@ impl Store {
     /// checkpoint. Metric points past that checkpoint (written before a crash) are dropped:
     /// the resumed run recomputes them exactly.
     pub async fn claim_job(&self) -> Result<Option<ClaimedJob>, StoreError> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_transaction().await?;
         let row = sqlx::query(concat!(
             "UPDATE jobs SET status = 'running', started_at = COALESCE(started_at, ",
             now!(),
@@ -344,7 +353,7 @@ impl Store {
         train_seconds: f64,
         checkpoint: Option<(u64, Option<f64>, &[u8])>,
     ) -> Result<Option<CheckpointInfo>, StoreError> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_transaction().await?;
         for point in points {
             let json =
                 serde_json::to_string(point).map_err(|e| StoreError::Corrupt(e.to_string()))?;
@@ -434,7 +443,7 @@ impl Store {
 
     /// Cancels a queued job at once, or flags a running one for its worker.
     pub async fn request_cancel(&self, id: i64) -> Result<Option<CancelOutcome>, StoreError> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_transaction().await?;
         let status: Option<String> = sqlx::query_scalar("SELECT status FROM jobs WHERE id = ?")
             .bind(id)
             .fetch_optional(&mut *tx)
