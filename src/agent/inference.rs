@@ -20,14 +20,22 @@ pub struct Prediction {
     pub lower: Option<f64>,
     pub upper: Option<f64>,
     /// The deterministic action: an index (discrete) or the clipped mean (continuous).
-    #[schema(value_type = Object)]
-    pub action: serde_json::Value,
+    pub action: PredictedAction,
     /// The policy's probabilities of each action (discrete envs only).
     pub probabilities: Option<Vec<f64>>,
     /// The conformal quantile the interval was built with.
     pub q_hat: Option<f64>,
     /// The miscoverage rate the quantile targets (coverage 1 - alpha).
     pub alpha: f64,
+}
+
+/// The policy's deterministic action: argmax for a discrete env, the mean clipped to the action
+/// bounds for a continuous one.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(untagged)]
+pub enum PredictedAction {
+    Discrete(u64),
+    Continuous(Vec<f64>),
 }
 
 /// Why a batch of states cannot be predicted.
@@ -114,7 +122,7 @@ impl Predictor {
                             .iter()
                             .enumerate()
                             .fold(0, |b, (i, &x)| if x > p[b] { i } else { b });
-                        serde_json::json!(best)
+                        PredictedAction::Discrete(best as u64)
                     })
                     .collect::<Vec<_>>();
                 let probs = probs
@@ -133,7 +141,7 @@ impl Predictor {
                             .zip(low.iter().zip(high))
                             .map(|(&a, (&l, &h))| a.clamp(l, h) as f64)
                             .collect();
-                        serde_json::json!(clipped)
+                        PredictedAction::Continuous(clipped)
                     })
                     .collect();
                 (actions, vec![None; rows])

@@ -1,4 +1,4 @@
-//! Bearer-token authentication: with `--api-token` every route but `/health` needs
+//! Bearer-token authentication: with `--api-token` every route but `/health` and the dashboard page `/` needs
 //! `Authorization: Bearer <token>`; a WebSocket may send the token as `?token=` instead,
 //! since browsers cannot set headers on a WebSocket.
 
@@ -21,7 +21,8 @@ pub async fn require_token(
     let Some(expected) = state.config.api_token.as_deref() else {
         return next.run(request).await;
     };
-    if request.uri().path() == "/health" {
+    // The page itself holds no data; it asks for the token (`?token=`) and sends it on its calls.
+    if matches!(request.uri().path(), "/health" | "/") {
         return next.run(request).await;
     }
     let from_header = request
@@ -29,13 +30,18 @@ pub async fn require_token(
         .get(header::AUTHORIZATION)
         .and_then(|v| v.to_str().ok())
         .and_then(|v| v.strip_prefix("Bearer "));
-    let from_query = request.uri().query().and_then(|q| {
-        q.split('&')
-            .find_map(|pair| pair.strip_prefix("token="))
-            .filter(|_| request.uri().path().ends_with("/stream"))
-    });
-    match from_header.or(from_query) {
-        Some(given) if tokens_match(given, expected) => next.run(request).await,
+    // Percent-decoded, as clients encode it.
+    let from_query = request
+        .uri()
+        .query()
+        .filter(|_| request.uri().path().ends_with("/stream"))
+        .and_then(|q| {
+            form_urlencoded::parse(q.as_bytes())
+                .find(|(k, _)| k == "token")
+                .map(|(_, v)| v.into_owned())
+        });
+    match from_header.map(str::to_owned).or(from_query) {
+        Some(given) if tokens_match(&given, expected) => next.run(request).await,
         _ => ApiError::Unauthorized.into_response(),
     }
 }

@@ -1,6 +1,7 @@
 //! The HTTP service: axum routes per resource, RFC 7807 errors, bearer-token auth, OpenAPI.
 
 pub mod auth;
+pub mod dashboard;
 pub mod envs;
 pub mod error;
 pub mod jobs;
@@ -86,6 +87,7 @@ fn routes() -> (Router<AppState>, Router<AppState>, utoipa::openapi::OpenApi) {
         .merge(jobs::router())
         .merge(predict::router())
         .merge(envs::router())
+        .merge(dashboard::router())
         .split_for_parts();
     let (stream, stream_doc) = stream::router().split_for_parts();
     openapi.merge(stream_doc);

@@ -1,0 +1,9 @@
+from enum import StrEnum
+
+
+class BackendKind(StrEnum):
+    FLEX = "flex"
+    NDARRAY = "ndarray"
+
+    def __str__(self) -> str:
+        return str(self.value)

@@ -1,0 +1,82 @@
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, Self, TypeVar, cast
+
+from attrs import define as _attrs_define
+
+from ..types import UNSET, Unset
+
+T = TypeVar("T", bound="PredictRequest")
+
+
+@_attrs_define
+class PredictRequest:
+    """
+    Attributes:
+        job_id (int):
+        states (list[list[float]]): Observations, each as long as the env's observation space.
+        checkpoint (int | None | Unset): Checkpoint number; the latest when omitted (so a running job serves its newest
+            model).
+    """
+
+    job_id: int
+    states: list[list[float]]
+    checkpoint: int | None | Unset = UNSET
+
+    def to_dict(self) -> dict[str, Any]:
+        job_id = self.job_id
+
+        states = []
+        for states_item_data in self.states:
+            states_item = states_item_data
+
+            states.append(states_item)
+
+        checkpoint: int | None | Unset
+        if isinstance(self.checkpoint, Unset):
+            checkpoint = UNSET
+        else:
+            checkpoint = self.checkpoint
+
+        field_dict: dict[str, Any] = {}
+
+        field_dict.update(
+            {
+                "job_id": job_id,
+                "states": states,
+            }
+        )
+        if checkpoint is not UNSET:
+            field_dict["checkpoint"] = checkpoint
+
+        return field_dict
+
+    @classmethod
+    def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
+        d = dict(src_dict)
+        job_id = d.pop("job_id")
+
+        states = []
+        _states = d.pop("states")
+        for states_item_data in _states:
+            states_item = cast(list[float], states_item_data)
+
+            states.append(states_item)
+
+        def _parse_checkpoint(data: object) -> int | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(int | None | Unset, data)
+
+        checkpoint = _parse_checkpoint(d.pop("checkpoint", UNSET))
+
+        predict_request = cls(
+            job_id=job_id,
+            states=states,
+            checkpoint=checkpoint,
+        )
+
+        return predict_request

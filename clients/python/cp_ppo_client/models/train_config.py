@@ -1,0 +1,280 @@
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, Self, TypeVar
+
+from attrs import define as _attrs_define
+
+from ..models.algorithm import Algorithm
+from ..models.backend_kind import BackendKind
+from ..models.calibration import Calibration
+
+T = TypeVar("T", bound="TrainConfig")
+
+
+@_attrs_define
+class TrainConfig:
+    """A complete, validated training configuration. Names follow Stable-Baselines3.
+
+    Attributes:
+        env (str):
+        algorithm (Algorithm): PPO or CP-PPO. They share one code path; the algorithm only picks the defaults of the
+            ablation switches (paper Table 4).
+        seed (int):
+        total_steps (int):
+        learning_rate (float):
+        gamma (float):
+        gae_lambda (float):
+        clip_range (float):
+        vf_coef (float):
+        ent_coef (float):
+        n_epochs (int):
+        batch_size (int):
+        hidden_dim (int):
+        n_envs (int):
+        n_steps (int):
+        max_grad_norm (float):
+        normalize_advantage (bool):
+        alpha (float): Miscoverage rate: the intervals target 1 - alpha coverage.
+        lambda_ (float): lambda of eq. 6: the scale of the adaptive entropy bonus.
+        n_cal (int):
+        n_min (int):
+        n_update (int):
+        calibration (Calibration): How q-hat follows the stream: the paper's sliding window, or ACI on top of it.
+        aci_eta (float): ACI's step size eta (per rollout); used only with `calibration = "aci"`.
+        uncertainty_head (bool):
+        conformal (bool):
+        adaptive_entropy (bool):
+        n_evaluations (int): Number of evaluations over the run: one every floor(total_steps / n_evaluations) steps.
+        eval_episodes (int):
+        backend (BackendKind): The burn backend that runs the networks, chosen at run time.
+    """
+
+    env: str
+    algorithm: Algorithm
+    seed: int
+    total_steps: int
+    learning_rate: float
+    gamma: float
+    gae_lambda: float
+    clip_range: float
+    vf_coef: float
+    ent_coef: float
+    n_epochs: int
+    batch_size: int
+    hidden_dim: int
+    n_envs: int
+    n_steps: int
+    max_grad_norm: float
+    normalize_advantage: bool
+    alpha: float
+    lambda_: float
+    n_cal: int
+    n_min: int
+    n_update: int
+    calibration: Calibration
+    aci_eta: float
+    uncertainty_head: bool
+    conformal: bool
+    adaptive_entropy: bool
+    n_evaluations: int
+    eval_episodes: int
+    backend: BackendKind
+
+    def to_dict(self) -> dict[str, Any]:
+        env = self.env
+
+        algorithm = self.algorithm.value
+
+        seed = self.seed
+
+        total_steps = self.total_steps
+
+        learning_rate = self.learning_rate
+
+        gamma = self.gamma
+
+        gae_lambda = self.gae_lambda
+
+        clip_range = self.clip_range
+
+        vf_coef = self.vf_coef
+
+        ent_coef = self.ent_coef
+
+        n_epochs = self.n_epochs
+
+        batch_size = self.batch_size
+
+        hidden_dim = self.hidden_dim
+
+        n_envs = self.n_envs
+
+        n_steps = self.n_steps
+
+        max_grad_norm = self.max_grad_norm
+
+        normalize_advantage = self.normalize_advantage
+
+        alpha = self.alpha
+
+        lambda_ = self.lambda_
+
+        n_cal = self.n_cal
+
+        n_min = self.n_min
+
+        n_update = self.n_update
+
+        calibration = self.calibration.value
+
+        aci_eta = self.aci_eta
+
+        uncertainty_head = self.uncertainty_head
+
+        conformal = self.conformal
+
+        adaptive_entropy = self.adaptive_entropy
+
+        n_evaluations = self.n_evaluations
+
+        eval_episodes = self.eval_episodes
+
+        backend = self.backend.value
+
+        field_dict: dict[str, Any] = {}
+
+        field_dict.update(
+            {
+                "env": env,
+                "algorithm": algorithm,
+                "seed": seed,
+                "total_steps": total_steps,
+                "learning_rate": learning_rate,
+                "gamma": gamma,
+                "gae_lambda": gae_lambda,
+                "clip_range": clip_range,
+                "vf_coef": vf_coef,
+                "ent_coef": ent_coef,
+                "n_epochs": n_epochs,
+                "batch_size": batch_size,
+                "hidden_dim": hidden_dim,
+                "n_envs": n_envs,
+                "n_steps": n_steps,
+                "max_grad_norm": max_grad_norm,
+                "normalize_advantage": normalize_advantage,
+                "alpha": alpha,
+                "lambda": lambda_,
+                "n_cal": n_cal,
+                "n_min": n_min,
+                "n_update": n_update,
+                "calibration": calibration,
+                "aci_eta": aci_eta,
+                "uncertainty_head": uncertainty_head,
+                "conformal": conformal,
+                "adaptive_entropy": adaptive_entropy,
+                "n_evaluations": n_evaluations,
+                "eval_episodes": eval_episodes,
+                "backend": backend,
+            }
+        )
+
+        return field_dict
+
+    @classmethod
+    def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
+        d = dict(src_dict)
+        env = d.pop("env")
+
+        algorithm = Algorithm(d.pop("algorithm"))
+
+        seed = d.pop("seed")
+
+        total_steps = d.pop("total_steps")
+
+        learning_rate = d.pop("learning_rate")
+
+        gamma = d.pop("gamma")
+
+        gae_lambda = d.pop("gae_lambda")
+
+        clip_range = d.pop("clip_range")
+
+        vf_coef = d.pop("vf_coef")
+
+        ent_coef = d.pop("ent_coef")
+
+        n_epochs = d.pop("n_epochs")
+
+        batch_size = d.pop("batch_size")
+
+        hidden_dim = d.pop("hidden_dim")
+
+        n_envs = d.pop("n_envs")
+
+        n_steps = d.pop("n_steps")
+
+        max_grad_norm = d.pop("max_grad_norm")
+
+        normalize_advantage = d.pop("normalize_advantage")
+
+        alpha = d.pop("alpha")
+
+        lambda_ = d.pop("lambda")
+
+        n_cal = d.pop("n_cal")
+
+        n_min = d.pop("n_min")
+
+        n_update = d.pop("n_update")
+
+        calibration = Calibration(d.pop("calibration"))
+
+        aci_eta = d.pop("aci_eta")
+
+        uncertainty_head = d.pop("uncertainty_head")
+
+        conformal = d.pop("conformal")
+
+        adaptive_entropy = d.pop("adaptive_entropy")
+
+        n_evaluations = d.pop("n_evaluations")
+
+        eval_episodes = d.pop("eval_episodes")
+
+        backend = BackendKind(d.pop("backend"))
+
+        train_config = cls(
+            env=env,
+            algorithm=algorithm,
+            seed=seed,
+            total_steps=total_steps,
+            learning_rate=learning_rate,
+            gamma=gamma,
+            gae_lambda=gae_lambda,
+            clip_range=clip_range,
+            vf_coef=vf_coef,
+            ent_coef=ent_coef,
+            n_epochs=n_epochs,
+            batch_size=batch_size,
+            hidden_dim=hidden_dim,
+            n_envs=n_envs,
+            n_steps=n_steps,
+            max_grad_norm=max_grad_norm,
+            normalize_advantage=normalize_advantage,
+            alpha=alpha,
+            lambda_=lambda_,
+            n_cal=n_cal,
+            n_min=n_min,
+            n_update=n_update,
+            calibration=calibration,
+            aci_eta=aci_eta,
+            uncertainty_head=uncertainty_head,
+            conformal=conformal,
+            adaptive_entropy=adaptive_entropy,
+            n_evaluations=n_evaluations,
+            eval_episodes=eval_episodes,
+            backend=backend,
+        )
+
+        return train_config

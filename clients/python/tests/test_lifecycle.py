@@ -1,0 +1,98 @@
+"""The generated client and the stream helper against a real server: a job from creation to
+its final status, its metrics, a prediction, and errors as typed problems."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from cp_ppo_client import AuthenticatedClient, Client
+from cp_ppo_client.api.jobs import create_job, get_job, get_metrics
+from cp_ppo_client.api.meta import list_envs
+from cp_ppo_client.api.predict import predict
+from cp_ppo_client.models import (
+    ConfigOverrides,
+    Job,
+    JobStatus,
+    MetricHistory,
+    MetricPoint,
+    PredictRequest,
+    PredictResponse,
+    Problem,
+    StatusEvent,
+)
+from cp_ppo_stream import stream
+
+# A CartPole run of about a second: 8 updates of 256 steps, 4 evaluations.
+SHORT_JOB = {
+    "env": "CartPole-v1",
+    "total_steps": 2048,
+    "n_steps": 256,
+    "n_epochs": 1,
+    "n_min": 50,
+    "n_update": 2,
+    "n_evaluations": 4,
+    "eval_episodes": 2,
+}
+
+
+@pytest.fixture(scope="module")
+def client(start_server) -> Client:
+    return Client(base_url=start_server(), raise_on_unexpected_status=True)
+
+
+def test_a_job_streams_to_success_and_then_predicts_intervals(client: Client) -> None:
+    created = create_job.sync_detailed(client=client, body=ConfigOverrides(**SHORT_JOB))
+    assert created.status_code == 201
+    job = created.parsed
+    assert isinstance(job, Job)
+    assert job.config.total_steps == 2048 and job.config.alpha == 0.1
+
+    messages = list(stream(client, job.id))
+    final = messages[-1]
+    assert isinstance(final, StatusEvent) and final.status == JobStatus.SUCCEEDED
+    assert final.steps_done == 2048 and final.result.final_reward > 0
+    points = [m for m in messages if isinstance(m, MetricPoint)]
+    assert [p.step for p in points] == [256 * (i + 1) for i in range(8)]
+    assert sum(p.eval_reward_mean is not None for p in points) == 4
+
+    history = get_metrics.sync(job.id, client=client, since=0)
+    assert isinstance(history, MetricHistory)
+    assert [p.to_dict() for p in history.points] == [p.to_dict() for p in points]
+    assert get_metrics.sync(job.id, client=client, since=1024).points[0].step == 1280
+
+    done = get_job.sync(job.id, client=client)
+    assert done.status == JobStatus.SUCCEEDED and done.progress.fraction == 1.0
+
+    answer = predict.sync(
+        client=client,
+        body=PredictRequest(job_id=job.id, states=[[0.0, 0.0, 0.0, 0.0], [0.1, 0.5, -0.05, -0.5]]),
+    )
+    assert isinstance(answer, PredictResponse) and len(answer.predictions) == 2
+    for p in answer.predictions:
+        assert p.lower <= p.value <= p.upper
+        assert math.isclose(p.upper - p.lower, 2 * p.q_hat * p.sigma, rel_tol=1e-6)
+        assert p.action in (0, 1)
+        assert math.isclose(sum(p.probabilities), 1.0, rel_tol=1e-6)
+
+
+def test_an_out_of_range_alpha_is_a_typed_422_problem(client: Client) -> None:
+    response = create_job.sync_detailed(
+        client=client, body=ConfigOverrides(env="CartPole-v1", alpha=1.5)
+    )
+    assert response.status_code == 422
+    assert isinstance(response.parsed, Problem)
+    assert response.parsed.status == 422 and "alpha" in response.parsed.detail
+
+
+def test_with_a_token_the_client_and_the_stream_authenticate(start_server) -> None:
+    base_url = start_server("--api-token", "s3cret")
+    anonymous = list_envs.sync_detailed(client=Client(base_url=base_url))
+    assert anonymous.status_code == 401 and isinstance(anonymous.parsed, Problem)
+
+    client = AuthenticatedClient(base_url=base_url, token="s3cret")
+    assert "CartPole-v1" in [env.id for env in list_envs.sync(client=client)]
+    job = create_job.sync(client=client, body=ConfigOverrides(**SHORT_JOB))
+    final = list(stream(client, job.id))[-1]
+    assert isinstance(final, StatusEvent) and final.status == JobStatus.SUCCEEDED
