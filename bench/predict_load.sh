@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Throughput and latency of POST /predict (single-state requests) and of GET /jobs/{id} while
-# every worker trains, against a real `cp-ppo serve` on loopback, measured with wrk.
+# Throughput and latency of POST /predict (single-state requests), with idle workers and while
+# every worker trains, and of GET /jobs/{id} while every worker trains, against a real `cp-ppo serve` on loopback, measured with wrk.
 #
 #   bench/predict_load.sh [SECONDS] [CONNECTIONS]     (defaults: 10 s, 16 connections)
 #
@@ -25,15 +25,17 @@ post() { curl -sf -X POST "$base/jobs" -H 'content-type: application/json' -d "$
 # A short job gives the model to predict with; two long ones keep both workers busy meanwhile.
 id=$(post '{"env": "CartPole-v1", "total_steps": 4096, "n_evaluations": 1}' | python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')
 until curl -sf "$base/jobs/$id" | grep -q '"status":"succeeded"'; do sleep 0.2; done
-post '{"env": "CartPole-v1", "total_steps": 50000000}' >/dev/null
-post '{"env": "Pendulum-v1", "total_steps": 50000000}' >/dev/null
-sleep 1
-
 cat >"$dir/predict.lua" <<LUA
 wrk.method = "POST"
 wrk.headers["Content-Type"] = "application/json"
 wrk.body = '{"job_id": $id, "states": [[0.01, -0.02, 0.03, 0.04]]}'
 LUA
+echo "== POST /predict, 1 state per request, $conns connections, workers idle"
+wrk -t2 -c"$conns" -d"${secs}s" --latency -s "$dir/predict.lua" "$base/predict"
+
+post '{"env": "CartPole-v1", "total_steps": 50000000}' >/dev/null
+post '{"env": "Pendulum-v1", "total_steps": 50000000}' >/dev/null
+sleep 1
 echo "== POST /predict, 1 state per request, $conns connections, both workers training"
 wrk -t2 -c"$conns" -d"${secs}s" --latency -s "$dir/predict.lua" "$base/predict"
 echo "== GET /jobs/$id while both workers train"

@@ -3,6 +3,7 @@
 
 use std::collections::{HashMap, VecDeque};
 use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 use axum::extract::State;
 use serde::{Deserialize, Serialize};
@@ -40,17 +41,41 @@ pub struct PredictResponse {
 }
 
 /// Decoded checkpoints, kept so that a request never decodes one: the few most recently used.
+/// Also which checkpoint is a job's latest, for at most [`LATEST_TTL`], so that a stream of
+/// predictions does not query the store each time (a running job takes a new checkpoint at
+/// each evaluation only, seconds apart).
 pub struct PredictorCache {
     entries: Mutex<(HashMap<(i64, i64), Arc<Predictor>>, VecDeque<(i64, i64)>)>,
+    latest: Mutex<HashMap<i64, (i64, Instant)>>,
     capacity: usize,
 }
+
+/// How long "the latest checkpoint of job j is n" is believed without asking the store.
+const LATEST_TTL: Duration = Duration::from_millis(250);
 
 impl PredictorCache {
     pub fn new(capacity: usize) -> PredictorCache {
         PredictorCache {
             entries: Mutex::new((HashMap::new(), VecDeque::new())),
+            latest: Mutex::new(HashMap::new()),
             capacity,
         }
+    }
+
+    fn fresh_latest(&self, job_id: i64) -> Option<i64> {
+        let latest = self.latest.lock().unwrap_or_else(|e| e.into_inner());
+        latest
+            .get(&job_id)
+            .filter(|(_, at)| at.elapsed() < LATEST_TTL)
+            .map(|(n, _)| *n)
+    }
+
+    fn remember_latest(&self, job_id: i64, n: i64) {
+        let mut latest = self.latest.lock().unwrap_or_else(|e| e.into_inner());
+        if latest.len() >= self.capacity * 64 {
+            latest.retain(|_, (_, at)| at.elapsed() < LATEST_TTL);
+        }
+        latest.insert(job_id, (n, Instant::now()));
     }
 
     fn get(&self, key: (i64, i64)) -> Option<Arc<Predictor>> {
@@ -108,16 +133,21 @@ pub async fn predict(
         )));
     }
     let id = request.job_id;
-    let n = match request.checkpoint {
+    let n = match request
+        .checkpoint
+        .or_else(|| state.predictors.fresh_latest(id))
+    {
         Some(n) => n,
-        None => state.store.latest_checkpoint_n(id).await?.ok_or(
-            match find_job(&state, id).await {
+        None => {
+            let n = state.store.latest_checkpoint_n(id).await?.ok_or(match find_job(&state, id).await {
                 Ok(_) => ApiError::Conflict(format!(
                     "job {id} has no checkpoint yet; the first one is taken at its first evaluation"
                 )),
                 Err(e) => e,
-            },
-        )?,
+            })?;
+            state.predictors.remember_latest(id, n);
+            n
+        }
     };
     let predictor = match state.predictors.get((id, n)) {
         Some(p) => p,
