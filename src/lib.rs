@@ -6,6 +6,7 @@
 
 pub mod agent;
 pub mod env;
+pub mod experiments;
 pub mod service;
 pub mod store;
 pub mod worker;

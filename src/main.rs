@@ -12,6 +12,7 @@ use cp_ppo::agent::{
     Algorithm, BackendKind, Checkpoint, ConfigOverrides, MetricPoint, Observer, Outcome, Trainer,
 };
 use cp_ppo::env::{self, Action, Space};
+use cp_ppo::experiments::{self, Experiment, ReproduceOptions};
 use cp_ppo::service::{Server, ServiceConfig};
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::{Rng, SeedableRng};
@@ -40,6 +41,27 @@ enum Command {
     Serve(ServeArgs),
     /// Print the service's OpenAPI document.
     Openapi,
+    /// Reproduce a table or figure of the paper: trains the missing runs (resumable), then
+    /// writes <out>/<experiment>/ runs.jsonl, curves/, summary.md and the plots.
+    Reproduce(ReproduceArgs),
+}
+
+#[derive(Args)]
+struct ReproduceArgs {
+    /// table3, table4, alpha, ncal or overhead.
+    experiment: Experiment,
+    /// Seeds per configuration [default: 10 for table3, 5 for table4, 3 otherwise].
+    #[arg(long)]
+    seeds: Option<usize>,
+    /// Runs trained at once, one thread each (use 1 for overhead: parallel runs share cores).
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+    /// Results root; the experiment writes into <out>/<experiment>/.
+    #[arg(long, default_value = "results")]
+    out: PathBuf,
+    /// Override every run's total_steps (smoke runs).
+    #[arg(long)]
+    total_steps: Option<u64>,
 }
 
 #[derive(Args)]
@@ -139,6 +161,7 @@ fn main() -> ExitCode {
         Command::Env(EnvCommand::Stats(args)) => stats(args),
         Command::Serve(args) => serve(args),
         Command::Openapi => openapi(),
+        Command::Reproduce(args) => reproduce(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -203,6 +226,48 @@ async fn shutdown_signal() {
     }
     #[cfg(not(unix))]
     ctrl_c.await.unwrap_or(());
+}
+
+fn reproduce(args: ReproduceArgs) -> CliResult {
+    if args.jobs == 0 || args.seeds == Some(0) {
+        return Err("--jobs and --seeds must be at least 1".into());
+    }
+    let options = ReproduceOptions {
+        experiment: args.experiment,
+        seeds: args.seeds,
+        jobs: args.jobs,
+        out: args.out,
+        total_steps: args.total_steps,
+        show_bar: std::io::stderr().is_terminal(),
+    };
+    let done = experiments::reproduce(&options).map_err(|e| e.to_string())?;
+    let runs = &done.runs;
+    eprintln!(
+        "{}: {} run(s) trained, {} already finished",
+        done.dir.display(),
+        runs.ran,
+        runs.skipped
+    );
+    for env in &runs.unavailable {
+        eprintln!("{env}: not available in this build, its runs were left out");
+    }
+    for path in std::iter::once(&done.summary).chain(&done.plots) {
+        eprintln!("wrote {}", path.display());
+    }
+    if runs.failed.is_empty() {
+        Ok(())
+    } else {
+        let failed: Vec<String> = runs
+            .failed
+            .iter()
+            .map(|(id, e)| format!("{id}: {e}"))
+            .collect();
+        Err(format!(
+            "{} run(s) failed:\n{}",
+            failed.len(),
+            failed.join("\n")
+        ))
+    }
 }
 
 fn openapi() -> CliResult {

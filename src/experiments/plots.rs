@@ -1,0 +1,444 @@
+//! The figures, as PNG through plotters' bitmap backend. Text is drawn with ab_glyph from an
+//! embedded DejaVu Sans, so plotting needs no system font, fontconfig or freetype.
+//!
+//! - table3: Figure 3 (eval reward over steps, mean ± std over seeds, PPO vs CP-PPO) and
+//!   Figure 7 (q-hat and the three coverages over training).
+//! - table4: the five variants' learning curves (Figure 4's story as curves).
+//! - alpha: Figure 5 (coverage vs target, reward vs alpha).
+//! - ncal: Figure 6 (reward and coverage vs N_cal).
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+use super::aggregate::{Stats, band, stats};
+use super::records::{CurvePoint, RunRecord};
+use super::{Experiment, ExperimentError, Group, Results};
+
+/// The family every text style below names.
+const FONT: &str = "sans-serif";
+
+/// Line colours in series order (colour-blind safe, Okabe-Ito).
+const COLORS: [RGBColor; 6] = [
+    RGBColor(0, 114, 178),
+    RGBColor(213, 94, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(204, 121, 167),
+    RGBColor(230, 159, 0),
+    RGBColor(86, 180, 233),
+];
+const GREY: RGBColor = RGBColor(90, 90, 90);
+const PANEL_SIZE: (u32, u32) = (620, 420);
+
+/// How a series is drawn.
+#[derive(Clone, Copy, PartialEq)]
+enum Look {
+    /// A curve over training: line and ± std band.
+    Curve,
+    /// A sweep over a parameter: line, band and a marker at each value.
+    Sweep,
+    /// A target to compare with: dashed, no band.
+    Reference,
+}
+
+struct Series {
+    label: String,
+    color: RGBColor,
+    look: Look,
+    points: Vec<(f64, Stats)>,
+}
+
+struct Panel {
+    title: String,
+    x_label: &'static str,
+    y_label: &'static str,
+    series: Vec<Series>,
+}
+
+/// Draws the experiment's figures into its folder; returns their paths.
+pub fn draw(results: &Results) -> Result<Vec<PathBuf>, ExperimentError> {
+    let figures: Vec<(&str, usize, Vec<Panel>)> = match results.experiment {
+        Experiment::Table3 => {
+            let envs = available_envs(results);
+            vec![
+                (
+                    "learning_curves.png",
+                    envs.len(),
+                    learning_panels(results, &envs)?,
+                ),
+                (
+                    "calibration_dynamics.png",
+                    2,
+                    calibration_panels(results, &envs)?,
+                ),
+            ]
+        }
+        Experiment::Table4 => vec![(
+            "learning_curves.png",
+            1,
+            learning_panels(results, &["Pendulum-v1"])?,
+        )],
+        Experiment::Alpha => vec![("coverage_vs_alpha.png", 2, alpha_panels(results))],
+        Experiment::Ncal => vec![("ncal_sensitivity.png", 2, ncal_panels(results))],
+        Experiment::Overhead => Vec::new(),
+    };
+    figures
+        .into_iter()
+        .filter(|(_, _, panels)| !panels.is_empty())
+        .map(|(name, cols, panels)| {
+            let path = results.dir.join(name);
+            draw_figure(&path, cols.max(1), &panels).map_err(|message| ExperimentError::Plot {
+                path: path.clone(),
+                message,
+            })?;
+            Ok(path)
+        })
+        .collect()
+}
+
+/// The plan's environments that have finished runs, in table order.
+fn available_envs(results: &Results) -> Vec<&str> {
+    let mut envs: Vec<&str> = Vec::new();
+    for g in &results.groups {
+        if !g.records.is_empty() && !envs.contains(&g.env.as_str()) {
+            envs.push(&g.env);
+        }
+    }
+    envs
+}
+
+/// One curve field across a group's seeds.
+fn curve_series(
+    results: &Results,
+    group: &Group,
+    label: &str,
+    color: RGBColor,
+    field: fn(&CurvePoint) -> Option<f32>,
+) -> Result<Series, ExperimentError> {
+    let curves = results.curves(group)?;
+    let points = band(
+        curves.iter().map(Vec::as_slice),
+        |p| p.step,
+        |p| field(p).map(f64::from),
+    );
+    Ok(Series {
+        label: label.to_string(),
+        color,
+        look: Look::Curve,
+        points: points.into_iter().map(|(s, st)| (s as f64, st)).collect(),
+    })
+}
+
+/// A horizontal or diagonal target line through `points` (exact values, no spread).
+fn reference(label: &str, points: impl IntoIterator<Item = (f64, f64)>) -> Series {
+    Series {
+        label: label.to_string(),
+        color: GREY,
+        look: Look::Reference,
+        points: points
+            .into_iter()
+            .map(|(x, y)| {
+                let st = Stats {
+                    n: 1,
+                    mean: y,
+                    std: None,
+                };
+                (x, st)
+            })
+            .collect(),
+    }
+}
+
+/// Figure 3: evaluation reward over env steps, one line per variant, per environment.
+fn learning_panels(results: &Results, envs: &[&str]) -> Result<Vec<Panel>, ExperimentError> {
+    envs.iter()
+        .map(|env| {
+            let groups = results.groups.iter().filter(|g| g.env == *env);
+            let series = groups
+                .enumerate()
+                .map(|(i, g)| {
+                    curve_series(
+                        results,
+                        g,
+                        &g.variant.label,
+                        COLORS[i % COLORS.len()],
+                        |p| p.eval_reward_mean,
+                    )
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok(Panel {
+                title: format!("{env}: evaluation reward"),
+                x_label: "env steps",
+                y_label: "reward (mean ± std over seeds)",
+                series,
+            })
+        })
+        .collect()
+}
+
+/// Figure 7: CP-PPO's q-hat, and its coverages against the target, over training.
+fn calibration_panels(results: &Results, envs: &[&str]) -> Result<Vec<Panel>, ExperimentError> {
+    let mut panels = Vec::new();
+    for env in envs {
+        let Some(group) = results
+            .group(env, "cp-ppo")
+            .filter(|g| !g.records.is_empty())
+        else {
+            continue;
+        };
+        let target = 1.0 - group.records[0].config.alpha;
+        let q = curve_series(results, group, "q-hat", COLORS[0], |p| p.q_hat)?;
+        let span = step_span(&q.points);
+        let coverage = vec![
+            curve_series(results, group, "online (rollout)", COLORS[0], |p| {
+                p.coverage_online
+            })?,
+            curve_series(results, group, "window", COLORS[1], |p| p.coverage_window)?,
+            curve_series(results, group, "eval (Monte-Carlo)", COLORS[2], |p| {
+                p.coverage_eval
+            })?,
+            reference(
+                &format!("target {target:.2}"),
+                span.map(|(a, b)| vec![(a, target), (b, target)])
+                    .unwrap_or_default(),
+            ),
+        ];
+        panels.push(Panel {
+            title: format!("{env}: CP-PPO q-hat"),
+            x_label: "env steps",
+            y_label: "q-hat (mean ± std over seeds)",
+            series: vec![q],
+        });
+        panels.push(Panel {
+            title: format!("{env}: CP-PPO coverage"),
+            x_label: "env steps",
+            y_label: "coverage",
+            series: coverage,
+        });
+    }
+    Ok(panels)
+}
+
+fn step_span(points: &[(f64, Stats)]) -> Option<(f64, f64)> {
+    Some((points.first()?.0, points.last()?.0))
+}
+
+/// The final-result field of every group at the group's parameter value.
+fn sweep_series(
+    results: &Results,
+    label: &str,
+    color: RGBColor,
+    x: fn(&RunRecord) -> f64,
+    field: fn(&RunRecord) -> Option<f64>,
+) -> Series {
+    let points = results
+        .groups
+        .iter()
+        .filter_map(|g| {
+            let first = g.records.first()?;
+            Some((x(first), stats(g.records.iter().filter_map(field))?))
+        })
+        .collect();
+    Series {
+        label: label.to_string(),
+        color,
+        look: Look::Sweep,
+        points,
+    }
+}
+
+/// The three coverages of a sweep, over `x`.
+fn coverage_sweep(results: &Results, x: fn(&RunRecord) -> f64) -> Vec<Series> {
+    vec![
+        sweep_series(results, "online (out of sample)", COLORS[0], x, |r| {
+            r.result.coverage_online
+        }),
+        sweep_series(results, "window (in sample)", COLORS[1], x, |r| {
+            r.result.coverage_window
+        }),
+        sweep_series(results, "eval (Monte-Carlo)", COLORS[2], x, |r| {
+            r.result.coverage_eval
+        }),
+    ]
+}
+
+fn reward_sweep(results: &Results, x: fn(&RunRecord) -> f64) -> Series {
+    sweep_series(results, "CP-PPO final reward", COLORS[0], x, |r| {
+        Some(r.result.final_reward)
+    })
+}
+
+/// Figure 5: coverage against its target 1 - alpha (the diagonal), and reward against alpha.
+fn alpha_panels(results: &Results) -> Vec<Panel> {
+    let target = |r: &RunRecord| 1.0 - r.config.alpha;
+    let mut coverage = coverage_sweep(results, target);
+    let targets: Vec<f64> = super::plan::ALPHAS.iter().map(|a| 1.0 - a).collect();
+    let (lo, hi) = (targets.iter().cloned().fold(1.0, f64::min), 1.0);
+    coverage.push(reference("coverage = target", [(lo, lo), (hi, hi)]));
+    vec![
+        Panel {
+            title: "Coverage vs target (Pendulum-v1)".into(),
+            x_label: "target coverage 1 - alpha",
+            y_label: "coverage (mean ± std over seeds)",
+            series: coverage,
+        },
+        Panel {
+            title: "Reward vs alpha (Pendulum-v1)".into(),
+            x_label: "alpha",
+            y_label: "final reward (mean ± std)",
+            series: vec![reward_sweep(results, |r| r.config.alpha)],
+        },
+    ]
+}
+
+/// Figure 6: reward and coverage against the window size N_cal.
+fn ncal_panels(results: &Results) -> Vec<Panel> {
+    let n_cal = |r: &RunRecord| r.config.n_cal as f64;
+    let mut coverage = coverage_sweep(results, n_cal);
+    let ns = super::plan::N_CALS;
+    let (lo, hi) = (ns[0] as f64, ns[ns.len() - 1] as f64);
+    coverage.push(reference("target 0.90", [(lo, 0.9), (hi, 0.9)]));
+    vec![
+        Panel {
+            title: "Reward vs N_cal (Pendulum-v1)".into(),
+            x_label: "N_cal",
+            y_label: "final reward (mean ± std)",
+            series: vec![reward_sweep(results, n_cal)],
+        },
+        Panel {
+            title: "Coverage vs N_cal (Pendulum-v1)".into(),
+            x_label: "N_cal",
+            y_label: "coverage (mean ± std over seeds)",
+            series: coverage,
+        },
+    ]
+}
+
+/// Registers the embedded font once per process; plotters looks fonts up by family name.
+fn register_font() -> Result<(), String> {
+    static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
+    REGISTERED
+        .get_or_init(|| {
+            plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular())
+                .map_err(|_| "the embedded DejaVu Sans does not parse".to_string())
+        })
+        .clone()
+}
+
+/// The data range of a panel, padded by 5%, never empty.
+fn ranges(panel: &Panel) -> ((f64, f64), (f64, f64)) {
+    let points = panel.series.iter().flat_map(|s| s.points.iter());
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for (x, st) in points {
+        let spread = st.std.unwrap_or(0.0);
+        x0 = x0.min(*x);
+        x1 = x1.max(*x);
+        y0 = y0.min(st.mean - spread);
+        y1 = y1.max(st.mean + spread);
+    }
+    let pad = |lo: f64, hi: f64| {
+        if lo > hi {
+            (0.0, 1.0)
+        } else if lo == hi {
+            (lo - 1.0, hi + 1.0)
+        } else {
+            let p = 0.05 * (hi - lo);
+            (lo - p, hi + p)
+        }
+    };
+    (pad(x0, x1), pad(y0, y1))
+}
+
+fn draw_figure(path: &Path, cols: usize, panels: &[Panel]) -> Result<(), String> {
+    register_font()?;
+    let rows = panels.len().div_ceil(cols);
+    let size = (PANEL_SIZE.0 * cols as u32, PANEL_SIZE.1 * rows as u32);
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    for (area, panel) in root.split_evenly((rows, cols)).iter().zip(panels) {
+        draw_panel(area, panel).map_err(|e| e.to_string())?;
+    }
+    root.present().map_err(|e| e.to_string())
+}
+
+type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
+type DrawResult<'a> =
+    Result<(), DrawingAreaErrorKind<<BitMapBackend<'a> as DrawingBackend>::ErrorType>>;
+
+fn draw_panel<'a>(area: &Area<'a>, panel: &Panel) -> DrawResult<'a> {
+    let ((x0, x1), (y0, y1)) = ranges(panel);
+    let mut chart = ChartBuilder::on(area)
+        .caption(&panel.title, (FONT, 18))
+        .margin(12)
+        .x_label_area_size(42)
+        .y_label_area_size(64)
+        .build_cartesian_2d(x0..x1, y0..y1)?;
+    chart
+        .configure_mesh()
+        .x_desc(panel.x_label)
+        .y_desc(panel.y_label)
+        .label_style((FONT, 13))
+        .axis_desc_style((FONT, 14))
+        .light_line_style(RGBColor(238, 238, 238))
+        .bold_line_style(RGBColor(205, 205, 205))
+        .x_labels(6)
+        .x_label_formatter(&|x| compact(*x))
+        .draw()?;
+    for s in &panel.series {
+        let color = s.color;
+        let (upper, lower): (Vec<_>, Vec<_>) = s
+            .points
+            .iter()
+            .filter_map(|(x, st)| st.std.map(|d| ((*x, st.mean + d), (*x, st.mean - d))))
+            .unzip();
+        if s.look != Look::Reference && upper.len() > 1 {
+            let outline: Vec<_> = upper.into_iter().chain(lower.into_iter().rev()).collect();
+            chart.draw_series(std::iter::once(Polygon::new(
+                outline,
+                color.mix(0.18).filled(),
+            )))?;
+        }
+        let line: Vec<(f64, f64)> = s.points.iter().map(|(x, st)| (*x, st.mean)).collect();
+        // A sweep marks its values; a curve of one point (a one-update smoke run) would
+        // otherwise be invisible.
+        if s.look == Look::Sweep || (s.look == Look::Curve && line.len() == 1) {
+            chart.draw_series(line.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
+        }
+        let style = color.stroke_width(2);
+        let legend = move |(x, y): (i32, i32)| PathElement::new(vec![(x, y), (x + 20, y)], style);
+        if s.look == Look::Reference {
+            chart
+                .draw_series(DashedLineSeries::new(line, 8, 5, style))?
+                .label(&s.label)
+                .legend(legend);
+        } else {
+            chart
+                .draw_series(LineSeries::new(line, style))?
+                .label(&s.label)
+                .legend(legend);
+        }
+    }
+    if panel.series.iter().any(|s| !s.points.is_empty()) {
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .label_font((FONT, 13))
+            .background_style(WHITE.mix(0.85))
+            .border_style(GREY)
+            .draw()?;
+    }
+    Ok(())
+}
+
+/// Axis numbers as people write them: 200k rather than 200000.
+fn compact(x: f64) -> String {
+    if x.abs() >= 10_000.0 {
+        format!("{}k", (x / 1000.0).round())
+    } else if x.fract() == 0.0 || x.abs() >= 100.0 {
+        format!("{x:.0}")
+    } else {
+        format!("{x:.2}")
+    }
+}

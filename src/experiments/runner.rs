@@ -1,0 +1,262 @@
+//! Runs a plan on `jobs` std threads, skipping the runs `runs.jsonl` already holds, with a
+//! progress bar over env steps (so its ETA weighs long runs as long).
+
+use std::path::Path;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use indicatif::{HumanDuration, ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use super::ExperimentError;
+use super::plan::RunSpec;
+use super::records::{
+    CurvePoint, RunRecord, append_record, load_records, open_runs_for_append, runs_path,
+    write_curve,
+};
+use crate::agent::{MetricPoint, Observer, Outcome, TrainConfig, Trainer};
+use crate::env;
+
+/// What a call to [`run_plan`] did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RunReport {
+    /// Runs trained now.
+    pub ran: usize,
+    /// Runs found finished in `runs.jsonl` and not redone.
+    pub skipped: usize,
+    /// Environments of the plan that this build does not have (their runs are left out; they
+    /// run once the env is registered).
+    pub unavailable: Vec<String>,
+    /// Runs that failed: id and error. The other runs go on.
+    pub failed: Vec<(String, String)>,
+}
+
+/// Env steps a run really does: whole rollouts, as the trainer (and SB3) rounds up.
+fn run_steps(config: &TrainConfig) -> u64 {
+    let rollout = config.rollout_size() as u64;
+    config.total_steps.div_ceil(rollout) * rollout
+}
+
+/// Trains every run of `plan` that is not finished in `dir`, `jobs` at a time.
+///
+/// A finished run whose stored config differs from the planned one is an error rather than a
+/// skip: mixing, say, a smoke run's 2048 steps into a full table would be silent nonsense.
+pub fn run_plan(
+    dir: &Path,
+    plan: &[RunSpec],
+    jobs: usize,
+    show_bar: bool,
+) -> Result<RunReport, ExperimentError> {
+    std::fs::create_dir_all(dir.join("curves")).map_err(|source| ExperimentError::Io {
+        path: dir.join("curves"),
+        source,
+    })?;
+    let done = load_records(dir)?;
+    let mut report = RunReport::default();
+    let mut pending = Vec::new();
+    for spec in plan {
+        if let Some(record) = done.iter().find(|r| r.id == spec.id) {
+            if record.config != spec.config {
+                return Err(ExperimentError::Mismatch {
+                    id: spec.id.clone(),
+                    path: runs_path(dir),
+                });
+            }
+            report.skipped += 1;
+        } else if !env::ids().contains(&spec.config.env.as_str()) {
+            if !report.unavailable.contains(&spec.config.env) {
+                report.unavailable.push(spec.config.env.clone());
+            }
+        } else {
+            pending.push(spec);
+        }
+    }
+    let total_steps: u64 = pending.iter().map(|s| run_steps(&s.config)).sum();
+    let bar = ProgressBar::with_draw_target(
+        Some(total_steps),
+        if show_bar {
+            ProgressDrawTarget::stderr()
+        } else {
+            ProgressDrawTarget::hidden()
+        },
+    );
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} steps  {msg}  [{elapsed_precise} < {eta}]",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let next = AtomicUsize::new(0);
+    let finished = AtomicUsize::new(0);
+    let runs_file = Mutex::new(open_runs_for_append(dir)?);
+    let failed = Mutex::new(Vec::new());
+    let worker = || {
+        while let Some(spec) = pending.get(next.fetch_add(1, Ordering::Relaxed)) {
+            let mut observer = CurveObserver {
+                points: Vec::new(),
+                bar: &bar,
+                last_step: 0,
+            };
+            let outcome = execute(dir, spec, &mut observer).and_then(|record| {
+                let mut file = runs_file.lock().unwrap_or_else(|e| e.into_inner());
+                append_record(&mut file, &runs_path(dir), &record)?;
+                Ok(record)
+            });
+            // A failed run still counts its steps, so the ETA stays honest.
+            bar.inc(run_steps(&spec.config).saturating_sub(observer.last_step));
+            let n = finished.fetch_add(1, Ordering::Relaxed) + 1;
+            bar.set_message(format!("{n}/{} runs", pending.len()));
+            let line = match &outcome {
+                Ok(r) => format!(
+                    "final reward {:.1}{}, {:.1} s",
+                    r.result.final_reward,
+                    r.result
+                        .coverage_online
+                        .map_or(String::new(), |c| format!(", coverage online {c:.3}")),
+                    r.result.wall_seconds
+                ),
+                Err(e) => format!("FAILED: {e}"),
+            };
+            // Read before `suspend`, which holds the bar's lock that `eta` takes.
+            let eta = HumanDuration(bar.eta());
+            let line = format!("[{n}/{}] {}: {line} (ETA {eta})", pending.len(), spec.id);
+            bar.suspend(|| eprintln!("{line}"));
+            if let Err(e) = outcome {
+                let mut failed = failed.lock().unwrap_or_else(|e| e.into_inner());
+                failed.push((spec.id.clone(), e.to_string()));
+            }
+        }
+    };
+    std::thread::scope(|scope| {
+        for _ in 0..jobs.clamp(1, pending.len().max(1)) {
+            scope.spawn(&worker);
+        }
+    });
+    bar.finish_and_clear();
+    report.failed = failed.into_inner().unwrap_or_else(|e| e.into_inner());
+    report.ran = finished.into_inner() - report.failed.len();
+    Ok(report)
+}
+
+/// One run: train, then write its curve (before its record, see [`super::records`]).
+fn execute(
+    dir: &Path,
+    spec: &RunSpec,
+    observer: &mut CurveObserver<'_>,
+) -> Result<RunRecord, ExperimentError> {
+    let run_error = |message: String| ExperimentError::Run {
+        id: spec.id.clone(),
+        message,
+    };
+    let mut trainer = Trainer::new(spec.config.clone()).map_err(|e| run_error(e.to_string()))?;
+    // The flag is never raised: an interrupted experiment simply redoes its unfinished runs.
+    let result = match trainer.run(observer, &AtomicBool::new(false)) {
+        Ok(Outcome::Finished(result)) => result,
+        Ok(Outcome::Cancelled) => return Err(run_error("cancelled".into())),
+        Err(e) => return Err(run_error(e.to_string())),
+    };
+    write_curve(dir, &spec.id, &observer.points)?;
+    Ok(RunRecord {
+        id: spec.id.clone(),
+        variant: spec.variant.clone(),
+        result,
+        config: spec.config.clone(),
+    })
+}
+
+/// Keeps the run's curve and moves the shared bar.
+struct CurveObserver<'a> {
+    points: Vec<CurvePoint>,
+    bar: &'a ProgressBar,
+    last_step: u64,
+}
+
+impl Observer for CurveObserver<'_> {
+    fn metric(&mut self, point: &MetricPoint) {
+        self.bar.inc(point.step.saturating_sub(self.last_step));
+        self.last_step = point.step;
+        self.points.push(CurvePoint::from(point));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agent::{Algorithm, ConfigOverrides};
+
+    /// One 64-step rollout and one evaluation episode: well under a second.
+    fn tiny(seed: u64, env: &str) -> RunSpec {
+        let config = ConfigOverrides {
+            env: Some(env.into()),
+            algorithm: Some(Algorithm::CpPpo),
+            seed: Some(seed),
+            total_steps: Some(64),
+            n_steps: Some(64),
+            n_envs: Some(1),
+            batch_size: Some(32),
+            n_epochs: Some(1),
+            n_min: Some(10),
+            n_update: Some(1),
+            n_evaluations: Some(1),
+            eval_episodes: Some(1),
+            ..Default::default()
+        }
+        .resolve()
+        .unwrap();
+        RunSpec {
+            id: format!("{env}.tiny.s{seed}"),
+            variant: "tiny".into(),
+            config,
+        }
+    }
+
+    #[test]
+    fn a_finished_run_is_not_redone() {
+        let dir = tempfile::tempdir().unwrap();
+        let plan = vec![tiny(0, "CartPole-v1"), tiny(1, "CartPole-v1")];
+        let first = run_plan(dir.path(), &plan, 2, false).unwrap();
+        assert_eq!((first.ran, first.skipped), (2, 0));
+        let records = load_records(dir.path()).unwrap();
+        assert_eq!(records.len(), 2);
+        // An interruption that lost the second run: its line goes, and half a line is left.
+        let kept = records.iter().find(|r| r.id == plan[0].id).unwrap().clone();
+        let text = format!(
+            "{}\n{{\"id\": \"torn",
+            serde_json::to_string(&kept).unwrap()
+        );
+        std::fs::write(runs_path(dir.path()), text).unwrap();
+        let second = run_plan(dir.path(), &plan, 2, false).unwrap();
+        assert_eq!((second.ran, second.skipped), (1, 1));
+        let after = load_records(dir.path()).unwrap();
+        assert_eq!(after.len(), 2);
+        assert_eq!(
+            after[0], kept,
+            "the finished run is kept as it was, not retrained"
+        );
+        assert_eq!(after[1].id, plan[1].id);
+        let third = run_plan(dir.path(), &plan, 1, false).unwrap();
+        assert_eq!((third.ran, third.skipped), (0, 2));
+    }
+
+    #[test]
+    fn a_changed_config_is_refused_rather_than_mixed() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut plan = vec![tiny(0, "CartPole-v1")];
+        run_plan(dir.path(), &plan, 1, false).unwrap();
+        plan[0].config.total_steps = 128;
+        let err = run_plan(dir.path(), &plan, 1, false).unwrap_err();
+        assert!(matches!(err, ExperimentError::Mismatch { .. }), "{err}");
+    }
+
+    #[test]
+    fn an_env_without_implementation_is_reported_not_run() {
+        let dir = tempfile::tempdir().unwrap();
+        let plan = vec![tiny(0, "LunarLander-v3"), tiny(0, "CartPole-v1")];
+        let report = run_plan(dir.path(), &plan, 1, false).unwrap();
+        if env::ids().contains(&"LunarLander-v3") {
+            assert_eq!((report.ran, report.unavailable.len()), (2, 0));
+        } else {
+            assert_eq!(report.unavailable, vec!["LunarLander-v3".to_string()]);
+            assert_eq!((report.ran, report.failed.len()), (1, 0));
+        }
+    }
+}
