@@ -707,3 +707,51 @@ async fn envs_health_docs_and_openapi_are_served() {
     );
     t.server.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_whose_trainer_fails_ends_failed_with_the_message_and_the_server_carries_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = format!("sqlite://{}/test.db", dir.path().display());
+    // A job whose stored checkpoint is corrupt: resuming it must fail, not crash the worker.
+    {
+        let store = cp_ppo::store::Store::connect(&db).await.unwrap();
+        let config = cp_ppo::agent::ConfigOverrides {
+            env: Some("CartPole-v1".into()),
+            ..Default::default()
+        }
+        .resolve()
+        .unwrap();
+        let (job, _) = store.create_job(&config, None, 10).await.unwrap();
+        store
+            .record_progress(job.id, &[], 0.0, Some((2048, None, b"garbage")))
+            .await
+            .unwrap();
+    }
+    let server = Server::start(
+        "127.0.0.1:0".parse().unwrap(),
+        &db,
+        1,
+        ServiceConfig::default(),
+    )
+    .await
+    .unwrap();
+    let t = TestServer {
+        base: format!("http://{}", server.addr),
+        server,
+        client: reqwest::Client::new(),
+        _dir: dir,
+    };
+    let failed = t
+        .wait_for(1, Duration::from_secs(30), status_is("failed"))
+        .await;
+    assert!(
+        failed["error"].as_str().unwrap().contains("checkpoint"),
+        "{failed}"
+    );
+    assert!(failed["finished_at"].is_string());
+    // The same worker takes the next job as usual.
+    let next = t.create(&short_job()).await;
+    t.wait_for(next, Duration::from_secs(60), status_is("succeeded"))
+        .await;
+    t.server.stop().await;
+}
