@@ -54,6 +54,8 @@ struct Panel {
     title: String,
     x_label: &'static str,
     y_label: &'static str,
+    /// Coverage is a fraction: its axis stays [0, 1] even where mean ± std spills over.
+    fraction: bool,
     series: Vec<Series>,
 }
 
@@ -172,6 +174,7 @@ fn learning_panels(results: &Results, envs: &[&str]) -> Result<Vec<Panel>, Exper
                 title: format!("{env}: evaluation reward"),
                 x_label: "env steps",
                 y_label: "reward (mean ± std over seeds)",
+                fraction: false,
                 series,
             })
         })
@@ -209,12 +212,14 @@ fn calibration_panels(results: &Results, envs: &[&str]) -> Result<Vec<Panel>, Ex
             title: format!("{env}: CP-PPO q-hat"),
             x_label: "env steps",
             y_label: "q-hat (mean ± std over seeds)",
+            fraction: false,
             series: vec![q],
         });
         panels.push(Panel {
             title: format!("{env}: CP-PPO coverage"),
             x_label: "env steps",
             y_label: "coverage",
+            fraction: true,
             series: coverage,
         });
     }
@@ -282,12 +287,14 @@ fn alpha_panels(results: &Results) -> Vec<Panel> {
             title: "Coverage vs target (Pendulum-v1)".into(),
             x_label: "target coverage 1 - alpha",
             y_label: "coverage (mean ± std over seeds)",
+            fraction: true,
             series: coverage,
         },
         Panel {
             title: "Reward vs alpha (Pendulum-v1)".into(),
             x_label: "alpha",
             y_label: "final reward (mean ± std)",
+            fraction: false,
             series: vec![reward_sweep(results, |r| r.config.alpha)],
         },
     ]
@@ -305,12 +312,14 @@ fn ncal_panels(results: &Results) -> Vec<Panel> {
             title: "Reward vs N_cal (Pendulum-v1)".into(),
             x_label: "N_cal",
             y_label: "final reward (mean ± std)",
+            fraction: false,
             series: vec![reward_sweep(results, n_cal)],
         },
         Panel {
             title: "Coverage vs N_cal (Pendulum-v1)".into(),
             x_label: "N_cal",
             y_label: "coverage (mean ± std over seeds)",
+            fraction: true,
             series: coverage,
         },
     ]
@@ -348,7 +357,12 @@ fn ranges(panel: &Panel) -> ((f64, f64), (f64, f64)) {
             (lo - p, hi + p)
         }
     };
-    (pad(x0, x1), pad(y0, y1))
+    let y = if panel.fraction {
+        (0.0, 1.02)
+    } else {
+        pad(y0, y1)
+    };
+    (pad(x0, x1), y)
 }
 
 fn draw_figure(path: &Path, cols: usize, panels: &[Panel]) -> Result<(), String> {
@@ -385,6 +399,7 @@ fn draw_panel<'a>(area: &Area<'a>, panel: &Panel) -> DrawResult<'a> {
         .bold_line_style(RGBColor(205, 205, 205))
         .x_labels(6)
         .x_label_formatter(&|x| compact(*x))
+        .y_label_formatter(&|y| compact(*y))
         .draw()?;
     for s in &panel.series {
         let color = s.color;
@@ -432,13 +447,15 @@ fn draw_panel<'a>(area: &Area<'a>, panel: &Panel) -> DrawResult<'a> {
     Ok(())
 }
 
-/// Axis numbers as people write them: 200k rather than 200000.
+/// Axis numbers as people write them: 200k rather than 200000, 0.2 rather than 0.20.
 fn compact(x: f64) -> String {
     if x.abs() >= 10_000.0 {
         format!("{}k", (x / 1000.0).round())
-    } else if x.fract() == 0.0 || x.abs() >= 100.0 {
+    } else if x.abs() >= 100.0 {
         format!("{x:.0}")
     } else {
-        format!("{x:.2}")
+        let s = format!("{x:.2}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        if s == "-0" { "0".into() } else { s.into() }
     }
 }
