@@ -41,10 +41,7 @@ pub fn evaluate(
     device: &Device,
 ) -> Result<Evaluation, EnvError> {
     let obs_dim = env.observation_space().dim();
-    let log_std: Vec<f32> = model
-        .log_std()
-        .map(|t| t.into_data().try_into_vec::<f32>().unwrap_or_default())
-        .unwrap_or_default();
+    let log_std = model.log_std_host();
     // Deterministic actions draw nothing; the RNG only satisfies the sampler's signature.
     let mut unused_rng = ChaCha8Rng::seed_from_u64(0);
     let mut coverage = CoverageMeter::new();

@@ -6,7 +6,7 @@ use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
 use super::config::BackendKind;
-use super::model::{ActorCritic, ModelSpec, PolicyKind};
+use super::model::{ActorCritic, ModelSpec, PolicyKind, to_host};
 use super::trainer::{Checkpoint, TrainError, device_for};
 
 /// The prediction for one state.
@@ -65,7 +65,7 @@ pub struct Predictor {
 
 impl Predictor {
     pub fn from_checkpoint(checkpoint: &Checkpoint) -> Result<Predictor, TrainError> {
-        let config = checkpoint.config()?;
+        let config = checkpoint.config().clone();
         // Inference is one small forward per request: the single-threaded backend serves best.
         let device = device_for(BackendKind::Flex).or_else(|_| device_for(config.backend))?;
         let (model, spec) = checkpoint.load_model(&device)?;
@@ -109,12 +109,11 @@ impl Predictor {
             TensorData::new(flat, [rows, dim]),
             &self.device,
         ));
-        let read = |t: Tensor<2>| t.into_data().try_into_vec::<f32>().expect("f32 tensor");
-        let values = read(heads.value);
-        let sigmas = heads.sigma.map(read);
+        let values = to_host(heads.value);
+        let sigmas = heads.sigma.map(to_host);
         let (actions, probabilities) = match &self.spec.policy {
             PolicyKind::Categorical { n } => {
-                let probs = read(softmax(heads.policy, 1));
+                let probs = to_host(softmax(heads.policy, 1));
                 let actions = probs
                     .chunks(*n)
                     .map(|p| {
@@ -132,7 +131,7 @@ impl Predictor {
                 (actions, probs)
             }
             PolicyKind::Gaussian { dim, low, high } => {
-                let means = read(heads.policy);
+                let means = to_host(heads.policy);
                 let actions = means
                     .chunks(*dim)
                     .map(|m| {

@@ -190,10 +190,22 @@ impl ActorCritic {
         (self.value_head.forward(features), sigma)
     }
 
+    /// The Gaussian policy's log-std on the host (empty for a categorical policy), for sampling.
+    pub fn log_std_host(&self) -> Vec<f32> {
+        self.log_std().map(to_host).unwrap_or_default()
+    }
+
     /// The Gaussian policy's log-std, [dim] (None for a categorical policy).
     pub fn log_std(&self) -> Option<Tensor<1>> {
         self.log_std.as_ref().map(|p| p.val())
     }
+}
+
+/// A float tensor's values, row-major, on the host.
+pub fn to_host<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data()
+        .try_into_vec::<f32>()
+        .expect("the networks are f32")
 }
 
 /// A Linear layer with torch's `orthogonal_` init of its [out, in] weight (burn stores it as

@@ -12,7 +12,7 @@ use burn::tensor::{Device, Tensor, TensorData};
 use rand_chacha::ChaCha8Rng;
 
 use super::config::TrainConfig;
-use super::model::{ActionsTensor, ActorCritic, PolicyKind, log_prob_and_entropy};
+use super::model::{ActionsTensor, ActorCritic, PolicyKind, log_prob_and_entropy, to_host};
 use super::rollout::{RolloutBuffer, normalize_advantages};
 
 /// Means over the minibatches of one update, as SB3 logs them.
@@ -180,9 +180,11 @@ fn minibatch_loss(
     // detached sigma of this minibatch; as a constant of the loss it is computed on the host,
     // which replaces a dozen tiny device ops by one read and one upload.
     let beta = match (w.exploration_lambda, &heads.sigma) {
-        (Some(lambda), Some(sigma)) => {
-            Some(adaptive_entropy_beta(&host_column(sigma), q_hat, lambda))
-        }
+        (Some(lambda), Some(sigma)) => Some(adaptive_entropy_beta(
+            &to_host(sigma.clone().detach()),
+            q_hat,
+            lambda,
+        )),
         _ => None,
     };
     let entropy_bonus = match &beta {
@@ -203,7 +205,7 @@ fn minibatch_loss(
         uncertainty_loss: uncertainty_loss.map(Tensor::detach),
         entropy: entropy.mean().detach(),
         beta_mean: beta.map(|b| b.iter().sum::<f64>() / b.len().max(1) as f64),
-        ratio: host_column(&ratio),
+        ratio: to_host(ratio.detach()),
     };
     (loss, parts)
 }
@@ -223,15 +225,6 @@ fn adaptive_entropy_beta(sigma: &[f32], q_hat: f64, lambda: f64) -> Vec<f64> {
         .iter()
         .map(|w| lambda * (w - w_min) / (w_max - w_min + 1e-6))
         .collect()
-}
-
-/// A detached [batch, 1] tensor read back to the host.
-fn host_column(t: &Tensor<2>) -> Vec<f32> {
-    t.clone()
-        .detach()
-        .into_data()
-        .try_into_vec::<f32>()
-        .expect("f32 tensor")
 }
 
 /// Scales all gradients together so that their global L2 norm is at most `max_norm`

@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use super::config::{BackendKind, TrainConfig};
 use super::conformal::{CalibrationTuple, Calibrator};
 use super::eval::{Evaluation, IntervalSpec, evaluate};
-use super::model::{ActorCritic, ModelSpec, PolicyKind, sample_action};
+use super::model::{ActorCritic, ModelSpec, PolicyKind, sample_action, to_host};
 use super::ppo::{UpdateStats, update};
 use super::rollout::RolloutBuffer;
 use crate::env::{self, Action, Env, EnvError, VecEnv};
@@ -172,6 +172,8 @@ const CHECKPOINT_MAGIC: &[u8; 8] = b"CPPOCKP1";
 pub struct Checkpoint {
     pub step: u64,
     pub eval_reward: Option<f64>,
+    /// The run's configuration, parsed once from `state`.
+    config: TrainConfig,
     state: Vec<u8>,
     model: Vec<u8>,
     optimizer: Vec<u8>,
@@ -218,6 +220,7 @@ impl Checkpoint {
         Ok(Checkpoint {
             step: parsed.progress.steps,
             eval_reward: parsed.last_evaluation.as_ref().map(|e| e.reward_mean),
+            config: parsed.config,
             state,
             model,
             optimizer,
@@ -225,14 +228,13 @@ impl Checkpoint {
     }
 
     /// The run's configuration.
-    pub fn config(&self) -> Result<TrainConfig, TrainError> {
-        Ok(self.trainer_state()?.config)
+    pub fn config(&self) -> &TrainConfig {
+        &self.config
     }
 
     /// The networks, loaded for inference on `device`.
     pub fn load_model(&self, device: &Device) -> Result<(ActorCritic, ModelSpec), TrainError> {
-        let config = self.config()?;
-        let spec = model_spec(&config)?;
+        let spec = model_spec(&self.config)?;
         let model = load_record(&spec, &self.model, device)?;
         Ok((model, spec))
     }
@@ -384,6 +386,7 @@ impl Trainer {
         Ok(Checkpoint {
             step: self.progress.steps,
             eval_reward: self.last_evaluation.as_ref().map(|e| e.reward_mean),
+            config: self.config.clone(),
             state: serde_json::to_vec(&state).map_err(|e| TrainError::Checkpoint(e.to_string()))?,
             model: model
                 .clone()
@@ -460,7 +463,7 @@ impl Trainer {
             .as_ref()
             .expect("model present between updates")
             .valid();
-        let log_std = host_log_std(&model);
+        let log_std = model.log_std_host();
         let n_envs = self.config.n_envs;
         let head_dim = self.spec.policy.head_dim();
         self.buffer.clear();
@@ -475,7 +478,7 @@ impl Trainer {
                 return Ok(None);
             }
             // Acting needs only the actor; V and sigma come in one batched pass afterwards.
-            let policy_out = read_host(model.policy(self.host_tensor(&self.obs, n_envs)));
+            let policy_out = to_host(model.policy(self.host_tensor(&self.obs, n_envs)));
             let mut env_actions = Vec::with_capacity(n_envs);
             for row in policy_out.chunks(head_dim) {
                 let sampled = sample_action(&self.spec.policy, row, &log_std, false, &mut self.rng);
@@ -525,14 +528,14 @@ impl Trainer {
         }
         let total = n + n_envs + truncations.len();
         let (values, sigmas) = model.critic(self.host_tensor(&rows, total));
-        let values = read_host(values);
+        let values = to_host(values);
         let gamma = self.config.gamma as f32;
         for (k, (index, _)) in truncations.iter().enumerate() {
             self.buffer.rewards[*index] += gamma * values[n + n_envs + k];
         }
         self.buffer.values = values[..n].to_vec();
         self.buffer.sigmas = match sigmas {
-            Some(s) => read_host(s)[..n].to_vec(),
+            Some(s) => to_host(s)[..n].to_vec(),
             None => vec![1.0; n],
         };
         self.buffer.compute_returns_and_advantage(
@@ -660,17 +663,6 @@ impl Trainer {
             wall_seconds: self.progress.wall_seconds,
         }
     }
-}
-
-fn read_host(t: Tensor<2>) -> Vec<f32> {
-    t.into_data().try_into_vec::<f32>().expect("f32 tensor")
-}
-
-fn host_log_std(model: &ActorCritic) -> Vec<f32> {
-    model
-        .log_std()
-        .map(|t| t.into_data().try_into_vec::<f32>().expect("f32 tensor"))
-        .unwrap_or_default()
 }
 
 fn adam() -> ModuleOptimizer {
