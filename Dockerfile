@@ -9,6 +9,10 @@
 # The builder's Debian release matches the runtime's, so the binary finds the same glibc.
 FROM rust:1.95-slim-bookworm AS builder
 WORKDIR /build
+# The Box2D engine (C++, in the wrapped2d crate) builds with cmake and g++.
+RUN apt-get update \
+    && apt-get install -y --no-install-recommends cmake g++ \
+    && rm -rf /var/lib/apt/lists/*
 
 # Dependencies first, built against stub sources: this layer is reused until Cargo.toml or
 # Cargo.lock change, so editing src/ recompiles only the crate itself.

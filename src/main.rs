@@ -11,7 +11,7 @@ use cp_ppo::agent::eval::Evaluation;
 use cp_ppo::agent::{
     Algorithm, BackendKind, Checkpoint, ConfigOverrides, MetricPoint, Observer, Outcome, Trainer,
 };
-use cp_ppo::env::{self, Action, Space};
+use cp_ppo::env::{self, EnvOptions, OwnedAction, Space};
 use cp_ppo::experiments::{self, Experiment, ReproduceOptions};
 use cp_ppo::service::{Server, ServiceConfig};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -62,6 +62,9 @@ struct ReproduceArgs {
     /// Override every run's total_steps (smoke runs).
     #[arg(long)]
     total_steps: Option<u64>,
+    /// Train nothing: rewrite the summary and plots from the runs finished so far.
+    #[arg(long)]
+    no_train: bool,
 }
 
 #[derive(Args)]
@@ -88,6 +91,9 @@ struct TrainArgs {
     /// Environment id, e.g. CartPole-v1.
     #[arg(long)]
     env: String,
+    /// Keyword arguments of gymnasium.make as JSON, e.g. '{"continuous": true}'.
+    #[arg(long, value_parser = parse_env_options)]
+    env_options: Option<EnvOptions>,
     /// ppo or cp-ppo.
     #[arg(long, default_value = "cp-ppo")]
     algo: Algorithm,
@@ -139,6 +145,9 @@ enum EnvCommand {
 struct StatsArgs {
     #[arg(long)]
     env: String,
+    /// Keyword arguments of gymnasium.make as JSON, e.g. '{"enable_wind": true}'.
+    #[arg(long, value_parser = parse_env_options)]
+    env_options: Option<EnvOptions>,
     #[arg(long, value_enum, default_value = "random")]
     policy: StatsPolicy,
     #[arg(long, default_value_t = 100)]
@@ -239,6 +248,7 @@ fn reproduce(args: ReproduceArgs) -> CliResult {
         out: args.out,
         total_steps: args.total_steps,
         show_bar: std::io::stderr().is_terminal(),
+        train: !args.no_train,
     };
     let done = experiments::reproduce(&options).map_err(|e| e.to_string())?;
     let runs = &done.runs;
@@ -248,6 +258,12 @@ fn reproduce(args: ReproduceArgs) -> CliResult {
         runs.ran,
         runs.skipped
     );
+    if runs.untrained > 0 {
+        eprintln!(
+            "{} run(s) of the plan not trained yet (--no-train); the summary has the others",
+            runs.untrained
+        );
+    }
     for env in &runs.unavailable {
         eprintln!("{env}: not available in this build, its runs were left out");
     }
@@ -351,7 +367,8 @@ fn overrides(args: &TrainArgs) -> Result<ConfigOverrides, String> {
         ($($field:ident <- $arg:expr),*) => { $(if let Some(v) = $arg { o.$field = Some(v); })* };
     }
     take!(seed <- args.seed, total_steps <- args.total_steps, alpha <- args.alpha,
-          exploration_lambda <- args.lambda, n_cal <- args.n_cal);
+          exploration_lambda <- args.lambda, n_cal <- args.n_cal,
+          env_options <- args.env_options.clone());
     if let Some(b) = args.backend {
         o.backend = Some(match b {
             BackendArg::Flex => BackendKind::Flex,
@@ -498,20 +515,6 @@ fn replay() -> CliResult {
 }
 
 /// An action parsed from JSON, owning its values.
-enum OwnedAction {
-    Discrete(usize),
-    Continuous(Vec<f32>),
-}
-
-impl OwnedAction {
-    fn as_action(&self) -> Action<'_> {
-        match self {
-            OwnedAction::Discrete(i) => Action::Discrete(*i),
-            OwnedAction::Continuous(v) => Action::Continuous(v),
-        }
-    }
-}
-
 fn parse_action(space: &Space, raw: &serde_json::Value) -> Result<OwnedAction, String> {
     match space {
         Space::Discrete { n } => raw
@@ -538,9 +541,17 @@ fn parse_action(space: &Space, raw: &serde_json::Value) -> Result<OwnedAction, S
     }
 }
 
+/// `--env-options`: a JSON object.
+fn parse_env_options(text: &str) -> Result<EnvOptions, String> {
+    serde_json::from_str(text).map_err(|e| format!("not a JSON object of options: {e}"))
+}
+
 fn stats(args: StatsArgs) -> CliResult {
-    let mut env = env::make(&args.env).map_err(|e| e.to_string())?;
-    if let StatsPolicy::Heuristic = args.policy {
+    let options = args.env_options.unwrap_or_default();
+    let mut env = env::make_with(&args.env, &options).map_err(|e| e.to_string())?;
+    if let StatsPolicy::Heuristic = args.policy
+        && env::heuristic_controller(env.as_ref()).is_none()
+    {
         return Err(format!(
             "{} has no heuristic controller; heuristic controllers exist for LunarLander-v3 and BipedalWalker-v3",
             args.env
@@ -555,12 +566,17 @@ fn stats(args: StatsArgs) -> CliResult {
     let mut out = stdout.lock();
     for episode in 0..args.episodes {
         // Seed once, then let the env's stream continue, as a Gymnasium script would.
-        env.reset((episode == 0).then_some(args.seed));
+        let mut obs = env.reset((episode == 0).then_some(args.seed));
+        let mut controller = match args.policy {
+            StatsPolicy::Heuristic => env::heuristic_controller(env.as_ref()),
+            StatsPolicy::Random => None,
+        };
         let (mut ret, mut length) = (0.0f64, 0usize);
-        loop {
-            let action = match &space {
-                Space::Discrete { n } => OwnedAction::Discrete(rng.random_range(0..*n)),
-                Space::Box { low, high } => OwnedAction::Continuous(
+        let truncated = loop {
+            let action = match (&mut controller, &space) {
+                (Some(controller), _) => controller.act(&obs),
+                (None, Space::Discrete { n }) => OwnedAction::Discrete(rng.random_range(0..*n)),
+                (None, Space::Box { low, high }) => OwnedAction::Continuous(
                     low.iter()
                         .zip(high)
                         .map(|(&l, &h)| rng.random_range(l..=h))
@@ -570,14 +586,15 @@ fn stats(args: StatsArgs) -> CliResult {
             let step = env.step(action.as_action()).map_err(|e| e.to_string())?;
             ret += step.reward;
             length += 1;
+            obs = step.obs;
             if step.terminated || step.truncated {
-                break;
+                break step.truncated;
             }
-        }
+        };
         writeln!(
             out,
             "{}",
-            serde_json::json!({"return": ret, "length": length})
+            serde_json::json!({"return": ret, "length": length, "truncated": truncated})
         )
         .map_err(|e| e.to_string())?;
     }

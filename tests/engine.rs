@@ -181,11 +181,19 @@ fn evaluations_follow_the_protocol_and_carry_checkpoints() {
 
 #[test]
 fn a_cancelled_run_resumes_exactly_where_it_stopped() {
-    for (env, algo) in [
-        ("Pendulum-v1", Algorithm::CpPpo),
-        ("CartPole-v1", Algorithm::CpPpo),
+    // A Box2D env too (continuous, with wind), whose snapshot replays its episodes.
+    let mut lander = short_config("LunarLander-v3", Algorithm::CpPpo, 11, BackendKind::Flex);
+    lander.env_options = serde_json::json!({"continuous": true, "enable_wind": true})
+        .as_object()
+        .cloned()
+        .unwrap();
+    lander.validate().unwrap();
+    for config in [
+        short_config("Pendulum-v1", Algorithm::CpPpo, 11, BackendKind::Flex),
+        short_config("CartPole-v1", Algorithm::CpPpo, 11, BackendKind::Flex),
+        lander,
     ] {
-        let config = short_config(env, algo, 11, BackendKind::Flex);
+        let env = config.env.clone();
         let (whole, _) = run(config.clone());
 
         let flag = Arc::new(AtomicBool::new(false));

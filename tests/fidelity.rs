@@ -12,25 +12,14 @@
 //! example, Pendulum squaring with `x * x` instead of NumPy's `pow` (761 of its 4800 steps then
 //! differ in the last bits, all within 1e-6).
 
-use std::path::PathBuf;
+mod common;
 
+use common::{Exact, read_fixture};
 use cp_ppo::env::{self, Action};
-use serde::{Deserialize, Deserializer};
+use serde::Deserialize;
 
 const RELATIVE_TOLERANCE: f64 = 1e-6;
 const ABSOLUTE_FLOOR: f64 = 1e-9;
-
-/// A float the generator wrote as a decimal string, parsed exactly (serde_json's default number
-/// parsing can land one ulp off).
-#[derive(Debug, Clone, Copy)]
-struct Exact(f64);
-
-impl<'de> Deserialize<'de> for Exact {
-    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
-        let text = String::deserialize(deserializer)?;
-        text.parse().map(Exact).map_err(serde::de::Error::custom)
-    }
-}
 
 #[derive(Deserialize)]
 struct Fixture {
@@ -72,21 +61,7 @@ struct Agreement {
 }
 
 fn load(id: &str) -> Fixture {
-    let path: PathBuf = [
-        env!("CARGO_MANIFEST_DIR"),
-        "tests",
-        "fixtures",
-        "gymnasium",
-        &format!("{id}.json"),
-    ]
-    .iter()
-    .collect();
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| {
-        panic!(
-            "{}: {e}; run tests/fixtures/gen_gymnasium.py",
-            path.display()
-        )
-    });
+    let text = read_fixture(&format!("{id}.json"), "gen_gymnasium.py");
     let fixture: Fixture = serde_json::from_str(&text).expect("fixture parses");
     assert_eq!(fixture.env, id);
     assert!(

@@ -540,6 +540,26 @@ async fn every_error_is_a_problem_document_with_the_right_status() {
     )
     .await;
     assert_problem(
+        t.post(
+            "/jobs",
+            &json!({"env": "LunarLander-v3", "env_options": {"wind_power": 30.0}}),
+        )
+        .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "wind_power must be between 0 and 20",
+    )
+    .await;
+    assert_problem(
+        t.post(
+            "/jobs",
+            &json!({"env": "BipedalWalker-v3", "env_options": {"hardcor": true}}),
+        )
+        .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "hardcore",
+    )
+    .await;
+    assert_problem(
         t.post("/jobs", &json!({"env": "Doom-v0"})).await,
         StatusCode::UNPROCESSABLE_ENTITY,
         "CartPole-v1",
@@ -694,6 +714,19 @@ async fn envs_health_docs_and_openapi_are_served() {
     let cartpole = envs.iter().find(|e| e["id"] == "CartPole-v1").unwrap();
     assert_eq!(cartpole["max_episode_steps"], 500);
     assert_eq!(cartpole["preset"]["n_steps"], 2048);
+    assert_eq!(cartpole["options"], json!({}));
+    let lander = envs.iter().find(|e| e["id"] == "LunarLander-v3").unwrap();
+    assert_eq!(lander["max_episode_steps"], 1000);
+    assert_eq!(
+        lander["options"],
+        json!({"continuous": false, "gravity": -10.0, "enable_wind": false,
+               "wind_power": 15.0, "turbulence_power": 1.5})
+    );
+    let walker = envs.iter().find(|e| e["id"] == "BipedalWalker-v3").unwrap();
+    assert_eq!(
+        walker["observation_space"]["low"].as_array().unwrap().len(),
+        24
+    );
     let health: Value = t.get("/health").await.json().await.unwrap();
     assert_eq!(health["status"], "ok");
     let spec: Value = t.get("/openapi.json").await.json().await.unwrap();

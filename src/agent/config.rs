@@ -9,6 +9,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::conformal::{CalibrationMode, CalibratorConfig};
+use crate::env::{self, EnvError, EnvOptions};
 
 /// How q-hat follows the stream: the paper's sliding window, or ACI on top of it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, utoipa::ToSchema)]
@@ -72,6 +73,11 @@ pub enum BackendKind {
 #[serde(deny_unknown_fields)]
 pub struct TrainConfig {
     pub env: String,
+    /// Keyword arguments of `gymnasium.make(env, **env_options)`, e.g. `{"continuous": true}` for
+    /// LunarLander-v3; empty for Gymnasium's defaults.
+    #[serde(default, skip_serializing_if = "EnvOptions::is_empty")]
+    #[schema(value_type = Object)]
+    pub env_options: EnvOptions,
     pub algorithm: Algorithm,
     pub seed: u64,
     pub total_steps: u64,
@@ -117,6 +123,8 @@ pub struct TrainConfig {
 #[serde(deny_unknown_fields)]
 pub struct ConfigOverrides {
     pub env: Option<String>,
+    #[schema(value_type = Option<Object>)]
+    pub env_options: Option<EnvOptions>,
     pub algorithm: Option<Algorithm>,
     pub seed: Option<u64>,
     pub total_steps: Option<u64>,
@@ -190,6 +198,7 @@ impl TrainConfig {
         let cp = algorithm == Algorithm::CpPpo;
         Ok(TrainConfig {
             env: env.to_string(),
+            env_options: EnvOptions::new(),
             algorithm,
             seed: 0,
             total_steps: total,
@@ -293,6 +302,11 @@ impl TrainConfig {
         if !PRESET_ENVS.contains(&self.env.as_str()) {
             return Err(ConfigError::UnknownEnv(self.env.clone()));
         }
+        match env::make_with(&self.env, &self.env_options) {
+            Err(EnvError::BadOptions { message, .. }) => return invalid("env_options", message),
+            Err(other) => return invalid("env_options", other.to_string()),
+            Ok(_) => {}
+        }
         if self.total_steps == 0 || self.total_steps > MAX_TOTAL_STEPS {
             return invalid(
                 "total_steps",
@@ -378,6 +392,7 @@ impl ConfigOverrides {
             };
         }
         apply!(
+            env_options,
             seed,
             total_steps,
             learning_rate,

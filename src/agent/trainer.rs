@@ -251,7 +251,7 @@ impl Checkpoint {
 }
 
 fn model_spec(config: &TrainConfig) -> Result<ModelSpec, TrainError> {
-    let probe = env::make(&config.env)?;
+    let probe = env::make_with(&config.env, &config.env_options)?;
     Ok(ModelSpec {
         obs_dim: probe.observation_space().dim(),
         hidden: config.hidden_dim,
@@ -306,7 +306,7 @@ impl Trainer {
         let train_device = infer_device.clone().autodiff();
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
         let model = ActorCritic::new(&spec, &mut rng, &train_device);
-        let mut envs = VecEnv::new(&config.env, config.n_envs)?;
+        let mut envs = VecEnv::new(&config.env, &config.env_options, config.n_envs)?;
         let obs = envs.reset(Some(config.seed));
         let calibrator = config
             .measures_coverage()
@@ -318,7 +318,7 @@ impl Trainer {
                 spec.obs_dim,
                 spec.policy.action_width(),
             ),
-            eval_env: env::make(&config.env)?,
+            eval_env: env::make_with(&config.env, &config.env_options)?,
             starts: vec![true; config.n_envs],
             optim: adam(),
             model: Some(model),

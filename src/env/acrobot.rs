@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::numpy::square;
-use super::time_limit::Dynamics;
+use super::time_limit::{Dynamics, NoOptions};
 use super::{Action, EnvError, Space, Step, discrete_action, exact_f64};
 
 /// Integration time step, seconds.
@@ -115,7 +115,13 @@ impl Dynamics for Acrobot {
     const MAX_EPISODE_STEPS: usize = 500;
     const STATE: &'static [&'static str] = &["theta1", "theta2", "dtheta1", "dtheta2"];
 
-    fn observation_space() -> Space {
+    type Options = NoOptions;
+
+    fn new(_: NoOptions) -> Result<Self, EnvError> {
+        Ok(Self::default())
+    }
+
+    fn observation_space(&self) -> Space {
         let high = [1.0, 1.0, 1.0, 1.0, MAX_VEL_1, MAX_VEL_2].map(|v| v as f32);
         Space::Box {
             low: high.map(|v| -v).to_vec(),
@@ -123,7 +129,7 @@ impl Dynamics for Acrobot {
         }
     }
 
-    fn action_space() -> Space {
+    fn action_space(&self) -> Space {
         Space::Discrete { n: TORQUES.len() }
     }
 
@@ -134,7 +140,7 @@ impl Dynamics for Acrobot {
         self.obs()
     }
 
-    fn step(&mut self, action: Action<'_>) -> Result<Step, EnvError> {
+    fn step(&mut self, action: Action<'_>, _: &mut ChaCha8Rng) -> Result<Step, EnvError> {
         let torque = TORQUES[discrete_action(Self::ID, TORQUES.len(), action)?];
         let [theta1, theta2, dtheta1, dtheta2] = rk4(self.state, torque);
         self.state = [

@@ -4,7 +4,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::time_limit::Dynamics;
+use super::time_limit::{Dynamics, NoOptions};
 use super::{Action, EnvError, Space, Step, discrete_action, exact_f64};
 
 const GRAVITY: f64 = 9.8;
@@ -44,7 +44,13 @@ impl Dynamics for CartPole {
     const MAX_EPISODE_STEPS: usize = 500;
     const STATE: &'static [&'static str] = &["x", "x_dot", "theta", "theta_dot"];
 
-    fn observation_space() -> Space {
+    type Options = NoOptions;
+
+    fn new(_: NoOptions) -> Result<Self, EnvError> {
+        Ok(Self::default())
+    }
+
+    fn observation_space(&self) -> Space {
         let high = [
             X_THRESHOLD * 2.0,
             f64::INFINITY,
@@ -58,7 +64,7 @@ impl Dynamics for CartPole {
         }
     }
 
-    fn action_space() -> Space {
+    fn action_space(&self) -> Space {
         Space::Discrete { n: 2 }
     }
 
@@ -68,7 +74,7 @@ impl Dynamics for CartPole {
         self.obs()
     }
 
-    fn step(&mut self, action: Action<'_>) -> Result<Step, EnvError> {
+    fn step(&mut self, action: Action<'_>, _: &mut ChaCha8Rng) -> Result<Step, EnvError> {
         let push_right = discrete_action(Self::ID, 2, action)? == 1;
         let [x, x_dot, theta, theta_dot] = self.state;
         let force = if push_right { FORCE_MAG } else { -FORCE_MAG };

@@ -3,6 +3,7 @@
 //! trajectories by `tests/fidelity.rs`.
 
 mod acrobot;
+mod box2d;
 mod cartpole;
 mod exact_f64;
 mod numpy;
@@ -10,7 +11,12 @@ mod pendulum;
 mod time_limit;
 mod vec_env;
 
+pub use box2d::{Controller, DrawReplay, heuristic_controller, replay_with_draws};
 pub use vec_env::{FinishedEpisode, VecEnv, VecStep};
+
+/// The keyword arguments of `gymnasium.make(id, **options)` as a JSON object, e.g.
+/// `{"continuous": true, "enable_wind": true}` for LunarLander-v3.
+pub type EnvOptions = serde_json::Map<String, serde_json::Value>;
 
 use time_limit::{Dynamics, TimeLimit};
 
@@ -60,6 +66,25 @@ pub enum Action<'a> {
     Discrete(usize),
     /// Vector for a [`Space::Box`].
     Continuous(&'a [f32]),
+}
+
+/// An action that owns its values, for code that makes actions rather than borrowing them.
+#[derive(Debug, Clone, PartialEq)]
+pub enum OwnedAction {
+    /// Index into a [`Space::Discrete`].
+    Discrete(usize),
+    /// Vector for a [`Space::Box`].
+    Continuous(Vec<f32>),
+}
+
+impl OwnedAction {
+    /// The borrowed form `Env::step` takes.
+    pub fn as_action(&self) -> Action<'_> {
+        match self {
+            OwnedAction::Discrete(index) => Action::Discrete(*index),
+            OwnedAction::Continuous(values) => Action::Continuous(values),
+        }
+    }
 }
 
 /// What one env step returns (Gymnasium's step tuple without info).
@@ -137,6 +162,28 @@ pub enum EnvError {
     /// A vector env of zero envs was asked for.
     #[error("a vector env needs at least 1 environment, got 0")]
     NoEnvs,
+    /// `make_with` got an unknown option or a value outside its allowed range.
+    #[error("invalid options for {env}: {message}")]
+    BadOptions {
+        /// Env id.
+        env: &'static str,
+        /// What is wrong, naming the allowed options or range.
+        message: String,
+    },
+    /// `set_state` on an env whose state Gymnasium does not let one set.
+    #[error("{env} has no settable state (Gymnasium's Box2D envs have none); use reset instead")]
+    NoSettableState {
+        /// Env id.
+        env: &'static str,
+    },
+    /// `replay_with_draws` got recorded draws that the env does not draw alike.
+    #[error("{env} does not draw like the recording: {message}")]
+    BadDraws {
+        /// Env id.
+        env: &'static str,
+        /// The first draw that does not fit.
+        message: String,
+    },
     /// `restore` got a value that is not a snapshot of this kind of env.
     #[error("invalid snapshot: {0}")]
     BadSnapshot(String),
@@ -174,13 +221,15 @@ pub trait Env: Send {
 /// One registry row: an id and how to build its env.
 struct Registered {
     id: &'static str,
-    make: fn() -> Box<dyn Env>,
+    make: fn(&EnvOptions) -> Result<Box<dyn Env>, EnvError>,
+    default_options: fn() -> EnvOptions,
 }
 
 const fn register<D: Dynamics>() -> Registered {
     Registered {
         id: D::ID,
         make: TimeLimit::<D>::boxed,
+        default_options: TimeLimit::<D>::default_options,
     }
 }
 
@@ -189,6 +238,8 @@ const REGISTRY: &[Registered] = &[
     register::<cartpole::CartPole>(),
     register::<pendulum::Pendulum>(),
     register::<acrobot::Acrobot>(),
+    register::<box2d::LunarLander>(),
+    register::<box2d::BipedalWalker>(),
 ];
 
 const IDS: [&str; REGISTRY.len()] = {
@@ -201,12 +252,27 @@ const IDS: [&str; REGISTRY.len()] = {
     ids
 };
 
-/// The registry: builds the env registered under `id`, not yet reset.
+/// The registry: builds the env registered under `id` with Gymnasium's default options, not yet
+/// reset.
 pub fn make(id: &str) -> Result<Box<dyn Env>, EnvError> {
+    make_with(id, &EnvOptions::new())
+}
+
+/// `gymnasium.make(id, **options)`: unknown options and values outside Gymnasium's ranges are
+/// refused with the allowed ones named.
+pub fn make_with(id: &str, options: &EnvOptions) -> Result<Box<dyn Env>, EnvError> {
+    (registered(id)?.make)(options)
+}
+
+/// Every option `make_with(id, ..)` takes, with Gymnasium's default values.
+pub fn default_options(id: &str) -> Result<EnvOptions, EnvError> {
+    Ok((registered(id)?.default_options)())
+}
+
+fn registered(id: &str) -> Result<&'static Registered, EnvError> {
     REGISTRY
         .iter()
         .find(|entry| entry.id == id)
-        .map(|entry| (entry.make)())
         .ok_or_else(|| EnvError::UnknownEnv {
             id: id.to_owned(),
             known: ids().join(", "),
@@ -271,7 +337,16 @@ mod tests {
 
     #[test]
     fn make_builds_every_registered_id_and_nothing_else() {
-        assert_eq!(ids(), ["CartPole-v1", "Pendulum-v1", "Acrobot-v1"]);
+        assert_eq!(
+            ids(),
+            [
+                "CartPole-v1",
+                "Pendulum-v1",
+                "Acrobot-v1",
+                "LunarLander-v3",
+                "BipedalWalker-v3"
+            ]
+        );
         for id in ids() {
             assert_eq!(make(id).map(|env| env.id()).ok(), Some(*id));
         }
@@ -281,7 +356,8 @@ mod tests {
             .unwrap_or_default();
         assert_eq!(
             message,
-            "unknown environment `CartPole-v0`; known environments: CartPole-v1, Pendulum-v1, Acrobot-v1"
+            "unknown environment `CartPole-v0`; known environments: CartPole-v1, Pendulum-v1, \
+             Acrobot-v1, LunarLander-v3, BipedalWalker-v3"
         );
     }
 

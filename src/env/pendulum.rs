@@ -7,7 +7,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::numpy::{remainder, square, square_f32};
-use super::time_limit::Dynamics;
+use super::time_limit::{Dynamics, NoOptions};
 use super::{Action, EnvError, Space, Step, continuous_action, exact_f64};
 
 const MAX_SPEED: f64 = 8.0;
@@ -49,7 +49,13 @@ impl Dynamics for Pendulum {
     const MAX_EPISODE_STEPS: usize = 200;
     const STATE: &'static [&'static str] = &["theta", "theta_dot"];
 
-    fn observation_space() -> Space {
+    type Options = NoOptions;
+
+    fn new(_: NoOptions) -> Result<Self, EnvError> {
+        Ok(Self::default())
+    }
+
+    fn observation_space(&self) -> Space {
         let high = vec![1.0, 1.0, MAX_SPEED as f32];
         Space::Box {
             low: high.iter().map(|v| -v).collect(),
@@ -57,7 +63,7 @@ impl Dynamics for Pendulum {
         }
     }
 
-    fn action_space() -> Space {
+    fn action_space(&self) -> Space {
         Space::Box {
             low: vec![-MAX_TORQUE],
             high: vec![MAX_TORQUE],
@@ -72,7 +78,7 @@ impl Dynamics for Pendulum {
         self.obs()
     }
 
-    fn step(&mut self, action: Action<'_>) -> Result<Step, EnvError> {
+    fn step(&mut self, action: Action<'_>, _: &mut ChaCha8Rng) -> Result<Step, EnvError> {
         let u = continuous_action(Self::ID, 1, action)?[0].clamp(-MAX_TORQUE, MAX_TORQUE);
         let [theta, theta_dot] = self.state;
         // The cost is of the state before the update. Its torque term stays float32 until the

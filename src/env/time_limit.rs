@@ -6,26 +6,38 @@ use rand_chacha::ChaCha8Rng;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
-use super::{Action, Env, EnvError, Space, Step};
+use super::{Action, Env, EnvError, EnvOptions, Space, Step};
 
 /// One environment's own dynamics, Gymnasium's `env.unwrapped`: no time limit, no RNG of its own.
-pub(super) trait Dynamics: Default + Serialize + DeserializeOwned + Send + 'static {
+pub(super) trait Dynamics: Serialize + DeserializeOwned + Send + 'static {
     /// Gymnasium id.
     const ID: &'static str;
     /// `max_episode_steps` of the Gymnasium registration.
     const MAX_EPISODE_STEPS: usize;
-    /// Names of the physical state's components, in `set_state` order.
+    /// Names of the physical state's components, in `set_state` order; empty for an env whose
+    /// state Gymnasium does not let one set (the Box2D ones).
     const STATE: &'static [&'static str];
+    /// The keyword arguments `gymnasium.make(id, **options)` takes; unknown ones are refused.
+    type Options: Default + Serialize + DeserializeOwned;
 
-    fn observation_space() -> Space;
-    fn action_space() -> Space;
+    /// Builds the env, refusing option values outside the range Gymnasium allows.
+    fn new(options: Self::Options) -> Result<Self, EnvError>;
+    fn observation_space(&self) -> Space;
+    fn action_space(&self) -> Space;
     /// Draws a fresh initial state from `rng`; returns its observation.
     fn reset(&mut self, rng: &mut ChaCha8Rng) -> Vec<f32>;
-    /// One step; `truncated` is left false for the time limit to decide.
-    fn step(&mut self, action: Action<'_>) -> Result<Step, EnvError>;
+    /// One step, drawing from `rng` what Gymnasium's step draws from `np_random`; `truncated` is
+    /// left false for the time limit to decide.
+    fn step(&mut self, action: Action<'_>, rng: &mut ChaCha8Rng) -> Result<Step, EnvError>;
     /// Takes a state already checked to have `STATE.len()` finite values; returns its observation.
+    /// Never called when `STATE` is empty.
     fn set_state(&mut self, state: &[f64]) -> Vec<f32>;
 }
+
+/// Options of an env that `gymnasium.make` gives no keyword arguments to.
+#[derive(Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct NoOptions {}
 
 /// An env as `gymnasium.make` returns it: Gymnasium's `TimeLimit` (truncation once
 /// `MAX_EPISODE_STEPS` steps have elapsed) and `OrderEnforcing` (reset first), plus the RNG that
@@ -46,12 +58,28 @@ struct Snapshot<'a, T> {
 }
 
 impl<D: Dynamics> TimeLimit<D> {
-    pub(super) fn boxed() -> Box<dyn Env> {
-        Box::new(TimeLimit {
-            env: D::default(),
+    /// Gymnasium's defaults of every option `boxed` takes.
+    pub(super) fn default_options() -> EnvOptions {
+        match serde_json::to_value(D::Options::default()) {
+            Ok(serde_json::Value::Object(options)) => options,
+            _ => EnvOptions::new(),
+        }
+    }
+
+    /// `gymnasium.make(D::ID, **options)`, `options` being a JSON object.
+    pub(super) fn boxed(options: &EnvOptions) -> Result<Box<dyn Env>, EnvError> {
+        let options =
+            D::Options::deserialize(serde_json::Value::Object(options.clone())).map_err(|e| {
+                EnvError::BadOptions {
+                    env: D::ID,
+                    message: e.to_string(),
+                }
+            })?;
+        Ok(Box::new(TimeLimit {
+            env: D::new(options)?,
             rng: ChaCha8Rng::from_rng(&mut rand::rng()),
             elapsed_steps: None,
-        })
+        }))
     }
 }
 
@@ -61,11 +89,11 @@ impl<D: Dynamics> Env for TimeLimit<D> {
     }
 
     fn observation_space(&self) -> Space {
-        D::observation_space()
+        self.env.observation_space()
     }
 
     fn action_space(&self) -> Space {
-        D::action_space()
+        self.env.action_space()
     }
 
     fn max_episode_steps(&self) -> usize {
@@ -85,7 +113,7 @@ impl<D: Dynamics> Env for TimeLimit<D> {
             env: D::ID,
             operation: "step",
         })?;
-        let mut step = self.env.step(action)?;
+        let mut step = self.env.step(action, &mut self.rng)?;
         let elapsed = elapsed + 1;
         self.elapsed_steps = Some(elapsed);
         // `>=`, as Gymnasium: steps taken past the limit stay truncated.
@@ -99,6 +127,9 @@ impl<D: Dynamics> Env for TimeLimit<D> {
                 env: D::ID,
                 operation: "set_state",
             });
+        }
+        if D::STATE.is_empty() {
+            return Err(EnvError::NoSettableState { env: D::ID });
         }
         if state.len() != D::STATE.len() {
             return Err(EnvError::BadState {
@@ -144,14 +175,22 @@ impl<D: Dynamics> Env for TimeLimit<D> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::{Action, EnvError, ids, make};
+    use super::super::{Action, EnvError, OwnedAction, ids, make};
 
     /// An action every registered env accepts, picked from its action space.
-    fn some_action(env: &dyn super::Env) -> Action<'static> {
+    fn some_action(env: &dyn super::Env) -> OwnedAction {
         match env.action_space() {
-            super::Space::Discrete { .. } => Action::Discrete(1),
-            super::Space::Box { .. } => Action::Continuous(&[0.5]),
+            super::Space::Discrete { .. } => OwnedAction::Discrete(1),
+            super::Space::Box { low, .. } => OwnedAction::Continuous(vec![0.5; low.len()]),
         }
+    }
+
+    /// The envs whose physical state can be set (Gymnasium's Box2D envs have none).
+    fn settable_ids() -> impl Iterator<Item = &'static str> {
+        ids()
+            .iter()
+            .copied()
+            .filter(|id| !id.starts_with("LunarLander") && !id.starts_with("BipedalWalker"))
     }
 
     #[test]
@@ -160,7 +199,7 @@ mod tests {
             let mut env = make(id).expect("registered");
             let action = some_action(env.as_ref());
             assert!(matches!(
-                env.step(action),
+                env.step(action.as_action()),
                 Err(EnvError::ResetNeeded {
                     operation: "step",
                     ..
@@ -212,7 +251,7 @@ mod tests {
 
     #[test]
     fn set_state_checks_length_and_finiteness() {
-        for id in ids() {
+        for id in settable_ids() {
             let mut env = make(id).expect("registered");
             env.reset(Some(0));
             let err = env
@@ -223,7 +262,7 @@ mod tests {
             let expected_start = format!("{id} state takes ");
             assert!(err.starts_with(&expected_start), "{err}");
             assert!(err.ends_with("got 3"), "{err}");
-            let len = if *id == "Pendulum-v1" { 2 } else { 4 };
+            let len = if id == "Pendulum-v1" { 2 } else { 4 };
             let mut state = vec![0.0; len];
             state[len - 1] = f64::INFINITY;
             assert!(matches!(
@@ -250,7 +289,8 @@ mod tests {
             let mut env = make(id).expect("registered");
             env.reset(Some(9));
             for _ in 0..7 {
-                env.step(some_action(env.as_ref())).expect("valid action");
+                env.step(some_action(env.as_ref()).as_action())
+                    .expect("valid action");
             }
             // Through text, as a checkpoint on disk would be, not only through a Value.
             let text = env.snapshot().to_string();
@@ -259,6 +299,7 @@ mod tests {
             resumed.restore(&snapshot).expect("own snapshot");
             for _ in 0..300 {
                 let action = some_action(env.as_ref());
+                let action = action.as_action();
                 let (a, b) = (env.step(action), resumed.step(action));
                 let (a, b) = (a.expect("valid"), b.expect("valid"));
                 assert_eq!(

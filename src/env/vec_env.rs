@@ -3,12 +3,13 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{Action, Env, EnvError, Space, exact_f64, make};
+use super::{Action, Env, EnvError, EnvOptions, Space, exact_f64, make_with};
 
 /// A batch of envs of one id. Env `i` is seeded `seed + i` (SB3's convention); an env whose
 /// episode ends is reset at once, continuing its own RNG stream.
 pub struct VecEnv {
     id: &'static str,
+    options: EnvOptions,
     envs: Vec<Box<dyn Env>>,
     action_space: Space,
     obs_dim: usize,
@@ -56,6 +57,8 @@ pub struct FinishedEpisode {
 #[derive(Serialize, Deserialize)]
 struct Snapshot {
     id: String,
+    #[serde(default)]
+    options: EnvOptions,
     envs: Vec<serde_json::Value>,
     /// The f32 observations widened to f64, which `exact_f64` carries through text exactly.
     #[serde(with = "exact_f64")]
@@ -67,16 +70,19 @@ struct Snapshot {
 
 impl VecEnv {
     /// `n` envs of `id`, not yet reset.
-    pub fn new(id: &str, n: usize) -> Result<Self, EnvError> {
+    pub fn new(id: &str, options: &EnvOptions, n: usize) -> Result<Self, EnvError> {
         if n == 0 {
             return Err(EnvError::NoEnvs);
         }
-        let envs = (0..n).map(|_| make(id)).collect::<Result<Vec<_>, _>>()?;
+        let envs = (0..n)
+            .map(|_| make_with(id, options))
+            .collect::<Result<Vec<_>, _>>()?;
         let first = &envs[0];
         let (id, action_space) = (first.id(), first.action_space());
         let obs_dim = first.observation_space().dim();
         Ok(Self {
             id,
+            options: options.clone(),
             envs,
             action_space,
             obs_dim,
@@ -176,6 +182,7 @@ impl VecEnv {
     pub fn snapshot(&self) -> serde_json::Value {
         let snapshot = Snapshot {
             id: self.id.to_owned(),
+            options: self.options.clone(),
             envs: self.envs.iter().map(|env| env.snapshot()).collect(),
             obs: self.obs.iter().map(|&v| f64::from(v)).collect(),
             episode_returns: self.episode_returns.clone(),
@@ -189,7 +196,7 @@ impl VecEnv {
     pub fn from_snapshot(snapshot: &serde_json::Value) -> Result<Self, EnvError> {
         let snapshot = Snapshot::deserialize(snapshot)
             .map_err(|e| EnvError::BadSnapshot(format!("vector env snapshot: {e}")))?;
-        let mut vec_env = Self::new(&snapshot.id, snapshot.envs.len())
+        let mut vec_env = Self::new(&snapshot.id, &snapshot.options, snapshot.envs.len())
             .map_err(|e| EnvError::BadSnapshot(format!("vector env snapshot: {e}")))?;
         let n = vec_env.num_envs();
         if snapshot.obs.len() != n * vec_env.obs_dim
@@ -222,6 +229,7 @@ impl VecEnv {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::env::make;
 
     fn bits(values: &[f32]) -> Vec<u32> {
         values.iter().map(|v| v.to_bits()).collect()
@@ -234,7 +242,7 @@ mod tests {
 
     #[test]
     fn an_ended_episode_keeps_its_final_obs_and_the_env_starts_anew() {
-        let mut envs = VecEnv::new("CartPole-v1", 3).expect("registered");
+        let mut envs = VecEnv::new("CartPole-v1", &EnvOptions::new(), 3).expect("registered");
         envs.reset(Some(0));
         let mut reference = make("CartPole-v1").expect("registered");
         reference.reset(Some(1));
@@ -268,7 +276,7 @@ mod tests {
 
     #[test]
     fn env_i_is_seeded_seed_plus_i() {
-        let mut envs = VecEnv::new("Acrobot-v1", 4).expect("registered");
+        let mut envs = VecEnv::new("Acrobot-v1", &EnvOptions::new(), 4).expect("registered");
         let obs = envs.reset(Some(10));
         for i in 0..4 {
             let mut env = make("Acrobot-v1").expect("registered");
@@ -282,7 +290,7 @@ mod tests {
     #[test]
     fn same_seed_gives_the_same_trajectory() {
         let run = || {
-            let mut envs = VecEnv::new("Pendulum-v1", 2).expect("registered");
+            let mut envs = VecEnv::new("Pendulum-v1", &EnvOptions::new(), 2).expect("registered");
             let first = bits(&envs.reset(Some(7)));
             let steps: Vec<(Vec<u32>, Vec<u64>)> = (0..450)
                 .map(|t| {
@@ -302,7 +310,7 @@ mod tests {
 
     #[test]
     fn truncated_episodes_are_reported_as_truncated() {
-        let mut envs = VecEnv::new("Pendulum-v1", 2).expect("registered");
+        let mut envs = VecEnv::new("Pendulum-v1", &EnvOptions::new(), 2).expect("registered");
         envs.reset(Some(0));
         let actions = [Action::Continuous(&[0.0]), Action::Continuous(&[0.0])];
         for _ in 0..199 {
@@ -317,7 +325,7 @@ mod tests {
 
     #[test]
     fn a_bad_action_moves_no_env() {
-        let mut envs = VecEnv::new("CartPole-v1", 2).expect("registered");
+        let mut envs = VecEnv::new("CartPole-v1", &EnvOptions::new(), 2).expect("registered");
         envs.reset(Some(3));
         let before = envs.snapshot();
         let err = envs.step(&[Action::Discrete(0), Action::Discrete(2)]);
@@ -335,18 +343,18 @@ mod tests {
     #[test]
     fn zero_envs_is_an_error() {
         assert!(matches!(
-            VecEnv::new("CartPole-v1", 0),
+            VecEnv::new("CartPole-v1", &EnvOptions::new(), 0),
             Err(EnvError::NoEnvs)
         ));
         assert!(matches!(
-            VecEnv::new("Nope-v0", 2),
+            VecEnv::new("Nope-v0", &EnvOptions::new(), 2),
             Err(EnvError::UnknownEnv { .. })
         ));
     }
 
     #[test]
     fn a_snapshot_through_json_text_resumes_bit_exactly() {
-        let mut envs = VecEnv::new("CartPole-v1", 3).expect("registered");
+        let mut envs = VecEnv::new("CartPole-v1", &EnvOptions::new(), 3).expect("registered");
         envs.reset(Some(11));
         let alternate = |t: usize| {
             vec![
@@ -371,7 +379,7 @@ mod tests {
 
     #[test]
     fn restoring_a_broken_snapshot_leaves_the_env_unchanged() {
-        let mut envs = VecEnv::new("Acrobot-v1", 2).expect("registered");
+        let mut envs = VecEnv::new("Acrobot-v1", &EnvOptions::new(), 2).expect("registered");
         envs.reset(Some(0));
         let before = envs.snapshot();
         let mut broken = before.clone();

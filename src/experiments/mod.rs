@@ -62,6 +62,8 @@ pub struct ReproduceOptions {
     pub total_steps: Option<u64>,
     /// Draw a progress bar on stderr (a line per finished run is printed either way).
     pub show_bar: bool,
+    /// Train the missing runs; false only rewrites the summary and plots from the finished ones.
+    pub train: bool,
 }
 
 /// What `reproduce` did and wrote.
@@ -79,7 +81,11 @@ pub fn reproduce(options: &ReproduceOptions) -> Result<Reproduction, ExperimentE
     let dir = options.out.join(experiment.name());
     let seeds = options.seeds.unwrap_or(experiment.default_seeds());
     let plan = plan::plan(experiment, seeds, options.total_steps)?;
-    let runs = runner::run_plan(&dir, &plan, options.jobs, options.show_bar)?;
+    let runs = if options.train {
+        runner::run_plan(&dir, &plan, options.jobs, options.show_bar)?
+    } else {
+        runner::survey(&dir, &plan)?.0
+    };
     let results = Results::load(experiment, &dir, &plan, &runs.unavailable)?;
     let summary = summary::write(&results)?;
     let plots = plots::draw(&results)?;

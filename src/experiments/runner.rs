@@ -28,6 +28,8 @@ pub struct RunReport {
     pub unavailable: Vec<String>,
     /// Runs that failed: id and error. The other runs go on.
     pub failed: Vec<(String, String)>,
+    /// Runs of the plan left untrained (by [`survey`], which trains nothing).
+    pub untrained: usize,
 }
 
 /// Env steps a run really does: whole rollouts, as the trainer (and SB3) rounds up.
@@ -36,16 +38,12 @@ fn run_steps(config: &TrainConfig) -> u64 {
     config.total_steps.div_ceil(rollout) * rollout
 }
 
-/// Trains every run of `plan` that is not finished in `dir`, `jobs` at a time.
-///
-/// A finished run whose stored config differs from the planned one is an error rather than a
-/// skip: mixing, say, a smoke run's 2048 steps into a full table would be silent nonsense.
-pub fn run_plan(
+/// What of `plan` is finished in `dir`, unavailable in this build, or still to train (returned,
+/// and counted in `untrained`); trains nothing.
+pub fn survey<'p>(
     dir: &Path,
-    plan: &[RunSpec],
-    jobs: usize,
-    show_bar: bool,
-) -> Result<RunReport, ExperimentError> {
+    plan: &'p [RunSpec],
+) -> Result<(RunReport, Vec<&'p RunSpec>), ExperimentError> {
     std::fs::create_dir_all(dir.join("curves")).map_err(|source| ExperimentError::Io {
         path: dir.join("curves"),
         source,
@@ -70,6 +68,21 @@ pub fn run_plan(
             pending.push(spec);
         }
     }
+    report.untrained = pending.len();
+    Ok((report, pending))
+}
+
+/// Trains every run of `plan` that is not finished in `dir`, `jobs` at a time.
+///
+/// A finished run whose stored config differs from the planned one is an error rather than a
+/// skip: mixing, say, a smoke run's 2048 steps into a full table would be silent nonsense.
+pub fn run_plan(
+    dir: &Path,
+    plan: &[RunSpec],
+    jobs: usize,
+    show_bar: bool,
+) -> Result<RunReport, ExperimentError> {
+    let (mut report, pending) = survey(dir, plan)?;
     let total_steps: u64 = pending.iter().map(|s| run_steps(&s.config)).sum();
     let bar = ProgressBar::with_draw_target(
         Some(total_steps),
@@ -134,6 +147,7 @@ pub fn run_plan(
     bar.finish_and_clear();
     report.failed = failed.into_inner().unwrap_or_else(|e| e.into_inner());
     report.ran = finished.into_inner() - report.failed.len();
+    report.untrained = 0;
     Ok(report)
 }
 

@@ -9,7 +9,7 @@ use utoipa_axum::routes;
 use super::AppState;
 use super::error::{ApiError, Problem};
 use crate::agent::{Algorithm, TrainConfig};
-use crate::env::{self, Space};
+use crate::env::{self, EnvOptions, Space};
 
 pub fn router() -> OpenApiRouter<AppState> {
     OpenApiRouter::new()
@@ -25,6 +25,10 @@ pub struct EnvInfo {
     #[schema(value_type = Object)]
     pub action_space: Space,
     pub max_episode_steps: usize,
+    /// The options a job's `env_options` may set, with Gymnasium's defaults (empty when
+    /// `gymnasium.make` takes none).
+    #[schema(value_type = Object)]
+    pub options: EnvOptions,
     /// The CP-PPO preset (paper Table 2) a job on this env starts from.
     pub preset: TrainConfig,
 }
@@ -48,6 +52,7 @@ pub async fn list_envs() -> Result<axum::Json<Vec<EnvInfo>>, ApiError> {
             observation_space: e.observation_space(),
             action_space: e.action_space(),
             max_episode_steps: e.max_episode_steps(),
+            options: env::default_options(id).map_err(|e| ApiError::Internal(e.to_string()))?,
             preset,
         });
     }

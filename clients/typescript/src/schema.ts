@@ -251,6 +251,7 @@ export interface components {
         /** @description Every field of [`TrainConfig`] as optional: what a user posts or types. */
         ConfigOverrides: {
             env?: string | null;
+            env_options?: Record<string, never> | null;
             algorithm?: components["schemas"]["Algorithm"] | null;
             /** Format: int64 */
             seed?: number | null;
@@ -298,6 +299,11 @@ export interface components {
             observation_space: Record<string, never>;
             action_space: Record<string, never>;
             max_episode_steps: number;
+            /**
+             * @description The options a job's `env_options` may set, with Gymnasium's defaults (empty when
+             *     `gymnasium.make` takes none).
+             */
+            options: Record<string, never>;
             /** @description The CP-PPO preset (paper Table 2) a job on this env starts from. */
             preset: components["schemas"]["TrainConfig"];
         };
@@ -558,6 +564,11 @@ export interface components {
         /** @description A complete, validated training configuration. Names follow Stable-Baselines3. */
         TrainConfig: {
             env: string;
+            /**
+             * @description Keyword arguments of `gymnasium.make(env, **env_options)`, e.g. `{"continuous": true}` for
+             *     LunarLander-v3; empty for Gymnasium's defaults.
+             */
+            env_options?: Record<string, never>;
             algorithm: components["schemas"]["Algorithm"];
             /** Format: int64 */
             seed: number;

@@ -5,9 +5,11 @@ from .backend_kind import BackendKind
 from .calibration import Calibration
 from .checkpoint_info import CheckpointInfo
 from .config_overrides import ConfigOverrides
+from .config_overrides_env_options_type_0 import ConfigOverridesEnvOptionsType0
 from .env_info import EnvInfo
 from .env_info_action_space import EnvInfoActionSpace
 from .env_info_observation_space import EnvInfoObservationSpace
+from .env_info_options import EnvInfoOptions
 from .health import Health
 from .job import Job
 from .job_list import JobList
@@ -22,6 +24,7 @@ from .prediction import Prediction
 from .problem import Problem
 from .status_event import StatusEvent
 from .train_config import TrainConfig
+from .train_config_env_options import TrainConfigEnvOptions
 from .train_result import TrainResult
 
 __all__ = (
@@ -30,9 +33,11 @@ __all__ = (
     "Calibration",
     "CheckpointInfo",
     "ConfigOverrides",
+    "ConfigOverridesEnvOptionsType0",
     "EnvInfo",
     "EnvInfoActionSpace",
     "EnvInfoObservationSpace",
+    "EnvInfoOptions",
     "Health",
     "Job",
     "JobList",
@@ -47,5 +52,6 @@ __all__ = (
     "Problem",
     "StatusEvent",
     "TrainConfig",
+    "TrainConfigEnvOptions",
     "TrainResult",
 )

@@ -1,7 +1,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any, Self, TypeVar, cast
+from typing import TYPE_CHECKING, Any, Self, TypeVar, cast
 
 from attrs import define as _attrs_define
 
@@ -9,6 +9,12 @@ from ..models.algorithm import Algorithm
 from ..models.backend_kind import BackendKind
 from ..models.calibration import Calibration
 from ..types import UNSET, Unset
+
+if TYPE_CHECKING:
+    from ..models.config_overrides_env_options_type_0 import (
+        ConfigOverridesEnvOptionsType0,
+    )
+
 
 T = TypeVar("T", bound="ConfigOverrides")
 
@@ -19,6 +25,7 @@ class ConfigOverrides:
 
     Attributes:
         env (None | str | Unset):
+        env_options (ConfigOverridesEnvOptionsType0 | None | Unset):
         algorithm (Algorithm | None | Unset):
         seed (int | None | Unset):
         total_steps (int | None | Unset):
@@ -51,6 +58,7 @@ class ConfigOverrides:
     """
 
     env: None | str | Unset = UNSET
+    env_options: ConfigOverridesEnvOptionsType0 | None | Unset = UNSET
     algorithm: Algorithm | None | Unset = UNSET
     seed: int | None | Unset = UNSET
     total_steps: int | None | Unset = UNSET
@@ -82,11 +90,23 @@ class ConfigOverrides:
     backend: BackendKind | None | Unset = UNSET
 
     def to_dict(self) -> dict[str, Any]:
+        from ..models.config_overrides_env_options_type_0 import (
+            ConfigOverridesEnvOptionsType0,
+        )
+
         env: None | str | Unset
         if isinstance(self.env, Unset):
             env = UNSET
         else:
             env = self.env
+
+        env_options: dict[str, Any] | None | Unset
+        if isinstance(self.env_options, Unset):
+            env_options = UNSET
+        elif isinstance(self.env_options, ConfigOverridesEnvOptionsType0):
+            env_options = self.env_options.to_dict()
+        else:
+            env_options = self.env_options
 
         algorithm: None | str | Unset
         if isinstance(self.algorithm, Unset):
@@ -273,6 +293,8 @@ class ConfigOverrides:
         field_dict.update({})
         if env is not UNSET:
             field_dict["env"] = env
+        if env_options is not UNSET:
+            field_dict["env_options"] = env_options
         if algorithm is not UNSET:
             field_dict["algorithm"] = algorithm
         if seed is not UNSET:
@@ -336,6 +358,10 @@ class ConfigOverrides:
 
     @classmethod
     def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
+        from ..models.config_overrides_env_options_type_0 import (
+            ConfigOverridesEnvOptionsType0,
+        )
+
         d = dict(src_dict)
 
         def _parse_env(data: object) -> None | str | Unset:
@@ -346,6 +372,25 @@ class ConfigOverrides:
             return cast(None | str | Unset, data)
 
         env = _parse_env(d.pop("env", UNSET))
+
+        def _parse_env_options(
+            data: object,
+        ) -> ConfigOverridesEnvOptionsType0 | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            try:
+                if not isinstance(data, dict):
+                    raise TypeError()
+                env_options_type_0 = ConfigOverridesEnvOptionsType0.from_dict(data)
+
+                return env_options_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            return cast(ConfigOverridesEnvOptionsType0 | None | Unset, data)
+
+        env_options = _parse_env_options(d.pop("env_options", UNSET))
 
         def _parse_algorithm(data: object) -> Algorithm | None | Unset:
             if data is None:
@@ -636,6 +681,7 @@ class ConfigOverrides:
 
         config_overrides = cls(
             env=env,
+            env_options=env_options,
             algorithm=algorithm,
             seed=seed,
             total_steps=total_steps,

@@ -9,6 +9,7 @@ from attrs import field as _attrs_field
 if TYPE_CHECKING:
     from ..models.env_info_action_space import EnvInfoActionSpace
     from ..models.env_info_observation_space import EnvInfoObservationSpace
+    from ..models.env_info_options import EnvInfoOptions
     from ..models.train_config import TrainConfig
 
 
@@ -23,6 +24,8 @@ class EnvInfo:
         observation_space (EnvInfoObservationSpace):
         action_space (EnvInfoActionSpace):
         max_episode_steps (int):
+        options (EnvInfoOptions): The options a job's `env_options` may set, with Gymnasium's defaults (empty when
+            `gymnasium.make` takes none).
         preset (TrainConfig): A complete, validated training configuration. Names follow Stable-Baselines3.
     """
 
@@ -30,6 +33,7 @@ class EnvInfo:
     observation_space: EnvInfoObservationSpace
     action_space: EnvInfoActionSpace
     max_episode_steps: int
+    options: EnvInfoOptions
     preset: TrainConfig
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
@@ -42,6 +46,8 @@ class EnvInfo:
 
         max_episode_steps = self.max_episode_steps
 
+        options = self.options.to_dict()
+
         preset = self.preset.to_dict()
 
         field_dict: dict[str, Any] = {}
@@ -52,6 +58,7 @@ class EnvInfo:
                 "observation_space": observation_space,
                 "action_space": action_space,
                 "max_episode_steps": max_episode_steps,
+                "options": options,
                 "preset": preset,
             }
         )
@@ -62,6 +69,7 @@ class EnvInfo:
     def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
         from ..models.env_info_action_space import EnvInfoActionSpace
         from ..models.env_info_observation_space import EnvInfoObservationSpace
+        from ..models.env_info_options import EnvInfoOptions
         from ..models.train_config import TrainConfig
 
         d = dict(src_dict)
@@ -75,6 +83,8 @@ class EnvInfo:
 
         max_episode_steps = d.pop("max_episode_steps")
 
+        options = EnvInfoOptions.from_dict(d.pop("options"))
+
         preset = TrainConfig.from_dict(d.pop("preset"))
 
         env_info = cls(
@@ -82,6 +92,7 @@ class EnvInfo:
             observation_space=observation_space,
             action_space=action_space,
             max_episode_steps=max_episode_steps,
+            options=options,
             preset=preset,
         )
 

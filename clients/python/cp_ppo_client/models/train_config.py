@@ -1,13 +1,18 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any, Self, TypeVar
+from typing import TYPE_CHECKING, Any, Self, TypeVar
 
 from attrs import define as _attrs_define
 
 from ..models.algorithm import Algorithm
 from ..models.backend_kind import BackendKind
 from ..models.calibration import Calibration
+from ..types import UNSET, Unset
+
+if TYPE_CHECKING:
+    from ..models.train_config_env_options import TrainConfigEnvOptions
+
 
 T = TypeVar("T", bound="TrainConfig")
 
@@ -48,6 +53,9 @@ class TrainConfig:
         n_evaluations (int): Number of evaluations over the run: one every floor(total_steps / n_evaluations) steps.
         eval_episodes (int):
         backend (BackendKind): The burn backend that runs the networks, chosen at run time.
+        env_options (TrainConfigEnvOptions | Unset): Keyword arguments of `gymnasium.make(env, **env_options)`, e.g.
+            `{"continuous": true}` for
+            LunarLander-v3; empty for Gymnasium's defaults.
     """
 
     env: str
@@ -80,6 +88,7 @@ class TrainConfig:
     n_evaluations: int
     eval_episodes: int
     backend: BackendKind
+    env_options: TrainConfigEnvOptions | Unset = UNSET
 
     def to_dict(self) -> dict[str, Any]:
         env = self.env
@@ -142,6 +151,10 @@ class TrainConfig:
 
         backend = self.backend.value
 
+        env_options: dict[str, Any] | Unset = UNSET
+        if not isinstance(self.env_options, Unset):
+            env_options = self.env_options.to_dict()
+
         field_dict: dict[str, Any] = {}
 
         field_dict.update(
@@ -178,11 +191,15 @@ class TrainConfig:
                 "backend": backend,
             }
         )
+        if env_options is not UNSET:
+            field_dict["env_options"] = env_options
 
         return field_dict
 
     @classmethod
     def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
+        from ..models.train_config_env_options import TrainConfigEnvOptions
+
         d = dict(src_dict)
         env = d.pop("env")
 
@@ -244,6 +261,13 @@ class TrainConfig:
 
         backend = BackendKind(d.pop("backend"))
 
+        _env_options = d.pop("env_options", UNSET)
+        env_options: TrainConfigEnvOptions | Unset
+        if isinstance(_env_options, Unset):
+            env_options = UNSET
+        else:
+            env_options = TrainConfigEnvOptions.from_dict(_env_options)
+
         train_config = cls(
             env=env,
             algorithm=algorithm,
@@ -275,6 +299,7 @@ class TrainConfig:
             n_evaluations=n_evaluations,
             eval_episodes=eval_episodes,
             backend=backend,
+            env_options=env_options,
         )
 
         return train_config
