@@ -21,6 +21,7 @@ RUN mkdir -p src benches \
     && echo 'fn main() {}' > src/main.rs \
     && touch src/lib.rs \
     && echo 'fn main() {}' > benches/training.rs \
+    && echo 'fn main() {}' > benches/envs.rs \
     && cargo build --release --locked \
     && rm -rf src benches
 

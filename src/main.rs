@@ -15,7 +15,7 @@ use cp_ppo::env::{self, EnvOptions, OwnedAction, Space};
 use cp_ppo::experiments::{self, Experiment, ReproduceOptions};
 use cp_ppo::service::{Server, ServiceConfig};
 use indicatif::{ProgressBar, ProgressStyle};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
 
@@ -48,7 +48,7 @@ enum Command {
 
 #[derive(Args)]
 struct ReproduceArgs {
-    /// table3, table4, alpha, ncal or overhead.
+    /// table3, table4, alpha, ncal, overhead or calibration (window vs ACI, not in the paper).
     experiment: Experiment,
     /// Seeds per configuration [default: 10 for table3, 5 for table4, 3 otherwise].
     #[arg(long)]
@@ -573,15 +573,9 @@ fn stats(args: StatsArgs) -> CliResult {
         };
         let (mut ret, mut length) = (0.0f64, 0usize);
         let truncated = loop {
-            let action = match (&mut controller, &space) {
-                (Some(controller), _) => controller.act(&obs),
-                (None, Space::Discrete { n }) => OwnedAction::Discrete(rng.random_range(0..*n)),
-                (None, Space::Box { low, high }) => OwnedAction::Continuous(
-                    low.iter()
-                        .zip(high)
-                        .map(|(&l, &h)| rng.random_range(l..=h))
-                        .collect(),
-                ),
+            let action = match &mut controller {
+                Some(controller) => controller.act(&obs),
+                None => space.sample(&mut rng),
             };
             let step = env.step(action.as_action()).map_err(|e| e.to_string())?;
             ret += step.reward;

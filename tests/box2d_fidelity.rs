@@ -26,8 +26,8 @@
 mod common;
 
 use common::{Exact, read_fixture};
-use cp_ppo::env::{self, EnvOptions, OwnedAction, Space};
-use rand::{Rng, SeedableRng};
+use cp_ppo::env::{self, EnvOptions, OwnedAction};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
 
@@ -106,15 +106,9 @@ fn play(id: &str, episodes: usize, heuristic: bool, seed: u64) -> (Vec<f64>, Vec
         let mut controller = heuristic.then(|| env::heuristic_controller(env.as_ref()).unwrap());
         let (mut total, mut length) = (0.0, 0);
         loop {
-            let action = match (&mut controller, &space) {
-                (Some(controller), _) => controller.act(&obs),
-                (None, Space::Discrete { n }) => OwnedAction::Discrete(rng.random_range(0..*n)),
-                (None, Space::Box { low, high }) => OwnedAction::Continuous(
-                    low.iter()
-                        .zip(high)
-                        .map(|(&l, &h)| rng.random_range(l..=h))
-                        .collect(),
-                ),
+            let action = match &mut controller {
+                Some(controller) => controller.act(&obs),
+                None => space.sample(&mut rng),
             };
             let step = env.step(action.as_action()).expect("valid action");
             total += step.reward;

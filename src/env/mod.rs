@@ -48,6 +48,20 @@ impl Space {
         }
     }
 
+    /// A uniformly random element, as Gymnasium's `space.sample()`: an index below `n`, or each
+    /// component uniform within its bounds (which must be finite, as every env's action box is).
+    pub fn sample(&self, rng: &mut impl rand::Rng) -> OwnedAction {
+        match self {
+            Space::Discrete { n } => OwnedAction::Discrete(rng.random_range(0..*n)),
+            Space::Box { low, high } => OwnedAction::Continuous(
+                low.iter()
+                    .zip(high)
+                    .map(|(&l, &h)| rng.random_range(l..=h))
+                    .collect(),
+            ),
+        }
+    }
+
     /// Checks that `action` fits this space taken as `env`'s action space: an index below `n`, or
     /// a finite vector of the box's length. Values outside a box's bounds are accepted, because the
     /// envs clip them as Gymnasium's do.
@@ -282,6 +296,18 @@ fn registered(id: &str) -> Result<&'static Registered, EnvError> {
 /// The ids `make` accepts, in registration order.
 pub fn ids() -> &'static [&'static str] {
     &IDS
+}
+
+/// `options` as an env's typed options: unknown names, wrong types and missing values are refused
+/// with serde's message, which lists the allowed names.
+fn parse_options<O: serde::de::DeserializeOwned>(
+    env: &'static str,
+    options: &EnvOptions,
+) -> Result<O, EnvError> {
+    O::deserialize(serde_json::Value::Object(options.clone())).map_err(|e| EnvError::BadOptions {
+        env,
+        message: e.to_string(),
+    })
 }
 
 /// The index inside a discrete action, if it is one and below `n`.

@@ -6,7 +6,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
-use super::{Action, Env, EnvError, EnvOptions, Space, Step};
+use super::{Action, Env, EnvError, EnvOptions, Space, Step, parse_options};
 
 /// One environment's own dynamics, Gymnasium's `env.unwrapped`: no time limit, no RNG of its own.
 pub(super) trait Dynamics: Serialize + DeserializeOwned + Send + 'static {
@@ -68,15 +68,8 @@ impl<D: Dynamics> TimeLimit<D> {
 
     /// `gymnasium.make(D::ID, **options)`, `options` being a JSON object.
     pub(super) fn boxed(options: &EnvOptions) -> Result<Box<dyn Env>, EnvError> {
-        let options =
-            D::Options::deserialize(serde_json::Value::Object(options.clone())).map_err(|e| {
-                EnvError::BadOptions {
-                    env: D::ID,
-                    message: e.to_string(),
-                }
-            })?;
         Ok(Box::new(TimeLimit {
-            env: D::new(options)?,
+            env: D::new(parse_options(D::ID, options)?)?,
             rng: ChaCha8Rng::from_rng(&mut rand::rng()),
             elapsed_steps: None,
         }))

@@ -23,7 +23,7 @@ use wrapped2d::dynamics::world::callbacks::ContactAccess;
 use wrapped2d::user_data::NoUserData;
 
 use super::time_limit::Dynamics;
-use super::{Action, Env, EnvError, EnvOptions, OwnedAction, Space, Step};
+use super::{Action, Env, EnvError, EnvOptions, OwnedAction, Space, Step, parse_options};
 
 pub(super) type LunarLander = Recorded<lunar_lander::Lander>;
 pub(super) type BipedalWalker = Recorded<bipedal_walker::Walker>;
@@ -264,14 +264,7 @@ fn replay_physics<P: Physics>(
     draws: &[f64],
     actions: &[OwnedAction],
 ) -> Result<DrawReplay, EnvError> {
-    let options =
-        P::Options::deserialize(serde_json::Value::Object(options.clone())).map_err(|e| {
-            EnvError::BadOptions {
-                env: P::ID,
-                message: e.to_string(),
-            }
-        })?;
-    let mut physics = P::new(options)?;
+    let mut physics = P::new(parse_options(P::ID, options)?)?;
     let mut recorded = RecordedDraws {
         values: draws,
         used: 0,
@@ -555,7 +548,7 @@ fn clip(x: f64, low: f64, high: f64) -> f64 {
 
 #[cfg(test)]
 mod tests {
-    use rand::{Rng, SeedableRng};
+    use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
     use serde_json::json;
 
@@ -629,16 +622,6 @@ mod tests {
         ));
     }
 
-    /// A random action of `space`.
-    fn random_action(space: &Space, rng: &mut ChaCha8Rng) -> OwnedAction {
-        match space {
-            Space::Discrete { n } => OwnedAction::Discrete(rng.random_range(0..*n)),
-            Space::Box { low, .. } => {
-                OwnedAction::Continuous(low.iter().map(|_| rng.random_range(-1.0..=1.0)).collect())
-            }
-        }
-    }
-
     #[test]
     fn a_snapshot_mid_episode_replays_to_the_same_floats_with_wind_and_throttles() {
         let cases = [
@@ -655,8 +638,7 @@ mod tests {
             let mut rng = ChaCha8Rng::seed_from_u64(5);
             env.reset(Some(11));
             for _ in 0..40 {
-                env.step(random_action(&space, &mut rng).as_action())
-                    .unwrap();
+                env.step(space.sample(&mut rng).as_action()).unwrap();
             }
             let text = env.snapshot().to_string();
             // Restored into an env made with default options: the snapshot carries its own.
@@ -666,7 +648,7 @@ mod tests {
                 .unwrap();
             assert_eq!(resumed.action_space(), space, "{id}");
             for step in 0..400 {
-                let action = random_action(&space, &mut rng);
+                let action = space.sample(&mut rng);
                 let a = env.step(action.as_action()).unwrap();
                 let b = resumed.step(action.as_action()).unwrap();
                 assert_eq!(a, b, "{id} step {step}");
