@@ -4,6 +4,7 @@
 //! and a `cp-ppo train` / `POST /jobs` with the same fields are the same run. Ablations are
 //! configuration switches, never forks (architecture.md).
 
+use crate::agent::config::Calibration;
 use crate::agent::config::PRESET_ENVS;
 use crate::agent::{Algorithm, ConfigError, ConfigOverrides, TrainConfig};
 
@@ -20,6 +21,9 @@ pub enum Experiment {
     Ncal,
     /// Section 5.7: wall-clock overhead of CP-PPO over PPO, interleaved pairs.
     Overhead,
+    /// Not in the paper: the fixed calibration window against adaptive conformal inference
+    /// (ACI), which steers alpha_t by the coverage it observes out of sample.
+    Calibration,
 }
 
 pub const EXPERIMENTS: &[Experiment] = &[
@@ -28,6 +32,7 @@ pub const EXPERIMENTS: &[Experiment] = &[
     Experiment::Alpha,
     Experiment::Ncal,
     Experiment::Overhead,
+    Experiment::Calibration,
 ];
 
 impl Experiment {
@@ -39,6 +44,7 @@ impl Experiment {
             Experiment::Alpha => "alpha",
             Experiment::Ncal => "ncal",
             Experiment::Overhead => "overhead",
+            Experiment::Calibration => "calibration",
         }
     }
 
@@ -49,7 +55,10 @@ impl Experiment {
         match self {
             Experiment::Table3 => 10,
             Experiment::Table4 => 5,
-            Experiment::Alpha | Experiment::Ncal | Experiment::Overhead => 3,
+            Experiment::Alpha
+            | Experiment::Ncal
+            | Experiment::Overhead
+            | Experiment::Calibration => 3,
         }
     }
 
@@ -58,6 +67,7 @@ impl Experiment {
         match self {
             Experiment::Table3 | Experiment::Overhead => PRESET_ENVS,
             Experiment::Table4 | Experiment::Alpha | Experiment::Ncal => &["Pendulum-v1"],
+            Experiment::Calibration => &["CartPole-v1", "Pendulum-v1", "Acrobot-v1"],
         }
     }
 
@@ -127,6 +137,17 @@ impl Experiment {
                     )
                 })
                 .collect(),
+            Experiment::Calibration => vec![
+                Variant::new("window", "fixed window", cp()),
+                Variant::new(
+                    "aci",
+                    "ACI",
+                    ConfigOverrides {
+                        calibration: Some(Calibration::Aci),
+                        ..cp()
+                    },
+                ),
+            ],
         }
     }
 }

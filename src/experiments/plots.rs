@@ -85,6 +85,14 @@ pub fn draw(results: &Results) -> Result<Vec<PathBuf>, ExperimentError> {
         Experiment::Alpha => vec![("coverage_vs_alpha.png", 2, alpha_panels(results))],
         Experiment::Ncal => vec![("ncal_sensitivity.png", 2, ncal_panels(results))],
         Experiment::Overhead => Vec::new(),
+        Experiment::Calibration => {
+            let envs = available_envs(results);
+            vec![(
+                "online_coverage.png",
+                envs.len(),
+                online_coverage_panels(results, &envs)?,
+            )]
+        }
     };
     figures
         .into_iter()
@@ -221,6 +229,45 @@ fn calibration_panels(results: &Results, envs: &[&str]) -> Result<Vec<Panel>, Ex
             y_label: "coverage",
             fraction: true,
             series: coverage,
+        });
+    }
+    Ok(panels)
+}
+
+/// Per environment, the out-of-sample (online) coverage of every variant over training.
+fn online_coverage_panels(results: &Results, envs: &[&str]) -> Result<Vec<Panel>, ExperimentError> {
+    let mut panels = Vec::new();
+    for env in envs {
+        let mut series = Vec::new();
+        let mut target = None;
+        for (i, group) in results
+            .groups
+            .iter()
+            .filter(|g| g.env == *env && !g.records.is_empty())
+            .enumerate()
+        {
+            target.get_or_insert(1.0 - group.records[0].config.alpha);
+            series.push(curve_series(
+                results,
+                group,
+                &group.variant.label,
+                COLORS[i % COLORS.len()],
+                |p| p.coverage_online,
+            )?);
+        }
+        let span = series.first().and_then(|s| step_span(&s.points));
+        if let (Some(target), Some((a, b))) = (target, span) {
+            series.push(reference(
+                &format!("target {target:.2}"),
+                [(a, target), (b, target)],
+            ));
+        }
+        panels.push(Panel {
+            title: format!("{env}: online coverage"),
+            x_label: "env steps",
+            y_label: "coverage (out of sample)",
+            fraction: true,
+            series,
         });
     }
     Ok(panels)
