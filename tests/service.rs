@@ -788,3 +788,39 @@ async fn a_job_whose_trainer_fails_ends_failed_with_the_message_and_the_server_c
         .await;
     t.server.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_box2d_job_with_env_options_trains_and_predicts_two_throttles() {
+    let t = spawn(1, ServiceConfig::default()).await;
+    // One 1024-step rollout of the paper's LunarLander preset (8 envs x 128 steps).
+    let id = t
+        .create(&json!({"env": "LunarLander-v3",
+                        "env_options": {"continuous": true, "enable_wind": true},
+                        "total_steps": 1024, "n_epochs": 1, "n_evaluations": 1,
+                        "eval_episodes": 1, "seed": 3}))
+        .await;
+    let job = t
+        .wait_for(id, Duration::from_secs(120), status_is("succeeded"))
+        .await;
+    assert_eq!(job["config"]["env_options"]["continuous"], true);
+    let state = [0.0, 1.4, 0.0, -0.2, 0.0, 0.0, 0.0, 0.0];
+    let r = t
+        .post("/predict", &json!({"job_id": id, "states": [state]}))
+        .await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let body: Value = r.json().await.unwrap();
+    let action = body["predictions"][0]["action"].as_array().unwrap();
+    assert_eq!(action.len(), 2, "main and lateral throttle");
+    assert!(action.iter().all(|a| a.as_f64().unwrap().abs() <= 1.0));
+    assert_problem(
+        t.post(
+            "/predict",
+            &json!({"job_id": id, "states": [[0.0, 0.0, 0.0, 0.0]]}),
+        )
+        .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "8",
+    )
+    .await;
+    t.server.stop().await;
+}
