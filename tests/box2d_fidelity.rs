@@ -3,10 +3,12 @@
 //!
 //! Exact trajectories cannot be expected across two builds of a physics engine over long horizons,
 //! so the proof is statistical, plus a short-horizon check:
-//! - episode returns and lengths under a seeded uniform-random policy (1000 episodes) and under
-//!   Gymnasium's heuristic controllers (100 episodes): two-sample Kolmogorov-Smirnov tests must not
-//!   reject at 1%, and the means must agree within 4 standard errors of their difference;
-//! - recorded scenarios (10 random, 5 heuristic per env), replayed from the very random draws
+//! - episode returns and lengths under a seeded uniform-random policy (1000 episodes; for
+//!   BipedalWalker also on the hardcore terrain) and under Gymnasium's heuristic controllers (100
+//!   episodes): two-sample Kolmogorov-Smirnov tests must not reject at 1%, and the means must
+//!   agree within 4 standard errors of their difference;
+//! - recorded scenarios (10 random, 5 heuristic per env, and 5 random on BipedalWalker's hardcore
+//!   terrain), replayed from the very random draws
 //!   Gymnasium made (terrain, initial force, engine dispersion) with the same actions: the reset
 //!   observation and the first steps must agree, with the tolerances below.
 //!
@@ -45,6 +47,8 @@ struct Fixture {
     box2d: String,
     random: Sample,
     heuristic: Sample,
+    /// BipedalWalker only: random play on the hardcore terrain.
+    random_hardcore: Option<Sample>,
     scenarios: Vec<Scenario>,
 }
 
@@ -57,6 +61,8 @@ struct Sample {
 
 #[derive(Deserialize)]
 struct Scenario {
+    /// `gym.make` keyword arguments.
+    options: EnvOptions,
     policy: String,
     seed: u64,
     draws: Vec<Exact>,
@@ -96,8 +102,14 @@ fn load(id: &str) -> Fixture {
 
 /// Returns and lengths of our env over `episodes` episodes, each reset with its own seed, under a
 /// uniform-random policy or Gymnasium's heuristic controller.
-fn play(id: &str, episodes: usize, heuristic: bool, seed: u64) -> (Vec<f64>, Vec<f64>) {
-    let mut env = env::make(id).expect("registered");
+fn play(
+    id: &str,
+    options: &EnvOptions,
+    episodes: usize,
+    heuristic: bool,
+    seed: u64,
+) -> (Vec<f64>, Vec<f64>) {
+    let mut env = env::make_with(id, options).expect("registered");
     let space = env.action_space();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let (mut returns, mut lengths) = (Vec::new(), Vec::new());
@@ -181,40 +193,60 @@ fn assert_same_distribution(what: &str, ours: &[f64], gymnasium: &[f64]) {
     assert!(gap <= MEAN_GAP_IN_SE, "means differ: {report}");
 }
 
-fn check_sample(id: &str, heuristic: bool) {
+/// Which of a fixture's samples to compare with.
+#[derive(Clone, Copy)]
+enum Play {
+    Random,
+    Heuristic,
+    RandomHardcore,
+}
+
+fn check_sample(id: &str, play_kind: Play) {
     let fixture = load(id);
-    let sample = if heuristic {
-        &fixture.heuristic
-    } else {
-        &fixture.random
+    let (sample, heuristic, options, name) = match play_kind {
+        Play::Random => (&fixture.random, false, EnvOptions::new(), "random"),
+        Play::Heuristic => (&fixture.heuristic, true, EnvOptions::new(), "heuristic"),
+        Play::RandomHardcore => (
+            fixture.random_hardcore.as_ref().expect("a hardcore sample"),
+            false,
+            serde_json::json!({"hardcore": true})
+                .as_object()
+                .cloned()
+                .unwrap_or_default(),
+            "random hardcore",
+        ),
     };
     assert_eq!(sample.returns.len(), sample.episodes);
-    let (returns, lengths) = play(id, sample.episodes, heuristic, 1_000_000);
-    let policy = if heuristic { "heuristic" } else { "random" };
+    let (returns, lengths) = play(id, &options, sample.episodes, heuristic, 1_000_000);
     let gym_returns: Vec<f64> = sample.returns.iter().map(|r| r.0).collect();
     let gym_lengths: Vec<f64> = sample.lengths.iter().map(|&l| l as f64).collect();
-    assert_same_distribution(&format!("{id} {policy} return"), &returns, &gym_returns);
-    assert_same_distribution(&format!("{id} {policy} length"), &lengths, &gym_lengths);
+    assert_same_distribution(&format!("{id} {name} return"), &returns, &gym_returns);
+    assert_same_distribution(&format!("{id} {name} length"), &lengths, &gym_lengths);
 }
 
 #[test]
 fn lunar_lander_random_play_scores_like_gymnasium() {
-    check_sample("LunarLander-v3", false);
+    check_sample("LunarLander-v3", Play::Random);
 }
 
 #[test]
 fn lunar_lander_heuristic_lands_like_gymnasium() {
-    check_sample("LunarLander-v3", true);
+    check_sample("LunarLander-v3", Play::Heuristic);
 }
 
 #[test]
 fn bipedal_walker_random_play_scores_like_gymnasium() {
-    check_sample("BipedalWalker-v3", false);
+    check_sample("BipedalWalker-v3", Play::Random);
 }
 
 #[test]
 fn bipedal_walker_heuristic_walks_like_gymnasium() {
-    check_sample("BipedalWalker-v3", true);
+    check_sample("BipedalWalker-v3", Play::Heuristic);
+}
+
+#[test]
+fn bipedal_walker_hardcore_random_play_scores_like_gymnasium() {
+    check_sample("BipedalWalker-v3", Play::RandomHardcore);
 }
 
 /// Largest absolute difference between our replay of `scenario` and Gymnasium's, over the reset
@@ -222,7 +254,7 @@ fn bipedal_walker_heuristic_walks_like_gymnasium() {
 fn scenario_gaps(id: &str, scenario: &Scenario, horizon: usize) -> Vec<f64> {
     let draws: Vec<f64> = scenario.draws.iter().map(|d| d.0).collect();
     let actions: Vec<OwnedAction> = scenario.actions.iter().map(RecordedAction::owned).collect();
-    let replay = env::replay_with_draws(id, &EnvOptions::new(), &draws, &actions)
+    let replay = env::replay_with_draws(id, &scenario.options, &draws, &actions)
         .unwrap_or_else(|e| panic!("{id} seed {}: {e}", scenario.seed));
     assert_eq!(
         replay.draws_used,
@@ -268,7 +300,10 @@ fn check_scenarios(id: &str, tolerances: Tolerances) {
             gaps[steps].iter().copied().fold(0.0, f64::max)
         };
         let short = worst(1..=SHORT_HORIZON.min(gaps.len() - 1));
-        let context = format!("{id} {} seed {}", scenario.policy, scenario.seed);
+        let context = format!(
+            "{id} {} {:?} seed {}",
+            scenario.policy, scenario.options, scenario.seed
+        );
         println!(
             "{context}: reset gap {:.1e}, worst over {SHORT_HORIZON} steps {short:.1e}, over all              {} compared {:.1e}",
             gaps[0],
