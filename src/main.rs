@@ -458,10 +458,10 @@ impl Observer for CliObserver {
         if self.json && point.eval_reward_mean.is_some() {
             println!("{line}");
         }
-        if let Some(w) = self.metrics.as_mut() {
-            if let Err(e) = writeln!(w, "{line}") {
-                self.error.get_or_insert(e.to_string());
-            }
+        if let Some(w) = self.metrics.as_mut()
+            && let Err(e) = writeln!(w, "{line}")
+        {
+            self.error.get_or_insert(e.to_string());
         }
     }
 

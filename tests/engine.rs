@@ -41,10 +41,10 @@ struct Recorder {
 impl Observer for Recorder {
     fn metric(&mut self, point: &MetricPoint) {
         self.points.push(point.clone());
-        if let Some((n, flag)) = &self.cancel_after {
-            if self.points.len() == *n {
-                flag.store(true, Ordering::Relaxed);
-            }
+        if let Some((n, flag)) = &self.cancel_after
+            && self.points.len() == *n
+        {
+            flag.store(true, Ordering::Relaxed);
         }
     }
     fn checkpoint(&mut self, checkpoint: &Checkpoint, _evaluation: &Evaluation) {
@@ -56,10 +56,9 @@ impl Observer for Recorder {
 fn without_timing(points: &[MetricPoint]) -> Vec<MetricPoint> {
     points
         .iter()
-        .cloned()
         .map(|p| MetricPoint {
             steps_per_second: 0.0,
-            ..p
+            ..p.clone()
         })
         .collect()
 }

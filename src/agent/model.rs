@@ -248,14 +248,16 @@ pub fn orthogonal(rows: usize, cols: usize, gain: f32, rng: &mut ChaCha8Rng) -> 
         .map(|_| (0..m).map(|_| StandardNormal.sample(rng)).collect())
         .collect();
     for j in 0..n {
-        for k in 0..j {
-            let dot: f64 = (0..m).map(|i| q[j][i] * q[k][i]).sum();
-            for i in 0..m {
-                q[j][i] -= dot * q[k][i];
+        let (done, rest) = q.split_at_mut(j);
+        let column = &mut rest[0];
+        for earlier in done.iter() {
+            let dot: f64 = column.iter().zip(earlier).map(|(a, b)| a * b).sum();
+            for (a, b) in column.iter_mut().zip(earlier) {
+                *a -= dot * b;
             }
         }
-        let norm = q[j].iter().map(|x| x * x).sum::<f64>().sqrt();
-        q[j].iter_mut().for_each(|x| *x /= norm);
+        let norm = column.iter().map(|x| x * x).sum::<f64>().sqrt();
+        column.iter_mut().for_each(|x| *x /= norm);
     }
     let mut out = vec![0.0f32; rows * cols];
     for (j, column) in q.iter().enumerate() {

@@ -495,10 +495,11 @@ impl Trainer {
                 .collect();
             let step = self.envs.step(&actions)?;
             for e in 0..n_envs {
-                if step.truncated[e] && !step.terminated[e] {
-                    if let Some(final_obs) = &step.final_obs[e] {
-                        truncations.push((self.buffer.rewards.len() + e, final_obs.clone()));
-                    }
+                if step.truncated[e]
+                    && !step.terminated[e]
+                    && let Some(final_obs) = &step.final_obs[e]
+                {
+                    truncations.push((self.buffer.rewards.len() + e, final_obs.clone()));
                 }
             }
             self.buffer.obs.extend_from_slice(&self.obs);

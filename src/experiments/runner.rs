@@ -141,7 +141,7 @@ pub fn run_plan(
     };
     std::thread::scope(|scope| {
         for _ in 0..jobs.clamp(1, pending.len().max(1)) {
-            scope.spawn(&worker);
+            scope.spawn(worker);
         }
     });
     bar.finish_and_clear();

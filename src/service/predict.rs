@@ -40,12 +40,15 @@ pub struct PredictResponse {
     pub predictions: Vec<Prediction>,
 }
 
+/// The loaded predictors by (job, checkpoint), and their keys oldest first for eviction.
+type Loaded = (HashMap<(i64, i64), Arc<Predictor>>, VecDeque<(i64, i64)>);
+
 /// Decoded checkpoints, kept so that a request never decodes one: the few most recently used.
 /// Also which checkpoint is a job's latest, for at most [`LATEST_TTL`], so that a stream of
 /// predictions does not query the store each time (a running job takes a new checkpoint at
 /// each evaluation only, seconds apart).
 pub struct PredictorCache {
-    entries: Mutex<(HashMap<(i64, i64), Arc<Predictor>>, VecDeque<(i64, i64)>)>,
+    entries: Mutex<Loaded>,
     latest: Mutex<HashMap<i64, (i64, Instant)>>,
     capacity: usize,
 }

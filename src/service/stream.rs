@@ -138,10 +138,10 @@ async fn follow(state: AppState, id: i64, mut socket: WebSocket) -> Result<(), S
                     last_step = point.step;
                 }
                 send(&mut socket, &message).await?;
-                if let StreamMessage::Status(s) = message.as_ref() {
-                    if s.status.is_terminal() {
-                        return socket.close().await.map_err(|e| e.to_string());
-                    }
+                if let StreamMessage::Status(s) = message.as_ref()
+                    && s.status.is_terminal()
+                {
+                    return socket.close().await.map_err(|e| e.to_string());
                 }
             }
             Err(RecvError::Lagged(missed)) => {
