@@ -35,9 +35,10 @@ RUN touch src/main.rs src/lib.rs \
     && cargo build --release --locked
 
 FROM debian:bookworm-slim
-# curl, for the HEALTHCHECK only.
+# curl, for the HEALTHCHECK only; libstdc++6 (already in the base image, named because the
+# bundled C++ Box2D engine links to it).
 RUN apt-get update \
-    && apt-get install -y --no-install-recommends curl \
+    && apt-get install -y --no-install-recommends curl libstdc++6 \
     && rm -rf /var/lib/apt/lists/*
 RUN useradd --system --uid 10001 --user-group --home-dir /data --shell /usr/sbin/nologin cp-ppo \
     && mkdir /data \
