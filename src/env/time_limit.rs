@@ -180,10 +180,11 @@ mod tests {
 
     /// The envs whose physical state can be set (Gymnasium's Box2D envs have none).
     fn settable_ids() -> impl Iterator<Item = &'static str> {
-        ids()
-            .iter()
-            .copied()
-            .filter(|id| !id.starts_with("LunarLander") && !id.starts_with("BipedalWalker"))
+        ids().iter().copied().filter(|id| {
+            let mut env = make(id).expect("registered");
+            env.reset(Some(0));
+            !matches!(env.set_state(&[]), Err(EnvError::NoSettableState { .. }))
+        })
     }
 
     #[test]

@@ -225,46 +225,45 @@ impl Walker {
             mask: 0x001,
             ..Fixture::default()
         };
-        let mut legs = Vec::with_capacity(4);
-        let mut joints = Vec::with_capacity(4);
-        for i in [-1.0f64, 1.0] {
-            let upper = builder.body(
-                b2::BodyType::Dynamic,
-                (init_x, init_y - LEG_H / 2.0 - LEG_DOWN),
-                i * 0.05,
-                &b2::PolygonShape::new_box((LEG_W / 2.0) as f32, (LEG_H / 2.0) as f32),
-                &limb,
-            );
-            let hip = builder.motor_joint(MotorJoint {
-                body_a: hull,
-                body_b: upper,
-                anchor_a: (0.0, LEG_DOWN),
-                anchor_b: (0.0, LEG_H / 2.0),
-                max_torque: MOTORS_TORQUE,
-                speed: i,
-                limits: (-0.8, 1.1),
+        // Left side first: `map` runs in order, so the bodies are created in Gymnasium's order.
+        let [(upper0, hip0, lower0, knee0), (upper1, hip1, lower1, knee1)] =
+            [-1.0f64, 1.0].map(|i| {
+                let upper = builder.body(
+                    b2::BodyType::Dynamic,
+                    (init_x, init_y - LEG_H / 2.0 - LEG_DOWN),
+                    i * 0.05,
+                    &b2::PolygonShape::new_box((LEG_W / 2.0) as f32, (LEG_H / 2.0) as f32),
+                    &limb,
+                );
+                let hip = builder.motor_joint(MotorJoint {
+                    body_a: hull,
+                    body_b: upper,
+                    anchor_a: (0.0, LEG_DOWN),
+                    anchor_b: (0.0, LEG_H / 2.0),
+                    max_torque: MOTORS_TORQUE,
+                    speed: i,
+                    limits: (-0.8, 1.1),
+                });
+                let lower = builder.body(
+                    b2::BodyType::Dynamic,
+                    (init_x, init_y - LEG_H * 3.0 / 2.0 - LEG_DOWN),
+                    i * 0.05,
+                    &b2::PolygonShape::new_box((0.8 * LEG_W / 2.0) as f32, (LEG_H / 2.0) as f32),
+                    &limb,
+                );
+                let knee = builder.motor_joint(MotorJoint {
+                    body_a: upper,
+                    body_b: lower,
+                    anchor_a: (0.0, -LEG_H / 2.0),
+                    anchor_b: (0.0, LEG_H / 2.0),
+                    max_torque: MOTORS_TORQUE,
+                    speed: 1.0,
+                    limits: (-1.6, -0.1),
+                });
+                (upper, hip, lower, knee)
             });
-            let lower = builder.body(
-                b2::BodyType::Dynamic,
-                (init_x, init_y - LEG_H * 3.0 / 2.0 - LEG_DOWN),
-                i * 0.05,
-                &b2::PolygonShape::new_box((0.8 * LEG_W / 2.0) as f32, (LEG_H / 2.0) as f32),
-                &limb,
-            );
-            let knee = builder.motor_joint(MotorJoint {
-                body_a: upper,
-                body_b: lower,
-                anchor_a: (0.0, -LEG_H / 2.0),
-                anchor_b: (0.0, LEG_H / 2.0),
-                max_torque: MOTORS_TORQUE,
-                speed: 1.0,
-                limits: (-1.6, -0.1),
-            });
-            legs.extend([upper, lower]);
-            joints.extend([hip, knee]);
-        }
-        let legs: [b2::BodyHandle; 4] = [legs[0], legs[1], legs[2], legs[3]];
-        let joints: [b2::JointHandle; 4] = [joints[0], joints[1], joints[2], joints[3]];
+        let legs = [upper0, lower0, upper1, lower1];
+        let joints = [hip0, knee0, hip1, knee1];
         (Robot { hull, legs, joints }, hull, [legs[1], legs[3]])
     }
 }

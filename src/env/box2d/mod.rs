@@ -128,8 +128,9 @@ impl<P: Physics> Recorded<P> {
     fn replay(&mut self, episode: &Episode) -> Result<(), EnvError> {
         let mut rng = episode.start.clone();
         self.physics.reset(&mut rng);
-        let width = self.physics.action_space().dim();
-        let discrete = matches!(self.physics.action_space(), Space::Discrete { .. });
+        let space = self.physics.action_space();
+        let width = space.dim();
+        let discrete = matches!(space, Space::Discrete { .. });
         for action in episode.actions.chunks(width) {
             let action = if discrete {
                 Action::Discrete(action[0] as usize)
