@@ -384,12 +384,13 @@ pub async fn download_checkpoint(
     State(state): State<AppState>,
     Path((id, n)): Path<(i64, i64)>,
 ) -> Result<Response, ApiError> {
-    find_job(&state, id).await?;
-    let (_, data) = state
-        .store
-        .checkpoint_data(id, Some(n))
-        .await?
-        .ok_or_else(|| ApiError::NotFound(format!("job {id} has no checkpoint {n}")))?;
+    let Some(data) = state.store.checkpoint_data(id, n).await? else {
+        // 404 for the job itself when it is the job that is missing.
+        find_job(&state, id).await?;
+        return Err(ApiError::NotFound(format!(
+            "job {id} has no checkpoint {n}"
+        )));
+    };
     let disposition = format!("attachment; filename=\"job-{id}-checkpoint-{n}.cppo\"");
     Ok((
         [

@@ -142,12 +142,13 @@ pub async fn predict(
     {
         Some(n) => n,
         None => {
-            let n = state.store.latest_checkpoint_n(id).await?.ok_or(match find_job(&state, id).await {
-                Ok(_) => ApiError::Conflict(format!(
+            // The job is looked up only to tell a missing job from one without checkpoints.
+            let Some(n) = state.store.latest_checkpoint_n(id).await? else {
+                find_job(&state, id).await?;
+                return Err(ApiError::Conflict(format!(
                     "job {id} has no checkpoint yet; the first one is taken at its first evaluation"
-                )),
-                Err(e) => e,
-            })?;
+                )));
+            };
             state.predictors.remember_latest(id, n);
             n
         }
@@ -155,12 +156,12 @@ pub async fn predict(
     let predictor = match state.predictors.get((id, n)) {
         Some(p) => p,
         None => {
-            find_job(&state, id).await?;
-            let (_, bytes) = state
-                .store
-                .checkpoint_data(id, Some(n))
-                .await?
-                .ok_or_else(|| ApiError::NotFound(format!("job {id} has no checkpoint {n}")))?;
+            let Some(bytes) = state.store.checkpoint_data(id, n).await? else {
+                find_job(&state, id).await?;
+                return Err(ApiError::NotFound(format!(
+                    "job {id} has no checkpoint {n}"
+                )));
+            };
             let predictor = tokio::task::spawn_blocking(move || {
                 Checkpoint::from_bytes(&bytes).and_then(|c| Predictor::from_checkpoint(&c))
             })

@@ -91,20 +91,11 @@ async fn send_history(
     Ok(())
 }
 
-async fn load_job(state: &AppState, id: i64) -> Result<JobRecord, String> {
-    state
-        .store
-        .job(id)
-        .await
-        .map_err(|e| e.to_string())?
-        .ok_or_else(|| format!("job {id} vanished"))
-}
-
 async fn follow(state: AppState, id: i64, mut socket: WebSocket) -> Result<(), String> {
     // Subscribe before reading the history, so nothing falls between the two; what both
     // deliver is told apart by its step.
     let mut events = state.notifier.subscribe(id);
-    let job = load_job(&state, id).await?;
+    let job = find_job(&state, id).await.map_err(|e| e.to_string())?;
     send(&mut socket, &status_of(&job)).await?;
     for checkpoint in state
         .store
@@ -151,7 +142,7 @@ async fn follow(state: AppState, id: i64, mut socket: WebSocket) -> Result<(), S
             Err(RecvError::Closed) => {
                 // The job ended (or this process stopped announcing it): the store has the end.
                 send_history(&state, id, &mut socket, &mut last_step).await?;
-                let job = load_job(&state, id).await?;
+                let job = find_job(&state, id).await.map_err(|e| e.to_string())?;
                 if job.status.is_terminal() {
                     send(&mut socket, &status_of(&job)).await?;
                     return socket.close().await.map_err(|e| e.to_string());

@@ -518,20 +518,19 @@ impl Store {
             .collect())
     }
 
-    /// Checkpoint `n` of a job, or its latest with `None`: (n, bytes).
+    /// The bytes of checkpoint `n` of a job.
     pub async fn checkpoint_data(
         &self,
         job_id: i64,
-        n: Option<i64>,
-    ) -> Result<Option<(i64, Vec<u8>)>, StoreError> {
-        let row = sqlx::query(
-            "SELECT n, data FROM checkpoints WHERE job_id = ?1 AND (?2 IS NULL OR n = ?2) ORDER BY n DESC LIMIT 1",
+        n: i64,
+    ) -> Result<Option<Vec<u8>>, StoreError> {
+        Ok(
+            sqlx::query_scalar("SELECT data FROM checkpoints WHERE job_id = ? AND n = ?")
+                .bind(job_id)
+                .bind(n)
+                .fetch_optional(&self.pool)
+                .await?,
         )
-        .bind(job_id)
-        .bind(n)
-        .fetch_optional(&self.pool)
-        .await?;
-        Ok(row.map(|r| (r.get(0), r.get(1))))
     }
 
     /// The number of the latest checkpoint of a job.
