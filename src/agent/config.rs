@@ -302,10 +302,12 @@ impl TrainConfig {
         if !PRESET_ENVS.contains(&self.env.as_str()) {
             return Err(ConfigError::UnknownEnv(self.env.clone()));
         }
-        match env::make_with(&self.env, &self.env_options) {
-            Err(EnvError::BadOptions { message, .. }) => return invalid("env_options", message),
-            Err(other) => return invalid("env_options", other.to_string()),
-            Ok(_) => {}
+        if let Err(e) = env::make_with(&self.env, &self.env_options) {
+            let message = match e {
+                EnvError::BadOptions { message, .. } => message,
+                other => other.to_string(),
+            };
+            return invalid("env_options", message);
         }
         if self.total_steps == 0 || self.total_steps > MAX_TOTAL_STEPS {
             return invalid(

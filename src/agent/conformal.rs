@@ -74,7 +74,7 @@ fn conformal_rank(n: usize, alpha: f64) -> usize {
     (x * (1.0 - RANK_SLACK)).ceil() as usize
 }
 
-fn floored_sigma(sigma: f64) -> f64 {
+pub(super) fn floored_sigma(sigma: f64) -> f64 {
     sigma.max(SIGMA_FLOOR)
 }
 

@@ -8,7 +8,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::conformal::CoverageMeter;
-use super::model::{ActorCritic, PolicyKind, sample_action};
+use super::model::{ActorCritic, PolicyKind, sample_action, to_host};
 use crate::env::{Action, Env, EnvError};
 
 /// The result of one evaluation.
@@ -56,11 +56,7 @@ pub fn evaluate(
                 TensorData::new(obs.clone(), [1, obs_dim]),
                 device,
             ));
-            let head_row = heads
-                .policy
-                .into_data()
-                .try_into_vec::<f32>()
-                .unwrap_or_default();
+            let head_row = to_host(heads.policy);
             let action = sample_action(policy, &head_row, &log_std, true, &mut unused_rng);
             let step = match policy {
                 PolicyKind::Categorical { .. } => {

@@ -6,7 +6,8 @@ use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
 use super::config::BackendKind;
-use super::model::{ActorCritic, ModelSpec, PolicyKind, to_host};
+use super::conformal::floored_sigma;
+use super::model::{ActorCritic, ModelSpec, PolicyKind, argmax, to_host};
 use super::trainer::{Checkpoint, TrainError, device_for};
 
 /// The prediction for one state.
@@ -57,7 +58,7 @@ pub struct Predictor {
     model: ActorCritic,
     spec: ModelSpec,
     env: String,
-    /// The conformal quantile of the checkpoint; None without intervals.
+    /// The conformal quantile of the checkpoint; None without (finite) intervals.
     pub q_hat: Option<f64>,
     pub alpha: f64,
     device: Device,
@@ -65,23 +66,22 @@ pub struct Predictor {
 
 impl Predictor {
     pub fn from_checkpoint(checkpoint: &Checkpoint) -> Result<Predictor, TrainError> {
-        let config = checkpoint.config().clone();
+        let config = checkpoint.config();
         // Inference is one small forward per request: the single-threaded backend serves best.
         let device = device_for(BackendKind::Flex).or_else(|_| device_for(config.backend))?;
         let (model, spec) = checkpoint.load_model(&device)?;
-        let q_hat = checkpoint.calibration()?.map(|c| c.q_hat());
+        let q_hat = checkpoint
+            .calibration()?
+            .map(|c| c.q_hat())
+            .filter(|q| q.is_finite());
         Ok(Predictor {
             model,
             spec,
-            env: config.env,
+            env: config.env.clone(),
             q_hat,
             alpha: config.alpha,
             device,
         })
-    }
-
-    pub fn obs_dim(&self) -> usize {
-        self.spec.obs_dim
     }
 
     /// Validates the states, then predicts all of them in one batched forward.
@@ -116,13 +116,7 @@ impl Predictor {
                 let probs = to_host(softmax(heads.policy, 1));
                 let actions = probs
                     .chunks(*n)
-                    .map(|p| {
-                        let best = p
-                            .iter()
-                            .enumerate()
-                            .fold(0, |b, (i, &x)| if x > p[b] { i } else { b });
-                        PredictedAction::Discrete(best as u64)
-                    })
+                    .map(|p| PredictedAction::Discrete(argmax(p) as u64))
                     .collect::<Vec<_>>();
                 let probs = probs
                     .chunks(*n)
@@ -146,23 +140,23 @@ impl Predictor {
                 (actions, vec![None; rows])
             }
         };
-        Ok((0..rows)
-            .map(|i| {
+        Ok(actions
+            .into_iter()
+            .zip(probabilities)
+            .enumerate()
+            .map(|(i, (action, probabilities))| {
                 let value = values[i] as f64;
                 let sigma = sigmas.as_ref().map(|s| s[i] as f64);
                 // Without an uncertainty head a calibrated run uses sigma = 1 (plain split conformal).
-                let half = self
-                    .q_hat
-                    .filter(|q| q.is_finite())
-                    .map(|q| q * sigma.unwrap_or(1.0).max(1e-6));
+                let half = self.q_hat.map(|q| q * floored_sigma(sigma.unwrap_or(1.0)));
                 Prediction {
                     value,
                     sigma,
                     lower: half.map(|h| value - h),
                     upper: half.map(|h| value + h),
-                    action: actions[i].clone(),
-                    probabilities: probabilities[i].clone(),
-                    q_hat: self.q_hat.filter(|q| q.is_finite()),
+                    action,
+                    probabilities,
+                    q_hat: self.q_hat,
                     alpha: self.alpha,
                 }
             })

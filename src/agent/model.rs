@@ -395,7 +395,7 @@ pub fn sample_action(
     }
 }
 
-fn argmax(xs: &[f32]) -> usize {
+pub(super) fn argmax(xs: &[f32]) -> usize {
     xs.iter()
         .enumerate()
         .fold((0, f32::NEG_INFINITY), |best, (i, &x)| {

@@ -84,7 +84,9 @@ pub fn reproduce(options: &ReproduceOptions) -> Result<Reproduction, ExperimentE
     let runs = if options.train {
         runner::run_plan(&dir, &plan, options.jobs, options.show_bar)?
     } else {
-        runner::survey(&dir, &plan)?.0
+        let (mut report, pending) = runner::survey(&dir, &plan)?;
+        report.untrained = pending.len();
+        report
     };
     let results = Results::load(experiment, &dir, &plan, &runs.unavailable)?;
     let summary = summary::write(&results)?;

@@ -15,7 +15,7 @@ use plotters::style::FontStyle;
 
 use super::aggregate::{Stats, band, stats};
 use super::records::{CurvePoint, RunRecord};
-use super::{Experiment, ExperimentError, Group, Results};
+use super::{Experiment, ExperimentError, Results};
 
 /// The family every text style below names.
 const FONT: &str = "sans-serif";
@@ -119,26 +119,24 @@ fn available_envs(results: &Results) -> Vec<&str> {
     envs
 }
 
-/// One curve field across a group's seeds.
+/// One curve field across a group's seeds (`curves`, one per seed, read once by the caller).
 fn curve_series(
-    results: &Results,
-    group: &Group,
+    curves: &[Vec<CurvePoint>],
     label: &str,
     color: RGBColor,
     field: fn(&CurvePoint) -> Option<f32>,
-) -> Result<Series, ExperimentError> {
-    let curves = results.curves(group)?;
+) -> Series {
     let points = band(
         curves.iter().map(Vec::as_slice),
         |p| p.step,
         |p| field(p).map(f64::from),
     );
-    Ok(Series {
+    Series {
         label: label.to_string(),
         color,
         look: Look::Curve,
         points: points.into_iter().map(|(s, st)| (s as f64, st)).collect(),
-    })
+    }
 }
 
 /// A horizontal or diagonal target line through `points` (exact values, no spread).
@@ -169,15 +167,14 @@ fn learning_panels(results: &Results, envs: &[&str]) -> Result<Vec<Panel>, Exper
             let series = groups
                 .enumerate()
                 .map(|(i, g)| {
-                    curve_series(
-                        results,
-                        g,
+                    Ok(curve_series(
+                        &results.curves(g)?,
                         &g.variant.label,
                         COLORS[i % COLORS.len()],
                         |p| p.eval_reward_mean,
-                    )
+                    ))
                 })
-                .collect::<Result<Vec<_>, _>>()?;
+                .collect::<Result<Vec<_>, ExperimentError>>()?;
             Ok(Panel {
                 title: format!("{env}: evaluation reward"),
                 x_label: "env steps",
@@ -200,16 +197,17 @@ fn calibration_panels(results: &Results, envs: &[&str]) -> Result<Vec<Panel>, Ex
             continue;
         };
         let target = 1.0 - group.records[0].config.alpha;
-        let q = curve_series(results, group, "q-hat", COLORS[0], |p| p.q_hat)?;
+        let curves = results.curves(group)?;
+        let q = curve_series(&curves, "q-hat", COLORS[0], |p| p.q_hat);
         let span = step_span(&q.points);
         let coverage = vec![
-            curve_series(results, group, "online (rollout)", COLORS[0], |p| {
+            curve_series(&curves, "online (rollout)", COLORS[0], |p| {
                 p.coverage_online
-            })?,
-            curve_series(results, group, "window", COLORS[1], |p| p.coverage_window)?,
-            curve_series(results, group, "eval (Monte-Carlo)", COLORS[2], |p| {
+            }),
+            curve_series(&curves, "window", COLORS[1], |p| p.coverage_window),
+            curve_series(&curves, "eval (Monte-Carlo)", COLORS[2], |p| {
                 p.coverage_eval
-            })?,
+            }),
             reference(
                 &format!("target {target:.2}"),
                 span.map(|(a, b)| vec![(a, target), (b, target)])
@@ -248,12 +246,11 @@ fn online_coverage_panels(results: &Results, envs: &[&str]) -> Result<Vec<Panel>
         {
             target.get_or_insert(1.0 - group.records[0].config.alpha);
             series.push(curve_series(
-                results,
-                group,
+                &results.curves(group)?,
                 &group.variant.label,
                 COLORS[i % COLORS.len()],
                 |p| p.coverage_online,
-            )?);
+            ));
         }
         let span = series.first().and_then(|s| step_span(&s.points));
         if let (Some(target), Some((a, b))) = (target, span) {

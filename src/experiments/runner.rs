@@ -28,7 +28,7 @@ pub struct RunReport {
     pub unavailable: Vec<String>,
     /// Runs that failed: id and error. The other runs go on.
     pub failed: Vec<(String, String)>,
-    /// Runs of the plan left untrained (by [`survey`], which trains nothing).
+    /// Runs of the plan left untrained (`reproduce --no-train`).
     pub untrained: usize,
 }
 
@@ -38,8 +38,8 @@ fn run_steps(config: &TrainConfig) -> u64 {
     config.total_steps.div_ceil(rollout) * rollout
 }
 
-/// What of `plan` is finished in `dir`, unavailable in this build, or still to train (returned,
-/// and counted in `untrained`); trains nothing.
+/// What of `plan` is finished in `dir`, unavailable in this build, or still to train (returned);
+/// trains nothing.
 pub fn survey<'p>(
     dir: &Path,
     plan: &'p [RunSpec],
@@ -68,7 +68,6 @@ pub fn survey<'p>(
             pending.push(spec);
         }
     }
-    report.untrained = pending.len();
     Ok((report, pending))
 }
 
@@ -147,7 +146,6 @@ pub fn run_plan(
     bar.finish_and_clear();
     report.failed = failed.into_inner().unwrap_or_else(|e| e.into_inner());
     report.ran = finished.into_inner() - report.failed.len();
-    report.untrained = 0;
     Ok(report)
 }
 
