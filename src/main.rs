@@ -264,9 +264,6 @@ fn reproduce(args: ReproduceArgs) -> CliResult {
             runs.untrained
         );
     }
-    for env in &runs.unavailable {
-        eprintln!("{env}: not available in this build, its runs were left out");
-    }
     for path in std::iter::once(&done.summary).chain(&done.plots) {
         eprintln!("wrote {}", path.display());
     }

@@ -88,7 +88,7 @@ pub fn reproduce(options: &ReproduceOptions) -> Result<Reproduction, ExperimentE
         report.untrained = pending.len();
         report
     };
-    let results = Results::load(experiment, &dir, &plan, &runs.unavailable)?;
+    let results = Results::load(experiment, &dir, &plan)?;
     let summary = summary::write(&results)?;
     let plots = plots::draw(&results)?;
     Ok(Reproduction {
@@ -104,8 +104,6 @@ pub struct Results {
     pub experiment: Experiment,
     pub dir: PathBuf,
     pub groups: Vec<Group>,
-    /// Environments of the plan that this build does not have.
-    pub unavailable: Vec<String>,
 }
 
 /// The runs of one configuration, by seed.
@@ -122,7 +120,6 @@ impl Results {
         experiment: Experiment,
         dir: &Path,
         plan: &[RunSpec],
-        unavailable: &[String],
     ) -> Result<Results, ExperimentError> {
         let mut records = records::load_records(dir)?;
         records.retain(|r| plan.iter().any(|s| s.id == r.id));
@@ -146,7 +143,6 @@ impl Results {
             experiment,
             dir: dir.to_path_buf(),
             groups,
-            unavailable: unavailable.to_vec(),
         })
     }
 

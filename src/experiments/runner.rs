@@ -14,7 +14,6 @@ use super::records::{
     write_curve,
 };
 use crate::agent::{MetricPoint, Observer, Outcome, TrainConfig, Trainer};
-use crate::env;
 
 /// What a call to [`run_plan`] did.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -23,9 +22,6 @@ pub struct RunReport {
     pub ran: usize,
     /// Runs found finished in `runs.jsonl` and not redone.
     pub skipped: usize,
-    /// Environments of the plan that this build does not have (their runs are left out; they
-    /// run once the env is registered).
-    pub unavailable: Vec<String>,
     /// Runs that failed: id and error. The other runs go on.
     pub failed: Vec<(String, String)>,
     /// Runs of the plan left untrained (`reproduce --no-train`).
@@ -38,8 +34,7 @@ fn run_steps(config: &TrainConfig) -> u64 {
     config.total_steps.div_ceil(rollout) * rollout
 }
 
-/// What of `plan` is finished in `dir`, unavailable in this build, or still to train (returned);
-/// trains nothing.
+/// What of `plan` is finished in `dir` and what is still to train (returned); trains nothing.
 pub fn survey<'p>(
     dir: &Path,
     plan: &'p [RunSpec],
@@ -60,10 +55,6 @@ pub fn survey<'p>(
                 });
             }
             report.skipped += 1;
-        } else if !env::ids().contains(&spec.config.env.as_str()) {
-            if !report.unavailable.contains(&spec.config.env) {
-                report.unavailable.push(spec.config.env.clone());
-            }
         } else {
             pending.push(spec);
         }
@@ -260,15 +251,10 @@ mod tests {
     }
 
     #[test]
-    fn an_env_without_implementation_is_reported_not_run() {
+    fn box2d_and_classic_runs_train_side_by_side() {
         let dir = tempfile::tempdir().unwrap();
         let plan = vec![tiny(0, "LunarLander-v3"), tiny(0, "CartPole-v1")];
         let report = run_plan(dir.path(), &plan, 1, false).unwrap();
-        if env::ids().contains(&"LunarLander-v3") {
-            assert_eq!((report.ran, report.unavailable.len()), (2, 0));
-        } else {
-            assert_eq!(report.unavailable, vec!["LunarLander-v3".to_string()]);
-            assert_eq!((report.ran, report.failed.len()), (1, 0));
-        }
+        assert_eq!((report.ran, report.failed.len()), (2, 0));
     }
 }
