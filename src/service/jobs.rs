@@ -11,7 +11,7 @@ use utoipa_axum::routes;
 use super::AppState;
 use super::error::{ApiError, ApiJson, ApiQuery, Problem};
 use crate::agent::{ConfigOverrides, MetricPoint, TrainConfig, TrainResult};
-use crate::store::notify::{StatusEvent, StreamMessage};
+use crate::store::notify::StreamMessage;
 use crate::store::{CancelOutcome, CheckpointInfo, JobFilter, JobRecord, JobStatus};
 
 pub fn router() -> OpenApiRouter<AppState> {
@@ -299,16 +299,10 @@ pub async fn cancel_job(
     };
     let job = find_job(&state, id).await?;
     if outcome == CancelOutcome::CancelledWhileQueued {
-        state.notifier.publish(
-            id,
-            StreamMessage::Status(StatusEvent {
-                status: JobStatus::Cancelled,
-                steps_done: job.steps_done,
-                total_steps: job.config.total_steps,
-                error: None,
-                result: None,
-            }),
-        );
+        // Re-read after the cancel: its stored status is Cancelled, with no error or result.
+        state
+            .notifier
+            .publish(id, StreamMessage::Status((&job).into()));
         state.notifier.close(id);
     }
     Ok((status, axum::Json(Job::from(job))).into_response())

@@ -12,8 +12,7 @@ use utoipa_axum::routes;
 use super::AppState;
 use super::error::{ApiError, Problem};
 use super::jobs::find_job;
-use crate::store::JobRecord;
-use crate::store::notify::{StatusEvent, StreamMessage};
+use crate::store::notify::StreamMessage;
 
 pub fn router() -> OpenApiRouter<AppState> {
     OpenApiRouter::new().routes(routes!(stream_job))
@@ -54,16 +53,6 @@ pub async fn stream_job(
     }))
 }
 
-fn status_of(job: &JobRecord) -> StreamMessage {
-    StreamMessage::Status(StatusEvent {
-        status: job.status,
-        steps_done: job.steps_done,
-        total_steps: job.config.total_steps,
-        error: job.error.clone(),
-        result: job.result.clone(),
-    })
-}
-
 async fn send(socket: &mut WebSocket, message: &StreamMessage) -> Result<(), String> {
     let text = serde_json::to_string(message).map_err(|e| e.to_string())?;
     socket
@@ -96,7 +85,7 @@ async fn follow(state: AppState, id: i64, mut socket: WebSocket) -> Result<(), S
     // deliver is told apart by its step.
     let mut events = state.notifier.subscribe(id);
     let job = find_job(&state, id).await.map_err(|e| e.to_string())?;
-    send(&mut socket, &status_of(&job)).await?;
+    send(&mut socket, &StreamMessage::Status((&job).into())).await?;
     for checkpoint in state
         .store
         .checkpoints(id)
@@ -108,7 +97,7 @@ async fn follow(state: AppState, id: i64, mut socket: WebSocket) -> Result<(), S
     let mut last_step = 0u64;
     send_history(&state, id, &mut socket, &mut last_step).await?;
     if job.status.is_terminal() {
-        send(&mut socket, &status_of(&job)).await?;
+        send(&mut socket, &StreamMessage::Status((&job).into())).await?;
         return socket.close().await.map_err(|e| e.to_string());
     }
     loop {
@@ -144,7 +133,7 @@ async fn follow(state: AppState, id: i64, mut socket: WebSocket) -> Result<(), S
                 send_history(&state, id, &mut socket, &mut last_step).await?;
                 let job = find_job(&state, id).await.map_err(|e| e.to_string())?;
                 if job.status.is_terminal() {
-                    send(&mut socket, &status_of(&job)).await?;
+                    send(&mut socket, &StreamMessage::Status((&job).into())).await?;
                     return socket.close().await.map_err(|e| e.to_string());
                 }
                 events = state.notifier.subscribe(id);

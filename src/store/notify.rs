@@ -11,7 +11,7 @@ use std::sync::{Arc, Mutex};
 use serde::{Deserialize, Serialize};
 use tokio::sync::broadcast;
 
-use super::{CheckpointInfo, JobStatus};
+use super::{CheckpointInfo, JobRecord, JobStatus};
 use crate::agent::{MetricPoint, TrainResult};
 
 /// One WebSocket message of `GET /jobs/{id}/stream`.
@@ -38,6 +38,19 @@ pub struct StatusEvent {
     pub total_steps: u64,
     pub error: Option<String>,
     pub result: Option<TrainResult>,
+}
+
+impl From<&JobRecord> for StatusEvent {
+    /// The job's status as stored.
+    fn from(job: &JobRecord) -> Self {
+        StatusEvent {
+            status: job.status,
+            steps_done: job.steps_done,
+            total_steps: job.config.total_steps,
+            error: job.error.clone(),
+            result: job.result.clone(),
+        }
+    }
 }
 
 /// Publishes job events and lets subscribers follow one job.
