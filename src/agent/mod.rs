@@ -8,6 +8,7 @@ pub mod inference;
 pub mod model;
 pub mod ppo;
 pub mod rollout;
+pub mod tanh;
 pub mod trainer;
 
 pub use config::{Algorithm, BackendKind, Calibration, ConfigError, ConfigOverrides, TrainConfig};

@@ -6,12 +6,13 @@
 
 use burn::module::{Module, Param};
 use burn::nn::Linear;
-use burn::tensor::activation::{log_softmax, relu, softplus, tanh};
+use burn::tensor::activation::{log_softmax, relu, softplus};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
+use super::tanh::tanh_in_place;
 use crate::env::Space;
 
 /// ln(2 pi) / 2, the constant of the Gaussian log-density.
@@ -85,15 +86,25 @@ impl Trunk {
     }
 }
 
-/// tanh whose backward reuses the forward's output: value exactly `tanh(x)`, gradient exactly
-/// `1 - tanh(x)^2`. burn's own tanh recomputes tanh of the input in the backward pass (a scalar
-/// libm call per element), which made it the largest single cost of a PPO minibatch here.
-/// `x - x.detach()` is exactly zero, so the forward value is `t` bit for bit; only the
-/// gradient flows through the product with the detached slope.
+/// tanh on the host by [`super::tanh`] (libm's scalar tanh, which the backends call, was the
+/// largest single cost of training), with a backward that reuses the output: gradient exactly
+/// `1 - t^2`. The backends here are CPU ones, so the round trip is two memory copies.
+/// In a tracked graph `x - x.detach()` is exactly zero, so the value is `t` bit for bit and
+/// only the gradient flows, through the product with the constant slope.
 fn tanh_reusing_output(x: Tensor<2>) -> Tensor<2> {
-    let t = tanh(x.clone().detach());
-    let slope = t.clone().square().neg().add_scalar(1.0);
-    x.clone().sub(x.detach()).mul(slope).add(t)
+    let dims = x.dims();
+    let device = x.device();
+    let mut t = to_host(x.clone().detach());
+    tanh_in_place(&mut t);
+    let on_device = |values: Vec<f32>| Tensor::<2>::from_data(TensorData::new(values, dims), &device);
+    if !x.is_tracked() {
+        return on_device(t);
+    }
+    let slope: Vec<f32> = t.iter().map(|t| 1.0 - t * t).collect();
+    x.clone()
+        .sub(x.detach())
+        .mul(on_device(slope))
+        .add(on_device(t))
 }
 
 /// sigma(s): Linear + ReLU, Linear, softplus, on the critic's last hidden features (paper 4.2).
