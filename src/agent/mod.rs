@@ -1,6 +1,7 @@
 //! The learning algorithm on burn: PPO with Stable-Baselines3 semantics and CP-PPO on the same
 //! code path. Knows nothing of HTTP, SQL or tokio.
 
+pub mod adam;
 pub mod config;
 pub mod conformal;
 pub mod eval;

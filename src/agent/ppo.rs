@@ -6,11 +6,11 @@
 //! L_UNC = mean((sigma - |V - G|)^2) with V and G detached (eq. 3), and beta(s) the adaptive
 //! entropy of eq. 6. Vanilla PPO is the case without head and without beta.
 
-use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
-use burn::optim::{GradientsParams, ModuleOptimizer};
+use burn::optim::GradientsParams;
 use burn::tensor::{Device, Tensor, TensorData};
 use rand_chacha::ChaCha8Rng;
 
+use super::adam::Adam;
 use super::config::TrainConfig;
 use super::model::{ActionsTensor, ActorCritic, PolicyKind, log_prob_and_entropy, to_host};
 use super::rollout::{RolloutBuffer, normalize_advantages};
@@ -46,7 +46,7 @@ struct LossWeights {
 #[allow(clippy::too_many_arguments)]
 pub fn update(
     mut model: ActorCritic,
-    optim: &mut ModuleOptimizer,
+    optim: &mut Adam,
     policy: &PolicyKind,
     buffer: &RolloutBuffer,
     q_hat: f64,
@@ -66,9 +66,8 @@ pub fn update(
             let batch =
                 Minibatch::gather(buffer, &indices, config.normalize_advantage, policy, device);
             let (loss, parts) = minibatch_loss(&model, policy, batch, q_hat, &weights);
-            let mut grads = GradientsParams::from_grads(loss.backward(), &model);
-            clip_global_grad_norm(&model, &mut grads, config.max_grad_norm);
-            model = optim.step(config.learning_rate, model, grads);
+            let grads = GradientsParams::from_grads(loss.backward(), &model);
+            model = optim.step(model, &grads, config.learning_rate, config.max_grad_norm);
             sums.add(parts, config.clip_range);
         }
     }
@@ -225,55 +224,6 @@ fn adaptive_entropy_beta(sigma: &[f32], q_hat: f64, lambda: f64) -> Vec<f64> {
         .iter()
         .map(|w| lambda * (w - w_min) / (w_max - w_min + 1e-6))
         .collect()
-}
-
-/// Scales all gradients together so that their global L2 norm is at most `max_norm`
-/// (torch's `clip_grad_norm_`, as SB3 uses it). burn's own `GradientClipping::Norm` clips each
-/// tensor separately, which is a different (and, for PPO, non-standard) update.
-fn clip_global_grad_norm(model: &ActorCritic, grads: &mut GradientsParams, max_norm: f64) {
-    let mut squares = SumOfSquares { grads, total: None };
-    model.visit(&mut squares);
-    let Some(total) = squares.total else { return };
-    let norm = total.into_scalar::<f32>().sqrt() as f64;
-    // torch: clip_coef = max_norm / (norm + 1e-6), applied when below 1.
-    let coef = max_norm / (norm + 1e-6);
-    if coef < 1.0 {
-        model.clone().map(&mut ScaleGrads {
-            grads,
-            factor: coef,
-        });
-    }
-}
-
-struct SumOfSquares<'a> {
-    grads: &'a GradientsParams,
-    total: Option<Tensor<1>>,
-}
-
-impl ModuleVisitor for SumOfSquares<'_> {
-    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-        if let Some(grad) = self.grads.get::<D>(param.id) {
-            let sq = grad.square().sum();
-            self.total = Some(match self.total.take() {
-                Some(t) => t.add(sq),
-                None => sq,
-            });
-        }
-    }
-}
-
-struct ScaleGrads<'a> {
-    grads: &'a mut GradientsParams,
-    factor: f64,
-}
-
-impl ModuleMapper for ScaleGrads<'_> {
-    fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
-        if let Some(grad) = self.grads.remove::<D>(param.id) {
-            self.grads.register(param.id, grad.mul_scalar(self.factor));
-        }
-        param
-    }
 }
 
 /// Running sums of the minibatch losses.

@@ -11,13 +11,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use burn::module::Module;
-use burn::optim::{AdamConfig, ModuleOptimizer};
 use burn::store::ModuleRecord;
 use burn::tensor::{Bytes, Device, Tensor, TensorData};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use super::adam::Adam;
 use super::config::{BackendKind, TrainConfig};
 use super::conformal::{CalibrationTuple, Calibrator};
 use super::eval::{Evaluation, IntervalSpec, evaluate};
@@ -277,7 +277,7 @@ pub struct Trainer {
     infer_device: Device,
     train_device: Device,
     model: Option<ActorCritic>,
-    optim: ModuleOptimizer,
+    optim: Adam,
     calibrator: Option<Calibrator>,
     rng: ChaCha8Rng,
     envs: VecEnv,
@@ -292,6 +292,8 @@ pub struct Trainer {
     last_width: Option<f64>,
 }
 
+/// SB3's PPO: torch's Adam with eps 1e-5.
+const ADAM_EPSILON: f32 = 1e-5;
 /// Seeds of the evaluation episodes sit far from the training envs' seeds.
 const EVAL_SEED_OFFSET: u64 = 1_000_000;
 /// Window of finished training episodes behind `train_reward`.
@@ -320,7 +322,7 @@ impl Trainer {
             ),
             eval_env: env::make_with(&config.env, &config.env_options)?,
             starts: vec![true; config.n_envs],
-            optim: adam(),
+            optim: Adam::new(ADAM_EPSILON),
             model: Some(model),
             calibrator,
             rng,
@@ -342,9 +344,8 @@ impl Trainer {
         let state = checkpoint.trainer_state()?;
         let mut trainer = Trainer::new(state.config.clone())?;
         let model = load_record(&trainer.spec, &checkpoint.model, &trainer.train_device)?;
-        trainer.optim = adam()
-            .from_bytes(Bytes::from_bytes_vec(checkpoint.optimizer.clone()))
-            .map_err(|e| TrainError::Checkpoint(format!("optimizer: {e:?}")))?;
+        trainer.optim = Adam::from_bytes(&checkpoint.optimizer)
+            .map_err(|e| TrainError::Checkpoint(format!("optimizer: {e}")))?;
         trainer.model = Some(model);
         trainer.envs.restore(&state.envs)?;
         trainer.progress = state.progress;
@@ -382,7 +383,6 @@ impl Trainer {
             recent_returns: self.recent_returns.clone(),
             last_evaluation: self.last_evaluation.clone(),
         };
-        let record_err = |e| TrainError::Checkpoint(format!("{e:?}"));
         Ok(Checkpoint {
             step: self.progress.steps,
             eval_reward: self.last_evaluation.as_ref().map(|e| e.reward_mean),
@@ -392,9 +392,9 @@ impl Trainer {
                 .clone()
                 .into_record()
                 .into_bytes()
-                .map_err(record_err)?
+                .map_err(|e| TrainError::Checkpoint(format!("{e:?}")))?
                 .to_vec(),
-            optimizer: self.optim.into_bytes().map_err(record_err)?.to_vec(),
+            optimizer: self.optim.to_bytes(),
         })
     }
 
@@ -664,9 +664,4 @@ impl Trainer {
             wall_seconds: self.progress.wall_seconds,
         }
     }
-}
-
-fn adam() -> ModuleOptimizer {
-    // SB3's PPO: torch Adam with eps 1e-5, no weight decay, no per-tensor clipping.
-    AdamConfig::new().with_epsilon(1e-5).init()
 }
