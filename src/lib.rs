@@ -10,3 +10,9 @@ pub mod experiments;
 pub mod service;
 pub mod store;
 pub mod worker;
+
+/// burn allocates a buffer for every tensor op; with tensors of a few KB, glibc's malloc and
+/// free were about 15% of a training run. Declared here so that the binary, the tests and the
+/// benchmarks all measure the same allocator.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
