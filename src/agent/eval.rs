@@ -7,7 +7,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::conformal::CoverageMeter;
+use super::conformal::{CoverageMeter, floored_sigma};
 use super::model::{ActorCritic, PolicyKind, sample_action, to_host};
 use crate::env::{Action, Env, EnvError};
 
@@ -48,15 +48,14 @@ pub fn evaluate(
     let (mut returns, mut lengths) = (Vec::new(), Vec::new());
     for episode in 0..episodes {
         let mut obs = env.reset(Some(seed_base + episode as u64));
-        // (V, sigma, reward) per visited state, for the Monte-Carlo returns afterwards.
-        let mut visited: Vec<(f64, f64, f64)> = Vec::new();
-        let (mut total, mut length) = (0.0, 0usize);
+        // The visited states and their rewards, for V, sigma and the Monte-Carlo returns after
+        // the episode: one batched critic pass instead of one per step.
+        let (mut states, mut rewards) = (Vec::new(), Vec::new());
         loop {
-            let heads = model.forward(Tensor::from_data(
+            let head_row = to_host(model.policy(Tensor::from_data(
                 TensorData::new(obs.clone(), [1, obs_dim]),
                 device,
-            ));
-            let head_row = to_host(heads.policy);
+            )));
             let action = sample_action(policy, &head_row, &log_std, true, &mut unused_rng);
             let step = match policy {
                 PolicyKind::Categorical { .. } => {
@@ -65,29 +64,32 @@ pub fn evaluate(
                 PolicyKind::Gaussian { .. } => env.step(Action::Continuous(&action.env_action))?,
             };
             if intervals.is_some() {
-                let value = heads.value.into_scalar::<f32>() as f64;
-                let sigma = heads.sigma.map_or(1.0, |s| s.into_scalar::<f32>() as f64);
-                visited.push((value, sigma, step.reward));
+                states.extend_from_slice(&obs);
             }
-            total += step.reward;
-            length += 1;
+            rewards.push(step.reward);
             obs = step.obs;
             if step.terminated || step.truncated {
                 break;
             }
         }
         if let Some(spec) = intervals {
+            let (values, sigmas) = model.critic_host(Tensor::from_data(
+                TensorData::new(states, [rewards.len(), obs_dim]),
+                device,
+            ));
             // Backwards: G_t = r_t + gamma * G_{t+1}; a truncated episode's tail is not
             // bootstrapped, so late states of truncated episodes see a shortened return.
             let mut g = 0.0;
-            for &(value, sigma, reward) in visited.iter().rev() {
+            for (t, &reward) in rewards.iter().enumerate().rev() {
                 g = reward + spec.gamma * g;
-                let half = spec.q_hat * sigma.max(1e-6);
+                let sigma = sigmas.as_ref().map_or(1.0, |s| s[t] as f64);
+                let half = spec.q_hat * floored_sigma(sigma);
+                let value = values[t] as f64;
                 coverage.add(value - half, value + half, g);
             }
         }
-        lengths.push(length);
-        returns.push(total);
+        lengths.push(rewards.len());
+        returns.push(rewards.iter().sum());
     }
     let n = returns.len() as f64;
     let reward_mean = returns.iter().sum::<f64>() / n;

@@ -105,15 +105,12 @@ impl Predictor {
         }
         let rows = states.len();
         let flat: Vec<f32> = states.iter().flatten().map(|&x| x as f32).collect();
-        let heads = self.model.forward(Tensor::from_data(
-            TensorData::new(flat, [rows, dim]),
-            &self.device,
-        ));
-        let values = to_host(heads.value);
-        let sigmas = heads.sigma.map(to_host);
+        let obs = Tensor::<2>::from_data(TensorData::new(flat, [rows, dim]), &self.device);
+        let policy = self.model.policy(obs.clone());
+        let (values, sigmas) = self.model.critic_host(obs);
         let (actions, probabilities) = match &self.spec.policy {
             PolicyKind::Categorical { n } => {
-                let probs = to_host(softmax(heads.policy, 1));
+                let probs = to_host(softmax(policy, 1));
                 let actions = probs
                     .chunks(*n)
                     .map(|p| PredictedAction::Discrete(argmax(p) as u64))
@@ -125,7 +122,7 @@ impl Predictor {
                 (actions, probs)
             }
             PolicyKind::Gaussian { dim, low, high } => {
-                let means = to_host(heads.policy);
+                let means = to_host(policy);
                 let actions = means
                     .chunks(*dim)
                     .map(|m| {

@@ -6,7 +6,7 @@
 
 use burn::module::{Module, Param};
 use burn::nn::Linear;
-use burn::tensor::activation::{log_softmax, relu, softplus};
+use burn::tensor::activation::{log_softmax, relu};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -108,6 +108,9 @@ fn tanh_reusing_output(x: Tensor<2>) -> Tensor<2> {
 }
 
 /// sigma(s): Linear + ReLU, Linear, softplus, on the critic's last hidden features (paper 4.2).
+/// The network stops before the softplus: the loss's gradient through it is written on the
+/// host (see `ppo`), and every reader of sigma is on the host, so the softplus is applied there
+/// ([`softplus`]) rather than as four more tensor ops per minibatch.
 #[derive(Module, Debug)]
 pub struct UncertaintyHead {
     hidden: Linear,
@@ -116,8 +119,18 @@ pub struct UncertaintyHead {
 
 impl UncertaintyHead {
     fn forward(&self, features: Tensor<2>) -> Tensor<2> {
-        softplus(self.out.forward(relu(self.hidden.forward(features))), 1.0)
+        self.out.forward(relu(self.hidden.forward(features)))
     }
+}
+
+/// softplus(z) = ln(1 + e^z), written to neither overflow nor lose small values.
+pub fn softplus(z: f32) -> f32 {
+    z.max(0.0) + (-z.abs()).exp().ln_1p()
+}
+
+/// d softplus / dz.
+pub fn sigmoid(z: f32) -> f32 {
+    1.0 / (1.0 + (-z).exp())
 }
 
 /// Actor, critic and (for CP-PPO) the uncertainty head.
@@ -137,8 +150,9 @@ pub struct Heads {
     pub policy: Tensor<2>,
     /// V(s), [batch, 1].
     pub value: Tensor<2>,
-    /// sigma(s), [batch, 1], when the run has an uncertainty head.
-    pub sigma: Option<Tensor<2>>,
+    /// The uncertainty head's output before its softplus, [batch, 1], when the run has one:
+    /// sigma(s) = softplus(sigma_logit).
+    pub sigma_logit: Option<Tensor<2>>,
 }
 
 impl ActorCritic {
@@ -178,11 +192,11 @@ impl ActorCritic {
 
     /// Evaluates all heads on `obs` [batch, obs_dim].
     pub fn forward(&self, obs: Tensor<2>) -> Heads {
-        let (value, sigma) = self.critic(obs.clone());
+        let (value, sigma_logit) = self.critic(obs.clone());
         Heads {
             policy: self.policy(obs),
             value,
-            sigma,
+            sigma_logit,
         }
     }
 
@@ -191,14 +205,21 @@ impl ActorCritic {
         self.action_head.forward(self.actor.forward(obs))
     }
 
-    /// V(s) and sigma(s) (when the run has an uncertainty head).
-    pub fn critic(&self, obs: Tensor<2>) -> (Tensor<2>, Option<Tensor<2>>) {
+    /// V(s) and the uncertainty head's pre-softplus output (when the run has the head).
+    fn critic(&self, obs: Tensor<2>) -> (Tensor<2>, Option<Tensor<2>>) {
         let features = self.critic.forward(obs);
-        let sigma = self
+        let sigma_logit = self
             .uncertainty
             .as_ref()
             .map(|u| u.forward(features.clone()));
-        (self.value_head.forward(features), sigma)
+        (self.value_head.forward(features), sigma_logit)
+    }
+
+    /// V(s) and sigma(s) of every row of `obs`, on the host.
+    pub fn critic_host(&self, obs: Tensor<2>) -> (Vec<f32>, Option<Vec<f32>>) {
+        let (value, sigma_logit) = self.critic(obs);
+        let sigma = sigma_logit.map(|z| to_host(z).into_iter().map(softplus).collect());
+        (to_host(value), sigma)
     }
 
     /// The Gaussian policy's log-std on the host (empty for a categorical policy), for sampling.

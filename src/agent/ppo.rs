@@ -12,7 +12,9 @@ use rand_chacha::ChaCha8Rng;
 
 use super::adam::Adam;
 use super::config::TrainConfig;
-use super::model::{ActionsTensor, ActorCritic, PolicyKind, log_prob_and_entropy, to_host};
+use super::model::{
+    ActionsTensor, ActorCritic, PolicyKind, log_prob_and_entropy, sigmoid, softplus, to_host,
+};
 use super::rollout::{RolloutBuffer, normalize_advantages};
 
 /// Means over the minibatches of one update, as SB3 logs them.
@@ -81,6 +83,8 @@ struct Minibatch {
     old_log_probs: Tensor<2>,
     advantages: Tensor<2>,
     returns: Tensor<2>,
+    /// The returns again, on the host, for the uncertainty loss.
+    returns_host: Vec<f32>,
 }
 
 impl Minibatch {
@@ -100,6 +104,7 @@ impl Minibatch {
         };
         let column = |data: Vec<f32>| Tensor::<2>::from_data(TensorData::new(data, [n, 1]), device);
         let mut advantages = rows(&buffer.advantages, 1);
+        let returns = rows(&buffer.returns, 1);
         if normalize {
             normalize_advantages(&mut advantages);
         }
@@ -115,7 +120,8 @@ impl Minibatch {
             ),
             old_log_probs: column(rows(&buffer.log_probs, 1)),
             advantages: column(advantages),
-            returns: column(rows(&buffer.returns, 1)),
+            returns: column(returns.clone()),
+            returns_host: returns,
         }
     }
 }
@@ -124,7 +130,7 @@ impl Minibatch {
 struct LossParts {
     policy_loss: Tensor<1>,
     value_loss: Tensor<1>,
-    uncertainty_loss: Option<Tensor<1>>,
+    uncertainty_loss: Option<f64>,
     entropy: Tensor<1>,
     beta_mean: Option<f64>,
     /// pi_new / pi_old per sample, for SB3's clip fraction and approximate KL.
@@ -162,28 +168,28 @@ fn minibatch_loss(
         .add(value_loss.clone().mul_scalar(w.vf_coef));
 
     // Eq. 3: sigma(s) regresses onto the absolute error of the (detached) value prediction.
-    let uncertainty_loss = heads.sigma.as_ref().map(|sigma| {
-        let error = heads
-            .value
-            .clone()
-            .detach()
-            .sub(batch.returns.clone())
-            .abs();
-        sigma.clone().sub(error).square().mean()
+    // With V and G constants, L_UNC's gradient reaches the network only through the head's
+    // pre-softplus output z, as dL/dz = 2 (sigma - |V - G|) sigmoid(z) / n: computed here on the
+    // host, it enters the graph as the linear term sum(z * dL/dz), which has that gradient and
+    // costs three ops where softplus and the loss took eleven.
+    let uncertainty = heads.sigma_logit.map(|logit| {
+        let value = to_host(heads.value.clone().detach());
+        let head = UncertaintyTerms::new(
+            &to_host(logit.clone().detach()),
+            &value,
+            &batch.returns_host,
+            w.vf_coef,
+        );
+        let rows = head.slope.len();
+        let slope = Tensor::<2>::from_data(TensorData::new(head.slope, [rows, 1]), &logit.device());
+        (logit.mul(slope).sum(), head.sigma, head.loss)
     });
-    if let Some(l_unc) = &uncertainty_loss {
-        loss = loss.add(l_unc.clone().mul_scalar(w.vf_coef));
-    }
 
     // Eq. 6-7: the entropy bonus, per state c2 + beta(s) when adaptive. beta is built from the
     // detached sigma of this minibatch; as a constant of the loss it is computed on the host,
-    // which replaces a dozen tiny device ops by one read and one upload.
-    let beta = match (w.exploration_lambda, &heads.sigma) {
-        (Some(lambda), Some(sigma)) => Some(adaptive_entropy_beta(
-            &to_host(sigma.clone().detach()),
-            q_hat,
-            lambda,
-        )),
+    // which replaces a dozen tiny device ops by one upload.
+    let beta = match (w.exploration_lambda, &uncertainty) {
+        (Some(lambda), Some((_, sigma, _))) => Some(adaptive_entropy_beta(sigma, q_hat, lambda)),
         _ => None,
     };
     let entropy_bonus = match &beta {
@@ -197,16 +203,53 @@ fn minibatch_loss(
         None => entropy.clone().mean().mul_scalar(w.ent_coef),
     };
     loss = loss.sub(entropy_bonus);
+    let uncertainty_loss = match uncertainty {
+        Some((linear_term, _, value)) => {
+            loss = loss.add(linear_term);
+            Some(value)
+        }
+        None => None,
+    };
 
     let parts = LossParts {
         policy_loss: policy_loss.detach(),
         value_loss: value_loss.detach(),
-        uncertainty_loss: uncertainty_loss.map(Tensor::detach),
+        uncertainty_loss,
         entropy: entropy.mean().detach(),
         beta_mean: beta.map(|b| b.iter().sum::<f64>() / b.len().max(1) as f64),
         ratio: to_host(ratio.detach()),
     };
     (loss, parts)
+}
+
+/// The uncertainty loss of eq. 3 on the host, from the head's pre-softplus outputs z.
+struct UncertaintyTerms {
+    /// sigma(s) = softplus(z).
+    sigma: Vec<f32>,
+    /// d(vf_coef * L_UNC)/dz per sample.
+    slope: Vec<f32>,
+    /// L_UNC = mean((sigma - |V - G|)^2).
+    loss: f64,
+}
+
+impl UncertaintyTerms {
+    fn new(z: &[f32], value: &[f32], returns: &[f32], vf_coef: f64) -> UncertaintyTerms {
+        let n = z.len() as f64;
+        let sigma: Vec<f32> = z.iter().copied().map(softplus).collect();
+        let mut squares = 0.0;
+        let slope = (0..z.len())
+            .map(|i| {
+                let residual = sigma[i] as f64 - (value[i] - returns[i]).abs() as f64;
+                squares += residual * residual;
+                (vf_coef * 2.0 * residual * sigmoid(z[i]) as f64 / n) as f32
+            })
+            .collect();
+        UncertaintyTerms {
+            sigma,
+            slope,
+            loss: squares / n,
+        }
+    }
 }
 
 /// Eq. 6: beta(s) = lambda * (w - w_min) / (w_max - w_min + 1e-6) over the minibatch, with
@@ -246,7 +289,7 @@ impl StatSums {
         self.policy_loss += read(parts.policy_loss);
         self.value_loss += read(parts.value_loss);
         if let Some(u) = parts.uncertainty_loss {
-            *self.uncertainty_loss.get_or_insert(0.0) += read(u);
+            *self.uncertainty_loss.get_or_insert(0.0) += u;
         }
         self.entropy += read(parts.entropy);
         if let Some(b) = parts.beta_mean {
@@ -278,6 +321,40 @@ impl StatSums {
             beta_mean: self.beta_mean.map(|s| s / n),
             clip_fraction: self.clip_fraction / n,
             approx_kl: self.approx_kl / n,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::activation::softplus;
+
+    /// The host's slope is the gradient autodiff takes of vf_coef * mean((softplus(z) - |V - G|)^2).
+    #[test]
+    fn uncertainty_slope_is_the_gradient_of_the_loss() {
+        let device = crate::agent::trainer::device_for(crate::agent::BackendKind::Flex)
+            .expect("flex")
+            .autodiff();
+        let z = vec![-3.0f32, -0.5, 0.0, 0.7, 2.5, 12.0];
+        let value = vec![1.0f32, -2.0, 0.5, 3.0, 0.0, 4.0];
+        let returns = vec![1.5f32, 1.0, 0.5, -1.0, 2.0, 20.0];
+        let terms = UncertaintyTerms::new(&z, &value, &returns, 0.5);
+
+        let column = |v: &[f32]| Tensor::<2>::from_data(TensorData::new(v.to_vec(), [6, 1]), &device);
+        let logit = column(&z).require_grad();
+        let error = column(&value).sub(column(&returns)).abs();
+        let sigma = softplus(logit.clone(), 1.0);
+        let loss = sigma.clone().sub(error).square().mean();
+        let grads = loss.clone().mul_scalar(0.5).backward();
+        let expected = to_host(logit.grad(&grads).expect("z is a leaf"));
+
+        assert!((terms.loss - loss.into_scalar::<f32>() as f64).abs() < 1e-5);
+        for (got, want) in terms.sigma.iter().zip(to_host(sigma)) {
+            assert!((got - want).abs() <= 1e-6 * want.max(1.0), "sigma {got} {want}");
+        }
+        for (got, want) in terms.slope.iter().zip(&expected) {
+            assert!((got - want).abs() <= 1e-6, "slope {got} {want}");
         }
     }
 }

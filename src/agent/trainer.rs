@@ -528,15 +528,17 @@ impl Trainer {
             rows.extend_from_slice(final_obs);
         }
         let total = n + n_envs + truncations.len();
-        let (values, sigmas) = model.critic(self.host_tensor(&rows, total));
-        let values = to_host(values);
+        let (values, sigmas) = model.critic_host(self.host_tensor(&rows, total));
         let gamma = self.config.gamma as f32;
         for (k, (index, _)) in truncations.iter().enumerate() {
             self.buffer.rewards[*index] += gamma * values[n + n_envs + k];
         }
         self.buffer.values = values[..n].to_vec();
         self.buffer.sigmas = match sigmas {
-            Some(s) => to_host(s)[..n].to_vec(),
+            Some(mut s) => {
+                s.truncate(n);
+                s
+            }
             None => vec![1.0; n],
         };
         self.buffer.compute_returns_and_advantage(
