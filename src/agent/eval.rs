@@ -8,7 +8,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::conformal::{CoverageMeter, floored_sigma};
-use super::model::{ActorCritic, PolicyKind, sample_action, to_host};
+use super::model::{ActorCritic, PolicyKind, sample_action};
 use crate::env::{Action, Env, EnvError};
 
 /// The result of one evaluation.
@@ -41,7 +41,7 @@ pub fn evaluate(
     device: &Device,
 ) -> Result<Evaluation, EnvError> {
     let obs_dim = env.observation_space().dim();
-    let log_std = model.log_std_host();
+    let actor = model.host_actor();
     // Deterministic actions draw nothing; the RNG only satisfies the sampler's signature.
     let mut unused_rng = ChaCha8Rng::seed_from_u64(0);
     let mut coverage = CoverageMeter::new();
@@ -52,11 +52,8 @@ pub fn evaluate(
         // the episode: one batched critic pass instead of one per step.
         let (mut states, mut rewards) = (Vec::new(), Vec::new());
         loop {
-            let head_row = to_host(model.policy(Tensor::from_data(
-                TensorData::new(obs.clone(), [1, obs_dim]),
-                device,
-            )));
-            let action = sample_action(policy, &head_row, &log_std, true, &mut unused_rng);
+            let head_row = actor.policy(&obs, 1);
+            let action = sample_action(policy, &head_row, &actor.log_std, true, &mut unused_rng);
             let step = match policy {
                 PolicyKind::Categorical { .. } => {
                     env.step(Action::Discrete(action.env_action[0] as usize))?

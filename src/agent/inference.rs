@@ -1,13 +1,12 @@
 //! Inference from a checkpoint: the calibrated value interval of eq. 5 and the policy's action
 //! for posted states. Loaded once (no autodiff) and reused for every request.
 
-use burn::tensor::activation::softmax;
 use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
 use super::config::BackendKind;
 use super::conformal::floored_sigma;
-use super::model::{ActorCritic, ModelSpec, PolicyKind, argmax, to_host};
+use super::model::{ActorCritic, HostActor, ModelSpec, PolicyKind, argmax, log_normalizer};
 use super::trainer::{Checkpoint, TrainError, device_for};
 
 /// The prediction for one state.
@@ -56,6 +55,7 @@ pub enum StateError {
 /// A checkpoint loaded for inference.
 pub struct Predictor {
     model: ActorCritic,
+    actor: HostActor,
     spec: ModelSpec,
     env: String,
     /// The conformal quantile of the checkpoint; None without (finite) intervals.
@@ -75,6 +75,7 @@ impl Predictor {
             .map(|c| c.q_hat())
             .filter(|q| q.is_finite());
         Ok(Predictor {
+            actor: model.host_actor(),
             model,
             spec,
             env: config.env.clone(),
@@ -105,12 +106,19 @@ impl Predictor {
         }
         let rows = states.len();
         let flat: Vec<f32> = states.iter().flatten().map(|&x| x as f32).collect();
-        let obs = Tensor::<2>::from_data(TensorData::new(flat, [rows, dim]), &self.device);
-        let policy = self.model.policy(obs.clone());
-        let (values, sigmas) = self.model.critic_host(obs);
+        let policy = self.actor.policy(&flat, rows);
+        let (values, sigmas) = self
+            .model
+            .critic_host(Tensor::from_data(TensorData::new(flat, [rows, dim]), &self.device));
         let (actions, probabilities) = match &self.spec.policy {
             PolicyKind::Categorical { n } => {
-                let probs = to_host(softmax(policy, 1));
+                let probs: Vec<f32> = policy
+                    .chunks(*n)
+                    .flat_map(|logits| {
+                        let log_z = log_normalizer(logits);
+                        logits.iter().map(move |l| (l - log_z).exp())
+                    })
+                    .collect();
                 let actions = probs
                     .chunks(*n)
                     .map(|p| PredictedAction::Discrete(argmax(p) as u64))
@@ -122,7 +130,7 @@ impl Predictor {
                 (actions, probs)
             }
             PolicyKind::Gaussian { dim, low, high } => {
-                let means = to_host(policy);
+                let means = policy;
                 let actions = means
                     .chunks(*dim)
                     .map(|m| {

@@ -200,9 +200,21 @@ impl ActorCritic {
         }
     }
 
-    /// The policy head alone (logits or means): all a rollout step needs to act.
-    pub fn policy(&self, obs: Tensor<2>) -> Tensor<2> {
+    /// The policy head alone (logits or means), in the graph: the update's view of the actor.
+    fn policy(&self, obs: Tensor<2>) -> Tensor<2> {
         self.action_head.forward(self.actor.forward(obs))
+    }
+
+    /// A copy of the actor on the host, for acting (rollouts, evaluation, prediction).
+    pub fn host_actor(&self) -> HostActor {
+        HostActor {
+            layers: [
+                HostLinear::from(&self.actor.hidden1),
+                HostLinear::from(&self.actor.hidden2),
+                HostLinear::from(&self.action_head),
+            ],
+            log_std: self.log_std().map(to_host).unwrap_or_default(),
+        }
     }
 
     /// V(s) and the uncertainty head's pre-softplus output (when the run has the head).
@@ -222,14 +234,65 @@ impl ActorCritic {
         (to_host(value), sigma)
     }
 
-    /// The Gaussian policy's log-std on the host (empty for a categorical policy), for sampling.
-    pub fn log_std_host(&self) -> Vec<f32> {
-        self.log_std().map(to_host).unwrap_or_default()
-    }
-
     /// The Gaussian policy's log-std, [dim] (None for a categorical policy).
     pub fn log_std(&self) -> Option<Tensor<1>> {
         self.log_std.as_ref().map(|p| p.val())
+    }
+}
+
+/// The actor on the host. Acting is one forward of a few rows per env step: through burn that
+/// is a dozen tensor ops whose fixed cost dwarfs the ~5k multiply-adds, so rollouts and
+/// evaluations run this plain loop instead (the update keeps the graph).
+pub struct HostActor {
+    layers: [HostLinear; 3],
+    /// The Gaussian policy's log-std (empty for a categorical policy).
+    pub log_std: Vec<f32>,
+}
+
+impl HostActor {
+    /// Logits (categorical) or means (Gaussian) for `rows` observations, row-major.
+    pub fn policy(&self, obs: &[f32], rows: usize) -> Vec<f32> {
+        let [hidden1, hidden2, head] = &self.layers;
+        let mut h = hidden1.forward(obs, rows);
+        tanh_in_place(&mut h);
+        let mut h = hidden2.forward(&h, rows);
+        tanh_in_place(&mut h);
+        head.forward(&h, rows)
+    }
+}
+
+/// A Linear layer's weight ([in, out], row-major, as burn stores it) and bias.
+struct HostLinear {
+    weight: Vec<f32>,
+    bias: Vec<f32>,
+}
+
+impl From<&Linear> for HostLinear {
+    fn from(linear: &Linear) -> HostLinear {
+        HostLinear {
+            weight: to_host(linear.weight.val()),
+            bias: to_host(linear.bias.as_ref().expect("layers have biases").val()),
+        }
+    }
+}
+
+impl HostLinear {
+    fn forward(&self, x: &[f32], rows: usize) -> Vec<f32> {
+        let d_out = self.bias.len();
+        let d_in = self.weight.len() / d_out;
+        let mut out = Vec::with_capacity(rows * d_out);
+        for row in x.chunks_exact(d_in).take(rows) {
+            let start = out.len();
+            out.extend_from_slice(&self.bias);
+            let acc = &mut out[start..];
+            // Row by row of the weight, so the inner loop is a contiguous multiply-add.
+            for (&xi, w) in row.iter().zip(self.weight.chunks_exact(d_out)) {
+                for (a, &wi) in acc.iter_mut().zip(w) {
+                    *a += xi * wi;
+                }
+            }
+        }
+        out
     }
 }
 
@@ -378,8 +441,7 @@ pub fn sample_action(
 ) -> SampledAction {
     match policy {
         PolicyKind::Categorical { .. } => {
-            let max = head_row.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
-            let log_z = max + head_row.iter().map(|l| (l - max).exp()).sum::<f32>().ln();
+            let log_z = log_normalizer(head_row);
             let index = if deterministic {
                 argmax(head_row)
             } else {
@@ -427,6 +489,12 @@ pub fn sample_action(
     }
 }
 
+/// ln(sum(exp(logits))), the categorical's log-normalizer, without overflow.
+pub fn log_normalizer(logits: &[f32]) -> f32 {
+    let max = logits.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
+    max + logits.iter().map(|l| (l - max).exp()).sum::<f32>().ln()
+}
+
 pub(super) fn argmax(xs: &[f32]) -> usize {
     xs.iter()
         .enumerate()
@@ -461,6 +529,42 @@ mod tests {
                         "{rows}x{cols} ({a},{b}): {dot}"
                     );
                 }
+            }
+        }
+    }
+
+    /// The host actor is the graph's actor: same weights, same function, to float rounding.
+    #[test]
+    fn host_actor_matches_the_graph_forward() {
+        let device = crate::agent::trainer::device_for(crate::agent::BackendKind::Flex)
+            .expect("flex");
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        for policy in [
+            PolicyKind::Categorical { n: 3 },
+            PolicyKind::Gaussian {
+                dim: 2,
+                low: vec![-1.0; 2],
+                high: vec![1.0; 2],
+            },
+        ] {
+            let spec = ModelSpec {
+                obs_dim: 5,
+                hidden: 64,
+                policy,
+                uncertainty_head: false,
+            };
+            let model = ActorCritic::new(&spec, &mut rng, &device);
+            let rows = 7;
+            // Inputs up to +-7.7, so that the activations reach tanh's curved and saturated ranges.
+            let obs: Vec<f32> = (0..rows * 5).map(|i| ((i * 37 % 23) as f32 - 11.0) * 0.7).collect();
+            let graph = to_host(model.policy(Tensor::from_data(
+                TensorData::new(obs.clone(), [rows, 5]),
+                &device,
+            )));
+            let host = model.host_actor().policy(&obs, rows);
+            assert_eq!(graph.len(), host.len());
+            for (g, h) in graph.iter().zip(&host) {
+                assert!((g - h).abs() <= 1e-5 * (1.0 + g.abs()), "{graph:?}\n{host:?}");
             }
         }
     }

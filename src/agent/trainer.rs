@@ -21,7 +21,7 @@ use super::adam::Adam;
 use super::config::{BackendKind, TrainConfig};
 use super::conformal::{CalibrationTuple, Calibrator};
 use super::eval::{Evaluation, IntervalSpec, evaluate};
-use super::model::{ActorCritic, ModelSpec, PolicyKind, sample_action, to_host};
+use super::model::{ActorCritic, ModelSpec, PolicyKind, sample_action};
 use super::ppo::{UpdateStats, update};
 use super::rollout::RolloutBuffer;
 use crate::env::{self, Action, Env, EnvError, VecEnv};
@@ -463,7 +463,7 @@ impl Trainer {
             .as_ref()
             .expect("model present between updates")
             .valid();
-        let log_std = model.log_std_host();
+        let actor = model.host_actor();
         let n_envs = self.config.n_envs;
         let head_dim = self.spec.policy.head_dim();
         self.buffer.clear();
@@ -478,10 +478,11 @@ impl Trainer {
                 return Ok(None);
             }
             // Acting needs only the actor; V and sigma come in one batched pass afterwards.
-            let policy_out = to_host(model.policy(self.host_tensor(&self.obs, n_envs)));
+            let policy_out = actor.policy(&self.obs, n_envs);
             let mut env_actions = Vec::with_capacity(n_envs);
             for row in policy_out.chunks(head_dim) {
-                let sampled = sample_action(&self.spec.policy, row, &log_std, false, &mut self.rng);
+                let sampled =
+                    sample_action(&self.spec.policy, row, &actor.log_std, false, &mut self.rng);
                 self.buffer.actions.extend_from_slice(&sampled.stored);
                 self.buffer.log_probs.push(sampled.log_prob);
                 env_actions.push(sampled.env_action);
