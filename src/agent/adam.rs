@@ -68,10 +68,7 @@ impl Adam {
         let coef = max_grad_norm / (norm + 1e-6);
         if coef < 1.0 {
             let coef = coef as f32;
-            host.iter_mut()
-                .flatten()
-                .flatten()
-                .for_each(|g| *g *= coef);
+            host.iter_mut().flatten().flatten().for_each(|g| *g *= coef);
         }
         if self.moments.len() < host.len() {
             self.moments.resize_with(host.len(), || Moments {
@@ -257,18 +254,15 @@ mod tests {
     }
 
     fn params(net: &Net) -> Vec<f32> {
-        [
-            net.a.weight.val(),
-            net.b.weight.val(),
-        ]
-        .into_iter()
-        .flat_map(to_host)
-        .chain(
-            [net.a.bias.as_ref(), net.b.bias.as_ref()]
-                .into_iter()
-                .flat_map(|b| to_host(b.expect("bias").val())),
-        )
-        .collect()
+        [net.a.weight.val(), net.b.weight.val()]
+            .into_iter()
+            .flat_map(to_host)
+            .chain(
+                [net.a.bias.as_ref(), net.b.bias.as_ref()]
+                    .into_iter()
+                    .flat_map(|b| to_host(b.expect("bias").val())),
+            )
+            .collect()
     }
 
     /// burn's Adam is the same update written another way (its bias corrections folded into
@@ -290,7 +284,10 @@ mod tests {
         }
         let (ours, theirs) = (params(&ours), params(&theirs));
         for (a, b) in ours.iter().zip(&theirs) {
-            assert!((a - b).abs() <= 1e-5 * (1.0 + b.abs()), "{ours:?}\n{theirs:?}");
+            assert!(
+                (a - b).abs() <= 1e-5 * (1.0 + b.abs()),
+                "{ours:?}\n{theirs:?}"
+            );
         }
     }
 
@@ -331,6 +328,10 @@ mod tests {
         let bytes = adam.to_bytes();
         assert_eq!(Adam::from_bytes(&bytes).expect("round trip"), adam);
         assert!(Adam::from_bytes(&bytes[..bytes.len() - 1]).is_err());
-        assert!(Adam::from_bytes(b"burn record").unwrap_err().contains("older cp-ppo"));
+        assert!(
+            Adam::from_bytes(b"burn record")
+                .unwrap_err()
+                .contains("older cp-ppo")
+        );
     }
 }

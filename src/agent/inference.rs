@@ -107,9 +107,10 @@ impl Predictor {
         let rows = states.len();
         let flat: Vec<f32> = states.iter().flatten().map(|&x| x as f32).collect();
         let policy = self.actor.policy(&flat, rows);
-        let (values, sigmas) = self
-            .model
-            .critic_host(Tensor::from_data(TensorData::new(flat, [rows, dim]), &self.device));
+        let (values, sigmas) = self.model.critic_host(Tensor::from_data(
+            TensorData::new(flat, [rows, dim]),
+            &self.device,
+        ));
         let (actions, probabilities) = match &self.spec.policy {
             PolicyKind::Categorical { n } => {
                 let probs: Vec<f32> = policy

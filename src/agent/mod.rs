@@ -6,6 +6,7 @@ pub mod config;
 pub mod conformal;
 pub mod eval;
 pub mod inference;
+pub mod loss;
 pub mod model;
 pub mod ppo;
 pub mod rollout;

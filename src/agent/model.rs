@@ -6,8 +6,8 @@
 
 use burn::module::{Module, Param};
 use burn::nn::Linear;
-use burn::tensor::activation::{log_softmax, relu};
-use burn::tensor::{Device, Int, Tensor, TensorData};
+use burn::tensor::activation::relu;
+use burn::tensor::{Device, Tensor, TensorData};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -16,7 +16,7 @@ use super::tanh::tanh_in_place;
 use crate::env::Space;
 
 /// ln(2 pi) / 2, the constant of the Gaussian log-density.
-const HALF_LN_2PI: f32 = 0.918_938_5;
+pub const HALF_LN_2PI: f32 = 0.918_938_5;
 
 /// What the policy head outputs: the action distribution family and its size.
 #[derive(Debug, Clone, PartialEq)]
@@ -96,7 +96,8 @@ fn tanh_reusing_output(x: Tensor<2>) -> Tensor<2> {
     let device = x.device();
     let mut t = to_host(x.clone().detach());
     tanh_in_place(&mut t);
-    let on_device = |values: Vec<f32>| Tensor::<2>::from_data(TensorData::new(values, dims), &device);
+    let on_device =
+        |values: Vec<f32>| Tensor::<2>::from_data(TensorData::new(values, dims), &device);
     if !x.is_tracked() {
         return on_device(t);
     }
@@ -365,62 +366,6 @@ pub fn orthogonal(rows: usize, cols: usize, gain: f32, rng: &mut ChaCha8Rng) -> 
     out
 }
 
-/// Log-probability of `actions` and the entropy, per sample ([batch, 1] each), on device.
-/// `actions` holds indices (categorical, as [batch, 1] Int) or values (Gaussian, [batch, dim]).
-pub fn log_prob_and_entropy(
-    policy: &PolicyKind,
-    heads_policy: Tensor<2>,
-    log_std: Option<Tensor<1>>,
-    actions: ActionsTensor,
-) -> (Tensor<2>, Tensor<2>) {
-    match (policy, actions, log_std) {
-        (PolicyKind::Categorical { .. }, ActionsTensor::Indices(idx), _) => {
-            let log_p = log_softmax(heads_policy, 1);
-            let entropy = log_p.clone().exp().mul(log_p.clone()).sum_dim(1).neg();
-            (log_p.gather(1, idx), entropy)
-        }
-        (PolicyKind::Gaussian { .. }, ActionsTensor::Values(a), Some(log_std)) => {
-            let log_std = log_std.unsqueeze::<2>();
-            let z = a.sub(heads_policy).div(log_std.clone().exp());
-            let log_p = z
-                .square()
-                .mul_scalar(-0.5)
-                .sub(log_std.clone())
-                .sub_scalar(HALF_LN_2PI)
-                .sum_dim(1);
-            // The Gaussian entropy does not depend on the state: sum(log_std + 1/2 + ln(2 pi)/2).
-            let entropy = log_std.add_scalar(0.5 + HALF_LN_2PI).sum_dim(1);
-            let batch = log_p.dims()[0];
-            (log_p, entropy.expand([batch, 1]))
-        }
-        _ => unreachable!("actions tensor kind always follows the policy kind"),
-    }
-}
-
-/// A minibatch of actions on device, in the form the policy kind needs.
-pub enum ActionsTensor {
-    Indices(Tensor<2, Int>),
-    Values(Tensor<2>),
-}
-
-impl ActionsTensor {
-    /// Builds the tensor from the rollout's float storage (`width` floats per action).
-    pub fn from_host(policy: &PolicyKind, actions: &[f32], device: &Device) -> ActionsTensor {
-        let width = policy.action_width();
-        let rows = actions.len() / width;
-        match policy {
-            PolicyKind::Categorical { .. } => {
-                let idx: Vec<i64> = actions.iter().map(|&a| a as i64).collect();
-                ActionsTensor::Indices(Tensor::from_data(TensorData::new(idx, [rows, 1]), device))
-            }
-            PolicyKind::Gaussian { .. } => ActionsTensor::Values(Tensor::from_data(
-                TensorData::new(actions.to_vec(), [rows, width]),
-                device,
-            )),
-        }
-    }
-}
-
 /// An action drawn by the behaviour policy on the host, with its log-probability.
 pub struct SampledAction {
     /// What the rollout stores and the loss re-evaluates (unclipped for a Gaussian, as SB3).
@@ -536,8 +481,8 @@ mod tests {
     /// The host actor is the graph's actor: same weights, same function, to float rounding.
     #[test]
     fn host_actor_matches_the_graph_forward() {
-        let device = crate::agent::trainer::device_for(crate::agent::BackendKind::Flex)
-            .expect("flex");
+        let device =
+            crate::agent::trainer::device_for(crate::agent::BackendKind::Flex).expect("flex");
         let mut rng = ChaCha8Rng::seed_from_u64(4);
         for policy in [
             PolicyKind::Categorical { n: 3 },
@@ -556,7 +501,9 @@ mod tests {
             let model = ActorCritic::new(&spec, &mut rng, &device);
             let rows = 7;
             // Inputs up to +-7.7, so that the activations reach tanh's curved and saturated ranges.
-            let obs: Vec<f32> = (0..rows * 5).map(|i| ((i * 37 % 23) as f32 - 11.0) * 0.7).collect();
+            let obs: Vec<f32> = (0..rows * 5)
+                .map(|i| ((i * 37 % 23) as f32 - 11.0) * 0.7)
+                .collect();
             let graph = to_host(model.policy(Tensor::from_data(
                 TensorData::new(obs.clone(), [rows, 5]),
                 &device,
@@ -564,7 +511,10 @@ mod tests {
             let host = model.host_actor().policy(&obs, rows);
             assert_eq!(graph.len(), host.len());
             for (g, h) in graph.iter().zip(&host) {
-                assert!((g - h).abs() <= 1e-5 * (1.0 + g.abs()), "{graph:?}\n{host:?}");
+                assert!(
+                    (g - h).abs() <= 1e-5 * (1.0 + g.abs()),
+                    "{graph:?}\n{host:?}"
+                );
             }
         }
     }

@@ -18,7 +18,7 @@ const ALPHA: [f32; 7] = [
     6.372_619_3e-4,
     1.485_722_4e-5,
     5.122_297e-8,
-    -8.604_671_5e-11,
+    -8.604_672e-11,
     2.000_188e-13,
     -2.760_768_5e-16,
 ];
@@ -69,7 +69,7 @@ mod tests {
                 let exact = (x as f64).tanh();
                 let got = tanh(x);
                 assert!((-1.0..=1.0).contains(&got), "tanh({x}) = {got}");
-                assert_eq!(got.signum(), (x as f32).signum(), "sign at {x}");
+                assert_eq!(got.signum(), x.signum(), "sign at {x}");
                 worst_abs = worst_abs.max((got as f64 - exact).abs());
                 // Relative accuracy matters where tanh is not saturated.
                 if x.abs() < 4.0 {
