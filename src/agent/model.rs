@@ -88,13 +88,15 @@ impl Trunk {
 
 /// tanh on the host by [`super::tanh`] (libm's scalar tanh, which the backends call, was the
 /// largest single cost of training), with a backward that reuses the output: gradient exactly
-/// `1 - t^2`. The backends here are CPU ones, so the round trip is two memory copies.
-/// In a tracked graph `x - x.detach()` is exactly zero, so the value is `t` bit for bit and
-/// only the gradient flows, through the product with the constant slope.
+/// `1 - t^2`. The backends here are CPU ones, so the round trip is memory copies.
+/// In a tracked graph the value is built as `x * slope + (t - x * slope)`, with the slope and
+/// the offset constants: two ops, whose gradient is exactly the slope and whose value is `t`
+/// to within an ulp of its larger part.
 fn tanh_reusing_output(x: Tensor<2>) -> Tensor<2> {
     let dims = x.dims();
     let device = x.device();
-    let mut t = to_host(x.clone().detach());
+    let input = to_host(x.clone());
+    let mut t = input.clone();
     tanh_in_place(&mut t);
     let on_device =
         |values: Vec<f32>| Tensor::<2>::from_data(TensorData::new(values, dims), &device);
@@ -102,10 +104,13 @@ fn tanh_reusing_output(x: Tensor<2>) -> Tensor<2> {
         return on_device(t);
     }
     let slope: Vec<f32> = t.iter().map(|t| 1.0 - t * t).collect();
-    x.clone()
-        .sub(x.detach())
-        .mul(on_device(slope))
-        .add(on_device(t))
+    let offset: Vec<f32> = t
+        .iter()
+        .zip(&input)
+        .zip(&slope)
+        .map(|((t, x), s)| t - x * s)
+        .collect();
+    x.mul(on_device(slope)).add(on_device(offset))
 }
 
 /// sigma(s): Linear + ReLU, Linear, softplus, on the critic's last hidden features (paper 4.2).
