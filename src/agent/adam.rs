@@ -222,16 +222,12 @@ mod tests {
     use burn::optim::{AdamConfig, GradientsParams};
     use burn::tensor::Device;
 
+    use crate::agent::test_support::{assert_close, autodiff_device};
+
     #[derive(Module, Debug)]
     struct Net {
         a: Linear,
         b: Linear,
-    }
-
-    fn device() -> Device {
-        crate::agent::trainer::device_for(crate::agent::BackendKind::Flex)
-            .expect("flex")
-            .autodiff()
     }
 
     fn net(device: &Device) -> Net {
@@ -269,7 +265,7 @@ mod tests {
     /// one factor), so without clipping the two must agree to float rounding.
     #[test]
     fn matches_burns_adam_without_clipping() {
-        let device = device();
+        let device = autodiff_device();
         let start = net(&device);
         let mut ours = start.clone();
         let mut theirs = start;
@@ -282,13 +278,7 @@ mod tests {
                 GradientsParams::from_grads(loss(&theirs, 1.0, &device).backward(), &theirs);
             theirs = reference.step(1e-2, theirs, grads);
         }
-        let (ours, theirs) = (params(&ours), params(&theirs));
-        for (a, b) in ours.iter().zip(&theirs) {
-            assert!(
-                (a - b).abs() <= 1e-5 * (1.0 + b.abs()),
-                "{ours:?}\n{theirs:?}"
-            );
-        }
+        assert_close(&params(&ours), &params(&theirs), 1e-5, 1e-5, "parameters");
     }
 
     /// With clipping on, the step is that of the gradients scaled to the norm bound: for the
@@ -296,7 +286,7 @@ mod tests {
     /// so it must equal the unclipped step, while the first moment carries the clipped norm.
     #[test]
     fn clips_the_global_norm_before_the_moments() {
-        let device = device();
+        let device = autodiff_device();
         let start = net(&device);
         let grads = GradientsParams::from_grads(loss(&start, 100.0, &device).backward(), &start);
         let mut clipped = Adam::new(1e-12);
@@ -320,7 +310,7 @@ mod tests {
 
     #[test]
     fn state_round_trips_through_bytes_and_refuses_others() {
-        let device = device();
+        let device = autodiff_device();
         let start = net(&device);
         let grads = GradientsParams::from_grads(loss(&start, 1.0, &device).backward(), &start);
         let mut adam = Adam::new(1e-5);

@@ -280,15 +280,10 @@ impl UpdateStats {
 mod tests {
     use super::*;
     use burn::tensor::activation::{log_softmax, softplus};
-    use burn::tensor::{Device, Int, Tensor, TensorData};
+    use burn::tensor::{Int, Tensor, TensorData};
 
     use crate::agent::model::to_host;
-
-    fn device() -> Device {
-        crate::agent::trainer::device_for(crate::agent::BackendKind::Flex)
-            .expect("flex")
-            .autodiff()
-    }
+    use crate::agent::test_support::{assert_close, autodiff_device};
 
     const N: usize = 8;
 
@@ -320,7 +315,7 @@ mod tests {
         q_hat: f64,
         w: &LossWeights,
     ) -> GraphLoss {
-        let device = device();
+        let device = autodiff_device();
         let column =
             |v: &[f32]| Tensor::<2>::from_data(TensorData::new(v.to_vec(), [N, 1]), &device);
         let head_dim = kind.head_dim();
@@ -395,13 +390,7 @@ mod tests {
     }
 
     fn close(got: &[f32], want: &[f32], what: &str) {
-        assert_eq!(got.len(), want.len(), "{what}");
-        for (g, w) in got.iter().zip(want) {
-            assert!(
-                (g - w).abs() <= 2e-6 + 1e-4 * w.abs(),
-                "{what}: {got:?}\n  vs {want:?}"
-            );
-        }
+        assert_close(got, want, 2e-6, 1e-4, what);
     }
 
     fn check(kind: PolicyKind, actions: Vec<f32>, policy: Vec<f32>, log_std: Vec<f32>) {

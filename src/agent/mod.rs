@@ -15,3 +15,27 @@ pub mod trainer;
 
 pub use config::{Algorithm, BackendKind, Calibration, ConfigError, ConfigOverrides, TrainConfig};
 pub use trainer::{Checkpoint, MetricPoint, Observer, Outcome, TrainError, TrainResult, Trainer};
+
+/// What the unit tests of the agent share.
+#[cfg(test)]
+pub(crate) mod test_support {
+    use burn::tensor::Device;
+
+    /// burn-flex with autodiff, the device the tests train on.
+    pub fn autodiff_device() -> Device {
+        super::trainer::device_for(super::BackendKind::Flex)
+            .expect("flex is a default feature")
+            .autodiff()
+    }
+
+    /// Asserts `|got - want| <= abs + rel * |want|` elementwise.
+    pub fn assert_close(got: &[f32], want: &[f32], abs: f32, rel: f32, what: &str) {
+        assert_eq!(got.len(), want.len(), "{what}: lengths");
+        for (g, w) in got.iter().zip(want) {
+            assert!(
+                (g - w).abs() <= abs + rel * w.abs(),
+                "{what}: {got:?}\n  vs {want:?}"
+            );
+        }
+    }
+}

@@ -459,6 +459,8 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
 
+    use crate::agent::test_support::assert_close;
+
     #[test]
     fn orthogonal_rows_or_columns_are_orthonormal_times_gain() {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
@@ -514,13 +516,7 @@ mod tests {
                 &device,
             )));
             let host = model.host_actor().policy(&obs, rows);
-            assert_eq!(graph.len(), host.len());
-            for (g, h) in graph.iter().zip(&host) {
-                assert!(
-                    (g - h).abs() <= 1e-5 * (1.0 + g.abs()),
-                    "{graph:?}\n{host:?}"
-                );
-            }
+            assert_close(&host, &graph, 1e-5, 1e-5, "policy head");
         }
     }
 
