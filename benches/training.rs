@@ -3,8 +3,14 @@
 //!
 //! `cargo bench --bench training [-- STEPS REPS]`: each (env, algorithm) runs REPS times
 //! (default 3), interleaved so that machine load hits both algorithms alike; medians are shown.
+//! Last, the cost of the uncertainty head's hidden layer alone (a 64x64 Linear's matrix
+//! products, forward and backward, at batch 64) against a PPO minibatch: a floor under CP-PPO's
+//! overhead that no reorganisation of the other ops removes.
 
 use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use burn::tensor::{Device, Tensor, TensorData};
 
 use cp_ppo::agent::trainer::NoObserver;
 use cp_ppo::agent::{Algorithm, Outcome, TrainConfig, Trainer};
@@ -27,6 +33,24 @@ fn steps_per_second(env: &str, algorithm: Algorithm, steps: u64, seed: u64) -> f
     }
 }
 
+/// Microseconds of one 64x64 layer's forward and backward at batch 64 in a burn-flex graph: the
+/// product, the gradients with respect to the weight and the input, and the graph's upkeep.
+fn head_layer_micros() -> f64 {
+    let device = Device::flex().autodiff();
+    let square = |value: f32| {
+        Tensor::<2>::from_data(TensorData::new(vec![value; 64 * 64], [64, 64]), &device)
+            .require_grad()
+    };
+    let (features, weight) = (square(0.5), square(0.01));
+    let reps = 20_000;
+    let started = Instant::now();
+    for _ in 0..reps {
+        let grads = features.clone().matmul(weight.clone()).sum().backward();
+        std::hint::black_box((weight.grad(&grads), features.grad(&grads)));
+    }
+    started.elapsed().as_secs_f64() * 1e6 / reps as f64
+}
+
 fn median(mut xs: Vec<f64>) -> f64 {
     xs.sort_by(f64::total_cmp);
     xs[xs.len() / 2]
@@ -44,6 +68,7 @@ fn main() {
         "{:<14} {:>12} {:>12} {:>10}",
         "env", "ppo steps/s", "cp-ppo st/s", "overhead"
     );
+    let mut minibatch_micros = Vec::new();
     for env in ["CartPole-v1", "Pendulum-v1"] {
         let (mut ppo, mut cp) = (Vec::new(), Vec::new());
         for rep in 0..reps {
@@ -54,11 +79,29 @@ fn main() {
         let (lo, hi) = ratios
             .iter()
             .fold((f64::MAX, f64::MIN), |(l, h), &r| (l.min(r), h.max(r)));
+        let ppo_median = median(ppo);
         println!(
             "{env:<14} {:>12.0} {:>12.0} {:>9.3}x  (CP-PPO wall time / PPO, per-rep range {lo:.3}-{hi:.3})",
-            median(ppo),
+            ppo_median,
             median(cp),
             median(ratios),
         );
+        minibatch_micros.push((env, ppo_minibatch_micros(env, ppo_median)));
     }
+    let layer = head_layer_micros();
+    println!("the uncertainty head's 64x64 layer, forward + backward at batch 64: {layer:.1} us");
+    for (env, minibatch) in minibatch_micros {
+        println!(
+            "  {env}: {:.0}% of a PPO minibatch ({minibatch:.0} us of training time each, rollout included)",
+            100.0 * layer / minibatch
+        );
+    }
+}
+
+/// Training time per minibatch update of PPO at `steps_per_second`, the rollout shared out.
+fn ppo_minibatch_micros(env: &str, steps_per_second: f64) -> f64 {
+    let config = TrainConfig::preset(env, Algorithm::Ppo).expect("preset");
+    let rollout = config.rollout_size() as f64;
+    let minibatches = config.n_epochs as f64 * (rollout / config.batch_size as f64).ceil();
+    rollout / steps_per_second * 1e6 / minibatches
 }
