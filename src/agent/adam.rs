@@ -208,11 +208,20 @@ impl Moments {
             .zip(&mut self.first)
             .zip(&mut self.second)
         {
-            *m += w1 * (g - *m);
-            *v = *v * b2 + w2 * g * g;
+            *m = flush_subnormal(*m + w1 * (g - *m));
+            *v = flush_subnormal(*v * b2 + w2 * g * g);
             *p -= step_size * *m / (v.sqrt() / correction2_sqrt + epsilon);
         }
     }
+}
+
+/// 0 for a subnormal float. A parameter whose gradient stays 0 (a dead ReLU unit of the
+/// uncertainty head) has moments that decay geometrically into the subnormal range, where each
+/// float op takes a microcode assist ~100 times slower: that made CP-PPO's Adam five times
+/// PPO's. A moment below 1.2e-38 moves its parameter by less than lr * 1e-33, far below an ulp
+/// of any weight, so flushing it changes no update.
+fn flush_subnormal(x: f32) -> f32 {
+    if x.abs() < f32::MIN_POSITIVE { 0.0 } else { x }
 }
 
 #[cfg(test)]
