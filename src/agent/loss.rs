@@ -134,8 +134,9 @@ pub fn loss_gradient(
         match kind {
             PolicyKind::Categorical { .. } => {
                 // d log p_a / d l_j = [j = a] - p_j; dH / d l_j = -p_j (log p_j + H).
-                let log_z = log_normalizer(row) as f64;
+                // log pi(a) = l_a - log Z, so log Z comes back exactly from the log-probability.
                 let taken = action[0] as usize;
+                let log_z = row[taken] as f64 - log_prob;
                 for (j, g) in grad_row.iter_mut().enumerate() {
                     let log_p = row[j] as f64 - log_z;
                     let p = log_p.exp();
@@ -157,15 +158,19 @@ pub fn loss_gradient(
         }
     }
 
+    let (sigma_logit, uncertainty_loss) = match uncertainty {
+        Some(u) => (Some(u.slope), Some(u.loss)),
+        None => (None, None),
+    };
     LossGradient {
         policy,
         value,
-        sigma_logit: uncertainty.as_ref().map(|u| u.slope.clone()),
+        sigma_logit,
         log_std: log_std.map(|g| g.into_iter().map(|x| x as f32).collect()),
         stats: UpdateStats {
             policy_loss: policy_loss / nf,
             value_loss: value_loss / nf,
-            uncertainty_loss: uncertainty.map(|u| u.loss),
+            uncertainty_loss,
             entropy: entropy_sum / nf,
             beta_mean: beta.map(|b| b.iter().sum::<f64>() / nf),
             clip_fraction: clipped as f64 / nf,
