@@ -11,10 +11,12 @@ use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use crate::agent::certify::{Certification, CertifyOptions, FrozenPolicy};
 use crate::agent::eval::Evaluation;
 use crate::agent::{Checkpoint, MetricPoint, Observer, Outcome, TrainResult, Trainer};
+use crate::store::calibrations::{CalibrationRecord, ClaimedCalibration};
 use crate::store::notify::{Notifier, StatusEvent, StreamMessage};
-use crate::store::{ClaimedJob, JobStatus, Store};
+use crate::store::{ClaimedJob, JobStatus, Store, StoreError};
 
 /// Metric points are committed at least this often while a job runs (one transaction each):
 /// often enough for a live dashboard, rarely enough to cost training nothing measurable.
@@ -24,7 +26,7 @@ const FLUSH_INTERVAL: Duration = Duration::from_millis(250);
 /// wakes idle workers when a job is queued.
 #[derive(Default)]
 pub struct JobControl {
-    running: Mutex<HashMap<i64, Arc<AtomicBool>>>,
+    running: Mutex<HashMap<Task, Arc<AtomicBool>>>,
     shutdown: AtomicBool,
     bell: (Mutex<u64>, Condvar),
 }
@@ -34,7 +36,7 @@ impl JobControl {
     pub fn cancel(&self, job_id: i64) -> bool {
         let running = self.running.lock().unwrap_or_else(|e| e.into_inner());
         running
-            .get(&job_id)
+            .get(&Task::Job(job_id))
             .map(|flag| flag.store(true, Ordering::Relaxed))
             .is_some()
     }
@@ -71,21 +73,29 @@ impl JobControl {
         let _ = bell.wait_timeout_while(guard, timeout, |c| *c == seen && !self.is_shutting_down());
     }
 
-    fn register(&self, job_id: i64) -> Arc<AtomicBool> {
+    fn register(&self, task: Task) -> Arc<AtomicBool> {
         let flag = Arc::new(AtomicBool::new(self.is_shutting_down()));
         self.running
             .lock()
             .unwrap_or_else(|e| e.into_inner())
-            .insert(job_id, flag.clone());
+            .insert(task, flag.clone());
         flag
     }
 
-    fn unregister(&self, job_id: i64) {
+    fn unregister(&self, task: Task) {
         self.running
             .lock()
             .unwrap_or_else(|e| e.into_inner())
-            .remove(&job_id);
+            .remove(&task);
     }
+}
+
+/// What a worker thread runs: a job (training, then its own certification) or a calibration
+/// asked for over the API.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum Task {
+    Job(i64),
+    Calibration(i64),
 }
 
 /// What a worker needs.
@@ -125,15 +135,33 @@ impl WorkerPool {
 
 fn worker_loop(ctx: &WorkerContext) {
     while !ctx.control.is_shutting_down() {
-        match ctx.runtime.block_on(ctx.store.claim_job()) {
-            Ok(Some(job)) => run_job(ctx, job),
+        // Calibrations first: they are short, and someone asked for each one.
+        let claimed = ctx
+            .runtime
+            .block_on(ctx.store.claim_calibration())
+            .map(|c| c.map(Work::Calibration))
+            .and_then(|c| match c {
+                Some(work) => Ok(Some(work)),
+                None => ctx
+                    .runtime
+                    .block_on(ctx.store.claim_job())
+                    .map(|j| j.map(Work::Job)),
+            });
+        match claimed {
+            Ok(Some(Work::Job(job))) => run_job(ctx, job),
+            Ok(Some(Work::Calibration(calibration))) => run_calibration(ctx, calibration),
             Ok(None) => ctx.control.wait_for_work(Duration::from_millis(500)),
             Err(e) => {
-                tracing::error!("claiming a job failed: {e}");
+                tracing::error!("claiming work failed: {e}");
                 ctx.control.wait_for_work(Duration::from_secs(1));
             }
         }
     }
+}
+
+enum Work {
+    Job(ClaimedJob),
+    Calibration(ClaimedCalibration),
 }
 
 /// How a job's run ended, as far as the worker is concerned.
@@ -146,12 +174,17 @@ enum JobEnd {
 
 fn run_job(ctx: &WorkerContext, job: ClaimedJob) {
     let id = job.id;
-    let flag = ctx.control.register(id);
+    let flag = ctx.control.register(Task::Job(id));
     publish_status(ctx, id, JobStatus::Running, None, None);
     // A panic in the trainer ends this job as failed; it never takes the server down.
-    let outcome = std::panic::catch_unwind(AssertUnwindSafe(|| train(ctx, &job, &flag)))
-        .unwrap_or_else(|panic| Err(format!("trainer panicked: {}", panic_message(&panic))));
-    ctx.control.unregister(id);
+    let outcome = std::panic::catch_unwind(AssertUnwindSafe(|| {
+        train(ctx, &job, &flag).and_then(|end| match end {
+            JobEnd::Succeeded(result) => certify_job_end(ctx, &job, &flag, result),
+            other => Ok(other),
+        })
+    }))
+    .unwrap_or_else(|panic| Err(format!("trainer panicked: {}", panic_message(&panic))));
+    ctx.control.unregister(Task::Job(id));
     let (status, result, error) = match outcome {
         Ok(JobEnd::Succeeded(result)) => (JobStatus::Succeeded, Some(result), None),
         Ok(JobEnd::Cancelled) => (JobStatus::Cancelled, None, None),
@@ -218,6 +251,173 @@ fn train(ctx: &WorkerContext, job: &ClaimedJob, cancel: &AtomicBool) -> Result<J
             Ok(JobEnd::Interrupted)
         }
         Outcome::Cancelled => Ok(JobEnd::Cancelled),
+    }
+}
+
+/// The job's own certification of its final checkpoint (agent::certify), before it succeeds:
+/// progress and cancel as in training; a shutdown sends the job back to the queue, and its
+/// next attempt certifies again (the training is not redone: the final checkpoint resumes
+/// finished).
+fn certify_job_end(
+    ctx: &WorkerContext,
+    job: &ClaimedJob,
+    cancel: &AtomicBool,
+    result: TrainResult,
+) -> Result<JobEnd, String> {
+    let config = &job.config;
+    if config.certify_episodes == 0 {
+        return Ok(JobEnd::Succeeded(result));
+    }
+    let options = CertifyOptions {
+        episodes: config.certify_episodes,
+        test_episodes: config.certify_test_episodes,
+        seed: config.seed,
+    };
+    let stored = |e: StoreError| format!("storing the certification failed: {e}");
+    let n = ctx
+        .runtime
+        .block_on(ctx.store.latest_checkpoint_n(job.id))
+        .map_err(stored)?
+        .ok_or("the finished job has no checkpoint to certify")?;
+    let record = ctx
+        .runtime
+        .block_on(ctx.store.begin_job_end_calibration(job.id, n, &options))
+        .map_err(stored)?;
+    if record.status == JobStatus::Succeeded {
+        return Ok(JobEnd::Succeeded(result));
+    }
+    let checkpoint = ctx
+        .runtime
+        .block_on(ctx.store.checkpoint_data(job.id, n))
+        .map_err(stored)?
+        .ok_or("the final checkpoint vanished")?;
+    log(
+        ctx,
+        job.id,
+        format!(
+            "certifying checkpoint {n}: {} calibration and {} test episodes",
+            options.episodes, options.test_episodes
+        ),
+    );
+    match certify(ctx, &record, &checkpoint, config.alpha, cancel)? {
+        CalibrationEnd::Succeeded => Ok(JobEnd::Succeeded(result)),
+        CalibrationEnd::Stopped if ctx.control.is_shutting_down() => Ok(JobEnd::Interrupted),
+        CalibrationEnd::Stopped => Ok(JobEnd::Cancelled),
+    }
+}
+
+/// How a certification ended, as far as the worker is concerned (a failure is an Err).
+enum CalibrationEnd {
+    Succeeded,
+    /// Cancelled, or back to the queue on shutdown.
+    Stopped,
+}
+
+/// A calibration asked for over the API: certifies its checkpoint on this thread.
+fn run_calibration(ctx: &WorkerContext, claimed: ClaimedCalibration) {
+    let record = claimed.record;
+    let flag = ctx.control.register(Task::Calibration(record.id));
+    let alpha = match Checkpoint::from_bytes(&claimed.checkpoint) {
+        Ok(c) => c.config().alpha,
+        Err(e) => {
+            end_calibration(ctx, &record, JobStatus::Failed, None, Some(e.to_string()));
+            ctx.control.unregister(Task::Calibration(record.id));
+            return;
+        }
+    };
+    let outcome = std::panic::catch_unwind(AssertUnwindSafe(|| {
+        certify(ctx, &record, &claimed.checkpoint, alpha, &flag)
+    }))
+    .unwrap_or_else(|panic| Err(format!("certification panicked: {}", panic_message(&panic))));
+    ctx.control.unregister(Task::Calibration(record.id));
+    if let Err(error) = outcome {
+        end_calibration(ctx, &record, JobStatus::Failed, None, Some(error));
+    }
+}
+
+/// Runs one calibration to its end and records that end (success, cancel, requeue on
+/// shutdown); a failure is returned for the caller to record with its own context.
+fn certify(
+    ctx: &WorkerContext,
+    record: &CalibrationRecord,
+    checkpoint: &[u8],
+    alpha: f64,
+    cancel: &AtomicBool,
+) -> Result<CalibrationEnd, String> {
+    let policy = Checkpoint::from_bytes(checkpoint)
+        .and_then(|c| FrozenPolicy::from_checkpoint(&c))
+        .map_err(|e| e.to_string())?;
+    publish_calibration(ctx, record.id);
+    let last_report = Mutex::new(Instant::now());
+    let progress = |done: usize| {
+        let mut last = last_report.lock().unwrap_or_else(|e| e.into_inner());
+        if last.elapsed() >= FLUSH_INTERVAL {
+            *last = Instant::now();
+            if let Err(e) = ctx
+                .runtime
+                .block_on(ctx.store.calibration_progress(record.id, done as u64))
+            {
+                tracing::warn!("calibration {}: progress not stored: {e}", record.id);
+            }
+            publish_calibration(ctx, record.id);
+        }
+    };
+    // One thread: each worker is one core's worth of the pool.
+    let outcome = policy
+        .certify(&record.options, 1, cancel, &progress)
+        .map_err(|e| format!("certification failed: {e}"));
+    let error = match outcome {
+        Ok(Some(certification)) => {
+            end_calibration(
+                ctx,
+                record,
+                JobStatus::Succeeded,
+                Some((&certification, alpha)),
+                None,
+            );
+            return Ok(CalibrationEnd::Succeeded);
+        }
+        Ok(None) => {
+            let status = if ctx.control.is_shutting_down() {
+                JobStatus::Queued
+            } else {
+                JobStatus::Cancelled
+            };
+            end_calibration(ctx, record, status, None, None);
+            return Ok(CalibrationEnd::Stopped);
+        }
+        Err(e) => e,
+    };
+    end_calibration(ctx, record, JobStatus::Failed, None, Some(error.clone()));
+    Err(error)
+}
+
+fn end_calibration(
+    ctx: &WorkerContext,
+    record: &CalibrationRecord,
+    status: JobStatus,
+    certification: Option<(&Certification, f64)>,
+    error: Option<String>,
+) {
+    if let Some(e) = &error {
+        tracing::warn!("calibration {} failed: {e}", record.id);
+    }
+    if let Err(e) = ctx.runtime.block_on(ctx.store.finish_calibration(
+        record.id,
+        status,
+        certification,
+        error.as_deref(),
+    )) {
+        tracing::error!("calibration {}: recording its end failed: {e}", record.id);
+    }
+    publish_calibration(ctx, record.id);
+}
+
+/// Announces a calibration as stored now on its job's stream.
+fn publish_calibration(ctx: &WorkerContext, id: i64) {
+    if let Ok(Some(record)) = ctx.runtime.block_on(ctx.store.calibration(id)) {
+        ctx.notifier
+            .publish(record.job_id, StreamMessage::Calibration(record));
     }
 }
 

@@ -400,6 +400,10 @@ async fn predict_returns_intervals_around_the_value_and_says_what_is_wrong() {
     assert_eq!(r.status(), StatusCode::OK);
     let body: Value = r.json().await.unwrap();
     assert_eq!(body["checkpoint"], 4, "the latest checkpoint by default");
+    let calibration = &body["calibration"];
+    assert_eq!(calibration["kind"], "certified", "{calibration}");
+    assert_eq!(calibration["alpha"], 0.1);
+    let q = calibration["q_hat"].as_f64().unwrap();
     let predictions = body["predictions"].as_array().unwrap();
     assert_eq!(predictions.len(), 2);
     for p in predictions {
@@ -409,14 +413,12 @@ async fn predict_returns_intervals_around_the_value_and_says_what_is_wrong() {
             p["upper"].as_f64().unwrap(),
         );
         assert!(lo <= v && v <= hi, "{p}");
-        let q = p["q_hat"].as_f64().unwrap();
         let sigma = p["sigma"].as_f64().unwrap();
         assert!(
             ((hi - lo) - 2.0 * q * sigma.max(1e-6)).abs() < 1e-6 * (1.0 + hi - lo),
             "width is 2 q sigma"
         );
-        assert_eq!(p["alpha"], 0.1);
-        let probs: f64 = p["probabilities"]
+        let probs: f64 = p["distribution"]["probabilities"]
             .as_array()
             .unwrap()
             .iter()
@@ -822,5 +824,246 @@ async fn a_box2d_job_with_env_options_trains_and_predicts_two_throttles() {
         "8",
     )
     .await;
+    t.server.stop().await;
+}
+
+/// A job certifies its final checkpoint before it succeeds; `/predict` then serves that
+/// certification, exactly at any alpha, and says so; an older checkpoint is certified on demand.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_certifies_its_final_checkpoint_and_predict_serves_it_at_any_alpha() {
+    let t = spawn(1, ServiceConfig::default()).await;
+    let mut body = short_job();
+    body["certify_episodes"] = json!(300);
+    body["certify_test_episodes"] = json!(200);
+    let id = t.create(&body).await;
+    let job = t
+        .wait_for(id, Duration::from_secs(60), status_is("succeeded"))
+        .await;
+    let certification = &job["certification"];
+    assert_eq!(certification["status"], "succeeded", "{job}");
+    assert_eq!(certification["checkpoint"], 4);
+    assert_eq!(certification["at_job_end"], true);
+    assert_eq!(certification["episodes"], 300);
+    assert_eq!(certification["episodes_done"], 500);
+    let level = &certification["certification"];
+    assert_eq!(
+        (level["n"].as_u64(), level["test_n"].as_u64()),
+        (Some(300), Some(200))
+    );
+    let coverage = level["test_coverage"].as_f64().unwrap();
+    let (low, high) = (
+        level["test_coverage_low"].as_f64().unwrap(),
+        level["test_coverage_high"].as_f64().unwrap(),
+    );
+    assert!(low <= coverage && coverage <= high, "{level}");
+    assert!(level["env_steps"].as_u64().unwrap() >= 500);
+
+    let state = json!([[0.0, 0.1, 0.02, -0.1]]);
+    let at = |alpha: Option<f64>| {
+        let mut request = json!({"job_id": id, "states": state});
+        if let Some(alpha) = alpha {
+            request["alpha"] = json!(alpha);
+        }
+        request
+    };
+    let default: Value = t.post("/predict", &at(None)).await.json().await.unwrap();
+    let calibration = &default["calibration"];
+    assert_eq!(calibration["kind"], "certified");
+    assert_eq!(calibration["calibration_id"], certification["id"]);
+    assert_eq!(calibration["q_hat"], level["q_hat"]);
+    assert_eq!(calibration["test_coverage"], level["test_coverage"]);
+    let wide: Value = t
+        .post("/predict", &at(Some(0.02)))
+        .await
+        .json()
+        .await
+        .unwrap();
+    let narrow: Value = t
+        .post("/predict", &at(Some(0.5)))
+        .await
+        .json()
+        .await
+        .unwrap();
+    let q = |v: &Value| v["calibration"]["q_hat"].as_f64().unwrap();
+    assert!(q(&narrow) <= q(&default) && q(&default) <= q(&wide));
+    assert_eq!(narrow["calibration"]["alpha"], 0.5);
+    let width = |v: &Value| {
+        let p = &v["predictions"][0];
+        p["upper"].as_f64().unwrap() - p["lower"].as_f64().unwrap()
+    };
+    assert!(width(&narrow) <= width(&wide));
+    // alpha below 1 / (n + 1): only the whole line is certain, so no finite interval.
+    let tiny: Value = t
+        .post("/predict", &at(Some(0.001)))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert!(tiny["calibration"]["q_hat"].is_null() && tiny["predictions"][0]["lower"].is_null());
+    for bad in [0.0, 1.0, -0.5] {
+        assert_problem(
+            t.post("/predict", &at(Some(bad))).await,
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "(0, 1)",
+        )
+        .await;
+    }
+
+    // An older checkpoint has no certification: the training window's q-hat, named so, and
+    // no alpha but the job's.
+    let older = json!({"job_id": id, "checkpoint": 1, "states": state});
+    let r: Value = t.post("/predict", &older).await.json().await.unwrap();
+    assert_eq!(r["calibration"]["kind"], "online", "{r}");
+    let mut older_at = older.clone();
+    older_at["alpha"] = json!(0.2);
+    assert_problem(
+        t.post("/predict", &older_at).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "certified",
+    )
+    .await;
+    // Certified on demand, it serves as certified.
+    let r = t
+        .post(
+            &format!("/jobs/{id}/calibrations"),
+            &json!({"checkpoint": 1, "episodes": 200, "test_episodes": 50}),
+        )
+        .await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let queued: Value = r.json().await.unwrap();
+    assert_eq!(
+        (
+            queued["checkpoint"].as_i64(),
+            queued["at_job_end"].as_bool()
+        ),
+        (Some(1), Some(false))
+    );
+    let again = t
+        .post(
+            &format!("/jobs/{id}/calibrations"),
+            &json!({"checkpoint": 1, "episodes": 200, "test_episodes": 50}),
+        )
+        .await;
+    assert_eq!(
+        again.status(),
+        StatusCode::OK,
+        "the same calibration, not a second"
+    );
+    assert_eq!(again.json::<Value>().await.unwrap()["id"], queued["id"]);
+    let start = Instant::now();
+    let list = loop {
+        let list: Value = t
+            .get(&format!("/jobs/{id}/calibrations?alpha=0.2"))
+            .await
+            .json()
+            .await
+            .unwrap();
+        if list["calibrations"][0]["status"] == "succeeded" {
+            break list;
+        }
+        assert!(start.elapsed() < Duration::from_secs(30), "{list}");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    let calibrations = list["calibrations"].as_array().unwrap();
+    assert_eq!(
+        calibrations.len(),
+        2,
+        "newest first: the on-demand one, then the job's"
+    );
+    assert_eq!(calibrations[0]["id"], queued["id"]);
+    assert_eq!(calibrations[0]["at_alpha"]["alpha"], 0.2);
+    assert!(calibrations[0]["at_alpha"]["q_hat"].is_number());
+    let r: Value = t.post("/predict", &older_at).await.json().await.unwrap();
+    assert_eq!(r["calibration"]["kind"], "certified", "{r}");
+    assert_eq!(r["calibration"]["calibration_id"], queued["id"]);
+    assert_eq!(r["calibration"]["n"], 200);
+    // The job still shows the certification of its latest checkpoint.
+    let job: Value = t.get(&format!("/jobs/{id}")).await.json().await.unwrap();
+    assert_eq!(job["certification"]["id"], certification["id"]);
+    t.server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_calibration_requests_are_problem_documents() {
+    let t = spawn(1, ServiceConfig::default()).await;
+    let mut body = short_job();
+    body["certify_episodes"] = json!(0);
+    let id = t.create(&body).await;
+    let job = t
+        .wait_for(id, Duration::from_secs(60), status_is("succeeded"))
+        .await;
+    assert!(
+        job["certification"].is_null(),
+        "certify_episodes = 0 skips it"
+    );
+    let path = format!("/jobs/{id}/calibrations");
+    assert_problem(
+        t.post("/jobs/4242/calibrations", &json!({})).await,
+        StatusCode::NOT_FOUND,
+        "4242",
+    )
+    .await;
+    assert_problem(
+        t.post(&path, &json!({"checkpoint": 99})).await,
+        StatusCode::NOT_FOUND,
+        "checkpoint 99",
+    )
+    .await;
+    for (field, value) in [
+        ("episodes", 0),
+        ("episodes", 100_001),
+        ("test_episodes", 100_001),
+    ] {
+        assert_problem(
+            t.post(&path, &json!({ field: value })).await,
+            StatusCode::UNPROCESSABLE_ENTITY,
+            field,
+        )
+        .await;
+    }
+    assert_problem(
+        t.post(&path, &json!({"episodes": "many"})).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "episodes",
+    )
+    .await;
+    assert_problem(
+        t.get(&format!("{path}?alpha=1.5")).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "(0, 1)",
+    )
+    .await;
+    let r: Value = t
+        .post(
+            "/predict",
+            &json!({"job_id": id, "states": [[0.0, 0.0, 0.0, 0.0]]}),
+        )
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(
+        r["calibration"]["kind"], "online",
+        "not certified: the window's q-hat"
+    );
+    // A job that cannot be certified (gamma = 1) is refused at creation.
+    assert_problem(
+        t.post("/jobs", &json!({"env": "Pendulum-v1", "gamma": 1.0}))
+            .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "certify_episodes = 0",
+    )
+    .await;
+    // A queued job has no checkpoint to certify yet.
+    let idle = spawn(0, ServiceConfig::default()).await;
+    let queued = idle.create(&short_job()).await;
+    assert_problem(
+        idle.post(&format!("/jobs/{queued}/calibrations"), &json!({}))
+            .await,
+        StatusCode::CONFLICT,
+        "no checkpoint",
+    )
+    .await;
+    idle.server.stop().await;
     t.server.stop().await;
 }

@@ -8,6 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::certify;
 use super::conformal::{CalibrationMode, CalibratorConfig};
 use crate::env::{self, EnvError, EnvOptions};
 
@@ -116,6 +117,24 @@ pub struct TrainConfig {
     pub n_evaluations: usize,
     pub eval_episodes: usize,
     pub backend: BackendKind,
+    // --- certified calibration of the final checkpoint (agent::certify) ---
+    /// Calibration episodes M_cal run with the frozen final checkpoint before a service job
+    /// succeeds; 0 skips the certification (then `/predict` serves the training window's q-hat).
+    #[serde(default = "default_certify_episodes")]
+    pub certify_episodes: usize,
+    /// Held-out episodes M_test that measure the certified coverage.
+    #[serde(default = "default_certify_test_episodes")]
+    pub certify_test_episodes: usize,
+}
+
+/// M_cal = 1000: the coverage conditional on the calibration draw then has a standard deviation
+/// of about 0.01 at alpha = 0.1, and the upper bound 1 - alpha + 1/(n + 1) is within 0.001.
+fn default_certify_episodes() -> usize {
+    1000
+}
+
+fn default_certify_test_episodes() -> usize {
+    500
 }
 
 /// Every field of [`TrainConfig`] as optional: what a user posts or types.
@@ -155,6 +174,8 @@ pub struct ConfigOverrides {
     pub n_evaluations: Option<usize>,
     pub eval_episodes: Option<usize>,
     pub backend: Option<BackendKind>,
+    pub certify_episodes: Option<usize>,
+    pub certify_test_episodes: Option<usize>,
 }
 
 /// A configuration that cannot run, with the field and the allowed values.
@@ -228,6 +249,8 @@ impl TrainConfig {
             n_evaluations: 20,
             eval_episodes: 10,
             backend: BackendKind::default(),
+            certify_episodes: default_certify_episodes(),
+            certify_test_episodes: default_certify_test_episodes(),
         })
     }
 
@@ -373,6 +396,24 @@ impl TrainConfig {
                 format!("{} is outside the allowed range (0, 1]", self.aci_eta),
             );
         }
+        at_least(
+            "certify_episodes",
+            self.certify_episodes,
+            0,
+            certify::MAX_EPISODES,
+        )?;
+        at_least(
+            "certify_test_episodes",
+            self.certify_test_episodes,
+            0,
+            certify::MAX_EPISODES,
+        )?;
+        if self.certify_episodes > 0 {
+            certify::horizon(self.gamma).map_err(|message| ConfigError::Invalid {
+                field: "gamma",
+                message: format!("{message} (or set certify_episodes = 0)"),
+            })?;
+        }
         if self.adaptive_entropy && !self.uncertainty_head {
             return invalid(
                 "adaptive_entropy",
@@ -423,6 +464,8 @@ impl ConfigOverrides {
             n_evaluations,
             eval_episodes,
             backend,
+            certify_episodes,
+            certify_test_episodes,
         );
         c.validate()?;
         Ok(c)

@@ -69,13 +69,20 @@ fn quantile_in_place(scores: &mut [f64], alpha: f64) -> f64 {
 
 /// `k = ceil((1 - alpha)(n + 1))`, guarded against products that land a hair above an integer.
 /// 0 for a NaN alpha (the `as` cast saturates NaN to 0).
-fn conformal_rank(n: usize, alpha: f64) -> usize {
+pub(super) fn conformal_rank(n: usize, alpha: f64) -> usize {
     let x = (1.0 - alpha) * (n as f64 + 1.0);
     (x * (1.0 - RANK_SLACK)).ceil() as usize
 }
 
 pub(super) fn floored_sigma(sigma: f64) -> f64 {
     sigma.max(SIGMA_FLOOR)
+}
+
+/// Eq. 5: `(V - q * sigma, V + q * sigma)`, with sigma floored at eq. 4's 1e-6 so the interval is
+/// exactly the set of targets whose score is `<= q` (and `inf * 0` cannot produce NaN bounds).
+pub fn interval(value: f64, sigma: f64, q: f64) -> (f64, f64) {
+    let half = q * floored_sigma(sigma);
+    (value - half, value + half)
 }
 
 /// The tie rule of this module: covered iff score <= q.
@@ -283,11 +290,9 @@ impl Calibrator {
         self.q_hat
     }
 
-    /// Eq. 5: `(V - q * sigma, V + q * sigma)`, with sigma floored at eq. 4's 1e-6 so the interval is
-    /// exactly the set of targets whose score is `<= q` (and `inf * 0` cannot produce NaN bounds).
+    /// Eq. 5 at the q-hat in force: see [`interval`].
     pub fn interval(&self, value: f64, sigma: f64) -> (f64, f64) {
-        let half = self.q_hat * floored_sigma(sigma);
-        (value - half, value + half)
+        interval(value, sigma, self.q_hat)
     }
 
     /// In-sample coverage: the fraction of the window's own scores `<= q-hat`; `None` while empty.

@@ -7,9 +7,9 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::conformal::{CoverageMeter, floored_sigma};
-use super::model::{ActorCritic, PolicyKind, sample_action};
-use crate::env::{Action, Env, EnvError};
+use super::conformal::{CoverageMeter, interval};
+use super::model::{ActorCritic, PolicyKind, env_action, sample_action};
+use crate::env::{Env, EnvError};
 
 /// The result of one evaluation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -54,12 +54,7 @@ pub fn evaluate(
         loop {
             let head_row = actor.policy(&obs, 1);
             let action = sample_action(policy, &head_row, &actor.log_std, true, &mut unused_rng);
-            let step = match policy {
-                PolicyKind::Categorical { .. } => {
-                    env.step(Action::Discrete(action.env_action[0] as usize))?
-                }
-                PolicyKind::Gaussian { .. } => env.step(Action::Continuous(&action.env_action))?,
-            };
+            let step = env.step(env_action(policy, &action.env_action))?;
             if intervals.is_some() {
                 states.extend_from_slice(&obs);
             }
@@ -80,9 +75,8 @@ pub fn evaluate(
             for (t, &reward) in rewards.iter().enumerate().rev() {
                 g = reward + spec.gamma * g;
                 let sigma = sigmas.as_ref().map_or(1.0, |s| s[t] as f64);
-                let half = spec.q_hat * floored_sigma(sigma);
-                let value = values[t] as f64;
-                coverage.add(value - half, value + half, g);
+                let (lower, upper) = interval(values[t] as f64, sigma, spec.q_hat);
+                coverage.add(lower, upper, g);
             }
         }
         lengths.push(rewards.len());

@@ -5,8 +5,10 @@ use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
 use super::config::BackendKind;
-use super::conformal::floored_sigma;
-use super::model::{ActorCritic, HostActor, ModelSpec, PolicyKind, argmax, log_normalizer};
+use super::conformal::interval;
+use super::model::{
+    ActorCritic, HostActor, ModelSpec, PolicyKind, argmax, clip_action, log_normalizer,
+};
 use super::trainer::{Checkpoint, TrainError, device_for};
 
 /// The prediction for one state.
@@ -14,19 +16,17 @@ use super::trainer::{Checkpoint, TrainError, device_for};
 pub struct Prediction {
     /// V(s).
     pub value: f64,
-    /// sigma(s); None for a run without an uncertainty head.
+    /// sigma(s); None for a run without an uncertainty head (its intervals take sigma = 1).
     pub sigma: Option<f64>,
-    /// V(s) - q * sigma(s) (eq. 5); None without intervals or while q-hat is infinite.
+    /// V(s) - q * sigma(s) (eq. 5), the interval's lower end for G(s), the discounted
+    /// return-to-go under the policy in `distribution`; None without a (finite) q-hat.
     pub lower: Option<f64>,
+    /// V(s) + q * sigma(s).
     pub upper: Option<f64>,
     /// The deterministic action: an index (discrete) or the clipped mean (continuous).
     pub action: PredictedAction,
-    /// The policy's probabilities of each action (discrete envs only).
-    pub probabilities: Option<Vec<f64>>,
-    /// The conformal quantile the interval was built with.
-    pub q_hat: Option<f64>,
-    /// The miscoverage rate the quantile targets (coverage 1 - alpha).
-    pub alpha: f64,
+    /// The policy the interval is about: sample from it to run the served policy.
+    pub distribution: PolicyDistribution,
 }
 
 /// The policy's deterministic action: argmax for a discrete env, the mean clipped to the action
@@ -36,6 +36,17 @@ pub struct Prediction {
 pub enum PredictedAction {
     Discrete(u64),
     Continuous(Vec<f64>),
+}
+
+/// The action distribution of the policy at a state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(untagged)]
+pub enum PolicyDistribution {
+    /// A discrete env: the probability of each action.
+    Categorical { probabilities: Vec<f64> },
+    /// A continuous env: the diagonal Gaussian *before* clipping; the env receives a sample
+    /// clipped to the action bounds (as in training).
+    Gaussian { mean: Vec<f64>, std: Vec<f64> },
 }
 
 /// Why a batch of states cannot be predicted.
@@ -58,8 +69,12 @@ pub struct Predictor {
     actor: HostActor,
     spec: ModelSpec,
     env: String,
-    /// The conformal quantile of the checkpoint; None without (finite) intervals.
-    pub q_hat: Option<f64>,
+    /// The training window's q-hat at the checkpoint (the `online` calibration); None without
+    /// (finite) intervals.
+    pub online_q_hat: Option<f64>,
+    /// Tuples in the training window at the checkpoint.
+    pub online_n: Option<usize>,
+    /// The run's miscoverage rate.
     pub alpha: f64,
     device: Device,
 }
@@ -70,8 +85,9 @@ impl Predictor {
         // Inference is one small forward per request: the single-threaded backend serves best.
         let device = device_for(BackendKind::Flex).or_else(|_| device_for(config.backend))?;
         let (model, spec) = checkpoint.load_model(&device)?;
-        let q_hat = checkpoint
-            .calibration()?
+        let calibrator = checkpoint.calibration()?;
+        let online_q_hat = calibrator
+            .as_ref()
             .map(|c| c.q_hat())
             .filter(|q| q.is_finite());
         Ok(Predictor {
@@ -79,14 +95,20 @@ impl Predictor {
             model,
             spec,
             env: config.env.clone(),
-            q_hat,
+            online_q_hat,
+            online_n: calibrator.as_ref().map(|c| c.window_len()),
             alpha: config.alpha,
             device,
         })
     }
 
-    /// Validates the states, then predicts all of them in one batched forward.
-    pub fn predict(&self, states: &[Vec<f64>]) -> Result<Vec<Prediction>, StateError> {
+    /// Validates the states, then predicts all of them in one batched forward, with intervals
+    /// of half-width `q * max(sigma(s), 1e-6)` (no interval when `q` is None).
+    pub fn predict(
+        &self,
+        states: &[Vec<f64>],
+        q: Option<f64>,
+    ) -> Result<Vec<Prediction>, StateError> {
         let dim = self.spec.obs_dim;
         for (index, state) in states.iter().enumerate() {
             if state.len() != dim {
@@ -111,59 +133,50 @@ impl Predictor {
             TensorData::new(flat, [rows, dim]),
             &self.device,
         ));
-        let (actions, probabilities) = match &self.spec.policy {
-            PolicyKind::Categorical { n } => {
-                let probs: Vec<f32> = policy
-                    .chunks(*n)
-                    .flat_map(|logits| {
-                        let log_z = log_normalizer(logits);
-                        logits.iter().map(move |l| (l - log_z).exp())
+        let widen = |x: &[f32]| x.iter().map(|&v| v as f64).collect::<Vec<f64>>();
+        let heads = policy.chunks(self.spec.policy.head_dim());
+        let actions: Vec<(PredictedAction, PolicyDistribution)> = match &self.spec.policy {
+            PolicyKind::Categorical { .. } => heads
+                .map(|logits| {
+                    let log_z = log_normalizer(logits);
+                    let probabilities: Vec<f64> =
+                        logits.iter().map(|l| ((l - log_z).exp()) as f64).collect();
+                    (
+                        PredictedAction::Discrete(argmax(logits) as u64),
+                        PolicyDistribution::Categorical { probabilities },
+                    )
+                })
+                .collect(),
+            PolicyKind::Gaussian { low, high, .. } => {
+                let std: Vec<f64> = self.actor.log_std.iter().map(|&l| l.exp() as f64).collect();
+                heads
+                    .map(|mean| {
+                        (
+                            PredictedAction::Continuous(widen(&clip_action(mean, low, high))),
+                            PolicyDistribution::Gaussian {
+                                mean: widen(mean),
+                                std: std.clone(),
+                            },
+                        )
                     })
-                    .collect();
-                let actions = probs
-                    .chunks(*n)
-                    .map(|p| PredictedAction::Discrete(argmax(p) as u64))
-                    .collect::<Vec<_>>();
-                let probs = probs
-                    .chunks(*n)
-                    .map(|p| Some(p.iter().map(|&x| x as f64).collect()))
-                    .collect();
-                (actions, probs)
-            }
-            PolicyKind::Gaussian { dim, low, high } => {
-                let means = policy;
-                let actions = means
-                    .chunks(*dim)
-                    .map(|m| {
-                        let clipped: Vec<f64> = m
-                            .iter()
-                            .zip(low.iter().zip(high))
-                            .map(|(&a, (&l, &h))| a.clamp(l, h) as f64)
-                            .collect();
-                        PredictedAction::Continuous(clipped)
-                    })
-                    .collect();
-                (actions, vec![None; rows])
+                    .collect()
             }
         };
         Ok(actions
             .into_iter()
-            .zip(probabilities)
             .enumerate()
-            .map(|(i, (action, probabilities))| {
+            .map(|(i, (action, distribution))| {
                 let value = values[i] as f64;
                 let sigma = sigmas.as_ref().map(|s| s[i] as f64);
-                // Without an uncertainty head a calibrated run uses sigma = 1 (plain split conformal).
-                let half = self.q_hat.map(|q| q * floored_sigma(sigma.unwrap_or(1.0)));
+                // Without an uncertainty head the interval has constant width (sigma = 1).
+                let bounds = q.map(|q| interval(value, sigma.unwrap_or(1.0), q));
                 Prediction {
                     value,
                     sigma,
-                    lower: half.map(|h| value - h),
-                    upper: half.map(|h| value + h),
+                    lower: bounds.map(|b| b.0),
+                    upper: bounds.map(|b| b.1),
                     action,
-                    probabilities,
-                    q_hat: self.q_hat,
-                    alpha: self.alpha,
+                    distribution,
                 }
             })
             .collect())

@@ -13,7 +13,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use super::tanh::tanh_in_place;
-use crate::env::Space;
+use crate::env::{Action, Space};
 
 /// ln(2 pi) / 2, the constant of the Gaussian log-density.
 pub const HALF_LN_2PI: f32 = 0.918_938_5;
@@ -425,17 +425,31 @@ pub fn sample_action(
                 stored.push(mean + ls.exp() * z);
                 log_prob += -0.5 * z * z - ls - HALF_LN_2PI;
             }
-            let env_action = stored
-                .iter()
-                .zip(low.iter().zip(high))
-                .map(|(&a, (&lo, &hi))| a.clamp(lo, hi))
-                .collect();
+            let env_action = clip_action(&stored, low, high);
             SampledAction {
                 stored,
                 env_action,
                 log_prob,
             }
         }
+    }
+}
+
+/// A Gaussian action clipped to the action bounds, as the env receives it (SB3's `np.clip`).
+pub fn clip_action(action: &[f32], low: &[f32], high: &[f32]) -> Vec<f32> {
+    action
+        .iter()
+        .zip(low.iter().zip(high))
+        .map(|(&a, (&lo, &hi))| a.clamp(lo, hi))
+        .collect()
+}
+
+/// What the env receives for a sampled action's `env_action` values: an index for a categorical
+/// policy, the (clipped) vector for a Gaussian one.
+pub fn env_action<'a>(policy: &PolicyKind, values: &'a [f32]) -> Action<'a> {
+    match policy {
+        PolicyKind::Categorical { .. } => Action::Discrete(values[0] as usize),
+        PolicyKind::Gaussian { .. } => Action::Continuous(values),
     }
 }
 

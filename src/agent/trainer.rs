@@ -21,7 +21,7 @@ use super::adam::Adam;
 use super::config::{BackendKind, TrainConfig};
 use super::conformal::{CalibrationTuple, Calibrator};
 use super::eval::{Evaluation, IntervalSpec, evaluate};
-use super::model::{ActorCritic, ModelSpec, PolicyKind, sample_action};
+use super::model::{ActorCritic, ModelSpec, PolicyKind, env_action, sample_action};
 use super::ppo::{UpdateStats, update};
 use super::rollout::RolloutBuffer;
 use crate::env::{self, Action, Env, EnvError, VecEnv};
@@ -489,10 +489,7 @@ impl Trainer {
             }
             let actions: Vec<Action<'_>> = env_actions
                 .iter()
-                .map(|a| match self.spec.policy {
-                    PolicyKind::Categorical { .. } => Action::Discrete(a[0] as usize),
-                    PolicyKind::Gaussian { .. } => Action::Continuous(a),
-                })
+                .map(|a| env_action(&self.spec.policy, a))
                 .collect();
             let step = self.envs.step(&actions)?;
             for e in 0..n_envs {

@@ -24,6 +24,10 @@ pub enum Experiment {
     /// Not in the paper: the fixed calibration window against adaptive conformal inference
     /// (ACI), which steers alpha_t by the coverage it observes out of sample.
     Calibration,
+    /// Not in the paper: the certified calibration of every run's final checkpoint (PPO and
+    /// CP-PPO, all five envs), its test coverage at several alphas and its width against the
+    /// constant-width interval of the same checkpoint.
+    Certified,
 }
 
 pub const EXPERIMENTS: &[Experiment] = &[
@@ -33,6 +37,7 @@ pub const EXPERIMENTS: &[Experiment] = &[
     Experiment::Ncal,
     Experiment::Overhead,
     Experiment::Calibration,
+    Experiment::Certified,
 ];
 
 impl Experiment {
@@ -45,6 +50,7 @@ impl Experiment {
             Experiment::Ncal => "ncal",
             Experiment::Overhead => "overhead",
             Experiment::Calibration => "calibration",
+            Experiment::Certified => "certified",
         }
     }
 
@@ -58,14 +64,15 @@ impl Experiment {
             Experiment::Alpha
             | Experiment::Ncal
             | Experiment::Overhead
-            | Experiment::Calibration => 3,
+            | Experiment::Calibration
+            | Experiment::Certified => 3,
         }
     }
 
     /// The environments it runs on, in the paper's order.
     pub fn envs(self) -> &'static [&'static str] {
         match self {
-            Experiment::Table3 | Experiment::Overhead => PRESET_ENVS,
+            Experiment::Table3 | Experiment::Overhead | Experiment::Certified => PRESET_ENVS,
             Experiment::Table4 | Experiment::Alpha | Experiment::Ncal => &["Pendulum-v1"],
             Experiment::Calibration => &["CartPole-v1", "Pendulum-v1", "Acrobot-v1"],
         }
@@ -79,7 +86,7 @@ impl Experiment {
         };
         let cp = || algo(Algorithm::CpPpo);
         match self {
-            Experiment::Table3 | Experiment::Overhead => vec![
+            Experiment::Table3 | Experiment::Overhead | Experiment::Certified => vec![
                 Variant::new("ppo", "PPO", algo(Algorithm::Ppo)),
                 Variant::new("cp-ppo", "CP-PPO", cp()),
             ],
@@ -174,6 +181,8 @@ impl std::str::FromStr for Experiment {
 
 /// The alpha grid of section 5.5.2 / Table 5.
 pub const ALPHAS: &[f64] = &[0.01, 0.05, 0.1, 0.2, 0.3];
+/// The miscoverage rates the certified experiment reads every certification at.
+pub const CERTIFIED_ALPHAS: &[f64] = &[0.05, 0.1, 0.2];
 /// The N_cal grid of section 5.5.2 / Figure 6.
 pub const N_CALS: &[usize] = &[100, 250, 500, 1000, 2000];
 
@@ -205,6 +214,8 @@ pub struct RunSpec {
     /// The variant's key.
     pub variant: String,
     pub config: TrainConfig,
+    /// Certify the final checkpoint (agent::certify) after training.
+    pub certify: bool,
 }
 
 /// The runs of `experiment` with seeds 0..seeds, seed-major (every configuration of seed 0
@@ -231,6 +242,7 @@ pub fn plan(
                     id: format!("{env}.{}.s{seed}", variant.key),
                     variant: variant.key.clone(),
                     config,
+                    certify: experiment == Experiment::Certified,
                 });
             }
         }

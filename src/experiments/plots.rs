@@ -93,6 +93,14 @@ pub fn draw(results: &Results) -> Result<Vec<PathBuf>, ExperimentError> {
                 online_coverage_panels(results, &envs)?,
             )]
         }
+        Experiment::Certified => {
+            let envs = available_envs(results);
+            vec![(
+                "certified_coverage.png",
+                envs.len(),
+                certified_panels(results, &envs),
+            )]
+        }
     };
     figures
         .into_iter()
@@ -342,6 +350,46 @@ fn alpha_panels(results: &Results) -> Vec<Panel> {
             series: vec![reward_sweep(results, |r| r.config.alpha)],
         },
     ]
+}
+
+/// Per env: the certified test coverage of each algorithm against its target (the diagonal),
+/// mean ± std over seeds.
+fn certified_panels(results: &Results, envs: &[&str]) -> Vec<Panel> {
+    let alphas = super::plan::CERTIFIED_ALPHAS;
+    let (lo, hi) = (1.0 - alphas.iter().cloned().fold(0.0, f64::max), 1.0);
+    envs.iter()
+        .map(|env| {
+            let mut series: Vec<Series> = results
+                .groups
+                .iter()
+                .filter(|g| g.env == *env)
+                .enumerate()
+                .map(|(i, g)| Series {
+                    label: g.variant.label.clone(),
+                    color: COLORS[i % COLORS.len()],
+                    look: Look::Sweep,
+                    points: alphas
+                        .iter()
+                        .enumerate()
+                        .filter_map(|(k, &alpha)| {
+                            let coverage = g.records.iter().filter_map(|r| {
+                                r.certification.as_ref()?.levels.get(k)?.test_coverage
+                            });
+                            Some((1.0 - alpha, stats(coverage)?))
+                        })
+                        .collect(),
+                })
+                .collect();
+            series.push(reference("coverage = target", [(lo, lo), (hi, hi)]));
+            Panel {
+                title: format!("Certified test coverage ({env})"),
+                x_label: "target coverage 1 - alpha",
+                y_label: "test coverage (mean ± std over seeds)",
+                fraction: true,
+                series,
+            }
+        })
+        .collect()
 }
 
 /// Figure 6: reward and coverage against the window size N_cal.

@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::ExperimentError;
+use crate::agent::certify::{Certification, CertifiedLevel};
 use crate::agent::{MetricPoint, TrainConfig, TrainResult};
 
 /// One finished run: the line of `runs.jsonl`.
@@ -20,6 +21,40 @@ pub struct RunRecord {
     #[serde(flatten)]
     pub result: TrainResult,
     pub config: TrainConfig,
+    /// The certified calibration of the final checkpoint (the `certified` experiment).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub certification: Option<CertifiedRun>,
+}
+
+/// A run's certification read at the experiment's alphas.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CertifiedRun {
+    /// Env steps the certification played (continuations included) and its wall time.
+    pub env_steps: u64,
+    pub seconds: f64,
+    /// At each of [`super::plan::CERTIFIED_ALPHAS`], with sigma(s) (1 for PPO).
+    pub levels: Vec<CertifiedLevel>,
+    /// The same episodes scored with sigma = 1: the constant-width interval of the same
+    /// checkpoint (runs with an uncertainty head only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub constant_width: Option<Vec<CertifiedLevel>>,
+}
+
+impl CertifiedRun {
+    pub fn new(certification: &Certification, alphas: &[f64]) -> CertifiedRun {
+        let levels = |c: &Certification| {
+            let quantiles = c.quantiles();
+            alphas.iter().map(|&a| quantiles.level(a)).collect()
+        };
+        CertifiedRun {
+            env_steps: certification.env_steps,
+            seconds: certification.seconds,
+            levels: levels(certification),
+            constant_width: certification
+                .uncertainty_head
+                .then(|| levels(&certification.constant_width())),
+        }
+    }
 }
 
 /// One update of a run, reduced to what the figures need. f32 and absent fields keep the

@@ -8,11 +8,12 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use indicatif::{HumanDuration, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::ExperimentError;
-use super::plan::RunSpec;
+use super::plan::{CERTIFIED_ALPHAS, RunSpec};
 use super::records::{
-    CurvePoint, RunRecord, append_record, load_records, open_runs_for_append, runs_path,
-    write_curve,
+    CertifiedRun, CurvePoint, RunRecord, append_record, load_records, open_runs_for_append,
+    runs_path, write_curve,
 };
+use crate::agent::certify::{CertifyOptions, FrozenPolicy};
 use crate::agent::{MetricPoint, Observer, Outcome, TrainConfig, Trainer};
 
 /// What a call to [`run_plan`] did.
@@ -157,13 +158,38 @@ fn execute(
         Ok(Outcome::Cancelled) => return Err(run_error("cancelled".into())),
         Err(e) => return Err(run_error(e.to_string())),
     };
+    let certification = if spec.certify {
+        Some(certify_final(&trainer).map_err(run_error)?)
+    } else {
+        None
+    };
     write_curve(dir, &spec.id, &observer.points)?;
     Ok(RunRecord {
         id: spec.id.clone(),
         variant: spec.variant.clone(),
         result,
         config: spec.config.clone(),
+        certification,
     })
+}
+
+/// The certification a service job takes of its final checkpoint, on this run's thread.
+fn certify_final(trainer: &Trainer) -> Result<CertifiedRun, String> {
+    let config = trainer.config();
+    let options = CertifyOptions {
+        episodes: config.certify_episodes,
+        test_episodes: config.certify_test_episodes,
+        seed: config.seed,
+    };
+    let policy = trainer
+        .checkpoint()
+        .and_then(|c| FrozenPolicy::from_checkpoint(&c))
+        .map_err(|e| e.to_string())?;
+    let certification = policy
+        .certify(&options, 1, &AtomicBool::new(false), &|_| {})
+        .map_err(|e| e.to_string())?
+        .ok_or("certification cancelled")?;
+    Ok(CertifiedRun::new(&certification, CERTIFIED_ALPHAS))
 }
 
 /// Keeps the run's curve and moves the shared bar.
@@ -209,6 +235,7 @@ mod tests {
             id: format!("{env}.tiny.s{seed}"),
             variant: "tiny".into(),
             config,
+            certify: false,
         }
     }
 

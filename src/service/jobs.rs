@@ -11,6 +11,7 @@ use utoipa_axum::routes;
 use super::AppState;
 use super::error::{ApiError, ApiJson, ApiQuery, Problem};
 use crate::agent::{ConfigOverrides, MetricPoint, TrainConfig, TrainResult};
+use crate::store::calibrations::CalibrationRecord;
 use crate::store::notify::StreamMessage;
 use crate::store::{CancelOutcome, CheckpointInfo, JobFilter, JobRecord, JobStatus};
 
@@ -43,6 +44,9 @@ pub struct Job {
     pub cancel_requested: bool,
     /// How many times a worker started the job (more than one after a restart).
     pub attempts: i64,
+    /// The certified calibration `/predict` serves for the job's latest checkpoint: the
+    /// newest succeeded one of that checkpoint (None while there is none).
+    pub certification: Option<CalibrationRecord>,
     pub created_at: String,
     pub started_at: Option<String>,
     pub finished_at: Option<String>,
@@ -59,8 +63,8 @@ pub struct JobProgress {
     pub eta_seconds: Option<f64>,
 }
 
-impl From<JobRecord> for Job {
-    fn from(j: JobRecord) -> Job {
+impl Job {
+    fn new(j: JobRecord, certification: Option<CalibrationRecord>) -> Job {
         let total = j.config.total_steps;
         let speed = (j.train_seconds > 0.0).then(|| j.steps_done as f64 / j.train_seconds);
         let eta = match j.status {
@@ -86,6 +90,7 @@ impl From<JobRecord> for Job {
             error: j.error,
             cancel_requested: j.cancel_requested,
             attempts: j.attempts,
+            certification,
             created_at: j.created_at,
             started_at: j.started_at,
             finished_at: j.finished_at,
@@ -154,7 +159,11 @@ pub async fn create_job(
     } else {
         StatusCode::OK
     };
-    let mut response = (status, axum::Json(Job::from(job))).into_response();
+    let mut response = (
+        status,
+        axum::Json(with_certifications(&state, vec![job]).await?.remove(0)),
+    )
+        .into_response();
     if let Ok(value) = HeaderValue::from_str(&location) {
         response.headers_mut().insert(header::LOCATION, value);
     }
@@ -230,9 +239,22 @@ pub async fn list_jobs(
         .then(|| jobs.last().map(|j| j.id.to_string()))
         .flatten();
     Ok(axum::Json(JobList {
-        jobs: jobs.into_iter().map(Job::from).collect(),
+        jobs: with_certifications(&state, jobs).await?,
         meta: ListMeta { total, next_cursor },
     }))
+}
+
+/// The jobs as the API shows them, each with its certification (one query for all).
+async fn with_certifications(state: &AppState, jobs: Vec<JobRecord>) -> Result<Vec<Job>, ApiError> {
+    let ids: Vec<i64> = jobs.iter().map(|j| j.id).collect();
+    let mut certifications = state.store.latest_certifications(&ids).await?;
+    Ok(jobs
+        .into_iter()
+        .map(|job| {
+            let found = certifications.iter().position(|c| c.job_id == job.id);
+            Job::new(job, found.map(|i| certifications.swap_remove(i)))
+        })
+        .collect())
 }
 
 pub(super) async fn find_job(state: &AppState, id: i64) -> Result<JobRecord, ApiError> {
@@ -257,7 +279,10 @@ pub async fn get_job(
     State(state): State<AppState>,
     Path(id): Path<i64>,
 ) -> Result<axum::Json<Job>, ApiError> {
-    Ok(axum::Json(find_job(&state, id).await?.into()))
+    let job = find_job(&state, id).await?;
+    Ok(axum::Json(
+        with_certifications(&state, vec![job]).await?.remove(0),
+    ))
 }
 
 /// Cancel a job.
@@ -305,7 +330,8 @@ pub async fn cancel_job(
             .publish(id, StreamMessage::Status((&job).into()));
         state.notifier.close(id);
     }
-    Ok((status, axum::Json(Job::from(job))).into_response())
+    let job = with_certifications(&state, vec![job]).await?.remove(0);
+    Ok((status, axum::Json(job)).into_response())
 }
 
 #[derive(Debug, Deserialize, IntoParams)]

@@ -1,6 +1,7 @@
 //! The HTTP service: axum routes per resource, RFC 7807 errors, bearer-token auth, OpenAPI.
 
 pub mod auth;
+pub mod calibrations;
 pub mod dashboard;
 pub mod envs;
 pub mod error;
@@ -85,6 +86,7 @@ pub struct ApiDoc;
 fn routes() -> (Router<AppState>, Router<AppState>, utoipa::openapi::OpenApi) {
     let (timed, mut openapi) = OpenApiRouter::with_openapi(ApiDoc::openapi())
         .merge(jobs::router())
+        .merge(calibrations::router())
         .merge(predict::router())
         .merge(envs::router())
         .merge(dashboard::router())

@@ -12,9 +12,11 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
 use super::AppState;
+use super::calibrations::check_alpha;
 use super::error::{ApiError, ApiJson, Problem};
 use super::jobs::find_job;
 use crate::agent::Checkpoint;
+use crate::agent::certify::CertifiedQuantiles;
 use crate::agent::inference::{Prediction, Predictor};
 
 pub fn router() -> OpenApiRouter<AppState> {
@@ -29,6 +31,9 @@ pub struct PredictRequest {
     pub checkpoint: Option<i64>,
     /// Observations, each as long as the env's observation space.
     pub states: Vec<Vec<f64>>,
+    /// Miscoverage rate in (0, 1) of the intervals, served exactly from the checkpoint's
+    /// certified calibration (a 422 when it has none); the job's alpha when omitted.
+    pub alpha: Option<f64>,
 }
 
 #[derive(Debug, Deserialize, Serialize, ToSchema)]
@@ -36,49 +41,102 @@ pub struct PredictResponse {
     pub job_id: i64,
     /// The checkpoint that answered.
     pub checkpoint: i64,
+    /// How the intervals were calibrated.
+    pub calibration: CalibrationUsed,
     /// One prediction per posted state, in order.
     pub predictions: Vec<Prediction>,
+}
+
+/// Which calibration built the intervals of a response.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum CalibrationKind {
+    /// The checkpoint's certified calibration: split conformal on i.i.d. episodes of this
+    /// frozen checkpoint, so P(G(s) in interval) >= 1 - alpha (and < 1 - alpha + 1/(n + 1))
+    /// marginally over the states its policy visits.
+    Certified,
+    /// The training window's q-hat (eq. 4-5) on lambda-returns of a policy that kept changing:
+    /// a diagnostic of training, with no guarantee for this checkpoint.
+    Online,
+    /// No interval: a run without an uncertainty head or calibration, not certified (yet).
+    None,
+}
+
+/// The calibration behind a response's intervals.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize, ToSchema)]
+pub struct CalibrationUsed {
+    pub kind: CalibrationKind,
+    /// The miscoverage rate the intervals target (coverage 1 - alpha).
+    pub alpha: f64,
+    /// The conformal quantile of the intervals; None without (finite) intervals.
+    pub q_hat: Option<f64>,
+    /// Calibration points: certified episodes, or the training window's tuples.
+    pub n: Option<usize>,
+    /// The certified calibration (`GET /jobs/{id}/calibrations`).
+    pub calibration_id: Option<i64>,
+    /// Coverage measured on the certification's held-out test episodes, with its 95%
+    /// Clopper-Pearson interval (certified only).
+    pub test_coverage: Option<f64>,
+    pub test_coverage_low: Option<f64>,
+    pub test_coverage_high: Option<f64>,
 }
 
 /// The loaded predictors by (job, checkpoint), and their keys oldest first for eviction.
 type Loaded = (HashMap<(i64, i64), Arc<Predictor>>, VecDeque<(i64, i64)>);
 
+/// A certified calibration ready to serve any alpha.
+struct Certified {
+    id: i64,
+    quantiles: CertifiedQuantiles,
+}
+
 /// Decoded checkpoints, kept so that a request never decodes one: the few most recently used.
-/// Also which checkpoint is a job's latest, for at most [`LATEST_TTL`], so that a stream of
-/// predictions does not query the store each time (a running job takes a new checkpoint at
-/// each evaluation only, seconds apart).
+/// Also which checkpoint is a job's latest and which certification a checkpoint has, each
+/// believed for at most [`LATEST_TTL`], so that a stream of predictions does not query the
+/// store each time (a running job takes a new checkpoint at each evaluation only, seconds
+/// apart; a certification takes seconds).
 pub struct PredictorCache {
     entries: Mutex<Loaded>,
     latest: Mutex<HashMap<i64, (i64, Instant)>>,
+    certified: Mutex<HashMap<(i64, i64), (Arc<Certified>, Instant)>>,
     capacity: usize,
 }
 
 /// How long "the latest checkpoint of job j is n" is believed without asking the store.
 const LATEST_TTL: Duration = Duration::from_millis(250);
 
+/// A map of `(value, when)` entries past `limit` entries drops the stale ones.
+fn remember<K: std::hash::Hash + Eq, V>(
+    map: &Mutex<HashMap<K, (V, Instant)>>,
+    limit: usize,
+    key: K,
+    value: V,
+) {
+    let mut map = map.lock().unwrap_or_else(|e| e.into_inner());
+    if map.len() >= limit {
+        map.retain(|_, (_, at)| at.elapsed() < LATEST_TTL);
+    }
+    map.insert(key, (value, Instant::now()));
+}
+
+fn fresh<K: std::hash::Hash + Eq, V: Clone>(
+    map: &Mutex<HashMap<K, (V, Instant)>>,
+    key: &K,
+) -> Option<V> {
+    let map = map.lock().unwrap_or_else(|e| e.into_inner());
+    map.get(key)
+        .filter(|(_, at)| at.elapsed() < LATEST_TTL)
+        .map(|(v, _)| v.clone())
+}
+
 impl PredictorCache {
     pub fn new(capacity: usize) -> PredictorCache {
         PredictorCache {
             entries: Mutex::new((HashMap::new(), VecDeque::new())),
             latest: Mutex::new(HashMap::new()),
+            certified: Mutex::new(HashMap::new()),
             capacity,
         }
-    }
-
-    fn fresh_latest(&self, job_id: i64) -> Option<i64> {
-        let latest = self.latest.lock().unwrap_or_else(|e| e.into_inner());
-        latest
-            .get(&job_id)
-            .filter(|(_, at)| at.elapsed() < LATEST_TTL)
-            .map(|(n, _)| *n)
-    }
-
-    fn remember_latest(&self, job_id: i64, n: i64) {
-        let mut latest = self.latest.lock().unwrap_or_else(|e| e.into_inner());
-        if latest.len() >= self.capacity * 64 {
-            latest.retain(|_, (_, at)| at.elapsed() < LATEST_TTL);
-        }
-        latest.insert(job_id, (n, Instant::now()));
     }
 
     fn get(&self, key: (i64, i64)) -> Option<Arc<Predictor>> {
@@ -106,11 +164,99 @@ impl PredictorCache {
     }
 }
 
+/// The newest certified calibration of checkpoint `n` of a job, if any. Only a found one is
+/// cached: a checkpoint without one is asked about again, so that a certification serves from
+/// the moment it is stored.
+async fn certified(
+    state: &AppState,
+    job_id: i64,
+    n: i64,
+) -> Result<Option<Arc<Certified>>, ApiError> {
+    let cache = &state.predictors;
+    if let Some(known) = fresh(&cache.certified, &(job_id, n)) {
+        return Ok(Some(known));
+    }
+    let Some(id) = state.store.certified_calibration_id(job_id, n).await? else {
+        return Ok(None);
+    };
+    let previous = cache
+        .certified
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .get(&(job_id, n))
+        .map(|(c, _)| c.clone())
+        .filter(|c| c.id == id);
+    let current = match previous {
+        Some(previous) => previous,
+        None => match state.store.certification(id).await? {
+            Some(c) => Arc::new(Certified {
+                id,
+                quantiles: c.quantiles(),
+            }),
+            None => return Ok(None),
+        },
+    };
+    remember(
+        &cache.certified,
+        cache.capacity * 64,
+        (job_id, n),
+        current.clone(),
+    );
+    Ok(Some(current))
+}
+
+/// The calibration a request is served with: the certified one when the checkpoint has one,
+/// else the training window's q-hat (at the job's alpha only).
+fn calibration_used(
+    predictor: &Predictor,
+    certified: Option<&Certified>,
+    alpha: Option<f64>,
+) -> Result<CalibrationUsed, ApiError> {
+    if let Some(certified) = certified {
+        let level = certified.quantiles.level(alpha.unwrap_or(predictor.alpha));
+        return Ok(CalibrationUsed {
+            kind: CalibrationKind::Certified,
+            alpha: level.alpha,
+            q_hat: level.q_hat,
+            n: Some(level.n),
+            calibration_id: Some(certified.id),
+            test_coverage: level.test_coverage,
+            test_coverage_low: level.test_coverage_low,
+            test_coverage_high: level.test_coverage_high,
+        });
+    }
+    if let Some(alpha) = alpha {
+        return Err(ApiError::Unprocessable(format!(
+            "alpha {alpha} can be served only from a certified calibration, and this checkpoint \
+             has none yet; certify it with POST /jobs/{{id}}/calibrations"
+        )));
+    }
+    let q_hat = predictor.online_q_hat;
+    Ok(CalibrationUsed {
+        kind: if q_hat.is_some() {
+            CalibrationKind::Online
+        } else {
+            CalibrationKind::None
+        },
+        alpha: predictor.alpha,
+        q_hat,
+        n: predictor.online_n,
+        calibration_id: None,
+        test_coverage: None,
+        test_coverage_low: None,
+        test_coverage_high: None,
+    })
+}
+
 /// Value intervals and actions for states.
 ///
-/// For each state: `value` V(s), `sigma` sigma(s), the interval `lower`/`upper` at the
-/// checkpoint's `q_hat` (targeting coverage 1 - `alpha`), the deterministic `action`, and the
-/// action `probabilities` for a discrete env. Works on running and finished jobs.
+/// For each state: `value` V(s), `sigma` sigma(s), the interval `lower`/`upper`, the
+/// deterministic `action` and the policy's `distribution`. The interval is for G(s), the
+/// discounted return-to-go of an episode continued from s with actions sampled from
+/// `distribution` (Gaussian samples clipped to the action bounds), not cut by the time limit.
+/// `calibration` says how it was calibrated: `certified` (the checkpoint's certified
+/// calibration: P(G(s) in interval) >= 1 - alpha over the states the policy visits), `online`
+/// (the training window's q-hat: no guarantee) or `none`. Works on running and finished jobs.
 #[utoipa::path(
     post, path = "/predict", tag = "predict", operation_id = "predict",
     request_body = PredictRequest,
@@ -121,7 +267,8 @@ impl PredictorCache {
         (status = 404, description = "No such job or checkpoint", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "The job has no checkpoint yet", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "A state of the wrong length or with a non-finite value, or too many states", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "The body is not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "A state of the wrong length or with a non-finite value, too many states, or an alpha out of (0, 1) or without a certified calibration", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn predict(
@@ -135,10 +282,13 @@ pub async fn predict(
             request.states.len()
         )));
     }
+    if let Some(alpha) = request.alpha {
+        check_alpha(alpha)?;
+    }
     let id = request.job_id;
     let n = match request
         .checkpoint
-        .or_else(|| state.predictors.fresh_latest(id))
+        .or_else(|| fresh(&state.predictors.latest, &id))
     {
         Some(n) => n,
         None => {
@@ -149,7 +299,8 @@ pub async fn predict(
                     "job {id} has no checkpoint yet; the first one is taken at its first evaluation"
                 )));
             };
-            state.predictors.remember_latest(id, n);
+            let cache = &state.predictors;
+            remember(&cache.latest, cache.capacity * 64, id, n);
             n
         }
     };
@@ -173,13 +324,16 @@ pub async fn predict(
             predictor
         }
     };
+    let certified = certified(&state, id, n).await?;
+    let calibration = calibration_used(&predictor, certified.as_deref(), request.alpha)?;
     // One small batched forward (tens of microseconds): cheaper inline than a thread hop.
     let predictions = predictor
-        .predict(&request.states)
+        .predict(&request.states, calibration.q_hat)
         .map_err(|e| ApiError::Unprocessable(e.to_string()))?;
     Ok(axum::Json(PredictResponse {
         job_id: id,
         checkpoint: n,
+        calibration,
         predictions,
     }))
 }

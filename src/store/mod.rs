@@ -29,6 +29,9 @@ macro_rules! job_columns {
     };
 }
 
+// After the macros, which it uses (macro_rules! scope is textual).
+pub mod calibrations;
+
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {
     #[error("database error: {0}")]
@@ -217,8 +220,7 @@ impl Store {
         if queued >= max_queued {
             return Err(StoreError::QueueFull(queued));
         }
-        let config_json =
-            serde_json::to_string(config).map_err(|e| StoreError::Corrupt(e.to_string()))?;
+        let config_json = to_json(config)?;
         let id: i64 = sqlx::query_scalar(concat!("INSERT INTO jobs (status, env, algorithm, config, total_steps, created_at, updated_at) \
              VALUES ('queued', ?, ?, ?, ?, ", now!(), ", ", now!(), ") RETURNING id"))
         .bind(&config.env)
@@ -333,14 +335,24 @@ impl Store {
 
     /// Jobs left `running` by a process that died go back to the queue (single-process store:
     /// no other worker can hold them).
+    /// So do the calibrations they were running.
     pub async fn requeue_interrupted(&self) -> Result<u64, StoreError> {
+        let mut tx = self.write_transaction().await?;
         let done = sqlx::query(concat!(
             "UPDATE jobs SET status = 'queued', updated_at = ",
             now!(),
             " WHERE status = 'running'"
         ))
-        .execute(&self.pool)
+        .execute(&mut *tx)
         .await?;
+        sqlx::query(concat!(
+            "UPDATE calibrations SET status = 'queued', updated_at = ",
+            now!(),
+            " WHERE status = 'running'"
+        ))
+        .execute(&mut *tx)
+        .await?;
+        tx.commit().await?;
         Ok(done.rows_affected())
     }
 
@@ -355,8 +367,7 @@ impl Store {
     ) -> Result<Option<CheckpointInfo>, StoreError> {
         let mut tx = self.write_transaction().await?;
         for point in points {
-            let json =
-                serde_json::to_string(point).map_err(|e| StoreError::Corrupt(e.to_string()))?;
+            let json = to_json(point)?;
             sqlx::query("INSERT OR REPLACE INTO metrics (job_id, step, point) VALUES (?, ?, ?)")
                 .bind(job_id)
                 .bind(point.step as i64)
@@ -365,8 +376,7 @@ impl Store {
                 .await?;
         }
         if let Some(last) = points.last() {
-            let json =
-                serde_json::to_string(last).map_err(|e| StoreError::Corrupt(e.to_string()))?;
+            let json = to_json(last)?;
             sqlx::query(concat!("UPDATE jobs SET steps_done = ?, train_seconds = ?, latest_metrics = ?, updated_at = ", now!(), " WHERE id = ?"))
             .bind(last.step as i64)
             .bind(train_seconds)
@@ -408,10 +418,7 @@ impl Store {
         result: Option<&TrainResult>,
         error: Option<&str>,
     ) -> Result<(), StoreError> {
-        let result = result
-            .map(serde_json::to_string)
-            .transpose()
-            .map_err(|e| StoreError::Corrupt(e.to_string()))?;
+        let result = result.map(to_json).transpose()?;
         sqlx::query(concat!(
             "UPDATE jobs SET status = ?, result = ?, error = ?, finished_at = ",
             now!(),
@@ -547,6 +554,10 @@ impl Store {
         sqlx::query("SELECT 1").execute(&self.pool).await?;
         Ok(())
     }
+}
+
+fn to_json<T: Serialize + ?Sized>(value: &T) -> Result<String, StoreError> {
+    serde_json::to_string(value).map_err(|e| StoreError::Corrupt(e.to_string()))
 }
 
 fn parse_json<T: serde::de::DeserializeOwned>(text: &str, what: &str) -> Result<T, StoreError> {

@@ -11,6 +11,7 @@ use std::sync::{Arc, Mutex};
 use serde::{Deserialize, Serialize};
 use tokio::sync::broadcast;
 
+use super::calibrations::CalibrationRecord;
 use super::{CheckpointInfo, JobRecord, JobStatus};
 use crate::agent::{MetricPoint, TrainResult};
 
@@ -24,6 +25,8 @@ pub enum StreamMessage {
     Status(StatusEvent),
     /// A checkpoint was stored.
     Checkpoint(CheckpointInfo),
+    /// A certified calibration of one of the job's checkpoints started, made progress or ended.
+    Calibration(CalibrationRecord),
     /// A line of the job's log.
     Log { message: String },
     /// This subscriber fell behind and `missed` events were dropped for it; the stream

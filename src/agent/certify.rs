@@ -1,0 +1,680 @@
+//! Certified calibration of a frozen checkpoint: split conformal prediction on i.i.d. episodes,
+//! which gives the interval a finite-sample guarantee (docs/ARCHITECTURE.md, "The interval's
+//! target, and its two calibrations").
+//!
+//! **Target.** For a state s, G(s) = sum_k gamma^k r_{t+k}: the discounted return-to-go of the
+//! episode continued from s with actions *sampled* from the checkpoint's policy (Gaussian actions
+//! clipped to the bounds, as in training). It is not cut by the env's time limit (with SB3's
+//! time-limit bootstrap that is what V(s) estimates): the episode goes on past the limit until it
+//! terminates or gamma^k < 1e-4.
+//!
+//! **Procedure.** With the checkpoint frozen, every episode starts from a fresh seed and draws
+//! one state uniformly among its steps inside the time limit. The first `episodes` give the
+//! calibration scores |G - V| / max(sigma, 1e-6) (sigma = 1 without an uncertainty head: plain
+//! absolute-residual split conformal), q-hat is their k-th smallest with
+//! k = ceil((1 - alpha)(n + 1)); the next `test_episodes` measure the coverage on held-out states.
+//!
+//! **Guarantee.** The episodes are i.i.d., so calibration and test states are exchangeable and
+//! P(G(s) in [V(s) - q sigma(s), V(s) + q sigma(s)]) is in [1 - alpha, 1 - alpha + 1/(n + 1)],
+//! marginally over the states the policy visits from reset within the time limit (one drawn
+//! uniformly per episode) and over the calibration draw.
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Instant;
+
+use burn::tensor::{Device, Tensor, TensorData};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use statrs::distribution::{Beta, ContinuousCDF};
+
+use super::conformal::{conformal_rank, floored_sigma};
+use super::model::{ActorCritic, HostActor, PolicyKind, env_action, sample_action};
+use super::trainer::{Checkpoint, TrainError, device_for};
+use crate::env::{self, Env, EnvError};
+
+/// The continuation stops once gamma^k falls below this: the rewards left out weigh at most
+/// 1e-4 / (1 - gamma) times the largest reward.
+pub const RETURN_TOLERANCE: f64 = 1e-4;
+
+/// The largest discount a checkpoint can be certified at: its continuation is 92,099 steps,
+/// and at gamma = 1 a never-ending env (Pendulum) would never stop.
+pub const MAX_GAMMA: f64 = 0.9999;
+
+/// Most episodes of one certification, calibration and test each.
+pub const MAX_EPISODES: usize = 100_000;
+
+/// States scored by the critic in one batched forward.
+const CRITIC_BATCH: usize = 4096;
+
+/// How many episodes to run, and from which seed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct CertifyOptions {
+    /// Calibration episodes M_cal (one state each).
+    pub episodes: usize,
+    /// Held-out test episodes M_test that measure the coverage.
+    pub test_episodes: usize,
+    /// Seeds every episode's env reset and action draws; any seed, independent of training's.
+    pub seed: u64,
+}
+
+impl CertifyOptions {
+    /// Checks the episode counts: a message naming the field and the range.
+    pub fn validate(&self) -> Result<(), String> {
+        for (field, value, min) in [
+            ("episodes", self.episodes, 1),
+            ("test_episodes", self.test_episodes, 0),
+        ] {
+            if !(min..=MAX_EPISODES).contains(&value) {
+                return Err(format!(
+                    "{field}: {value} is outside the allowed range [{min}, {MAX_EPISODES}]"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One drawn state: what the checkpoint predicted for it and what the episode then returned.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DrawnState {
+    /// V(s).
+    pub value: f64,
+    /// sigma(s), or 1 for a run without an uncertainty head.
+    pub sigma: f64,
+    /// G(s), the discounted return-to-go (see the module's target).
+    pub target: f64,
+    /// The state's step in its episode (0: the reset state).
+    pub step: usize,
+}
+
+impl DrawnState {
+    /// Eq. 4's score |G - V| / max(sigma, 1e-6); a NaN (a diverged network) never conforms.
+    pub fn score(&self) -> f64 {
+        let score = (self.target - self.value).abs() / floored_sigma(self.sigma);
+        if score.is_nan() { f64::INFINITY } else { score }
+    }
+}
+
+/// A finished certification: every drawn state, so that any alpha can be served exactly.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Certification {
+    pub options: CertifyOptions,
+    /// The discount of the returns (the run's gamma).
+    pub gamma: f64,
+    /// Whether sigma(s) came from the uncertainty head (else 1: constant-width intervals).
+    pub uncertainty_head: bool,
+    /// The calibration states, in episode order.
+    pub calibration: Vec<DrawnState>,
+    /// The held-out test states, in episode order.
+    pub test: Vec<DrawnState>,
+    /// Env steps played, continuations included.
+    pub env_steps: u64,
+    /// Wall time of the certification.
+    pub seconds: f64,
+}
+
+/// A certification read at one miscoverage rate: q-hat and the measured test coverage.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct CertifiedLevel {
+    pub alpha: f64,
+    /// The k-th smallest calibration score, k = ceil((1 - alpha)(n + 1)); None when k > n (too
+    /// few episodes for this alpha: only the whole line is certain).
+    pub q_hat: Option<f64>,
+    /// Calibration episodes.
+    pub n: usize,
+    /// Test episodes.
+    pub test_n: usize,
+    /// Fraction of the test states whose G fell in their interval (None without test episodes).
+    pub test_coverage: Option<f64>,
+    /// 95% Clopper-Pearson interval of the test coverage.
+    pub test_coverage_low: Option<f64>,
+    pub test_coverage_high: Option<f64>,
+    /// Median interval width 2 q sigma(s) over the test states.
+    pub median_width: Option<f64>,
+}
+
+/// The calibration scores sorted once, so that any alpha is a lookup.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CertifiedQuantiles {
+    sorted: Vec<f64>,
+    test: Vec<DrawnState>,
+}
+
+impl Certification {
+    /// The quantile table of this certification.
+    pub fn quantiles(&self) -> CertifiedQuantiles {
+        let mut sorted: Vec<f64> = self.calibration.iter().map(DrawnState::score).collect();
+        sorted.sort_by(f64::total_cmp);
+        CertifiedQuantiles {
+            sorted,
+            test: self.test.clone(),
+        }
+    }
+
+    /// q-hat and test coverage at `alpha`.
+    pub fn level(&self, alpha: f64) -> CertifiedLevel {
+        self.quantiles().level(alpha)
+    }
+
+    /// The same episodes scored with sigma = 1: the constant-width interval of plain split
+    /// conformal, for comparing against the sigma-shaped one at equal certified coverage.
+    pub fn constant_width(&self) -> Certification {
+        let constant = |states: &[DrawnState]| {
+            states
+                .iter()
+                .map(|s| DrawnState { sigma: 1.0, ..*s })
+                .collect()
+        };
+        Certification {
+            uncertainty_head: false,
+            calibration: constant(&self.calibration),
+            test: constant(&self.test),
+            ..self.clone()
+        }
+    }
+}
+
+impl CertifiedQuantiles {
+    /// q-hat at `alpha` (None when k > n, i.e. infinite).
+    pub fn q_hat(&self, alpha: f64) -> Option<f64> {
+        let k = conformal_rank(self.sorted.len(), alpha);
+        (1..=self.sorted.len())
+            .contains(&k)
+            .then(|| self.sorted[k - 1])
+            .filter(|q| q.is_finite())
+    }
+
+    /// Calibration episodes.
+    pub fn n(&self) -> usize {
+        self.sorted.len()
+    }
+
+    pub fn level(&self, alpha: f64) -> CertifiedLevel {
+        let q_hat = self.q_hat(alpha);
+        let test_n = self.test.len();
+        let covered = self
+            .test
+            .iter()
+            .filter(|s| q_hat.is_some_and(|q| s.score() <= q))
+            .count();
+        let (low, high) = clopper_pearson(covered, test_n, 0.05).unzip();
+        let median_width = q_hat.and_then(|q| {
+            let mut widths: Vec<f64> = self
+                .test
+                .iter()
+                .map(|s| 2.0 * q * floored_sigma(s.sigma))
+                .collect();
+            median(&mut widths)
+        });
+        CertifiedLevel {
+            alpha,
+            q_hat,
+            n: self.n(),
+            test_n,
+            test_coverage: (test_n > 0).then(|| covered as f64 / test_n as f64),
+            test_coverage_low: low,
+            test_coverage_high: high,
+            median_width,
+        }
+    }
+}
+
+fn median(xs: &mut [f64]) -> Option<f64> {
+    if xs.is_empty() {
+        return None;
+    }
+    xs.sort_by(f64::total_cmp);
+    let mid = xs.len() / 2;
+    Some(if xs.len() % 2 == 1 {
+        xs[mid]
+    } else {
+        0.5 * (xs[mid - 1] + xs[mid])
+    })
+}
+
+/// The exact (Clopper-Pearson) `1 - level` interval of a binomial proportion `successes / n`.
+pub fn clopper_pearson(successes: usize, n: usize, level: f64) -> Option<(f64, f64)> {
+    if n == 0 || successes > n {
+        return None;
+    }
+    let (x, n) = (successes as f64, n as f64);
+    let quantile = |a: f64, b: f64, p: f64| Beta::new(a, b).map(|beta| beta.inverse_cdf(p)).ok();
+    let low = if successes == 0 {
+        Some(0.0)
+    } else {
+        quantile(x, n - x + 1.0, level / 2.0)
+    };
+    let high = if successes as f64 == n {
+        Some(1.0)
+    } else {
+        quantile(x + 1.0, n - x, 1.0 - level / 2.0)
+    };
+    low.zip(high)
+}
+
+/// Steps of continuation from a state: the first k with gamma^k < [`RETURN_TOLERANCE`].
+pub fn horizon(gamma: f64) -> Result<usize, String> {
+    if !(gamma > 0.0 && gamma <= MAX_GAMMA) {
+        return Err(format!(
+            "gamma {gamma} cannot be certified: the return-to-go is continued until gamma^k < \
+             {RETURN_TOLERANCE}, which needs gamma in (0, {MAX_GAMMA}]"
+        ));
+    }
+    Ok((RETURN_TOLERANCE.ln() / gamma.ln()).floor() as usize + 1)
+}
+
+/// Why a certification did not finish.
+#[derive(Debug, thiserror::Error)]
+pub enum CertifyError {
+    #[error(transparent)]
+    Train(#[from] TrainError),
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    #[error("invalid certification: {0}")]
+    Invalid(String),
+}
+
+/// The frozen policy and critic of a checkpoint, and how to play its env.
+pub struct FrozenPolicy {
+    model: ActorCritic,
+    actor: HostActor,
+    policy: PolicyKind,
+    env: String,
+    env_options: env::EnvOptions,
+    gamma: f64,
+    uncertainty_head: bool,
+    device: Device,
+}
+
+impl FrozenPolicy {
+    pub fn from_checkpoint(checkpoint: &Checkpoint) -> Result<FrozenPolicy, TrainError> {
+        let config = checkpoint.config();
+        let device = device_for(config.backend)?;
+        let (model, spec) = checkpoint.load_model(&device)?;
+        Ok(FrozenPolicy {
+            actor: model.host_actor(),
+            model,
+            policy: spec.policy,
+            env: config.env.clone(),
+            env_options: config.env_options.clone(),
+            gamma: config.gamma,
+            uncertainty_head: spec.uncertainty_head,
+            device,
+        })
+    }
+
+    /// Runs the certification on `threads` threads (the result does not depend on how many:
+    /// every episode has its own seeded stream). `progress` is called with the episodes done;
+    /// a raised `cancel` stops it within one episode and returns None.
+    pub fn certify(
+        &self,
+        options: &CertifyOptions,
+        threads: usize,
+        cancel: &AtomicBool,
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> Result<Option<Certification>, CertifyError> {
+        options.validate().map_err(CertifyError::Invalid)?;
+        let horizon = horizon(self.gamma).map_err(CertifyError::Invalid)?;
+        let started = Instant::now();
+        let total = options.episodes + options.test_episodes;
+        let next = AtomicUsize::new(0);
+        let done = AtomicUsize::new(0);
+        let play = || -> Result<Vec<(usize, Draw)>, CertifyError> {
+            let mut env = env::make_with(&self.env, &self.env_options)?;
+            let mut draws = Vec::new();
+            loop {
+                let episode = next.fetch_add(1, Ordering::Relaxed);
+                if episode >= total || cancel.load(Ordering::Relaxed) {
+                    return Ok(draws);
+                }
+                let mut rng = episode_rng(options.seed, episode);
+                draws.push((episode, self.draw(env.as_mut(), horizon, &mut rng)?));
+                progress(done.fetch_add(1, Ordering::Relaxed) + 1);
+            }
+        };
+        let mut draws: Vec<(usize, Draw)> = std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..threads.clamp(1, total.max(1)))
+                .map(|_| scope.spawn(play))
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+                .collect::<Result<Vec<_>, _>>()
+        })?
+        .into_iter()
+        .flatten()
+        .collect();
+        if cancel.load(Ordering::Relaxed) {
+            return Ok(None);
+        }
+        draws.sort_by_key(|(episode, _)| *episode);
+        let env_steps = draws.iter().map(|(_, d)| d.steps).sum();
+        let mut states = self.score(draws.into_iter().map(|(_, d)| d).collect());
+        let test = states.split_off(options.episodes);
+        Ok(Some(Certification {
+            options: *options,
+            gamma: self.gamma,
+            uncertainty_head: self.uncertainty_head,
+            calibration: states,
+            test,
+            env_steps,
+            seconds: started.elapsed().as_secs_f64(),
+        }))
+    }
+
+    /// One episode: played with sampled actions up to termination or the time limit, a state
+    /// drawn uniformly among those steps, then continued past the limit for its return-to-go.
+    fn draw(
+        &self,
+        env: &mut dyn Env,
+        horizon: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Draw, EnvError> {
+        let limit = env.max_episode_steps();
+        let mut obs = env.reset(Some(rng.random()));
+        let dim = obs.len();
+        let mut visited: Vec<f32> = Vec::with_capacity(limit * dim);
+        let mut rewards: Vec<f64> = Vec::with_capacity(limit);
+        let mut terminated = false;
+        while !terminated && rewards.len() < limit {
+            visited.extend_from_slice(&obs);
+            (obs, terminated) = self.act(env, &obs, rng, &mut rewards)?;
+        }
+        let t = rng.random_range(0..rewards.len());
+        // The time limit ended the episode, not the task: the return goes on (the env steps on
+        // past its limit as Gymnasium's does).
+        while !terminated && rewards.len() < t + horizon {
+            (obs, terminated) = self.act(env, &obs, rng, &mut rewards)?;
+        }
+        let end = rewards.len().min(t + horizon);
+        let target = rewards[t..end]
+            .iter()
+            .rev()
+            .fold(0.0, |g, r| r + self.gamma * g);
+        Ok(Draw {
+            state: visited[t * dim..(t + 1) * dim].to_vec(),
+            index: t,
+            target,
+            steps: rewards.len() as u64,
+        })
+    }
+
+    /// One step with an action sampled from the policy; the next observation and whether the
+    /// task terminated.
+    fn act(
+        &self,
+        env: &mut dyn Env,
+        obs: &[f32],
+        rng: &mut ChaCha8Rng,
+        rewards: &mut Vec<f64>,
+    ) -> Result<(Vec<f32>, bool), EnvError> {
+        let head = self.actor.policy(obs, 1);
+        let action = sample_action(&self.policy, &head, &self.actor.log_std, false, rng);
+        let step = env.step(env_action(&self.policy, &action.env_action))?;
+        rewards.push(step.reward);
+        Ok((step.obs, step.terminated))
+    }
+
+    /// V and sigma of the drawn states, in batched critic passes.
+    fn score(&self, draws: Vec<Draw>) -> Vec<DrawnState> {
+        let mut states = Vec::with_capacity(draws.len());
+        for chunk in draws.chunks(CRITIC_BATCH) {
+            let dim = chunk[0].state.len();
+            let rows: Vec<f32> = chunk.iter().flat_map(|d| d.state.iter().copied()).collect();
+            let (values, sigmas) = self.model.critic_host(Tensor::from_data(
+                TensorData::new(rows, [chunk.len(), dim]),
+                &self.device,
+            ));
+            states.extend(chunk.iter().enumerate().map(|(i, d)| DrawnState {
+                value: values[i] as f64,
+                sigma: sigmas.as_ref().map_or(1.0, |s| s[i] as f64),
+                target: d.target,
+                step: d.index,
+            }));
+        }
+        states
+    }
+}
+
+/// A drawn state before the critic has seen it.
+struct Draw {
+    state: Vec<f32>,
+    /// Its step in the episode.
+    index: usize,
+    target: f64,
+    /// Steps the episode was played for, continuation included.
+    steps: u64,
+}
+
+/// Episode `episode`'s own stream: its env seed, state draw and actions, whatever thread plays it.
+/// Streams with the top bit set: training, its envs and its evaluations all draw from stream 0
+/// of their seeds, so a certification seeded like its run still draws fresh numbers.
+fn episode_rng(seed: u64, episode: usize) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream((1 << 63) | episode as u64);
+    rng
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn state(value: f64, sigma: f64, target: f64) -> DrawnState {
+        DrawnState {
+            value,
+            sigma,
+            target,
+            step: 0,
+        }
+    }
+
+    /// The frozen, untrained policy of a fresh run on `env`.
+    fn untrained(env: &str) -> FrozenPolicy {
+        let config = crate::agent::ConfigOverrides {
+            env: Some(env.into()),
+            ..Default::default()
+        }
+        .resolve()
+        .unwrap();
+        let checkpoint = crate::agent::Trainer::new(config)
+            .unwrap()
+            .checkpoint()
+            .unwrap();
+        FrozenPolicy::from_checkpoint(&checkpoint).unwrap()
+    }
+
+    fn draws(policy: &FrozenPolicy, episodes: usize) -> Vec<Draw> {
+        let mut env = env::make(&policy.env).unwrap();
+        let k = horizon(policy.gamma).unwrap();
+        (0..episodes)
+            .map(|i| {
+                policy
+                    .draw(env.as_mut(), k, &mut episode_rng(3, i))
+                    .unwrap()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_return_to_go_is_the_discounted_sum_from_the_drawn_step_to_the_episode_end() {
+        // CartPole pays 1 a step, so G = (1 - gamma^m) / (1 - gamma) with m the steps from
+        // the drawn one to the end; an untrained policy's episodes terminate in the limit.
+        let policy = untrained("CartPole-v1");
+        for draw in draws(&policy, 200) {
+            let m = draw.steps as usize - draw.index;
+            let want = (1.0 - 0.99f64.powi(m as i32)) / (1.0 - 0.99);
+            assert!(
+                (draw.target - want).abs() < 1e-9,
+                "{} vs {want}",
+                draw.target
+            );
+            assert!(draw.index < draw.steps as usize && draw.steps < 500);
+        }
+    }
+
+    #[test]
+    fn a_time_limit_cut_episode_is_continued_past_the_limit_and_its_state_is_uniform() {
+        // Pendulum never terminates: every episode runs its 200 steps, and then on until the
+        // drawn step plus the horizon (88 steps at gamma 0.9).
+        let policy = untrained("Pendulum-v1");
+        let draws = draws(&policy, 2000);
+        for draw in &draws {
+            assert!(draw.index < 200);
+            assert_eq!(draw.steps as usize, 200.max(draw.index + 88));
+            assert!(
+                draw.target < 0.0 && draw.target > -16.3 * 10.0,
+                "{}",
+                draw.target
+            );
+        }
+        // Uniform on 0..200: mean 99.5, std 57.7; 4 standard errors of 2000 draws.
+        let mean = draws.iter().map(|d| d.index as f64).sum::<f64>() / draws.len() as f64;
+        assert!(
+            (mean - 99.5).abs() < 4.0 * 57.7 / (2000f64).sqrt(),
+            "{mean}"
+        );
+        let late = draws.iter().filter(|d| d.index >= 150).count() as f64 / 2000.0;
+        assert!((late - 0.25).abs() < 0.04, "{late}");
+    }
+
+    #[test]
+    fn a_certification_does_not_depend_on_the_threads_and_stops_on_cancel() {
+        let policy = untrained("CartPole-v1");
+        let options = CertifyOptions {
+            episodes: 40,
+            test_episodes: 20,
+            seed: 11,
+        };
+        let run = |threads| {
+            policy
+                .certify(&options, threads, &AtomicBool::new(false), &|_| {})
+                .unwrap()
+                .unwrap()
+        };
+        let (one, two) = (run(1), run(2));
+        assert_eq!(one.calibration, two.calibration);
+        assert_eq!(one.test, two.test);
+        assert_eq!((one.calibration.len(), one.test.len()), (40, 20));
+        assert!(one.uncertainty_head);
+        let cancelled = policy
+            .certify(&options, 1, &AtomicBool::new(true), &|_| {})
+            .unwrap();
+        assert!(cancelled.is_none());
+        let other_seed = policy
+            .certify(
+                &CertifyOptions {
+                    seed: 12,
+                    ..options
+                },
+                1,
+                &AtomicBool::new(false),
+                &|_| {},
+            )
+            .unwrap()
+            .unwrap();
+        assert_ne!(other_seed.calibration, one.calibration);
+    }
+
+    #[test]
+    fn horizon_is_the_first_k_with_gamma_to_the_k_below_the_tolerance() {
+        for gamma in [0.9, 0.99, 0.999] {
+            let k = horizon(gamma).unwrap();
+            assert!(gamma.powi(k as i32) < RETURN_TOLERANCE, "{gamma}");
+            assert!(gamma.powi(k as i32 - 1) >= RETURN_TOLERANCE, "{gamma}");
+        }
+        assert_eq!(horizon(0.99), Ok(917));
+        assert!(horizon(1.0).unwrap_err().contains("(0, 0.9999]"));
+    }
+
+    #[test]
+    fn q_hat_is_the_kth_smallest_score_for_every_alpha() {
+        // Scores 1..=9 (|G - V| / sigma with sigma 2): k = ceil((1 - alpha) * 10).
+        let cert = Certification {
+            options: CertifyOptions {
+                episodes: 9,
+                test_episodes: 0,
+                seed: 0,
+            },
+            gamma: 0.99,
+            uncertainty_head: true,
+            calibration: (1..=9)
+                .rev()
+                .map(|i| state(0.0, 2.0, 2.0 * i as f64))
+                .collect(),
+            test: Vec::new(),
+            env_steps: 0,
+            seconds: 0.0,
+        };
+        let q = cert.quantiles();
+        assert_eq!(q.q_hat(0.1), Some(9.0));
+        assert_eq!(q.q_hat(0.3), Some(7.0));
+        assert_eq!(q.q_hat(0.5), Some(5.0));
+        assert_eq!(q.q_hat(0.05), None, "k = 10 > n = 9");
+        assert_eq!(cert.level(0.3).test_coverage, None);
+        // The constant-width twin scores |G - V| itself.
+        assert_eq!(cert.constant_width().quantiles().q_hat(0.3), Some(14.0));
+    }
+
+    #[test]
+    fn clopper_pearson_matches_known_values() {
+        // Reference values from scipy.stats.binomtest(k, n).proportion_ci(method="exact").
+        for (k, n, low, high) in [
+            (90, 100, 0.823_777_402_259_824_7, 0.950_995_310_778_514_1),
+            (451, 500, 0.872_511_457_314_109_4, 0.926_617_414_392_259_8),
+        ] {
+            let (lo, hi) = clopper_pearson(k, n, 0.05).unwrap();
+            assert!(
+                (lo - low).abs() < 1e-9 && (hi - high).abs() < 1e-9,
+                "{k}/{n}: {lo} {hi}"
+            );
+        }
+        assert_eq!(clopper_pearson(0, 10, 0.05).unwrap().0, 0.0);
+        assert_eq!(clopper_pearson(10, 10, 0.05).unwrap().1, 1.0);
+        assert_eq!(clopper_pearson(1, 0, 0.05), None);
+    }
+
+    /// Split conformal on exchangeable draws covers with probability in
+    /// [1 - alpha, 1 - alpha + 1/(n + 1)]: checked over many synthetic calibrations of a
+    /// heteroscedastic target, with sigma shaping the interval.
+    #[test]
+    fn coverage_over_many_exchangeable_draws_is_within_the_split_conformal_bounds() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let (n, test_n, trials) = (99, 200, 2000);
+        let draw = |rng: &mut ChaCha8Rng| {
+            let x: f64 = rng.random_range(0.0..1.0);
+            let sigma = 0.1 + x;
+            let noise: f64 = rand_distr::Distribution::sample(&rand_distr::StandardNormal, rng);
+            state(x, sigma, x + sigma * noise)
+        };
+        for alpha in [0.05, 0.1, 0.2] {
+            let mut covered = 0usize;
+            for _ in 0..trials {
+                let cert = Certification {
+                    options: CertifyOptions {
+                        episodes: n,
+                        test_episodes: test_n,
+                        seed: 0,
+                    },
+                    gamma: 0.99,
+                    uncertainty_head: true,
+                    calibration: (0..n).map(|_| draw(&mut rng)).collect(),
+                    test: (0..test_n).map(|_| draw(&mut rng)).collect(),
+                    env_steps: 0,
+                    seconds: 0.0,
+                };
+                let level = cert.level(alpha);
+                covered += (level.test_coverage.unwrap() * test_n as f64).round() as usize;
+            }
+            let coverage = covered as f64 / (trials * test_n) as f64;
+            // Sampling error of the mean coverage over the trials: the calibration's Beta
+            // spread (~0.03 at n = 99) dominates, divided by sqrt(trials).
+            let se = (alpha * (1.0 - alpha) / (n as f64 + 2.0)).sqrt() / (trials as f64).sqrt();
+            let (low, high) = (1.0 - alpha, 1.0 - alpha + 1.0 / (n as f64 + 1.0));
+            assert!(
+                coverage >= low - 4.0 * se && coverage <= high + 4.0 * se,
+                "alpha {alpha}: coverage {coverage} outside [{low}, {high}] +- 4 x {se}"
+            );
+        }
+    }
+}

@@ -1,0 +1,179 @@
+//! `/jobs/{id}/calibrations`: certified calibrations of a job's checkpoints (agent::certify).
+//! Every job certifies its final checkpoint before it succeeds; these routes certify any stored
+//! checkpoint on demand (a queued task the workers run) and list what was certified.
+
+use axum::extract::{Path, State};
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+use serde::{Deserialize, Serialize};
+use utoipa::{IntoParams, ToSchema};
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
+
+use super::AppState;
+use super::error::{ApiError, ApiJson, ApiQuery, Problem};
+use super::jobs::find_job;
+use crate::agent::certify::{self, CertifiedLevel, CertifyOptions};
+use crate::store::calibrations::CalibrationRecord;
+
+pub fn router() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new().routes(routes!(request_calibration, list_calibrations))
+}
+
+/// What to certify; every field is optional.
+#[derive(Debug, Default, Deserialize, Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationRequest {
+    /// Checkpoint number; the job's latest when omitted.
+    pub checkpoint: Option<i64>,
+    /// Calibration episodes M_cal, 1 to 100000 (default: the job's `certify_episodes`, or
+    /// 1000 when the job skipped its own certification).
+    pub episodes: Option<usize>,
+    /// Test episodes M_test, 0 to 100000 (default: the job's `certify_test_episodes`).
+    pub test_episodes: Option<usize>,
+    /// Seed of the episodes (default: the job's seed).
+    pub seed: Option<u64>,
+}
+
+/// Certify a checkpoint of a job.
+///
+/// Queues a certified calibration of the checkpoint: with the checkpoint frozen, `episodes`
+/// episodes from fresh seeds, one state drawn uniformly per episode among its steps inside the
+/// time limit, scored |G - V| / max(sigma, 1e-6) against its discounted return-to-go G;
+/// q-hat is the ceil((1 - alpha)(n + 1))-th smallest score; `test_episodes` more measure the
+/// coverage. A request with the options of a calibration already queued, running or
+/// succeeded returns that one (200) instead of a second.
+#[utoipa::path(
+    post, path = "/jobs/{id}/calibrations", tag = "jobs", operation_id = "request_calibration",
+    params(("id" = i64, Path, description = "Job id")),
+    request_body = CalibrationRequest,
+    responses(
+        (status = 202, description = "The calibration was queued", body = CalibrationRecord),
+        (status = 200, description = "The same calibration was asked for before", body = CalibrationRecord),
+        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such job or checkpoint", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "The job has no checkpoint yet", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "The body is not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Episodes out of range, or the job's gamma cannot be certified", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn request_calibration(
+    State(state): State<AppState>,
+    Path(id): Path<i64>,
+    ApiJson(request): ApiJson<CalibrationRequest>,
+) -> Result<Response, ApiError> {
+    let job = find_job(&state, id).await?;
+    let config = &job.config;
+    let options = CertifyOptions {
+        episodes: request.episodes.unwrap_or(match config.certify_episodes {
+            0 => 1000,
+            n => n,
+        }),
+        test_episodes: request
+            .test_episodes
+            .unwrap_or(config.certify_test_episodes),
+        seed: request.seed.unwrap_or(config.seed),
+    };
+    options.validate().map_err(ApiError::Unprocessable)?;
+    certify::horizon(config.gamma).map_err(ApiError::Unprocessable)?;
+    let n = match request.checkpoint {
+        Some(n) => n,
+        None => state.store.latest_checkpoint_n(id).await?.ok_or_else(|| {
+            ApiError::Conflict(format!(
+                "job {id} has no checkpoint yet; the first one is taken at its first evaluation"
+            ))
+        })?,
+    };
+    if !state.store.checkpoints(id).await?.iter().any(|c| c.n == n) {
+        return Err(ApiError::NotFound(format!(
+            "job {id} has no checkpoint {n}"
+        )));
+    }
+    let (record, created) = state.store.request_calibration(id, n, &options).await?;
+    if created {
+        state.control.ring();
+    }
+    let status = if created {
+        StatusCode::ACCEPTED
+    } else {
+        StatusCode::OK
+    };
+    Ok((status, axum::Json(record)).into_response())
+}
+
+#[derive(Debug, Deserialize, IntoParams)]
+#[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
+pub struct CalibrationsQuery {
+    /// Read every succeeded certification at this miscoverage rate too, in (0, 1)
+    /// (`certification` is always at the job's alpha).
+    pub alpha: Option<f64>,
+}
+
+/// A calibration, with its certification read at the asked alpha when one was asked.
+#[derive(Debug, Serialize, Deserialize, ToSchema)]
+pub struct CalibrationView {
+    #[serde(flatten)]
+    pub record: CalibrationRecord,
+    /// The certification at the query's `alpha` (succeeded calibrations, when asked).
+    pub at_alpha: Option<CertifiedLevel>,
+}
+
+#[derive(Debug, Serialize, Deserialize, ToSchema)]
+pub struct CalibrationList {
+    pub job_id: i64,
+    /// Newest first.
+    pub calibrations: Vec<CalibrationView>,
+}
+
+/// The certified calibrations of a job, newest first.
+#[utoipa::path(
+    get, path = "/jobs/{id}/calibrations", tag = "jobs", operation_id = "list_calibrations",
+    params(("id" = i64, Path, description = "Job id"), CalibrationsQuery),
+    responses(
+        (status = 200, description = "The calibrations", body = CalibrationList),
+        (status = 400, description = "A bad query", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "alpha outside (0, 1)", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn list_calibrations(
+    State(state): State<AppState>,
+    Path(id): Path<i64>,
+    ApiQuery(query): ApiQuery<CalibrationsQuery>,
+) -> Result<axum::Json<CalibrationList>, ApiError> {
+    find_job(&state, id).await?;
+    if let Some(alpha) = query.alpha {
+        check_alpha(alpha)?;
+    }
+    let mut calibrations = Vec::new();
+    for record in state.store.calibrations(id).await? {
+        let at_alpha = match (query.alpha, record.certification.is_some()) {
+            (Some(alpha), true) => state
+                .store
+                .certification(record.id)
+                .await?
+                .map(|c| c.level(alpha)),
+            _ => None,
+        };
+        calibrations.push(CalibrationView { record, at_alpha });
+    }
+    Ok(axum::Json(CalibrationList {
+        job_id: id,
+        calibrations,
+    }))
+}
+
+/// A miscoverage rate a client asked for: in (0, 1).
+pub(super) fn check_alpha(alpha: f64) -> Result<(), ApiError> {
+    if alpha.is_finite() && alpha > 0.0 && alpha < 1.0 {
+        Ok(())
+    } else {
+        Err(ApiError::Unprocessable(format!(
+            "alpha {alpha} is outside the allowed range (0, 1)"
+        )))
+    }
+}

@@ -1,0 +1,380 @@
+//! Certified calibrations of stored checkpoints: a queue of their own beside the jobs', and the
+//! certification each one produced.
+
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+use sqlx::Row;
+
+use super::{JobStatus, Store, StoreError, parse_json, to_json};
+use crate::agent::certify::{Certification, CertifiedLevel, CertifyOptions};
+
+/// A certified calibration of one checkpoint, without its drawn states: the resource of
+/// `/jobs/{id}/calibrations` and of the stream's `calibration` events.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct CalibrationRecord {
+    pub id: i64,
+    pub job_id: i64,
+    /// The number of the checkpoint certified.
+    #[serde(rename = "checkpoint")]
+    pub checkpoint_n: i64,
+    /// A calibration has a job's lifecycle: queued -> running -> succeeded | failed | cancelled.
+    pub status: JobStatus,
+    /// The job's own certification of its final checkpoint, run before the job succeeds (else
+    /// one asked for with `POST /jobs/{id}/calibrations`).
+    pub at_job_end: bool,
+    #[serde(flatten)]
+    pub options: CertifyOptions,
+    /// Episodes played so far, of `episodes + test_episodes`.
+    pub episodes_done: u64,
+    pub error: Option<String>,
+    pub attempts: i64,
+    pub created_at: String,
+    pub started_at: Option<String>,
+    pub finished_at: Option<String>,
+    pub updated_at: String,
+    /// What the certification found, read at the job's alpha (once succeeded).
+    pub certification: Option<CertificationSummary>,
+}
+
+/// A succeeded certification in brief: read at the job's alpha, with its cost.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct CertificationSummary {
+    #[serde(flatten)]
+    pub level: CertifiedLevel,
+    /// sigma(s) from the uncertainty head; false: constant-width intervals (sigma = 1).
+    pub uncertainty_head: bool,
+    /// Env steps played, the continuations past the time limit included.
+    pub env_steps: u64,
+    pub seconds: f64,
+}
+
+impl CertificationSummary {
+    pub fn new(certification: &Certification, alpha: f64) -> CertificationSummary {
+        CertificationSummary {
+            level: certification.level(alpha),
+            uncertainty_head: certification.uncertainty_head,
+            env_steps: certification.env_steps,
+            seconds: certification.seconds,
+        }
+    }
+}
+
+/// A calibration handed to a worker, with the checkpoint to certify.
+pub struct ClaimedCalibration {
+    pub record: CalibrationRecord,
+    pub checkpoint: Vec<u8>,
+}
+
+macro_rules! calibration_columns {
+    () => {
+        "id, job_id, checkpoint_n, status, at_job_end, episodes, test_episodes, seed, \
+         episodes_done, error, attempts, created_at, started_at, finished_at, updated_at, summary"
+    };
+}
+
+impl Store {
+    /// Queues a certification of checkpoint `n` of a job, or returns the one already there with
+    /// the same options (queued, running or succeeded: a certification is deterministic, so
+    /// running it again would give the same states) and `false`.
+    pub async fn request_calibration(
+        &self,
+        job_id: i64,
+        n: i64,
+        options: &CertifyOptions,
+    ) -> Result<(CalibrationRecord, bool), StoreError> {
+        let mut tx = self.write_transaction().await?;
+        let existing: Option<i64> = sqlx::query_scalar(
+            "SELECT id FROM calibrations WHERE job_id = ? AND checkpoint_n = ? AND episodes = ? \
+             AND test_episodes = ? AND seed = ? AND status IN ('queued', 'running', 'succeeded') \
+             ORDER BY id DESC LIMIT 1",
+        )
+        .bind(job_id)
+        .bind(n)
+        .bind(options.episodes as i64)
+        .bind(options.test_episodes as i64)
+        .bind(options.seed as i64)
+        .fetch_optional(&mut *tx)
+        .await?;
+        let (id, created) = match existing {
+            Some(id) => (id, false),
+            None => (
+                insert_calibration(&mut tx, job_id, n, options, "queued", false).await?,
+                true,
+            ),
+        };
+        tx.commit().await?;
+        let record = self
+            .calibration(id)
+            .await?
+            .ok_or_else(|| StoreError::Corrupt(format!("calibration {id} missing")))?;
+        Ok((record, created))
+    }
+
+    /// The job's own certification of checkpoint `n`, taken by its worker: the row a previous
+    /// attempt left (queued again after a crash or shutdown) is reused, else one is inserted.
+    /// Returns the running row, or the succeeded one when an earlier attempt finished it.
+    pub async fn begin_job_end_calibration(
+        &self,
+        job_id: i64,
+        n: i64,
+        options: &CertifyOptions,
+    ) -> Result<CalibrationRecord, StoreError> {
+        let mut tx = self.write_transaction().await?;
+        let existing = sqlx::query(
+            "SELECT id, status FROM calibrations WHERE job_id = ? AND checkpoint_n = ? \
+             AND at_job_end = 1 AND episodes = ? AND test_episodes = ? AND seed = ? \
+             AND status IN ('queued', 'running', 'succeeded') ORDER BY id DESC LIMIT 1",
+        )
+        .bind(job_id)
+        .bind(n)
+        .bind(options.episodes as i64)
+        .bind(options.test_episodes as i64)
+        .bind(options.seed as i64)
+        .fetch_optional(&mut *tx)
+        .await?;
+        let id = match existing {
+            Some(row) if row.get::<String, _>(1) == "succeeded" => row.get(0),
+            Some(row) => {
+                let id: i64 = row.get(0);
+                sqlx::query(concat!(
+                    "UPDATE calibrations SET status = 'running', attempts = attempts + 1, \
+                     episodes_done = 0, started_at = COALESCE(started_at, ",
+                    now!(),
+                    "), updated_at = ",
+                    now!(),
+                    " WHERE id = ?"
+                ))
+                .bind(id)
+                .execute(&mut *tx)
+                .await?;
+                id
+            }
+            None => insert_calibration(&mut tx, job_id, n, options, "running", true).await?,
+        };
+        tx.commit().await?;
+        self.calibration(id)
+            .await?
+            .ok_or_else(|| StoreError::Corrupt(format!("calibration {id} missing")))
+    }
+
+    /// Atomically moves the oldest queued calibration asked for over the API to running and
+    /// returns it with its checkpoint. (A job's own certification is run by the job's worker.)
+    pub async fn claim_calibration(&self) -> Result<Option<ClaimedCalibration>, StoreError> {
+        let mut tx = self.write_transaction().await?;
+        let id: Option<i64> = sqlx::query_scalar(concat!(
+            "UPDATE calibrations SET status = 'running', attempts = attempts + 1, \
+             episodes_done = 0, started_at = COALESCE(started_at, ",
+            now!(),
+            "), updated_at = ",
+            now!(),
+            " WHERE id = (SELECT id FROM calibrations WHERE status = 'queued' AND at_job_end = 0 \
+             ORDER BY id LIMIT 1) RETURNING id"
+        ))
+        .fetch_optional(&mut *tx)
+        .await?;
+        let Some(id) = id else {
+            tx.commit().await?;
+            return Ok(None);
+        };
+        let row = sqlx::query(concat!(
+            "SELECT ",
+            calibration_columns!(),
+            " FROM calibrations WHERE id = ?"
+        ))
+        .bind(id)
+        .fetch_one(&mut *tx)
+        .await?;
+        let record = calibration_from_row(&row)?;
+        let checkpoint: Vec<u8> =
+            sqlx::query_scalar("SELECT data FROM checkpoints WHERE job_id = ? AND n = ?")
+                .bind(record.job_id)
+                .bind(record.checkpoint_n)
+                .fetch_one(&mut *tx)
+                .await?;
+        tx.commit().await?;
+        Ok(Some(ClaimedCalibration { record, checkpoint }))
+    }
+
+    /// Records how many episodes a running calibration has played.
+    pub async fn calibration_progress(&self, id: i64, done: u64) -> Result<(), StoreError> {
+        sqlx::query(concat!(
+            "UPDATE calibrations SET episodes_done = ?, updated_at = ",
+            now!(),
+            " WHERE id = ? AND status = 'running'"
+        ))
+        .bind(done as i64)
+        .bind(id)
+        .execute(&self.pool)
+        .await?;
+        Ok(())
+    }
+
+    /// Ends a calibration: `succeeded` with its certification, `failed` with the error,
+    /// `cancelled`, or back to `queued` (shutdown).
+    /// `alpha` is the job's: the level the summary reads the certification at.
+    pub async fn finish_calibration(
+        &self,
+        id: i64,
+        status: JobStatus,
+        certification: Option<(&Certification, f64)>,
+        error: Option<&str>,
+    ) -> Result<(), StoreError> {
+        let summary = certification
+            .map(|(c, alpha)| to_json(&CertificationSummary::new(c, alpha)))
+            .transpose()?;
+        let result = certification.map(|(c, _)| to_json(c)).transpose()?;
+        let done =
+            certification.map(|(c, _)| (c.options.episodes + c.options.test_episodes) as i64);
+        sqlx::query(concat!(
+            "UPDATE calibrations SET status = ?1, summary = ?2, result = ?3, error = ?4, \
+             episodes_done = COALESCE(?5, episodes_done), \
+             finished_at = CASE WHEN ?1 = 'queued' THEN NULL ELSE ",
+            now!(),
+            " END, updated_at = ",
+            now!(),
+            " WHERE id = ?6"
+        ))
+        .bind(status.as_str())
+        .bind(summary)
+        .bind(result)
+        .bind(error)
+        .bind(done)
+        .bind(id)
+        .execute(&self.pool)
+        .await?;
+        Ok(())
+    }
+
+    pub async fn calibration(&self, id: i64) -> Result<Option<CalibrationRecord>, StoreError> {
+        let row = sqlx::query(concat!(
+            "SELECT ",
+            calibration_columns!(),
+            " FROM calibrations WHERE id = ?"
+        ))
+        .bind(id)
+        .fetch_optional(&self.pool)
+        .await?;
+        row.map(|r| calibration_from_row(&r)).transpose()
+    }
+
+    /// The drawn states of a succeeded calibration.
+    pub async fn certification(&self, id: i64) -> Result<Option<Certification>, StoreError> {
+        let text: Option<Option<String>> =
+            sqlx::query_scalar("SELECT result FROM calibrations WHERE id = ?")
+                .bind(id)
+                .fetch_optional(&self.pool)
+                .await?;
+        text.flatten()
+            .map(|t| parse_json(&t, "certification"))
+            .transpose()
+    }
+
+    /// The calibrations of a job, newest first.
+    pub async fn calibrations(&self, job_id: i64) -> Result<Vec<CalibrationRecord>, StoreError> {
+        let rows = sqlx::query(concat!(
+            "SELECT ",
+            calibration_columns!(),
+            " FROM calibrations WHERE job_id = ? ORDER BY id DESC"
+        ))
+        .bind(job_id)
+        .fetch_all(&self.pool)
+        .await?;
+        rows.iter().map(calibration_from_row).collect()
+    }
+
+    /// The id of the newest succeeded calibration of checkpoint `n` of a job: the one `/predict`
+    /// serves.
+    pub async fn certified_calibration_id(
+        &self,
+        job_id: i64,
+        n: i64,
+    ) -> Result<Option<i64>, StoreError> {
+        Ok(sqlx::query_scalar(
+            "SELECT MAX(id) FROM calibrations WHERE job_id = ? AND checkpoint_n = ? \
+             AND status = 'succeeded'",
+        )
+        .bind(job_id)
+        .bind(n)
+        .fetch_one(&self.pool)
+        .await?)
+    }
+
+    /// The newest succeeded calibration of a job's latest checkpoint (what `GET /jobs/{id}`
+    /// shows), for many jobs in one query.
+    pub async fn latest_certifications(
+        &self,
+        job_ids: &[i64],
+    ) -> Result<Vec<CalibrationRecord>, StoreError> {
+        let ids = to_json(&job_ids)?;
+        let rows = sqlx::query(concat!(
+            "SELECT ",
+            calibration_columns!(),
+            " FROM calibrations WHERE id IN (\
+               SELECT MAX(c.id) FROM calibrations c \
+               WHERE c.job_id IN (SELECT value FROM json_each(?)) AND c.status = 'succeeded' \
+               AND c.checkpoint_n = (SELECT MAX(n) FROM checkpoints k WHERE k.job_id = c.job_id) \
+               GROUP BY c.job_id)"
+        ))
+        .bind(ids)
+        .fetch_all(&self.pool)
+        .await?;
+        rows.iter().map(calibration_from_row).collect()
+    }
+}
+
+async fn insert_calibration(
+    tx: &mut sqlx::Transaction<'static, sqlx::Sqlite>,
+    job_id: i64,
+    n: i64,
+    options: &CertifyOptions,
+    status: &str,
+    at_job_end: bool,
+) -> Result<i64, StoreError> {
+    Ok(sqlx::query_scalar(concat!(
+        "INSERT INTO calibrations (job_id, checkpoint_n, status, at_job_end, episodes, \
+         test_episodes, seed, attempts, created_at, started_at, updated_at) \
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?4, ",
+        now!(),
+        ", CASE WHEN ?3 = 'running' THEN ",
+        now!(),
+        " END, ",
+        now!(),
+        ") RETURNING id"
+    ))
+    .bind(job_id)
+    .bind(n)
+    .bind(status)
+    .bind(at_job_end)
+    .bind(options.episodes as i64)
+    .bind(options.test_episodes as i64)
+    .bind(options.seed as i64)
+    .fetch_one(&mut **tx)
+    .await?)
+}
+
+fn calibration_from_row(r: &sqlx::sqlite::SqliteRow) -> Result<CalibrationRecord, StoreError> {
+    let summary: Option<String> = r.get("summary");
+    Ok(CalibrationRecord {
+        id: r.get("id"),
+        job_id: r.get("job_id"),
+        checkpoint_n: r.get("checkpoint_n"),
+        status: JobStatus::from_str(&r.get::<String, _>("status")).map_err(StoreError::Corrupt)?,
+        at_job_end: r.get("at_job_end"),
+        options: CertifyOptions {
+            episodes: r.get::<i64, _>("episodes") as usize,
+            test_episodes: r.get::<i64, _>("test_episodes") as usize,
+            seed: r.get::<i64, _>("seed") as u64,
+        },
+        episodes_done: r.get::<i64, _>("episodes_done") as u64,
+        error: r.get("error"),
+        attempts: r.get("attempts"),
+        created_at: r.get("created_at"),
+        started_at: r.get("started_at"),
+        finished_at: r.get("finished_at"),
+        updated_at: r.get("updated_at"),
+        certification: summary
+            .map(|t| parse_json(&t, "certification summary"))
+            .transpose()?,
+    })
+}
