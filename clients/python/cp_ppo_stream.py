@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from websockets.sync.client import connect
 
 from cp_ppo_client import AuthenticatedClient, Client
-from cp_ppo_client.models import CheckpointInfo, MetricPoint, StatusEvent
+from cp_ppo_client.models import CalibrationRecord, CheckpointInfo, MetricPoint, StatusEvent
 
 
 @dataclass(frozen=True)
@@ -39,7 +39,7 @@ class Lagged:
     missed: int
 
 
-StreamMessage = MetricPoint | StatusEvent | CheckpointInfo | Log | Lagged
+StreamMessage = MetricPoint | StatusEvent | CheckpointInfo | CalibrationRecord | Log | Lagged
 
 
 def parse_message(text: str) -> StreamMessage:
@@ -52,6 +52,8 @@ def parse_message(text: str) -> StreamMessage:
         return StatusEvent.from_dict(fields)
     if kind == "checkpoint":
         return CheckpointInfo.from_dict(fields)
+    if kind == "calibration":
+        return CalibrationRecord.from_dict(fields)
     if kind == "log":
         return Log(message=fields["message"])
     if kind == "lagged":

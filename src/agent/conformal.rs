@@ -1,7 +1,7 @@
 //! Conformal calibration of the critic (paper section 4.3, eq. 4-5, Algorithm 1 lines 5-11).
 //!
 //! Plain f32/f64 arithmetic, no burn: the trainer hands over `(V(s), G, sigma(s))` tuples from each
-//! rollout and reads back q-hat, the intervals and the three coverage numbers of architecture.md
+//! rollout and reads back q-hat, the intervals and the three coverage numbers of docs/ARCHITECTURE.md
 //! ("Coverage, defined"): `coverage_online` (out of sample, measured here before the tuples enter the
 //! window), `coverage_window` (in sample) and `coverage_eval` (Monte-Carlo returns, [`CoverageMeter`]).
 //!

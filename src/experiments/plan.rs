@@ -2,7 +2,7 @@
 //!
 //! Every variant is a [`ConfigOverrides`] on top of the Table 2 preset, so an experiment's run
 //! and a `cp-ppo train` / `POST /jobs` with the same fields are the same run. Ablations are
-//! configuration switches, never forks (architecture.md).
+//! configuration switches, never forks (docs/ARCHITECTURE.md).
 
 use crate::agent::config::Calibration;
 use crate::agent::config::PRESET_ENVS;

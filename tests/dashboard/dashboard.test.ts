@@ -128,6 +128,9 @@ test("a job launched from the form draws live charts, and a late viewer sees its
   assert.equal(drawn["band:reward"], expected.eval_reward_mean, "the ± std band has a point per evaluation");
   assert.equal(await page.locator("[data-chart=coverage] [data-ref='target 0.9']").count(), 1);
   assert.match(await page.locator(`tbody tr[data-job='${jobId}']`).innerText(), /succeeded/);
+  // The job certified its final checkpoint before it succeeded: the head says what was found.
+  await page.waitForFunction(() => /test coverage/.test(document.getElementById("certification")?.textContent ?? ""));
+  assert.match(await page.locator("#certification").innerText(), /q̂ \S+ at α 0\.1 · test coverage [\d.]+ \[[\d.]+, [\d.]+\] over 500 episodes/);
 
   const counts = await page.evaluate(() => (window as unknown as { qHatCounts: number[] }).qHatCounts);
   const distinct = [...new Set(counts)];
@@ -145,6 +148,7 @@ test("a job launched from the form draws live charts, and a late viewer sees its
     expected.q_hat,
   );
   assert.deepEqual(await drawnPoints(late.page), drawn);
+  await late.page.waitForFunction(() => /test coverage/.test(document.getElementById("certification")?.textContent ?? ""));
   assert.deepEqual([...errors, ...late.errors], []);
 });
 

@@ -12,6 +12,7 @@ from cp_ppo_client.api.jobs import create_job, get_job, get_metrics
 from cp_ppo_client.api.meta import list_envs
 from cp_ppo_client.api.predict import predict
 from cp_ppo_client.models import (
+    CalibrationKind,
     ConfigOverrides,
     Job,
     JobStatus,
@@ -70,11 +71,15 @@ def test_a_job_streams_to_success_and_then_predicts_intervals(client: Client) ->
         body=PredictRequest(job_id=job.id, states=[[0.0, 0.0, 0.0, 0.0], [0.1, 0.5, -0.05, -0.5]]),
     )
     assert isinstance(answer, PredictResponse) and len(answer.predictions) == 2
+    # The job certified its final checkpoint before it succeeded: that is what answers.
+    assert answer.calibration.kind == CalibrationKind.CERTIFIED
+    assert answer.calibration.calibration_id == done.certification.id
+    q = answer.calibration.q_hat
     for p in answer.predictions:
         assert p.lower <= p.value <= p.upper
-        assert math.isclose(p.upper - p.lower, 2 * p.q_hat * p.sigma, rel_tol=1e-6)
+        assert math.isclose(p.upper - p.lower, 2 * q * p.sigma, rel_tol=1e-6)
         assert p.action in (0, 1)
-        assert math.isclose(sum(p.probabilities), 1.0, rel_tol=1e-6)
+        assert math.isclose(sum(p.distribution.probabilities), 1.0, rel_tol=1e-6)
 
 
 def test_an_out_of_range_alpha_is_a_typed_422_problem(client: Client) -> None:

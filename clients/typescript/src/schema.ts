@@ -95,6 +95,32 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/jobs/{id}/calibrations": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** The certified calibrations of a job, newest first. */
+        get: operations["list_calibrations"];
+        put?: never;
+        /**
+         * Certify a checkpoint of a job.
+         * @description Queues a certified calibration of the checkpoint: with the checkpoint frozen, `episodes`
+         *     episodes from fresh seeds, one state drawn uniformly per episode among its steps inside the
+         *     time limit, scored |G - V| / max(sigma, 1e-6) against its discounted return-to-go G;
+         *     q-hat is the ceil((1 - alpha)(n + 1))-th smallest score; `test_episodes` more measure the
+         *     coverage. A request with the options of a calibration already queued, running or
+         *     succeeded returns that one (200) instead of a second.
+         */
+        post: operations["request_calibration"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/jobs/{id}/cancel": {
         parameters: {
             query?: never;
@@ -202,9 +228,13 @@ export interface paths {
         put?: never;
         /**
          * Value intervals and actions for states.
-         * @description For each state: `value` V(s), `sigma` sigma(s), the interval `lower`/`upper` at the
-         *     checkpoint's `q_hat` (targeting coverage 1 - `alpha`), the deterministic `action`, and the
-         *     action `probabilities` for a discrete env. Works on running and finished jobs.
+         * @description For each state: `value` V(s), `sigma` sigma(s), the interval `lower`/`upper`, the
+         *     deterministic `action` and the policy's `distribution`. The interval is for G(s), the
+         *     discounted return-to-go of an episode continued from s with actions sampled from
+         *     `distribution` (Gaussian samples clipped to the action bounds), not cut by the time limit.
+         *     `calibration` says how it was calibrated: `certified` (the checkpoint's certified
+         *     calibration: P(G(s) in interval) >= 1 - alpha over the states the policy visits), `online`
+         *     (the training window's q-hat: no guarantee) or `none`. Works on running and finished jobs.
          */
         post: operations["predict"];
         delete?: never;
@@ -233,6 +263,163 @@ export interface components {
          * @enum {string}
          */
         Calibration: "window" | "aci";
+        /**
+         * @description Which calibration built the intervals of a response.
+         * @enum {string}
+         */
+        CalibrationKind: "certified" | "online" | "none";
+        CalibrationList: {
+            /** Format: int64 */
+            job_id: number;
+            /** @description Newest first. */
+            calibrations: components["schemas"]["CalibrationView"][];
+        };
+        /**
+         * @description A certified calibration of one checkpoint, without its drawn states: the resource of
+         *     `/jobs/{id}/calibrations` and of the stream's `calibration` events.
+         */
+        CalibrationRecord: components["schemas"]["CertifyOptions"] & {
+            /** Format: int64 */
+            id: number;
+            /** Format: int64 */
+            job_id: number;
+            /**
+             * Format: int64
+             * @description The number of the checkpoint certified.
+             */
+            checkpoint: number;
+            /** @description A calibration has a job's lifecycle: queued -> running -> succeeded | failed | cancelled. */
+            status: components["schemas"]["JobStatus"];
+            /**
+             * @description The job's own certification of its final checkpoint, run before the job succeeds (else
+             *     one asked for with `POST /jobs/{id}/calibrations`).
+             */
+            at_job_end: boolean;
+            /**
+             * Format: int64
+             * @description Episodes played so far, of `episodes + test_episodes`.
+             */
+            episodes_done: number;
+            error?: string | null;
+            /** Format: int64 */
+            attempts: number;
+            created_at: string;
+            started_at?: string | null;
+            finished_at?: string | null;
+            updated_at: string;
+            certification?: components["schemas"]["CertificationSummary"] | null;
+        };
+        /** @description What to certify; every field is optional. */
+        CalibrationRequest: {
+            /**
+             * Format: int64
+             * @description Checkpoint number; the job's latest when omitted.
+             */
+            checkpoint?: number | null;
+            /**
+             * @description Calibration episodes M_cal, 1 to 100000 (default: the job's `certify_episodes`, or
+             *     1000 when the job skipped its own certification).
+             */
+            episodes?: number | null;
+            /** @description Test episodes M_test, 0 to 100000 (default: the job's `certify_test_episodes`). */
+            test_episodes?: number | null;
+            /**
+             * Format: int64
+             * @description Seed of the episodes (default: the job's seed).
+             */
+            seed?: number | null;
+        };
+        /** @description The calibration behind a response's intervals. */
+        CalibrationUsed: {
+            kind: components["schemas"]["CalibrationKind"];
+            /**
+             * Format: double
+             * @description The miscoverage rate the intervals target (coverage 1 - alpha).
+             */
+            alpha: number;
+            /**
+             * Format: double
+             * @description The conformal quantile of the intervals; None without (finite) intervals.
+             */
+            q_hat?: number | null;
+            /** @description Calibration points: certified episodes, or the training window's tuples. */
+            n?: number | null;
+            /**
+             * Format: int64
+             * @description The certified calibration (`GET /jobs/{id}/calibrations`).
+             */
+            calibration_id?: number | null;
+            /**
+             * Format: double
+             * @description Coverage measured on the certification's held-out test episodes, with its 95%
+             *     Clopper-Pearson interval (certified only).
+             */
+            test_coverage?: number | null;
+            /** Format: double */
+            test_coverage_low?: number | null;
+            /** Format: double */
+            test_coverage_high?: number | null;
+        };
+        /** @description A calibration, with its certification read at the asked alpha when one was asked. */
+        CalibrationView: components["schemas"]["CalibrationRecord"] & {
+            at_alpha?: components["schemas"]["CertifiedLevel"] | null;
+        };
+        /** @description A succeeded certification in brief: read at the job's alpha, with its cost. */
+        CertificationSummary: components["schemas"]["CertifiedLevel"] & {
+            /** @description sigma(s) from the uncertainty head; false: constant-width intervals (sigma = 1). */
+            uncertainty_head: boolean;
+            /**
+             * Format: int64
+             * @description Env steps played, the continuations past the time limit included.
+             */
+            env_steps: number;
+            /** Format: double */
+            seconds: number;
+        };
+        /** @description A certification read at one miscoverage rate: q-hat and the measured test coverage. */
+        CertifiedLevel: {
+            /** Format: double */
+            alpha: number;
+            /**
+             * Format: double
+             * @description The k-th smallest calibration score, k = ceil((1 - alpha)(n + 1)); None when k > n (too
+             *     few episodes for this alpha: only the whole line is certain).
+             */
+            q_hat?: number | null;
+            /** @description Calibration episodes. */
+            n: number;
+            /** @description Test episodes. */
+            test_n: number;
+            /**
+             * Format: double
+             * @description Fraction of the test states whose G fell in their interval (None without test episodes).
+             */
+            test_coverage?: number | null;
+            /**
+             * Format: double
+             * @description 95% Clopper-Pearson interval of the test coverage.
+             */
+            test_coverage_low?: number | null;
+            /** Format: double */
+            test_coverage_high?: number | null;
+            /**
+             * Format: double
+             * @description Median interval width 2 q sigma(s) over the test states.
+             */
+            median_width?: number | null;
+        };
+        /** @description How many episodes to run, and from which seed. */
+        CertifyOptions: {
+            /** @description Calibration episodes M_cal (one state each). */
+            episodes: number;
+            /** @description Held-out test episodes M_test that measure the coverage. */
+            test_episodes: number;
+            /**
+             * Format: int64
+             * @description Seeds every episode's env reset and action draws; any seed, independent of training's.
+             */
+            seed: number;
+        };
         /** @description A checkpoint's metadata (the blob is fetched separately). */
         CheckpointInfo: {
             /**
@@ -293,6 +480,8 @@ export interface components {
             n_evaluations?: number | null;
             eval_episodes?: number | null;
             backend?: components["schemas"]["BackendKind"] | null;
+            certify_episodes?: number | null;
+            certify_test_episodes?: number | null;
         };
         EnvInfo: {
             id: string;
@@ -332,6 +521,7 @@ export interface components {
              * @description How many times a worker started the job (more than one after a restart).
              */
             attempts: number;
+            certification?: components["schemas"]["CalibrationRecord"] | null;
             created_at: string;
             started_at?: string | null;
             finished_at?: string | null;
@@ -461,6 +651,13 @@ export interface components {
              */
             steps_per_second: number;
         };
+        /** @description The action distribution of the policy at a state. */
+        PolicyDistribution: {
+            probabilities: number[];
+        } | {
+            mean: number[];
+            std: number[];
+        };
         PredictRequest: {
             /** Format: int64 */
             job_id: number;
@@ -471,6 +668,12 @@ export interface components {
             checkpoint?: number | null;
             /** @description Observations, each as long as the env's observation space. */
             states: number[][];
+            /**
+             * Format: double
+             * @description Miscoverage rate in (0, 1) of the intervals, served exactly from the checkpoint's
+             *     certified calibration (a 422 when it has none); the job's alpha when omitted.
+             */
+            alpha?: number | null;
         };
         PredictResponse: {
             /** Format: int64 */
@@ -480,6 +683,8 @@ export interface components {
              * @description The checkpoint that answered.
              */
             checkpoint: number;
+            /** @description How the intervals were calibrated. */
+            calibration: components["schemas"]["CalibrationUsed"];
             /** @description One prediction per posted state, in order. */
             predictions: components["schemas"]["Prediction"][];
         };
@@ -497,30 +702,24 @@ export interface components {
             value: number;
             /**
              * Format: double
-             * @description sigma(s); None for a run without an uncertainty head.
+             * @description sigma(s); None for a run without an uncertainty head (its intervals take sigma = 1).
              */
             sigma?: number | null;
             /**
              * Format: double
-             * @description V(s) - q * sigma(s) (eq. 5); None without intervals or while q-hat is infinite.
+             * @description V(s) - q * sigma(s) (eq. 5), the interval's lower end for G(s), the discounted
+             *     return-to-go under the policy in `distribution`; None without a (finite) q-hat.
              */
             lower?: number | null;
-            /** Format: double */
+            /**
+             * Format: double
+             * @description V(s) + q * sigma(s).
+             */
             upper?: number | null;
             /** @description The deterministic action: an index (discrete) or the clipped mean (continuous). */
             action: components["schemas"]["PredictedAction"];
-            /** @description The policy's probabilities of each action (discrete envs only). */
-            probabilities?: number[] | null;
-            /**
-             * Format: double
-             * @description The conformal quantile the interval was built with.
-             */
-            q_hat?: number | null;
-            /**
-             * Format: double
-             * @description The miscoverage rate the quantile targets (coverage 1 - alpha).
-             */
-            alpha: number;
+            /** @description The policy the interval is about: sample from it to run the served policy. */
+            distribution: components["schemas"]["PolicyDistribution"];
         };
         /** @description An RFC 7807 problem document. */
         Problem: {
@@ -551,6 +750,9 @@ export interface components {
         }) | (components["schemas"]["CheckpointInfo"] & {
             /** @enum {string} */
             type: "checkpoint";
+        }) | (components["schemas"]["CalibrationRecord"] & {
+            /** @enum {string} */
+            type: "calibration";
         }) | {
             message: string;
             /** @enum {string} */
@@ -620,6 +822,13 @@ export interface components {
             n_evaluations: number;
             eval_episodes: number;
             backend: components["schemas"]["BackendKind"];
+            /**
+             * @description Calibration episodes M_cal run with the frozen final checkpoint before a service job
+             *     succeeds; 0 skips the certification (then `/predict` serves the training window's q-hat).
+             */
+            certify_episodes?: number;
+            /** @description Held-out episodes M_test that measure the certified coverage. */
+            certify_test_episodes?: number;
         };
         /** @description The summary of a finished run (the last line of `cp-ppo train --json`). */
         TrainResult: {
@@ -902,6 +1111,170 @@ export interface operations {
             };
             /** @description No such job */
             404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    list_calibrations: {
+        parameters: {
+            query?: {
+                /**
+                 * @description Read every succeeded certification at this miscoverage rate too, in (0, 1)
+                 *     (`certification` is always at the job's alpha).
+                 */
+                alpha?: number;
+            };
+            header?: never;
+            path: {
+                /** @description Job id */
+                id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description The calibrations */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["CalibrationList"];
+                };
+            };
+            /** @description A bad query */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Missing or wrong bearer token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description No such job */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description alpha outside (0, 1) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    request_calibration: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description Job id */
+                id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["CalibrationRequest"];
+            };
+        };
+        responses: {
+            /** @description The same calibration was asked for before */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["CalibrationRecord"];
+                };
+            };
+            /** @description The calibration was queued */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["CalibrationRecord"];
+                };
+            };
+            /** @description Malformed JSON */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Missing or wrong bearer token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description No such job or checkpoint */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description The job has no checkpoint yet */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Body too large */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description The body is not JSON */
+            415: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Episodes out of range, or the job's gamma cannot be certified */
+            422: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -1225,7 +1598,16 @@ export interface operations {
                     "application/problem+json": components["schemas"]["Problem"];
                 };
             };
-            /** @description A state of the wrong length or with a non-finite value, or too many states */
+            /** @description The body is not JSON */
+            415: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description A state of the wrong length or with a non-finite value, too many states, or an alpha out of (0, 1) or without a certified calibration */
             422: {
                 headers: {
                     [name: string]: unknown;

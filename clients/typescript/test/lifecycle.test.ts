@@ -82,12 +82,18 @@ test("a job streams to success and then predicts intervals", async () => {
   });
   assert.ok(answer.data);
   assert.equal(answer.data.predictions.length, 2);
+  // The job certified its final checkpoint before it succeeded: that is what answers.
+  const calibration = answer.data.calibration;
+  assert.equal(calibration.kind, "certified");
+  assert.equal(calibration.calibration_id, done.data?.certification?.id);
+  const q = calibration.q_hat;
   for (const p of answer.data.predictions) {
-    assert.ok(p.lower != null && p.upper != null && p.sigma != null && p.q_hat != null);
+    assert.ok(p.lower != null && p.upper != null && p.sigma != null && q != null);
     assert.ok(p.lower <= p.value && p.value <= p.upper);
-    assert.ok(Math.abs(p.upper - p.lower - 2 * p.q_hat * p.sigma) < 1e-6 * (p.upper - p.lower));
+    assert.ok(Math.abs(p.upper - p.lower - 2 * q * p.sigma) < 1e-6 * (p.upper - p.lower));
     assert.ok(p.action === 0 || p.action === 1);
-    const total = (p.probabilities ?? []).reduce((a, b) => a + b, 0);
+    assert.ok("probabilities" in p.distribution);
+    const total = p.distribution.probabilities.reduce((a, b) => a + b, 0);
     assert.ok(Math.abs(total - 1) < 1e-6);
   }
 });

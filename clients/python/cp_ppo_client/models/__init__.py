@@ -3,6 +3,15 @@
 from .algorithm import Algorithm
 from .backend_kind import BackendKind
 from .calibration import Calibration
+from .calibration_kind import CalibrationKind
+from .calibration_list import CalibrationList
+from .calibration_record import CalibrationRecord
+from .calibration_request import CalibrationRequest
+from .calibration_used import CalibrationUsed
+from .calibration_view import CalibrationView
+from .certification_summary import CertificationSummary
+from .certified_level import CertifiedLevel
+from .certify_options import CertifyOptions
 from .checkpoint_info import CheckpointInfo
 from .config_overrides import ConfigOverrides
 from .config_overrides_env_options_type_0 import ConfigOverridesEnvOptionsType0
@@ -18,6 +27,8 @@ from .job_status import JobStatus
 from .list_meta import ListMeta
 from .metric_history import MetricHistory
 from .metric_point import MetricPoint
+from .policy_distribution_type_0 import PolicyDistributionType0
+from .policy_distribution_type_1 import PolicyDistributionType1
 from .predict_request import PredictRequest
 from .predict_response import PredictResponse
 from .prediction import Prediction
@@ -31,6 +42,15 @@ __all__ = (
     "Algorithm",
     "BackendKind",
     "Calibration",
+    "CalibrationKind",
+    "CalibrationList",
+    "CalibrationRecord",
+    "CalibrationRequest",
+    "CalibrationUsed",
+    "CalibrationView",
+    "CertificationSummary",
+    "CertifiedLevel",
+    "CertifyOptions",
     "CheckpointInfo",
     "ConfigOverrides",
     "ConfigOverridesEnvOptionsType0",
@@ -46,6 +66,8 @@ __all__ = (
     "ListMeta",
     "MetricHistory",
     "MetricPoint",
+    "PolicyDistributionType0",
+    "PolicyDistributionType1",
     "PredictRequest",
     "PredictResponse",
     "Prediction",

@@ -55,6 +55,8 @@ class ConfigOverrides:
         n_evaluations (int | None | Unset):
         eval_episodes (int | None | Unset):
         backend (BackendKind | None | Unset):
+        certify_episodes (int | None | Unset):
+        certify_test_episodes (int | None | Unset):
     """
 
     env: None | str | Unset = UNSET
@@ -88,6 +90,8 @@ class ConfigOverrides:
     n_evaluations: int | None | Unset = UNSET
     eval_episodes: int | None | Unset = UNSET
     backend: BackendKind | None | Unset = UNSET
+    certify_episodes: int | None | Unset = UNSET
+    certify_test_episodes: int | None | Unset = UNSET
 
     def to_dict(self) -> dict[str, Any]:
         from ..models.config_overrides_env_options_type_0 import (
@@ -288,6 +292,18 @@ class ConfigOverrides:
         else:
             backend = self.backend
 
+        certify_episodes: int | None | Unset
+        if isinstance(self.certify_episodes, Unset):
+            certify_episodes = UNSET
+        else:
+            certify_episodes = self.certify_episodes
+
+        certify_test_episodes: int | None | Unset
+        if isinstance(self.certify_test_episodes, Unset):
+            certify_test_episodes = UNSET
+        else:
+            certify_test_episodes = self.certify_test_episodes
+
         field_dict: dict[str, Any] = {}
 
         field_dict.update({})
@@ -353,6 +369,10 @@ class ConfigOverrides:
             field_dict["eval_episodes"] = eval_episodes
         if backend is not UNSET:
             field_dict["backend"] = backend
+        if certify_episodes is not UNSET:
+            field_dict["certify_episodes"] = certify_episodes
+        if certify_test_episodes is not UNSET:
+            field_dict["certify_test_episodes"] = certify_test_episodes
 
         return field_dict
 
@@ -679,6 +699,26 @@ class ConfigOverrides:
 
         backend = _parse_backend(d.pop("backend", UNSET))
 
+        def _parse_certify_episodes(data: object) -> int | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(int | None | Unset, data)
+
+        certify_episodes = _parse_certify_episodes(d.pop("certify_episodes", UNSET))
+
+        def _parse_certify_test_episodes(data: object) -> int | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(int | None | Unset, data)
+
+        certify_test_episodes = _parse_certify_test_episodes(
+            d.pop("certify_test_episodes", UNSET)
+        )
+
         config_overrides = cls(
             env=env,
             env_options=env_options,
@@ -711,6 +751,8 @@ class ConfigOverrides:
             n_evaluations=n_evaluations,
             eval_episodes=eval_episodes,
             backend=backend,
+            certify_episodes=certify_episodes,
+            certify_test_episodes=certify_test_episodes,
         )
 
         return config_overrides

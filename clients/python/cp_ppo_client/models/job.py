@@ -10,6 +10,7 @@ from ..models.job_status import JobStatus
 from ..types import UNSET, Unset
 
 if TYPE_CHECKING:
+    from ..models.calibration_record import CalibrationRecord
     from ..models.job_progress import JobProgress
     from ..models.metric_point import MetricPoint
     from ..models.train_config import TrainConfig
@@ -37,6 +38,7 @@ class Job:
         latest_metrics (MetricPoint | None | Unset):
         result (None | TrainResult | Unset):
         error (None | str | Unset): Why a failed job failed.
+        certification (CalibrationRecord | None | Unset):
         started_at (None | str | Unset):
         finished_at (None | str | Unset):
     """
@@ -54,11 +56,13 @@ class Job:
     latest_metrics: MetricPoint | None | Unset = UNSET
     result: None | TrainResult | Unset = UNSET
     error: None | str | Unset = UNSET
+    certification: CalibrationRecord | None | Unset = UNSET
     started_at: None | str | Unset = UNSET
     finished_at: None | str | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
+        from ..models.calibration_record import CalibrationRecord
         from ..models.metric_point import MetricPoint
         from ..models.train_result import TrainResult
 
@@ -104,6 +108,14 @@ class Job:
         else:
             error = self.error
 
+        certification: dict[str, Any] | None | Unset
+        if isinstance(self.certification, Unset):
+            certification = UNSET
+        elif isinstance(self.certification, CalibrationRecord):
+            certification = self.certification.to_dict()
+        else:
+            certification = self.certification
+
         started_at: None | str | Unset
         if isinstance(self.started_at, Unset):
             started_at = UNSET
@@ -138,6 +150,8 @@ class Job:
             field_dict["result"] = result
         if error is not UNSET:
             field_dict["error"] = error
+        if certification is not UNSET:
+            field_dict["certification"] = certification
         if started_at is not UNSET:
             field_dict["started_at"] = started_at
         if finished_at is not UNSET:
@@ -147,6 +161,7 @@ class Job:
 
     @classmethod
     def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
+        from ..models.calibration_record import CalibrationRecord
         from ..models.job_progress import JobProgress
         from ..models.metric_point import MetricPoint
         from ..models.train_config import TrainConfig
@@ -216,6 +231,23 @@ class Job:
 
         error = _parse_error(d.pop("error", UNSET))
 
+        def _parse_certification(data: object) -> CalibrationRecord | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            try:
+                if not isinstance(data, dict):
+                    raise TypeError()
+                certification_type_0 = CalibrationRecord.from_dict(data)
+
+                return certification_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            return cast(CalibrationRecord | None | Unset, data)
+
+        certification = _parse_certification(d.pop("certification", UNSET))
+
         def _parse_started_at(data: object) -> None | str | Unset:
             if data is None:
                 return data
@@ -248,6 +280,7 @@ class Job:
             latest_metrics=latest_metrics,
             result=result,
             error=error,
+            certification=certification,
             started_at=started_at,
             finished_at=finished_at,
         )

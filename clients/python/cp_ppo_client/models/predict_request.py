@@ -18,11 +18,14 @@ class PredictRequest:
         states (list[list[float]]): Observations, each as long as the env's observation space.
         checkpoint (int | None | Unset): Checkpoint number; the latest when omitted (so a running job serves its newest
             model).
+        alpha (float | None | Unset): Miscoverage rate in (0, 1) of the intervals, served exactly from the checkpoint's
+            certified calibration (a 422 when it has none); the job's alpha when omitted.
     """
 
     job_id: int
     states: list[list[float]]
     checkpoint: int | None | Unset = UNSET
+    alpha: float | None | Unset = UNSET
 
     def to_dict(self) -> dict[str, Any]:
         job_id = self.job_id
@@ -39,6 +42,12 @@ class PredictRequest:
         else:
             checkpoint = self.checkpoint
 
+        alpha: float | None | Unset
+        if isinstance(self.alpha, Unset):
+            alpha = UNSET
+        else:
+            alpha = self.alpha
+
         field_dict: dict[str, Any] = {}
 
         field_dict.update(
@@ -49,6 +58,8 @@ class PredictRequest:
         )
         if checkpoint is not UNSET:
             field_dict["checkpoint"] = checkpoint
+        if alpha is not UNSET:
+            field_dict["alpha"] = alpha
 
         return field_dict
 
@@ -73,10 +84,20 @@ class PredictRequest:
 
         checkpoint = _parse_checkpoint(d.pop("checkpoint", UNSET))
 
+        def _parse_alpha(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        alpha = _parse_alpha(d.pop("alpha", UNSET))
+
         predict_request = cls(
             job_id=job_id,
             states=states,
             checkpoint=checkpoint,
+            alpha=alpha,
         )
 
         return predict_request

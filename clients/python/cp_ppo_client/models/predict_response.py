@@ -7,6 +7,7 @@ from attrs import define as _attrs_define
 from attrs import field as _attrs_field
 
 if TYPE_CHECKING:
+    from ..models.calibration_used import CalibrationUsed
     from ..models.prediction import Prediction
 
 
@@ -19,11 +20,13 @@ class PredictResponse:
     Attributes:
         job_id (int):
         checkpoint (int): The checkpoint that answered.
+        calibration (CalibrationUsed): The calibration behind a response's intervals.
         predictions (list[Prediction]): One prediction per posted state, in order.
     """
 
     job_id: int
     checkpoint: int
+    calibration: CalibrationUsed
     predictions: list[Prediction]
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
@@ -31,6 +34,8 @@ class PredictResponse:
         job_id = self.job_id
 
         checkpoint = self.checkpoint
+
+        calibration = self.calibration.to_dict()
 
         predictions = []
         for predictions_item_data in self.predictions:
@@ -43,6 +48,7 @@ class PredictResponse:
             {
                 "job_id": job_id,
                 "checkpoint": checkpoint,
+                "calibration": calibration,
                 "predictions": predictions,
             }
         )
@@ -51,12 +57,15 @@ class PredictResponse:
 
     @classmethod
     def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
+        from ..models.calibration_used import CalibrationUsed
         from ..models.prediction import Prediction
 
         d = dict(src_dict)
         job_id = d.pop("job_id")
 
         checkpoint = d.pop("checkpoint")
+
+        calibration = CalibrationUsed.from_dict(d.pop("calibration"))
 
         predictions = []
         _predictions = d.pop("predictions")
@@ -68,6 +77,7 @@ class PredictResponse:
         predict_response = cls(
             job_id=job_id,
             checkpoint=checkpoint,
+            calibration=calibration,
             predictions=predictions,
         )
 

@@ -1,12 +1,17 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any, Self, TypeVar, cast
+from typing import TYPE_CHECKING, Any, Self, TypeVar, cast
 
 from attrs import define as _attrs_define
 from attrs import field as _attrs_field
 
 from ..types import UNSET, Unset
+
+if TYPE_CHECKING:
+    from ..models.policy_distribution_type_0 import PolicyDistributionType0
+    from ..models.policy_distribution_type_1 import PolicyDistributionType1
+
 
 T = TypeVar("T", bound="Prediction")
 
@@ -20,25 +25,26 @@ class Prediction:
         action (int | list[float]): The policy's deterministic action: argmax for a discrete env, the mean clipped to
             the action
             bounds for a continuous one.
-        alpha (float): The miscoverage rate the quantile targets (coverage 1 - alpha).
-        sigma (float | None | Unset): sigma(s); None for a run without an uncertainty head.
-        lower (float | None | Unset): V(s) - q * sigma(s) (eq. 5); None without intervals or while q-hat is infinite.
-        upper (float | None | Unset):
-        probabilities (list[float] | None | Unset): The policy's probabilities of each action (discrete envs only).
-        q_hat (float | None | Unset): The conformal quantile the interval was built with.
+        distribution (PolicyDistributionType0 | PolicyDistributionType1): The action distribution of the policy at a
+            state.
+        sigma (float | None | Unset): sigma(s); None for a run without an uncertainty head (its intervals take sigma =
+            1).
+        lower (float | None | Unset): V(s) - q * sigma(s) (eq. 5), the interval's lower end for G(s), the discounted
+            return-to-go under the policy in `distribution`; None without a (finite) q-hat.
+        upper (float | None | Unset): V(s) + q * sigma(s).
     """
 
     value: float
     action: int | list[float]
-    alpha: float
+    distribution: PolicyDistributionType0 | PolicyDistributionType1
     sigma: float | None | Unset = UNSET
     lower: float | None | Unset = UNSET
     upper: float | None | Unset = UNSET
-    probabilities: list[float] | None | Unset = UNSET
-    q_hat: float | None | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
+        from ..models.policy_distribution_type_0 import PolicyDistributionType0
+
         value = self.value
 
         action: int | list[float]
@@ -48,7 +54,11 @@ class Prediction:
         else:
             action = self.action
 
-        alpha = self.alpha
+        distribution: dict[str, Any]
+        if isinstance(self.distribution, PolicyDistributionType0):
+            distribution = self.distribution.to_dict()
+        else:
+            distribution = self.distribution.to_dict()
 
         sigma: float | None | Unset
         if isinstance(self.sigma, Unset):
@@ -68,28 +78,13 @@ class Prediction:
         else:
             upper = self.upper
 
-        probabilities: list[float] | None | Unset
-        if isinstance(self.probabilities, Unset):
-            probabilities = UNSET
-        elif isinstance(self.probabilities, list):
-            probabilities = self.probabilities
-
-        else:
-            probabilities = self.probabilities
-
-        q_hat: float | None | Unset
-        if isinstance(self.q_hat, Unset):
-            q_hat = UNSET
-        else:
-            q_hat = self.q_hat
-
         field_dict: dict[str, Any] = {}
         field_dict.update(self.additional_properties)
         field_dict.update(
             {
                 "value": value,
                 "action": action,
-                "alpha": alpha,
+                "distribution": distribution,
             }
         )
         if sigma is not UNSET:
@@ -98,15 +93,14 @@ class Prediction:
             field_dict["lower"] = lower
         if upper is not UNSET:
             field_dict["upper"] = upper
-        if probabilities is not UNSET:
-            field_dict["probabilities"] = probabilities
-        if q_hat is not UNSET:
-            field_dict["q_hat"] = q_hat
 
         return field_dict
 
     @classmethod
     def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
+        from ..models.policy_distribution_type_0 import PolicyDistributionType0
+        from ..models.policy_distribution_type_1 import PolicyDistributionType1
+
         d = dict(src_dict)
         value = d.pop("value")
 
@@ -123,7 +117,28 @@ class Prediction:
 
         action = _parse_action(d.pop("action"))
 
-        alpha = d.pop("alpha")
+        def _parse_distribution(
+            data: object,
+        ) -> PolicyDistributionType0 | PolicyDistributionType1:
+            try:
+                if not isinstance(data, dict):
+                    raise TypeError()
+                componentsschemas_policy_distribution_type_0 = (
+                    PolicyDistributionType0.from_dict(data)
+                )
+
+                return componentsschemas_policy_distribution_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            if not isinstance(data, dict):
+                raise TypeError()
+            componentsschemas_policy_distribution_type_1 = (
+                PolicyDistributionType1.from_dict(data)
+            )
+
+            return componentsschemas_policy_distribution_type_1
+
+        distribution = _parse_distribution(d.pop("distribution"))
 
         def _parse_sigma(data: object) -> float | None | Unset:
             if data is None:
@@ -152,41 +167,13 @@ class Prediction:
 
         upper = _parse_upper(d.pop("upper", UNSET))
 
-        def _parse_probabilities(data: object) -> list[float] | None | Unset:
-            if data is None:
-                return data
-            if isinstance(data, Unset):
-                return data
-            try:
-                if not isinstance(data, list):
-                    raise TypeError()
-                probabilities_type_0 = cast(list[float], data)
-
-                return probabilities_type_0
-            except (TypeError, ValueError, AttributeError, KeyError):
-                pass
-            return cast(list[float] | None | Unset, data)
-
-        probabilities = _parse_probabilities(d.pop("probabilities", UNSET))
-
-        def _parse_q_hat(data: object) -> float | None | Unset:
-            if data is None:
-                return data
-            if isinstance(data, Unset):
-                return data
-            return cast(float | None | Unset, data)
-
-        q_hat = _parse_q_hat(d.pop("q_hat", UNSET))
-
         prediction = cls(
             value=value,
             action=action,
-            alpha=alpha,
+            distribution=distribution,
             sigma=sigma,
             lower=lower,
             upper=upper,
-            probabilities=probabilities,
-            q_hat=q_hat,
         )
 
         prediction.additional_properties = d

@@ -56,6 +56,10 @@ class TrainConfig:
         env_options (TrainConfigEnvOptions | Unset): Keyword arguments of `gymnasium.make(env, **env_options)`, e.g.
             `{"continuous": true}` for
             LunarLander-v3; empty for Gymnasium's defaults.
+        certify_episodes (int | Unset): Calibration episodes M_cal run with the frozen final checkpoint before a service
+            job
+            succeeds; 0 skips the certification (then `/predict` serves the training window's q-hat).
+        certify_test_episodes (int | Unset): Held-out episodes M_test that measure the certified coverage.
     """
 
     env: str
@@ -89,6 +93,8 @@ class TrainConfig:
     eval_episodes: int
     backend: BackendKind
     env_options: TrainConfigEnvOptions | Unset = UNSET
+    certify_episodes: int | Unset = UNSET
+    certify_test_episodes: int | Unset = UNSET
 
     def to_dict(self) -> dict[str, Any]:
         env = self.env
@@ -155,6 +161,10 @@ class TrainConfig:
         if not isinstance(self.env_options, Unset):
             env_options = self.env_options.to_dict()
 
+        certify_episodes = self.certify_episodes
+
+        certify_test_episodes = self.certify_test_episodes
+
         field_dict: dict[str, Any] = {}
 
         field_dict.update(
@@ -193,6 +203,10 @@ class TrainConfig:
         )
         if env_options is not UNSET:
             field_dict["env_options"] = env_options
+        if certify_episodes is not UNSET:
+            field_dict["certify_episodes"] = certify_episodes
+        if certify_test_episodes is not UNSET:
+            field_dict["certify_test_episodes"] = certify_test_episodes
 
         return field_dict
 
@@ -268,6 +282,10 @@ class TrainConfig:
         else:
             env_options = TrainConfigEnvOptions.from_dict(_env_options)
 
+        certify_episodes = d.pop("certify_episodes", UNSET)
+
+        certify_test_episodes = d.pop("certify_test_episodes", UNSET)
+
         train_config = cls(
             env=env,
             algorithm=algorithm,
@@ -300,6 +318,8 @@ class TrainConfig:
             eval_episodes=eval_episodes,
             backend=backend,
             env_options=env_options,
+            certify_episodes=certify_episodes,
+            certify_test_episodes=certify_test_episodes,
         )
 
         return train_config

@@ -63,6 +63,11 @@ def _parse_response(
 
         return response_413
 
+    if response.status_code == 415:
+        response_415 = Problem.from_dict(response.json())
+
+        return response_415
+
     if response.status_code == 422:
         response_422 = Problem.from_dict(response.json())
 
@@ -92,9 +97,13 @@ def sync_detailed(
 ) -> Response[PredictResponse | Problem]:
     """Value intervals and actions for states.
 
-     For each state: `value` V(s), `sigma` sigma(s), the interval `lower`/`upper` at the
-    checkpoint's `q_hat` (targeting coverage 1 - `alpha`), the deterministic `action`, and the
-    action `probabilities` for a discrete env. Works on running and finished jobs.
+     For each state: `value` V(s), `sigma` sigma(s), the interval `lower`/`upper`, the
+    deterministic `action` and the policy's `distribution`. The interval is for G(s), the
+    discounted return-to-go of an episode continued from s with actions sampled from
+    `distribution` (Gaussian samples clipped to the action bounds), not cut by the time limit.
+    `calibration` says how it was calibrated: `certified` (the checkpoint's certified
+    calibration: P(G(s) in interval) >= 1 - alpha over the states the policy visits), `online`
+    (the training window's q-hat: no guarantee) or `none`. Works on running and finished jobs.
 
     Args:
         body (PredictRequest):
@@ -125,9 +134,13 @@ def sync(
 ) -> PredictResponse | Problem | None:
     """Value intervals and actions for states.
 
-     For each state: `value` V(s), `sigma` sigma(s), the interval `lower`/`upper` at the
-    checkpoint's `q_hat` (targeting coverage 1 - `alpha`), the deterministic `action`, and the
-    action `probabilities` for a discrete env. Works on running and finished jobs.
+     For each state: `value` V(s), `sigma` sigma(s), the interval `lower`/`upper`, the
+    deterministic `action` and the policy's `distribution`. The interval is for G(s), the
+    discounted return-to-go of an episode continued from s with actions sampled from
+    `distribution` (Gaussian samples clipped to the action bounds), not cut by the time limit.
+    `calibration` says how it was calibrated: `certified` (the checkpoint's certified
+    calibration: P(G(s) in interval) >= 1 - alpha over the states the policy visits), `online`
+    (the training window's q-hat: no guarantee) or `none`. Works on running and finished jobs.
 
     Args:
         body (PredictRequest):
@@ -153,9 +166,13 @@ async def asyncio_detailed(
 ) -> Response[PredictResponse | Problem]:
     """Value intervals and actions for states.
 
-     For each state: `value` V(s), `sigma` sigma(s), the interval `lower`/`upper` at the
-    checkpoint's `q_hat` (targeting coverage 1 - `alpha`), the deterministic `action`, and the
-    action `probabilities` for a discrete env. Works on running and finished jobs.
+     For each state: `value` V(s), `sigma` sigma(s), the interval `lower`/`upper`, the
+    deterministic `action` and the policy's `distribution`. The interval is for G(s), the
+    discounted return-to-go of an episode continued from s with actions sampled from
+    `distribution` (Gaussian samples clipped to the action bounds), not cut by the time limit.
+    `calibration` says how it was calibrated: `certified` (the checkpoint's certified
+    calibration: P(G(s) in interval) >= 1 - alpha over the states the policy visits), `online`
+    (the training window's q-hat: no guarantee) or `none`. Works on running and finished jobs.
 
     Args:
         body (PredictRequest):
@@ -184,9 +201,13 @@ async def asyncio(
 ) -> PredictResponse | Problem | None:
     """Value intervals and actions for states.
 
-     For each state: `value` V(s), `sigma` sigma(s), the interval `lower`/`upper` at the
-    checkpoint's `q_hat` (targeting coverage 1 - `alpha`), the deterministic `action`, and the
-    action `probabilities` for a discrete env. Works on running and finished jobs.
+     For each state: `value` V(s), `sigma` sigma(s), the interval `lower`/`upper`, the
+    deterministic `action` and the policy's `distribution`. The interval is for G(s), the
+    discounted return-to-go of an episode continued from s with actions sampled from
+    `distribution` (Gaussian samples clipped to the action bounds), not cut by the time limit.
+    `calibration` says how it was calibrated: `certified` (the checkpoint's certified
+    calibration: P(G(s) in interval) >= 1 - alpha over the states the policy visits), `online`
+    (the training window's q-hat: no guarantee) or `none`. Works on running and finished jobs.
 
     Args:
         body (PredictRequest):

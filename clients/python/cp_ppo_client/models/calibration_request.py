@@ -1,0 +1,118 @@
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, Self, TypeVar, cast
+
+from attrs import define as _attrs_define
+
+from ..types import UNSET, Unset
+
+T = TypeVar("T", bound="CalibrationRequest")
+
+
+@_attrs_define
+class CalibrationRequest:
+    """What to certify; every field is optional.
+
+    Attributes:
+        checkpoint (int | None | Unset): Checkpoint number; the job's latest when omitted.
+        episodes (int | None | Unset): Calibration episodes M_cal, 1 to 100000 (default: the job's `certify_episodes`,
+            or
+            1000 when the job skipped its own certification).
+        test_episodes (int | None | Unset): Test episodes M_test, 0 to 100000 (default: the job's
+            `certify_test_episodes`).
+        seed (int | None | Unset): Seed of the episodes (default: the job's seed).
+    """
+
+    checkpoint: int | None | Unset = UNSET
+    episodes: int | None | Unset = UNSET
+    test_episodes: int | None | Unset = UNSET
+    seed: int | None | Unset = UNSET
+
+    def to_dict(self) -> dict[str, Any]:
+        checkpoint: int | None | Unset
+        if isinstance(self.checkpoint, Unset):
+            checkpoint = UNSET
+        else:
+            checkpoint = self.checkpoint
+
+        episodes: int | None | Unset
+        if isinstance(self.episodes, Unset):
+            episodes = UNSET
+        else:
+            episodes = self.episodes
+
+        test_episodes: int | None | Unset
+        if isinstance(self.test_episodes, Unset):
+            test_episodes = UNSET
+        else:
+            test_episodes = self.test_episodes
+
+        seed: int | None | Unset
+        if isinstance(self.seed, Unset):
+            seed = UNSET
+        else:
+            seed = self.seed
+
+        field_dict: dict[str, Any] = {}
+
+        field_dict.update({})
+        if checkpoint is not UNSET:
+            field_dict["checkpoint"] = checkpoint
+        if episodes is not UNSET:
+            field_dict["episodes"] = episodes
+        if test_episodes is not UNSET:
+            field_dict["test_episodes"] = test_episodes
+        if seed is not UNSET:
+            field_dict["seed"] = seed
+
+        return field_dict
+
+    @classmethod
+    def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
+        d = dict(src_dict)
+
+        def _parse_checkpoint(data: object) -> int | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(int | None | Unset, data)
+
+        checkpoint = _parse_checkpoint(d.pop("checkpoint", UNSET))
+
+        def _parse_episodes(data: object) -> int | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(int | None | Unset, data)
+
+        episodes = _parse_episodes(d.pop("episodes", UNSET))
+
+        def _parse_test_episodes(data: object) -> int | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(int | None | Unset, data)
+
+        test_episodes = _parse_test_episodes(d.pop("test_episodes", UNSET))
+
+        def _parse_seed(data: object) -> int | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(int | None | Unset, data)
+
+        seed = _parse_seed(d.pop("seed", UNSET))
+
+        calibration_request = cls(
+            checkpoint=checkpoint,
+            episodes=episodes,
+            test_episodes=test_episodes,
+            seed=seed,
+        )
+
+        return calibration_request

@@ -1,0 +1,285 @@
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any, Self, TypeVar, cast
+
+from attrs import define as _attrs_define
+from attrs import field as _attrs_field
+
+from ..models.job_status import JobStatus
+from ..types import UNSET, Unset
+
+if TYPE_CHECKING:
+    from ..models.certification_summary import CertificationSummary
+    from ..models.certified_level import CertifiedLevel
+
+
+T = TypeVar("T", bound="CalibrationView")
+
+
+@_attrs_define
+class CalibrationView:
+    """A calibration, with its certification read at the asked alpha when one was asked.
+
+    Attributes:
+        episodes (int): Calibration episodes M_cal (one state each).
+        test_episodes (int): Held-out test episodes M_test that measure the coverage.
+        seed (int): Seeds every episode's env reset and action draws; any seed, independent of training's.
+        id (int):
+        job_id (int):
+        checkpoint (int): The number of the checkpoint certified.
+        status (JobStatus): The lifecycle of a job: queued -> running -> succeeded | failed | cancelled.
+        at_job_end (bool): The job's own certification of its final checkpoint, run before the job succeeds (else
+            one asked for with `POST /jobs/{id}/calibrations`).
+        episodes_done (int): Episodes played so far, of `episodes + test_episodes`.
+        attempts (int):
+        created_at (str):
+        updated_at (str):
+        error (None | str | Unset):
+        started_at (None | str | Unset):
+        finished_at (None | str | Unset):
+        certification (CertificationSummary | None | Unset):
+        at_alpha (CertifiedLevel | None | Unset):
+    """
+
+    episodes: int
+    test_episodes: int
+    seed: int
+    id: int
+    job_id: int
+    checkpoint: int
+    status: JobStatus
+    at_job_end: bool
+    episodes_done: int
+    attempts: int
+    created_at: str
+    updated_at: str
+    error: None | str | Unset = UNSET
+    started_at: None | str | Unset = UNSET
+    finished_at: None | str | Unset = UNSET
+    certification: CertificationSummary | None | Unset = UNSET
+    at_alpha: CertifiedLevel | None | Unset = UNSET
+    additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        from ..models.certification_summary import CertificationSummary
+        from ..models.certified_level import CertifiedLevel
+
+        episodes = self.episodes
+
+        test_episodes = self.test_episodes
+
+        seed = self.seed
+
+        id = self.id
+
+        job_id = self.job_id
+
+        checkpoint = self.checkpoint
+
+        status = self.status.value
+
+        at_job_end = self.at_job_end
+
+        episodes_done = self.episodes_done
+
+        attempts = self.attempts
+
+        created_at = self.created_at
+
+        updated_at = self.updated_at
+
+        error: None | str | Unset
+        if isinstance(self.error, Unset):
+            error = UNSET
+        else:
+            error = self.error
+
+        started_at: None | str | Unset
+        if isinstance(self.started_at, Unset):
+            started_at = UNSET
+        else:
+            started_at = self.started_at
+
+        finished_at: None | str | Unset
+        if isinstance(self.finished_at, Unset):
+            finished_at = UNSET
+        else:
+            finished_at = self.finished_at
+
+        certification: dict[str, Any] | None | Unset
+        if isinstance(self.certification, Unset):
+            certification = UNSET
+        elif isinstance(self.certification, CertificationSummary):
+            certification = self.certification.to_dict()
+        else:
+            certification = self.certification
+
+        at_alpha: dict[str, Any] | None | Unset
+        if isinstance(self.at_alpha, Unset):
+            at_alpha = UNSET
+        elif isinstance(self.at_alpha, CertifiedLevel):
+            at_alpha = self.at_alpha.to_dict()
+        else:
+            at_alpha = self.at_alpha
+
+        field_dict: dict[str, Any] = {}
+        field_dict.update(self.additional_properties)
+        field_dict.update(
+            {
+                "episodes": episodes,
+                "test_episodes": test_episodes,
+                "seed": seed,
+                "id": id,
+                "job_id": job_id,
+                "checkpoint": checkpoint,
+                "status": status,
+                "at_job_end": at_job_end,
+                "episodes_done": episodes_done,
+                "attempts": attempts,
+                "created_at": created_at,
+                "updated_at": updated_at,
+            }
+        )
+        if error is not UNSET:
+            field_dict["error"] = error
+        if started_at is not UNSET:
+            field_dict["started_at"] = started_at
+        if finished_at is not UNSET:
+            field_dict["finished_at"] = finished_at
+        if certification is not UNSET:
+            field_dict["certification"] = certification
+        if at_alpha is not UNSET:
+            field_dict["at_alpha"] = at_alpha
+
+        return field_dict
+
+    @classmethod
+    def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
+        from ..models.certification_summary import CertificationSummary
+        from ..models.certified_level import CertifiedLevel
+
+        d = dict(src_dict)
+        episodes = d.pop("episodes")
+
+        test_episodes = d.pop("test_episodes")
+
+        seed = d.pop("seed")
+
+        id = d.pop("id")
+
+        job_id = d.pop("job_id")
+
+        checkpoint = d.pop("checkpoint")
+
+        status = JobStatus(d.pop("status"))
+
+        at_job_end = d.pop("at_job_end")
+
+        episodes_done = d.pop("episodes_done")
+
+        attempts = d.pop("attempts")
+
+        created_at = d.pop("created_at")
+
+        updated_at = d.pop("updated_at")
+
+        def _parse_error(data: object) -> None | str | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(None | str | Unset, data)
+
+        error = _parse_error(d.pop("error", UNSET))
+
+        def _parse_started_at(data: object) -> None | str | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(None | str | Unset, data)
+
+        started_at = _parse_started_at(d.pop("started_at", UNSET))
+
+        def _parse_finished_at(data: object) -> None | str | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(None | str | Unset, data)
+
+        finished_at = _parse_finished_at(d.pop("finished_at", UNSET))
+
+        def _parse_certification(data: object) -> CertificationSummary | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            try:
+                if not isinstance(data, dict):
+                    raise TypeError()
+                certification_type_0 = CertificationSummary.from_dict(data)
+
+                return certification_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            return cast(CertificationSummary | None | Unset, data)
+
+        certification = _parse_certification(d.pop("certification", UNSET))
+
+        def _parse_at_alpha(data: object) -> CertifiedLevel | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            try:
+                if not isinstance(data, dict):
+                    raise TypeError()
+                at_alpha_type_0 = CertifiedLevel.from_dict(data)
+
+                return at_alpha_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            return cast(CertifiedLevel | None | Unset, data)
+
+        at_alpha = _parse_at_alpha(d.pop("at_alpha", UNSET))
+
+        calibration_view = cls(
+            episodes=episodes,
+            test_episodes=test_episodes,
+            seed=seed,
+            id=id,
+            job_id=job_id,
+            checkpoint=checkpoint,
+            status=status,
+            at_job_end=at_job_end,
+            episodes_done=episodes_done,
+            attempts=attempts,
+            created_at=created_at,
+            updated_at=updated_at,
+            error=error,
+            started_at=started_at,
+            finished_at=finished_at,
+            certification=certification,
+            at_alpha=at_alpha,
+        )
+
+        calibration_view.additional_properties = d
+        return calibration_view
+
+    @property
+    def additional_keys(self) -> list[str]:
+        return list(self.additional_properties.keys())
+
+    def __getitem__(self, key: str) -> Any:
+        return self.additional_properties[key]
+
+    def __setitem__(self, key: str, value: Any) -> None:
+        self.additional_properties[key] = value
+
+    def __delitem__(self, key: str) -> None:
+        del self.additional_properties[key]
+
+    def __contains__(self, key: str) -> bool:
+        return key in self.additional_properties

@@ -1,0 +1,209 @@
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, Self, TypeVar, cast
+
+from attrs import define as _attrs_define
+from attrs import field as _attrs_field
+
+from ..types import UNSET, Unset
+
+T = TypeVar("T", bound="CertificationSummary")
+
+
+@_attrs_define
+class CertificationSummary:
+    """A succeeded certification in brief: read at the job's alpha, with its cost.
+
+    Attributes:
+        alpha (float):
+        n (int): Calibration episodes.
+        test_n (int): Test episodes.
+        uncertainty_head (bool): sigma(s) from the uncertainty head; false: constant-width intervals (sigma = 1).
+        env_steps (int): Env steps played, the continuations past the time limit included.
+        seconds (float):
+        q_hat (float | None | Unset): The k-th smallest calibration score, k = ceil((1 - alpha)(n + 1)); None when k > n
+            (too
+            few episodes for this alpha: only the whole line is certain).
+        test_coverage (float | None | Unset): Fraction of the test states whose G fell in their interval (None without
+            test episodes).
+        test_coverage_low (float | None | Unset): 95% Clopper-Pearson interval of the test coverage.
+        test_coverage_high (float | None | Unset):
+        median_width (float | None | Unset): Median interval width 2 q sigma(s) over the test states.
+    """
+
+    alpha: float
+    n: int
+    test_n: int
+    uncertainty_head: bool
+    env_steps: int
+    seconds: float
+    q_hat: float | None | Unset = UNSET
+    test_coverage: float | None | Unset = UNSET
+    test_coverage_low: float | None | Unset = UNSET
+    test_coverage_high: float | None | Unset = UNSET
+    median_width: float | None | Unset = UNSET
+    additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        alpha = self.alpha
+
+        n = self.n
+
+        test_n = self.test_n
+
+        uncertainty_head = self.uncertainty_head
+
+        env_steps = self.env_steps
+
+        seconds = self.seconds
+
+        q_hat: float | None | Unset
+        if isinstance(self.q_hat, Unset):
+            q_hat = UNSET
+        else:
+            q_hat = self.q_hat
+
+        test_coverage: float | None | Unset
+        if isinstance(self.test_coverage, Unset):
+            test_coverage = UNSET
+        else:
+            test_coverage = self.test_coverage
+
+        test_coverage_low: float | None | Unset
+        if isinstance(self.test_coverage_low, Unset):
+            test_coverage_low = UNSET
+        else:
+            test_coverage_low = self.test_coverage_low
+
+        test_coverage_high: float | None | Unset
+        if isinstance(self.test_coverage_high, Unset):
+            test_coverage_high = UNSET
+        else:
+            test_coverage_high = self.test_coverage_high
+
+        median_width: float | None | Unset
+        if isinstance(self.median_width, Unset):
+            median_width = UNSET
+        else:
+            median_width = self.median_width
+
+        field_dict: dict[str, Any] = {}
+        field_dict.update(self.additional_properties)
+        field_dict.update(
+            {
+                "alpha": alpha,
+                "n": n,
+                "test_n": test_n,
+                "uncertainty_head": uncertainty_head,
+                "env_steps": env_steps,
+                "seconds": seconds,
+            }
+        )
+        if q_hat is not UNSET:
+            field_dict["q_hat"] = q_hat
+        if test_coverage is not UNSET:
+            field_dict["test_coverage"] = test_coverage
+        if test_coverage_low is not UNSET:
+            field_dict["test_coverage_low"] = test_coverage_low
+        if test_coverage_high is not UNSET:
+            field_dict["test_coverage_high"] = test_coverage_high
+        if median_width is not UNSET:
+            field_dict["median_width"] = median_width
+
+        return field_dict
+
+    @classmethod
+    def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
+        d = dict(src_dict)
+        alpha = d.pop("alpha")
+
+        n = d.pop("n")
+
+        test_n = d.pop("test_n")
+
+        uncertainty_head = d.pop("uncertainty_head")
+
+        env_steps = d.pop("env_steps")
+
+        seconds = d.pop("seconds")
+
+        def _parse_q_hat(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        q_hat = _parse_q_hat(d.pop("q_hat", UNSET))
+
+        def _parse_test_coverage(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        test_coverage = _parse_test_coverage(d.pop("test_coverage", UNSET))
+
+        def _parse_test_coverage_low(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        test_coverage_low = _parse_test_coverage_low(d.pop("test_coverage_low", UNSET))
+
+        def _parse_test_coverage_high(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        test_coverage_high = _parse_test_coverage_high(
+            d.pop("test_coverage_high", UNSET)
+        )
+
+        def _parse_median_width(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        median_width = _parse_median_width(d.pop("median_width", UNSET))
+
+        certification_summary = cls(
+            alpha=alpha,
+            n=n,
+            test_n=test_n,
+            uncertainty_head=uncertainty_head,
+            env_steps=env_steps,
+            seconds=seconds,
+            q_hat=q_hat,
+            test_coverage=test_coverage,
+            test_coverage_low=test_coverage_low,
+            test_coverage_high=test_coverage_high,
+            median_width=median_width,
+        )
+
+        certification_summary.additional_properties = d
+        return certification_summary
+
+    @property
+    def additional_keys(self) -> list[str]:
+        return list(self.additional_properties.keys())
+
+    def __getitem__(self, key: str) -> Any:
+        return self.additional_properties[key]
+
+    def __setitem__(self, key: str, value: Any) -> None:
+        self.additional_properties[key] = value
+
+    def __delitem__(self, key: str) -> None:
+        del self.additional_properties[key]
+
+    def __contains__(self, key: str) -> bool:
+        return key in self.additional_properties
