@@ -9,14 +9,16 @@
 # The builder's Debian release matches the runtime's, so the binary finds the same glibc.
 FROM rust:1.95-slim-bookworm AS builder
 WORKDIR /build
-# The Box2D engine (C++, in the wrapped2d crate) builds with cmake and g++.
+# The Box2D engine (C++, in the wrapped2d crate) builds with g++ through crates/box2d-cmake
+# (no cmake); the rust image already has it, named here because the build needs it.
 RUN apt-get update \
-    && apt-get install -y --no-install-recommends cmake g++ \
+    && apt-get install -y --no-install-recommends g++ \
     && rm -rf /var/lib/apt/lists/*
 
-# Dependencies first, built against stub sources: this layer is reused until Cargo.toml or
-# Cargo.lock change, so editing src/ recompiles only the crate itself.
+# Dependencies first, built against stub sources: this layer is reused until Cargo.toml,
+# Cargo.lock or the patched crates change, so editing src/ recompiles only the crate itself.
 COPY Cargo.toml Cargo.lock ./
+COPY crates crates
 RUN mkdir -p src benches \
     && echo 'fn main() {}' > src/main.rs \
     && touch src/lib.rs \
