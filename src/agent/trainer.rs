@@ -595,7 +595,7 @@ impl Trainer {
             &self.spec.policy,
             self.eval_env.as_mut(),
             self.config.eval_episodes,
-            self.config.seed + EVAL_SEED_OFFSET,
+            self.config.seed.wrapping_add(EVAL_SEED_OFFSET),
             intervals.as_ref(),
             &self.infer_device,
         )?)
