@@ -1067,3 +1067,70 @@ async fn bad_calibration_requests_are_problem_documents() {
     idle.server.stop().await;
     t.server.stop().await;
 }
+
+/// A cancel reaches a job while it certifies its final checkpoint, as it does while it trains.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_is_cancelled_while_it_certifies_and_its_calibration_says_so() {
+    let t = spawn(1, ServiceConfig::default()).await;
+    let mut body = short_job();
+    // Pendulum plays every episode to its 200-step limit: 100,000 episodes take minutes.
+    body["env"] = json!("Pendulum-v1");
+    body["certify_episodes"] = json!(100_000);
+    let id = t.create(&body).await;
+    let start = Instant::now();
+    let certifying = loop {
+        let list: Value = t
+            .get(&format!("/jobs/{id}/calibrations"))
+            .await
+            .json()
+            .await
+            .unwrap();
+        let first = &list["calibrations"][0];
+        if first["status"] == "running" && first["episodes_done"].as_u64() > Some(0) {
+            break first.clone();
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "{list}");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    assert_eq!(certifying["at_job_end"], true);
+    let job: Value = t.get(&format!("/jobs/{id}")).await.json().await.unwrap();
+    assert_eq!(
+        job["status"], "running",
+        "a certifying job is still running"
+    );
+    let asked = Instant::now();
+    let r = t.post(&format!("/jobs/{id}/cancel"), &json!({})).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    t.wait_for(id, Duration::from_secs(5), status_is("cancelled"))
+        .await;
+    assert!(
+        asked.elapsed() < Duration::from_secs(2),
+        "{:?}",
+        asked.elapsed()
+    );
+    let list: Value = t
+        .get(&format!("/jobs/{id}/calibrations"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(list["calibrations"][0]["status"], "cancelled");
+    t.server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_bad_path_an_unknown_route_and_a_wrong_method_are_problem_documents() {
+    let t = spawn(0, ServiceConfig::default()).await;
+    for path in [
+        "/jobs/abc",
+        "/jobs/1.5/metrics",
+        "/jobs/abc/calibrations",
+        "/jobs/1/checkpoints/x",
+    ] {
+        assert_problem(t.get(path).await, StatusCode::BAD_REQUEST, "").await;
+    }
+    assert_problem(t.get("/nope").await, StatusCode::NOT_FOUND, "/nope").await;
+    let r = t.client.delete(t.url("/jobs")).send().await.unwrap();
+    assert_problem(r, StatusCode::METHOD_NOT_ALLOWED, "DELETE").await;
+    t.server.stop().await;
+}

@@ -2,7 +2,7 @@
 //! Every job certifies its final checkpoint before it succeeds; these routes certify any stored
 //! checkpoint on demand (a queued task the workers run) and list what was certified.
 
-use axum::extract::{Path, State};
+use axum::extract::State;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
@@ -11,7 +11,7 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
 use super::AppState;
-use super::error::{ApiError, ApiJson, ApiQuery, Problem};
+use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem};
 use super::jobs::find_job;
 use crate::agent::certify::{self, CertifiedLevel, CertifyOptions};
 use crate::store::calibrations::CalibrationRecord;
@@ -50,7 +50,7 @@ pub struct CalibrationRequest {
     responses(
         (status = 202, description = "The calibration was queued", body = CalibrationRecord),
         (status = 200, description = "The same calibration was asked for before", body = CalibrationRecord),
-        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 400, description = "Malformed JSON, or a malformed id in the path", body = Problem, content_type = "application/problem+json"),
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job or checkpoint", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "The job has no checkpoint yet", body = Problem, content_type = "application/problem+json"),
@@ -61,7 +61,7 @@ pub struct CalibrationRequest {
 )]
 pub async fn request_calibration(
     State(state): State<AppState>,
-    Path(id): Path<i64>,
+    ApiPath(id): ApiPath<i64>,
     ApiJson(request): ApiJson<CalibrationRequest>,
 ) -> Result<Response, ApiError> {
     let job = find_job(&state, id).await?;
@@ -134,7 +134,7 @@ pub struct CalibrationList {
     params(("id" = i64, Path, description = "Job id"), CalibrationsQuery),
     responses(
         (status = 200, description = "The calibrations", body = CalibrationList),
-        (status = 400, description = "A bad query", body = Problem, content_type = "application/problem+json"),
+        (status = 400, description = "A bad query, or a malformed id in the path", body = Problem, content_type = "application/problem+json"),
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "alpha outside (0, 1)", body = Problem, content_type = "application/problem+json"),
@@ -142,7 +142,7 @@ pub struct CalibrationList {
 )]
 pub async fn list_calibrations(
     State(state): State<AppState>,
-    Path(id): Path<i64>,
+    ApiPath(id): ApiPath<i64>,
     ApiQuery(query): ApiQuery<CalibrationsQuery>,
 ) -> Result<axum::Json<CalibrationList>, ApiError> {
     find_job(&state, id).await?;

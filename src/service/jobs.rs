@@ -1,6 +1,6 @@
 //! `/jobs`: create, list, inspect and cancel training jobs; their metrics and checkpoints.
 
-use axum::extract::{Path, State};
+use axum::extract::State;
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
@@ -9,7 +9,7 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
 use super::AppState;
-use super::error::{ApiError, ApiJson, ApiQuery, Problem};
+use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem};
 use crate::agent::{ConfigOverrides, MetricPoint, TrainConfig, TrainResult};
 use crate::store::calibrations::CalibrationRecord;
 use crate::store::notify::StreamMessage;
@@ -115,6 +115,7 @@ impl Job {
         (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "The body is not JSON", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "A field is unknown or out of range", body = Problem, content_type = "application/problem+json"),
         (status = 429, description = "Too many jobs queued", body = Problem, content_type = "application/problem+json"),
     )
@@ -270,6 +271,7 @@ pub(super) async fn find_job(state: &AppState, id: i64) -> Result<JobRecord, Api
     get, path = "/jobs/{id}", tag = "jobs", operation_id = "get_job",
     params(("id" = i64, Path, description = "Job id")),
     responses(
+        (status = 400, description = "A malformed id in the path", body = Problem, content_type = "application/problem+json"),
         (status = 200, description = "The job", body = Job),
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
@@ -277,7 +279,7 @@ pub(super) async fn find_job(state: &AppState, id: i64) -> Result<JobRecord, Api
 )]
 pub async fn get_job(
     State(state): State<AppState>,
-    Path(id): Path<i64>,
+    ApiPath(id): ApiPath<i64>,
 ) -> Result<axum::Json<Job>, ApiError> {
     let job = find_job(&state, id).await?;
     Ok(axum::Json(
@@ -293,6 +295,7 @@ pub async fn get_job(
     post, path = "/jobs/{id}/cancel", tag = "jobs", operation_id = "cancel_job",
     params(("id" = i64, Path, description = "Job id")),
     responses(
+        (status = 400, description = "A malformed id in the path", body = Problem, content_type = "application/problem+json"),
         (status = 200, description = "The queued job is cancelled", body = Job),
         (status = 202, description = "The running job is being stopped", body = Job),
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
@@ -302,7 +305,7 @@ pub async fn get_job(
 )]
 pub async fn cancel_job(
     State(state): State<AppState>,
-    Path(id): Path<i64>,
+    ApiPath(id): ApiPath<i64>,
 ) -> Result<Response, ApiError> {
     let outcome = state
         .store
@@ -354,14 +357,14 @@ pub struct MetricHistory {
     params(("id" = i64, Path, description = "Job id"), MetricsQuery),
     responses(
         (status = 200, description = "The points", body = MetricHistory),
-        (status = 400, description = "A bad query", body = Problem, content_type = "application/problem+json"),
+        (status = 400, description = "A bad query, or a malformed id in the path", body = Problem, content_type = "application/problem+json"),
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn get_metrics(
     State(state): State<AppState>,
-    Path(id): Path<i64>,
+    ApiPath(id): ApiPath<i64>,
     ApiQuery(query): ApiQuery<MetricsQuery>,
 ) -> Result<axum::Json<MetricHistory>, ApiError> {
     find_job(&state, id).await?;
@@ -377,6 +380,7 @@ pub async fn get_metrics(
     get, path = "/jobs/{id}/checkpoints", tag = "jobs", operation_id = "list_checkpoints",
     params(("id" = i64, Path, description = "Job id")),
     responses(
+        (status = 400, description = "A malformed id in the path", body = Problem, content_type = "application/problem+json"),
         (status = 200, description = "The checkpoints, oldest first", body = Vec<CheckpointInfo>),
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
@@ -384,7 +388,7 @@ pub async fn get_metrics(
 )]
 pub async fn list_checkpoints(
     State(state): State<AppState>,
-    Path(id): Path<i64>,
+    ApiPath(id): ApiPath<i64>,
 ) -> Result<axum::Json<Vec<CheckpointInfo>>, ApiError> {
     find_job(&state, id).await?;
     Ok(axum::Json(state.store.checkpoints(id).await?))
@@ -395,6 +399,7 @@ pub async fn list_checkpoints(
     get, path = "/jobs/{id}/checkpoints/{n}", tag = "jobs", operation_id = "download_checkpoint",
     params(("id" = i64, Path, description = "Job id"), ("n" = i64, Path, description = "Checkpoint number")),
     responses(
+        (status = 400, description = "A malformed id in the path", body = Problem, content_type = "application/problem+json"),
         (status = 200, description = "The checkpoint file", content_type = "application/octet-stream", body = Vec<u8>),
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job or checkpoint", body = Problem, content_type = "application/problem+json"),
@@ -402,7 +407,7 @@ pub async fn list_checkpoints(
 )]
 pub async fn download_checkpoint(
     State(state): State<AppState>,
-    Path((id, n)): Path<(i64, i64)>,
+    ApiPath((id, n)): ApiPath<(i64, i64)>,
 ) -> Result<Response, ApiError> {
     let Some(data) = state.store.checkpoint_data(id, n).await? else {
         // 404 for the job itself when it is the job that is missing.

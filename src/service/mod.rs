@@ -110,6 +110,8 @@ pub fn app(state: AppState) -> Router {
         .merge(timed.layer(timeout))
         .merge(stream)
         .merge(SwaggerUi::new("/docs").url("/openapi.json", openapi))
+        .fallback(error::no_route)
+        .method_not_allowed_fallback(error::wrong_method)
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
             auth::require_token,

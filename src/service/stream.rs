@@ -1,8 +1,8 @@
 //! `GET /jobs/{id}/stream`: a WebSocket with the stored history first (so a late dashboard
 //! draws the whole curve), then every new event live, closed by a final `status` message.
 
+use axum::extract::State;
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
-use axum::extract::{Path, State};
 use axum::response::Response;
 use futures_util::SinkExt;
 use tokio::sync::broadcast::error::RecvError;
@@ -10,7 +10,7 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
 use super::AppState;
-use super::error::{ApiError, Problem};
+use super::error::{ApiError, ApiPath, Problem};
 use super::jobs::find_job;
 use crate::store::notify::StreamMessage;
 
@@ -33,14 +33,14 @@ pub fn router() -> OpenApiRouter<AppState> {
     ),
     responses(
         (status = 101, description = "Switching to the WebSocket protocol; messages follow the StreamMessage schema"),
-        (status = 400, description = "Not a WebSocket upgrade request", body = Problem, content_type = "application/problem+json"),
+        (status = 400, description = "Not a WebSocket upgrade request, or a malformed id in the path", body = Problem, content_type = "application/problem+json"),
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn stream_job(
     State(state): State<AppState>,
-    Path(id): Path<i64>,
+    ApiPath(id): ApiPath<i64>,
     upgrade: Result<WebSocketUpgrade, axum::extract::ws::rejection::WebSocketUpgradeRejection>,
 ) -> Result<Response, ApiError> {
     let upgrade = upgrade
