@@ -95,11 +95,7 @@ pub fn draw(results: &Results) -> Result<Vec<PathBuf>, ExperimentError> {
         }
         Experiment::Certified => {
             let envs = available_envs(results);
-            vec![(
-                "certified_coverage.png",
-                envs.len(),
-                certified_panels(results, &envs),
-            )]
+            vec![("certified_coverage.png", 3, certified_panels(results, &envs))]
         }
     };
     figures
@@ -385,7 +381,8 @@ fn certified_panels(results: &Results, envs: &[&str]) -> Vec<Panel> {
                 title: format!("Certified test coverage ({env})"),
                 x_label: "target coverage 1 - alpha",
                 y_label: "test coverage (mean ± std over seeds)",
-                fraction: true,
+                // Around the diagonal, where the differences are: [0, 1] would flatten them.
+                fraction: false,
                 series,
             }
         })
