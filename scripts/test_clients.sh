@@ -89,6 +89,7 @@ suite "python client" bash -c "cd '$repo/clients/python' && '$venv/bin/pytest' -
 suite "typescript client" bash -c "cd '$repo/clients/typescript' && npm test --silent"
 suite "dashboard in chromium" bash -c "cd '$repo/tests/dashboard' && npm test --silent"
 suite "dockerfile" "$repo/tests/docker_check.sh"
+suite "certified intervals against the real Gymnasium" "$repo/scripts/gymnasium_check.sh"
 
 [ "$failed" -eq 0 ] || echo "test_clients: failed: ${failures[*]}"
 echo "$passed passed, $failed failed"

@@ -84,6 +84,9 @@ pub struct CalibrationUsed {
 /// The loaded predictors by (job, checkpoint), and their keys oldest first for eviction.
 type Loaded = (HashMap<(i64, i64), Arc<Predictor>>, VecDeque<(i64, i64)>);
 
+/// Values believed for at most [`LATEST_TTL`] after they were read from the store.
+type Fresh<K, V> = Mutex<HashMap<K, (V, Instant)>>;
+
 /// A certified calibration ready to serve any alpha.
 struct Certified {
     id: i64,
@@ -97,8 +100,8 @@ struct Certified {
 /// apart; a certification takes seconds).
 pub struct PredictorCache {
     entries: Mutex<Loaded>,
-    latest: Mutex<HashMap<i64, (i64, Instant)>>,
-    certified: Mutex<HashMap<(i64, i64), (Arc<Certified>, Instant)>>,
+    latest: Fresh<i64, i64>,
+    certified: Fresh<(i64, i64), Arc<Certified>>,
     capacity: usize,
 }
 
@@ -107,7 +110,7 @@ const LATEST_TTL: Duration = Duration::from_millis(250);
 
 /// A map of `(value, when)` entries past `limit` entries drops the stale ones.
 fn remember<K: std::hash::Hash + Eq, V>(
-    map: &Mutex<HashMap<K, (V, Instant)>>,
+    map: &Fresh<K, V>,
     limit: usize,
     key: K,
     value: V,
@@ -120,7 +123,7 @@ fn remember<K: std::hash::Hash + Eq, V>(
 }
 
 fn fresh<K: std::hash::Hash + Eq, V: Clone>(
-    map: &Mutex<HashMap<K, (V, Instant)>>,
+    map: &Fresh<K, V>,
     key: &K,
 ) -> Option<V> {
     let map = map.lock().unwrap_or_else(|e| e.into_inner());

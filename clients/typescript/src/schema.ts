@@ -1059,6 +1059,15 @@ export interface operations {
                     "application/problem+json": components["schemas"]["Problem"];
                 };
             };
+            /** @description The body is not JSON */
+            415: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
             /** @description A field is unknown or out of range */
             422: {
                 headers: {
@@ -1098,6 +1107,15 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["Job"];
+                };
+            };
+            /** @description A malformed id in the path */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
                 };
             };
             /** @description Missing or wrong bearer token */
@@ -1147,7 +1165,7 @@ export interface operations {
                     "application/json": components["schemas"]["CalibrationList"];
                 };
             };
-            /** @description A bad query */
+            /** @description A bad query, or a malformed id in the path */
             400: {
                 headers: {
                     [name: string]: unknown;
@@ -1219,7 +1237,7 @@ export interface operations {
                     "application/json": components["schemas"]["CalibrationRecord"];
                 };
             };
-            /** @description Malformed JSON */
+            /** @description Malformed JSON, or a malformed id in the path */
             400: {
                 headers: {
                     [name: string]: unknown;
@@ -1314,6 +1332,15 @@ export interface operations {
                     "application/json": components["schemas"]["Job"];
                 };
             };
+            /** @description A malformed id in the path */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
             /** @description Missing or wrong bearer token */
             401: {
                 headers: {
@@ -1364,6 +1391,15 @@ export interface operations {
                     "application/json": components["schemas"]["CheckpointInfo"][];
                 };
             };
+            /** @description A malformed id in the path */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
             /** @description Missing or wrong bearer token */
             401: {
                 headers: {
@@ -1405,6 +1441,15 @@ export interface operations {
                 };
                 content: {
                     "application/octet-stream": number[];
+                };
+            };
+            /** @description A malformed id in the path */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
                 };
             };
             /** @description Missing or wrong bearer token */
@@ -1451,7 +1496,7 @@ export interface operations {
                     "application/json": components["schemas"]["MetricHistory"];
                 };
             };
-            /** @description A bad query */
+            /** @description A bad query, or a malformed id in the path */
             400: {
                 headers: {
                     [name: string]: unknown;
@@ -1502,7 +1547,7 @@ export interface operations {
                 };
                 content?: never;
             };
-            /** @description Not a WebSocket upgrade request */
+            /** @description Not a WebSocket upgrade request, or a malformed id in the path */
             400: {
                 headers: {
                     [name: string]: unknown;
