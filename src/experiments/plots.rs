@@ -95,7 +95,11 @@ pub fn draw(results: &Results) -> Result<Vec<PathBuf>, ExperimentError> {
         }
         Experiment::Certified => {
             let envs = available_envs(results);
-            vec![("certified_coverage.png", 3, certified_panels(results, &envs))]
+            vec![(
+                "certified_coverage.png",
+                3,
+                certified_panels(results, &envs),
+            )]
         }
     };
     figures

@@ -109,12 +109,7 @@ pub struct PredictorCache {
 const LATEST_TTL: Duration = Duration::from_millis(250);
 
 /// A map of `(value, when)` entries past `limit` entries drops the stale ones.
-fn remember<K: std::hash::Hash + Eq, V>(
-    map: &Fresh<K, V>,
-    limit: usize,
-    key: K,
-    value: V,
-) {
+fn remember<K: std::hash::Hash + Eq, V>(map: &Fresh<K, V>, limit: usize, key: K, value: V) {
     let mut map = map.lock().unwrap_or_else(|e| e.into_inner());
     if map.len() >= limit {
         map.retain(|_, (_, at)| at.elapsed() < LATEST_TTL);
@@ -122,10 +117,7 @@ fn remember<K: std::hash::Hash + Eq, V>(
     map.insert(key, (value, Instant::now()));
 }
 
-fn fresh<K: std::hash::Hash + Eq, V: Clone>(
-    map: &Fresh<K, V>,
-    key: &K,
-) -> Option<V> {
+fn fresh<K: std::hash::Hash + Eq, V: Clone>(map: &Fresh<K, V>, key: &K) -> Option<V> {
     let map = map.lock().unwrap_or_else(|e| e.into_inner());
     map.get(key)
         .filter(|(_, at)| at.elapsed() < LATEST_TTL)
