@@ -11,6 +11,7 @@ use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use crate::agent::budget::Limits;
 use crate::agent::certify::{Certification, CertifyOptions, FrozenPolicy};
 use crate::agent::eval::Evaluation;
 use crate::agent::{Checkpoint, MetricPoint, Observer, Outcome, TrainResult, Trainer};
@@ -106,6 +107,8 @@ pub struct WorkerContext {
     /// The service's runtime: workers block on store calls through it from their own threads.
     pub runtime: tokio::runtime::Handle,
     pub control: Arc<JobControl>,
+    /// A job beyond them (queued under larger ones) fails instead of being allocated.
+    pub limits: Limits,
 }
 
 pub struct WorkerPool {
@@ -213,6 +216,9 @@ fn run_job(ctx: &WorkerContext, job: ClaimedJob) {
 }
 
 fn train(ctx: &WorkerContext, job: &ClaimedJob, cancel: &AtomicBool) -> Result<JobEnd, String> {
+    ctx.limits
+        .check(&job.config)
+        .map_err(|e| format!("the job exceeds this server's limits: {e}"))?;
     let mut trainer = match &job.checkpoint {
         Some(bytes) => {
             let checkpoint = Checkpoint::from_bytes(bytes).map_err(|e| e.to_string())?;
@@ -257,21 +263,16 @@ fn train(ctx: &WorkerContext, job: &ClaimedJob, cancel: &AtomicBool) -> Result<J
 /// The job's own certification of its final checkpoint (agent::certify), before it succeeds:
 /// progress and cancel as in training; a shutdown sends the job back to the queue, and its
 /// next attempt certifies again (the training is not redone: the final checkpoint resumes
-/// finished).
+/// finished). Should this end in a panic, the job's end closes the calibration too
+/// (`Store::finish_job`).
 fn certify_job_end(
     ctx: &WorkerContext,
     job: &ClaimedJob,
     cancel: &AtomicBool,
     result: TrainResult,
 ) -> Result<JobEnd, String> {
-    let config = &job.config;
-    if config.certify_episodes == 0 {
+    let Some(options) = CertifyOptions::of_run(&job.config) else {
         return Ok(JobEnd::Succeeded(result));
-    }
-    let options = CertifyOptions {
-        episodes: config.certify_episodes,
-        test_episodes: config.certify_test_episodes,
-        seed: config.seed,
     };
     let stored = |e: StoreError| format!("storing the certification failed: {e}");
     let n = ctx
@@ -279,6 +280,11 @@ fn certify_job_end(
         .block_on(ctx.store.latest_checkpoint_n(job.id))
         .map_err(stored)?
         .ok_or("the finished job has no checkpoint to certify")?;
+    let checkpoint = ctx
+        .runtime
+        .block_on(ctx.store.checkpoint_data(job.id, n))
+        .map_err(stored)?
+        .ok_or("the final checkpoint vanished")?;
     let record = ctx
         .runtime
         .block_on(ctx.store.begin_job_end_calibration(job.id, n, &options))
@@ -286,11 +292,6 @@ fn certify_job_end(
     if record.status == JobStatus::Succeeded {
         return Ok(JobEnd::Succeeded(result));
     }
-    let checkpoint = ctx
-        .runtime
-        .block_on(ctx.store.checkpoint_data(job.id, n))
-        .map_err(stored)?
-        .ok_or("the final checkpoint vanished")?;
     log(
         ctx,
         job.id,
@@ -299,7 +300,7 @@ fn certify_job_end(
             options.episodes, options.test_episodes
         ),
     );
-    match certify(ctx, &record, &checkpoint, config.alpha, cancel)? {
+    match certify(ctx, &record, &checkpoint, cancel)? {
         CalibrationEnd::Succeeded => Ok(JobEnd::Succeeded(result)),
         CalibrationEnd::Stopped if ctx.control.is_shutting_down() => Ok(JobEnd::Interrupted),
         CalibrationEnd::Stopped => Ok(JobEnd::Cancelled),
@@ -317,36 +318,25 @@ enum CalibrationEnd {
 fn run_calibration(ctx: &WorkerContext, claimed: ClaimedCalibration) {
     let record = claimed.record;
     let flag = ctx.control.register(Task::Calibration(record.id));
-    let alpha = match Checkpoint::from_bytes(&claimed.checkpoint) {
-        Ok(c) => c.config().alpha,
-        Err(e) => {
-            end_calibration(ctx, &record, JobStatus::Failed, None, Some(e.to_string()));
-            ctx.control.unregister(Task::Calibration(record.id));
-            return;
-        }
-    };
     let outcome = std::panic::catch_unwind(AssertUnwindSafe(|| {
-        certify(ctx, &record, &claimed.checkpoint, alpha, &flag)
-    }))
-    .unwrap_or_else(|panic| Err(format!("certification panicked: {}", panic_message(&panic))));
+        certify(ctx, &record, &claimed.checkpoint, &flag)
+    }));
     ctx.control.unregister(Task::Calibration(record.id));
-    if let Err(error) = outcome {
-        end_calibration(ctx, &record, JobStatus::Failed, None, Some(error));
+    // certify() records its own ends, failures included; a panic has not been recorded.
+    if let Err(panic) = outcome {
+        let error = format!("certification panicked: {}", panic_message(&panic));
+        let _ = end_calibration(ctx, &record, JobStatus::Failed, None, Some(error));
     }
 }
 
-/// Runs one calibration to its end and records that end (success, cancel, requeue on
-/// shutdown); a failure is returned for the caller to record with its own context.
+/// Runs one calibration and records how it ended (success, failure, cancel, or back to the
+/// queue on shutdown). A failure, or a success the store did not take, is also returned.
 fn certify(
     ctx: &WorkerContext,
     record: &CalibrationRecord,
     checkpoint: &[u8],
-    alpha: f64,
     cancel: &AtomicBool,
 ) -> Result<CalibrationEnd, String> {
-    let policy = Checkpoint::from_bytes(checkpoint)
-        .and_then(|c| FrozenPolicy::from_checkpoint(&c))
-        .map_err(|e| e.to_string())?;
     publish_calibration(ctx, record.id);
     let last_report = Mutex::new(Instant::now());
     let progress = |done: usize| {
@@ -362,55 +352,68 @@ fn certify(
             publish_calibration(ctx, record.id);
         }
     };
-    // One thread: each worker is one core's worth of the pool.
-    let outcome = policy
-        .certify(&record.options, 1, cancel, &progress)
-        .map_err(|e| format!("certification failed: {e}"));
-    let error = match outcome {
-        Ok(Some(certification)) => {
+    let outcome = Checkpoint::from_bytes(checkpoint)
+        .and_then(|c| Ok((c.config().alpha, FrozenPolicy::from_checkpoint(&c)?)))
+        .map_err(|e| e.to_string())
+        .and_then(|(alpha, policy)| {
+            // One thread: each worker is one core's worth of the pool.
+            let certified = policy
+                .certify(&record.options, 1, cancel, &progress)
+                .map_err(|e| e.to_string())?;
+            Ok((alpha, certified))
+        });
+    let stored = |e: StoreError| format!("storing the certification failed: {e}");
+    match outcome {
+        Ok((alpha, Some(certification))) => {
             end_calibration(
                 ctx,
                 record,
                 JobStatus::Succeeded,
                 Some((&certification, alpha)),
                 None,
-            );
-            return Ok(CalibrationEnd::Succeeded);
+            )
+            .map_err(stored)?;
+            Ok(CalibrationEnd::Succeeded)
         }
-        Ok(None) => {
+        Ok((_, None)) => {
             let status = if ctx.control.is_shutting_down() {
                 JobStatus::Queued
             } else {
                 JobStatus::Cancelled
             };
-            end_calibration(ctx, record, status, None, None);
-            return Ok(CalibrationEnd::Stopped);
+            end_calibration(ctx, record, status, None, None).map_err(stored)?;
+            Ok(CalibrationEnd::Stopped)
         }
-        Err(e) => e,
-    };
-    end_calibration(ctx, record, JobStatus::Failed, None, Some(error.clone()));
-    Err(error)
+        Err(e) => {
+            let error = format!("certification failed: {e}");
+            let _ = end_calibration(ctx, record, JobStatus::Failed, None, Some(error.clone()));
+            Err(error)
+        }
+    }
 }
 
+/// Records a calibration's end and announces it; a store failure is logged and returned.
 fn end_calibration(
     ctx: &WorkerContext,
     record: &CalibrationRecord,
     status: JobStatus,
     certification: Option<(&Certification, f64)>,
     error: Option<String>,
-) {
+) -> Result<(), StoreError> {
     if let Some(e) = &error {
         tracing::warn!("calibration {} failed: {e}", record.id);
     }
-    if let Err(e) = ctx.runtime.block_on(ctx.store.finish_calibration(
+    let stored = ctx.runtime.block_on(ctx.store.finish_calibration(
         record.id,
         status,
         certification,
         error.as_deref(),
-    )) {
+    ));
+    if let Err(e) = &stored {
         tracing::error!("calibration {}: recording its end failed: {e}", record.id);
     }
     publish_calibration(ctx, record.id);
+    stored
 }
 
 /// Announces a calibration as stored now on its job's stream.

@@ -28,6 +28,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use statrs::distribution::{Beta, ContinuousCDF};
 
+use super::config::TrainConfig;
 use super::conformal::{conformal_rank, floored_sigma};
 use super::model::{ActorCritic, HostActor, PolicyKind, env_action, sample_action};
 use super::trainer::{Checkpoint, TrainError, device_for};
@@ -40,6 +41,9 @@ pub const RETURN_TOLERANCE: f64 = 1e-4;
 /// The largest discount a checkpoint can be certified at: its continuation is 92,099 steps,
 /// and at gamma = 1 a never-ending env (Pendulum) would never stop.
 pub const MAX_GAMMA: f64 = 0.9999;
+
+/// Calibration episodes of an on-demand certification of a run that skipped its own.
+pub const DEFAULT_EPISODES: usize = 1000;
 
 /// Most episodes of one certification, calibration and test each.
 pub const MAX_EPISODES: usize = 100_000;
@@ -59,6 +63,36 @@ pub struct CertifyOptions {
 }
 
 impl CertifyOptions {
+    /// The certification a run of `config` takes of its final checkpoint (None when
+    /// `certify_episodes` is 0), seeded like the run: its episodes draw from streams no part
+    /// of the training uses (see [`episode_rng`]).
+    pub fn of_run(config: &TrainConfig) -> Option<CertifyOptions> {
+        (config.certify_episodes > 0).then_some(CertifyOptions {
+            episodes: config.certify_episodes,
+            test_episodes: config.certify_test_episodes,
+            seed: config.seed,
+        })
+    }
+
+    /// An on-demand certification of a checkpoint of `config`'s run: the run's own options,
+    /// or [`DEFAULT_EPISODES`] calibration episodes for a run that skipped its own; each field
+    /// given overrides.
+    pub fn asked(
+        config: &TrainConfig,
+        episodes: Option<usize>,
+        test_episodes: Option<usize>,
+        seed: Option<u64>,
+    ) -> CertifyOptions {
+        CertifyOptions {
+            episodes: episodes.unwrap_or(match config.certify_episodes {
+                0 => DEFAULT_EPISODES,
+                n => n,
+            }),
+            test_episodes: test_episodes.unwrap_or(config.certify_test_episodes),
+            seed: seed.unwrap_or(config.seed),
+        }
+    }
+
     /// Checks the episode counts: a message naming the field and the range.
     pub fn validate(&self) -> Result<(), String> {
         for (field, value, min) in [
@@ -76,23 +110,32 @@ impl CertifyOptions {
 }
 
 /// One drawn state: what the checkpoint predicted for it and what the episode then returned.
+/// A diverged network's NaN is stored as `null` and read back as NaN, so it stays readable.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DrawnState {
     /// V(s).
+    #[serde(with = "non_finite_as_null")]
     pub value: f64,
     /// sigma(s), or 1 for a run without an uncertainty head.
+    #[serde(with = "non_finite_as_null")]
     pub sigma: f64,
     /// G(s), the discounted return-to-go (see the module's target).
+    #[serde(with = "non_finite_as_null")]
     pub target: f64,
     /// The state's step in its episode (0: the reset state).
     pub step: usize,
 }
 
 impl DrawnState {
-    /// Eq. 4's score |G - V| / max(sigma, 1e-6); a NaN (a diverged network) never conforms.
+    /// Eq. 4's score |G - V| / max(sigma, 1e-6); a NaN anywhere (a diverged network) never
+    /// conforms (`f64::max` would floor a NaN sigma to 1e-6).
     pub fn score(&self) -> f64 {
         let score = (self.target - self.value).abs() / floored_sigma(self.sigma);
-        if score.is_nan() { f64::INFINITY } else { score }
+        if score.is_nan() || self.sigma.is_nan() {
+            f64::INFINITY
+        } else {
+            score
+        }
     }
 }
 
@@ -193,10 +236,11 @@ impl CertifiedQuantiles {
     pub fn level(&self, alpha: f64) -> CertifiedLevel {
         let q_hat = self.q_hat(alpha);
         let test_n = self.test.len();
+        // Without a finite q-hat the interval is the whole line: it covers every state.
         let covered = self
             .test
             .iter()
-            .filter(|s| q_hat.is_some_and(|q| s.score() <= q))
+            .filter(|s| q_hat.is_none_or(|q| s.score() <= q))
             .count();
         let (low, high) = clopper_pearson(covered, test_n, 0.05).unzip();
         let median_width = q_hat.and_then(|q| {
@@ -437,6 +481,20 @@ impl FrozenPolicy {
     }
 }
 
+/// Serde for an f64 that a diverged network may have made NaN or infinite: JSON has neither, so
+/// it is written `null` (as serde_json would anyway) and read back as NaN instead of failing.
+mod non_finite_as_null {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        v.is_finite().then_some(*v).serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+}
+
 /// A drawn state before the critic has seen it.
 struct Draw {
     state: Vec<f32>,
@@ -612,8 +670,35 @@ mod tests {
         assert_eq!(q.q_hat(0.5), Some(5.0));
         assert_eq!(q.q_hat(0.05), None, "k = 10 > n = 9");
         assert_eq!(cert.level(0.3).test_coverage, None);
+        // Without a finite q-hat the interval is the whole line, which covers every state.
+        let with_test = Certification {
+            test: vec![state(0.0, 1.0, 1e9), state(0.0, 1.0, f64::NAN)],
+            ..cert.clone()
+        };
+        assert_eq!(with_test.level(0.05).test_coverage, Some(1.0));
+        assert_eq!(with_test.level(0.05).median_width, None);
         // The constant-width twin scores |G - V| itself.
         assert_eq!(cert.constant_width().quantiles().q_hat(0.3), Some(14.0));
+    }
+
+    #[test]
+    fn a_diverged_network_s_states_stay_readable_and_never_conform() {
+        let diverged = DrawnState {
+            value: f64::NAN,
+            sigma: f64::INFINITY,
+            target: 3.0,
+            step: 7,
+        };
+        let json = serde_json::to_string(&diverged).unwrap();
+        assert_eq!(json, r#"{"value":null,"sigma":null,"target":3.0,"step":7}"#);
+        let back: DrawnState = serde_json::from_str(&json).unwrap();
+        assert!(back.value.is_nan() && back.sigma.is_nan() && back.target == 3.0);
+        assert_eq!(back.score(), f64::INFINITY);
+        assert_eq!(
+            state(0.0, f64::NAN, 0.0).score(),
+            f64::INFINITY,
+            "NaN sigma"
+        );
     }
 
     #[test]

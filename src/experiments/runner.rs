@@ -175,12 +175,7 @@ fn execute(
 
 /// The certification a service job takes of its final checkpoint, on this run's thread.
 fn certify_final(trainer: &Trainer) -> Result<CertifiedRun, String> {
-    let config = trainer.config();
-    let options = CertifyOptions {
-        episodes: config.certify_episodes,
-        test_episodes: config.certify_test_episodes,
-        seed: config.seed,
-    };
+    let options = CertifyOptions::of_run(trainer.config()).ok_or("certify_episodes is 0")?;
     let policy = trainer
         .checkpoint()
         .and_then(|c| FrozenPolicy::from_checkpoint(&c))

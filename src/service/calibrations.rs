@@ -13,6 +13,7 @@ use utoipa_axum::routes;
 use super::AppState;
 use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem};
 use super::jobs::find_job;
+use crate::agent::TrainConfig;
 use crate::agent::certify::{self, CertifiedLevel, CertifyOptions};
 use crate::store::calibrations::CalibrationRecord;
 
@@ -56,7 +57,8 @@ pub struct CalibrationRequest {
         (status = 409, description = "The job has no checkpoint yet", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "The body is not JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Episodes out of range, or the job's gamma cannot be certified", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "Too many calibrations queued", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Episodes out of range or beyond the server's --max-job-steps, or the job's gamma cannot be certified", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn request_calibration(
@@ -66,18 +68,24 @@ pub async fn request_calibration(
 ) -> Result<Response, ApiError> {
     let job = find_job(&state, id).await?;
     let config = &job.config;
-    let options = CertifyOptions {
-        episodes: request.episodes.unwrap_or(match config.certify_episodes {
-            0 => 1000,
-            n => n,
-        }),
-        test_episodes: request
-            .test_episodes
-            .unwrap_or(config.certify_test_episodes),
-        seed: request.seed.unwrap_or(config.seed),
-    };
+    let options = CertifyOptions::asked(
+        config,
+        request.episodes,
+        request.test_episodes,
+        request.seed,
+    );
     options.validate().map_err(ApiError::Unprocessable)?;
     certify::horizon(config.gamma).map_err(ApiError::Unprocessable)?;
+    let asked = TrainConfig {
+        certify_episodes: options.episodes,
+        certify_test_episodes: options.test_episodes,
+        ..config.clone()
+    };
+    state
+        .config
+        .limits
+        .check(&asked)
+        .map_err(|e| ApiError::Unprocessable(e.to_string()))?;
     let n = match request.checkpoint {
         Some(n) => n,
         None => state.store.latest_checkpoint_n(id).await?.ok_or_else(|| {
@@ -86,12 +94,15 @@ pub async fn request_calibration(
             ))
         })?,
     };
-    if !state.store.checkpoints(id).await?.iter().any(|c| c.n == n) {
+    if !state.store.has_checkpoint(id, n).await? {
         return Err(ApiError::NotFound(format!(
             "job {id} has no checkpoint {n}"
         )));
     }
-    let (record, created) = state.store.request_calibration(id, n, &options).await?;
+    let (record, created) = state
+        .store
+        .request_calibration(id, n, &options, state.config.max_queued)
+        .await?;
     if created {
         state.control.ring();
     }

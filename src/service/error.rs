@@ -110,8 +110,8 @@ impl IntoResponse for ApiError {
 impl From<StoreError> for ApiError {
     fn from(e: StoreError) -> Self {
         match e {
-            StoreError::QueueFull(n) => ApiError::TooManyRequests(format!(
-                "the queue is full ({n} jobs queued); retry later"
+            StoreError::QueueFull { queued, what } => ApiError::TooManyRequests(format!(
+                "the queue is full ({queued} {what} queued); retry later"
             )),
             StoreError::IdempotencyConflict => ApiError::Unprocessable(
                 "this Idempotency-Key was already used with a different request body".into(),

@@ -16,7 +16,7 @@ use super::calibrations::check_alpha;
 use super::error::{ApiError, ApiJson, Problem};
 use super::jobs::find_job;
 use crate::agent::Checkpoint;
-use crate::agent::certify::CertifiedQuantiles;
+use crate::agent::certify::{Certification, CertifiedQuantiles};
 use crate::agent::inference::{Prediction, Predictor};
 
 pub fn router() -> OpenApiRouter<AppState> {
@@ -183,17 +183,24 @@ async fn certified(
         .filter(|c| c.id == id);
     let current = match previous {
         Some(previous) => previous,
-        None => match state.store.certification(id).await? {
-            Some(c) => Arc::new(Certified {
-                id,
-                quantiles: c.quantiles(),
-            }),
-            None => return Ok(None),
-        },
+        None => {
+            let Some(text) = state.store.certification_json(id).await? else {
+                return Ok(None);
+            };
+            // Up to 200,000 drawn states to parse and sort: off the async threads.
+            let quantiles = tokio::task::spawn_blocking(move || {
+                serde_json::from_str::<Certification>(&text).map(|c| c.quantiles())
+            })
+            .await
+            .map_err(|e| ApiError::Internal(e.to_string()))?
+            .map_err(|e| ApiError::Internal(format!("calibration {id}: {e}")))?;
+            Arc::new(Certified { id, quantiles })
+        }
     };
+    // As many as the predictors: each holds every drawn state of its certification.
     remember(
         &cache.certified,
-        cache.capacity * 64,
+        cache.capacity,
         (job_id, n),
         current.clone(),
     );

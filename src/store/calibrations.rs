@@ -77,11 +77,13 @@ impl Store {
     /// Queues a certification of checkpoint `n` of a job, or returns the one already there with
     /// the same options (queued, running or succeeded: a certification is deterministic, so
     /// running it again would give the same states) and `false`.
+    /// More than `max_queued` queued calibrations is refused.
     pub async fn request_calibration(
         &self,
         job_id: i64,
         n: i64,
         options: &CertifyOptions,
+        max_queued: i64,
     ) -> Result<(CalibrationRecord, bool), StoreError> {
         let mut tx = self.write_transaction().await?;
         let existing: Option<i64> = sqlx::query_scalar(
@@ -98,10 +100,21 @@ impl Store {
         .await?;
         let (id, created) = match existing {
             Some(id) => (id, false),
-            None => (
-                insert_calibration(&mut tx, job_id, n, options, "queued", false).await?,
-                true,
-            ),
+            None => {
+                let queued: i64 = sqlx::query_scalar(
+                    "SELECT COUNT(*) FROM calibrations WHERE status = 'queued' AND at_job_end = 0",
+                )
+                .fetch_one(&mut *tx)
+                .await?;
+                if queued >= max_queued {
+                    return Err(StoreError::QueueFull {
+                        queued,
+                        what: "calibrations",
+                    });
+                }
+                let id = insert_calibration(&mut tx, job_id, n, options, "queued", false).await?;
+                (id, true)
+            }
         };
         tx.commit().await?;
         let record = self
@@ -260,14 +273,20 @@ impl Store {
 
     /// The drawn states of a succeeded calibration.
     pub async fn certification(&self, id: i64) -> Result<Option<Certification>, StoreError> {
+        self.certification_json(id)
+            .await?
+            .map(|t| parse_json(&t, "certification"))
+            .transpose()
+    }
+
+    /// The same as stored, JSON, for a caller that parses it off the async threads.
+    pub async fn certification_json(&self, id: i64) -> Result<Option<String>, StoreError> {
         let text: Option<Option<String>> =
             sqlx::query_scalar("SELECT result FROM calibrations WHERE id = ?")
                 .bind(id)
                 .fetch_optional(&self.pool)
                 .await?;
-        text.flatten()
-            .map(|t| parse_json(&t, "certification"))
-            .transpose()
+        Ok(text.flatten())
     }
 
     /// The calibrations of a job, newest first.
@@ -377,4 +396,89 @@ fn calibration_from_row(r: &sqlx::sqlite::SqliteRow) -> Result<CalibrationRecord
             .map(|t| parse_json(&t, "certification summary"))
             .transpose()?,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agent::{Algorithm, TrainConfig};
+    use crate::store::CancelOutcome;
+
+    /// A store in a file of its own (an in-memory database would be one per pool connection).
+    async fn store_with_a_checkpointed_job() -> (Store, i64, tempfile::TempDir) {
+        let dir = tempfile::tempdir().unwrap();
+        let url = format!("sqlite://{}/test.db", dir.path().display());
+        let store = Store::connect(&url).await.unwrap();
+        let config = TrainConfig::preset("CartPole-v1", Algorithm::CpPpo).unwrap();
+        let (job, _) = store.create_job(&config, None, 10).await.unwrap();
+        store
+            .record_progress(job.id, &[], 0.0, Some((64, None, b"checkpoint".as_slice())))
+            .await
+            .unwrap();
+        (store, job.id, dir)
+    }
+
+    const OPTIONS: CertifyOptions = CertifyOptions {
+        episodes: 10,
+        test_episodes: 5,
+        seed: 0,
+    };
+
+    #[tokio::test]
+    async fn a_job_cancelled_in_the_queue_cancels_its_pending_certification() {
+        let (store, id, _dir) = store_with_a_checkpointed_job().await;
+        // Claimed, certifying, then sent back to the queue by a shutdown: job and row queued.
+        store.claim_job().await.unwrap().unwrap();
+        let row = store
+            .begin_job_end_calibration(id, 1, &OPTIONS)
+            .await
+            .unwrap();
+        store
+            .finish_calibration(row.id, JobStatus::Queued, None, None)
+            .await
+            .unwrap();
+        store.requeue(id).await.unwrap();
+        assert_eq!(
+            store.request_cancel(id).await.unwrap(),
+            Some(CancelOutcome::CancelledWhileQueued)
+        );
+        let row = store.calibration(row.id).await.unwrap().unwrap();
+        assert_eq!(row.status, JobStatus::Cancelled);
+        // And asking for the same certification again queues a new one, not the dead row.
+        let (asked, created) = store
+            .request_calibration(id, 1, &OPTIONS, 10)
+            .await
+            .unwrap();
+        assert!(created && asked.id != row.id && asked.status == JobStatus::Queued);
+    }
+
+    #[tokio::test]
+    async fn a_failed_job_fails_its_running_certification_and_the_queue_is_bounded() {
+        let (store, id, _dir) = store_with_a_checkpointed_job().await;
+        store.claim_job().await.unwrap().unwrap();
+        let row = store
+            .begin_job_end_calibration(id, 1, &OPTIONS)
+            .await
+            .unwrap();
+        assert_eq!(row.status, JobStatus::Running);
+        store
+            .finish_job(id, JobStatus::Failed, None, Some("trainer panicked"))
+            .await
+            .unwrap();
+        let row = store.calibration(row.id).await.unwrap().unwrap();
+        assert_eq!(
+            (row.status, row.error.as_deref()),
+            (JobStatus::Failed, Some("its job failed"))
+        );
+        let (_, created) = store.request_calibration(id, 1, &OPTIONS, 1).await.unwrap();
+        assert!(created);
+        let other = CertifyOptions { seed: 1, ..OPTIONS };
+        assert!(matches!(
+            store.request_calibration(id, 1, &other, 1).await,
+            Err(StoreError::QueueFull {
+                queued: 1,
+                what: "calibrations"
+            })
+        ));
+    }
 }
