@@ -7,6 +7,7 @@ use std::process::ExitCode;
 use std::sync::atomic::AtomicBool;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use cp_ppo::agent::budget::Limits;
 use cp_ppo::agent::certify::{CertifyOptions, FrozenPolicy};
 use cp_ppo::agent::eval::Evaluation;
 use cp_ppo::agent::{
@@ -118,6 +119,19 @@ struct ServeArgs {
     /// Refuse new jobs (429) once this many are queued.
     #[arg(long, env = "CP_PPO_MAX_QUEUED", default_value_t = 1000)]
     max_queued: i64,
+    /// Memory one job may take, in bytes (its rollout buffer, networks and minibatches, computed
+    /// from its config); a bigger job is refused with a 422 [default: 2 GiB].
+    #[arg(long, env = "CP_PPO_MAX_JOB_MEMORY")]
+    max_job_memory: Option<u64>,
+    /// Env steps one job may take, evaluation and certification included [default: 10^9].
+    #[arg(long, env = "CP_PPO_MAX_JOB_STEPS")]
+    max_job_steps: Option<u64>,
+    /// Updates (stored metric points) one job may take [default: 100000].
+    #[arg(long, env = "CP_PPO_MAX_JOB_UPDATES")]
+    max_job_updates: Option<u64>,
+    /// A job whose server died under it this many times ends failed instead of being requeued.
+    #[arg(long, env = "CP_PPO_MAX_ATTEMPTS", default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..))]
+    max_attempts: u32,
 }
 
 #[derive(Args)]
@@ -231,9 +245,16 @@ fn serve(args: ServeArgs) -> CliResult {
     if workers == 0 {
         return Err("--workers must be at least 1".into());
     }
+    let defaults = Limits::default();
     let config = ServiceConfig {
         api_token: args.api_token,
         max_queued: args.max_queued,
+        limits: Limits {
+            max_job_memory: args.max_job_memory.unwrap_or(defaults.max_job_memory),
+            max_job_steps: args.max_job_steps.unwrap_or(defaults.max_job_steps),
+            max_job_updates: args.max_job_updates.unwrap_or(defaults.max_job_updates),
+        },
+        max_attempts: args.max_attempts,
         ..Default::default()
     };
     let runtime = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
@@ -324,14 +345,7 @@ fn calibrate(args: CalibrateArgs) -> CliResult {
     let checkpoint =
         Checkpoint::from_bytes(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
     let config = checkpoint.config();
-    let options = CertifyOptions {
-        episodes: args.episodes.unwrap_or(match config.certify_episodes {
-            0 => 1000,
-            n => n,
-        }),
-        test_episodes: args.test_episodes.unwrap_or(config.certify_test_episodes),
-        seed: args.seed.unwrap_or(config.seed),
-    };
+    let options = CertifyOptions::asked(config, args.episodes, args.test_episodes, args.seed);
     let alpha = args.alpha.unwrap_or(config.alpha);
     if !(alpha > 0.0 && alpha < 1.0) {
         return Err(format!(

@@ -166,3 +166,62 @@ fn a_job_killed_with_sigkill_resumes_from_its_checkpoint_and_finishes_identicall
 fn sigterm_checkpoints_running_jobs_and_they_finish_identically_after_a_restart() {
     interrupt_then_finish("-TERM");
 }
+
+/// A job whose server dies under it again and again (the crash loop of a poison job) ends
+/// failed at the third interruption instead of being requeued forever.
+#[test]
+fn a_job_killed_three_times_ends_failed_instead_of_being_requeued() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = format!("sqlite://{}/jobs.db", dir.path().display());
+    let mut service = start(&db, free_port());
+    // Long, with a checkpoint after every 4096-step rollout, so that each attempt gets somewhere.
+    let long = json!({"env": "Pendulum-v1", "total_steps": 4_096_000, "n_evaluations": 1000,
+                      "eval_episodes": 1, "seed": 1});
+    let created: Value = reqwest::blocking::Client::new()
+        .post(format!("{}/jobs", service.base))
+        .json(&long)
+        .send()
+        .unwrap()
+        .json()
+        .unwrap();
+    let id = created["id"].as_i64().unwrap();
+    let checkpoints = |base: &str| {
+        get(&format!("{base}/jobs/{id}/checkpoints"))
+            .as_array()
+            .map_or(0, Vec::len)
+    };
+    for kill in 1..=3 {
+        // A new checkpoint: this attempt ran, not only the one before it.
+        let before = checkpoints(&service.base);
+        let deadline = Instant::now() + Duration::from_secs(60);
+        while checkpoints(&service.base) <= before {
+            assert!(
+                Instant::now() < deadline,
+                "attempt {kill} made no checkpoint"
+            );
+            std::thread::sleep(Duration::from_millis(30));
+        }
+        service.child.kill().unwrap();
+        service.child.wait().unwrap();
+        service = start(&db, free_port());
+        let job = get(&format!("{}/jobs/{id}", service.base));
+        if kill < 3 {
+            assert_ne!(job["status"], "failed", "requeued after kill {kill}: {job}");
+        } else {
+            assert_eq!(job["status"], "failed", "{job}");
+            let error = job["error"].as_str().unwrap();
+            assert!(
+                error.contains("interrupted 3 times") && error.contains("--max-attempts"),
+                "{error}"
+            );
+        }
+    }
+    assert!(checkpoints(&service.base) >= 3, "its checkpoints are kept");
+    let metrics = get(&format!("{}/jobs/{id}/metrics", service.base));
+    assert!(
+        !metrics["points"].as_array().unwrap().is_empty(),
+        "its history is kept"
+    );
+    service.child.kill().unwrap();
+    service.child.wait().unwrap();
+}

@@ -1134,3 +1134,37 @@ async fn a_bad_path_an_unknown_route_and_a_wrong_method_are_problem_documents() 
     assert_problem(r, StatusCode::METHOD_NOT_ALLOWED, "DELETE").await;
     t.server.stop().await;
 }
+
+/// The POST that used to abort the server (a ~60 GB rollout buffer) is refused at once, names
+/// the field and the limit, and stores nothing; so is endless evaluation work.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_beyond_the_servers_limits_is_refused_before_anything_is_allocated() {
+    let t = spawn(1, ServiceConfig::default()).await;
+    let started = Instant::now();
+    let r = t
+        .post(
+            "/jobs",
+            &json!({"env": "BipedalWalker-v3", "n_steps": 1_000_000, "n_envs": 256, "total_steps": 1}),
+        )
+        .await;
+    assert!(
+        started.elapsed() < Duration::from_millis(500),
+        "{:?}",
+        started.elapsed()
+    );
+    assert_problem(r, StatusCode::UNPROCESSABLE_ENTITY, "--max-job-memory").await;
+    let r = t
+        .post(
+            "/jobs",
+            &json!({"env": "BipedalWalker-v3", "n_evaluations": 10_000, "eval_episodes": 10_000}),
+        )
+        .await;
+    assert_problem(r, StatusCode::UNPROCESSABLE_ENTITY, "invalid eval_episodes").await;
+    let list: Value = t.get("/jobs").await.json().await.unwrap();
+    assert_eq!(list["meta"]["total"], 0, "nothing stored: {list}");
+    // The server carries on: a job within the limits trains.
+    let id = t.create(&short_job()).await;
+    t.wait_for(id, Duration::from_secs(60), status_is("succeeded"))
+        .await;
+    t.server.stop().await;
+}

@@ -2,6 +2,7 @@
 //! code path. Knows nothing of HTTP, SQL or tokio.
 
 pub mod adam;
+pub mod budget;
 pub mod certify;
 pub mod config;
 pub mod conformal;

@@ -70,6 +70,25 @@ pub struct ModelSpec {
     pub uncertainty_head: bool,
 }
 
+impl ModelSpec {
+    /// Floats in the networks [`ActorCritic::new`] builds from this spec.
+    pub fn parameter_count(&self) -> usize {
+        let (h, head) = (self.hidden, self.policy.head_dim());
+        let linear = |i: usize, o: usize| i * o + o;
+        let trunk = linear(self.obs_dim, h) + linear(h, h);
+        let log_std = match self.policy {
+            PolicyKind::Gaussian { dim, .. } => dim,
+            PolicyKind::Categorical { .. } => 0,
+        };
+        let uncertainty = if self.uncertainty_head {
+            linear(h, h) + linear(h, 1)
+        } else {
+            0
+        };
+        2 * trunk + linear(h, head) + linear(h, 1) + uncertainty + log_std
+    }
+}
+
 /// Two tanh hidden layers: the body of SB3's actor and of its critic.
 #[derive(Module, Debug)]
 pub struct Trunk {
@@ -474,6 +493,30 @@ mod tests {
     use rand::SeedableRng;
 
     use crate::agent::test_support::assert_close;
+
+    #[test]
+    fn the_parameter_count_is_what_burn_counts() {
+        let device = crate::agent::test_support::autodiff_device();
+        let gaussian = PolicyKind::Gaussian {
+            dim: 4,
+            low: vec![-1.0; 4],
+            high: vec![1.0; 4],
+        };
+        for (policy, uncertainty_head) in [
+            (PolicyKind::Categorical { n: 3 }, true),
+            (PolicyKind::Categorical { n: 2 }, false),
+            (gaussian, true),
+        ] {
+            let spec = ModelSpec {
+                obs_dim: 6,
+                hidden: 16,
+                policy,
+                uncertainty_head,
+            };
+            let model = ActorCritic::new(&spec, &mut ChaCha8Rng::seed_from_u64(0), &device);
+            assert_eq!(spec.parameter_count(), model.num_params(), "{spec:?}");
+        }
+    }
 
     #[test]
     fn orthogonal_rows_or_columns_are_orthonormal_times_gain() {

@@ -116,7 +116,7 @@ impl Job {
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "The body is not JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "A field is unknown or out of range", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "A field is unknown or out of range, or the job would exceed the server's limits (memory, env steps, updates)", body = Problem, content_type = "application/problem+json"),
         (status = 429, description = "Too many jobs queued", body = Problem, content_type = "application/problem+json"),
     )
 )]
@@ -127,6 +127,12 @@ pub async fn create_job(
 ) -> Result<Response, ApiError> {
     let config = spec
         .resolve()
+        .map_err(|e| ApiError::Unprocessable(e.to_string()))?;
+    // Before anything is stored or allocated: what the job would take of the machine.
+    state
+        .config
+        .limits
+        .check(&config)
         .map_err(|e| ApiError::Unprocessable(e.to_string()))?;
     let key = match headers.get("idempotency-key") {
         Some(v) => Some(

@@ -21,6 +21,7 @@ use utoipa::OpenApi;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_swagger_ui::SwaggerUi;
 
+use crate::agent::budget::Limits;
 use crate::store::Store;
 use crate::store::notify::{LocalNotifier, Notifier};
 use crate::worker::{JobControl, WorkerContext, WorkerPool};
@@ -39,6 +40,11 @@ pub struct ServiceConfig {
     pub max_body_bytes: usize,
     /// Time limit of a request (the WebSocket stream excepted).
     pub request_timeout: Duration,
+    /// What one job may ask of the machine; beyond it `POST /jobs` answers 422.
+    pub limits: Limits,
+    /// A job (or calibration) whose process died under it this many times ends failed instead
+    /// of being requeued again.
+    pub max_attempts: u32,
 }
 
 impl Default for ServiceConfig {
@@ -49,6 +55,8 @@ impl Default for ServiceConfig {
             max_predict_states: 1024,
             max_body_bytes: 1 << 20,
             request_timeout: Duration::from_secs(30),
+            limits: Limits::default(),
+            max_attempts: 3,
         }
     }
 }
@@ -139,10 +147,18 @@ impl Server {
         config: ServiceConfig,
     ) -> Result<Server, Box<dyn std::error::Error + Send + Sync>> {
         let store = Store::connect(database).await?;
-        let requeued = store.requeue_interrupted().await?;
-        if requeued > 0 {
+        let recovery = store.requeue_interrupted(config.max_attempts).await?;
+        if recovery.requeued > 0 {
             tracing::info!(
-                "{requeued} interrupted job(s) requeued; they resume from their latest checkpoint"
+                "{} interrupted job(s) requeued; they resume from their latest checkpoint",
+                recovery.requeued
+            );
+        }
+        if recovery.failed > 0 {
+            tracing::warn!(
+                "{} job(s) interrupted {} times ended failed (--max-attempts)",
+                recovery.failed,
+                config.max_attempts
             );
         }
         let notifier: Arc<dyn Notifier> = Arc::new(LocalNotifier::new(1024));
@@ -154,6 +170,7 @@ impl Server {
                 notifier: notifier.clone(),
                 runtime: tokio::runtime::Handle::current(),
                 control: control.clone(),
+                limits: config.limits,
             },
         )?;
         let state = AppState {

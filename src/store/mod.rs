@@ -40,8 +40,8 @@ pub enum StoreError {
     Migration(#[from] sqlx::migrate::MigrateError),
     #[error("stored data is corrupt: {0}")]
     Corrupt(String),
-    #[error("the queue is full ({0} jobs queued)")]
-    QueueFull(i64),
+    #[error("the queue is full ({queued} {what} queued)")]
+    QueueFull { queued: i64, what: &'static str },
     #[error("idempotency key already used with another request body")]
     IdempotencyConflict,
 }
@@ -132,6 +132,15 @@ pub struct ClaimedJob {
     pub checkpoint: Option<Vec<u8>>,
 }
 
+/// What a starting server did with the jobs a dead process left running.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Recovery {
+    /// Back in the queue, to resume from their latest checkpoint.
+    pub requeued: u64,
+    /// Interrupted `--max-attempts` times: ended failed.
+    pub failed: u64,
+}
+
 /// What a cancel request did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CancelOutcome {
@@ -218,7 +227,10 @@ impl Store {
             .fetch_one(&mut *tx)
             .await?;
         if queued >= max_queued {
-            return Err(StoreError::QueueFull(queued));
+            return Err(StoreError::QueueFull {
+                queued,
+                what: "jobs",
+            });
         }
         let config_json = to_json(config)?;
         let id: i64 = sqlx::query_scalar(concat!("INSERT INTO jobs (status, env, algorithm, config, total_steps, created_at, updated_at) \
@@ -334,26 +346,64 @@ impl Store {
     }
 
     /// Jobs left `running` by a process that died go back to the queue (single-process store:
-    /// no other worker can hold them).
-    /// So do the calibrations they were running.
-    pub async fn requeue_interrupted(&self) -> Result<u64, StoreError> {
+    /// no other worker can hold them), and so do the calibrations they were running; one that
+    /// has now been interrupted `max_attempts` times ends `failed` instead, with its checkpoints
+    /// and metrics kept.
+    pub async fn requeue_interrupted(&self, max_attempts: u32) -> Result<Recovery, StoreError> {
         let mut tx = self.write_transaction().await?;
-        let done = sqlx::query(concat!(
-            "UPDATE jobs SET status = 'queued', updated_at = ",
+        let failed = sqlx::query(concat!(
+            "UPDATE jobs SET status = 'failed', crashes = crashes + 1, error = 'interrupted ' || \
+             (crashes + 1) || ' times before it could finish (the server''s --max-attempts is ' \
+             || ?1 || '): it is not requeued again; its metrics and checkpoints are kept', \
+             finished_at = ",
+            now!(),
+            ", updated_at = ",
+            now!(),
+            " WHERE status = 'running' AND crashes + 1 >= ?1"
+        ))
+        .bind(max_attempts)
+        .execute(&mut *tx)
+        .await?
+        .rows_affected();
+        let requeued = sqlx::query(concat!(
+            "UPDATE jobs SET status = 'queued', crashes = crashes + 1, updated_at = ",
             now!(),
             " WHERE status = 'running'"
         ))
         .execute(&mut *tx)
+        .await?
+        .rows_affected();
+        // A failed job's own certification will never be run by its worker.
+        sqlx::query(concat!(
+            "UPDATE calibrations SET status = 'failed', error = 'its job failed', finished_at = ",
+            now!(),
+            ", updated_at = ",
+            now!(),
+            " WHERE at_job_end = 1 AND status IN ('queued', 'running') \
+             AND job_id IN (SELECT id FROM jobs WHERE status = 'failed')"
+        ))
+        .execute(&mut *tx)
         .await?;
         sqlx::query(concat!(
-            "UPDATE calibrations SET status = 'queued', updated_at = ",
+            "UPDATE calibrations SET status = 'failed', crashes = crashes + 1, error = \
+             'interrupted ' || (crashes + 1) || ' times before it could finish', finished_at = ",
+            now!(),
+            ", updated_at = ",
+            now!(),
+            " WHERE status = 'running' AND crashes + 1 >= ?"
+        ))
+        .bind(max_attempts)
+        .execute(&mut *tx)
+        .await?;
+        sqlx::query(concat!(
+            "UPDATE calibrations SET status = 'queued', crashes = crashes + 1, updated_at = ",
             now!(),
             " WHERE status = 'running'"
         ))
         .execute(&mut *tx)
         .await?;
         tx.commit().await?;
-        Ok(done.rows_affected())
+        Ok(Recovery { requeued, failed })
     }
 
     /// Commits a batch of metric points and, optionally, a checkpoint in one transaction.
@@ -419,6 +469,7 @@ impl Store {
         error: Option<&str>,
     ) -> Result<(), StoreError> {
         let result = result.map(to_json).transpose()?;
+        let mut tx = self.write_transaction().await?;
         sqlx::query(concat!(
             "UPDATE jobs SET status = ?, result = ?, error = ?, finished_at = ",
             now!(),
@@ -430,8 +481,12 @@ impl Store {
         .bind(result)
         .bind(error)
         .bind(id)
-        .execute(&self.pool)
+        .execute(&mut *tx)
         .await?;
+        if status != JobStatus::Succeeded {
+            close_job_end_calibration(&mut tx, id, status).await?;
+        }
+        tx.commit().await?;
         Ok(())
     }
 
@@ -471,6 +526,7 @@ impl Store {
                 .bind(id)
                 .execute(&mut *tx)
                 .await?;
+                close_job_end_calibration(&mut tx, id, JobStatus::Cancelled).await?;
                 CancelOutcome::CancelledWhileQueued
             }
             JobStatus::Running => {
@@ -540,6 +596,17 @@ impl Store {
         )
     }
 
+    /// Whether a job has checkpoint `n`.
+    pub async fn has_checkpoint(&self, job_id: i64, n: i64) -> Result<bool, StoreError> {
+        Ok(sqlx::query_scalar(
+            "SELECT EXISTS (SELECT 1 FROM checkpoints WHERE job_id = ? AND n = ?)",
+        )
+        .bind(job_id)
+        .bind(n)
+        .fetch_one(&self.pool)
+        .await?)
+    }
+
     /// The number of the latest checkpoint of a job.
     pub async fn latest_checkpoint_n(&self, job_id: i64) -> Result<Option<i64>, StoreError> {
         Ok(
@@ -554,6 +621,32 @@ impl Store {
         sqlx::query("SELECT 1").execute(&self.pool).await?;
         Ok(())
     }
+}
+
+/// A job that ends without succeeding ends its own certification too (a shutdown may have sent
+/// both back to the queue, or a panic left it running): nothing else would ever run it.
+async fn close_job_end_calibration(
+    tx: &mut sqlx::Transaction<'static, sqlx::Sqlite>,
+    job_id: i64,
+    status: JobStatus,
+) -> Result<(), StoreError> {
+    let status = match status {
+        JobStatus::Cancelled => "cancelled",
+        _ => "failed",
+    };
+    sqlx::query(concat!(
+        "UPDATE calibrations SET status = ?1, error = CASE WHEN ?1 = 'failed' THEN 'its job \
+         failed' END, finished_at = ",
+        now!(),
+        ", updated_at = ",
+        now!(),
+        " WHERE job_id = ?2 AND at_job_end = 1 AND status IN ('queued', 'running')"
+    ))
+    .bind(status)
+    .bind(job_id)
+    .execute(&mut **tx)
+    .await?;
+    Ok(())
 }
 
 fn to_json<T: Serialize + ?Sized>(value: &T) -> Result<String, StoreError> {

@@ -1068,7 +1068,7 @@ export interface operations {
                     "application/problem+json": components["schemas"]["Problem"];
                 };
             };
-            /** @description A field is unknown or out of range */
+            /** @description A field is unknown or out of range, or the job would exceed the server's limits (memory, env steps, updates) */
             422: {
                 headers: {
                     [name: string]: unknown;
@@ -1291,8 +1291,17 @@ export interface operations {
                     "application/problem+json": components["schemas"]["Problem"];
                 };
             };
-            /** @description Episodes out of range, or the job's gamma cannot be certified */
+            /** @description Episodes out of range or beyond the server's --max-job-steps, or the job's gamma cannot be certified */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Too many calibrations queued */
+            429: {
                 headers: {
                     [name: string]: unknown;
                 };
