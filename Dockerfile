@@ -3,7 +3,8 @@
 #   docker run -d --name cp-ppo -p 8080:8080 -v cp-ppo-data:/data cp-ppo
 # Configuration by environment variables (each is also a `cp-ppo serve` flag): CP_PPO_ADDR and
 # CP_PPO_DATABASE are set below; CP_PPO_WORKERS (default: the number of cores) and
-# CP_PPO_API_TOKEN (a secret: pass it at run time, never bake it in) are passed with -e.
+# CP_PPO_API_TOKEN (a secret: pass it at run time, never bake it in) are passed with -e; without a
+# token the server, listening on 0.0.0.0, generates one and prints it (docker logs).
 # tests/docker_check.sh checks this file against the binary and the README.
 
 # The builder's Debian release matches the runtime's, so the binary finds the same glibc.

@@ -15,7 +15,7 @@ use cp_ppo::agent::{
 };
 use cp_ppo::env::{self, EnvOptions, OwnedAction, Space};
 use cp_ppo::experiments::{self, Experiment, ReproduceOptions};
-use cp_ppo::service::{Server, ServiceConfig};
+use cp_ppo::service::{Server, ServiceConfig, TokenChoice, token_for};
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -113,9 +113,20 @@ struct ServeArgs {
     /// Training worker threads (default: the number of cores).
     #[arg(long, env = "CP_PPO_WORKERS")]
     workers: Option<usize>,
-    /// Require `Authorization: Bearer <token>` on every route but /health.
+    /// Require `Authorization: Bearer <token>` on every route but /health. On an address other
+    /// than the loopback, one is generated and printed when none is given.
     #[arg(long, env = "CP_PPO_API_TOKEN", hide_env_values = true)]
     api_token: Option<String>,
+    /// Serve a non-loopback address without a token (a proxy in front does the guarding).
+    #[arg(long, env = "CP_PPO_INSECURE_NO_TOKEN", conflicts_with = "api_token")]
+    insecure_no_token: bool,
+    /// A web origin whose pages may change state or open streams, besides the server's own
+    /// (e.g. https://lab.example:3000); repeat for more.
+    #[arg(long, env = "CP_PPO_ALLOWED_ORIGINS", value_delimiter = ',')]
+    allowed_origin: Vec<String>,
+    /// A Host name a loopback-bound server answers besides the loopback's; repeat for more.
+    #[arg(long, env = "CP_PPO_ALLOWED_HOSTS", value_delimiter = ',')]
+    allowed_host: Vec<String>,
     /// Refuse new jobs (429) once this many are queued.
     #[arg(long, env = "CP_PPO_MAX_QUEUED", default_value_t = 1000)]
     max_queued: i64,
@@ -246,8 +257,20 @@ fn serve(args: ServeArgs) -> CliResult {
         return Err("--workers must be at least 1".into());
     }
     let defaults = Limits::default();
+    let token = token_for(args.addr, args.api_token, args.insecure_no_token);
+    if let TokenChoice::Generated(token) = &token {
+        // On stderr, where a container's log and a terminal show it, and once.
+        eprintln!(
+            "cp-ppo: {} is not a loopback address and no --api-token was given, so this token \
+             was generated; send it as `Authorization: Bearer {token}`, open the dashboard at \
+             http://{}/?token={token}, or pass --api-token (or --insecure-no-token)",
+            args.addr, args.addr
+        );
+    }
     let config = ServiceConfig {
-        api_token: args.api_token,
+        api_token: token.token(),
+        allowed_origins: args.allowed_origin,
+        allowed_hosts: args.allowed_host,
         max_queued: args.max_queued,
         limits: Limits {
             max_job_memory: args.max_job_memory.unwrap_or(defaults.max_job_memory),

@@ -225,3 +225,53 @@ fn a_job_killed_three_times_ends_failed_instead_of_being_requeued() {
     service.child.kill().unwrap();
     service.child.wait().unwrap();
 }
+
+/// A server on a non-loopback address without a token makes one and prints it (as Jupyter
+/// does): its routes need it, /health does not.
+#[test]
+fn a_server_on_all_interfaces_without_a_token_generates_one_and_requires_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let port = free_port();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_cp-ppo"))
+        .args([
+            "serve",
+            "--addr",
+            &format!("0.0.0.0:{port}"),
+            "--workers",
+            "1",
+        ])
+        .arg("--database")
+        .arg(format!("sqlite://{}/jobs.db", dir.path().display()))
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = std::io::BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    std::io::BufRead::read_line(&mut stderr, &mut line).unwrap();
+    let token = line
+        .split("Bearer ")
+        .nth(1)
+        .and_then(|rest| rest.split('`').next())
+        .unwrap_or_else(|| panic!("no token printed: {line}"))
+        .to_string();
+    assert_eq!(token.len(), 48, "{line}");
+    let base = format!("http://127.0.0.1:{port}");
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while reqwest::blocking::get(format!("{base}/health")).is_err() {
+        assert!(Instant::now() < deadline, "the service did not come up");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let client = reqwest::blocking::Client::new();
+    let without = client.get(format!("{base}/jobs")).send().unwrap();
+    assert_eq!(without.status(), 401);
+    let with = client
+        .get(format!("{base}/jobs"))
+        .bearer_auth(&token)
+        .send()
+        .unwrap();
+    assert_eq!(with.status(), 200);
+    child.kill().unwrap();
+    child.wait().unwrap();
+}

@@ -1168,3 +1168,75 @@ async fn a_job_beyond_the_servers_limits_is_refused_before_anything_is_allocated
         .await;
     t.server.stop().await;
 }
+
+/// A foreign web page cannot drive a local server: its POSTs and WebSocket are refused by
+/// Origin, a rebound name by Host; curl-like clients (no Origin) and the server's own pages pass.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_foreign_origin_and_a_rebound_host_are_refused() {
+    let t = spawn(0, ServiceConfig::default()).await;
+    let own = t.base.clone();
+    let post = |origin: &str| {
+        t.client
+            .post(t.url("/jobs"))
+            .header("origin", origin)
+            .json(&short_job())
+            .send()
+    };
+    assert_problem(
+        post("https://evil.example").await.unwrap(),
+        StatusCode::FORBIDDEN,
+        "evil.example",
+    )
+    .await;
+    assert_eq!(post(&own).await.unwrap().status(), StatusCode::CREATED);
+    let list: Value = t.get("/jobs").await.json().await.unwrap();
+    assert_eq!(
+        list["meta"]["total"], 1,
+        "only the same-origin POST created a job"
+    );
+
+    let id = list["jobs"][0]["id"].as_i64().unwrap();
+    let url = format!("ws://{}/jobs/{id}/stream", t.server.addr);
+    let mut request =
+        tokio_tungstenite::tungstenite::client::IntoClientRequest::into_client_request(
+            url.as_str(),
+        )
+        .unwrap();
+    request
+        .headers_mut()
+        .insert("origin", "https://evil.example".parse().unwrap());
+    match tokio_tungstenite::connect_async(request).await {
+        Err(tokio_tungstenite::tungstenite::Error::Http(response)) => {
+            assert_eq!(response.status(), StatusCode::FORBIDDEN)
+        }
+        other => panic!("a foreign page's WebSocket was not refused: {other:?}"),
+    }
+
+    let rebound = t
+        .client
+        .get(t.url("/jobs"))
+        .header("host", format!("rebind.example:{}", t.server.addr.port()))
+        .send()
+        .await
+        .unwrap();
+    assert_problem(rebound, StatusCode::FORBIDDEN, "rebind.example").await;
+    let allowed = spawn(
+        0,
+        ServiceConfig {
+            allowed_origins: vec!["https://lab.example".into()],
+            ..Default::default()
+        },
+    )
+    .await;
+    let r = allowed
+        .client
+        .post(allowed.url("/jobs"))
+        .header("origin", "https://lab.example")
+        .json(&short_job())
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), StatusCode::CREATED);
+    allowed.server.stop().await;
+    t.server.stop().await;
+}

@@ -53,6 +53,7 @@ pub struct CalibrationRequest {
         (status = 200, description = "The same calibration was asked for before", body = CalibrationRecord),
         (status = 400, description = "Malformed JSON, or a malformed id in the path", body = Problem, content_type = "application/problem+json"),
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
+        (status = 403, description = "From a foreign web origin (Origin), or to a name that is not this loopback server's (Host)", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job or checkpoint", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "The job has no checkpoint yet", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),

@@ -114,6 +114,7 @@ impl Job {
         (status = 200, description = "A retry with a known Idempotency-Key: the job created before", body = Job),
         (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
+        (status = 403, description = "From a foreign web origin (Origin), or to a name that is not this loopback server's (Host)", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "The body is not JSON", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "A field is unknown or out of range, or the job would exceed the server's limits (memory, env steps, updates)", body = Problem, content_type = "application/problem+json"),
@@ -305,6 +306,7 @@ pub async fn get_job(
         (status = 200, description = "The queued job is cancelled", body = Job),
         (status = 202, description = "The running job is being stopped", body = Job),
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
+        (status = 403, description = "From a foreign web origin (Origin), or to a name that is not this loopback server's (Host)", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "The job has already ended", body = Problem, content_type = "application/problem+json"),
     )

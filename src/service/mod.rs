@@ -6,6 +6,7 @@ pub mod dashboard;
 pub mod envs;
 pub mod error;
 pub mod jobs;
+pub mod origin;
 pub mod predict;
 pub mod stream;
 
@@ -45,6 +46,14 @@ pub struct ServiceConfig {
     /// A job (or calibration) whose process died under it this many times ends failed instead
     /// of being requeued again.
     pub max_attempts: u32,
+    /// Web origins besides the server's own whose pages may change state or open a stream
+    /// (`https://host:port`, as a browser sends it).
+    pub allowed_origins: Vec<String>,
+    /// Host names besides the loopback's that a loopback-bound server answers.
+    pub allowed_hosts: Vec<String>,
+    /// Only loopback Host names are answered (see [`origin`]); [`Server::start`] sets it from
+    /// the address it binds.
+    pub loopback_only: bool,
 }
 
 impl Default for ServiceConfig {
@@ -57,6 +66,9 @@ impl Default for ServiceConfig {
             request_timeout: Duration::from_secs(30),
             limits: Limits::default(),
             max_attempts: 3,
+            allowed_origins: Vec::new(),
+            allowed_hosts: Vec::new(),
+            loopback_only: false,
         }
     }
 }
@@ -109,6 +121,39 @@ pub fn openapi() -> utoipa::openapi::OpenApi {
     routes().2
 }
 
+/// The token a server bound to `addr` runs with: the given one; on a non-loopback address
+/// without one, a generated one (as Jupyter does), unless `insecure_no_token` says the
+/// network in front of it does the guarding. The caller prints a generated token.
+pub fn token_for(addr: SocketAddr, given: Option<String>, insecure_no_token: bool) -> TokenChoice {
+    match given {
+        Some(token) => TokenChoice::Given(token),
+        None if addr.ip().is_loopback() || insecure_no_token => TokenChoice::None,
+        None => {
+            use rand::Rng;
+            let bytes: [u8; 24] = rand::rng().random();
+            TokenChoice::Generated(bytes.iter().map(|b| format!("{b:02x}")).collect())
+        }
+    }
+}
+
+/// What [`token_for`] decided.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum TokenChoice {
+    Given(String),
+    Generated(String),
+    /// No token: a loopback server, or an explicit opt-out.
+    None,
+}
+
+impl TokenChoice {
+    pub fn token(&self) -> Option<String> {
+        match self {
+            TokenChoice::Given(t) | TokenChoice::Generated(t) => Some(t.clone()),
+            TokenChoice::None => None,
+        }
+    }
+}
+
 /// The application: routes, docs, auth, limits.
 pub fn app(state: AppState) -> Router {
     let (timed, stream, openapi) = routes();
@@ -123,6 +168,10 @@ pub fn app(state: AppState) -> Router {
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
             auth::require_token,
+        ))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            origin::guard,
         ))
         .layer(DefaultBodyLimit::max(state.config.max_body_bytes))
         .with_state(state)
@@ -144,8 +193,9 @@ impl Server {
         addr: SocketAddr,
         database: &str,
         workers: usize,
-        config: ServiceConfig,
+        mut config: ServiceConfig,
     ) -> Result<Server, Box<dyn std::error::Error + Send + Sync>> {
+        config.loopback_only = addr.ip().is_loopback();
         let store = Store::connect(database).await?;
         let recovery = store.requeue_interrupted(config.max_attempts).await?;
         if recovery.requeued > 0 {

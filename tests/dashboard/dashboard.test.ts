@@ -13,8 +13,9 @@ import { startDashboardProxy } from "./proxy.js";
 const repo = resolve(import.meta.dirname, "../..");
 const artifacts = process.env.CP_PPO_ARTIFACTS ?? join(repo, "target/artifacts");
 
-// 32 updates of 256 steps, 8 evaluations: a few seconds, long enough to watch the curves grow.
-const JOB_FIELDS = { n_steps: 256, n_epochs: 1, n_min: 50, n_update: 2, n_evaluations: 8, eval_episodes: 2 };
+// 32 updates of 256 steps (4 epochs each), 8 evaluations: long enough to watch the curves grow
+// even on a fast machine.
+const JOB_FIELDS = { n_steps: 256, n_epochs: 4, n_min: 50, n_update: 2, n_evaluations: 8, eval_episodes: 2 };
 const TOTAL_STEPS = 8192;
 
 interface Dashboard {
