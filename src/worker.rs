@@ -245,10 +245,10 @@ fn train(ctx: &WorkerContext, job: &ClaimedJob, cancel: &AtomicBool) -> Result<J
         }
     };
     let mut observer = StoreObserver::new(ctx, job.id, cancel);
-    let outcome = trainer
-        .run(&mut observer, cancel)
-        .map_err(|e| e.to_string())?;
+    let outcome = trainer.run(&mut observer, cancel);
+    // The points before a failure (a divergence) are history too.
     observer.flush(None)?;
+    let outcome = outcome.map_err(|e| e.to_string())?;
     match outcome {
         Outcome::Finished(result) => Ok(JobEnd::Succeeded(result)),
         Outcome::Cancelled if ctx.control.is_shutting_down() => {

@@ -1240,3 +1240,35 @@ async fn a_foreign_origin_and_a_rebound_host_are_refused() {
     allowed.server.stop().await;
     t.server.stop().await;
 }
+
+/// A diverging config ends `failed` with the step, and nothing it stored breaks a read.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_diverging_job_ends_failed_and_every_list_stays_readable() {
+    let t = spawn(1, ServiceConfig::default()).await;
+    let id = t
+        .create(
+            &json!({"env": "Pendulum-v1", "total_steps": 32768, "learning_rate": 0.08,
+                        "max_grad_norm": 1e30, "vf_coef": 100, "n_epochs": 20, "batch_size": 8,
+                        "n_steps": 256}),
+        )
+        .await;
+    let job = t
+        .wait_for(id, Duration::from_secs(60), |j| {
+            j["status"] == "failed" || j["status"] == "succeeded"
+        })
+        .await;
+    assert_eq!(job["status"], "failed", "{job}");
+    let error = job["error"].as_str().unwrap();
+    assert!(error.starts_with("diverged at step 2048"), "{error}");
+    let list = t.get("/jobs").await;
+    assert_eq!(list.status(), StatusCode::OK);
+    let metrics = t.get(&format!("/jobs/{id}/metrics")).await;
+    assert_eq!(metrics.status(), StatusCode::OK);
+    let metrics: Value = metrics.json().await.unwrap();
+    assert_eq!(
+        metrics["points"].as_array().unwrap().len(),
+        1,
+        "the update before it"
+    );
+    t.server.stop().await;
+}

@@ -72,6 +72,24 @@ pub struct UpdateStats {
     pub approx_kl: f64,
 }
 
+impl UpdateStats {
+    /// The first statistic that is not a finite number: a diverged update (the losses are
+    /// computed from every parameter, so a NaN or infinite weight shows here too).
+    pub fn non_finite(&self) -> Option<&'static str> {
+        [
+            ("policy loss", Some(self.policy_loss)),
+            ("value loss", Some(self.value_loss)),
+            ("uncertainty loss", self.uncertainty_loss),
+            ("entropy", Some(self.entropy)),
+            ("adaptive entropy bonus", self.beta_mean),
+            ("approx_kl", Some(self.approx_kl)),
+        ]
+        .into_iter()
+        .find(|(_, v)| v.is_some_and(|v| !v.is_finite()))
+        .map(|(name, _)| name)
+    }
+}
+
 /// L and its gradient with respect to the outputs, for `q_hat` the conformal quantile in force.
 pub fn loss_gradient(
     kind: &PolicyKind,
@@ -464,6 +482,30 @@ mod tests {
                 "ratios 0.5, 0.7, 1.35, 1.6 are outside"
             );
         }
+    }
+
+    #[test]
+    fn a_non_finite_statistic_is_named() {
+        let finite = UpdateStats {
+            policy_loss: 0.1,
+            value_loss: 2.0,
+            uncertainty_loss: Some(0.5),
+            entropy: 0.6,
+            beta_mean: None,
+            clip_fraction: 0.1,
+            approx_kl: 0.01,
+        };
+        assert_eq!(finite.non_finite(), None);
+        let nan_value = UpdateStats {
+            value_loss: f64::NAN,
+            ..finite.clone()
+        };
+        assert_eq!(nan_value.non_finite(), Some("value loss"));
+        let inf_head = UpdateStats {
+            uncertainty_loss: Some(f64::INFINITY),
+            ..finite
+        };
+        assert_eq!(inf_head.non_finite(), Some("uncertainty loss"));
     }
 
     #[test]

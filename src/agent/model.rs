@@ -275,6 +275,15 @@ pub struct HostActor {
 }
 
 impl HostActor {
+    /// Whether every weight is a finite number (a diverged update leaves NaN behind).
+    pub fn is_finite(&self) -> bool {
+        self.layers
+            .iter()
+            .flat_map(|l| l.weight.iter().chain(&l.bias))
+            .chain(&self.log_std)
+            .all(|w| w.is_finite())
+    }
+
     /// Logits (categorical) or means (Gaussian) for `rows` observations, row-major.
     pub fn policy(&self, obs: &[f32], rows: usize) -> Vec<f32> {
         let [hidden1, hidden2, head] = &self.layers;

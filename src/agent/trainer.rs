@@ -37,6 +37,11 @@ pub enum TrainError {
     BackendUnavailable(BackendKind),
     #[error("invalid checkpoint: {0}")]
     Checkpoint(String),
+    #[error(
+        "diverged at step {step}: the {what} is not a finite number after an update (a smaller \
+         learning_rate or max_grad_norm may help); the metrics and checkpoints before it are kept"
+    )]
+    Diverged { step: u64, what: &'static str },
 }
 
 fn backend_feature(kind: BackendKind) -> &'static str {
@@ -270,6 +275,18 @@ fn load_record(spec: &ModelSpec, bytes: &[u8], device: &Device) -> Result<ActorC
         .map_err(|e| TrainError::Checkpoint(format!("model: {e:?}")))
 }
 
+/// An env's refusal of a non-finite action means the policy diverged (finite weights can still
+/// overflow to an infinite mean); any other env error stays one.
+fn diverged_or(error: EnvError, step: u64) -> TrainError {
+    match error {
+        EnvError::NonFinite { what: "action", .. } => TrainError::Diverged {
+            step,
+            what: "policy's action",
+        },
+        other => TrainError::Env(other),
+    }
+}
+
 /// A CP-PPO (or PPO) training run.
 pub struct Trainer {
     config: TrainConfig,
@@ -412,6 +429,19 @@ impl Trainer {
             };
             let calibration = self.calibrate(finished.len());
             let stats = self.learn();
+            // Before its metric point: a NaN is never reported, stored or checkpointed. The
+            // statistics are of the parameters before the last optimizer step; the actor's
+            // weights after it are checked too, before evaluation or the next rollout act.
+            let diverged = stats.non_finite().or_else(|| {
+                let actor = self.model.as_ref().map(|m| m.valid().host_actor());
+                (!actor.is_some_and(|a| a.is_finite())).then_some("policy network")
+            });
+            if let Some(what) = diverged {
+                return Err(TrainError::Diverged {
+                    step: self.progress.steps + self.config.rollout_size() as u64,
+                    what,
+                });
+            }
             self.progress.steps += self.config.rollout_size() as u64;
             self.progress.updates += 1;
             self.progress.episodes += finished.len() as u64;
@@ -491,7 +521,10 @@ impl Trainer {
                 .iter()
                 .map(|a| env_action(&self.spec.policy, a))
                 .collect();
-            let step = self.envs.step(&actions)?;
+            let step = self
+                .envs
+                .step(&actions)
+                .map_err(|e| diverged_or(e, self.progress.steps))?;
             for e in 0..n_envs {
                 if step.truncated[e]
                     && !step.terminated[e]
@@ -590,7 +623,7 @@ impl Trainer {
             q_hat: c.q_hat(),
             gamma: self.config.gamma,
         });
-        Ok(evaluate(
+        evaluate(
             &model,
             &self.spec.policy,
             self.eval_env.as_mut(),
@@ -598,7 +631,8 @@ impl Trainer {
             self.config.seed.wrapping_add(EVAL_SEED_OFFSET),
             intervals.as_ref(),
             &self.infer_device,
-        )?)
+        )
+        .map_err(|e| diverged_or(e, self.progress.steps))
     }
 
     /// Rows of observations as a tensor on the inference device.

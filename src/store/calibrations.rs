@@ -453,6 +453,29 @@ mod tests {
     }
 
     #[tokio::test]
+    async fn a_job_whose_stored_summary_no_longer_reads_is_still_listed() {
+        let (store, id, _dir) = store_with_a_checkpointed_job().await;
+        // What an older version wrote for a diverged run: NaN as null in a plain number.
+        sqlx::query(
+            "UPDATE jobs SET latest_metrics = '{\"step\": 1, \"entropy\": null}' WHERE id = ?",
+        )
+        .bind(id)
+        .execute(&store.pool)
+        .await
+        .unwrap();
+        let job = store.job(id).await.unwrap().unwrap();
+        assert_eq!(job.latest_metrics, None);
+        let (listed, _) = store
+            .list_jobs(&crate::store::JobFilter {
+                limit: 10,
+                ..Default::default()
+            })
+            .await
+            .unwrap();
+        assert_eq!(listed.len(), 1);
+    }
+
+    #[tokio::test]
     async fn a_failed_job_fails_its_running_certification_and_the_queue_is_bounded() {
         let (store, id, _dir) = store_with_a_checkpointed_job().await;
         store.claim_job().await.unwrap().unwrap();

@@ -649,6 +649,12 @@ async fn close_job_end_calibration(
     Ok(())
 }
 
+fn readable<T>(parsed: Result<T, StoreError>, job_id: i64) -> Option<T> {
+    parsed
+        .map_err(|e| tracing::warn!("job {job_id}: {e}; shown without it"))
+        .ok()
+}
+
 fn to_json<T: Serialize + ?Sized>(value: &T) -> Result<String, StoreError> {
     serde_json::to_string(value).map_err(|e| StoreError::Corrupt(e.to_string()))
 }
@@ -666,12 +672,12 @@ fn job_from_row(r: &sqlx::sqlite::SqliteRow) -> Result<JobRecord, StoreError> {
         steps_done: r.get::<i64, _>("steps_done") as u64,
         train_seconds: r.get("train_seconds"),
         cancel_requested: r.get::<i64, _>("cancel_requested") != 0,
+        // A summary that no longer reads (a NaN written as null by an older version) is left
+        // out of this job's view rather than failing every list that holds the job.
         latest_metrics: optional_json("latest_metrics")
-            .map(|t| parse_json(&t, "metrics"))
-            .transpose()?,
+            .and_then(|t| readable(parse_json(&t, "latest metrics"), r.get("id"))),
         result: optional_json("result")
-            .map(|t| parse_json(&t, "result"))
-            .transpose()?,
+            .and_then(|t| readable(parse_json(&t, "result"), r.get("id"))),
         error: r.get("error"),
         attempts: r.get("attempts"),
         created_at: r.get("created_at"),
