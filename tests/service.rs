@@ -63,15 +63,20 @@ impl TestServer {
 
     /// Polls a job until `done` says so (or panics after `timeout`).
     async fn wait_for(&self, id: i64, timeout: Duration, done: impl Fn(&Value) -> bool) -> Value {
+        self.poll(&format!("/jobs/{id}"), timeout, done).await
+    }
+
+    /// Polls GET `path` until `done` says so of its JSON (or panics after `timeout`).
+    async fn poll(&self, path: &str, timeout: Duration, done: impl Fn(&Value) -> bool) -> Value {
         let start = Instant::now();
         loop {
-            let job: Value = self.get(&format!("/jobs/{id}")).await.json().await.unwrap();
-            if done(&job) {
-                return job;
+            let body: Value = self.get(path).await.json().await.unwrap();
+            if done(&body) {
+                return body;
             }
             assert!(
                 start.elapsed() < timeout,
-                "job {id} did not get there in time: {job}"
+                "{path} did not get there in time: {body}"
             );
             tokio::time::sleep(Duration::from_millis(50)).await;
         }
@@ -950,20 +955,13 @@ async fn a_job_certifies_its_final_checkpoint_and_predict_serves_it_at_any_alpha
         "the same calibration, not a second"
     );
     assert_eq!(again.json::<Value>().await.unwrap()["id"], queued["id"]);
-    let start = Instant::now();
-    let list = loop {
-        let list: Value = t
-            .get(&format!("/jobs/{id}/calibrations?alpha=0.2"))
-            .await
-            .json()
-            .await
-            .unwrap();
-        if list["calibrations"][0]["status"] == "succeeded" {
-            break list;
-        }
-        assert!(start.elapsed() < Duration::from_secs(30), "{list}");
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    };
+    let list = t
+        .poll(
+            &format!("/jobs/{id}/calibrations?alpha=0.2"),
+            Duration::from_secs(30),
+            |list| list["calibrations"][0]["status"] == "succeeded",
+        )
+        .await;
     let calibrations = list["calibrations"].as_array().unwrap();
     assert_eq!(
         calibrations.len(),
@@ -1077,21 +1075,17 @@ async fn a_job_is_cancelled_while_it_certifies_and_its_calibration_says_so() {
     body["env"] = json!("Pendulum-v1");
     body["certify_episodes"] = json!(100_000);
     let id = t.create(&body).await;
-    let start = Instant::now();
-    let certifying = loop {
-        let list: Value = t
-            .get(&format!("/jobs/{id}/calibrations"))
-            .await
-            .json()
-            .await
-            .unwrap();
-        let first = &list["calibrations"][0];
-        if first["status"] == "running" && first["episodes_done"].as_u64() > Some(0) {
-            break first.clone();
-        }
-        assert!(start.elapsed() < Duration::from_secs(60), "{list}");
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    };
+    let list = t
+        .poll(
+            &format!("/jobs/{id}/calibrations"),
+            Duration::from_secs(60),
+            |list| {
+                let first = &list["calibrations"][0];
+                first["status"] == "running" && first["episodes_done"].as_u64() > Some(0)
+            },
+        )
+        .await;
+    let certifying = &list["calibrations"][0];
     assert_eq!(certifying["at_job_end"], true);
     let job: Value = t.get(&format!("/jobs/{id}")).await.json().await.unwrap();
     assert_eq!(
