@@ -1266,3 +1266,41 @@ async fn a_diverging_job_ends_failed_and_every_list_stays_readable() {
     );
     t.server.stop().await;
 }
+
+/// A batch too costly for the model's size is refused by its work (states x parameters), and a
+/// batch large enough to leave the async threads (1024 states) answers every state.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn predict_batches_are_bounded_by_their_work() {
+    let states: Vec<Value> = (0..1024)
+        .map(|i| json!([0.01 * (i % 7) as f64, 0.0, 0.02, -0.1]))
+        .collect();
+    let t = spawn(1, ServiceConfig::default()).await;
+    let id = t.create(&short_job()).await;
+    t.wait_for(id, Duration::from_secs(60), status_is("succeeded"))
+        .await;
+    let r = t
+        .post("/predict", &json!({"job_id": id, "states": states}))
+        .await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let body: Value = r.json().await.unwrap();
+    assert_eq!(body["predictions"].as_array().unwrap().len(), 1024);
+    t.server.stop().await;
+
+    let small = spawn(
+        1,
+        ServiceConfig {
+            max_predict_work: 1_000_000,
+            ..Default::default()
+        },
+    )
+    .await;
+    let small_id = small.create(&short_job()).await;
+    small
+        .wait_for(small_id, Duration::from_secs(60), status_is("succeeded"))
+        .await;
+    let r = small
+        .post("/predict", &json!({"job_id": small_id, "states": states}))
+        .await;
+    assert_problem(r, StatusCode::UNPROCESSABLE_ENTITY, "send fewer states").await;
+    small.server.stop().await;
+}

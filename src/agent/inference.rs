@@ -102,6 +102,11 @@ impl Predictor {
         })
     }
 
+    /// Multiply-adds of predicting `states` states: one pass of every parameter per state.
+    pub fn work(&self, states: usize) -> u64 {
+        states as u64 * self.spec.parameter_count() as u64
+    }
+
     /// Validates the states, then predicts all of them in one batched forward, with intervals
     /// of half-width `q * max(sigma(s), 1e-6)` (no interval when `q` is None).
     pub fn predict(

@@ -37,6 +37,8 @@ pub struct ServiceConfig {
     pub max_queued: i64,
     /// Most states in one `POST /predict`.
     pub max_predict_states: usize,
+    /// Most multiply-adds (states x the model's parameters) one `POST /predict` may ask for.
+    pub max_predict_work: u64,
     /// Largest request body, in bytes.
     pub max_body_bytes: usize,
     /// Time limit of a request (the WebSocket stream excepted).
@@ -62,6 +64,8 @@ impl Default for ServiceConfig {
             api_token: None,
             max_queued: 1000,
             max_predict_states: 1024,
+            // A few seconds of one core: 1024 states of a 1M-parameter model.
+            max_predict_work: 1 << 30,
             max_body_bytes: 1 << 20,
             request_timeout: Duration::from_secs(30),
             limits: Limits::default(),

@@ -105,6 +105,9 @@ pub struct PredictorCache {
     capacity: usize,
 }
 
+/// Multiply-adds a request may take on its async thread (about a millisecond).
+const INLINE_WORK: u64 = 1 << 20;
+
 /// How long "the latest checkpoint of job j is n" is believed without asking the store.
 const LATEST_TTL: Duration = Duration::from_millis(250);
 
@@ -271,7 +274,7 @@ fn calibration_used(
         (status = 409, description = "The job has no checkpoint yet", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "The body is not JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "A state of the wrong length or with a non-finite value, too many states, or an alpha out of (0, 1) or without a certified calibration", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "A state of the wrong length or with a non-finite value, too many states (by count or by the model's size), or an alpha out of (0, 1) or without a certified calibration", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn predict(
@@ -327,12 +330,30 @@ pub async fn predict(
             predictor
         }
     };
+    let work = predictor.work(request.states.len());
+    let max_work = state.config.max_predict_work;
+    if work > max_work {
+        return Err(ApiError::Unprocessable(format!(
+            "states: {} states of this {}-parameter model are {work} multiply-adds; this server \
+             does at most {max_work} per request: send fewer states",
+            request.states.len(),
+            predictor.work(1)
+        )));
+    }
     let certified = certified(&state, id, n).await?;
     let calibration = calibration_used(&predictor, certified.as_deref(), request.alpha)?;
-    // One small batched forward (tens of microseconds): cheaper inline than a thread hop.
-    let predictions = predictor
-        .predict(&request.states, calibration.q_hat)
-        .map_err(|e| ApiError::Unprocessable(e.to_string()))?;
+    let q = calibration.q_hat;
+    // A small forward (the presets' models: tens of microseconds) is cheaper inline than a
+    // thread hop; a large one would stall every request on this async thread, /health too.
+    let predictions = if work <= INLINE_WORK {
+        predictor.predict(&request.states, q)
+    } else {
+        let states = request.states;
+        tokio::task::spawn_blocking(move || predictor.predict(&states, q))
+            .await
+            .map_err(|e| ApiError::Internal(e.to_string()))?
+    }
+    .map_err(|e| ApiError::Unprocessable(e.to_string()))?;
     Ok(axum::Json(PredictResponse {
         job_id: id,
         checkpoint: n,

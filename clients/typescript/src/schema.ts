@@ -1706,7 +1706,7 @@ export interface operations {
                     "application/problem+json": components["schemas"]["Problem"];
                 };
             };
-            /** @description A state of the wrong length or with a non-finite value, too many states, or an alpha out of (0, 1) or without a certified calibration */
+            /** @description A state of the wrong length or with a non-finite value, too many states (by count or by the model's size), or an alpha out of (0, 1) or without a certified calibration */
             422: {
                 headers: {
                     [name: string]: unknown;
