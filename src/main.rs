@@ -140,6 +140,9 @@ struct ServeArgs {
     /// Updates (stored metric points) one job may take [default: 100000].
     #[arg(long, env = "CP_PPO_MAX_JOB_UPDATES")]
     max_job_updates: Option<u64>,
+    /// Multiply-adds (states x the model's parameters) one POST /predict may ask for.
+    #[arg(long, env = "CP_PPO_MAX_PREDICT_WORK", default_value_t = ServiceConfig::default().max_predict_work)]
+    max_predict_work: u64,
     /// A job whose server died under it this many times ends failed instead of being requeued.
     #[arg(long, env = "CP_PPO_MAX_ATTEMPTS", default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..))]
     max_attempts: u32,
@@ -278,6 +281,7 @@ fn serve(args: ServeArgs) -> CliResult {
             max_job_updates: args.max_job_updates.unwrap_or(defaults.max_job_updates),
         },
         max_attempts: args.max_attempts,
+        max_predict_work: args.max_predict_work,
         ..Default::default()
     };
     let runtime = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
