@@ -29,7 +29,7 @@ use serde::{Deserialize, Serialize};
 use statrs::distribution::{Beta, ContinuousCDF};
 
 use super::config::TrainConfig;
-use super::conformal::{conformal_rank, floored_sigma};
+use super::conformal::{self, conformal_rank, floored_sigma};
 use super::model::{ActorCritic, HostActor, PolicyKind, env_action, sample_action};
 use super::trainer::{Checkpoint, TrainError, device_for};
 use crate::env::{self, Env, EnvError};
@@ -130,12 +130,7 @@ impl DrawnState {
     /// Eq. 4's score |G - V| / max(sigma, 1e-6); a NaN anywhere (a diverged network) never
     /// conforms (`f64::max` would floor a NaN sigma to 1e-6).
     pub fn score(&self) -> f64 {
-        let score = (self.target - self.value).abs() / floored_sigma(self.sigma);
-        if score.is_nan() || self.sigma.is_nan() {
-            f64::INFINITY
-        } else {
-            score
-        }
+        conformal::score(self.value, self.target, self.sigma)
     }
 }
 

@@ -38,8 +38,18 @@ pub struct CalibrationTuple {
 /// A NaN (a diverged network) scores `f64::INFINITY`: it is never covered by a finite q and it
 /// sorts as the least conforming tuple, so q-hat is never NaN.
 pub fn conformity_score(t: &CalibrationTuple) -> f64 {
-    let score = (f64::from(t.value) - f64::from(t.target)).abs() / floored_sigma(t.sigma.into());
-    if score.is_nan() { f64::INFINITY } else { score }
+    score(t.value.into(), t.target.into(), t.sigma.into())
+}
+
+/// Eq. 4 on plain numbers, for a training tuple and a certified state alike. A NaN sigma is
+/// checked on its own, since `f64::max` would floor it to 1e-6.
+pub(super) fn score(value: f64, target: f64, sigma: f64) -> f64 {
+    let score = (value - target).abs() / floored_sigma(sigma);
+    if score.is_nan() || sigma.is_nan() {
+        f64::INFINITY
+    } else {
+        score
+    }
 }
 
 /// Split-conformal finite-sample quantile (paper sections 3.2 and 4.3): the k-th smallest score with
