@@ -7,13 +7,12 @@
 //! products, forward and backward, at batch 64) against a PPO minibatch: a floor under CP-PPO's
 //! overhead that no reorganisation of the other ops removes.
 
-use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use burn::tensor::{Device, Tensor, TensorData};
 
 use cp_ppo::agent::trainer::NoObserver;
-use cp_ppo::agent::{Algorithm, Outcome, TrainConfig, Trainer};
+use cp_ppo::agent::{Algorithm, Outcome, StopSignal, TrainConfig, Trainer};
 
 fn steps_per_second(env: &str, algorithm: Algorithm, steps: u64, seed: u64) -> f64 {
     let config = TrainConfig {
@@ -25,11 +24,11 @@ fn steps_per_second(env: &str, algorithm: Algorithm, steps: u64, seed: u64) -> f
     };
     let mut trainer = Trainer::new(config).expect("config");
     match trainer
-        .run(&mut NoObserver, &AtomicBool::new(false))
+        .run(&mut NoObserver, &StopSignal::default())
         .expect("run")
     {
         Outcome::Finished(result) => result.steps_per_second,
-        Outcome::Cancelled => unreachable!("never cancelled"),
+        Outcome::Stopped | Outcome::Abandoned => unreachable!("never stopped"),
     }
 }
 

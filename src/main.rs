@@ -4,18 +4,19 @@
 use std::io::{BufRead, IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::AtomicBool;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use cp_ppo::agent::budget::Limits;
 use cp_ppo::agent::certify::{CertifyOptions, FrozenPolicy};
 use cp_ppo::agent::eval::Evaluation;
 use cp_ppo::agent::{
-    Algorithm, BackendKind, Checkpoint, ConfigOverrides, MetricPoint, Observer, Outcome, Trainer,
+    Algorithm, BackendKind, Checkpoint, ConfigOverrides, MetricPoint, Observer, Outcome,
+    StopSignal, Trainer,
 };
 use cp_ppo::env::{self, EnvOptions, OwnedAction, Space};
 use cp_ppo::experiments::{self, Experiment, ReproduceOptions};
 use cp_ppo::service::{Server, ServiceConfig, TokenChoice, token_for};
+use cp_ppo::store::StoreOptions;
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -146,6 +147,17 @@ struct ServeArgs {
     /// A job whose server died under it this many times ends failed instead of being requeued.
     #[arg(long, env = "CP_PPO_MAX_ATTEMPTS", default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..))]
     max_attempts: u32,
+    /// Checkpoints kept per job: the newest ones, besides any a calibration refers to.
+    #[arg(long, env = "CP_PPO_KEEP_CHECKPOINTS", default_value_t = StoreOptions::default().keep_checkpoints, value_parser = clap::value_parser!(u32).range(1..))]
+    keep_checkpoints: u32,
+    /// Largest size of the database file, in bytes; beyond it a job fails with "the database
+    /// is full" and POST /jobs answers 507, as on a full disk [default: no limit].
+    #[arg(long, env = "CP_PPO_MAX_DATABASE_BYTES")]
+    max_database_bytes: Option<u64>,
+    /// Seconds a shutdown waits for running jobs to checkpoint at a rollout boundary; after
+    /// them, jobs stop within a step and resume from their latest stored checkpoint.
+    #[arg(long, env = "CP_PPO_SHUTDOWN_GRACE", default_value_t = ServiceConfig::default().shutdown_grace.as_secs_f64())]
+    shutdown_grace: f64,
 }
 
 #[derive(Args)]
@@ -282,6 +294,12 @@ fn serve(args: ServeArgs) -> CliResult {
         },
         max_attempts: args.max_attempts,
         max_predict_work: args.max_predict_work,
+        store: StoreOptions {
+            keep_checkpoints: args.keep_checkpoints,
+            max_bytes: args.max_database_bytes,
+        },
+        shutdown_grace: std::time::Duration::try_from_secs_f64(args.shutdown_grace)
+            .map_err(|e| format!("--shutdown-grace {}: {e}", args.shutdown_grace))?,
         ..Default::default()
     };
     let runtime = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
@@ -391,7 +409,7 @@ fn calibrate(args: CalibrateArgs) -> CliResult {
     bar.set_message("episodes");
     let progress = |done: usize| bar.set_position(done as u64);
     let certification = policy
-        .certify(&options, threads, &AtomicBool::new(false), &progress)
+        .certify(&options, threads, &StopSignal::default(), &progress)
         .map_err(|e| e.to_string())?
         .ok_or("the certification was cancelled")?;
     bar.finish_and_clear();
@@ -464,7 +482,7 @@ fn train(args: TrainArgs) -> CliResult {
     bar.set_position(trainer.progress().steps.min(total));
     let mut observer = CliObserver::new(out, args.json, bar.clone(), trainer.progress().steps)?;
     let outcome = trainer
-        .run(&mut observer, &AtomicBool::new(false))
+        .run(&mut observer, &StopSignal::default())
         .map_err(|e| e.to_string())?;
     bar.finish_and_clear();
     observer.flush_error()?;

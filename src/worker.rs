@@ -14,46 +14,63 @@ use std::time::{Duration, Instant};
 use crate::agent::budget::Limits;
 use crate::agent::certify::{Certification, CertifyOptions, FrozenPolicy};
 use crate::agent::eval::Evaluation;
-use crate::agent::{Checkpoint, MetricPoint, Observer, Outcome, TrainResult, Trainer};
+use crate::agent::{Checkpoint, MetricPoint, Observer, Outcome, StopSignal, TrainResult, Trainer};
 use crate::store::calibrations::{CalibrationRecord, ClaimedCalibration};
 use crate::store::notify::{Notifier, StatusEvent, StreamMessage};
-use crate::store::{ClaimedJob, JobStatus, Store, StoreError};
+use crate::store::{ClaimedJob, JobStatus, NewCheckpoint, Store, StoreError};
 
 /// Metric points are committed at least this often while a job runs (one transaction each):
 /// often enough for a live dashboard, rarely enough to cost training nothing measurable.
 const FLUSH_INTERVAL: Duration = Duration::from_millis(250);
 
-/// The cancel flags of the jobs running in this process, the shutdown flag, and the bell that
+/// Tries of a worker's write before a busy database fails the job: with the backoff below,
+/// about 1.5 s of waits on top of SQLite's own busy timeout per try.
+const STORE_TRIES: u32 = 6;
+const FIRST_RETRY_DELAY: Duration = Duration::from_millis(50);
+
+/// The stop signals of the work running in this process, the shutdown flag, and the bell that
 /// wakes idle workers when a job is queued.
 #[derive(Default)]
 pub struct JobControl {
-    running: Mutex<HashMap<Task, Arc<AtomicBool>>>,
+    running: Mutex<HashMap<Task, Arc<StopSignal>>>,
     shutdown: AtomicBool,
     bell: (Mutex<u64>, Condvar),
 }
 
 impl JobControl {
-    /// Raises the cancel flag of a job running here; false when it does not run here.
+    /// Cancels a job running here; false when it does not run here (the store's flag, which
+    /// its worker reads at the start and at every flush, still reaches it).
     pub fn cancel(&self, job_id: i64) -> bool {
         let running = self.running.lock().unwrap_or_else(|e| e.into_inner());
         running
             .get(&Task::Job(job_id))
-            .map(|flag| flag.store(true, Ordering::Relaxed))
+            .map(|stop| stop.cancel())
             .is_some()
     }
 
-    /// Stops every worker: running jobs are checkpointed and go back to the queue.
+    /// Stops every worker: running jobs stop at their next rollout boundary, are
+    /// checkpointed and go back to the queue.
     pub fn shutdown(&self) {
         self.shutdown.store(true, Ordering::SeqCst);
-        for flag in self
+        self.each_running(StopSignal::pause);
+        self.ring();
+    }
+
+    /// The shutdown's grace ran out: running work stops within a step and goes back to the
+    /// queue, to resume from its latest stored checkpoint.
+    pub fn abandon_all(&self) {
+        self.each_running(StopSignal::abandon);
+    }
+
+    fn each_running(&self, raise: impl Fn(&StopSignal)) {
+        for stop in self
             .running
             .lock()
             .unwrap_or_else(|e| e.into_inner())
             .values()
         {
-            flag.store(true, Ordering::Relaxed);
+            raise(stop);
         }
-        self.ring();
     }
 
     pub fn is_shutting_down(&self) -> bool {
@@ -74,13 +91,17 @@ impl JobControl {
         let _ = bell.wait_timeout_while(guard, timeout, |c| *c == seen && !self.is_shutting_down());
     }
 
-    fn register(&self, task: Task) -> Arc<AtomicBool> {
-        let flag = Arc::new(AtomicBool::new(self.is_shutting_down()));
+    fn register(&self, task: Task) -> Arc<StopSignal> {
+        let stop = Arc::new(if self.is_shutting_down() {
+            StopSignal::paused()
+        } else {
+            StopSignal::default()
+        });
         self.running
             .lock()
             .unwrap_or_else(|e| e.into_inner())
-            .insert(task, flag.clone());
-        flag
+            .insert(task, stop.clone());
+        stop
     }
 
     fn unregister(&self, task: Task) {
@@ -177,25 +198,41 @@ enum JobEnd {
 
 fn run_job(ctx: &WorkerContext, job: ClaimedJob) {
     let id = job.id;
-    let flag = ctx.control.register(Task::Job(id));
+    let stop = ctx.control.register(Task::Job(id));
+    // The store's flag wins: a cancel answered between the claim and the registration above
+    // found no running job to tell, but it is stored.
+    if with_retries(ctx, || ctx.store.cancel_requested(id)).unwrap_or(false) {
+        stop.cancel();
+    }
     publish_status(ctx, id, JobStatus::Running, None, None);
     // A panic in the trainer ends this job as failed; it never takes the server down.
     let outcome = std::panic::catch_unwind(AssertUnwindSafe(|| {
-        train(ctx, &job, &flag).and_then(|end| match end {
-            JobEnd::Succeeded(result) => certify_job_end(ctx, &job, &flag, result),
+        train(ctx, &job, &stop).and_then(|end| match end {
+            JobEnd::Succeeded(result) => certify_job_end(ctx, &job, &stop, result),
             other => Ok(other),
         })
     }))
-    .unwrap_or_else(|panic| Err(format!("trainer panicked: {}", panic_message(&panic))));
+    .unwrap_or_else(|panic| {
+        tracing::error!("job {id}: the trainer panicked: {}", panic_message(&panic));
+        Err("an internal error stopped the training (details in the server's log)".into())
+    });
     ctx.control.unregister(Task::Job(id));
     let (status, result, error) = match outcome {
         Ok(JobEnd::Succeeded(result)) => (JobStatus::Succeeded, Some(result), None),
         Ok(JobEnd::Cancelled) => (JobStatus::Cancelled, None, None),
         Ok(JobEnd::Interrupted) => {
-            if let Err(e) = ctx.runtime.block_on(ctx.store.requeue(id)) {
-                tracing::error!("job {id}: requeue failed: {e}");
+            // A cancel stored meanwhile makes the requeue a cancel.
+            let status = match with_retries(ctx, || ctx.store.requeue(id)) {
+                Ok(status) => status,
+                Err(e) => {
+                    tracing::error!("job {id}: requeue failed: {e}");
+                    JobStatus::Running
+                }
+            };
+            publish_status(ctx, id, status, None, None);
+            if status.is_terminal() {
+                ctx.notifier.close(id);
             }
-            publish_status(ctx, id, JobStatus::Queued, None, None);
             return;
         }
         Err(error) => (JobStatus::Failed, None, Some(error)),
@@ -203,19 +240,17 @@ fn run_job(ctx: &WorkerContext, job: ClaimedJob) {
     if let Some(e) = &error {
         tracing::warn!("job {id} failed: {e}");
     }
-    if let Err(e) =
-        ctx.runtime.block_on(
-            ctx.store
-                .finish_job(id, status, result.as_ref(), error.as_deref()),
-        )
-    {
+    if let Err(e) = with_retries(ctx, || {
+        ctx.store
+            .finish_job(id, status, result.as_ref(), error.as_deref())
+    }) {
         tracing::error!("job {id}: recording its end failed: {e}");
     }
     publish_status(ctx, id, status, result, error);
     ctx.notifier.close(id);
 }
 
-fn train(ctx: &WorkerContext, job: &ClaimedJob, cancel: &AtomicBool) -> Result<JobEnd, String> {
+fn train(ctx: &WorkerContext, job: &ClaimedJob, stop: &StopSignal) -> Result<JobEnd, String> {
     ctx.limits
         .check(&job.config)
         .map_err(|e| format!("the job exceeds this server's limits: {e}"))?;
@@ -244,19 +279,23 @@ fn train(ctx: &WorkerContext, job: &ClaimedJob, cancel: &AtomicBool) -> Result<J
             trainer
         }
     };
-    let mut observer = StoreObserver::new(ctx, job.id, cancel);
-    let outcome = trainer.run(&mut observer, cancel);
-    // The points before a failure (a divergence) are history too.
+    let mut observer = StoreObserver::new(ctx, job.id, stop);
+    let outcome = trainer.run(&mut observer, stop);
+    // The points before a failure (a divergence) or a cancel are history too.
     observer.flush(None)?;
     let outcome = outcome.map_err(|e| e.to_string())?;
     match outcome {
         Outcome::Finished(result) => Ok(JobEnd::Succeeded(result)),
-        Outcome::Cancelled if ctx.control.is_shutting_down() => {
+        _ if stop.is_cancelled() => Ok(JobEnd::Cancelled),
+        // A shutdown at a rollout boundary: an exact checkpoint, the next attempt goes on from it.
+        Outcome::Stopped => {
             let checkpoint = trainer.checkpoint().map_err(|e| e.to_string())?;
             observer.flush(Some(&checkpoint))?;
             Ok(JobEnd::Interrupted)
         }
-        Outcome::Cancelled => Ok(JobEnd::Cancelled),
+        // The shutdown's grace ran out inside an update: the next attempt resumes from the
+        // latest stored checkpoint, as after a crash, and recomputes the rest exactly.
+        Outcome::Abandoned => Ok(JobEnd::Interrupted),
     }
 }
 
@@ -268,13 +307,13 @@ fn train(ctx: &WorkerContext, job: &ClaimedJob, cancel: &AtomicBool) -> Result<J
 fn certify_job_end(
     ctx: &WorkerContext,
     job: &ClaimedJob,
-    cancel: &AtomicBool,
+    stop: &StopSignal,
     result: TrainResult,
 ) -> Result<JobEnd, String> {
     let Some(options) = CertifyOptions::of_run(&job.config) else {
         return Ok(JobEnd::Succeeded(result));
     };
-    let stored = |e: StoreError| format!("storing the certification failed: {e}");
+    let stored = |e: StoreError| store_failure(job.id, "storing the certification", &e);
     let n = ctx
         .runtime
         .block_on(ctx.store.latest_checkpoint_n(job.id))
@@ -300,10 +339,10 @@ fn certify_job_end(
             options.episodes, options.test_episodes
         ),
     );
-    match certify(ctx, &record, &checkpoint, cancel)? {
+    match certify(ctx, &record, &checkpoint, stop)? {
         CalibrationEnd::Succeeded => Ok(JobEnd::Succeeded(result)),
-        CalibrationEnd::Stopped if ctx.control.is_shutting_down() => Ok(JobEnd::Interrupted),
-        CalibrationEnd::Stopped => Ok(JobEnd::Cancelled),
+        CalibrationEnd::Stopped if stop.is_cancelled() => Ok(JobEnd::Cancelled),
+        CalibrationEnd::Stopped => Ok(JobEnd::Interrupted),
     }
 }
 
@@ -317,15 +356,20 @@ enum CalibrationEnd {
 /// A calibration asked for over the API: certifies its checkpoint on this thread.
 fn run_calibration(ctx: &WorkerContext, claimed: ClaimedCalibration) {
     let record = claimed.record;
-    let flag = ctx.control.register(Task::Calibration(record.id));
+    let stop = ctx.control.register(Task::Calibration(record.id));
     let outcome = std::panic::catch_unwind(AssertUnwindSafe(|| {
-        certify(ctx, &record, &claimed.checkpoint, &flag)
+        certify(ctx, &record, &claimed.checkpoint, &stop)
     }));
     ctx.control.unregister(Task::Calibration(record.id));
     // certify() records its own ends, failures included; a panic has not been recorded.
     if let Err(panic) = outcome {
-        let error = format!("certification panicked: {}", panic_message(&panic));
-        let _ = end_calibration(ctx, &record, JobStatus::Failed, None, Some(error));
+        tracing::error!(
+            "calibration {}: the certification panicked: {}",
+            record.id,
+            panic_message(&panic)
+        );
+        let error = "an internal error stopped the certification (details in the server's log)";
+        let _ = end_calibration(ctx, &record, JobStatus::Failed, None, Some(error.into()));
     }
 }
 
@@ -335,7 +379,7 @@ fn certify(
     ctx: &WorkerContext,
     record: &CalibrationRecord,
     checkpoint: &[u8],
-    cancel: &AtomicBool,
+    stop: &StopSignal,
 ) -> Result<CalibrationEnd, String> {
     publish_calibration(ctx, record.id);
     let last_report = Mutex::new(Instant::now());
@@ -358,11 +402,11 @@ fn certify(
         .and_then(|(alpha, policy)| {
             // One thread: each worker is one core's worth of the pool.
             let certified = policy
-                .certify(&record.options, 1, cancel, &progress)
+                .certify(&record.options, 1, stop, &progress)
                 .map_err(|e| e.to_string())?;
             Ok((alpha, certified))
         });
-    let stored = |e: StoreError| format!("storing the certification failed: {e}");
+    let stored = |e: StoreError| store_failure(record.job_id, "storing the certification", &e);
     match outcome {
         Ok((alpha, Some(certification))) => {
             end_calibration(
@@ -376,10 +420,10 @@ fn certify(
             Ok(CalibrationEnd::Succeeded)
         }
         Ok((_, None)) => {
-            let status = if ctx.control.is_shutting_down() {
-                JobStatus::Queued
-            } else {
+            let status = if stop.is_cancelled() {
                 JobStatus::Cancelled
+            } else {
+                JobStatus::Queued
             };
             end_calibration(ctx, record, status, None, None).map_err(stored)?;
             Ok(CalibrationEnd::Stopped)
@@ -403,12 +447,10 @@ fn end_calibration(
     if let Some(e) = &error {
         tracing::warn!("calibration {} failed: {e}", record.id);
     }
-    let stored = ctx.runtime.block_on(ctx.store.finish_calibration(
-        record.id,
-        status,
-        certification,
-        error.as_deref(),
-    ));
+    let stored = with_retries(ctx, || {
+        ctx.store
+            .finish_calibration(record.id, status, certification, error.as_deref())
+    });
     if let Err(e) = &stored {
         tracing::error!("calibration {}: recording its end failed: {e}", record.id);
     }
@@ -430,20 +472,20 @@ struct StoreObserver<'a> {
     job_id: i64,
     pending: Vec<MetricPoint>,
     last_flush: Instant,
-    /// A store failure stops the run through the cancel flag and fails the job.
+    /// A store failure abandons the run and fails the job.
     failure: Option<String>,
-    cancel: &'a AtomicBool,
+    stop: &'a StopSignal,
 }
 
 impl<'a> StoreObserver<'a> {
-    fn new(ctx: &'a WorkerContext, job_id: i64, cancel: &'a AtomicBool) -> Self {
+    fn new(ctx: &'a WorkerContext, job_id: i64, stop: &'a StopSignal) -> Self {
         StoreObserver {
             ctx,
             job_id,
             pending: Vec::new(),
             last_flush: Instant::now(),
             failure: None,
-            cancel,
+            stop,
         }
     }
 
@@ -460,26 +502,31 @@ impl<'a> StoreObserver<'a> {
             .last()
             .map_or(0.0, |p| p.step as f64 / p.steps_per_second.max(1e-9));
         let bytes = checkpoint.map(Checkpoint::to_bytes);
-        let stored = self
-            .ctx
-            .runtime
-            .block_on(
-                self.ctx.store.record_progress(
-                    self.job_id,
-                    &self.pending,
-                    train_seconds,
-                    checkpoint
-                        .zip(bytes.as_deref())
-                        .map(|(c, b)| (c.step, c.eval_reward, b)),
-                ),
+        let new_checkpoint = checkpoint
+            .zip(bytes.as_deref())
+            .map(|(c, data)| NewCheckpoint {
+                step: c.step,
+                eval_reward: c.eval_reward,
+                data,
+            });
+        let stored = with_retries(self.ctx, || {
+            self.ctx.store.record_progress(
+                self.job_id,
+                &self.pending,
+                train_seconds,
+                new_checkpoint,
             )
-            .map_err(|e| format!("storing progress failed: {e}"))?;
+        })
+        .map_err(|e| store_failure(self.job_id, "storing its progress", &e))?;
+        if stored.cancel_requested {
+            self.stop.cancel();
+        }
         for point in self.pending.drain(..) {
             self.ctx
                 .notifier
                 .publish(self.job_id, StreamMessage::Metric(point));
         }
-        if let Some(info) = stored {
+        if let Some(info) = stored.checkpoint {
             self.ctx
                 .notifier
                 .publish(self.job_id, StreamMessage::Checkpoint(info));
@@ -491,7 +538,7 @@ impl<'a> StoreObserver<'a> {
     fn flush_or_stop(&mut self, checkpoint: Option<&Checkpoint>) {
         if let Err(e) = self.flush(checkpoint) {
             self.failure = Some(e);
-            self.cancel.store(true, Ordering::Relaxed);
+            self.stop.abandon();
         }
     }
 }
@@ -532,6 +579,37 @@ fn publish_status(
     );
 }
 
+/// Runs a store call from a worker thread, again after a transient failure (a database busy
+/// past its timeout, no free connection), with exponential backoff.
+fn with_retries<T, F, Fut>(ctx: &WorkerContext, call: F) -> Result<T, StoreError>
+where
+    F: Fn() -> Fut,
+    Fut: std::future::Future<Output = Result<T, StoreError>>,
+{
+    let mut delay = FIRST_RETRY_DELAY;
+    let mut tries = 1;
+    loop {
+        match ctx.runtime.block_on(call()) {
+            Err(e) if e.is_transient() && tries < STORE_TRIES => {
+                tracing::warn!(
+                    "store busy ({e}); try {tries} of {STORE_TRIES}, again in {delay:?}"
+                );
+                std::thread::sleep(delay);
+                delay *= 2;
+                tries += 1;
+            }
+            other => return other,
+        }
+    }
+}
+
+/// The job's error for a store failure while `doing`: a clean sentence; the database's own
+/// text goes to the log.
+fn store_failure(job_id: i64, doing: &str, e: &StoreError) -> String {
+    tracing::error!("job {job_id}: {doing} failed: {e}");
+    format!("{doing} failed: {}", e.public_message())
+}
+
 fn log(ctx: &WorkerContext, id: i64, message: String) {
     tracing::info!("job {id}: {message}");
     ctx.notifier.publish(id, StreamMessage::Log { message });
@@ -543,4 +621,48 @@ fn panic_message(panic: &Box<dyn std::any::Any + Send>) -> String {
         .map(|s| s.to_string())
         .or_else(|| panic.downcast_ref::<String>().cloned())
         .unwrap_or_else(|| "unknown panic".to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agent::{Algorithm, TrainConfig};
+    use crate::store::CancelOutcome;
+    use crate::store::notify::LocalNotifier;
+
+    #[test]
+    fn a_cancel_stored_between_the_claim_and_the_start_stops_the_job_before_it_trains() {
+        let runtime = tokio::runtime::Runtime::new().unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let url = format!("sqlite://{}/test.db", dir.path().display());
+        let store = runtime.block_on(Store::connect(&url)).unwrap();
+        let config = TrainConfig::preset("CartPole-v1", Algorithm::CpPpo).unwrap();
+        let (job, _) = runtime
+            .block_on(store.create_job(&config, None, 10))
+            .unwrap();
+        let claimed = runtime.block_on(store.claim_job()).unwrap().unwrap();
+        // The API answers the cancel now: the job is running in the store, but its worker has
+        // not registered it, so no in-process signal can be raised.
+        let control = Arc::new(JobControl::default());
+        assert_eq!(
+            runtime.block_on(store.request_cancel(job.id)).unwrap(),
+            Some(CancelOutcome::Requested)
+        );
+        assert!(!control.cancel(job.id));
+        let ctx = WorkerContext {
+            store,
+            notifier: Arc::new(LocalNotifier::new(16)),
+            runtime: runtime.handle().clone(),
+            control,
+            limits: Limits::default(),
+        };
+        run_job(&ctx, claimed);
+        let ended = runtime.block_on(ctx.store.job(job.id)).unwrap().unwrap();
+        assert_eq!(ended.status, JobStatus::Cancelled);
+        assert_eq!(ended.steps_done, 0, "it never trained");
+        let (points, _) = runtime
+            .block_on(ctx.store.metrics_page(job.id, 0, 10))
+            .unwrap();
+        assert!(points.is_empty());
+    }
 }

@@ -2,12 +2,11 @@
 //! Run with `--release`: these tests train real (short) runs.
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 use cp_ppo::agent::eval::Evaluation;
 use cp_ppo::agent::{
     Algorithm, BackendKind, Checkpoint, ConfigOverrides, MetricPoint, Observer, Outcome,
-    TrainConfig, Trainer,
+    StopSignal, TrainConfig, Trainer,
 };
 
 /// A short CartPole or Pendulum run: small rollouts so that a test takes about a second.
@@ -30,21 +29,21 @@ fn short_config(env: &str, algorithm: Algorithm, seed: u64, backend: BackendKind
     .unwrap()
 }
 
-/// Records metrics and checkpoints; raises `cancel` after `cancel_after` metric points.
+/// Records metrics and checkpoints; pauses the run after `pause_after` metric points.
 #[derive(Default)]
 struct Recorder {
     points: Vec<MetricPoint>,
     checkpoints: Vec<Checkpoint>,
-    cancel_after: Option<(usize, Arc<AtomicBool>)>,
+    pause_after: Option<(usize, Arc<StopSignal>)>,
 }
 
 impl Observer for Recorder {
     fn metric(&mut self, point: &MetricPoint) {
         self.points.push(point.clone());
-        if let Some((n, flag)) = &self.cancel_after
+        if let Some((n, stop)) = &self.pause_after
             && self.points.len() == *n
         {
-            flag.store(true, Ordering::Relaxed);
+            stop.pause();
         }
     }
     fn checkpoint(&mut self, checkpoint: &Checkpoint, _evaluation: &Evaluation) {
@@ -67,7 +66,7 @@ fn run(config: TrainConfig) -> (Recorder, Outcome) {
     let mut recorder = Recorder::default();
     let outcome = Trainer::new(config)
         .unwrap()
-        .run(&mut recorder, &AtomicBool::new(false))
+        .run(&mut recorder, &StopSignal::default())
         .unwrap();
     (recorder, outcome)
 }
@@ -179,7 +178,7 @@ fn evaluations_follow_the_protocol_and_carry_checkpoints() {
 }
 
 #[test]
-fn a_cancelled_run_resumes_exactly_where_it_stopped() {
+fn a_paused_run_resumes_exactly_where_it_stopped() {
     // A Box2D env too (continuous, with wind), whose snapshot replays its episodes.
     let mut lander = short_config("LunarLander-v3", Algorithm::CpPpo, 11, BackendKind::Flex);
     lander.env_options = serde_json::json!({"continuous": true, "enable_wind": true})
@@ -195,13 +194,13 @@ fn a_cancelled_run_resumes_exactly_where_it_stopped() {
         let env = config.env.clone();
         let (whole, _) = run(config.clone());
 
-        let flag = Arc::new(AtomicBool::new(false));
+        let stop = Arc::new(StopSignal::default());
         let mut first = Recorder {
-            cancel_after: Some((1, flag.clone())),
+            pause_after: Some((1, stop.clone())),
             ..Default::default()
         };
         let mut trainer = Trainer::new(config).unwrap();
-        assert_eq!(trainer.run(&mut first, &flag).unwrap(), Outcome::Cancelled);
+        assert_eq!(trainer.run(&mut first, &stop).unwrap(), Outcome::Stopped);
         assert_eq!(trainer.progress().updates, 1);
 
         // Through bytes, as a server restart would.
@@ -209,7 +208,7 @@ fn a_cancelled_run_resumes_exactly_where_it_stopped() {
         drop(trainer);
         let mut resumed = Trainer::resume(&Checkpoint::from_bytes(&bytes).unwrap()).unwrap();
         let mut second = Recorder::default();
-        let outcome = resumed.run(&mut second, &AtomicBool::new(false)).unwrap();
+        let outcome = resumed.run(&mut second, &StopSignal::default()).unwrap();
         assert!(matches!(outcome, Outcome::Finished(_)));
 
         let mut joined = first.points.clone();

@@ -2,10 +2,9 @@
 //! job finishes with the same metric history as a run that was never interrupted.
 
 use std::process::{Child, Command, Stdio};
-use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
-use cp_ppo::agent::{MetricPoint, Observer, TrainConfig, Trainer};
+use cp_ppo::agent::{MetricPoint, Observer, StopSignal, TrainConfig, Trainer};
 use serde_json::{Value, json};
 
 struct Service {
@@ -79,7 +78,7 @@ fn reference(config: TrainConfig) -> Vec<Value> {
     let mut collect = Collect(Vec::new());
     Trainer::new(config)
         .unwrap()
-        .run(&mut collect, &AtomicBool::new(false))
+        .run(&mut collect, &StopSignal::default())
         .unwrap();
     collect
         .0

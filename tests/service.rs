@@ -1,106 +1,15 @@
 //! The service over real HTTP and a real WebSocket: a server on a random port with a fresh
 //! SQLite file per test.
 
+mod server;
+
 use std::time::{Duration, Instant};
 
 use cp_ppo::service::{Server, ServiceConfig};
 use futures_util::StreamExt;
 use reqwest::StatusCode;
 use serde_json::{Value, json};
-use tokio_tungstenite::tungstenite::Message;
-
-struct TestServer {
-    server: Server,
-    base: String,
-    client: reqwest::Client,
-    _dir: tempfile::TempDir,
-}
-
-async fn spawn(workers: usize, config: ServiceConfig) -> TestServer {
-    let dir = tempfile::tempdir().unwrap();
-    let db = format!("sqlite://{}/test.db", dir.path().display());
-    let server = Server::start("127.0.0.1:0".parse().unwrap(), &db, workers, config)
-        .await
-        .unwrap();
-    let base = format!("http://{}", server.addr);
-    TestServer {
-        server,
-        base,
-        client: reqwest::Client::new(),
-        _dir: dir,
-    }
-}
-
-/// A CartPole job of a few seconds: 8 updates of 256 steps, an evaluation every 2.
-fn short_job() -> Value {
-    json!({"env": "CartPole-v1", "total_steps": 2048, "n_steps": 256, "n_epochs": 1,
-           "n_min": 50, "n_update": 2, "n_evaluations": 4, "eval_episodes": 2, "seed": 5})
-}
-
-impl TestServer {
-    fn url(&self, path: &str) -> String {
-        format!("{}{path}", self.base)
-    }
-
-    async fn post(&self, path: &str, body: &Value) -> reqwest::Response {
-        self.client
-            .post(self.url(path))
-            .json(body)
-            .send()
-            .await
-            .unwrap()
-    }
-
-    async fn get(&self, path: &str) -> reqwest::Response {
-        self.client.get(self.url(path)).send().await.unwrap()
-    }
-
-    async fn create(&self, body: &Value) -> i64 {
-        let r = self.post("/jobs", body).await;
-        assert_eq!(r.status(), StatusCode::CREATED);
-        r.json::<Value>().await.unwrap()["id"].as_i64().unwrap()
-    }
-
-    /// Polls a job until `done` says so (or panics after `timeout`).
-    async fn wait_for(&self, id: i64, timeout: Duration, done: impl Fn(&Value) -> bool) -> Value {
-        self.poll(&format!("/jobs/{id}"), timeout, done).await
-    }
-
-    /// Polls GET `path` until `done` says so of its JSON (or panics after `timeout`).
-    async fn poll(&self, path: &str, timeout: Duration, done: impl Fn(&Value) -> bool) -> Value {
-        let start = Instant::now();
-        loop {
-            let body: Value = self.get(path).await.json().await.unwrap();
-            if done(&body) {
-                return body;
-            }
-            assert!(
-                start.elapsed() < timeout,
-                "{path} did not get there in time: {body}"
-            );
-            tokio::time::sleep(Duration::from_millis(50)).await;
-        }
-    }
-}
-
-fn status_is(s: &'static str) -> impl Fn(&Value) -> bool {
-    move |job| job["status"] == s
-}
-
-async fn assert_problem(response: reqwest::Response, status: StatusCode, detail_contains: &str) {
-    assert_eq!(response.status(), status);
-    assert_eq!(
-        response.headers()["content-type"],
-        "application/problem+json"
-    );
-    let problem: Value = response.json().await.unwrap();
-    assert_eq!(problem["status"], status.as_u16());
-    let detail = problem["detail"].as_str().unwrap();
-    assert!(
-        detail.contains(detail_contains),
-        "detail '{detail}' lacks '{detail_contains}'"
-    );
-}
+use server::*;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_job_goes_from_queued_to_succeeded_with_metrics_checkpoints_and_a_result() {
@@ -238,31 +147,6 @@ async fn listing_pages_with_a_cursor_newest_first() {
     )
     .await;
     t.server.stop().await;
-}
-
-/// Reads a stream to its end: every message, parsed.
-async fn read_stream(url: String) -> Vec<Value> {
-    let (mut ws, _) = tokio_tungstenite::connect_async(url).await.unwrap();
-    let mut messages = Vec::new();
-    while let Some(message) = tokio::time::timeout(Duration::from_secs(60), ws.next())
-        .await
-        .unwrap()
-    {
-        match message.unwrap() {
-            Message::Text(text) => messages.push(serde_json::from_str(&text).unwrap()),
-            Message::Close(_) => break,
-            _ => {}
-        }
-    }
-    messages
-}
-
-fn metric_steps(messages: &[Value]) -> Vec<u64> {
-    messages
-        .iter()
-        .filter(|m| m["type"] == "metric")
-        .map(|m| m["step"].as_u64().unwrap())
-        .collect()
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -763,7 +647,16 @@ async fn a_job_whose_trainer_fails_ends_failed_with_the_message_and_the_server_c
         .unwrap();
         let (job, _) = store.create_job(&config, None, 10).await.unwrap();
         store
-            .record_progress(job.id, &[], 0.0, Some((2048, None, b"garbage")))
+            .record_progress(
+                job.id,
+                &[],
+                0.0,
+                Some(cp_ppo::store::NewCheckpoint {
+                    step: 2048,
+                    eval_reward: None,
+                    data: b"garbage",
+                }),
+            )
             .await
             .unwrap();
     }
@@ -779,7 +672,7 @@ async fn a_job_whose_trainer_fails_ends_failed_with_the_message_and_the_server_c
         base: format!("http://{}", server.addr),
         server,
         client: reqwest::Client::new(),
-        _dir: dir,
+        dir,
     };
     let failed = t
         .wait_for(1, Duration::from_secs(30), status_is("failed"))

@@ -19,7 +19,7 @@
 //! marginally over the states the policy visits from reset within the time limit (one drawn
 //! uniformly per episode) and over the calibration draw.
 
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use burn::tensor::{Device, Tensor, TensorData};
@@ -31,6 +31,7 @@ use statrs::distribution::{Beta, ContinuousCDF};
 use super::config::TrainConfig;
 use super::conformal::{self, conformal_rank, floored_sigma};
 use super::model::{ActorCritic, HostActor, PolicyKind, env_action, sample_action};
+use super::stop::StopSignal;
 use super::trainer::{Checkpoint, TrainError, device_for};
 use crate::env::{self, Env, EnvError};
 
@@ -345,12 +346,13 @@ impl FrozenPolicy {
 
     /// Runs the certification on `threads` threads (the result does not depend on how many:
     /// every episode has its own seeded stream). `progress` is called with the episodes done;
-    /// a raised `cancel` stops it within one episode and returns None.
+    /// any stop raised on `stop` ends it within one episode and returns None (a certification
+    /// has no resumable state: it is run again whole).
     pub fn certify(
         &self,
         options: &CertifyOptions,
         threads: usize,
-        cancel: &AtomicBool,
+        stop: &StopSignal,
         progress: &(dyn Fn(usize) + Sync),
     ) -> Result<Option<Certification>, CertifyError> {
         options.validate().map_err(CertifyError::Invalid)?;
@@ -364,7 +366,7 @@ impl FrozenPolicy {
             let mut draws = Vec::new();
             loop {
                 let episode = next.fetch_add(1, Ordering::Relaxed);
-                if episode >= total || cancel.load(Ordering::Relaxed) {
+                if episode >= total || stop.is_raised() {
                     return Ok(draws);
                 }
                 let mut rng = episode_rng(options.seed, episode);
@@ -384,7 +386,7 @@ impl FrozenPolicy {
         .into_iter()
         .flatten()
         .collect();
-        if cancel.load(Ordering::Relaxed) {
+        if stop.is_raised() {
             return Ok(None);
         }
         draws.sort_by_key(|(episode, _)| *episode);
@@ -601,7 +603,7 @@ mod tests {
         };
         let run = |threads| {
             policy
-                .certify(&options, threads, &AtomicBool::new(false), &|_| {})
+                .certify(&options, threads, &StopSignal::default(), &|_| {})
                 .unwrap()
                 .unwrap()
         };
@@ -611,7 +613,7 @@ mod tests {
         assert_eq!((one.calibration.len(), one.test.len()), (40, 20));
         assert!(one.uncertainty_head);
         let cancelled = policy
-            .certify(&options, 1, &AtomicBool::new(true), &|_| {})
+            .certify(&options, 1, &StopSignal::paused(), &|_| {})
             .unwrap();
         assert!(cancelled.is_none());
         let other_seed = policy
@@ -621,7 +623,7 @@ mod tests {
                     ..options
                 },
                 1,
-                &AtomicBool::new(false),
+                &StopSignal::default(),
                 &|_| {},
             )
             .unwrap()

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use super::conformal::{CoverageMeter, interval};
 use super::model::{ActorCritic, PolicyKind, env_action, sample_action};
+use super::stop::StopSignal;
 use crate::env::{Env, EnvError};
 
 /// The result of one evaluation.
@@ -30,7 +31,9 @@ pub struct IntervalSpec {
 }
 
 /// Plays `episodes` episodes, episode i reset with seed `seed_base + i` (wrapping), so every evaluation of
-/// a run starts from the same initial states and curves compare like with like.
+/// a run starts from the same initial states and curves compare like with like. An abandon
+/// raised on `stop` ends it between two steps, with None.
+#[allow(clippy::too_many_arguments)]
 pub fn evaluate(
     model: &ActorCritic,
     policy: &PolicyKind,
@@ -39,7 +42,8 @@ pub fn evaluate(
     seed_base: u64,
     intervals: Option<&IntervalSpec>,
     device: &Device,
-) -> Result<Evaluation, EnvError> {
+    stop: &StopSignal,
+) -> Result<Option<Evaluation>, EnvError> {
     let obs_dim = env.observation_space().dim();
     let actor = model.host_actor();
     // Deterministic actions draw nothing; the RNG only satisfies the sampler's signature.
@@ -52,6 +56,9 @@ pub fn evaluate(
         // the episode: one batched critic pass instead of one per step.
         let (mut states, mut rewards) = (Vec::new(), Vec::new());
         loop {
+            if stop.is_abandoned() {
+                return Ok(None);
+            }
             let head_row = actor.policy(&obs, 1);
             let action = sample_action(policy, &head_row, &actor.log_std, true, &mut unused_rng);
             let step = env.step(env_action(policy, &action.env_action))?;
@@ -90,11 +97,11 @@ pub fn evaluate(
         .sum::<f64>()
         / n)
         .sqrt();
-    Ok(Evaluation {
+    Ok(Some(Evaluation {
         reward_mean,
         reward_std,
         returns,
         lengths,
         coverage_eval: intervals.and_then(|_| coverage.fraction()),
-    })
+    }))
 }

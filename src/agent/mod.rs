@@ -12,10 +12,12 @@ pub mod loss;
 pub mod model;
 pub mod ppo;
 pub mod rollout;
+pub mod stop;
 pub mod tanh;
 pub mod trainer;
 
 pub use config::{Algorithm, BackendKind, Calibration, ConfigError, ConfigOverrides, TrainConfig};
+pub use stop::StopSignal;
 pub use trainer::{Checkpoint, MetricPoint, Observer, Outcome, TrainError, TrainResult, Trainer};
 
 /// What the unit tests of the agent share.

@@ -12,9 +12,11 @@ pub use super::loss::UpdateStats;
 use super::loss::{LossWeights, MinibatchData, Outputs, loss_gradient};
 use super::model::{ActorCritic, PolicyKind, to_host};
 use super::rollout::{RolloutBuffer, normalize_advantages};
+use super::stop::StopSignal;
 
 /// Runs `n_epochs` passes of minibatch SGD over the rollout (Algorithm 1, lines 12-15) and
-/// returns the updated model. `q_hat` is the conformal quantile in force for this update.
+/// returns the updated model. `q_hat` is the conformal quantile in force for this update. An
+/// abandon raised on `stop` ends it between two minibatches, without statistics.
 #[allow(clippy::too_many_arguments)]
 pub fn update(
     mut model: ActorCritic,
@@ -25,7 +27,8 @@ pub fn update(
     config: &TrainConfig,
     rng: &mut ChaCha8Rng,
     device: &Device,
-) -> (ActorCritic, UpdateStats) {
+    stop: &StopSignal,
+) -> (ActorCritic, Option<UpdateStats>) {
     let weights = LossWeights {
         clip_range: config.clip_range,
         vf_coef: config.vf_coef,
@@ -35,6 +38,9 @@ pub fn update(
     let mut stats = Vec::new();
     for _ in 0..config.n_epochs {
         for indices in buffer.minibatch_indices(config.batch_size, rng) {
+            if stop.is_abandoned() {
+                return (model, None);
+            }
             let (obs, batch) = gather(buffer, &indices, config.normalize_advantage, device);
             let heads = model.forward(obs);
             let log_std = model.log_std();
@@ -59,7 +65,7 @@ pub fn update(
             stats.push(gradient.stats);
         }
     }
-    (model, UpdateStats::mean(&stats))
+    (model, Some(UpdateStats::mean(&stats)))
 }
 
 /// sum(output * slope): its gradient with respect to `output` is `slope`.

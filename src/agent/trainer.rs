@@ -1,13 +1,13 @@
 //! The training loop (Algorithm 1), its metrics, checkpoints and exact resume.
 //!
 //! The trainer knows nothing of HTTP, SQL or tokio: it reports through an [`Observer`] and
-//! honours a cancel flag. It always stops at a rollout boundary: a cancel in the middle of a
+//! honours a [`StopSignal`]. A pause stops at a rollout boundary: one in the middle of a
 //! rollout rolls the envs and RNG back to the rollout's start (the networks, the optimizer and
 //! the calibration window only change between rollouts), so [`Trainer::checkpoint`] is exact
-//! whenever `run` has returned.
+//! whenever `run` has returned [`Outcome::Stopped`]. An abandon (a cancel) also stops inside the
+//! update and the evaluation, within one minibatch or one env step, and leaves no checkpoint.
 
 use std::collections::VecDeque;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use burn::module::Module;
@@ -24,6 +24,7 @@ use super::eval::{Evaluation, IntervalSpec, evaluate};
 use super::model::{ActorCritic, ModelSpec, PolicyKind, env_action, sample_action};
 use super::ppo::{UpdateStats, update};
 use super::rollout::RolloutBuffer;
+use super::stop::StopSignal;
 use crate::env::{self, Action, Env, EnvError, VecEnv};
 
 /// Errors of a training run.
@@ -128,8 +129,11 @@ pub struct TrainResult {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Outcome {
     Finished(TrainResult),
-    /// The cancel flag was raised; the trainer sits at the last rollout boundary.
-    Cancelled,
+    /// A stop was raised; the trainer sits at the last rollout boundary.
+    Stopped,
+    /// An abandon was raised inside an update or an evaluation: the trainer's state is half
+    /// updated and [`Trainer::checkpoint`] refuses it.
+    Abandoned,
 }
 
 /// What the trainer reports while it runs.
@@ -307,6 +311,8 @@ pub struct Trainer {
     last_evaluation: Option<Evaluation>,
     /// Mean interval width of the latest rollout (for the summary).
     last_width: Option<f64>,
+    /// `run` returned [`Outcome::Abandoned`]: the state is not a rollout boundary's.
+    abandoned: bool,
 }
 
 /// SB3's PPO: torch's Adam with eps 1e-5.
@@ -349,6 +355,7 @@ impl Trainer {
             recent_returns: VecDeque::new(),
             last_evaluation: None,
             last_width: None,
+            abandoned: false,
             spec,
             infer_device,
             train_device,
@@ -385,6 +392,11 @@ impl Trainer {
 
     /// The run's full state at the current rollout boundary.
     pub fn checkpoint(&self) -> Result<Checkpoint, TrainError> {
+        if self.abandoned {
+            return Err(TrainError::Checkpoint(
+                "the run was abandoned inside an update: its state is not checkpointable".into(),
+            ));
+        }
         let model = self
             .model
             .as_ref()
@@ -415,20 +427,23 @@ impl Trainer {
         })
     }
 
-    /// Trains until `total_steps` (rounded up to whole rollouts, as SB3) or until `cancel`.
+    /// Trains until `total_steps` (rounded up to whole rollouts, as SB3) or until `stop`.
     pub fn run(
         &mut self,
         observer: &mut dyn Observer,
-        cancel: &AtomicBool,
+        stop: &StopSignal,
     ) -> Result<Outcome, TrainError> {
         let eval_interval = self.config.eval_interval();
         while self.progress.steps < self.config.total_steps {
             let started = Instant::now();
-            let Some(finished) = self.collect_rollout(cancel)? else {
-                return Ok(Outcome::Cancelled);
+            let Some(finished) = self.collect_rollout(stop)? else {
+                return Ok(Outcome::Stopped);
             };
             let calibration = self.calibrate(finished.len());
-            let stats = self.learn();
+            let Some(stats) = self.learn(stop) else {
+                self.abandoned = true;
+                return Ok(Outcome::Abandoned);
+            };
             // Before its metric point: a NaN is never reported, stored or checkpointed. The
             // statistics are of the parameters before the last optimizer step; the actor's
             // weights after it are checked too, before evaluation or the next rollout act.
@@ -459,7 +474,10 @@ impl Trainer {
             let due = self.progress.steps / eval_interval > self.progress.evaluations
                 || self.progress.steps >= self.config.total_steps;
             let evaluation = if due {
-                let evaluation = self.evaluate()?;
+                let Some(evaluation) = self.evaluate(stop)? else {
+                    self.abandoned = true;
+                    return Ok(Outcome::Abandoned);
+                };
                 point.eval_reward_mean = Some(evaluation.reward_mean);
                 point.eval_reward_std = Some(evaluation.reward_std);
                 point.coverage_eval = evaluation.coverage_eval;
@@ -480,8 +498,8 @@ impl Trainer {
     }
 
     /// Algorithm 1 line 3: n_steps steps of every env with the current policy, without autodiff.
-    /// Returns the returns of the episodes finished, or None (rolled back) on cancel.
-    fn collect_rollout(&mut self, cancel: &AtomicBool) -> Result<Option<Vec<f64>>, TrainError> {
+    /// Returns the returns of the episodes finished, or None (rolled back) on any stop.
+    fn collect_rollout(&mut self, stop: &StopSignal) -> Result<Option<Vec<f64>>, TrainError> {
         let rollback = (
             self.envs.snapshot(),
             self.rng.clone(),
@@ -501,7 +519,7 @@ impl Trainer {
         // Time-limit cuts (truncated, not terminated): buffer index and final observation.
         let mut truncations: Vec<(usize, Vec<f32>)> = Vec::new();
         for _ in 0..self.config.n_steps {
-            if cancel.load(Ordering::Relaxed) {
+            if stop.is_raised() {
                 let (envs, rng, obs, starts) = rollback;
                 self.envs.restore(&envs)?;
                 (self.rng, self.obs, self.starts) = (rng, obs, starts);
@@ -596,7 +614,8 @@ impl Trainer {
         Some(calibrator.observe_rollout(&tuples, finished_episodes))
     }
 
-    fn learn(&mut self) -> UpdateStats {
+    /// None when abandoned inside the update.
+    fn learn(&mut self, stop: &StopSignal) -> Option<UpdateStats> {
         let q_hat = self.calibrator.as_ref().map_or(1.0, Calibrator::q_hat);
         let model = self.model.take().expect("model present between updates");
         let (model, stats) = update(
@@ -608,12 +627,14 @@ impl Trainer {
             &self.config,
             &mut self.rng,
             &self.train_device,
+            stop,
         );
         self.model = Some(model);
         stats
     }
 
-    fn evaluate(&mut self) -> Result<Evaluation, TrainError> {
+    /// None when abandoned inside the evaluation.
+    fn evaluate(&mut self, stop: &StopSignal) -> Result<Option<Evaluation>, TrainError> {
         let model = self
             .model
             .as_ref()
@@ -631,6 +652,7 @@ impl Trainer {
             self.config.seed.wrapping_add(EVAL_SEED_OFFSET),
             intervals.as_ref(),
             &self.infer_device,
+            stop,
         )
         .map_err(|e| diverged_or(e, self.progress.steps))
     }

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use indicatif::{HumanDuration, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
@@ -14,7 +14,7 @@ use super::records::{
     runs_path, write_curve,
 };
 use crate::agent::certify::{CertifyOptions, FrozenPolicy};
-use crate::agent::{MetricPoint, Observer, Outcome, TrainConfig, Trainer};
+use crate::agent::{MetricPoint, Observer, Outcome, StopSignal, TrainConfig, Trainer};
 
 /// What a call to [`run_plan`] did.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -152,10 +152,10 @@ fn execute(
         message,
     };
     let mut trainer = Trainer::new(spec.config.clone()).map_err(|e| run_error(e.to_string()))?;
-    // The flag is never raised: an interrupted experiment simply redoes its unfinished runs.
-    let result = match trainer.run(observer, &AtomicBool::new(false)) {
+    // Never raised: an interrupted experiment simply redoes its unfinished runs.
+    let result = match trainer.run(observer, &StopSignal::default()) {
         Ok(Outcome::Finished(result)) => result,
-        Ok(Outcome::Cancelled) => return Err(run_error("cancelled".into())),
+        Ok(Outcome::Stopped | Outcome::Abandoned) => return Err(run_error("stopped".into())),
         Err(e) => return Err(run_error(e.to_string())),
     };
     let certification = if spec.certify {
@@ -181,7 +181,7 @@ fn certify_final(trainer: &Trainer) -> Result<CertifiedRun, String> {
         .and_then(|c| FrozenPolicy::from_checkpoint(&c))
         .map_err(|e| e.to_string())?;
     let certification = policy
-        .certify(&options, 1, &AtomicBool::new(false), &|_| {})
+        .certify(&options, 1, &StopSignal::default(), &|_| {})
         .map_err(|e| e.to_string())?
         .ok_or("certification cancelled")?;
     Ok(CertifiedRun::new(&certification, CERTIFIED_ALPHAS))

@@ -42,6 +42,11 @@ pub enum ApiError {
     Unprocessable(String),
     #[error("{0}")]
     TooManyRequests(String),
+    #[error("the request took longer than this server's limit of {0} s")]
+    Timeout(f64),
+    /// The database's disk, or its `--max-database-bytes`, is full.
+    #[error("the database is full: delete finished jobs (DELETE /jobs/{{id}}) or give it room")]
+    InsufficientStorage,
     /// Logged, never shown: the client sees a generic message.
     #[error("internal error: {0}")]
     Internal(String),
@@ -60,6 +65,8 @@ impl ApiError {
             ApiError::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ApiError::Unprocessable(_) => StatusCode::UNPROCESSABLE_ENTITY,
             ApiError::TooManyRequests(_) => StatusCode::TOO_MANY_REQUESTS,
+            ApiError::Timeout(_) => StatusCode::REQUEST_TIMEOUT,
+            ApiError::InsufficientStorage => StatusCode::INSUFFICIENT_STORAGE,
             ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
@@ -75,7 +82,9 @@ impl ApiError {
             ApiError::PayloadTooLarge(_) => "payload-too-large",
             ApiError::UnsupportedMediaType(_) => "unsupported-media-type",
             ApiError::Unprocessable(_) => "invalid-value",
-            ApiError::TooManyRequests(_) => "queue-full",
+            ApiError::TooManyRequests(_) => "too-many-requests",
+            ApiError::Timeout(_) => "timeout",
+            ApiError::InsufficientStorage => "insufficient-storage",
             ApiError::Internal(_) => "internal",
         }
     }
@@ -120,6 +129,10 @@ impl From<StoreError> for ApiError {
             StoreError::IdempotencyConflict => ApiError::Unprocessable(
                 "this Idempotency-Key was already used with a different request body".into(),
             ),
+            full if full.is_full() => {
+                tracing::error!("{full}");
+                ApiError::InsufficientStorage
+            }
             other => ApiError::Internal(other.to_string()),
         }
     }
@@ -185,4 +198,17 @@ pub async fn wrong_method(method: axum::http::Method, uri: axum::http::Uri) -> A
         "{} does not take {method}; the API is listed at /docs",
         uri.path()
     ))
+}
+
+/// The request time limit, answered as a problem document (tower-http's timeout answers an
+/// empty body). The stream route is outside it.
+pub async fn time_limit(
+    axum::extract::State(limit): axum::extract::State<std::time::Duration>,
+    request: axum::extract::Request,
+    next: axum::middleware::Next,
+) -> Response {
+    match tokio::time::timeout(limit, next.run(request)).await {
+        Ok(response) => response,
+        Err(_) => ApiError::Timeout(limit.as_secs_f64()).into_response(),
+    }
 }

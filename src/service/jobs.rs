@@ -13,12 +13,12 @@ use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem};
 use crate::agent::{ConfigOverrides, MetricPoint, TrainConfig, TrainResult};
 use crate::store::calibrations::CalibrationRecord;
 use crate::store::notify::StreamMessage;
-use crate::store::{CancelOutcome, CheckpointInfo, JobFilter, JobRecord, JobStatus};
+use crate::store::{CancelOutcome, CheckpointInfo, DeleteOutcome, JobFilter, JobRecord, JobStatus};
 
 pub fn router() -> OpenApiRouter<AppState> {
     OpenApiRouter::new()
         .routes(routes!(create_job, list_jobs))
-        .routes(routes!(get_job))
+        .routes(routes!(get_job, delete_job))
         .routes(routes!(cancel_job))
         .routes(routes!(get_metrics))
         .routes(routes!(list_checkpoints))
@@ -118,6 +118,7 @@ impl Job {
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "The body is not JSON", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "A field is unknown or out of range, or the job would exceed the server's limits (memory, env steps, updates)", body = Problem, content_type = "application/problem+json"),
+        (status = 507, description = "The database is full (its disk, or the server's --max-database-bytes)", body = Problem, content_type = "application/problem+json"),
         (status = 429, description = "Too many jobs queued", body = Problem, content_type = "application/problem+json"),
     )
 )]
@@ -294,6 +295,42 @@ pub async fn get_job(
     ))
 }
 
+/// Delete an ended job with its metrics, checkpoints and calibrations.
+///
+/// Only a job that has ended (`succeeded`, `failed` or `cancelled`) and has no calibration
+/// queued or running can be deleted: cancel it first. The space is reused by later jobs.
+#[utoipa::path(
+    delete, path = "/jobs/{id}", tag = "jobs", operation_id = "delete_job",
+    params(("id" = i64, Path, description = "Job id")),
+    responses(
+        (status = 204, description = "The job and everything stored of it are deleted"),
+        (status = 400, description = "A malformed id in the path", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
+        (status = 403, description = "From a foreign web origin (Origin), or to a name that is not this loopback server's (Host)", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "The job has not ended, or a calibration of it is pending", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn delete_job(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+) -> Result<StatusCode, ApiError> {
+    match state.store.delete_job(id).await? {
+        None => Err(ApiError::NotFound(format!("job {id} does not exist"))),
+        Some(DeleteOutcome::NotEnded(status)) => Err(ApiError::Conflict(format!(
+            "job {id} is {}: cancel it (POST /jobs/{id}/cancel) and delete it once it has ended",
+            status.as_str()
+        ))),
+        Some(DeleteOutcome::CalibrationPending) => Err(ApiError::Conflict(format!(
+            "a calibration of job {id} is queued or running: delete the job once it has ended"
+        ))),
+        Some(DeleteOutcome::Deleted) => {
+            state.notifier.close(id);
+            Ok(StatusCode::NO_CONTENT)
+        }
+    }
+}
+
 /// Cancel a job.
 ///
 /// A queued job never starts. A running job stops within a second; it keeps its metrics and
@@ -349,22 +386,30 @@ pub async fn cancel_job(
 #[serde(deny_unknown_fields)]
 #[into_params(parameter_in = Query)]
 pub struct MetricsQuery {
-    /// Only points with a step above this one (default: all).
+    /// Only points with a step above this one (default: from the start); pass the previous
+    /// page's `next_since` for the next page.
     pub since: Option<u64>,
+    /// Page size, 1 to 10000 (default 1000).
+    pub limit: Option<u32>,
 }
 
 #[derive(Debug, Serialize, Deserialize, ToSchema)]
 pub struct MetricHistory {
     pub job_id: i64,
     pub points: Vec<MetricPoint>,
+    /// Pass as `since` for the next page; None on the last page.
+    pub next_since: Option<u64>,
 }
 
-/// The metric history of a job, one point per update, in step order.
+/// The largest page of `/metrics`.
+const MAX_METRICS_PAGE: u32 = 10_000;
+
+/// The metric history of a job, one point per update, in step order, a page at a time.
 #[utoipa::path(
     get, path = "/jobs/{id}/metrics", tag = "jobs", operation_id = "get_metrics",
     params(("id" = i64, Path, description = "Job id"), MetricsQuery),
     responses(
-        (status = 200, description = "The points", body = MetricHistory),
+        (status = 200, description = "One page of points", body = MetricHistory),
         (status = 400, description = "A bad query, or a malformed id in the path", body = Problem, content_type = "application/problem+json"),
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
@@ -375,12 +420,23 @@ pub async fn get_metrics(
     ApiPath(id): ApiPath<i64>,
     ApiQuery(query): ApiQuery<MetricsQuery>,
 ) -> Result<axum::Json<MetricHistory>, ApiError> {
+    let limit = query.limit.unwrap_or(1000);
+    if !(1..=MAX_METRICS_PAGE).contains(&limit) {
+        return Err(ApiError::BadRequest(format!(
+            "limit {limit} is outside the allowed range [1, {MAX_METRICS_PAGE}]"
+        )));
+    }
     find_job(&state, id).await?;
-    let points = state
+    let (points, more) = state
         .store
-        .metrics_since(id, query.since.unwrap_or(0))
+        .metrics_page(id, query.since.unwrap_or(0), limit)
         .await?;
-    Ok(axum::Json(MetricHistory { job_id: id, points }))
+    let next_since = more.then(|| points.last().map(|p| p.step)).flatten();
+    Ok(axum::Json(MetricHistory {
+        job_id: id,
+        points,
+        next_since,
+    }))
 }
 
 /// The checkpoints of a job (one per evaluation, and at the end).

@@ -16,15 +16,13 @@ use std::time::Duration;
 
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
-use axum::http::StatusCode;
-use tower_http::timeout::TimeoutLayer;
 use utoipa::OpenApi;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_swagger_ui::SwaggerUi;
 
 use crate::agent::budget::Limits;
-use crate::store::Store;
 use crate::store::notify::{LocalNotifier, Notifier};
+use crate::store::{Store, StoreOptions};
 use crate::worker::{JobControl, WorkerContext, WorkerPool};
 use auth::BearerScheme;
 
@@ -56,6 +54,14 @@ pub struct ServiceConfig {
     /// Only loopback Host names are answered (see [`origin`]); [`Server::start`] sets it from
     /// the address it binds.
     pub loopback_only: bool,
+    /// Caps and timeouts of the WebSocket streams.
+    pub stream_limits: stream::StreamLimits,
+    /// Checkpoint retention and the database's size limit.
+    pub store: StoreOptions,
+    /// How long a shutdown waits for running jobs to reach a rollout boundary and checkpoint
+    /// there; after it, they stop within a step and resume from their latest stored
+    /// checkpoint.
+    pub shutdown_grace: Duration,
 }
 
 impl Default for ServiceConfig {
@@ -73,6 +79,10 @@ impl Default for ServiceConfig {
             allowed_origins: Vec::new(),
             allowed_hosts: Vec::new(),
             loopback_only: false,
+            stream_limits: stream::StreamLimits::default(),
+            store: StoreOptions::default(),
+            // Docker's stop waits 10 s before SIGKILL: checkpoint well inside it.
+            shutdown_grace: Duration::from_secs(5),
         }
     }
 }
@@ -84,6 +94,7 @@ pub struct AppState {
     pub notifier: Arc<dyn Notifier>,
     pub control: Arc<JobControl>,
     pub predictors: Arc<predict::PredictorCache>,
+    pub streams: Arc<stream::StreamSlots>,
     pub config: Arc<ServiceConfig>,
 }
 
@@ -162,7 +173,7 @@ impl TokenChoice {
 pub fn app(state: AppState) -> Router {
     let (timed, stream, openapi) = routes();
     let timeout =
-        TimeoutLayer::with_status_code(StatusCode::REQUEST_TIMEOUT, state.config.request_timeout);
+        axum::middleware::from_fn_with_state(state.config.request_timeout, error::time_limit);
     Router::new()
         .merge(timed.layer(timeout))
         .merge(stream)
@@ -184,6 +195,7 @@ pub fn app(state: AppState) -> Router {
 /// A running service: the bound address and the means to stop it.
 pub struct Server {
     pub addr: SocketAddr,
+    shutdown_grace: Duration,
     control: Arc<JobControl>,
     shutdown: tokio::sync::watch::Sender<bool>,
     task: tokio::task::JoinHandle<std::io::Result<()>>,
@@ -200,12 +212,19 @@ impl Server {
         mut config: ServiceConfig,
     ) -> Result<Server, Box<dyn std::error::Error + Send + Sync>> {
         config.loopback_only = addr.ip().is_loopback();
-        let store = Store::connect(database).await?;
+        let state_grace = config.shutdown_grace;
+        let store = Store::connect_with(database, config.store).await?;
         let recovery = store.requeue_interrupted(config.max_attempts).await?;
         if recovery.requeued > 0 {
             tracing::info!(
                 "{} interrupted job(s) requeued; they resume from their latest checkpoint",
                 recovery.requeued
+            );
+        }
+        if recovery.cancelled > 0 {
+            tracing::info!(
+                "{} interrupted job(s) had a stored cancel: ended cancelled",
+                recovery.cancelled
             );
         }
         if recovery.failed > 0 {
@@ -232,6 +251,7 @@ impl Server {
             notifier,
             control: control.clone(),
             predictors: Arc::new(predict::PredictorCache::new(16)),
+            streams: Arc::default(),
             config: Arc::new(config),
         };
         let listener = tokio::net::TcpListener::bind(addr).await?;
@@ -247,6 +267,7 @@ impl Server {
         });
         Ok(Server {
             addr,
+            shutdown_grace: state_grace,
             control,
             shutdown,
             task,
@@ -254,11 +275,26 @@ impl Server {
         })
     }
 
-    /// Graceful stop: running jobs are checkpointed and requeued, then the server closes.
+    /// Graceful stop: running jobs are checkpointed at their next rollout boundary and
+    /// requeued, then the server closes. Past the shutdown grace, jobs still in an update stop
+    /// within a step and resume from their latest stored checkpoint: the stop takes at most the
+    /// grace plus about a second.
     pub async fn stop(self) {
         self.control.shutdown();
         let workers = self.workers;
-        let _ = tokio::task::spawn_blocking(move || workers.join()).await;
+        let mut joined = tokio::task::spawn_blocking(move || workers.join());
+        if tokio::time::timeout(self.shutdown_grace, &mut joined)
+            .await
+            .is_err()
+        {
+            tracing::warn!(
+                "jobs still running after the {:?} shutdown grace: stopping them now; they \
+                 resume from their latest stored checkpoint",
+                self.shutdown_grace
+            );
+            self.control.abandon_all();
+            let _ = joined.await;
+        }
         let _ = self.shutdown.send(true);
         let _ = self.task.await;
     }

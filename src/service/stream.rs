@@ -1,5 +1,14 @@
 //! `GET /jobs/{id}/stream`: a WebSocket with the stored history first (so a late dashboard
 //! draws the whole curve), then every new event live, closed by a final `status` message.
+//!
+//! Bounded like any resource a stranger can open: connections are capped in all and per job,
+//! a client's own messages are small, a silent client is pinged and dropped when it stays
+//! silent, and one that does not read is dropped when a send stalls. The history is read and
+//! sent a page at a time.
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 use axum::extract::State;
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
@@ -14,6 +23,97 @@ use super::error::{ApiError, ApiPath, Problem};
 use super::jobs::find_job;
 use crate::store::notify::StreamMessage;
 
+/// The limits of the streams of one process.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StreamLimits {
+    pub max_connections: usize,
+    pub max_per_job: usize,
+    /// A ping goes out after this long without a message from the client ...
+    pub ping_interval: Duration,
+    /// ... and the client is dropped after this long without one (a pong counts).
+    pub idle_timeout: Duration,
+    /// A send that cannot complete in this time drops the client.
+    pub send_timeout: Duration,
+    /// Largest message a client may send (it has nothing to say but pongs and close).
+    pub max_client_message: usize,
+}
+
+impl Default for StreamLimits {
+    fn default() -> Self {
+        StreamLimits {
+            max_connections: 256,
+            max_per_job: 32,
+            ping_interval: Duration::from_secs(20),
+            idle_timeout: Duration::from_secs(60),
+            send_timeout: Duration::from_secs(10),
+            max_client_message: 4096,
+        }
+    }
+}
+
+/// The open streams, counted in all and per job.
+#[derive(Debug, Default)]
+pub struct StreamSlots {
+    open: Arc<Mutex<OpenStreams>>,
+}
+
+#[derive(Debug, Default)]
+struct OpenStreams {
+    total: usize,
+    per_job: HashMap<i64, usize>,
+}
+
+/// One open stream's place; dropping it frees the place.
+pub struct StreamSlot {
+    open: Arc<Mutex<OpenStreams>>,
+    job_id: i64,
+}
+
+impl StreamSlots {
+    /// A place for one more stream of `job_id`, or the problem that says which cap is full.
+    fn take(&self, job_id: i64, limits: &StreamLimits) -> Result<StreamSlot, ApiError> {
+        let mut open = self.open.lock().unwrap_or_else(|e| e.into_inner());
+        if open.total >= limits.max_connections {
+            return Err(ApiError::TooManyRequests(format!(
+                "this server has {} streams open, its limit",
+                open.total
+            )));
+        }
+        let of_job = open.per_job.entry(job_id).or_default();
+        if *of_job >= limits.max_per_job {
+            return Err(ApiError::TooManyRequests(format!(
+                "job {job_id} has {of_job} streams open, the limit per job"
+            )));
+        }
+        *of_job += 1;
+        open.total += 1;
+        Ok(StreamSlot {
+            open: self.open.clone(),
+            job_id,
+        })
+    }
+
+    pub fn open_count(&self) -> usize {
+        self.open.lock().unwrap_or_else(|e| e.into_inner()).total
+    }
+}
+
+impl Drop for StreamSlot {
+    fn drop(&mut self) {
+        let mut open = self.open.lock().unwrap_or_else(|e| e.into_inner());
+        open.total -= 1;
+        if let Some(n) = open.per_job.get_mut(&self.job_id) {
+            *n -= 1;
+            if *n == 0 {
+                open.per_job.remove(&self.job_id);
+            }
+        }
+    }
+}
+
+/// History rows read and sent per page.
+const HISTORY_PAGE: u32 = 1000;
+
 pub fn router() -> OpenApiRouter<AppState> {
     OpenApiRouter::new().routes(routes!(stream_job))
 }
@@ -25,6 +125,10 @@ pub fn router() -> OpenApiRouter<AppState> {
 /// `metric`; then live events; a terminal `status` ends the stream. A subscriber that falls
 /// behind gets `lagged` and the missed points again from the store. With an API token, send
 /// it as the `Authorization` header or as `?token=`.
+///
+/// The server pings a silent client every 20 s and drops it after 60 s of silence (a pong
+/// counts), drops a client that does not read for 10 s, and refuses client messages over
+/// 4 KiB. At most 256 streams are open at once, 32 per job (429 beyond).
 #[utoipa::path(
     get, path = "/jobs/{id}/stream", tag = "jobs", operation_id = "stream_job",
     params(
@@ -37,6 +141,7 @@ pub fn router() -> OpenApiRouter<AppState> {
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
         (status = 403, description = "From a foreign web origin (Origin), or to a name that is not this loopback server's (Host)", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "Too many streams open, in all or of this job", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn stream_job(
@@ -47,68 +152,117 @@ pub async fn stream_job(
     let upgrade = upgrade
         .map_err(|e| ApiError::BadRequest(format!("{e}: connect with a WebSocket client")))?;
     find_job(&state, id).await?;
-    Ok(upgrade.on_upgrade(move |socket| async move {
-        if let Err(e) = follow(state, id, socket).await {
-            tracing::debug!("stream of job {id} ended: {e}");
+    let limits = state.config.stream_limits;
+    let slot = state.streams.take(id, &limits)?;
+    Ok(upgrade
+        .max_message_size(limits.max_client_message)
+        .max_frame_size(limits.max_client_message)
+        .on_upgrade(move |socket| async move {
+            let mut stream = Stream {
+                socket,
+                limits,
+                last_heard: Instant::now(),
+            };
+            if let Err(e) = follow(&state, id, &mut stream).await {
+                tracing::debug!("stream of job {id} ended: {e}");
+            }
+            drop(slot);
+        }))
+}
+
+/// A client's socket with the limits it is held to.
+struct Stream {
+    socket: WebSocket,
+    limits: StreamLimits,
+    /// When the client last sent anything (a pong, most likely).
+    last_heard: Instant,
+}
+
+impl Stream {
+    async fn send(&mut self, message: &StreamMessage) -> Result<(), String> {
+        let text = serde_json::to_string(message).map_err(|e| e.to_string())?;
+        self.send_frame(Message::Text(text.into())).await
+    }
+
+    async fn send_frame(&mut self, frame: Message) -> Result<(), String> {
+        match tokio::time::timeout(self.limits.send_timeout, self.socket.send(frame)).await {
+            Ok(sent) => sent.map_err(|e| e.to_string()),
+            Err(_) => Err("the client stopped reading: dropped".into()),
         }
-    }))
+    }
+
+    async fn close(&mut self) -> Result<(), String> {
+        match tokio::time::timeout(self.limits.send_timeout, self.socket.close()).await {
+            Ok(closed) => closed.map_err(|e| e.to_string()),
+            Err(_) => Err("the client stopped reading: dropped".into()),
+        }
+    }
 }
 
-async fn send(socket: &mut WebSocket, message: &StreamMessage) -> Result<(), String> {
-    let text = serde_json::to_string(message).map_err(|e| e.to_string())?;
-    socket
-        .send(Message::Text(text.into()))
-        .await
-        .map_err(|e| e.to_string())
-}
-
-/// Sends the metric points after `*last_step` from the store and advances `*last_step`.
+/// Sends the metric points after `*last_step` from the store, a page at a time, and advances
+/// `*last_step`.
 async fn send_history(
     state: &AppState,
     id: i64,
-    socket: &mut WebSocket,
+    stream: &mut Stream,
     last_step: &mut u64,
 ) -> Result<(), String> {
-    let points = state
-        .store
-        .metrics_since(id, *last_step)
-        .await
-        .map_err(|e| e.to_string())?;
-    for point in points {
-        *last_step = point.step;
-        send(socket, &StreamMessage::Metric(point)).await?;
+    loop {
+        let (points, more) = state
+            .store
+            .metrics_page(id, *last_step, HISTORY_PAGE)
+            .await
+            .map_err(|e| e.to_string())?;
+        for point in points {
+            *last_step = point.step;
+            stream.send(&StreamMessage::Metric(point)).await?;
+        }
+        if !more {
+            return Ok(());
+        }
     }
-    Ok(())
 }
 
-async fn follow(state: AppState, id: i64, mut socket: WebSocket) -> Result<(), String> {
+async fn follow(state: &AppState, id: i64, stream: &mut Stream) -> Result<(), String> {
     // Subscribe before reading the history, so nothing falls between the two; what both
     // deliver is told apart by its step.
     let mut events = state.notifier.subscribe(id);
-    let job = find_job(&state, id).await.map_err(|e| e.to_string())?;
-    send(&mut socket, &StreamMessage::Status((&job).into())).await?;
+    let job = find_job(state, id).await.map_err(|e| e.to_string())?;
+    stream.send(&StreamMessage::Status((&job).into())).await?;
     for checkpoint in state
         .store
         .checkpoints(id)
         .await
         .map_err(|e| e.to_string())?
     {
-        send(&mut socket, &StreamMessage::Checkpoint(checkpoint)).await?;
+        stream.send(&StreamMessage::Checkpoint(checkpoint)).await?;
     }
     let mut last_step = 0u64;
-    send_history(&state, id, &mut socket, &mut last_step).await?;
+    send_history(state, id, stream, &mut last_step).await?;
     if job.status.is_terminal() {
-        send(&mut socket, &StreamMessage::Status((&job).into())).await?;
-        return socket.close().await.map_err(|e| e.to_string());
+        stream.send(&StreamMessage::Status((&job).into())).await?;
+        return stream.close().await;
     }
+    let mut ping = tokio::time::interval(stream.limits.ping_interval);
+    ping.reset();
     loop {
         let event = tokio::select! {
             event = events.recv() => event,
-            incoming = socket.recv() => match incoming {
-                // The client closed or went away.
+            incoming = stream.socket.recv() => match incoming {
+                // The client closed, went away, or sent more than it may.
                 None | Some(Err(_)) | Some(Ok(Message::Close(_))) => return Ok(()),
-                Some(Ok(_)) => continue,
+                Some(Ok(_)) => {
+                    stream.last_heard = Instant::now();
+                    continue;
+                }
             },
+            _ = ping.tick() => {
+                if stream.last_heard.elapsed() >= stream.limits.idle_timeout {
+                    return Err("the client stayed silent past the idle timeout: dropped".into());
+                }
+                stream.send_frame(Message::Ping(Default::default())).await?;
+                continue;
+            }
         };
         match event {
             Ok(message) => {
@@ -118,24 +272,24 @@ async fn follow(state: AppState, id: i64, mut socket: WebSocket) -> Result<(), S
                     }
                     last_step = point.step;
                 }
-                send(&mut socket, &message).await?;
+                stream.send(&message).await?;
                 if let StreamMessage::Status(s) = message.as_ref()
                     && s.status.is_terminal()
                 {
-                    return socket.close().await.map_err(|e| e.to_string());
+                    return stream.close().await;
                 }
             }
             Err(RecvError::Lagged(missed)) => {
-                send(&mut socket, &StreamMessage::Lagged { missed }).await?;
-                send_history(&state, id, &mut socket, &mut last_step).await?;
+                stream.send(&StreamMessage::Lagged { missed }).await?;
+                send_history(state, id, stream, &mut last_step).await?;
             }
             Err(RecvError::Closed) => {
                 // The job ended (or this process stopped announcing it): the store has the end.
-                send_history(&state, id, &mut socket, &mut last_step).await?;
-                let job = find_job(&state, id).await.map_err(|e| e.to_string())?;
+                send_history(state, id, stream, &mut last_step).await?;
+                let job = find_job(state, id).await.map_err(|e| e.to_string())?;
                 if job.status.is_terminal() {
-                    send(&mut socket, &StreamMessage::Status((&job).into())).await?;
-                    return socket.close().await.map_err(|e| e.to_string());
+                    stream.send(&StreamMessage::Status((&job).into())).await?;
+                    return stream.close().await;
                 }
                 events = state.notifier.subscribe(id);
             }

@@ -402,7 +402,7 @@ fn calibration_from_row(r: &sqlx::sqlite::SqliteRow) -> Result<CalibrationRecord
 mod tests {
     use super::*;
     use crate::agent::{Algorithm, TrainConfig};
-    use crate::store::CancelOutcome;
+    use crate::store::{CancelOutcome, NewCheckpoint};
 
     /// A store in a file of its own (an in-memory database would be one per pool connection).
     async fn store_with_a_checkpointed_job() -> (Store, i64, tempfile::TempDir) {
@@ -412,7 +412,16 @@ mod tests {
         let config = TrainConfig::preset("CartPole-v1", Algorithm::CpPpo).unwrap();
         let (job, _) = store.create_job(&config, None, 10).await.unwrap();
         store
-            .record_progress(job.id, &[], 0.0, Some((64, None, b"checkpoint".as_slice())))
+            .record_progress(
+                job.id,
+                &[],
+                0.0,
+                Some(NewCheckpoint {
+                    step: 64,
+                    eval_reward: None,
+                    data: b"checkpoint",
+                }),
+            )
             .await
             .unwrap();
         (store, job.id, dir)

@@ -46,6 +46,85 @@ pub enum StoreError {
     IdempotencyConflict,
 }
 
+impl StoreError {
+    /// A failure that a later try can overcome: the database was locked by another writer
+    /// past the busy timeout, or no pooled connection was free in time.
+    pub fn is_transient(&self) -> bool {
+        match self {
+            StoreError::Database(sqlx::Error::PoolTimedOut) => true,
+            StoreError::Database(sqlx::Error::Database(e)) => {
+                // SQLITE_BUSY (5) and SQLITE_LOCKED (6), with their extended codes.
+                matches!(sqlite_primary_code(e.as_ref()), Some(5 | 6))
+            }
+            _ => false,
+        }
+    }
+
+    /// The disk is full, or the database reached `--max-database-bytes` (SQLITE_FULL).
+    pub fn is_full(&self) -> bool {
+        match self {
+            StoreError::Database(sqlx::Error::Database(e)) => {
+                sqlite_primary_code(e.as_ref()) == Some(13)
+            }
+            _ => false,
+        }
+    }
+
+    /// What a job's or calibration's `error` says of this failure: a clean sentence, the
+    /// details going to the server's log.
+    pub fn public_message(&self) -> String {
+        if self.is_full() {
+            "the database is full (its disk, or the server's --max-database-bytes); delete              finished jobs or give it room"
+                .into()
+        } else if self.is_transient() {
+            "the database stayed busy through every retry".into()
+        } else {
+            "a database error (details in the server's log)".into()
+        }
+    }
+}
+
+/// SQLite's primary result code (the low byte of an extended code).
+fn sqlite_primary_code(e: &dyn sqlx::error::DatabaseError) -> Option<i64> {
+    e.code()?.parse::<i64>().ok().map(|code| code & 0xff)
+}
+
+/// What a store keeps, and how much.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StoreOptions {
+    /// Checkpoints kept per job besides those a calibration refers to: the newest ones.
+    pub keep_checkpoints: u32,
+    /// The database file's largest size; a write beyond it fails as a full disk would.
+    pub max_bytes: Option<u64>,
+}
+
+impl Default for StoreOptions {
+    fn default() -> Self {
+        StoreOptions {
+            keep_checkpoints: 5,
+            max_bytes: None,
+        }
+    }
+}
+
+/// What a flush of a job's progress stored, and what it found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordedProgress {
+    pub checkpoint: Option<CheckpointInfo>,
+    /// The job's owner asked for it to stop (the store's flag wins over any in-process one).
+    pub cancel_requested: bool,
+}
+
+/// What a delete request did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DeleteOutcome {
+    Deleted,
+    /// Queued or running: cancel it first.
+    NotEnded(JobStatus),
+    /// A calibration of it is queued or running.
+    CalibrationPending,
+}
+
 /// The lifecycle of a job: queued -> running -> succeeded | failed | cancelled.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
@@ -124,6 +203,14 @@ pub struct CheckpointInfo {
     pub size_bytes: i64,
 }
 
+/// A checkpoint to store with a flush.
+#[derive(Debug, Clone, Copy)]
+pub struct NewCheckpoint<'a> {
+    pub step: u64,
+    pub eval_reward: Option<f64>,
+    pub data: &'a [u8],
+}
+
 /// A job handed to a worker.
 pub struct ClaimedJob {
     pub id: i64,
@@ -139,6 +226,8 @@ pub struct Recovery {
     pub requeued: u64,
     /// Interrupted `--max-attempts` times: ended failed.
     pub failed: u64,
+    /// Their cancel had been stored: ended cancelled.
+    pub cancelled: u64,
 }
 
 /// What a cancel request did.
@@ -165,25 +254,41 @@ pub struct JobFilter {
 #[derive(Clone)]
 pub struct Store {
     pool: SqlitePool,
+    options: StoreOptions,
 }
 
+/// SQLite's default page size, which the migrations keep.
+const PAGE_BYTES: u64 = 4096;
+
 impl Store {
+    /// [`Store::connect_with`] the default options.
+    pub async fn connect(url: &str) -> Result<Store, StoreError> {
+        Store::connect_with(url, StoreOptions::default()).await
+    }
+
     /// Opens (creating if missing) the database at `url` (`sqlite://PATH` or `sqlite::memory:`),
     /// in WAL mode, and applies the migrations.
-    pub async fn connect(url: &str) -> Result<Store, StoreError> {
-        let options = SqliteConnectOptions::from_str(url)?
+    pub async fn connect_with(url: &str, store_options: StoreOptions) -> Result<Store, StoreError> {
+        let mut options = SqliteConnectOptions::from_str(url)?
             .create_if_missing(true)
             .journal_mode(SqliteJournalMode::Wal)
             // FULL: a committed transaction survives power loss, not only a process crash.
             .synchronous(SqliteSynchronous::Full)
             .foreign_keys(true)
             .busy_timeout(std::time::Duration::from_secs(10));
+        if let Some(bytes) = store_options.max_bytes {
+            // The pages of the main file; the WAL is checkpointed back into them.
+            options = options.pragma("max_page_count", (bytes / PAGE_BYTES).max(1).to_string());
+        }
         let pool = SqlitePoolOptions::new()
             .max_connections(8)
             .connect_with(options)
             .await?;
         sqlx::migrate!("./migrations").run(&pool).await?;
-        Ok(Store { pool })
+        Ok(Store {
+            pool,
+            options: store_options,
+        })
     }
 
     /// A transaction that takes SQLite's write lock at once. A deferred one that reads first
@@ -351,6 +456,19 @@ impl Store {
     /// and metrics kept.
     pub async fn requeue_interrupted(&self, max_attempts: u32) -> Result<Recovery, StoreError> {
         let mut tx = self.write_transaction().await?;
+        // A cancel stored before the crash is honoured, not retrained.
+        let cancelled_ids: Vec<i64> = sqlx::query_scalar(concat!(
+            "UPDATE jobs SET status = 'cancelled', finished_at = ",
+            now!(),
+            ", updated_at = ",
+            now!(),
+            " WHERE status = 'running' AND cancel_requested = 1 RETURNING id"
+        ))
+        .fetch_all(&mut *tx)
+        .await?;
+        for &id in &cancelled_ids {
+            close_job_end_calibration(&mut tx, id, JobStatus::Cancelled).await?;
+        }
         let failed = sqlx::query(concat!(
             "UPDATE jobs SET status = 'failed', crashes = crashes + 1, error = 'interrupted ' || \
              (crashes + 1) || ' times before it could finish (the server''s --max-attempts is ' \
@@ -403,18 +521,23 @@ impl Store {
         .execute(&mut *tx)
         .await?;
         tx.commit().await?;
-        Ok(Recovery { requeued, failed })
+        Ok(Recovery {
+            requeued,
+            failed,
+            cancelled: cancelled_ids.len() as u64,
+        })
     }
 
-    /// Commits a batch of metric points and, optionally, a checkpoint in one transaction.
-    /// Returns the stored checkpoint's metadata.
+    /// Commits a batch of metric points and, optionally, a checkpoint in one transaction, and
+    /// prunes the job's checkpoints to the retention policy ([`StoreOptions`]). Returns the
+    /// stored checkpoint's metadata and whether a cancel is stored.
     pub async fn record_progress(
         &self,
         job_id: i64,
         points: &[MetricPoint],
         train_seconds: f64,
-        checkpoint: Option<(u64, Option<f64>, &[u8])>,
-    ) -> Result<Option<CheckpointInfo>, StoreError> {
+        checkpoint: Option<NewCheckpoint<'_>>,
+    ) -> Result<RecordedProgress, StoreError> {
         let mut tx = self.write_transaction().await?;
         for point in points {
             let json = to_json(point)?;
@@ -436,7 +559,11 @@ impl Store {
             .await?;
         }
         let info = match checkpoint {
-            Some((step, eval_reward, data)) => {
+            Some(NewCheckpoint {
+                step,
+                eval_reward,
+                data,
+            }) => {
                 let row = sqlx::query(concat!("INSERT INTO checkpoints (job_id, n, step, eval_reward, created_at, data) \
                      VALUES (?1, (SELECT COALESCE(MAX(n), 0) + 1 FROM checkpoints WHERE job_id = ?1), ?2, ?3, ", now!(), ", ?4) \
                      RETURNING n, created_at"))
@@ -446,8 +573,19 @@ impl Store {
                 .bind(data)
                 .fetch_one(&mut *tx)
                 .await?;
+                let n: i64 = row.get(0);
+                // The newest K, and any a calibration refers to (it serves /predict).
+                sqlx::query(
+                    "DELETE FROM checkpoints WHERE job_id = ?1 AND n <= ?2 - ?3 \
+                     AND n NOT IN (SELECT checkpoint_n FROM calibrations WHERE job_id = ?1)",
+                )
+                .bind(job_id)
+                .bind(n)
+                .bind(i64::from(self.options.keep_checkpoints.max(1)))
+                .execute(&mut *tx)
+                .await?;
                 Some(CheckpointInfo {
-                    n: row.get(0),
+                    n,
                     step,
                     eval_reward,
                     created_at: row.get(1),
@@ -456,8 +594,27 @@ impl Store {
             }
             None => None,
         };
+        let cancel_requested: bool =
+            sqlx::query_scalar("SELECT cancel_requested = 1 FROM jobs WHERE id = ?")
+                .bind(job_id)
+                .fetch_optional(&mut *tx)
+                .await?
+                .unwrap_or(true);
         tx.commit().await?;
-        Ok(info)
+        Ok(RecordedProgress {
+            checkpoint: info,
+            cancel_requested,
+        })
+    }
+
+    /// Whether a cancel of the job is stored (a job that no longer exists counts as one).
+    pub async fn cancel_requested(&self, id: i64) -> Result<bool, StoreError> {
+        let flag: Option<bool> =
+            sqlx::query_scalar("SELECT cancel_requested = 1 FROM jobs WHERE id = ?")
+                .bind(id)
+                .fetch_optional(&self.pool)
+                .await?;
+        Ok(flag.unwrap_or(true))
     }
 
     /// Ends a job: `succeeded` with its result, `failed` with the error, or `cancelled`.
@@ -490,17 +647,82 @@ impl Store {
         Ok(())
     }
 
-    /// A running job goes back to the queue (graceful shutdown, after its checkpoint).
-    pub async fn requeue(&self, id: i64) -> Result<(), StoreError> {
-        sqlx::query(concat!(
-            "UPDATE jobs SET status = 'queued', updated_at = ",
+    /// A running job goes back to the queue (graceful shutdown, after its checkpoint), or ends
+    /// `cancelled` when a cancel of it is stored. Returns its status now.
+    pub async fn requeue(&self, id: i64) -> Result<JobStatus, StoreError> {
+        let mut tx = self.write_transaction().await?;
+        let status: Option<String> = sqlx::query_scalar(concat!(
+            "UPDATE jobs SET status = CASE WHEN cancel_requested = 1 THEN 'cancelled' ELSE \
+             'queued' END, finished_at = CASE WHEN cancel_requested = 1 THEN ",
             now!(),
-            " WHERE id = ? AND status = 'running'"
+            " END, updated_at = ",
+            now!(),
+            " WHERE id = ? AND status = 'running' RETURNING status"
         ))
         .bind(id)
-        .execute(&self.pool)
+        .fetch_optional(&mut *tx)
         .await?;
-        Ok(())
+        let status = match status {
+            Some(s) => JobStatus::from_str(&s).map_err(StoreError::Corrupt)?,
+            None => self.job_status(&mut tx, id).await?,
+        };
+        if status == JobStatus::Cancelled {
+            close_job_end_calibration(&mut tx, id, status).await?;
+        }
+        tx.commit().await?;
+        Ok(status)
+    }
+
+    async fn job_status(
+        &self,
+        tx: &mut sqlx::Transaction<'static, sqlx::Sqlite>,
+        id: i64,
+    ) -> Result<JobStatus, StoreError> {
+        let status: Option<String> = sqlx::query_scalar("SELECT status FROM jobs WHERE id = ?")
+            .bind(id)
+            .fetch_optional(&mut **tx)
+            .await?;
+        let status = status.ok_or_else(|| StoreError::Corrupt(format!("job {id} missing")))?;
+        JobStatus::from_str(&status).map_err(StoreError::Corrupt)
+    }
+
+    /// Deletes an ended job with its metrics, checkpoints and calibrations; None when there
+    /// is no such job. The freed pages are reused by later writes, so a store whose ended
+    /// jobs are deleted stops growing.
+    pub async fn delete_job(&self, id: i64) -> Result<Option<DeleteOutcome>, StoreError> {
+        let mut tx = self.write_transaction().await?;
+        let status: Option<String> = sqlx::query_scalar("SELECT status FROM jobs WHERE id = ?")
+            .bind(id)
+            .fetch_optional(&mut *tx)
+            .await?;
+        let Some(status) = status else {
+            return Ok(None);
+        };
+        let status = JobStatus::from_str(&status).map_err(StoreError::Corrupt)?;
+        if !status.is_terminal() {
+            return Ok(Some(DeleteOutcome::NotEnded(status)));
+        }
+        let pending: bool = sqlx::query_scalar(
+            "SELECT EXISTS (SELECT 1 FROM calibrations WHERE job_id = ? \
+             AND status IN ('queued', 'running'))",
+        )
+        .bind(id)
+        .fetch_one(&mut *tx)
+        .await?;
+        if pending {
+            return Ok(Some(DeleteOutcome::CalibrationPending));
+        }
+        // Calibrations go with their checkpoints, the rest with the job (ON DELETE CASCADE).
+        sqlx::query("DELETE FROM checkpoints WHERE job_id = ?")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+        sqlx::query("DELETE FROM jobs WHERE id = ?")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+        tx.commit().await?;
+        Ok(Some(DeleteOutcome::Deleted))
     }
 
     /// Cancels a queued job at once, or flags a running one for its worker.
@@ -546,20 +768,29 @@ impl Store {
         Ok(Some(outcome))
     }
 
-    /// Metric points with `step > since`, in step order.
-    pub async fn metrics_since(
+    /// At most `limit` metric points with `step > since`, in step order, and whether more
+    /// follow.
+    pub async fn metrics_page(
         &self,
         job_id: i64,
         since: u64,
-    ) -> Result<Vec<MetricPoint>, StoreError> {
+        limit: u32,
+    ) -> Result<(Vec<MetricPoint>, bool), StoreError> {
         let rows: Vec<String> = sqlx::query_scalar(
-            "SELECT point FROM metrics WHERE job_id = ? AND step > ? ORDER BY step",
+            "SELECT point FROM metrics WHERE job_id = ? AND step > ? ORDER BY step LIMIT ?",
         )
         .bind(job_id)
-        .bind(since as i64)
+        .bind(i64::try_from(since).unwrap_or(i64::MAX))
+        .bind(i64::from(limit) + 1)
         .fetch_all(&self.pool)
         .await?;
-        rows.iter().map(|r| parse_json(r, "metric point")).collect()
+        let more = rows.len() > limit as usize;
+        let points = rows
+            .iter()
+            .take(limit as usize)
+            .map(|r| parse_json(r, "metric point"))
+            .collect::<Result<_, _>>()?;
+        Ok((points, more))
     }
 
     pub async fn checkpoints(&self, job_id: i64) -> Result<Vec<CheckpointInfo>, StoreError> {
@@ -685,4 +916,131 @@ fn job_from_row(r: &sqlx::sqlite::SqliteRow) -> Result<JobRecord, StoreError> {
         finished_at: r.get("finished_at"),
         updated_at: r.get("updated_at"),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agent::Algorithm;
+
+    /// A store in a file of its own (an in-memory database would be one per pool connection),
+    /// with one job, claimed: running.
+    async fn store_with_a_running_job(options: StoreOptions) -> (Store, i64, tempfile::TempDir) {
+        let dir = tempfile::tempdir().unwrap();
+        let url = format!("sqlite://{}/test.db", dir.path().display());
+        let store = Store::connect_with(&url, options).await.unwrap();
+        let config = TrainConfig::preset("CartPole-v1", Algorithm::CpPpo).unwrap();
+        let (job, _) = store.create_job(&config, None, 10).await.unwrap();
+        let claimed = store.claim_job().await.unwrap().unwrap();
+        assert_eq!(claimed.id, job.id);
+        (store, job.id, dir)
+    }
+
+    fn checkpoint(step: u64) -> NewCheckpoint<'static> {
+        NewCheckpoint {
+            step,
+            eval_reward: None,
+            data: b"checkpoint",
+        }
+    }
+
+    #[tokio::test]
+    async fn a_stored_cancel_wins_over_a_shutdown_requeue_and_over_a_crash() {
+        // Shutdown: the worker requeues, but the cancel stored meanwhile ends the job.
+        let (store, id, _dir) = store_with_a_running_job(StoreOptions::default()).await;
+        assert_eq!(
+            store.request_cancel(id).await.unwrap(),
+            Some(CancelOutcome::Requested)
+        );
+        assert!(store.cancel_requested(id).await.unwrap());
+        assert_eq!(store.requeue(id).await.unwrap(), JobStatus::Cancelled);
+        assert!(
+            store.claim_job().await.unwrap().is_none(),
+            "never trains again"
+        );
+
+        // Crash: the starting server finds it running with a stored cancel.
+        let (store, id, _dir) = store_with_a_running_job(StoreOptions::default()).await;
+        store.request_cancel(id).await.unwrap();
+        let recovery = store.requeue_interrupted(3).await.unwrap();
+        assert_eq!(
+            recovery,
+            Recovery {
+                requeued: 0,
+                failed: 0,
+                cancelled: 1
+            }
+        );
+        let job = store.job(id).await.unwrap().unwrap();
+        assert_eq!(job.status, JobStatus::Cancelled);
+        assert!(job.finished_at.is_some());
+    }
+
+    #[tokio::test]
+    async fn every_flush_reports_a_stored_cancel() {
+        let (store, id, _dir) = store_with_a_running_job(StoreOptions::default()).await;
+        let flushed = store.record_progress(id, &[], 0.0, None).await.unwrap();
+        assert!(!flushed.cancel_requested);
+        store.request_cancel(id).await.unwrap();
+        let flushed = store.record_progress(id, &[], 0.0, None).await.unwrap();
+        assert!(flushed.cancel_requested);
+    }
+
+    #[tokio::test]
+    async fn retention_keeps_the_newest_and_those_a_calibration_refers_to() {
+        let options = StoreOptions {
+            keep_checkpoints: 2,
+            max_bytes: None,
+        };
+        let (store, id, _dir) = store_with_a_running_job(options).await;
+        for step in 1..=3 {
+            store
+                .record_progress(id, &[], 0.0, Some(checkpoint(step)))
+                .await
+                .unwrap();
+        }
+        let numbers = |list: Vec<CheckpointInfo>| list.iter().map(|c| c.n).collect::<Vec<_>>();
+        assert_eq!(numbers(store.checkpoints(id).await.unwrap()), [2, 3]);
+        // A calibration of checkpoint 2 keeps it past its turn.
+        let options = crate::agent::certify::CertifyOptions {
+            episodes: 10,
+            test_episodes: 0,
+            seed: 0,
+        };
+        store
+            .request_calibration(id, 2, &options, 10)
+            .await
+            .unwrap();
+        for step in 4..=6 {
+            store
+                .record_progress(id, &[], 0.0, Some(checkpoint(step)))
+                .await
+                .unwrap();
+        }
+        assert_eq!(numbers(store.checkpoints(id).await.unwrap()), [2, 5, 6]);
+    }
+
+    #[tokio::test]
+    async fn only_an_ended_job_without_pending_calibrations_is_deleted_with_all_it_has() {
+        let (store, id, _dir) = store_with_a_running_job(StoreOptions::default()).await;
+        store
+            .record_progress(id, &[], 0.0, Some(checkpoint(1)))
+            .await
+            .unwrap();
+        assert_eq!(
+            store.delete_job(id).await.unwrap(),
+            Some(DeleteOutcome::NotEnded(JobStatus::Running))
+        );
+        store
+            .finish_job(id, JobStatus::Failed, None, Some("x"))
+            .await
+            .unwrap();
+        assert_eq!(
+            store.delete_job(id).await.unwrap(),
+            Some(DeleteOutcome::Deleted)
+        );
+        assert!(store.job(id).await.unwrap().is_none());
+        assert!(store.checkpoints(id).await.unwrap().is_empty());
+        assert_eq!(store.delete_job(id).await.unwrap(), None);
+    }
 }

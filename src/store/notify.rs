@@ -59,43 +59,101 @@ impl From<&JobRecord> for StatusEvent {
 /// Publishes job events and lets subscribers follow one job.
 pub trait Notifier: Send + Sync + 'static {
     fn publish(&self, job_id: i64, message: StreamMessage);
-    fn subscribe(&self, job_id: i64) -> broadcast::Receiver<Arc<StreamMessage>>;
+    fn subscribe(&self, job_id: i64) -> Subscription;
     /// The job ended: no more events; subscribers drain what is buffered, then see the end.
     fn close(&self, job_id: i64);
 }
 
-/// The in-process notifier of a single `cp-ppo serve`: one bounded broadcast channel per job.
-/// A slow subscriber never blocks the publisher: it lags and is told so.
+/// One subscriber's events of one job. Dropping the last subscription of a job frees the
+/// job's channel: a notifier holds channels only for jobs someone is watching.
+pub struct Subscription {
+    receiver: Option<broadcast::Receiver<Arc<StreamMessage>>>,
+    release: Option<Box<dyn FnOnce() + Send>>,
+}
+
+impl Subscription {
+    pub async fn recv(&mut self) -> Result<Arc<StreamMessage>, broadcast::error::RecvError> {
+        match self.receiver.as_mut() {
+            Some(receiver) => receiver.recv().await,
+            None => Err(broadcast::error::RecvError::Closed),
+        }
+    }
+
+    pub fn try_recv(&mut self) -> Result<Arc<StreamMessage>, broadcast::error::TryRecvError> {
+        match self.receiver.as_mut() {
+            Some(receiver) => receiver.try_recv(),
+            None => Err(broadcast::error::TryRecvError::Closed),
+        }
+    }
+}
+
+impl Drop for Subscription {
+    fn drop(&mut self) {
+        // The receiver first, so that the release counts the receivers left without it.
+        self.receiver.take();
+        if let Some(release) = self.release.take() {
+            release();
+        }
+    }
+}
+
+type Channels = Arc<Mutex<HashMap<i64, broadcast::Sender<Arc<StreamMessage>>>>>;
+
+/// The in-process notifier of a single `cp-ppo serve`: one bounded broadcast channel per
+/// watched job. A slow subscriber never blocks the publisher: it lags and is told so.
 pub struct LocalNotifier {
-    channels: Mutex<HashMap<i64, broadcast::Sender<Arc<StreamMessage>>>>,
+    channels: Channels,
     capacity: usize,
 }
 
 impl LocalNotifier {
     pub fn new(capacity: usize) -> LocalNotifier {
         LocalNotifier {
-            channels: Mutex::new(HashMap::new()),
+            channels: Arc::default(),
             capacity,
         }
     }
 
-    fn sender(&self, job_id: i64) -> broadcast::Sender<Arc<StreamMessage>> {
-        let mut channels = self.channels.lock().unwrap_or_else(|e| e.into_inner());
-        channels
-            .entry(job_id)
-            .or_insert_with(|| broadcast::channel(self.capacity).0)
-            .clone()
+    /// Jobs with a channel now (for the tests of its bound).
+    pub fn channel_count(&self) -> usize {
+        self.channels
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .len()
     }
 }
 
 impl Notifier for LocalNotifier {
     fn publish(&self, job_id: i64, message: StreamMessage) {
-        // No receiver is not an error: nobody is watching this job right now.
-        let _ = self.sender(job_id).send(Arc::new(message));
+        let channels = self.channels.lock().unwrap_or_else(|e| e.into_inner());
+        // No channel, or no receiver, is not an error: nobody is watching this job now.
+        if let Some(sender) = channels.get(&job_id) {
+            let _ = sender.send(Arc::new(message));
+        }
     }
 
-    fn subscribe(&self, job_id: i64) -> broadcast::Receiver<Arc<StreamMessage>> {
-        self.sender(job_id).subscribe()
+    fn subscribe(&self, job_id: i64) -> Subscription {
+        let mut channels = self.channels.lock().unwrap_or_else(|e| e.into_inner());
+        let receiver = channels
+            .entry(job_id)
+            .or_insert_with(|| broadcast::channel(self.capacity).0)
+            .subscribe();
+        let channels = Arc::downgrade(&self.channels);
+        Subscription {
+            receiver: Some(receiver),
+            release: Some(Box::new(move || {
+                let Some(channels) = channels.upgrade() else {
+                    return;
+                };
+                let mut channels = channels.lock().unwrap_or_else(|e| e.into_inner());
+                if channels
+                    .get(&job_id)
+                    .is_some_and(|s| s.receiver_count() == 0)
+                {
+                    channels.remove(&job_id);
+                }
+            })),
+        }
     }
 
     fn close(&self, job_id: i64) {
@@ -150,6 +208,29 @@ mod tests {
             rx.try_recv(),
             Err(broadcast::error::TryRecvError::Closed)
         ));
+    }
+
+    #[test]
+    fn a_channel_lives_only_while_someone_watches() {
+        let notifier = LocalNotifier::new(4);
+        notifier.publish(3, log(0));
+        assert_eq!(
+            notifier.channel_count(),
+            0,
+            "publishing to nobody keeps nothing"
+        );
+        let first = notifier.subscribe(3);
+        let mut second = notifier.subscribe(3);
+        drop(first);
+        notifier.publish(3, log(1));
+        assert_eq!(*second.try_recv().unwrap(), log(1));
+        assert_eq!(notifier.channel_count(), 1);
+        drop(second);
+        assert_eq!(notifier.channel_count(), 0, "the last subscriber frees it");
+        // A subscriber of a job that has already ended (closed) frees what it made too.
+        notifier.close(3);
+        drop(notifier.subscribe(3));
+        assert_eq!(notifier.channel_count(), 0);
     }
 
     #[test]

@@ -89,7 +89,12 @@ export interface paths {
         get: operations["get_job"];
         put?: never;
         post?: never;
-        delete?: never;
+        /**
+         * Delete an ended job with its metrics, checkpoints and calibrations.
+         * @description Only a job that has ended (`succeeded`, `failed` or `cancelled`) and has no calibration
+         *     queued or running can be deleted: cancel it first. The space is reused by later jobs.
+         */
+        delete: operations["delete_job"];
         options?: never;
         head?: never;
         patch?: never;
@@ -183,7 +188,7 @@ export interface paths {
             path?: never;
             cookie?: never;
         };
-        /** The metric history of a job, one point per update, in step order. */
+        /** The metric history of a job, one point per update, in step order, a page at a time. */
         get: operations["get_metrics"];
         put?: never;
         post?: never;
@@ -207,6 +212,10 @@ export interface paths {
          *     `metric`; then live events; a terminal `status` ends the stream. A subscriber that falls
          *     behind gets `lagged` and the missed points again from the store. With an API token, send
          *     it as the `Authorization` header or as `?token=`.
+         *
+         *     The server pings a silent client every 20 s and drops it after 60 s of silence (a pong
+         *     counts), drops a client that does not read for 10 s, and refuses client messages over
+         *     4 KiB. At most 256 streams are open at once, 32 per job (429 beyond).
          */
         get: operations["stream_job"];
         put?: never;
@@ -565,6 +574,11 @@ export interface components {
             /** Format: int64 */
             job_id: number;
             points: components["schemas"]["MetricPoint"][];
+            /**
+             * Format: int64
+             * @description Pass as `since` for the next page; None on the last page.
+             */
+            next_since?: number | null;
         };
         /**
          * @description One metric point, emitted after every update. Field names are the same in the CLI's
@@ -1095,6 +1109,15 @@ export interface operations {
                     "application/problem+json": components["schemas"]["Problem"];
                 };
             };
+            /** @description The database is full (its disk, or the server's --max-database-bytes) */
+            507: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
         };
     };
     get_job: {
@@ -1138,6 +1161,72 @@ export interface operations {
             };
             /** @description No such job */
             404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    delete_job: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description Job id */
+                id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description The job and everything stored of it are deleted */
+            204: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description A malformed id in the path */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Missing or wrong bearer token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description From a foreign web origin (Origin), or to a name that is not this loopback server's (Host) */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description No such job */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description The job has not ended, or a calibration of it is pending */
+            409: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -1511,8 +1600,13 @@ export interface operations {
     get_metrics: {
         parameters: {
             query?: {
-                /** @description Only points with a step above this one (default: all). */
+                /**
+                 * @description Only points with a step above this one (default: from the start); pass the previous
+                 *     page's `next_since` for the next page.
+                 */
                 since?: number;
+                /** @description Page size, 1 to 10000 (default 1000). */
+                limit?: number;
             };
             header?: never;
             path: {
@@ -1523,7 +1617,7 @@ export interface operations {
         };
         requestBody?: never;
         responses: {
-            /** @description The points */
+            /** @description One page of points */
             200: {
                 headers: {
                     [name: string]: unknown;
@@ -1612,6 +1706,15 @@ export interface operations {
             };
             /** @description No such job */
             404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Too many streams open, in all or of this job */
+            429: {
                 headers: {
                     [name: string]: unknown;
                 };

@@ -15,11 +15,14 @@ def _get_kwargs(
     id: int,
     *,
     since: int | Unset = UNSET,
+    limit: int | Unset = UNSET,
 ) -> dict[str, Any]:
 
     params: dict[str, Any] = {}
 
     params["since"] = since
+
+    params["limit"] = limit
 
     params = {k: v for k, v in params.items() if v is not UNSET and v is not None}
 
@@ -79,12 +82,14 @@ def sync_detailed(
     *,
     client: AuthenticatedClient | Client,
     since: int | Unset = UNSET,
+    limit: int | Unset = UNSET,
 ) -> Response[MetricHistory | Problem]:
-    """The metric history of a job, one point per update, in step order.
+    """The metric history of a job, one point per update, in step order, a page at a time.
 
     Args:
         id (int):
         since (int | Unset):
+        limit (int | Unset):
 
     Raises:
         errors.UnexpectedStatus: If the server returns an undocumented status code and Client.raise_on_unexpected_status is True.
@@ -97,6 +102,7 @@ def sync_detailed(
     kwargs = _get_kwargs(
         id=id,
         since=since,
+        limit=limit,
     )
 
     response = client.get_httpx_client().request(
@@ -111,12 +117,14 @@ def sync(
     *,
     client: AuthenticatedClient | Client,
     since: int | Unset = UNSET,
+    limit: int | Unset = UNSET,
 ) -> MetricHistory | Problem | None:
-    """The metric history of a job, one point per update, in step order.
+    """The metric history of a job, one point per update, in step order, a page at a time.
 
     Args:
         id (int):
         since (int | Unset):
+        limit (int | Unset):
 
     Raises:
         errors.UnexpectedStatus: If the server returns an undocumented status code and Client.raise_on_unexpected_status is True.
@@ -130,6 +138,7 @@ def sync(
         id=id,
         client=client,
         since=since,
+        limit=limit,
     ).parsed
 
 
@@ -138,12 +147,14 @@ async def asyncio_detailed(
     *,
     client: AuthenticatedClient | Client,
     since: int | Unset = UNSET,
+    limit: int | Unset = UNSET,
 ) -> Response[MetricHistory | Problem]:
-    """The metric history of a job, one point per update, in step order.
+    """The metric history of a job, one point per update, in step order, a page at a time.
 
     Args:
         id (int):
         since (int | Unset):
+        limit (int | Unset):
 
     Raises:
         errors.UnexpectedStatus: If the server returns an undocumented status code and Client.raise_on_unexpected_status is True.
@@ -156,6 +167,7 @@ async def asyncio_detailed(
     kwargs = _get_kwargs(
         id=id,
         since=since,
+        limit=limit,
     )
 
     response = await client.get_async_httpx_client().request(**kwargs)
@@ -168,12 +180,14 @@ async def asyncio(
     *,
     client: AuthenticatedClient | Client,
     since: int | Unset = UNSET,
+    limit: int | Unset = UNSET,
 ) -> MetricHistory | Problem | None:
-    """The metric history of a job, one point per update, in step order.
+    """The metric history of a job, one point per update, in step order, a page at a time.
 
     Args:
         id (int):
         since (int | Unset):
+        limit (int | Unset):
 
     Raises:
         errors.UnexpectedStatus: If the server returns an undocumented status code and Client.raise_on_unexpected_status is True.
@@ -188,5 +202,6 @@ async def asyncio(
             id=id,
             client=client,
             since=since,
+            limit=limit,
         )
     ).parsed

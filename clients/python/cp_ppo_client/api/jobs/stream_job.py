@@ -60,6 +60,11 @@ def _parse_response(
 
         return response_404
 
+    if response.status_code == 429:
+        response_429 = Problem.from_dict(response.json())
+
+        return response_429
+
     if client.raise_on_unexpected_status:
         raise errors.UnexpectedStatus(response.status_code, response.content)
     else:
@@ -90,6 +95,10 @@ def sync_detailed(
     `metric`; then live events; a terminal `status` ends the stream. A subscriber that falls
     behind gets `lagged` and the missed points again from the store. With an API token, send
     it as the `Authorization` header or as `?token=`.
+
+    The server pings a silent client every 20 s and drops it after 60 s of silence (a pong
+    counts), drops a client that does not read for 10 s, and refuses client messages over
+    4 KiB. At most 256 streams are open at once, 32 per job (429 beyond).
 
     Args:
         id (int):
@@ -129,6 +138,10 @@ def sync(
     behind gets `lagged` and the missed points again from the store. With an API token, send
     it as the `Authorization` header or as `?token=`.
 
+    The server pings a silent client every 20 s and drops it after 60 s of silence (a pong
+    counts), drops a client that does not read for 10 s, and refuses client messages over
+    4 KiB. At most 256 streams are open at once, 32 per job (429 beyond).
+
     Args:
         id (int):
         token (str | Unset):
@@ -161,6 +174,10 @@ async def asyncio_detailed(
     `metric`; then live events; a terminal `status` ends the stream. A subscriber that falls
     behind gets `lagged` and the missed points again from the store. With an API token, send
     it as the `Authorization` header or as `?token=`.
+
+    The server pings a silent client every 20 s and drops it after 60 s of silence (a pong
+    counts), drops a client that does not read for 10 s, and refuses client messages over
+    4 KiB. At most 256 streams are open at once, 32 per job (429 beyond).
 
     Args:
         id (int):
@@ -197,6 +214,10 @@ async def asyncio(
     `metric`; then live events; a terminal `status` ends the stream. A subscriber that falls
     behind gets `lagged` and the missed points again from the store. With an API token, send
     it as the `Authorization` header or as `?token=`.
+
+    The server pings a silent client every 20 s and drops it after 60 s of silence (a pong
+    counts), drops a client that does not read for 10 s, and refuses client messages over
+    4 KiB. At most 256 streams are open at once, 32 per job (429 beyond).
 
     Args:
         id (int):
