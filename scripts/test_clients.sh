@@ -90,6 +90,7 @@ suite "typescript client" bash -c "cd '$repo/clients/typescript' && npm test --s
 suite "dashboard in chromium" bash -c "cd '$repo/tests/dashboard' && npm test --silent"
 suite "dockerfile" "$repo/tests/docker_check.sh"
 suite "certified intervals against the real Gymnasium" "$repo/scripts/gymnasium_check.sh"
+suite "schemathesis over the OpenAPI document" "$repo/scripts/schemathesis_check.sh"
 
 [ "$failed" -eq 0 ] || echo "test_clients: failed: ${failures[*]}"
 echo "$passed passed, $failed failed"

@@ -111,7 +111,8 @@ struct ServeArgs {
     /// The SQLite database (created if missing).
     #[arg(long, env = "CP_PPO_DATABASE", default_value = "sqlite://cp-ppo.db")]
     database: String,
-    /// Training worker threads (default: the number of cores).
+    /// Training worker threads (default: the number of cores); 0 serves the API only, and
+    /// queued jobs wait for a server with workers on the same database.
     #[arg(long, env = "CP_PPO_WORKERS")]
     workers: Option<usize>,
     /// Require `Authorization: Bearer <token>` on every route but /health. On an address other
@@ -147,6 +148,9 @@ struct ServeArgs {
     /// A job whose server died under it this many times ends failed instead of being requeued.
     #[arg(long, env = "CP_PPO_MAX_ATTEMPTS", default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..))]
     max_attempts: u32,
+    /// Bytes of decoded checkpoints POST /predict keeps loaded.
+    #[arg(long, env = "CP_PPO_PREDICTOR_CACHE_BYTES", default_value_t = ServiceConfig::default().predictor_cache_bytes)]
+    predictor_cache_bytes: u64,
     /// Checkpoints kept per job: the newest ones, besides any a calibration refers to.
     #[arg(long, env = "CP_PPO_KEEP_CHECKPOINTS", default_value_t = StoreOptions::default().keep_checkpoints, value_parser = clap::value_parser!(u32).range(1..))]
     keep_checkpoints: u32,
@@ -268,9 +272,6 @@ fn serve(args: ServeArgs) -> CliResult {
     let workers = args
         .workers
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if workers == 0 {
-        return Err("--workers must be at least 1".into());
-    }
     let defaults = Limits::default();
     let token = token_for(args.addr, args.api_token, args.insecure_no_token);
     if let TokenChoice::Generated(token) = &token {
@@ -294,6 +295,7 @@ fn serve(args: ServeArgs) -> CliResult {
         },
         max_attempts: args.max_attempts,
         max_predict_work: args.max_predict_work,
+        predictor_cache_bytes: args.predictor_cache_bytes,
         store: StoreOptions {
             keep_checkpoints: args.keep_checkpoints,
             max_bytes: args.max_database_bytes,

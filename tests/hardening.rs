@@ -285,7 +285,8 @@ async fn streams_are_capped_per_job_and_a_silent_client_is_dropped() {
             Ok(Message::Text(text)) => {
                 let message: Value = serde_json::from_str(&text).unwrap();
                 assert!(
-                    message["type"] != "status" || message["status"] == "running",
+                    message["type"] != "status"
+                        || ["queued", "running"].contains(&message["status"].as_str().unwrap()),
                     "the job ended first: {message}"
                 );
             }

@@ -102,6 +102,12 @@ impl Predictor {
         })
     }
 
+    /// Bytes this predictor holds: its parameters twice (the model on the device and the
+    /// actor's host copy), as f32.
+    pub fn memory_bytes(&self) -> u64 {
+        2 * 4 * self.spec.parameter_count() as u64
+    }
+
     /// Multiply-adds of predicting `states` states: one pass of every parameter per state.
     pub fn work(&self, states: usize) -> u64 {
         states as u64 * self.spec.parameter_count() as u64

@@ -59,7 +59,15 @@ impl Modify for BearerScheme {
         let components = openapi.components.get_or_insert_with(Default::default);
         components.add_security_scheme(
             "bearer",
-            SecurityScheme::Http(HttpBuilder::new().scheme(HttpAuthScheme::Bearer).build()),
+            SecurityScheme::Http(
+                HttpBuilder::new()
+                    .scheme(HttpAuthScheme::Bearer)
+                    .description(Some(
+                        "The server's API token, when it runs with one: every route but /health \
+                         and the dashboard then needs it (the stream also takes it as ?token=)",
+                    ))
+                    .build(),
+            ),
         );
     }
 }

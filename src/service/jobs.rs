@@ -190,6 +190,7 @@ pub struct ListQuery {
     /// `next_cursor` of the previous page.
     pub cursor: Option<String>,
     /// Page size, 1 to 200 (default 50).
+    #[param(minimum = 1, maximum = 200)]
     pub limit: Option<i64>,
 }
 
@@ -388,8 +389,10 @@ pub async fn cancel_job(
 pub struct MetricsQuery {
     /// Only points with a step above this one (default: from the start); pass the previous
     /// page's `next_since` for the next page.
-    pub since: Option<u64>,
+    #[param(minimum = 0)]
+    pub since: Option<i64>,
     /// Page size, 1 to 10000 (default 1000).
+    #[param(minimum = 1, maximum = 10000)]
     pub limit: Option<u32>,
 }
 
@@ -420,6 +423,10 @@ pub async fn get_metrics(
     ApiPath(id): ApiPath<i64>,
     ApiQuery(query): ApiQuery<MetricsQuery>,
 ) -> Result<axum::Json<MetricHistory>, ApiError> {
+    let since = query.since.unwrap_or(0);
+    let since = u64::try_from(since).map_err(|_| {
+        ApiError::BadRequest(format!("since {since} is negative; steps start at 0"))
+    })?;
     let limit = query.limit.unwrap_or(1000);
     if !(1..=MAX_METRICS_PAGE).contains(&limit) {
         return Err(ApiError::BadRequest(format!(
@@ -427,10 +434,7 @@ pub async fn get_metrics(
         )));
     }
     find_job(&state, id).await?;
-    let (points, more) = state
-        .store
-        .metrics_page(id, query.since.unwrap_or(0), limit)
-        .await?;
+    let (points, more) = state.store.metrics_page(id, since, limit).await?;
     let next_since = more.then(|| points.last().map(|p| p.step)).flatten();
     Ok(axum::Json(MetricHistory {
         job_id: id,

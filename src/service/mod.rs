@@ -56,6 +56,8 @@ pub struct ServiceConfig {
     pub loopback_only: bool,
     /// Caps and timeouts of the WebSocket streams.
     pub stream_limits: stream::StreamLimits,
+    /// Bytes of decoded checkpoints `/predict` keeps loaded.
+    pub predictor_cache_bytes: u64,
     /// Checkpoint retention and the database's size limit.
     pub store: StoreOptions,
     /// How long a shutdown waits for running jobs to reach a rollout boundary and checkpoint
@@ -80,6 +82,7 @@ impl Default for ServiceConfig {
             allowed_hosts: Vec::new(),
             loopback_only: false,
             stream_limits: stream::StreamLimits::default(),
+            predictor_cache_bytes: 512 << 20,
             store: StoreOptions::default(),
             // Docker's stop waits 10 s before SIGKILL: checkpoint well inside it.
             shutdown_grace: Duration::from_secs(5),
@@ -107,7 +110,9 @@ pub struct AppState {
     ),
     components(schemas(error::Problem, crate::store::notify::StreamMessage)),
     modifiers(&BearerScheme),
-    security(("bearer" = [])),
+    // Either: a server runs with a token (--api-token, or generated on a non-loopback
+    // address) or without one (loopback, --insecure-no-token), and the document serves both.
+    security((), ("bearer" = [])),
     tags(
         (name = "jobs", description = "Training jobs, their metrics and checkpoints"),
         (name = "predict", description = "Calibrated value intervals from a trained job"),
@@ -250,7 +255,10 @@ impl Server {
             store,
             notifier,
             control: control.clone(),
-            predictors: Arc::new(predict::PredictorCache::new(16)),
+            predictors: Arc::new(predict::PredictorCache::new(
+                config.predictor_cache_bytes,
+                16,
+            )),
             streams: Arc::default(),
             config: Arc::new(config),
         };

@@ -1,7 +1,7 @@
 //! `POST /predict`: calibrated value intervals `[V(s) - q sigma(s), V(s) + q sigma(s)]` and the
 //! policy's action for posted states, from a job's checkpoint (the latest by default).
 
-use std::collections::{HashMap, VecDeque};
+use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -81,9 +81,6 @@ pub struct CalibrationUsed {
     pub test_coverage_high: Option<f64>,
 }
 
-/// The loaded predictors by (job, checkpoint), and their keys oldest first for eviction.
-type Loaded = (HashMap<(i64, i64), Arc<Predictor>>, VecDeque<(i64, i64)>);
-
 /// Values believed for at most [`LATEST_TTL`] after they were read from the store.
 type Fresh<K, V> = Mutex<HashMap<K, (V, Instant)>>;
 
@@ -93,16 +90,29 @@ struct Certified {
     quantiles: CertifiedQuantiles,
 }
 
-/// Decoded checkpoints, kept so that a request never decodes one: the few most recently used.
+/// Decoded checkpoints by (job, checkpoint), kept so that a request rarely decodes one, as
+/// many as fit in a byte budget (a 4096-wide model holds hundreds of MB, a preset's tens of
+/// KB), evicted by quick_cache's S3-FIFO-like policy.
 /// Also which checkpoint is a job's latest and which certification a checkpoint has, each
 /// believed for at most [`LATEST_TTL`], so that a stream of predictions does not query the
 /// store each time (a running job takes a new checkpoint at each evaluation only, seconds
 /// apart; a certification takes seconds).
 pub struct PredictorCache {
-    entries: Mutex<Loaded>,
+    predictors: quick_cache::sync::Cache<(i64, i64), Arc<Predictor>, PredictorBytes>,
     latest: Fresh<i64, i64>,
     certified: Fresh<(i64, i64), Arc<Certified>>,
+    /// Entries of the certified map (each holds every drawn state of its certification).
     capacity: usize,
+}
+
+/// A predictor's weight in the cache: its bytes.
+#[derive(Clone)]
+struct PredictorBytes;
+
+impl quick_cache::Weighter<(i64, i64), Arc<Predictor>> for PredictorBytes {
+    fn weight(&self, _key: &(i64, i64), predictor: &Arc<Predictor>) -> u64 {
+        predictor.memory_bytes().max(1)
+    }
 }
 
 /// Multiply-adds a request may take on its async thread (about a millisecond).
@@ -128,37 +138,23 @@ fn fresh<K: std::hash::Hash + Eq, V: Clone>(map: &Fresh<K, V>, key: &K) -> Optio
 }
 
 impl PredictorCache {
-    pub fn new(capacity: usize) -> PredictorCache {
+    /// A cache of at most `max_bytes` of predictors, and `capacity` certifications.
+    pub fn new(max_bytes: u64, capacity: usize) -> PredictorCache {
         PredictorCache {
-            entries: Mutex::new((HashMap::new(), VecDeque::new())),
+            predictors: quick_cache::sync::Cache::with_weighter(
+                capacity,
+                max_bytes,
+                PredictorBytes,
+            ),
             latest: Mutex::new(HashMap::new()),
             certified: Mutex::new(HashMap::new()),
             capacity,
         }
     }
 
-    fn get(&self, key: (i64, i64)) -> Option<Arc<Predictor>> {
-        let mut guard = self.entries.lock().unwrap_or_else(|e| e.into_inner());
-        let (map, order) = &mut *guard;
-        let found = map.get(&key).cloned();
-        if found.is_some() {
-            order.retain(|k| *k != key);
-            order.push_back(key);
-        }
-        found
-    }
-
-    fn insert(&self, key: (i64, i64), predictor: Arc<Predictor>) {
-        let mut guard = self.entries.lock().unwrap_or_else(|e| e.into_inner());
-        let (map, order) = &mut *guard;
-        if map.insert(key, predictor).is_none() {
-            order.push_back(key);
-        }
-        while order.len() > self.capacity {
-            if let Some(old) = order.pop_front() {
-                map.remove(&old);
-            }
-        }
+    /// Bytes of the predictors held now.
+    pub fn bytes(&self) -> u64 {
+        self.predictors.weight()
     }
 }
 
@@ -310,7 +306,7 @@ pub async fn predict(
             n
         }
     };
-    let predictor = match state.predictors.get((id, n)) {
+    let predictor = match state.predictors.predictors.get(&(id, n)) {
         Some(p) => p,
         None => {
             let Some(bytes) = state.store.checkpoint_data(id, n).await? else {
@@ -326,7 +322,11 @@ pub async fn predict(
             .map_err(|e| ApiError::Internal(e.to_string()))?
             .map_err(|e| ApiError::Internal(format!("checkpoint {n} of job {id}: {e}")))?;
             let predictor = Arc::new(predictor);
-            state.predictors.insert((id, n), predictor.clone());
+            // A predictor heavier than the whole budget is served but not kept.
+            state
+                .predictors
+                .predictors
+                .insert((id, n), predictor.clone());
             predictor
         }
     };
@@ -360,4 +360,40 @@ pub async fn predict(
         calibration,
         predictions,
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agent::{ConfigOverrides, Trainer};
+
+    fn predictor(hidden_dim: usize) -> Arc<Predictor> {
+        let config = ConfigOverrides {
+            env: Some("CartPole-v1".into()),
+            hidden_dim: Some(hidden_dim),
+            ..Default::default()
+        }
+        .resolve()
+        .unwrap();
+        let checkpoint = Trainer::new(config).unwrap().checkpoint().unwrap();
+        Arc::new(Predictor::from_checkpoint(&checkpoint).unwrap())
+    }
+
+    #[test]
+    fn the_cache_holds_predictors_up_to_its_bytes() {
+        let small = predictor(64);
+        let big = predictor(512);
+        let budget = 3 * small.memory_bytes();
+        assert!(big.memory_bytes() > budget);
+        let cache = PredictorCache::new(budget, 16);
+        for n in 0..10 {
+            cache.predictors.insert((1, n), small.clone());
+            assert!(cache.bytes() <= budget, "{} > {budget}", cache.bytes());
+        }
+        assert!(cache.predictors.len() <= 3);
+        // One heavier than the whole budget is not kept.
+        cache.predictors.insert((2, 1), big);
+        assert!(cache.predictors.get(&(2, 1)).is_none());
+        assert!(cache.bytes() <= budget);
+    }
 }
