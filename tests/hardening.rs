@@ -339,3 +339,76 @@ async fn a_request_over_the_time_limit_is_a_problem_document() {
     assert_problem(r, StatusCode::REQUEST_TIMEOUT, "limit of").await;
     server.stop().await;
 }
+
+// One async thread, the server's and the client's: a forward on it would stall /health.
+#[tokio::test(flavor = "multi_thread", worker_threads = 1)]
+async fn a_big_predict_batch_does_not_delay_health() {
+    // A 1536-wide model (7M parameters) and 1024 states: 7e9 multiply-adds, a forward of a
+    // good fraction of a second, allowed by a raised bound.
+    let t = spawn(
+        1,
+        ServiceConfig {
+            max_predict_work: 1 << 34,
+            ..ServiceConfig::default()
+        },
+    )
+    .await;
+    let id = t
+        .create(
+            &json!({"env": "CartPole-v1", "total_steps": 256, "n_steps": 256,
+                         "n_epochs": 1, "n_evaluations": 1, "eval_episodes": 1,
+                         "hidden_dim": 1536, "certify_episodes": 0}),
+        )
+        .await;
+    t.wait_for(id, Duration::from_secs(120), status_is("succeeded"))
+        .await;
+    let states: Vec<Value> = (0..1024)
+        .map(|i| json!([0.01 * (i % 7) as f64, 0.0, 0.02, -0.1]))
+        .collect();
+    let body = json!({"job_id": id, "states": states});
+    // Once to load the checkpoint, then timed against /health.
+    let first = t.post("/predict", &body).await;
+    assert_eq!(
+        first.status(),
+        StatusCode::OK,
+        "{}",
+        first.text().await.unwrap()
+    );
+    let predicted = std::sync::atomic::AtomicBool::new(false);
+    let started = Instant::now();
+    let predict = async {
+        let response = t.post("/predict", &body).await;
+        predicted.store(true, std::sync::atomic::Ordering::Relaxed);
+        (response, started.elapsed())
+    };
+    // The longest wait between one probe and the next: a stalled thread shows as a gap, even
+    // when no probe was in flight when it stalled.
+    let probes = async {
+        let mut worst = Duration::ZERO;
+        let mut count = 0;
+        let mut previous = Instant::now();
+        while !predicted.load(std::sync::atomic::Ordering::Relaxed) {
+            assert_eq!(t.get("/health").await.status(), StatusCode::OK);
+            worst = worst.max(previous.elapsed());
+            previous = Instant::now();
+            count += 1;
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
+        (worst, count)
+    };
+    let ((response, predict_took), (worst, probes)) = tokio::join!(predict, probes);
+    assert_eq!(response.status(), StatusCode::OK);
+    assert!(
+        probes >= 5,
+        "{probes} probes answered during the prediction"
+    );
+    assert!(
+        predict_took > Duration::from_millis(100),
+        "the prediction took only {predict_took:?}: too short to tell"
+    );
+    assert!(
+        worst < Duration::from_millis(50),
+        "/health was unanswered for {worst:?} while a {predict_took:?} prediction ran"
+    );
+    t.server.stop().await;
+}
