@@ -412,3 +412,58 @@ async fn a_big_predict_batch_does_not_delay_health() {
     );
     t.server.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn two_hundred_silent_subscribers_slow_neither_training_nor_a_reader() {
+    let config = ServiceConfig {
+        stream_limits: StreamLimits {
+            max_per_job: 256,
+            ..StreamLimits::default()
+        },
+        ..ServiceConfig::default()
+    };
+    let t = spawn(1, config).await;
+    // 256 updates, a few seconds: the silent clients connect while it trains.
+    let job = json!({"env": "CartPole-v1", "total_steps": 256 * 256, "n_steps": 256,
+                     "n_epochs": 10, "n_evaluations": 4, "eval_episodes": 2,
+                     "certify_episodes": 0, "seed": 3});
+    let speed = |job: &Value| job["result"]["steps_per_second"].as_f64().unwrap();
+    let alone = t.create(&job).await;
+    let alone = t
+        .wait_for(alone, Duration::from_secs(120), status_is("succeeded"))
+        .await;
+
+    let watched = t.create(&job).await;
+    let url = stream_url(&t, watched);
+    let mut silent = Vec::new();
+    for _ in 0..200 {
+        silent.push(
+            tokio_tungstenite::connect_async(url.clone())
+                .await
+                .unwrap()
+                .0,
+        );
+    }
+    let running: Value = t
+        .get(&format!("/jobs/{watched}"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(running["status"], "running", "connected while it trains");
+    let messages = read_stream(url).await;
+    let watched = t
+        .wait_for(watched, Duration::from_secs(120), status_is("succeeded"))
+        .await;
+    // The reader got every update and the end, whatever the others did not read.
+    assert_eq!(metric_steps(&messages).len(), 256);
+    assert_eq!(messages.last().unwrap()["status"], "succeeded");
+    assert!(
+        speed(&watched) > 0.7 * speed(&alone),
+        "{} steps/s watched by 200 silent clients, {} alone",
+        speed(&watched),
+        speed(&alone)
+    );
+    drop(silent);
+    t.server.stop().await;
+}

@@ -21,6 +21,10 @@ fn free_port() -> u16 {
 }
 
 fn start(db: &str, port: u16) -> Service {
+    start_with(db, port, &[])
+}
+
+fn start_with(db: &str, port: u16, flags: &[&str]) -> Service {
     let child = Command::new(env!("CARGO_BIN_EXE_cp-ppo"))
         .args([
             "serve",
@@ -31,6 +35,7 @@ fn start(db: &str, port: u16) -> Service {
             "--workers",
             "1",
         ])
+        .args(flags)
         .env("RUST_LOG", "warn")
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -168,6 +173,58 @@ fn sigterm_checkpoints_running_jobs_and_they_finish_identically_after_a_restart(
 
 /// A job whose server dies under it again and again (the crash loop of a poison job) ends
 /// failed at the third interruption instead of being requeued forever.
+#[test]
+fn sigterm_inside_a_long_update_exits_within_the_grace_and_the_job_runs_again() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = format!("sqlite://{}/jobs.db", dir.path().display());
+    let mut first = start_with(&db, free_port(), &["--shutdown-grace", "1"]);
+    let client = reqwest::blocking::Client::new();
+    // The first update (100 epochs of 512 two-state minibatches) takes many seconds.
+    let created: Value = client
+        .post(format!("{}/jobs", first.base))
+        .json(
+            &json!({"env": "CartPole-v1", "total_steps": 4096, "n_steps": 1024,
+                      "batch_size": 2, "n_epochs": 100, "certify_episodes": 0}),
+        )
+        .send()
+        .unwrap()
+        .json()
+        .unwrap();
+    let id = created["id"].as_i64().unwrap();
+    wait_for(
+        &format!("{}/jobs/{id}", first.base),
+        Duration::from_secs(30),
+        |j| j["status"] == "running",
+    );
+    std::thread::sleep(Duration::from_secs(1));
+    let asked = Instant::now();
+    let status = Command::new("kill")
+        .args(["-TERM", &first.child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let exit = first.child.wait().unwrap();
+    let took = asked.elapsed();
+    assert!(exit.success(), "{exit:?}");
+    assert!(
+        took < Duration::from_millis(2500),
+        "1 s of grace, then a stop within a step: took {took:?}"
+    );
+    // Not failed, not lost: the next server trains it again (from the start: no checkpoint
+    // was taken before the update ended).
+    let second = start(&db, free_port());
+    let job = wait_for(
+        &format!("{}/jobs/{id}", second.base),
+        Duration::from_secs(30),
+        |j| j["status"] == "running",
+    );
+    assert_eq!(job["attempts"], 2, "{job}");
+    assert_eq!(job["error"], Value::Null);
+    let mut second = second;
+    second.child.kill().unwrap();
+    second.child.wait().unwrap();
+}
+
 #[test]
 fn a_job_killed_three_times_ends_failed_instead_of_being_requeued() {
     let dir = tempfile::tempdir().unwrap();
