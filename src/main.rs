@@ -166,15 +166,15 @@ struct ServeArgs {
 
 #[derive(Args)]
 struct TrainArgs {
-    /// Environment id, e.g. CartPole-v1.
+    /// Environment id, e.g. CartPole-v1 (or "env" in --config).
     #[arg(long)]
-    env: String,
+    env: Option<String>,
     /// Keyword arguments of gymnasium.make as JSON, e.g. '{"continuous": true}'.
     #[arg(long, value_parser = parse_env_options)]
     env_options: Option<EnvOptions>,
-    /// ppo or cp-ppo.
-    #[arg(long, default_value = "cp-ppo")]
-    algo: Algorithm,
+    /// ppo or cp-ppo [default: "algorithm" in --config, else cp-ppo].
+    #[arg(long)]
+    algo: Option<Algorithm>,
     #[arg(long)]
     seed: Option<u64>,
     #[arg(long)]
@@ -191,9 +191,9 @@ struct TrainArgs {
     /// JSON file with further overrides of any config field (SB3 names), e.g. {"n_envs": 8}.
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Backend running the networks.
-    #[arg(long, value_enum)]
-    backend: Option<BackendArg>,
+    /// Backend running the networks: flex or ndarray.
+    #[arg(long, value_parser = serde_name::<BackendKind>)]
+    backend: Option<BackendKind>,
     /// Continue from a checkpoint file written by --out (its config wins).
     #[arg(long, conflicts_with = "config")]
     resume: Option<PathBuf>,
@@ -203,12 +203,6 @@ struct TrainArgs {
     /// One JSON line per evaluation, then a summary line, on stdout.
     #[arg(long)]
     json: bool,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum BackendArg {
-    Flex,
-    Ndarray,
 }
 
 #[derive(Subcommand)]
@@ -528,21 +522,23 @@ fn overrides(args: &TrainArgs) -> Result<ConfigOverrides, String> {
         }
         None => ConfigOverrides::default(),
     };
-    o.env = Some(args.env.clone());
-    o.algorithm = Some(args.algo);
+    // A flag that is given wins over the file; one that is not leaves the file's value.
     macro_rules! take {
         ($($field:ident <- $arg:expr),*) => { $(if let Some(v) = $arg { o.$field = Some(v); })* };
     }
-    take!(seed <- args.seed, total_steps <- args.total_steps, alpha <- args.alpha,
+    take!(env <- args.env.clone(), algorithm <- args.algo, seed <- args.seed,
+          total_steps <- args.total_steps, alpha <- args.alpha,
           exploration_lambda <- args.lambda, n_cal <- args.n_cal,
-          env_options <- args.env_options.clone());
-    if let Some(b) = args.backend {
-        o.backend = Some(match b {
-            BackendArg::Flex => BackendKind::Flex,
-            BackendArg::Ndarray => BackendKind::Ndarray,
-        });
+          env_options <- args.env_options.clone(), backend <- args.backend);
+    if o.env.is_none() {
+        return Err("no environment: give --env, or \"env\" in the --config file".into());
     }
     Ok(o)
+}
+
+/// A flag's value by the serde name of `T` (the names the config files and the API use).
+fn serde_name<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> {
+    serde_json::from_value(serde_json::Value::String(text.to_string())).map_err(|e| e.to_string())
 }
 
 fn progress_bar(total: u64, json: bool) -> ProgressBar {
@@ -760,4 +756,70 @@ fn stats(args: StatsArgs) -> CliResult {
         .map_err(|e| e.to_string())?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn train_args(flags: &[&str]) -> TrainArgs {
+        let cli = Cli::try_parse_from([["cp-ppo", "train"].as_slice(), flags].concat()).unwrap();
+        match cli.command {
+            Command::Train(args) => args,
+            _ => unreachable!(),
+        }
+    }
+
+    #[test]
+    fn a_given_flag_overrides_the_config_file_and_one_not_given_leaves_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("config.json");
+        std::fs::write(
+            &file,
+            r#"{"env": "Pendulum-v1", "algorithm": "ppo", "seed": 4, "backend": "flex"}"#,
+        )
+        .unwrap();
+        let file = file.to_str().unwrap();
+
+        let from_file = overrides(&train_args(&["--config", file]))
+            .unwrap()
+            .resolve()
+            .unwrap();
+        assert_eq!(
+            from_file.env, "Pendulum-v1",
+            "--env is optional with a file"
+        );
+        assert_eq!(
+            from_file.algorithm,
+            Algorithm::Ppo,
+            "the file's algorithm stays"
+        );
+        assert_eq!(from_file.seed, 4);
+
+        let flags = [
+            "--config",
+            file,
+            "--algo",
+            "cp-ppo",
+            "--seed",
+            "9",
+            "--env",
+            "CartPole-v1",
+        ];
+        let overridden = overrides(&train_args(&flags)).unwrap().resolve().unwrap();
+        assert_eq!(
+            (
+                overridden.env.as_str(),
+                overridden.algorithm,
+                overridden.seed
+            ),
+            ("CartPole-v1", Algorithm::CpPpo, 9)
+        );
+        assert_eq!(
+            train_args(&["--env", "CartPole-v1", "--backend", "ndarray"]).backend,
+            Some(BackendKind::Ndarray)
+        );
+        let error = overrides(&train_args(&["--seed", "1"])).unwrap_err();
+        assert!(error.contains("--env"), "{error}");
+    }
 }
