@@ -262,6 +262,8 @@ fn serve(args: ServeArgs) -> CliResult {
             tracing_subscriber::EnvFilter::try_from_default_env()
                 .unwrap_or_else(|_| "info,sqlx=warn".into()),
         )
+        // Colour codes only for a terminal, not for a container's log or a file.
+        .with_ansi(std::io::stdout().is_terminal())
         .init();
     let workers = args
         .workers

@@ -16,6 +16,8 @@ use std::time::Duration;
 
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
+use tower::ServiceBuilder;
+use tower_http::trace::{DefaultOnResponse, TraceLayer};
 use utoipa::OpenApi;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_swagger_ui::SwaggerUi;
@@ -185,16 +187,35 @@ pub fn app(state: AppState) -> Router {
         .merge(SwaggerUi::new("/docs").url("/openapi.json", openapi))
         .fallback(error::no_route)
         .method_not_allowed_fallback(error::wrong_method)
-        .layer(axum::middleware::from_fn_with_state(
-            state.clone(),
-            auth::require_token,
-        ))
-        .layer(axum::middleware::from_fn_with_state(
-            state.clone(),
-            origin::guard,
-        ))
-        .layer(DefaultBodyLimit::max(state.config.max_body_bytes))
+        // Outermost first: every request is logged, then sized, then its origin and its token
+        // are checked.
+        .layer(
+            ServiceBuilder::new()
+                .layer(request_log())
+                .layer(DefaultBodyLimit::max(state.config.max_body_bytes))
+                .layer(axum::middleware::from_fn_with_state(
+                    state.clone(),
+                    origin::guard,
+                ))
+                .layer(axum::middleware::from_fn_with_state(
+                    state.clone(),
+                    auth::require_token,
+                )),
+        )
         .with_state(state)
+}
+
+/// One log line per request: method, path, status and latency. The path without the query,
+/// which may carry the API token (`?token=` of the stream and the dashboard).
+fn request_log() -> TraceLayer<
+    tower_http::classify::SharedClassifier<tower_http::classify::ServerErrorsAsFailures>,
+    impl Fn(&axum::http::Request<axum::body::Body>) -> tracing::Span + Clone,
+> {
+    TraceLayer::new_for_http()
+        .make_span_with(|request: &axum::http::Request<axum::body::Body>| {
+            tracing::info_span!("request", method = %request.method(), path = %request.uri().path())
+        })
+        .on_response(DefaultOnResponse::new().level(tracing::Level::INFO))
 }
 
 /// A running service: the bound address and the means to stop it.
