@@ -11,7 +11,7 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
 use super::AppState;
-use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem};
+use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem, responses};
 use super::jobs::find_job;
 use crate::agent::TrainConfig;
 use crate::agent::certify::{self, CertifiedLevel, CertifyOptions};
@@ -52,12 +52,12 @@ pub struct CalibrationRequest {
         (status = 202, description = "The calibration was queued", body = CalibrationRecord),
         (status = 200, description = "The same calibration was asked for before", body = CalibrationRecord),
         (status = 400, description = "Malformed JSON, or a malformed id in the path", body = Problem, content_type = "application/problem+json"),
-        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
-        (status = 403, description = "From a foreign web origin (Origin), or to a name that is not this loopback server's (Host)", body = Problem, content_type = "application/problem+json"),
-        (status = 404, description = "No such job or checkpoint", body = Problem, content_type = "application/problem+json"),
-        (status = 409, description = "The job has no checkpoint yet", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "The body is not JSON", body = Problem, content_type = "application/problem+json"),
+        responses::Unauthorized,
+        responses::ForeignOrigin,
+        responses::JobOrCheckpointNotFound,
+        responses::NoCheckpointYet,
+        responses::BodyTooLarge,
+        responses::NotJson,
         (status = 429, description = "Too many calibrations queued", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Episodes out of range or beyond the server's --max-job-steps, or the job's gamma cannot be certified", body = Problem, content_type = "application/problem+json"),
     )
@@ -146,9 +146,9 @@ pub struct CalibrationList {
     params(("id" = i64, Path, description = "Job id"), CalibrationsQuery),
     responses(
         (status = 200, description = "The calibrations", body = CalibrationList),
-        (status = 400, description = "A bad query, or a malformed id in the path", body = Problem, content_type = "application/problem+json"),
-        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
-        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+        responses::BadQueryOrPathId,
+        responses::Unauthorized,
+        responses::JobNotFound,
         (status = 422, description = "alpha outside (0, 1)", body = Problem, content_type = "application/problem+json"),
     )
 )]

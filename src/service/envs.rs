@@ -7,7 +7,7 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
 use super::AppState;
-use super::error::{ApiError, Problem};
+use super::error::{ApiError, Problem, responses};
 use crate::agent::{Algorithm, TrainConfig};
 use crate::env::{self, EnvOptions, Space};
 
@@ -38,7 +38,7 @@ pub struct EnvInfo {
     get, path = "/envs", tag = "meta", operation_id = "list_envs",
     responses(
         (status = 200, description = "Every registered environment", body = Vec<EnvInfo>),
-        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
+        responses::Unauthorized,
     )
 )]
 pub async fn list_envs() -> Result<axum::Json<Vec<EnvInfo>>, ApiError> {

@@ -212,3 +212,100 @@ pub async fn time_limit(
         Err(_) => ApiError::Timeout(limit.as_secs_f64()).into_response(),
     }
 }
+
+/// The problem responses many routes share, for their OpenAPI `responses(...)`: one
+/// description each, written once. Types of the document only: nothing builds them.
+#[allow(dead_code)]
+pub mod responses {
+    use super::Problem;
+
+    /// Every route but `/health` and the dashboard, on a server with a token.
+    #[derive(utoipa::IntoResponses)]
+    #[response(
+        status = 401,
+        description = "Missing or wrong bearer token",
+        content_type = "application/problem+json"
+    )]
+    pub struct Unauthorized(Problem);
+
+    /// Every state-changing route and the stream (`service::origin`).
+    #[derive(utoipa::IntoResponses)]
+    #[response(
+        status = 403,
+        description = "From a foreign web origin (Origin), or to a name that is not this loopback server's (Host)",
+        content_type = "application/problem+json"
+    )]
+    pub struct ForeignOrigin(Problem);
+
+    /// A route of one job.
+    #[derive(utoipa::IntoResponses)]
+    #[response(
+        status = 404,
+        description = "No such job",
+        content_type = "application/problem+json"
+    )]
+    pub struct JobNotFound(Problem);
+
+    /// A route of one checkpoint of a job.
+    #[derive(utoipa::IntoResponses)]
+    #[response(
+        status = 404,
+        description = "No such job or checkpoint",
+        content_type = "application/problem+json"
+    )]
+    pub struct JobOrCheckpointNotFound(Problem);
+
+    /// A route with ids in its path (`ApiPath`).
+    #[derive(utoipa::IntoResponses)]
+    #[response(
+        status = 400,
+        description = "A malformed id in the path",
+        content_type = "application/problem+json"
+    )]
+    pub struct BadPathId(Problem);
+
+    /// A route with ids in its path and a query.
+    #[derive(utoipa::IntoResponses)]
+    #[response(
+        status = 400,
+        description = "A bad query, or a malformed id in the path",
+        content_type = "application/problem+json"
+    )]
+    pub struct BadQueryOrPathId(Problem);
+
+    /// A route with a JSON body.
+    #[derive(utoipa::IntoResponses)]
+    #[response(
+        status = 400,
+        description = "Malformed JSON",
+        content_type = "application/problem+json"
+    )]
+    pub struct MalformedJson(Problem);
+
+    /// A route with a JSON body (`ApiJson`).
+    #[derive(utoipa::IntoResponses)]
+    #[response(
+        status = 415,
+        description = "The body is not JSON",
+        content_type = "application/problem+json"
+    )]
+    pub struct NotJson(Problem);
+
+    /// A route with a body (`DefaultBodyLimit`).
+    #[derive(utoipa::IntoResponses)]
+    #[response(
+        status = 413,
+        description = "Body too large",
+        content_type = "application/problem+json"
+    )]
+    pub struct BodyTooLarge(Problem);
+
+    /// A route that needs a checkpoint of a job.
+    #[derive(utoipa::IntoResponses)]
+    #[response(
+        status = 409,
+        description = "The job has no checkpoint yet",
+        content_type = "application/problem+json"
+    )]
+    pub struct NoCheckpointYet(Problem);
+}

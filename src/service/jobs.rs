@@ -9,7 +9,7 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
 use super::AppState;
-use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem};
+use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem, responses};
 use crate::agent::{ConfigOverrides, MetricPoint, TrainConfig, TrainResult};
 use crate::store::calibrations::CalibrationRecord;
 use crate::store::notify::StreamMessage;
@@ -112,11 +112,11 @@ impl Job {
         (status = 201, description = "The job was queued", body = Job,
          headers(("Location" = String, description = "URL of the new job"))),
         (status = 200, description = "A retry with a known Idempotency-Key: the job created before", body = Job),
-        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
-        (status = 403, description = "From a foreign web origin (Origin), or to a name that is not this loopback server's (Host)", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "The body is not JSON", body = Problem, content_type = "application/problem+json"),
+        responses::MalformedJson,
+        responses::Unauthorized,
+        responses::ForeignOrigin,
+        responses::BodyTooLarge,
+        responses::NotJson,
         (status = 422, description = "A field is unknown or out of range, or the job would exceed the server's limits (memory, env steps, updates)", body = Problem, content_type = "application/problem+json"),
         (status = 507, description = "The database is full (its disk, or the server's --max-database-bytes)", body = Problem, content_type = "application/problem+json"),
         (status = 429, description = "Too many jobs queued", body = Problem, content_type = "application/problem+json"),
@@ -215,7 +215,7 @@ pub struct ListMeta {
     responses(
         (status = 200, description = "One page of jobs", body = JobList),
         (status = 400, description = "A bad filter or cursor", body = Problem, content_type = "application/problem+json"),
-        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
+        responses::Unauthorized,
     )
 )]
 pub async fn list_jobs(
@@ -280,10 +280,10 @@ pub(super) async fn find_job(state: &AppState, id: i64) -> Result<JobRecord, Api
     get, path = "/jobs/{id}", tag = "jobs", operation_id = "get_job",
     params(("id" = i64, Path, description = "Job id")),
     responses(
-        (status = 400, description = "A malformed id in the path", body = Problem, content_type = "application/problem+json"),
+        responses::BadPathId,
         (status = 200, description = "The job", body = Job),
-        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
-        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+        responses::Unauthorized,
+        responses::JobNotFound,
     )
 )]
 pub async fn get_job(
@@ -305,10 +305,10 @@ pub async fn get_job(
     params(("id" = i64, Path, description = "Job id")),
     responses(
         (status = 204, description = "The job and everything stored of it are deleted"),
-        (status = 400, description = "A malformed id in the path", body = Problem, content_type = "application/problem+json"),
-        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
-        (status = 403, description = "From a foreign web origin (Origin), or to a name that is not this loopback server's (Host)", body = Problem, content_type = "application/problem+json"),
-        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+        responses::BadPathId,
+        responses::Unauthorized,
+        responses::ForeignOrigin,
+        responses::JobNotFound,
         (status = 409, description = "The job has not ended, or a calibration of it is pending", body = Problem, content_type = "application/problem+json"),
     )
 )]
@@ -340,12 +340,12 @@ pub async fn delete_job(
     post, path = "/jobs/{id}/cancel", tag = "jobs", operation_id = "cancel_job",
     params(("id" = i64, Path, description = "Job id")),
     responses(
-        (status = 400, description = "A malformed id in the path", body = Problem, content_type = "application/problem+json"),
+        responses::BadPathId,
         (status = 200, description = "The queued job is cancelled", body = Job),
         (status = 202, description = "The running job is being stopped", body = Job),
-        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
-        (status = 403, description = "From a foreign web origin (Origin), or to a name that is not this loopback server's (Host)", body = Problem, content_type = "application/problem+json"),
-        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+        responses::Unauthorized,
+        responses::ForeignOrigin,
+        responses::JobNotFound,
         (status = 409, description = "The job has already ended", body = Problem, content_type = "application/problem+json"),
     )
 )]
@@ -413,9 +413,9 @@ const MAX_METRICS_PAGE: u32 = 10_000;
     params(("id" = i64, Path, description = "Job id"), MetricsQuery),
     responses(
         (status = 200, description = "One page of points", body = MetricHistory),
-        (status = 400, description = "A bad query, or a malformed id in the path", body = Problem, content_type = "application/problem+json"),
-        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
-        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+        responses::BadQueryOrPathId,
+        responses::Unauthorized,
+        responses::JobNotFound,
     )
 )]
 pub async fn get_metrics(
@@ -448,10 +448,10 @@ pub async fn get_metrics(
     get, path = "/jobs/{id}/checkpoints", tag = "jobs", operation_id = "list_checkpoints",
     params(("id" = i64, Path, description = "Job id")),
     responses(
-        (status = 400, description = "A malformed id in the path", body = Problem, content_type = "application/problem+json"),
+        responses::BadPathId,
         (status = 200, description = "The checkpoints, oldest first", body = Vec<CheckpointInfo>),
-        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
-        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+        responses::Unauthorized,
+        responses::JobNotFound,
     )
 )]
 pub async fn list_checkpoints(
@@ -467,10 +467,10 @@ pub async fn list_checkpoints(
     get, path = "/jobs/{id}/checkpoints/{n}", tag = "jobs", operation_id = "download_checkpoint",
     params(("id" = i64, Path, description = "Job id"), ("n" = i64, Path, description = "Checkpoint number")),
     responses(
-        (status = 400, description = "A malformed id in the path", body = Problem, content_type = "application/problem+json"),
+        responses::BadPathId,
         (status = 200, description = "The checkpoint file", content_type = "application/octet-stream", body = Vec<u8>),
-        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
-        (status = 404, description = "No such job or checkpoint", body = Problem, content_type = "application/problem+json"),
+        responses::Unauthorized,
+        responses::JobOrCheckpointNotFound,
     )
 )]
 pub async fn download_checkpoint(

@@ -13,7 +13,7 @@ use utoipa_axum::routes;
 
 use super::AppState;
 use super::calibrations::check_alpha;
-use super::error::{ApiError, ApiJson, Problem};
+use super::error::{ApiError, ApiJson, Problem, responses};
 use super::jobs::find_job;
 use crate::agent::Checkpoint;
 use crate::agent::certify::{Certification, CertifiedQuantiles};
@@ -263,13 +263,13 @@ fn calibration_used(
     request_body = PredictRequest,
     responses(
         (status = 200, description = "One prediction per state", body = PredictResponse),
-        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
-        (status = 403, description = "From a foreign web origin (Origin), or to a name that is not this loopback server's (Host)", body = Problem, content_type = "application/problem+json"),
-        (status = 404, description = "No such job or checkpoint", body = Problem, content_type = "application/problem+json"),
-        (status = 409, description = "The job has no checkpoint yet", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "The body is not JSON", body = Problem, content_type = "application/problem+json"),
+        responses::MalformedJson,
+        responses::Unauthorized,
+        responses::ForeignOrigin,
+        responses::JobOrCheckpointNotFound,
+        responses::NoCheckpointYet,
+        responses::BodyTooLarge,
+        responses::NotJson,
         (status = 422, description = "A state of the wrong length or with a non-finite value, too many states (by count or by the model's size), or an alpha out of (0, 1) or without a certified calibration", body = Problem, content_type = "application/problem+json"),
     )
 )]

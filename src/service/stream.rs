@@ -19,7 +19,7 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
 use super::AppState;
-use super::error::{ApiError, ApiPath, Problem};
+use super::error::{ApiError, ApiPath, Problem, responses};
 use super::jobs::find_job;
 use crate::store::notify::StreamMessage;
 
@@ -138,9 +138,9 @@ pub fn router() -> OpenApiRouter<AppState> {
     responses(
         (status = 101, description = "Switching to the WebSocket protocol; messages follow the StreamMessage schema"),
         (status = 400, description = "Not a WebSocket upgrade request, or a malformed id in the path", body = Problem, content_type = "application/problem+json"),
-        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
-        (status = 403, description = "From a foreign web origin (Origin), or to a name that is not this loopback server's (Host)", body = Problem, content_type = "application/problem+json"),
-        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+        responses::Unauthorized,
+        responses::ForeignOrigin,
+        responses::JobNotFound,
         (status = 429, description = "Too many streams open, in all or of this job", body = Problem, content_type = "application/problem+json"),
     )
 )]
