@@ -1,7 +1,7 @@
 //! `cargo bench --bench envs [-- STEPS]`: raw env steps per second of every registered env, no
-//! agent in the loop, with the protocol of `bench/gym_env_speed.py` (actions drawn before the
+//! agent in the loop, with the protocol of `benches/gym_env_speed.py` (actions drawn before the
 //! clock starts, resets at episode ends timed with the steps), one JSON line per env.
-//! `bench/env_speed.sh` runs both and prints the ratio against Gymnasium measured in the same run.
+//! `benches/env_speed.sh` runs both and prints the ratio against Gymnasium measured in the same run.
 
 use std::time::Instant;
 

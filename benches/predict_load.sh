@@ -2,7 +2,7 @@
 # Throughput and latency of POST /predict (single-state requests), with idle workers and while
 # every worker trains, and of GET /jobs/{id} while every worker trains, against a real `cp-ppo serve` on loopback, measured with wrk.
 #
-#   bench/predict_load.sh [SECONDS] [CONNECTIONS]     (defaults: 10 s, 16 connections)
+#   benches/predict_load.sh [SECONDS] [CONNECTIONS]     (defaults: 10 s, 16 connections)
 #
 # Needs wrk (`apt-get install wrk`) and a release build (`cargo build --release`).
 set -euo pipefail

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Env steps per second, ours (cargo bench --bench envs) against Gymnasium's
-# (bench/gym_env_speed.py), measured in the same run with the same protocol, and their ratio.
-#   bench/env_speed.sh [STEPS]       (default 50000 steps per env)
+# (benches/gym_env_speed.py), measured in the same run with the same protocol, and their ratio.
+#   benches/env_speed.sh [STEPS]       (default 50000 steps per env)
 # GYM_PYTHON: a Python with gymnasium[box2d] (default /work/venv-gym/bin/python; set one up with
 # `python3 -m venv V && V/bin/pip install "gymnasium[box2d]==1.4.0"`).
 set -euo pipefail
@@ -12,7 +12,7 @@ ours="$(mktemp)"
 theirs="$(mktemp)"
 trap 'rm -f "$ours" "$theirs"' EXIT
 (cd "$repo" && cargo bench --quiet --bench envs -- "$steps") > "$ours"
-"$python" "$repo/bench/gym_env_speed.py" "$steps" > "$theirs"
+"$python" "$repo/benches/gym_env_speed.py" "$steps" > "$theirs"
 python3 - "$ours" "$theirs" <<'PY'
 import json, sys
 load = lambda p: {r["env"]: r["steps_per_second"] for r in map(json.loads, open(p))}

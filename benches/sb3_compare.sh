@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Training throughput of our PPO against Stable-Baselines3's PPO, same configs, same run (not CI).
-# Usage: bench/sb3_compare.sh [--steps N] [--reps R] [--seed S] [--algo ppo|cp-ppo|ppo,cp-ppo]
+# Usage: benches/sb3_compare.sh [--steps N] [--reps R] [--seed S] [--algo ppo|cp-ppo|ppo,cp-ppo]
 #        [--envs "CartPole-v1 Pendulum-v1"] [--setup-only]
 # Needs target/release/cp-ppo built beforehand (or CP_PPO_BIN); the SB3 venv lives in ${SB3_VENV:-/work/venv-sb3}
 # and is created on first use. Prints median training env steps/s (evaluation excluded) per env and ours/SB3.
@@ -80,7 +80,7 @@ for rep in $(seq 1 "$REPS"); do
     log="$OUT/sb3-$env_id-$rep.jsonl"
     # The OPENBLAS_* overrides set on some machines slow a current numpy: dropped for SB3's command only.
     env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE "${PIN[@]}" \
-      "$PY" "$ROOT/bench/sb3_ppo.py" --env "$env_id" --seed "$SEED" --total-steps "$STEPS" > "$log"
+      "$PY" "$ROOT/benches/sb3_ppo.py" --env "$env_id" --seed "$SEED" --total-steps "$STEPS" > "$log"
     record "$env_id" sb3 "$log"
   done
 done

@@ -1,6 +1,6 @@
 """Train Stable-Baselines3 PPO with the paper's Table 2 preset and print one JSON line.
 
-The reference half of bench/sb3_compare.sh: `steps_per_second` times `model.learn` alone (no
+The reference half of benches/sb3_compare.sh: `steps_per_second` times `model.learn` alone (no
 evaluation callback), so it is the same quantity as the `steps_per_second` of `cp-ppo train --json`.
 """
 

@@ -5,7 +5,7 @@ The reference for the env half of a training run's cost: one process, one `gym.m
 with 0), and the resets at episode ends timed along with the steps. Run it from the repository root
 with the venv of tests/fixtures/gen_box2d.py (Gymnasium with Box2D):
 
-    /work/venv-gym/bin/python bench/gym_env_speed.py [steps]
+    /work/venv-gym/bin/python benches/gym_env_speed.py [steps]
 
 `steps` (default 50000) is the number of steps per env. It prints one JSON line per env.
 """
