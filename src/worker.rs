@@ -637,9 +637,10 @@ mod tests {
         let url = format!("sqlite://{}/test.db", dir.path().display());
         let store = runtime.block_on(Store::connect(&url)).unwrap();
         let config = TrainConfig::preset("CartPole-v1", Algorithm::CpPpo).unwrap();
-        let (job, _) = runtime
+        let job = runtime
             .block_on(store.create_job(&config, None, 10))
-            .unwrap();
+            .unwrap()
+            .job;
         let claimed = runtime.block_on(store.claim_job()).unwrap().unwrap();
         // The API answers the cancel now: the job is running in the store, but its worker has
         // not registered it, so no in-process signal can be raised.

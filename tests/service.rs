@@ -645,7 +645,7 @@ async fn a_job_whose_trainer_fails_ends_failed_with_the_message_and_the_server_c
         }
         .resolve()
         .unwrap();
-        let (job, _) = store.create_job(&config, None, 10).await.unwrap();
+        let job = store.create_job(&config, None, 10).await.unwrap().job;
         store
             .record_progress(
                 job.id,

@@ -13,7 +13,9 @@ use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem, responses};
 use crate::agent::{ConfigOverrides, MetricPoint, TrainConfig, TrainResult};
 use crate::store::calibrations::CalibrationRecord;
 use crate::store::notify::StreamMessage;
-use crate::store::{CancelOutcome, CheckpointInfo, DeleteOutcome, JobFilter, JobRecord, JobStatus};
+use crate::store::{
+    CancelOutcome, CheckpointInfo, CreatedJob, DeleteOutcome, JobFilter, JobRecord, JobStatus,
+};
 
 pub fn router() -> OpenApiRouter<AppState> {
     OpenApiRouter::new()
@@ -151,7 +153,7 @@ pub async fn create_job(
     };
     // The canonical form of the request: the same fields give the same text, whatever the order.
     let canonical = serde_json::to_string(&spec).map_err(|e| ApiError::Internal(e.to_string()))?;
-    let (job, created) = state
+    let CreatedJob { job, created } = state
         .store
         .create_job(
             &config,

@@ -190,7 +190,7 @@ impl Store {
             tx.commit().await?;
             return Ok(None);
         };
-        let row = sqlx::query(concat!(
+        let row = sqlx::query_as::<_, CalibrationRow>(concat!(
             "SELECT ",
             calibration_columns!(),
             " FROM calibrations WHERE id = ?"
@@ -198,7 +198,7 @@ impl Store {
         .bind(id)
         .fetch_one(&mut *tx)
         .await?;
-        let record = calibration_from_row(&row)?;
+        let record = CalibrationRecord::try_from(row)?;
         let checkpoint: Vec<u8> =
             sqlx::query_scalar("SELECT data FROM checkpoints WHERE job_id = ? AND n = ?")
                 .bind(record.job_id)
@@ -260,7 +260,7 @@ impl Store {
     }
 
     pub async fn calibration(&self, id: i64) -> Result<Option<CalibrationRecord>, StoreError> {
-        let row = sqlx::query(concat!(
+        let row = sqlx::query_as::<_, CalibrationRow>(concat!(
             "SELECT ",
             calibration_columns!(),
             " FROM calibrations WHERE id = ?"
@@ -268,7 +268,7 @@ impl Store {
         .bind(id)
         .fetch_optional(&self.pool)
         .await?;
-        row.map(|r| calibration_from_row(&r)).transpose()
+        row.map(CalibrationRecord::try_from).transpose()
     }
 
     /// The drawn states of a succeeded calibration.
@@ -291,7 +291,7 @@ impl Store {
 
     /// The calibrations of a job, newest first.
     pub async fn calibrations(&self, job_id: i64) -> Result<Vec<CalibrationRecord>, StoreError> {
-        let rows = sqlx::query(concat!(
+        let rows = sqlx::query_as::<_, CalibrationRow>(concat!(
             "SELECT ",
             calibration_columns!(),
             " FROM calibrations WHERE job_id = ? ORDER BY id DESC"
@@ -299,7 +299,7 @@ impl Store {
         .bind(job_id)
         .fetch_all(&self.pool)
         .await?;
-        rows.iter().map(calibration_from_row).collect()
+        rows.into_iter().map(CalibrationRecord::try_from).collect()
     }
 
     /// The id of the newest succeeded calibration of checkpoint `n` of a job: the one `/predict`
@@ -326,7 +326,7 @@ impl Store {
         job_ids: &[i64],
     ) -> Result<Vec<CalibrationRecord>, StoreError> {
         let ids = to_json(&job_ids)?;
-        let rows = sqlx::query(concat!(
+        let rows = sqlx::query_as::<_, CalibrationRow>(concat!(
             "SELECT ",
             calibration_columns!(),
             " FROM calibrations WHERE id IN (\
@@ -338,7 +338,7 @@ impl Store {
         .bind(ids)
         .fetch_all(&self.pool)
         .await?;
-        rows.iter().map(calibration_from_row).collect()
+        rows.into_iter().map(CalibrationRecord::try_from).collect()
     }
 }
 
@@ -372,30 +372,56 @@ async fn insert_calibration(
     .await?)
 }
 
-fn calibration_from_row(r: &sqlx::sqlite::SqliteRow) -> Result<CalibrationRecord, StoreError> {
-    let summary: Option<String> = r.get("summary");
-    Ok(CalibrationRecord {
-        id: r.get("id"),
-        job_id: r.get("job_id"),
-        checkpoint_n: r.get("checkpoint_n"),
-        status: JobStatus::from_str(&r.get::<String, _>("status")).map_err(StoreError::Corrupt)?,
-        at_job_end: r.get("at_job_end"),
-        options: CertifyOptions {
-            episodes: r.get::<i64, _>("episodes") as usize,
-            test_episodes: r.get::<i64, _>("test_episodes") as usize,
-            seed: r.get::<i64, _>("seed") as u64,
-        },
-        episodes_done: r.get::<i64, _>("episodes_done") as u64,
-        error: r.get("error"),
-        attempts: r.get("attempts"),
-        created_at: r.get("created_at"),
-        started_at: r.get("started_at"),
-        finished_at: r.get("finished_at"),
-        updated_at: r.get("updated_at"),
-        certification: summary
-            .map(|t| parse_json(&t, "certification summary"))
-            .transpose()?,
-    })
+/// A `calibrations` row as SQLite holds it, read by column name ([`calibration_columns!`]).
+#[derive(sqlx::FromRow)]
+struct CalibrationRow {
+    id: i64,
+    job_id: i64,
+    checkpoint_n: i64,
+    status: String,
+    at_job_end: bool,
+    episodes: i64,
+    test_episodes: i64,
+    /// The u64 seed's bits.
+    seed: i64,
+    episodes_done: i64,
+    error: Option<String>,
+    attempts: i64,
+    created_at: String,
+    started_at: Option<String>,
+    finished_at: Option<String>,
+    updated_at: String,
+    summary: Option<String>,
+}
+
+impl TryFrom<CalibrationRow> for CalibrationRecord {
+    type Error = StoreError;
+
+    fn try_from(row: CalibrationRow) -> Result<CalibrationRecord, StoreError> {
+        Ok(CalibrationRecord {
+            id: row.id,
+            job_id: row.job_id,
+            checkpoint_n: row.checkpoint_n,
+            status: JobStatus::from_str(&row.status).map_err(StoreError::Corrupt)?,
+            at_job_end: row.at_job_end,
+            options: CertifyOptions {
+                episodes: row.episodes as usize,
+                test_episodes: row.test_episodes as usize,
+                seed: row.seed as u64,
+            },
+            episodes_done: row.episodes_done as u64,
+            error: row.error,
+            attempts: row.attempts,
+            created_at: row.created_at,
+            started_at: row.started_at,
+            finished_at: row.finished_at,
+            updated_at: row.updated_at,
+            certification: row
+                .summary
+                .map(|t| parse_json(&t, "certification summary"))
+                .transpose()?,
+        })
+    }
 }
 
 #[cfg(test)]
@@ -410,7 +436,7 @@ mod tests {
         let url = format!("sqlite://{}/test.db", dir.path().display());
         let store = Store::connect(&url).await.unwrap();
         let config = TrainConfig::preset("CartPole-v1", Algorithm::CpPpo).unwrap();
-        let (job, _) = store.create_job(&config, None, 10).await.unwrap();
+        let job = store.create_job(&config, None, 10).await.unwrap().job;
         store
             .record_progress(
                 job.id,

@@ -203,6 +203,14 @@ pub struct CheckpointInfo {
     pub size_bytes: i64,
 }
 
+/// What `create_job` did: the job, and whether this call made it (false: an idempotency key
+/// returned the job an earlier call made).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CreatedJob {
+    pub job: JobRecord,
+    pub created: bool,
+}
+
 /// A checkpoint to store with a flush.
 #[derive(Debug, Clone, Copy)]
 pub struct NewCheckpoint<'a> {
@@ -307,7 +315,7 @@ impl Store {
         config: &TrainConfig,
         idempotency: Option<(&str, &str)>,
         max_queued: i64,
-    ) -> Result<(JobRecord, bool), StoreError> {
+    ) -> Result<CreatedJob, StoreError> {
         let mut tx = self.write_transaction().await?;
         if let Some((key, hash)) = idempotency {
             let row =
@@ -325,7 +333,10 @@ impl Store {
                     .job(id)
                     .await?
                     .ok_or_else(|| StoreError::Corrupt(format!("job {id} missing")))?;
-                return Ok((job, false));
+                return Ok(CreatedJob {
+                    job,
+                    created: false,
+                });
             }
         }
         let queued: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE status = 'queued'")
@@ -359,11 +370,11 @@ impl Store {
             .job(id)
             .await?
             .ok_or_else(|| StoreError::Corrupt(format!("job {id} missing")))?;
-        Ok((job, true))
+        Ok(CreatedJob { job, created: true })
     }
 
     pub async fn job(&self, id: i64) -> Result<Option<JobRecord>, StoreError> {
-        let row = sqlx::query(concat!(
+        let row = sqlx::query_as::<_, JobRow>(concat!(
             "SELECT ",
             job_columns!(),
             " FROM jobs WHERE id = ?"
@@ -371,7 +382,7 @@ impl Store {
         .bind(id)
         .fetch_optional(&self.pool)
         .await?;
-        row.map(|r| job_from_row(&r)).transpose()
+        row.map(JobRecord::try_from).transpose()
     }
 
     /// Newest first, filtered, one page of `limit` (plus whether more follow).
@@ -379,7 +390,7 @@ impl Store {
         &self,
         filter: &JobFilter,
     ) -> Result<(Vec<JobRecord>, bool), StoreError> {
-        let rows = sqlx::query(concat!("SELECT ", job_columns!(), " FROM jobs \
+        let rows = sqlx::query_as::<_, JobRow>(concat!("SELECT ", job_columns!(), " FROM jobs \
              WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR env = ?2) AND (?3 IS NULL OR id < ?3) \
              ORDER BY id DESC LIMIT ?4"))
         .bind(filter.status.map(JobStatus::as_str))
@@ -389,8 +400,8 @@ impl Store {
         .fetch_all(&self.pool)
         .await?;
         let mut jobs = rows
-            .iter()
-            .map(job_from_row)
+            .into_iter()
+            .map(JobRecord::try_from)
             .collect::<Result<Vec<_>, _>>()?;
         let more = jobs.len() as i64 > filter.limit;
         jobs.truncate(filter.limit as usize);
@@ -412,7 +423,7 @@ impl Store {
     /// the resumed run recomputes them exactly.
     pub async fn claim_job(&self) -> Result<Option<ClaimedJob>, StoreError> {
         let mut tx = self.write_transaction().await?;
-        let row = sqlx::query(concat!(
+        let row: Option<(i64, String)> = sqlx::query_as(concat!(
             "UPDATE jobs SET status = 'running', started_at = COALESCE(started_at, ",
             now!(),
             "), \
@@ -424,19 +435,18 @@ impl Store {
         ))
         .fetch_optional(&mut *tx)
         .await?;
-        let Some(row) = row else {
+        let Some((id, config)) = row else {
             tx.commit().await?;
             return Ok(None);
         };
-        let id: i64 = row.get(0);
-        let config = parse_json::<TrainConfig>(&row.get::<String, _>(1), "config")?;
-        let checkpoint = sqlx::query(
+        let config = parse_json::<TrainConfig>(&config, "config")?;
+        let checkpoint: Option<(i64, Vec<u8>)> = sqlx::query_as(
             "SELECT step, data FROM checkpoints WHERE job_id = ? ORDER BY n DESC LIMIT 1",
         )
         .bind(id)
         .fetch_optional(&mut *tx)
         .await?;
-        let resume_step: i64 = checkpoint.as_ref().map_or(0, |r| r.get(0));
+        let resume_step = checkpoint.as_ref().map_or(0, |(step, _)| *step);
         sqlx::query("DELETE FROM metrics WHERE job_id = ? AND step > ?")
             .bind(id)
             .bind(resume_step)
@@ -446,7 +456,7 @@ impl Store {
         Ok(Some(ClaimedJob {
             id,
             config,
-            checkpoint: checkpoint.map(|r| r.get(1)),
+            checkpoint: checkpoint.map(|(_, data)| data),
         }))
     }
 
@@ -794,21 +804,23 @@ impl Store {
     }
 
     pub async fn checkpoints(&self, job_id: i64) -> Result<Vec<CheckpointInfo>, StoreError> {
-        let rows = sqlx::query(
+        let rows: Vec<(i64, i64, Option<f64>, String, i64)> = sqlx::query_as(
             "SELECT n, step, eval_reward, created_at, length(data) FROM checkpoints WHERE job_id = ? ORDER BY n",
         )
         .bind(job_id)
         .fetch_all(&self.pool)
         .await?;
         Ok(rows
-            .iter()
-            .map(|r| CheckpointInfo {
-                n: r.get(0),
-                step: r.get::<i64, _>(1) as u64,
-                eval_reward: r.get(2),
-                created_at: r.get(3),
-                size_bytes: r.get(4),
-            })
+            .into_iter()
+            .map(
+                |(n, step, eval_reward, created_at, size_bytes)| CheckpointInfo {
+                    n,
+                    step: step as u64,
+                    eval_reward,
+                    created_at,
+                    size_bytes,
+                },
+            )
             .collect())
     }
 
@@ -894,28 +906,53 @@ fn parse_json<T: serde::de::DeserializeOwned>(text: &str, what: &str) -> Result<
     serde_json::from_str(text).map_err(|e| StoreError::Corrupt(format!("{what}: {e}")))
 }
 
-fn job_from_row(r: &sqlx::sqlite::SqliteRow) -> Result<JobRecord, StoreError> {
-    let optional_json = |column: &str| -> Option<String> { r.get(column) };
-    Ok(JobRecord {
-        id: r.get("id"),
-        status: JobStatus::from_str(&r.get::<String, _>("status")).map_err(StoreError::Corrupt)?,
-        config: parse_json(&r.get::<String, _>("config"), "config")?,
-        steps_done: r.get::<i64, _>("steps_done") as u64,
-        train_seconds: r.get("train_seconds"),
-        cancel_requested: r.get::<i64, _>("cancel_requested") != 0,
-        // A summary that no longer reads (a NaN written as null by an older version) is left
-        // out of this job's view rather than failing every list that holds the job.
-        latest_metrics: optional_json("latest_metrics")
-            .and_then(|t| readable(parse_json(&t, "latest metrics"), r.get("id"))),
-        result: optional_json("result")
-            .and_then(|t| readable(parse_json(&t, "result"), r.get("id"))),
-        error: r.get("error"),
-        attempts: r.get("attempts"),
-        created_at: r.get("created_at"),
-        started_at: r.get("started_at"),
-        finished_at: r.get("finished_at"),
-        updated_at: r.get("updated_at"),
-    })
+/// A `jobs` row as SQLite holds it, read by column name ([`job_columns!`]).
+#[derive(sqlx::FromRow)]
+struct JobRow {
+    id: i64,
+    status: String,
+    config: String,
+    steps_done: i64,
+    train_seconds: f64,
+    cancel_requested: bool,
+    latest_metrics: Option<String>,
+    result: Option<String>,
+    error: Option<String>,
+    attempts: i64,
+    created_at: String,
+    started_at: Option<String>,
+    finished_at: Option<String>,
+    updated_at: String,
+}
+
+impl TryFrom<JobRow> for JobRecord {
+    type Error = StoreError;
+
+    fn try_from(row: JobRow) -> Result<JobRecord, StoreError> {
+        let id = row.id;
+        Ok(JobRecord {
+            id,
+            status: JobStatus::from_str(&row.status).map_err(StoreError::Corrupt)?,
+            config: parse_json(&row.config, "config")?,
+            steps_done: row.steps_done as u64,
+            train_seconds: row.train_seconds,
+            cancel_requested: row.cancel_requested,
+            // A summary that no longer reads (a NaN written as null by an older version) is left
+            // out of this job's view rather than failing every list that holds the job.
+            latest_metrics: row
+                .latest_metrics
+                .and_then(|t| readable(parse_json(&t, "latest metrics"), id)),
+            result: row
+                .result
+                .and_then(|t| readable(parse_json(&t, "result"), id)),
+            error: row.error,
+            attempts: row.attempts,
+            created_at: row.created_at,
+            started_at: row.started_at,
+            finished_at: row.finished_at,
+            updated_at: row.updated_at,
+        })
+    }
 }
 
 #[cfg(test)]
@@ -930,7 +967,7 @@ mod tests {
         let url = format!("sqlite://{}/test.db", dir.path().display());
         let store = Store::connect_with(&url, options).await.unwrap();
         let config = TrainConfig::preset("CartPole-v1", Algorithm::CpPpo).unwrap();
-        let (job, _) = store.create_job(&config, None, 10).await.unwrap();
+        let job = store.create_job(&config, None, 10).await.unwrap().job;
         let claimed = store.claim_job().await.unwrap().unwrap();
         assert_eq!(claimed.id, job.id);
         (store, job.id, dir)
