@@ -1,6 +1,5 @@
 //! What the service tests share: a server on a random port with a fresh SQLite file, an HTTP
 //! client for it, polling, and readers of problem documents and streams.
-#![allow(dead_code)] // Each test file uses its own part of it.
 
 use std::time::{Duration, Instant};
 
@@ -142,4 +141,9 @@ pub fn metric_steps(messages: &[Value]) -> Vec<u64> {
         .filter(|m| m["type"] == "metric")
         .map(|m| m["step"].as_u64().unwrap())
         .collect()
+}
+
+/// The WebSocket URL of a job's stream.
+pub fn stream_url(t: &TestServer, id: i64) -> String {
+    format!("{}/jobs/{id}/stream", t.base.replace("http", "ws"))
 }

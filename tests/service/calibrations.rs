@@ -1,0 +1,288 @@
+//! Certified calibrations: a job's own, those asked for, and their cancel.
+
+use cp_ppo::service::ServiceConfig;
+use reqwest::StatusCode;
+use serde_json::{Value, json};
+use std::time::{Duration, Instant};
+
+use super::support::*;
+
+/// A job certifies its final checkpoint before it succeeds; `/predict` then serves that
+/// certification, exactly at any alpha, and says so; an older checkpoint is certified on demand.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_certifies_its_final_checkpoint_and_predict_serves_it_at_any_alpha() {
+    let t = spawn(1, ServiceConfig::default()).await;
+    let mut body = short_job();
+    body["certify_episodes"] = json!(300);
+    body["certify_test_episodes"] = json!(200);
+    let id = t.create(&body).await;
+    let job = t
+        .wait_for(id, Duration::from_secs(60), status_is("succeeded"))
+        .await;
+    let certification = &job["certification"];
+    assert_eq!(certification["status"], "succeeded", "{job}");
+    assert_eq!(certification["checkpoint"], 4);
+    assert_eq!(certification["at_job_end"], true);
+    assert_eq!(certification["episodes"], 300);
+    assert_eq!(certification["episodes_done"], 500);
+    let level = &certification["certification"];
+    assert_eq!(
+        (level["n"].as_u64(), level["test_n"].as_u64()),
+        (Some(300), Some(200))
+    );
+    let coverage = level["test_coverage"].as_f64().unwrap();
+    let (low, high) = (
+        level["test_coverage_low"].as_f64().unwrap(),
+        level["test_coverage_high"].as_f64().unwrap(),
+    );
+    assert!(low <= coverage && coverage <= high, "{level}");
+    assert!(level["env_steps"].as_u64().unwrap() >= 500);
+
+    let state = json!([[0.0, 0.1, 0.02, -0.1]]);
+    let at = |alpha: Option<f64>| {
+        let mut request = json!({"job_id": id, "states": state});
+        if let Some(alpha) = alpha {
+            request["alpha"] = json!(alpha);
+        }
+        request
+    };
+    let default: Value = t.post("/predict", &at(None)).await.json().await.unwrap();
+    let calibration = &default["calibration"];
+    assert_eq!(calibration["kind"], "certified");
+    assert_eq!(calibration["calibration_id"], certification["id"]);
+    assert_eq!(calibration["q_hat"], level["q_hat"]);
+    assert_eq!(calibration["test_coverage"], level["test_coverage"]);
+    let wide: Value = t
+        .post("/predict", &at(Some(0.02)))
+        .await
+        .json()
+        .await
+        .unwrap();
+    let narrow: Value = t
+        .post("/predict", &at(Some(0.5)))
+        .await
+        .json()
+        .await
+        .unwrap();
+    let q = |v: &Value| v["calibration"]["q_hat"].as_f64().unwrap();
+    assert!(q(&narrow) <= q(&default) && q(&default) <= q(&wide));
+    assert_eq!(narrow["calibration"]["alpha"], 0.5);
+    let width = |v: &Value| {
+        let p = &v["predictions"][0];
+        p["upper"].as_f64().unwrap() - p["lower"].as_f64().unwrap()
+    };
+    assert!(width(&narrow) <= width(&wide));
+    // alpha below 1 / (n + 1): only the whole line is certain, so no finite interval.
+    let tiny: Value = t
+        .post("/predict", &at(Some(0.001)))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert!(tiny["calibration"]["q_hat"].is_null() && tiny["predictions"][0]["lower"].is_null());
+    for bad in [0.0, 1.0, -0.5] {
+        assert_problem(
+            t.post("/predict", &at(Some(bad))).await,
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "(0, 1)",
+        )
+        .await;
+    }
+
+    // An older checkpoint has no certification: the training window's q-hat, named so, and
+    // no alpha but the job's.
+    let older = json!({"job_id": id, "checkpoint": 1, "states": state});
+    let r: Value = t.post("/predict", &older).await.json().await.unwrap();
+    assert_eq!(r["calibration"]["kind"], "online", "{r}");
+    let mut older_at = older.clone();
+    older_at["alpha"] = json!(0.2);
+    assert_problem(
+        t.post("/predict", &older_at).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "certified",
+    )
+    .await;
+    // Certified on demand, it serves as certified.
+    let r = t
+        .post(
+            &format!("/jobs/{id}/calibrations"),
+            &json!({"checkpoint": 1, "episodes": 200, "test_episodes": 50}),
+        )
+        .await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let queued: Value = r.json().await.unwrap();
+    assert_eq!(
+        (
+            queued["checkpoint"].as_i64(),
+            queued["at_job_end"].as_bool()
+        ),
+        (Some(1), Some(false))
+    );
+    let again = t
+        .post(
+            &format!("/jobs/{id}/calibrations"),
+            &json!({"checkpoint": 1, "episodes": 200, "test_episodes": 50}),
+        )
+        .await;
+    assert_eq!(
+        again.status(),
+        StatusCode::OK,
+        "the same calibration, not a second"
+    );
+    assert_eq!(again.json::<Value>().await.unwrap()["id"], queued["id"]);
+    let list = t
+        .poll(
+            &format!("/jobs/{id}/calibrations?alpha=0.2"),
+            Duration::from_secs(30),
+            |list| list["calibrations"][0]["status"] == "succeeded",
+        )
+        .await;
+    let calibrations = list["calibrations"].as_array().unwrap();
+    assert_eq!(
+        calibrations.len(),
+        2,
+        "newest first: the on-demand one, then the job's"
+    );
+    assert_eq!(calibrations[0]["id"], queued["id"]);
+    assert_eq!(calibrations[0]["at_alpha"]["alpha"], 0.2);
+    assert!(calibrations[0]["at_alpha"]["q_hat"].is_number());
+    let r: Value = t.post("/predict", &older_at).await.json().await.unwrap();
+    assert_eq!(r["calibration"]["kind"], "certified", "{r}");
+    assert_eq!(r["calibration"]["calibration_id"], queued["id"]);
+    assert_eq!(r["calibration"]["n"], 200);
+    // The job still shows the certification of its latest checkpoint.
+    let job: Value = t.get(&format!("/jobs/{id}")).await.json().await.unwrap();
+    assert_eq!(job["certification"]["id"], certification["id"]);
+    t.server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_calibration_requests_are_problem_documents() {
+    let t = spawn(1, ServiceConfig::default()).await;
+    let mut body = short_job();
+    body["certify_episodes"] = json!(0);
+    let id = t.create(&body).await;
+    let job = t
+        .wait_for(id, Duration::from_secs(60), status_is("succeeded"))
+        .await;
+    assert!(
+        job["certification"].is_null(),
+        "certify_episodes = 0 skips it"
+    );
+    let path = format!("/jobs/{id}/calibrations");
+    assert_problem(
+        t.post("/jobs/4242/calibrations", &json!({})).await,
+        StatusCode::NOT_FOUND,
+        "4242",
+    )
+    .await;
+    assert_problem(
+        t.post(&path, &json!({"checkpoint": 99})).await,
+        StatusCode::NOT_FOUND,
+        "checkpoint 99",
+    )
+    .await;
+    for (field, value) in [
+        ("episodes", 0),
+        ("episodes", 100_001),
+        ("test_episodes", 100_001),
+    ] {
+        assert_problem(
+            t.post(&path, &json!({ field: value })).await,
+            StatusCode::UNPROCESSABLE_ENTITY,
+            field,
+        )
+        .await;
+    }
+    assert_problem(
+        t.post(&path, &json!({"episodes": "many"})).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "episodes",
+    )
+    .await;
+    assert_problem(
+        t.get(&format!("{path}?alpha=1.5")).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "(0, 1)",
+    )
+    .await;
+    let r: Value = t
+        .post(
+            "/predict",
+            &json!({"job_id": id, "states": [[0.0, 0.0, 0.0, 0.0]]}),
+        )
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(
+        r["calibration"]["kind"], "online",
+        "not certified: the window's q-hat"
+    );
+    // A job that cannot be certified (gamma = 1) is refused at creation.
+    assert_problem(
+        t.post("/jobs", &json!({"env": "Pendulum-v1", "gamma": 1.0}))
+            .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "certify_episodes = 0",
+    )
+    .await;
+    // A queued job has no checkpoint to certify yet.
+    let idle = spawn(0, ServiceConfig::default()).await;
+    let queued = idle.create(&short_job()).await;
+    assert_problem(
+        idle.post(&format!("/jobs/{queued}/calibrations"), &json!({}))
+            .await,
+        StatusCode::CONFLICT,
+        "no checkpoint",
+    )
+    .await;
+    idle.server.stop().await;
+    t.server.stop().await;
+}
+
+/// A cancel reaches a job while it certifies its final checkpoint, as it does while it trains.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_is_cancelled_while_it_certifies_and_its_calibration_says_so() {
+    let t = spawn(1, ServiceConfig::default()).await;
+    let mut body = short_job();
+    // Pendulum plays every episode to its 200-step limit: 100,000 episodes take minutes.
+    body["env"] = json!("Pendulum-v1");
+    body["certify_episodes"] = json!(100_000);
+    let id = t.create(&body).await;
+    let list = t
+        .poll(
+            &format!("/jobs/{id}/calibrations"),
+            Duration::from_secs(60),
+            |list| {
+                let first = &list["calibrations"][0];
+                first["status"] == "running" && first["episodes_done"].as_u64() > Some(0)
+            },
+        )
+        .await;
+    let certifying = &list["calibrations"][0];
+    assert_eq!(certifying["at_job_end"], true);
+    let job: Value = t.get(&format!("/jobs/{id}")).await.json().await.unwrap();
+    assert_eq!(
+        job["status"], "running",
+        "a certifying job is still running"
+    );
+    let asked = Instant::now();
+    let r = t.post(&format!("/jobs/{id}/cancel"), &json!({})).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    t.wait_for(id, Duration::from_secs(5), status_is("cancelled"))
+        .await;
+    assert!(
+        asked.elapsed() < Duration::from_secs(2),
+        "{:?}",
+        asked.elapsed()
+    );
+    let list: Value = t
+        .get(&format!("/jobs/{id}/calibrations"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(list["calibrations"][0]["status"], "cancelled");
+    t.server.stop().await;
+}

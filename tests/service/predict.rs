@@ -1,0 +1,172 @@
+//! `/predict`: intervals around the value, and what a bad request is told.
+
+use cp_ppo::service::ServiceConfig;
+use reqwest::StatusCode;
+use serde_json::{Value, json};
+use std::time::Duration;
+
+use super::support::*;
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn predict_returns_intervals_around_the_value_and_says_what_is_wrong() {
+    let t = spawn(1, ServiceConfig::default()).await;
+    let id = t.create(&short_job()).await;
+    t.wait_for(id, Duration::from_secs(60), status_is("succeeded"))
+        .await;
+    let r = t
+        .post(
+            "/predict",
+            &json!({"job_id": id, "states": [[0.0, 0.1, 0.02, -0.1], [0.5, 0.0, -0.1, 0.3]]}),
+        )
+        .await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let body: Value = r.json().await.unwrap();
+    assert_eq!(body["checkpoint"], 4, "the latest checkpoint by default");
+    let calibration = &body["calibration"];
+    assert_eq!(calibration["kind"], "certified", "{calibration}");
+    assert_eq!(calibration["alpha"], 0.1);
+    let q = calibration["q_hat"].as_f64().unwrap();
+    let predictions = body["predictions"].as_array().unwrap();
+    assert_eq!(predictions.len(), 2);
+    for p in predictions {
+        let (lo, v, hi) = (
+            p["lower"].as_f64().unwrap(),
+            p["value"].as_f64().unwrap(),
+            p["upper"].as_f64().unwrap(),
+        );
+        assert!(lo <= v && v <= hi, "{p}");
+        let sigma = p["sigma"].as_f64().unwrap();
+        assert!(
+            ((hi - lo) - 2.0 * q * sigma.max(1e-6)).abs() < 1e-6 * (1.0 + hi - lo),
+            "width is 2 q sigma"
+        );
+        let probs: f64 = p["distribution"]["probabilities"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .sum();
+        assert!((probs - 1.0).abs() < 1e-5);
+        assert!(p["action"].as_u64().unwrap() < 2);
+    }
+    let older: Value = t
+        .post(
+            "/predict",
+            &json!({"job_id": id, "checkpoint": 1, "states": [[0.0, 0.0, 0.0, 0.0]]}),
+        )
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(older["checkpoint"], 1);
+
+    assert_problem(
+        t.post("/predict", &json!({"job_id": id, "states": [[0.0, 1.0]]}))
+            .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "expects 4",
+    )
+    .await;
+    assert_problem(
+        t.post(
+            "/predict",
+            &json!({"job_id": id, "states": [[0.0, 1.0, 1e39, 0.0]]}),
+        )
+        .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "non-finite",
+    )
+    .await;
+    assert_problem(
+        t.post("/predict", &json!({"job_id": id, "states": []}))
+            .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "1 to 1024",
+    )
+    .await;
+    assert_problem(
+        t.post(
+            "/predict",
+            &json!({"job_id": 4242, "states": [[0.0, 0.0, 0.0, 0.0]]}),
+        )
+        .await,
+        StatusCode::NOT_FOUND,
+        "4242",
+    )
+    .await;
+    assert_problem(
+        t.post(
+            "/predict",
+            &json!({"job_id": id, "checkpoint": 99, "states": [[0.0, 0.0, 0.0, 0.0]]}),
+        )
+        .await,
+        StatusCode::NOT_FOUND,
+        "checkpoint 99",
+    )
+    .await;
+    let r = t
+        .client
+        .post(t.url("/predict"))
+        .header("content-type", "application/json")
+        .body(r#"{"job_id": 1, "states": [[NaN, 0, 0, 0]]}"#)
+        .send()
+        .await
+        .unwrap();
+    assert_problem(r, StatusCode::BAD_REQUEST, "").await;
+    t.server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn predict_on_a_job_without_checkpoint_is_a_conflict() {
+    let t = spawn(0, ServiceConfig::default()).await;
+    let id = t.create(&short_job()).await;
+    assert_problem(
+        t.post(
+            "/predict",
+            &json!({"job_id": id, "states": [[0.0, 0.0, 0.0, 0.0]]}),
+        )
+        .await,
+        StatusCode::CONFLICT,
+        "no checkpoint",
+    )
+    .await;
+    t.server.stop().await;
+}
+
+/// A batch too costly for the model's size is refused by its work (states x parameters), and a
+/// batch large enough to leave the async threads (1024 states) answers every state.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn predict_batches_are_bounded_by_their_work() {
+    let states: Vec<Value> = (0..1024)
+        .map(|i| json!([0.01 * (i % 7) as f64, 0.0, 0.02, -0.1]))
+        .collect();
+    let t = spawn(1, ServiceConfig::default()).await;
+    let id = t.create(&short_job()).await;
+    t.wait_for(id, Duration::from_secs(60), status_is("succeeded"))
+        .await;
+    let r = t
+        .post("/predict", &json!({"job_id": id, "states": states}))
+        .await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let body: Value = r.json().await.unwrap();
+    assert_eq!(body["predictions"].as_array().unwrap().len(), 1024);
+    t.server.stop().await;
+
+    let small = spawn(
+        1,
+        ServiceConfig {
+            max_predict_work: 1_000_000,
+            ..Default::default()
+        },
+    )
+    .await;
+    let small_id = small.create(&short_job()).await;
+    small
+        .wait_for(small_id, Duration::from_secs(60), status_is("succeeded"))
+        .await;
+    let r = small
+        .post("/predict", &json!({"job_id": small_id, "states": states}))
+        .await;
+    assert_problem(r, StatusCode::UNPROCESSABLE_ENTITY, "send fewer states").await;
+    small.server.stop().await;
+}
