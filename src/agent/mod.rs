@@ -4,10 +4,12 @@
 pub mod adam;
 pub mod budget;
 pub mod certify;
+pub mod checkpoint;
 pub mod config;
 pub mod conformal;
 pub mod eval;
 pub mod inference;
+pub mod learner;
 pub mod loss;
 pub mod model;
 pub mod ppo;

@@ -14,12 +14,12 @@ use super::model::{ActorCritic, PolicyKind, to_host};
 use super::rollout::{RolloutBuffer, normalize_advantages};
 use super::stop::StopSignal;
 
-/// Runs `n_epochs` passes of minibatch SGD over the rollout (Algorithm 1, lines 12-15) and
-/// returns the updated model. `q_hat` is the conformal quantile in force for this update. An
+/// Runs `n_epochs` passes of minibatch SGD over the rollout (Algorithm 1, lines 12-15),
+/// updating `model` in place. `q_hat` is the conformal quantile in force for this update. An
 /// abandon raised on `stop` ends it between two minibatches, without statistics.
 #[allow(clippy::too_many_arguments)]
 pub fn update(
-    mut model: ActorCritic,
+    model: &mut ActorCritic,
     optim: &mut Adam,
     policy: &PolicyKind,
     buffer: &RolloutBuffer,
@@ -28,7 +28,7 @@ pub fn update(
     rng: &mut ChaCha8Rng,
     device: &Device,
     stop: &StopSignal,
-) -> (ActorCritic, Option<UpdateStats>) {
+) -> Option<UpdateStats> {
     let weights = LossWeights {
         clip_range: config.clip_range,
         vf_coef: config.vf_coef,
@@ -39,7 +39,7 @@ pub fn update(
     for _ in 0..config.n_epochs {
         for indices in buffer.minibatch_indices(config.batch_size, rng) {
             if stop.is_abandoned() {
-                return (model, None);
+                return None;
             }
             let (obs, batch) = gather(buffer, &indices, config.normalize_advantage, device);
             let heads = model.forward(obs);
@@ -60,12 +60,18 @@ pub fn update(
             if let (Some(log_std), Some(slope)) = (log_std, gradient.log_std) {
                 loss = loss.add(linear_term(log_std, slope));
             }
-            let grads = GradientsParams::from_grads(loss.backward(), &model);
-            model = optim.step(model, &grads, config.learning_rate, config.max_grad_norm);
+            let grads = GradientsParams::from_grads(loss.backward(), &*model);
+            // The step maps every parameter to a new tensor; the clone only counts references.
+            *model = optim.step(
+                model.clone(),
+                &grads,
+                config.learning_rate,
+                config.max_grad_norm,
+            );
             stats.push(gradient.stats);
         }
     }
-    (model, Some(UpdateStats::mean(&stats)))
+    Some(UpdateStats::mean(&stats))
 }
 
 /// sum(output * slope): its gradient with respect to `output` is `slope`.

@@ -10,19 +10,18 @@
 use std::collections::VecDeque;
 use std::time::Instant;
 
-use burn::module::Module;
-use burn::store::ModuleRecord;
-use burn::tensor::{Bytes, Device, Tensor, TensorData};
+use burn::tensor::{Device, Tensor, TensorData};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::adam::Adam;
+pub use super::checkpoint::Checkpoint;
 use super::config::{BackendKind, TrainConfig};
 use super::conformal::{CalibrationTuple, Calibrator};
 use super::eval::{Evaluation, IntervalSpec, evaluate};
-use super::model::{ActorCritic, ModelSpec, PolicyKind, env_action, sample_action};
-use super::ppo::{UpdateStats, update};
+use super::learner::Learner;
+use super::model::{ActorCritic, env_action, sample_action};
+use super::ppo::UpdateStats;
 use super::rollout::RolloutBuffer;
 use super::stop::StopSignal;
 use crate::env::{self, Action, Env, EnvError, VecEnv};
@@ -160,125 +159,6 @@ pub struct Progress {
     pub wall_seconds: f64,
 }
 
-/// Everything but the networks and the optimizer, serialised as JSON in a checkpoint.
-#[derive(Serialize, Deserialize)]
-struct TrainerState {
-    config: TrainConfig,
-    progress: Progress,
-    rng: ChaCha8Rng,
-    calibrator: Option<Calibrator>,
-    envs: serde_json::Value,
-    obs: Vec<f32>,
-    starts: Vec<bool>,
-    recent_returns: VecDeque<f64>,
-    last_evaluation: Option<Evaluation>,
-}
-
-const CHECKPOINT_MAGIC: &[u8; 8] = b"CPPOCKP1";
-
-/// A serialised trainer: networks (burn record), Adam state, and the rest as JSON.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Checkpoint {
-    pub step: u64,
-    pub eval_reward: Option<f64>,
-    /// The run's configuration, parsed once from `state`.
-    config: TrainConfig,
-    state: Vec<u8>,
-    model: Vec<u8>,
-    optimizer: Vec<u8>,
-}
-
-impl Checkpoint {
-    /// `CPPOCKP1` then three length-prefixed (u64 little-endian) sections: state, model, optimizer.
-    pub fn to_bytes(&self) -> Vec<u8> {
-        let mut out =
-            Vec::with_capacity(32 + self.state.len() + self.model.len() + self.optimizer.len());
-        out.extend_from_slice(CHECKPOINT_MAGIC);
-        for section in [&self.state, &self.model, &self.optimizer] {
-            out.extend_from_slice(&(section.len() as u64).to_le_bytes());
-            out.extend_from_slice(section);
-        }
-        out
-    }
-
-    pub fn from_bytes(bytes: &[u8]) -> Result<Checkpoint, TrainError> {
-        let bad = |what: &str| TrainError::Checkpoint(what.to_string());
-        let rest = bytes
-            .strip_prefix(CHECKPOINT_MAGIC)
-            .ok_or_else(|| bad("not a cp-ppo checkpoint"))?;
-        let mut sections = Vec::with_capacity(3);
-        let mut at = 0usize;
-        for _ in 0..3 {
-            let len_bytes: [u8; 8] = rest
-                .get(at..at + 8)
-                .and_then(|s| s.try_into().ok())
-                .ok_or_else(|| bad("truncated"))?;
-            let len = u64::from_le_bytes(len_bytes) as usize;
-            at += 8;
-            let section = rest
-                .get(at..at.saturating_add(len))
-                .ok_or_else(|| bad("truncated"))?;
-            sections.push(section.to_vec());
-            at += len;
-        }
-        let optimizer = sections.pop().unwrap_or_default();
-        let model = sections.pop().unwrap_or_default();
-        let state = sections.pop().unwrap_or_default();
-        let parsed: TrainerState = serde_json::from_slice(&state)
-            .map_err(|e| TrainError::Checkpoint(format!("state: {e}")))?;
-        Ok(Checkpoint {
-            step: parsed.progress.steps,
-            eval_reward: parsed.last_evaluation.as_ref().map(|e| e.reward_mean),
-            config: parsed.config,
-            state,
-            model,
-            optimizer,
-        })
-    }
-
-    /// The run's configuration.
-    pub fn config(&self) -> &TrainConfig {
-        &self.config
-    }
-
-    /// The networks, loaded for inference on `device`.
-    pub fn load_model(&self, device: &Device) -> Result<(ActorCritic, ModelSpec), TrainError> {
-        let spec = model_spec(&self.config)?;
-        let model = load_record(&spec, &self.model, device)?;
-        Ok((model, spec))
-    }
-
-    /// q-hat and the window size at the time of the checkpoint (None without intervals).
-    pub fn calibration(&self) -> Result<Option<Calibrator>, TrainError> {
-        Ok(self.trainer_state()?.calibrator)
-    }
-
-    fn trainer_state(&self) -> Result<TrainerState, TrainError> {
-        serde_json::from_slice(&self.state)
-            .map_err(|e| TrainError::Checkpoint(format!("state: {e}")))
-    }
-}
-
-fn model_spec(config: &TrainConfig) -> Result<ModelSpec, TrainError> {
-    let probe = env::make_with(&config.env, &config.env_options)?;
-    Ok(ModelSpec {
-        obs_dim: probe.observation_space().dim(),
-        hidden: config.hidden_dim,
-        policy: PolicyKind::from_space(&probe.action_space()),
-        uncertainty_head: config.uncertainty_head,
-    })
-}
-
-fn load_record(spec: &ModelSpec, bytes: &[u8], device: &Device) -> Result<ActorCritic, TrainError> {
-    let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes.to_vec()))
-        .map_err(|e| TrainError::Checkpoint(format!("model: {e:?}")))?;
-    // The shapes come from the config; the weights (and parameter ids) from the record.
-    let mut scratch = ChaCha8Rng::seed_from_u64(0);
-    ActorCritic::new(spec, &mut scratch, device)
-        .try_load_record(record)
-        .map_err(|e| TrainError::Checkpoint(format!("model: {e:?}")))
-}
-
 /// An env's refusal of a non-finite action means the policy diverged (finite weights can still
 /// overflow to an infinite mean); any other env error stays one.
 fn diverged_or(error: EnvError, step: u64) -> TrainError {
@@ -291,32 +171,37 @@ fn diverged_or(error: EnvError, step: u64) -> TrainError {
     }
 }
 
+/// Everything of a run but its networks, optimizer and envs: what the loop reads and advances,
+/// and, with the envs' snapshot, the JSON section of a checkpoint.
+#[derive(Clone, Serialize, Deserialize)]
+pub struct RunState {
+    pub config: TrainConfig,
+    pub progress: Progress,
+    /// The run's one stream: network init, then action sampling and minibatch order.
+    pub rng: ChaCha8Rng,
+    /// The calibration window and q-hat (eq. 4-5); None for a run without intervals.
+    pub calibrator: Option<Calibrator>,
+    /// The envs' current observations, and which of them start an episode.
+    pub obs: Vec<f32>,
+    pub starts: Vec<bool>,
+    /// Returns of the last finished training episodes (for `train_reward`).
+    pub recent_returns: VecDeque<f64>,
+    pub last_evaluation: Option<Evaluation>,
+}
+
 /// A CP-PPO (or PPO) training run.
 pub struct Trainer {
-    config: TrainConfig,
-    spec: ModelSpec,
-    infer_device: Device,
-    train_device: Device,
-    model: Option<ActorCritic>,
-    optim: Adam,
-    calibrator: Option<Calibrator>,
-    rng: ChaCha8Rng,
+    run: RunState,
+    learner: Learner,
     envs: VecEnv,
     eval_env: Box<dyn Env>,
-    obs: Vec<f32>,
-    starts: Vec<bool>,
     buffer: RolloutBuffer,
-    progress: Progress,
-    recent_returns: VecDeque<f64>,
-    last_evaluation: Option<Evaluation>,
     /// Mean interval width of the latest rollout (for the summary).
     last_width: Option<f64>,
     /// `run` returned [`Outcome::Abandoned`]: the state is not a rollout boundary's.
     abandoned: bool,
 }
 
-/// SB3's PPO: torch's Adam with eps 1e-5.
-const ADAM_EPSILON: f32 = 1e-5;
 /// Seeds of the evaluation episodes sit far from the training envs' seeds.
 const EVAL_SEED_OFFSET: u64 = 1_000_000;
 /// Window of finished training episodes behind `train_reward`.
@@ -326,16 +211,11 @@ impl Trainer {
     /// A fresh run: networks initialised from `config.seed`, envs seeded `seed + i`.
     pub fn new(config: TrainConfig) -> Result<Trainer, TrainError> {
         config.validate()?;
-        let spec = model_spec(&config)?;
-        let infer_device = device_for(config.backend)?;
-        let train_device = infer_device.clone().autodiff();
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-        let model = ActorCritic::new(&spec, &mut rng, &train_device);
+        let learner = Learner::new(&config, &mut rng)?;
         let mut envs = VecEnv::new(&config.env, &config.env_options, config.n_envs)?;
         let obs = envs.reset(Some(config.seed));
-        let calibrator = config
-            .measures_coverage()
-            .then(|| Calibrator::new(config.calibrator_config()));
+        let spec = learner.spec();
         Ok(Trainer {
             buffer: RolloutBuffer::new(
                 config.n_steps,
@@ -344,50 +224,41 @@ impl Trainer {
                 spec.policy.action_width(),
             ),
             eval_env: env::make_with(&config.env, &config.env_options)?,
-            starts: vec![true; config.n_envs],
-            optim: Adam::new(ADAM_EPSILON),
-            model: Some(model),
-            calibrator,
-            rng,
             envs,
-            obs,
-            progress: Progress::default(),
-            recent_returns: VecDeque::new(),
-            last_evaluation: None,
+            learner,
             last_width: None,
             abandoned: false,
-            spec,
-            infer_device,
-            train_device,
-            config,
+            run: RunState {
+                progress: Progress::default(),
+                rng,
+                calibrator: config
+                    .measures_coverage()
+                    .then(|| Calibrator::new(config.calibrator_config())),
+                obs,
+                starts: vec![true; config.n_envs],
+                recent_returns: VecDeque::new(),
+                last_evaluation: None,
+                config,
+            },
         })
     }
 
     /// Continues a run from a checkpoint: the rest of the run is the same as if it had not stopped.
     pub fn resume(checkpoint: &Checkpoint) -> Result<Trainer, TrainError> {
-        let state = checkpoint.trainer_state()?;
-        let mut trainer = Trainer::new(state.config.clone())?;
-        let model = load_record(&trainer.spec, &checkpoint.model, &trainer.train_device)?;
-        trainer.optim = Adam::from_bytes(&checkpoint.optimizer)
-            .map_err(|e| TrainError::Checkpoint(format!("optimizer: {e}")))?;
-        trainer.model = Some(model);
-        trainer.envs.restore(&state.envs)?;
-        trainer.progress = state.progress;
-        trainer.rng = state.rng;
-        trainer.calibrator = state.calibrator;
-        trainer.obs = state.obs;
-        trainer.starts = state.starts;
-        trainer.recent_returns = state.recent_returns;
-        trainer.last_evaluation = state.last_evaluation;
+        let saved = checkpoint.saved_run()?;
+        let mut trainer = Trainer::new(saved.run.config.clone())?;
+        trainer.learner.restore(checkpoint)?;
+        trainer.envs.restore(&saved.envs)?;
+        trainer.run = saved.run;
         Ok(trainer)
     }
 
     pub fn config(&self) -> &TrainConfig {
-        &self.config
+        &self.run.config
     }
 
     pub fn progress(&self) -> &Progress {
-        &self.progress
+        &self.run.progress
     }
 
     /// The run's full state at the current rollout boundary.
@@ -397,34 +268,12 @@ impl Trainer {
                 "the run was abandoned inside an update: its state is not checkpointable".into(),
             ));
         }
-        let model = self
-            .model
-            .as_ref()
-            .ok_or_else(|| TrainError::Checkpoint("model missing".into()))?;
-        let state = TrainerState {
-            config: self.config.clone(),
-            progress: self.progress.clone(),
-            rng: self.rng.clone(),
-            calibrator: self.calibrator.clone(),
-            envs: self.envs.snapshot(),
-            obs: self.obs.clone(),
-            starts: self.starts.clone(),
-            recent_returns: self.recent_returns.clone(),
-            last_evaluation: self.last_evaluation.clone(),
-        };
-        Ok(Checkpoint {
-            step: self.progress.steps,
-            eval_reward: self.last_evaluation.as_ref().map(|e| e.reward_mean),
-            config: self.config.clone(),
-            state: serde_json::to_vec(&state).map_err(|e| TrainError::Checkpoint(e.to_string()))?,
-            model: model
-                .clone()
-                .into_record()
-                .into_bytes()
-                .map_err(|e| TrainError::Checkpoint(format!("{e:?}")))?
-                .to_vec(),
-            optimizer: self.optim.to_bytes(),
-        })
+        Checkpoint::of_run(
+            &self.run,
+            self.envs.snapshot(),
+            self.learner.model_bytes()?,
+            self.learner.optimizer_bytes(),
+        )
     }
 
     /// Trains until `total_steps` (rounded up to whole rollouts, as SB3) or until `stop`.
@@ -433,8 +282,8 @@ impl Trainer {
         observer: &mut dyn Observer,
         stop: &StopSignal,
     ) -> Result<Outcome, TrainError> {
-        let eval_interval = self.config.eval_interval();
-        while self.progress.steps < self.config.total_steps {
+        let eval_interval = self.run.config.eval_interval();
+        while self.run.progress.steps < self.run.config.total_steps {
             let started = Instant::now();
             let Some(finished) = self.collect_rollout(stop)? else {
                 return Ok(Outcome::Stopped);
@@ -448,31 +297,30 @@ impl Trainer {
             // statistics are of the parameters before the last optimizer step; the actor's
             // weights after it are checked too, before evaluation or the next rollout act.
             let diverged = stats.non_finite().or_else(|| {
-                let actor = self.model.as_ref().map(|m| m.valid().host_actor());
-                (!actor.is_some_and(|a| a.is_finite())).then_some("policy network")
+                (!self.learner.acting().host_actor().is_finite()).then_some("policy network")
             });
             if let Some(what) = diverged {
                 return Err(TrainError::Diverged {
-                    step: self.progress.steps + self.config.rollout_size() as u64,
+                    step: self.run.progress.steps + self.run.config.rollout_size() as u64,
                     what,
                 });
             }
-            self.progress.steps += self.config.rollout_size() as u64;
-            self.progress.updates += 1;
-            self.progress.episodes += finished.len() as u64;
+            self.run.progress.steps += self.run.config.rollout_size() as u64;
+            self.run.progress.updates += 1;
+            self.run.progress.episodes += finished.len() as u64;
             for r in finished {
-                if self.recent_returns.len() == RECENT_EPISODES {
-                    self.recent_returns.pop_front();
+                if self.run.recent_returns.len() == RECENT_EPISODES {
+                    self.run.recent_returns.pop_front();
                 }
-                self.recent_returns.push_back(r);
+                self.run.recent_returns.push_back(r);
             }
             let train_time = started.elapsed().as_secs_f64();
-            self.progress.train_seconds += train_time;
+            self.run.progress.train_seconds += train_time;
             let mut point = self.metric_point(&stats, calibration);
             self.last_width = point.interval_width;
 
-            let due = self.progress.steps / eval_interval > self.progress.evaluations
-                || self.progress.steps >= self.config.total_steps;
+            let due = self.run.progress.steps / eval_interval > self.run.progress.evaluations
+                || self.run.progress.steps >= self.run.config.total_steps;
             let evaluation = if due {
                 let Some(evaluation) = self.evaluate(stop)? else {
                     self.abandoned = true;
@@ -481,13 +329,13 @@ impl Trainer {
                 point.eval_reward_mean = Some(evaluation.reward_mean);
                 point.eval_reward_std = Some(evaluation.reward_std);
                 point.coverage_eval = evaluation.coverage_eval;
-                self.progress.evaluations = self.progress.steps / eval_interval;
-                self.last_evaluation = Some(evaluation.clone());
+                self.run.progress.evaluations = self.run.progress.steps / eval_interval;
+                self.run.last_evaluation = Some(evaluation.clone());
                 Some(evaluation)
             } else {
                 None
             };
-            self.progress.wall_seconds += started.elapsed().as_secs_f64();
+            self.run.progress.wall_seconds += started.elapsed().as_secs_f64();
             // The point before its checkpoint: whoever persists both commits them together.
             observer.metric(&point);
             if let Some(evaluation) = evaluation {
@@ -502,47 +350,48 @@ impl Trainer {
     fn collect_rollout(&mut self, stop: &StopSignal) -> Result<Option<Vec<f64>>, TrainError> {
         let rollback = (
             self.envs.snapshot(),
-            self.rng.clone(),
-            self.obs.clone(),
-            self.starts.clone(),
+            self.run.rng.clone(),
+            self.run.obs.clone(),
+            self.run.starts.clone(),
         );
-        let model = self
-            .model
-            .as_ref()
-            .expect("model present between updates")
-            .valid();
+        let model = self.learner.acting();
         let actor = model.host_actor();
-        let n_envs = self.config.n_envs;
-        let head_dim = self.spec.policy.head_dim();
+        let n_envs = self.run.config.n_envs;
+        let head_dim = self.learner.spec().policy.head_dim();
         self.buffer.clear();
         let mut finished = Vec::new();
         // Time-limit cuts (truncated, not terminated): buffer index and final observation.
         let mut truncations: Vec<(usize, Vec<f32>)> = Vec::new();
-        for _ in 0..self.config.n_steps {
+        for _ in 0..self.run.config.n_steps {
             if stop.is_raised() {
                 let (envs, rng, obs, starts) = rollback;
                 self.envs.restore(&envs)?;
-                (self.rng, self.obs, self.starts) = (rng, obs, starts);
+                (self.run.rng, self.run.obs, self.run.starts) = (rng, obs, starts);
                 return Ok(None);
             }
             // Acting needs only the actor; V and sigma come in one batched pass afterwards.
-            let policy_out = actor.policy(&self.obs, n_envs);
+            let policy_out = actor.policy(&self.run.obs, n_envs);
             let mut env_actions = Vec::with_capacity(n_envs);
             for row in policy_out.chunks(head_dim) {
-                let sampled =
-                    sample_action(&self.spec.policy, row, &actor.log_std, false, &mut self.rng);
+                let sampled = sample_action(
+                    &self.learner.spec().policy,
+                    row,
+                    &actor.log_std,
+                    false,
+                    &mut self.run.rng,
+                );
                 self.buffer.actions.extend_from_slice(&sampled.stored);
                 self.buffer.log_probs.push(sampled.log_prob);
                 env_actions.push(sampled.env_action);
             }
             let actions: Vec<Action<'_>> = env_actions
                 .iter()
-                .map(|a| env_action(&self.spec.policy, a))
+                .map(|a| env_action(&self.learner.spec().policy, a))
                 .collect();
             let step = self
                 .envs
                 .step(&actions)
-                .map_err(|e| diverged_or(e, self.progress.steps))?;
+                .map_err(|e| diverged_or(e, self.run.progress.steps))?;
             for e in 0..n_envs {
                 if step.truncated[e]
                     && !step.terminated[e]
@@ -551,16 +400,18 @@ impl Trainer {
                     truncations.push((self.buffer.rewards.len() + e, final_obs.clone()));
                 }
             }
-            self.buffer.obs.extend_from_slice(&self.obs);
+            self.buffer.obs.extend_from_slice(&self.run.obs);
             self.buffer
                 .rewards
                 .extend(step.rewards.iter().map(|&r| r as f32));
-            self.buffer.episode_starts.extend_from_slice(&self.starts);
+            self.buffer
+                .episode_starts
+                .extend_from_slice(&self.run.starts);
             for e in 0..n_envs {
-                self.starts[e] = step.terminated[e] || step.truncated[e];
+                self.run.starts[e] = step.terminated[e] || step.truncated[e];
             }
             finished.extend(step.finished.iter().map(|f| f.episode_return));
-            self.obs = step.obs;
+            self.run.obs = step.obs;
         }
         self.evaluate_critic(&model, &truncations);
         Ok(Some(finished))
@@ -570,15 +421,15 @@ impl Trainer {
     /// states of time-limit cuts, in one forward; then SB3's bootstrap of the cuts
     /// (reward += gamma * V(final observation)) and GAE.
     fn evaluate_critic(&mut self, model: &ActorCritic, truncations: &[(usize, Vec<f32>)]) {
-        let (n, n_envs) = (self.buffer.len(), self.config.n_envs);
+        let (n, n_envs) = (self.buffer.len(), self.run.config.n_envs);
         let mut rows = self.buffer.obs.clone();
-        rows.extend_from_slice(&self.obs);
+        rows.extend_from_slice(&self.run.obs);
         for (_, final_obs) in truncations {
             rows.extend_from_slice(final_obs);
         }
         let total = n + n_envs + truncations.len();
         let (values, sigmas) = model.critic_host(self.host_tensor(&rows, total));
-        let gamma = self.config.gamma as f32;
+        let gamma = self.run.config.gamma as f32;
         for (k, (index, _)) in truncations.iter().enumerate() {
             self.buffer.rewards[*index] += gamma * values[n + n_envs + k];
         }
@@ -592,9 +443,9 @@ impl Trainer {
         };
         self.buffer.compute_returns_and_advantage(
             &values[n..n + n_envs],
-            &self.starts,
+            &self.run.starts,
             gamma,
-            self.config.gae_lambda as f32,
+            self.run.config.gae_lambda as f32,
         );
     }
 
@@ -603,7 +454,7 @@ impl Trainer {
         &mut self,
         finished_episodes: usize,
     ) -> Option<super::conformal::RolloutCalibration> {
-        let calibrator = self.calibrator.as_mut()?;
+        let calibrator = self.run.calibrator.as_mut()?;
         let tuples: Vec<CalibrationTuple> = (0..self.buffer.len())
             .map(|i| CalibrationTuple {
                 value: self.buffer.values[i],
@@ -614,54 +465,43 @@ impl Trainer {
         Some(calibrator.observe_rollout(&tuples, finished_episodes))
     }
 
-    /// None when abandoned inside the update.
+    /// Algorithm 1 lines 12-15 at the q-hat in force; None when abandoned inside the update.
     fn learn(&mut self, stop: &StopSignal) -> Option<UpdateStats> {
-        let q_hat = self.calibrator.as_ref().map_or(1.0, Calibrator::q_hat);
-        let model = self.model.take().expect("model present between updates");
-        let (model, stats) = update(
-            model,
-            &mut self.optim,
-            &self.spec.policy,
+        let q_hat = self.run.calibrator.as_ref().map_or(1.0, Calibrator::q_hat);
+        self.learner.update(
             &self.buffer,
             q_hat,
-            &self.config,
-            &mut self.rng,
-            &self.train_device,
+            &self.run.config,
+            &mut self.run.rng,
             stop,
-        );
-        self.model = Some(model);
-        stats
+        )
     }
 
     /// None when abandoned inside the evaluation.
     fn evaluate(&mut self, stop: &StopSignal) -> Result<Option<Evaluation>, TrainError> {
-        let model = self
-            .model
-            .as_ref()
-            .expect("model present between updates")
-            .valid();
-        let intervals = self.calibrator.as_ref().map(|c| IntervalSpec {
+        let model = self.learner.acting();
+        let intervals = self.run.calibrator.as_ref().map(|c| IntervalSpec {
             q_hat: c.q_hat(),
-            gamma: self.config.gamma,
+            gamma: self.run.config.gamma,
         });
         evaluate(
             &model,
-            &self.spec.policy,
+            &self.learner.spec().policy,
             self.eval_env.as_mut(),
-            self.config.eval_episodes,
-            self.config.seed.wrapping_add(EVAL_SEED_OFFSET),
+            self.run.config.eval_episodes,
+            self.run.config.seed.wrapping_add(EVAL_SEED_OFFSET),
             intervals.as_ref(),
-            &self.infer_device,
+            self.learner.infer_device(),
             stop,
         )
-        .map_err(|e| diverged_or(e, self.progress.steps))
+        .map_err(|e| diverged_or(e, self.run.progress.steps))
     }
 
     /// Rows of observations as a tensor on the inference device.
     fn host_tensor(&self, rows: &[f32], count: usize) -> Tensor<2> {
         Tensor::from_data(
-            TensorData::new(rows.to_vec(), [count, self.spec.obs_dim]),
-            &self.infer_device,
+            TensorData::new(rows.to_vec(), [count, self.learner.spec().obs_dim]),
+            self.learner.infer_device(),
         )
     }
 
@@ -671,13 +511,13 @@ impl Trainer {
         calibration: Option<super::conformal::RolloutCalibration>,
     ) -> MetricPoint {
         let finite = |x: f64| x.is_finite().then_some(x);
-        let calibrator = self.calibrator.as_ref();
+        let calibrator = self.run.calibrator.as_ref();
         MetricPoint {
-            step: self.progress.steps,
-            update: self.progress.updates,
-            episode: self.progress.episodes,
-            train_reward: (!self.recent_returns.is_empty()).then(|| {
-                self.recent_returns.iter().sum::<f64>() / self.recent_returns.len() as f64
+            step: self.run.progress.steps,
+            update: self.run.progress.updates,
+            episode: self.run.progress.episodes,
+            train_reward: (!self.run.recent_returns.is_empty()).then(|| {
+                self.run.recent_returns.iter().sum::<f64>() / self.run.recent_returns.len() as f64
             }),
             eval_reward_mean: None,
             eval_reward_std: None,
@@ -695,20 +535,21 @@ impl Trainer {
             beta_mean: stats.beta_mean,
             clip_fraction: stats.clip_fraction,
             approx_kl: stats.approx_kl,
-            steps_per_second: self.progress.steps as f64 / self.progress.train_seconds.max(1e-9),
+            steps_per_second: self.run.progress.steps as f64
+                / self.run.progress.train_seconds.max(1e-9),
         }
     }
 
     fn result(&self) -> TrainResult {
         let finite = |x: f64| x.is_finite().then_some(x);
-        let calibrator = self.calibrator.as_ref();
-        let last = self.last_evaluation.as_ref();
+        let calibrator = self.run.calibrator.as_ref();
+        let last = self.run.last_evaluation.as_ref();
         TrainResult {
-            env: self.config.env.clone(),
-            algorithm: self.config.algorithm.name().to_string(),
-            seed: self.config.seed,
-            total_steps: self.progress.steps,
-            episodes: self.progress.episodes,
+            env: self.run.config.env.clone(),
+            algorithm: self.run.config.algorithm.name().to_string(),
+            seed: self.run.config.seed,
+            total_steps: self.run.progress.steps,
+            episodes: self.run.progress.episodes,
             final_reward: last.map_or(f64::NAN, |e| e.reward_mean),
             final_reward_std: last.map_or(f64::NAN, |e| e.reward_std),
             coverage_online: calibrator.and_then(Calibrator::coverage_online_cumulative),
@@ -716,8 +557,9 @@ impl Trainer {
             coverage_eval: last.and_then(|e| e.coverage_eval),
             q_hat: calibrator.and_then(|c| finite(c.q_hat())),
             interval_width: self.last_width,
-            steps_per_second: self.progress.steps as f64 / self.progress.train_seconds.max(1e-9),
-            wall_seconds: self.progress.wall_seconds,
+            steps_per_second: self.run.progress.steps as f64
+                / self.run.progress.train_seconds.max(1e-9),
+            wall_seconds: self.run.progress.wall_seconds,
         }
     }
 }

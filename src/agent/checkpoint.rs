@@ -1,0 +1,185 @@
+//! The checkpoint format: `CPPOCKP1`, then three length-prefixed sections: the run's state as
+//! JSON (with its envs' snapshot), the networks as a burn record, and Adam's state. A
+//! checkpoint taken at a rollout boundary resumes a run bit-identically.
+
+use burn::module::Module;
+use burn::store::ModuleRecord;
+use burn::tensor::{Bytes, Device};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::Deserialize;
+
+use super::config::TrainConfig;
+use super::conformal::Calibrator;
+use super::model::{ActorCritic, ModelSpec, PolicyKind};
+use super::trainer::{RunState, TrainError};
+use crate::env;
+
+/// A checkpoint's JSON section, read: the run's state and its envs' snapshot (their RNGs and
+/// physics).
+pub(super) struct SavedRun {
+    pub run: RunState,
+    pub envs: serde_json::Value,
+}
+
+/// The snapshot's key beside the run's own fields.
+#[derive(Deserialize)]
+struct SavedEnvs {
+    envs: serde_json::Value,
+}
+
+const CHECKPOINT_MAGIC: &[u8; 8] = b"CPPOCKP1";
+
+/// A serialised trainer: networks (burn record), Adam state, and the rest as JSON.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Checkpoint {
+    pub step: u64,
+    pub eval_reward: Option<f64>,
+    /// The run's configuration, parsed once from `state`.
+    config: TrainConfig,
+    state: Vec<u8>,
+    model: Vec<u8>,
+    optimizer: Vec<u8>,
+}
+
+impl Checkpoint {
+    /// `CPPOCKP1` then three length-prefixed (u64 little-endian) sections: state, model, optimizer.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out =
+            Vec::with_capacity(32 + self.state.len() + self.model.len() + self.optimizer.len());
+        out.extend_from_slice(CHECKPOINT_MAGIC);
+        for section in [&self.state, &self.model, &self.optimizer] {
+            out.extend_from_slice(&(section.len() as u64).to_le_bytes());
+            out.extend_from_slice(section);
+        }
+        out
+    }
+
+    pub fn from_bytes(bytes: &[u8]) -> Result<Checkpoint, TrainError> {
+        let bad = |what: &str| TrainError::Checkpoint(what.to_string());
+        let rest = bytes
+            .strip_prefix(CHECKPOINT_MAGIC)
+            .ok_or_else(|| bad("not a cp-ppo checkpoint"))?;
+        let mut sections = Vec::with_capacity(3);
+        let mut at = 0usize;
+        for _ in 0..3 {
+            let len_bytes: [u8; 8] = rest
+                .get(at..at + 8)
+                .and_then(|s| s.try_into().ok())
+                .ok_or_else(|| bad("truncated"))?;
+            let len = u64::from_le_bytes(len_bytes) as usize;
+            at += 8;
+            let section = rest
+                .get(at..at.saturating_add(len))
+                .ok_or_else(|| bad("truncated"))?;
+            sections.push(section.to_vec());
+            at += len;
+        }
+        let optimizer = sections.pop().unwrap_or_default();
+        let model = sections.pop().unwrap_or_default();
+        let state = sections.pop().unwrap_or_default();
+        let parsed = parse_saved_run(&state)?;
+        Ok(Checkpoint {
+            step: parsed.run.progress.steps,
+            eval_reward: parsed.run.last_evaluation.as_ref().map(|e| e.reward_mean),
+            config: parsed.run.config,
+            state,
+            model,
+            optimizer,
+        })
+    }
+
+    /// The run's configuration.
+    pub fn config(&self) -> &TrainConfig {
+        &self.config
+    }
+
+    /// The networks, loaded for inference on `device`.
+    pub fn load_model(&self, device: &Device) -> Result<(ActorCritic, ModelSpec), TrainError> {
+        let spec = model_spec(&self.config)?;
+        let model = load_record(&spec, &self.model, device)?;
+        Ok((model, spec))
+    }
+
+    /// q-hat and the window size at the time of the checkpoint (None without intervals).
+    pub fn calibration(&self) -> Result<Option<Calibrator>, TrainError> {
+        Ok(self.saved_run()?.run.calibrator)
+    }
+
+    pub(super) fn saved_run(&self) -> Result<SavedRun, TrainError> {
+        parse_saved_run(&self.state)
+    }
+
+    /// The optimizer's section.
+    pub(super) fn optimizer(&self) -> &[u8] {
+        &self.optimizer
+    }
+
+    /// The networks' section (a burn record).
+    pub(super) fn model_record(&self) -> &[u8] {
+        &self.model
+    }
+
+    /// A checkpoint of a run at a rollout boundary: its state, its envs, its learner.
+    pub(super) fn of_run(
+        run: &RunState,
+        envs: serde_json::Value,
+        model: Vec<u8>,
+        optimizer: Vec<u8>,
+    ) -> Result<Checkpoint, TrainError> {
+        Ok(Checkpoint {
+            step: run.progress.steps,
+            eval_reward: run.last_evaluation.as_ref().map(|e| e.reward_mean),
+            config: run.config.clone(),
+            state: state_json(run, &envs)?,
+            model,
+            optimizer,
+        })
+    }
+}
+
+/// The run's fields and `envs` side by side in one JSON object, as the format's first version
+/// wrote them. (serde's `flatten` would say so in one attribute, but it buffers the values and
+/// cannot carry the RNG's u128 counters.)
+fn state_json(run: &RunState, envs: &serde_json::Value) -> Result<Vec<u8>, TrainError> {
+    let failed = |e: serde_json::Error| TrainError::Checkpoint(e.to_string());
+    let mut json = serde_json::to_vec(run).map_err(failed)?;
+    // `{"config":...,"last_evaluation":...}`: reopen the object after its last field.
+    json.pop();
+    json.extend_from_slice(b",\"envs\":");
+    serde_json::to_writer(&mut json, envs).map_err(failed)?;
+    json.push(b'}');
+    Ok(json)
+}
+
+/// Each part reads the keys it knows and skips the other's.
+fn parse_saved_run(state: &[u8]) -> Result<SavedRun, TrainError> {
+    let failed = |e: serde_json::Error| TrainError::Checkpoint(format!("state: {e}"));
+    let run: RunState = serde_json::from_slice(state).map_err(failed)?;
+    let SavedEnvs { envs } = serde_json::from_slice(state).map_err(failed)?;
+    Ok(SavedRun { run, envs })
+}
+
+pub(super) fn model_spec(config: &TrainConfig) -> Result<ModelSpec, TrainError> {
+    let probe = env::make_with(&config.env, &config.env_options)?;
+    Ok(ModelSpec {
+        obs_dim: probe.observation_space().dim(),
+        hidden: config.hidden_dim,
+        policy: PolicyKind::from_space(&probe.action_space()),
+        uncertainty_head: config.uncertainty_head,
+    })
+}
+
+pub(super) fn load_record(
+    spec: &ModelSpec,
+    bytes: &[u8],
+    device: &Device,
+) -> Result<ActorCritic, TrainError> {
+    let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes.to_vec()))
+        .map_err(|e| TrainError::Checkpoint(format!("model: {e:?}")))?;
+    // The shapes come from the config; the weights (and parameter ids) from the record.
+    let mut scratch = ChaCha8Rng::seed_from_u64(0);
+    ActorCritic::new(spec, &mut scratch, device)
+        .try_load_record(record)
+        .map_err(|e| TrainError::Checkpoint(format!("model: {e:?}")))
+}
