@@ -30,20 +30,30 @@ pub struct IntervalSpec {
     pub gamma: f64,
 }
 
-/// Plays `episodes` episodes, episode i reset with seed `seed_base + i` (wrapping), so every evaluation of
-/// a run starts from the same initial states and curves compare like with like. An abandon
-/// raised on `stop` ends it between two steps, with None.
-#[allow(clippy::too_many_arguments)]
+/// What an evaluation plays: `episodes` episodes, episode i reset with seed `seed_base + i`
+/// (wrapping), so every evaluation of a run starts from the same initial states and curves
+/// compare like with like; and the intervals whose coverage it measures, if any.
+pub struct EvalProtocol<'a> {
+    pub episodes: usize,
+    pub seed_base: u64,
+    pub intervals: Option<&'a IntervalSpec>,
+}
+
+/// Plays the protocol's episodes on `env` with the deterministic policy. An abandon raised on
+/// `stop` ends it between two steps, with None.
 pub fn evaluate(
     model: &ActorCritic,
     policy: &PolicyKind,
     env: &mut dyn Env,
-    episodes: usize,
-    seed_base: u64,
-    intervals: Option<&IntervalSpec>,
+    protocol: &EvalProtocol<'_>,
     device: &Device,
     stop: &StopSignal,
 ) -> Result<Option<Evaluation>, EnvError> {
+    let EvalProtocol {
+        episodes,
+        seed_base,
+        intervals,
+    } = *protocol;
     let obs_dim = env.observation_space().dim();
     let actor = model.host_actor();
     // Deterministic actions draw nothing; the RNG only satisfies the sampler's signature.

@@ -12,7 +12,6 @@ pub mod inference;
 pub mod learner;
 pub mod loss;
 pub mod model;
-pub mod ppo;
 pub mod rollout;
 pub mod stop;
 pub mod tanh;

@@ -18,10 +18,10 @@ use serde::{Deserialize, Serialize};
 pub use super::checkpoint::Checkpoint;
 use super::config::{BackendKind, TrainConfig};
 use super::conformal::{CalibrationTuple, Calibrator};
-use super::eval::{Evaluation, IntervalSpec, evaluate};
+use super::eval::{EvalProtocol, Evaluation, IntervalSpec, evaluate};
 use super::learner::Learner;
+use super::loss::UpdateStats;
 use super::model::{ActorCritic, env_action, sample_action};
-use super::ppo::UpdateStats;
 use super::rollout::RolloutBuffer;
 use super::stop::StopSignal;
 use crate::env::{self, Action, Env, EnvError, VecEnv};
@@ -488,9 +488,11 @@ impl Trainer {
             &model,
             &self.learner.spec().policy,
             self.eval_env.as_mut(),
-            self.run.config.eval_episodes,
-            self.run.config.seed.wrapping_add(EVAL_SEED_OFFSET),
-            intervals.as_ref(),
+            &EvalProtocol {
+                episodes: self.run.config.eval_episodes,
+                seed_base: self.run.config.seed.wrapping_add(EVAL_SEED_OFFSET),
+                intervals: intervals.as_ref(),
+            },
             self.learner.infer_device(),
             stop,
         )
