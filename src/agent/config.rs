@@ -192,14 +192,101 @@ pub enum ConfigError {
     },
 }
 
-/// The environments that have a Table 2 preset.
-pub const PRESET_ENVS: &[&str] = &[
-    "CartPole-v1",
-    "Pendulum-v1",
-    "Acrobot-v1",
-    "LunarLander-v3",
-    "BipedalWalker-v3",
+/// One environment's row of the paper's Table 2: the hyperparameters its presets take (the
+/// rest are shared by every env).
+struct Table2Row {
+    env: &'static str,
+    learning_rate: f64,
+    gamma: f64,
+    gae_lambda: f64,
+    ent_coef: f64,
+    n_epochs: usize,
+    batch_size: usize,
+    n_envs: usize,
+    n_steps: usize,
+    total_steps: u64,
+    /// lambda of eq. 6.
+    exploration_lambda: f64,
+}
+
+const TABLE_2: [Table2Row; 5] = [
+    Table2Row {
+        env: "CartPole-v1",
+        learning_rate: 2.5e-4,
+        gamma: 0.99,
+        gae_lambda: 0.95,
+        ent_coef: 0.01,
+        n_epochs: 4,
+        batch_size: 64,
+        n_envs: 1,
+        n_steps: 2048,
+        total_steps: 200_000,
+        exploration_lambda: 0.05,
+    },
+    Table2Row {
+        env: "Pendulum-v1",
+        learning_rate: 1e-3,
+        gamma: 0.9,
+        gae_lambda: 0.95,
+        ent_coef: 0.0,
+        n_epochs: 10,
+        batch_size: 64,
+        n_envs: 4,
+        n_steps: 1024,
+        total_steps: 100_000,
+        exploration_lambda: 0.1,
+    },
+    Table2Row {
+        env: "Acrobot-v1",
+        learning_rate: 2.5e-4,
+        gamma: 0.99,
+        gae_lambda: 0.95,
+        ent_coef: 0.01,
+        n_epochs: 4,
+        batch_size: 64,
+        n_envs: 1,
+        n_steps: 2048,
+        total_steps: 200_000,
+        exploration_lambda: 0.1,
+    },
+    Table2Row {
+        env: "LunarLander-v3",
+        learning_rate: 1e-3,
+        gamma: 0.999,
+        gae_lambda: 0.98,
+        ent_coef: 0.0,
+        n_epochs: 4,
+        batch_size: 256,
+        n_envs: 8,
+        n_steps: 128,
+        total_steps: 1_000_000,
+        exploration_lambda: 0.05,
+    },
+    Table2Row {
+        env: "BipedalWalker-v3",
+        learning_rate: 3e-4,
+        gamma: 0.99,
+        gae_lambda: 0.95,
+        ent_coef: 0.001,
+        n_epochs: 10,
+        batch_size: 64,
+        n_envs: 4,
+        n_steps: 2048,
+        total_steps: 1_000_000,
+        exploration_lambda: 0.1,
+    },
 ];
+
+/// The environments that have a Table 2 preset, in the paper's order.
+pub const PRESET_ENVS: [&str; TABLE_2.len()] = {
+    let mut envs = [""; TABLE_2.len()];
+    let mut i = 0;
+    while i < envs.len() {
+        envs[i] = TABLE_2[i].env;
+        i += 1;
+    }
+    envs
+};
 
 /// Hard cap on one run's length, so a typo cannot occupy a worker for days.
 pub const MAX_TOTAL_STEPS: u64 = 100_000_000;
@@ -207,37 +294,32 @@ pub const MAX_TOTAL_STEPS: u64 = 100_000_000;
 impl TrainConfig {
     /// The paper's Table 2 preset for `env` and `algorithm`.
     pub fn preset(env: &str, algorithm: Algorithm) -> Result<TrainConfig, ConfigError> {
-        // (lr, gamma, gae_lambda, ent_coef, n_epochs, batch, n_envs, n_steps, total, lambda)
-        let (lr, gamma, gae, ent, epochs, batch, n_envs, n_steps, total, lam) = match env {
-            "CartPole-v1" => (2.5e-4, 0.99, 0.95, 0.01, 4, 64, 1, 2048, 200_000, 0.05),
-            "Pendulum-v1" => (1e-3, 0.9, 0.95, 0.0, 10, 64, 4, 1024, 100_000, 0.1),
-            "Acrobot-v1" => (2.5e-4, 0.99, 0.95, 0.01, 4, 64, 1, 2048, 200_000, 0.1),
-            "LunarLander-v3" => (1e-3, 0.999, 0.98, 0.0, 4, 256, 8, 128, 1_000_000, 0.05),
-            "BipedalWalker-v3" => (3e-4, 0.99, 0.95, 0.001, 10, 64, 4, 2048, 1_000_000, 0.1),
-            other => return Err(ConfigError::UnknownEnv(other.to_string())),
-        };
+        let row = TABLE_2
+            .iter()
+            .find(|row| row.env == env)
+            .ok_or_else(|| ConfigError::UnknownEnv(env.to_string()))?;
         let cp = algorithm == Algorithm::CpPpo;
         Ok(TrainConfig {
             env: env.to_string(),
             env_options: EnvOptions::new(),
             algorithm,
             seed: 0,
-            total_steps: total,
-            learning_rate: lr,
-            gamma,
-            gae_lambda: gae,
+            total_steps: row.total_steps,
+            learning_rate: row.learning_rate,
+            gamma: row.gamma,
+            gae_lambda: row.gae_lambda,
             clip_range: 0.2,
             vf_coef: 0.5,
-            ent_coef: ent,
-            n_epochs: epochs,
-            batch_size: batch,
+            ent_coef: row.ent_coef,
+            n_epochs: row.n_epochs,
+            batch_size: row.batch_size,
             hidden_dim: 64,
-            n_envs,
-            n_steps,
+            n_envs: row.n_envs,
+            n_steps: row.n_steps,
             max_grad_norm: 0.5,
             normalize_advantage: true,
             alpha: 0.1,
-            exploration_lambda: lam,
+            exploration_lambda: row.exploration_lambda,
             n_cal: 500,
             n_min: 100,
             n_update: 15,
@@ -499,6 +581,15 @@ mod tests {
             assert!(c.uncertainty_head && c.conformal && c.adaptive_entropy);
             c.validate().unwrap();
         }
+    }
+
+    #[test]
+    fn every_registered_env_has_a_preset_and_no_preset_lacks_an_env() {
+        let mut registered = env::ids().to_vec();
+        let mut presets = PRESET_ENVS.to_vec();
+        registered.sort_unstable();
+        presets.sort_unstable();
+        assert_eq!(registered, presets);
     }
 
     #[test]

@@ -72,7 +72,7 @@ impl Experiment {
     /// The environments it runs on, in the paper's order.
     pub fn envs(self) -> &'static [&'static str] {
         match self {
-            Experiment::Table3 | Experiment::Overhead | Experiment::Certified => PRESET_ENVS,
+            Experiment::Table3 | Experiment::Overhead | Experiment::Certified => &PRESET_ENVS,
             Experiment::Table4 | Experiment::Alpha | Experiment::Ncal => &["Pendulum-v1"],
             Experiment::Calibration => &["CartPole-v1", "Pendulum-v1", "Acrobot-v1"],
         }

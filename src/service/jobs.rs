@@ -322,7 +322,7 @@ pub async fn delete_job(
         None => Err(ApiError::NotFound(format!("job {id} does not exist"))),
         Some(DeleteOutcome::NotEnded(status)) => Err(ApiError::Conflict(format!(
             "job {id} is {}: cancel it (POST /jobs/{id}/cancel) and delete it once it has ended",
-            status.as_str()
+            status
         ))),
         Some(DeleteOutcome::CalibrationPending) => Err(ApiError::Conflict(format!(
             "a calibration of job {id} is queued or running: delete the job once it has ended"
@@ -364,7 +364,7 @@ pub async fn cancel_job(
         CancelOutcome::AlreadyEnded(s) => {
             return Err(ApiError::Conflict(format!(
                 "job {id} has already ended ({})",
-                s.as_str()
+                s
             )));
         }
         CancelOutcome::Requested => {

@@ -1,8 +1,6 @@
 //! Certified calibrations of stored checkpoints: a queue of their own beside the jobs', and the
 //! certification each one produced.
 
-use std::str::FromStr;
-
 use serde::{Deserialize, Serialize};
 use sqlx::Row;
 
@@ -248,7 +246,7 @@ impl Store {
             now!(),
             " WHERE id = ?6"
         ))
-        .bind(status.as_str())
+        .bind(status)
         .bind(summary)
         .bind(result)
         .bind(error)
@@ -378,7 +376,7 @@ struct CalibrationRow {
     id: i64,
     job_id: i64,
     checkpoint_n: i64,
-    status: String,
+    status: JobStatus,
     at_job_end: bool,
     episodes: i64,
     test_episodes: i64,
@@ -402,7 +400,7 @@ impl TryFrom<CalibrationRow> for CalibrationRecord {
             id: row.id,
             job_id: row.job_id,
             checkpoint_n: row.checkpoint_n,
-            status: JobStatus::from_str(&row.status).map_err(StoreError::Corrupt)?,
+            status: row.status,
             at_job_end: row.at_job_end,
             options: CertifyOptions {
                 episodes: row.episodes as usize,

@@ -126,8 +126,13 @@ pub enum DeleteOutcome {
 }
 
 /// The lifecycle of a job: queued -> running -> succeeded | failed | cancelled.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
+// The variants are the one list: serde names them for the API and for display, sqlx for the
+// `status` TEXT columns, both in snake_case.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema, sqlx::Type,
+)]
 #[serde(rename_all = "snake_case")]
+#[sqlx(rename_all = "snake_case")]
 pub enum JobStatus {
     Queued,
     Running,
@@ -137,16 +142,6 @@ pub enum JobStatus {
 }
 
 impl JobStatus {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            JobStatus::Queued => "queued",
-            JobStatus::Running => "running",
-            JobStatus::Succeeded => "succeeded",
-            JobStatus::Failed => "failed",
-            JobStatus::Cancelled => "cancelled",
-        }
-    }
-
     pub fn is_terminal(self) -> bool {
         matches!(
             self,
@@ -155,21 +150,11 @@ impl JobStatus {
     }
 }
 
-impl FromStr for JobStatus {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        Ok(match s {
-            "queued" => JobStatus::Queued,
-            "running" => JobStatus::Running,
-            "succeeded" => JobStatus::Succeeded,
-            "failed" => JobStatus::Failed,
-            "cancelled" => JobStatus::Cancelled,
-            other => {
-                return Err(format!(
-                    "unknown status '{other}'; allowed: queued, running, succeeded, failed, cancelled"
-                ));
-            }
-        })
+impl std::fmt::Display for JobStatus {
+    /// The API's name (`running`, ...).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let quoted = serde_json::to_string(self).map_err(|_| std::fmt::Error)?;
+        f.write_str(quoted.trim_matches('"'))
     }
 }
 
@@ -393,7 +378,7 @@ impl Store {
         let rows = sqlx::query_as::<_, JobRow>(concat!("SELECT ", job_columns!(), " FROM jobs \
              WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR env = ?2) AND (?3 IS NULL OR id < ?3) \
              ORDER BY id DESC LIMIT ?4"))
-        .bind(filter.status.map(JobStatus::as_str))
+        .bind(filter.status)
         .bind(filter.env.as_deref())
         .bind(filter.before_id)
         .bind(filter.limit + 1)
@@ -412,7 +397,7 @@ impl Store {
         Ok(sqlx::query_scalar(
             "SELECT COUNT(*) FROM jobs WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR env = ?2)",
         )
-        .bind(filter.status.map(JobStatus::as_str))
+        .bind(filter.status)
         .bind(filter.env.as_deref())
         .fetch_one(&self.pool)
         .await?)
@@ -644,7 +629,7 @@ impl Store {
             now!(),
             " WHERE id = ?"
         ))
-        .bind(status.as_str())
+        .bind(status)
         .bind(result)
         .bind(error)
         .bind(id)
@@ -661,7 +646,7 @@ impl Store {
     /// `cancelled` when a cancel of it is stored. Returns its status now.
     pub async fn requeue(&self, id: i64) -> Result<JobStatus, StoreError> {
         let mut tx = self.write_transaction().await?;
-        let status: Option<String> = sqlx::query_scalar(concat!(
+        let status: Option<JobStatus> = sqlx::query_scalar(concat!(
             "UPDATE jobs SET status = CASE WHEN cancel_requested = 1 THEN 'cancelled' ELSE \
              'queued' END, finished_at = CASE WHEN cancel_requested = 1 THEN ",
             now!(),
@@ -673,7 +658,7 @@ impl Store {
         .fetch_optional(&mut *tx)
         .await?;
         let status = match status {
-            Some(s) => JobStatus::from_str(&s).map_err(StoreError::Corrupt)?,
+            Some(status) => status,
             None => self.job_status(&mut tx, id).await?,
         };
         if status == JobStatus::Cancelled {
@@ -688,12 +673,11 @@ impl Store {
         tx: &mut sqlx::Transaction<'static, sqlx::Sqlite>,
         id: i64,
     ) -> Result<JobStatus, StoreError> {
-        let status: Option<String> = sqlx::query_scalar("SELECT status FROM jobs WHERE id = ?")
+        let status: Option<JobStatus> = sqlx::query_scalar("SELECT status FROM jobs WHERE id = ?")
             .bind(id)
             .fetch_optional(&mut **tx)
             .await?;
-        let status = status.ok_or_else(|| StoreError::Corrupt(format!("job {id} missing")))?;
-        JobStatus::from_str(&status).map_err(StoreError::Corrupt)
+        status.ok_or_else(|| StoreError::Corrupt(format!("job {id} missing")))
     }
 
     /// Deletes an ended job with its metrics, checkpoints and calibrations; None when there
@@ -701,14 +685,13 @@ impl Store {
     /// jobs are deleted stops growing.
     pub async fn delete_job(&self, id: i64) -> Result<Option<DeleteOutcome>, StoreError> {
         let mut tx = self.write_transaction().await?;
-        let status: Option<String> = sqlx::query_scalar("SELECT status FROM jobs WHERE id = ?")
+        let status: Option<JobStatus> = sqlx::query_scalar("SELECT status FROM jobs WHERE id = ?")
             .bind(id)
             .fetch_optional(&mut *tx)
             .await?;
         let Some(status) = status else {
             return Ok(None);
         };
-        let status = JobStatus::from_str(&status).map_err(StoreError::Corrupt)?;
         if !status.is_terminal() {
             return Ok(Some(DeleteOutcome::NotEnded(status)));
         }
@@ -738,14 +721,13 @@ impl Store {
     /// Cancels a queued job at once, or flags a running one for its worker.
     pub async fn request_cancel(&self, id: i64) -> Result<Option<CancelOutcome>, StoreError> {
         let mut tx = self.write_transaction().await?;
-        let status: Option<String> = sqlx::query_scalar("SELECT status FROM jobs WHERE id = ?")
+        let status: Option<JobStatus> = sqlx::query_scalar("SELECT status FROM jobs WHERE id = ?")
             .bind(id)
             .fetch_optional(&mut *tx)
             .await?;
         let Some(status) = status else {
             return Ok(None);
         };
-        let status = JobStatus::from_str(&status).map_err(StoreError::Corrupt)?;
         let outcome = match status {
             JobStatus::Queued => {
                 sqlx::query(concat!(
@@ -910,7 +892,7 @@ fn parse_json<T: serde::de::DeserializeOwned>(text: &str, what: &str) -> Result<
 #[derive(sqlx::FromRow)]
 struct JobRow {
     id: i64,
-    status: String,
+    status: JobStatus,
     config: String,
     steps_done: i64,
     train_seconds: f64,
@@ -932,7 +914,7 @@ impl TryFrom<JobRow> for JobRecord {
         let id = row.id;
         Ok(JobRecord {
             id,
-            status: JobStatus::from_str(&row.status).map_err(StoreError::Corrupt)?,
+            status: row.status,
             config: parse_json(&row.config, "config")?,
             steps_done: row.steps_done as u64,
             train_seconds: row.train_seconds,
@@ -979,6 +961,22 @@ mod tests {
             eval_reward: None,
             data: b"checkpoint",
         }
+    }
+
+    #[tokio::test]
+    async fn a_status_has_one_name_in_the_api_in_messages_and_in_the_table() {
+        let (store, id, _dir) = store_with_a_running_job(StoreOptions::default()).await;
+        let stored: String = sqlx::query_scalar("SELECT status FROM jobs WHERE id = ?")
+            .bind(id)
+            .fetch_one(&store.pool)
+            .await
+            .unwrap();
+        assert_eq!(stored, "running");
+        assert_eq!(JobStatus::Running.to_string(), "running");
+        assert_eq!(
+            serde_json::to_value(JobStatus::Cancelled).unwrap(),
+            "cancelled"
+        );
     }
 
     #[tokio::test]
