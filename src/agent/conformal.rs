@@ -183,12 +183,6 @@ impl CoverageMeter {
         (self.total > 0).then(|| self.covered as f64 / self.total as f64)
     }
 
-    /// Adds another meter's counts (e.g. evaluation episodes run in parallel).
-    pub fn merge(&mut self, other: &CoverageMeter) {
-        self.covered += other.covered;
-        self.total += other.total;
-    }
-
     fn record(&mut self, covered: bool) {
         self.covered += u64::from(covered);
         self.total += 1;

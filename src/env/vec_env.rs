@@ -102,11 +102,6 @@ impl VecEnv {
         self.envs.len()
     }
 
-    /// Space of one env's observation.
-    pub fn observation_space(&self) -> Space {
-        self.envs[0].observation_space()
-    }
-
     /// Space of one env's action.
     pub fn action_space(&self) -> &Space {
         &self.action_space

@@ -365,6 +365,7 @@ struct Sim<P> {
 // two pieces of global state: the block allocator's size table, filled by the first allocator ever
 // built (done once under `FIRST_WORLD` before any other), and profiling counters (`b2_gjkCalls`,
 // `b2_toiCalls`, ...) that stepping increments but nothing reads.
+#[allow(unsafe_code)]
 unsafe impl<P: Copy> Send for Sim<P> {}
 
 static FIRST_WORLD: Once = Once::new();
