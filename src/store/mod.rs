@@ -659,7 +659,9 @@ impl Store {
         .await?;
         let status = match status {
             Some(status) => status,
-            None => self.job_status(&mut tx, id).await?,
+            None => job_status(&mut tx, id)
+                .await?
+                .ok_or_else(|| StoreError::Corrupt(format!("job {id} missing")))?,
         };
         if status == JobStatus::Cancelled {
             close_job_end_calibration(&mut tx, id, status).await?;
@@ -668,28 +670,12 @@ impl Store {
         Ok(status)
     }
 
-    async fn job_status(
-        &self,
-        tx: &mut sqlx::Transaction<'static, sqlx::Sqlite>,
-        id: i64,
-    ) -> Result<JobStatus, StoreError> {
-        let status: Option<JobStatus> = sqlx::query_scalar("SELECT status FROM jobs WHERE id = ?")
-            .bind(id)
-            .fetch_optional(&mut **tx)
-            .await?;
-        status.ok_or_else(|| StoreError::Corrupt(format!("job {id} missing")))
-    }
-
     /// Deletes an ended job with its metrics, checkpoints and calibrations; None when there
     /// is no such job. The freed pages are reused by later writes, so a store whose ended
     /// jobs are deleted stops growing.
     pub async fn delete_job(&self, id: i64) -> Result<Option<DeleteOutcome>, StoreError> {
         let mut tx = self.write_transaction().await?;
-        let status: Option<JobStatus> = sqlx::query_scalar("SELECT status FROM jobs WHERE id = ?")
-            .bind(id)
-            .fetch_optional(&mut *tx)
-            .await?;
-        let Some(status) = status else {
+        let Some(status) = job_status(&mut tx, id).await? else {
             return Ok(None);
         };
         if !status.is_terminal() {
@@ -721,11 +707,7 @@ impl Store {
     /// Cancels a queued job at once, or flags a running one for its worker.
     pub async fn request_cancel(&self, id: i64) -> Result<Option<CancelOutcome>, StoreError> {
         let mut tx = self.write_transaction().await?;
-        let status: Option<JobStatus> = sqlx::query_scalar("SELECT status FROM jobs WHERE id = ?")
-            .bind(id)
-            .fetch_optional(&mut *tx)
-            .await?;
-        let Some(status) = status else {
+        let Some(status) = job_status(&mut tx, id).await? else {
             return Ok(None);
         };
         let outcome = match status {
@@ -846,6 +828,17 @@ impl Store {
         sqlx::query("SELECT 1").execute(&self.pool).await?;
         Ok(())
     }
+}
+
+/// A job's status inside a write transaction; None when there is no such job.
+async fn job_status(
+    tx: &mut sqlx::Transaction<'static, sqlx::Sqlite>,
+    id: i64,
+) -> Result<Option<JobStatus>, StoreError> {
+    Ok(sqlx::query_scalar("SELECT status FROM jobs WHERE id = ?")
+        .bind(id)
+        .fetch_optional(&mut **tx)
+        .await?)
 }
 
 /// A job that ends without succeeding ends its own certification too (a shutdown may have sent
