@@ -226,6 +226,44 @@ fn sigterm_inside_a_long_update_exits_within_the_grace_and_the_job_runs_again() 
 }
 
 #[test]
+fn a_cancel_posted_just_before_sigterm_ends_the_job_cancelled_not_requeued() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = format!("sqlite://{}/jobs.db", dir.path().display());
+    let mut first = start(&db, free_port());
+    let client = reqwest::blocking::Client::new();
+    let created: Value = client
+        .post(format!("{}/jobs", first.base))
+        .json(&job())
+        .send()
+        .unwrap()
+        .json()
+        .unwrap();
+    let id = created["id"].as_i64().unwrap();
+    wait_for(
+        &format!("{}/jobs/{id}", first.base),
+        Duration::from_secs(30),
+        |j| j["progress"]["steps_done"].as_u64().unwrap_or(0) > 0,
+    );
+    let cancel = client
+        .post(format!("{}/jobs/{id}/cancel", first.base))
+        .send()
+        .unwrap();
+    assert_eq!(cancel.status(), reqwest::StatusCode::ACCEPTED);
+    let status = Command::new("kill")
+        .args(["-TERM", &first.child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    assert!(first.child.wait().unwrap().success());
+    let mut second = start(&db, free_port());
+    let job = get(&format!("{}/jobs/{id}", second.base));
+    assert_eq!(job["status"], "cancelled", "{job}");
+    assert_eq!(job["attempts"], 1, "never trained again: {job}");
+    second.child.kill().unwrap();
+    second.child.wait().unwrap();
+}
+
+#[test]
 fn a_job_killed_three_times_ends_failed_instead_of_being_requeued() {
     let dir = tempfile::tempdir().unwrap();
     let db = format!("sqlite://{}/jobs.db", dir.path().display());
