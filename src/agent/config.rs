@@ -369,41 +369,6 @@ impl TrainConfig {
 
     /// Checks every field against its allowed range; the message names the field and the range.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        fn invalid(field: &'static str, message: String) -> Result<(), ConfigError> {
-            Err(ConfigError::Invalid { field, message })
-        }
-        fn open_unit(field: &'static str, v: f64) -> Result<(), ConfigError> {
-            if v.is_finite() && v > 0.0 && v < 1.0 {
-                Ok(())
-            } else {
-                invalid(field, format!("{v} is outside the allowed range (0, 1)"))
-            }
-        }
-        fn at_least(
-            field: &'static str,
-            v: usize,
-            min: usize,
-            max: usize,
-        ) -> Result<(), ConfigError> {
-            if (min..=max).contains(&v) {
-                Ok(())
-            } else {
-                invalid(
-                    field,
-                    format!("{v} is outside the allowed range [{min}, {max}]"),
-                )
-            }
-        }
-        fn non_negative(field: &'static str, v: f64, max: f64) -> Result<(), ConfigError> {
-            if v.is_finite() && (0.0..=max).contains(&v) {
-                Ok(())
-            } else {
-                invalid(
-                    field,
-                    format!("{v} is outside the allowed range [0, {max}]"),
-                )
-            }
-        }
         if !PRESET_ENVS.contains(&self.env.as_str()) {
             return Err(ConfigError::UnknownEnv(self.env.clone()));
         }
@@ -412,84 +377,73 @@ impl TrainConfig {
                 EnvError::BadOptions { message, .. } => message,
                 other => other.to_string(),
             };
-            return invalid("env_options", message);
+            return Err(ConfigError::Invalid {
+                field: "env_options",
+                message,
+            });
         }
-        if self.total_steps == 0 || self.total_steps > MAX_TOTAL_STEPS {
-            return invalid(
-                "total_steps",
-                format!(
-                    "{} is outside the allowed range [1, {MAX_TOTAL_STEPS}]",
-                    self.total_steps
-                ),
-            );
-        }
-        if !(self.learning_rate.is_finite()
-            && self.learning_rate > 0.0
-            && self.learning_rate <= 1.0)
-        {
-            return invalid(
-                "learning_rate",
-                format!("{} is outside the allowed range (0, 1]", self.learning_rate),
-            );
-        }
-        if !(self.gamma.is_finite() && self.gamma > 0.0 && self.gamma <= 1.0) {
-            return invalid(
-                "gamma",
-                format!("{} is outside the allowed range (0, 1]", self.gamma),
-            );
-        }
-        if !(self.gae_lambda.is_finite() && (0.0..=1.0).contains(&self.gae_lambda)) {
-            return invalid(
-                "gae_lambda",
-                format!("{} is outside the allowed range [0, 1]", self.gae_lambda),
-            );
-        }
-        open_unit("clip_range", self.clip_range)?;
-        open_unit("alpha", self.alpha)?;
-        non_negative("vf_coef", self.vf_coef, 100.0)?;
-        non_negative("ent_coef", self.ent_coef, 10.0)?;
-        non_negative("lambda", self.exploration_lambda, 10.0)?;
-        if !(self.max_grad_norm.is_finite() && self.max_grad_norm > 0.0) {
-            return invalid(
+        let reals = [
+            ("learning_rate", self.learning_rate, Real::above(0.0, 1.0)),
+            ("gamma", self.gamma, Real::above(0.0, 1.0)),
+            ("gae_lambda", self.gae_lambda, Real::within(0.0, 1.0)),
+            ("clip_range", self.clip_range, Real::between(0.0, 1.0)),
+            ("alpha", self.alpha, Real::between(0.0, 1.0)),
+            ("vf_coef", self.vf_coef, Real::within(0.0, 100.0)),
+            ("ent_coef", self.ent_coef, Real::within(0.0, 10.0)),
+            ("lambda", self.exploration_lambda, Real::within(0.0, 10.0)),
+            (
                 "max_grad_norm",
-                format!("{} must be a positive number", self.max_grad_norm),
-            );
-        }
-        at_least("n_epochs", self.n_epochs, 1, 100)?;
-        at_least("hidden_dim", self.hidden_dim, 1, 4096)?;
-        at_least("n_envs", self.n_envs, 1, 256)?;
-        at_least("n_steps", self.n_steps, 1, 1_000_000)?;
-        // SB3 warns below 2 (advantage normalisation of one sample is undefined).
-        at_least("batch_size", self.batch_size, 2, self.rollout_size().max(2))?;
-        at_least("n_cal", self.n_cal, 1, 1_000_000)?;
-        at_least("n_min", self.n_min, 1, self.n_cal).map_err(|_| ConfigError::Invalid {
-            field: "n_min",
-            message: format!(
-                "{} must be in [1, n_cal = {}] (N_cal < N_min would never calibrate)",
-                self.n_min, self.n_cal
+                self.max_grad_norm,
+                Real::between(0.0, f64::INFINITY),
             ),
-        })?;
-        at_least("n_update", self.n_update, 1, 1_000_000)?;
-        at_least("n_evaluations", self.n_evaluations, 1, 10_000)?;
-        at_least("eval_episodes", self.eval_episodes, 1, 10_000)?;
-        if !(self.aci_eta.is_finite() && self.aci_eta > 0.0 && self.aci_eta <= 1.0) {
-            return invalid(
-                "aci_eta",
-                format!("{} is outside the allowed range (0, 1]", self.aci_eta),
-            );
+            ("aci_eta", self.aci_eta, Real::above(0.0, 1.0)),
+        ];
+        for (field, value, range) in reals {
+            range.check(field, value)?;
         }
-        at_least(
-            "certify_episodes",
-            self.certify_episodes,
-            0,
-            certify::MAX_EPISODES,
-        )?;
-        at_least(
-            "certify_test_episodes",
-            self.certify_test_episodes,
-            0,
-            certify::MAX_EPISODES,
-        )?;
+        let rollout = self.rollout_size() as u64;
+        let counts = [
+            ("total_steps", self.total_steps, 1, MAX_TOTAL_STEPS),
+            ("n_epochs", self.n_epochs as u64, 1, 100),
+            ("hidden_dim", self.hidden_dim as u64, 1, 4096),
+            ("n_envs", self.n_envs as u64, 1, 256),
+            ("n_steps", self.n_steps as u64, 1, 1_000_000),
+            // SB3 warns below 2 (advantage normalisation of one sample is undefined).
+            ("batch_size", self.batch_size as u64, 2, rollout.max(2)),
+            ("n_cal", self.n_cal as u64, 1, 1_000_000),
+            ("n_update", self.n_update as u64, 1, 1_000_000),
+            ("n_evaluations", self.n_evaluations as u64, 1, 10_000),
+            ("eval_episodes", self.eval_episodes as u64, 1, 10_000),
+            (
+                "certify_episodes",
+                self.certify_episodes as u64,
+                0,
+                certify::MAX_EPISODES as u64,
+            ),
+            (
+                "certify_test_episodes",
+                self.certify_test_episodes as u64,
+                0,
+                certify::MAX_EPISODES as u64,
+            ),
+        ];
+        for (field, value, min, max) in counts {
+            if !(min..=max).contains(&value) {
+                return Err(ConfigError::Invalid {
+                    field,
+                    message: format!("{value} is outside the allowed range [{min}, {max}]"),
+                });
+            }
+        }
+        if !(1..=self.n_cal).contains(&self.n_min) {
+            return Err(ConfigError::Invalid {
+                field: "n_min",
+                message: format!(
+                    "{} must be in [1, n_cal = {}] (N_cal < N_min would never calibrate)",
+                    self.n_min, self.n_cal
+                ),
+            });
+        }
         if self.certify_episodes > 0 {
             certify::horizon(self.gamma).map_err(|message| ConfigError::Invalid {
                 field: "gamma",
@@ -497,12 +451,81 @@ impl TrainConfig {
             })?;
         }
         if self.adaptive_entropy && !self.uncertainty_head {
-            return invalid(
-                "adaptive_entropy",
-                "needs uncertainty_head = true (beta(s) is built from sigma(s), eq. 6)".to_string(),
-            );
+            return Err(ConfigError::Invalid {
+                field: "adaptive_entropy",
+                message: "needs uncertainty_head = true (beta(s) is built from sigma(s), eq. 6)"
+                    .to_string(),
+            });
         }
         Ok(())
+    }
+}
+
+/// The allowed range of a real field: finite, between `low` and `high`, each end in or out.
+#[derive(Clone, Copy)]
+struct Real {
+    low: f64,
+    low_in: bool,
+    high: f64,
+    high_in: bool,
+}
+
+impl Real {
+    /// (low, high)
+    const fn between(low: f64, high: f64) -> Real {
+        Real {
+            low,
+            low_in: false,
+            high,
+            high_in: false,
+        }
+    }
+
+    /// (low, high]
+    const fn above(low: f64, high: f64) -> Real {
+        Real {
+            low,
+            low_in: false,
+            high,
+            high_in: true,
+        }
+    }
+
+    /// [low, high]
+    const fn within(low: f64, high: f64) -> Real {
+        Real {
+            low,
+            low_in: true,
+            high,
+            high_in: true,
+        }
+    }
+
+    fn check(self, field: &'static str, value: f64) -> Result<(), ConfigError> {
+        let above_low = if self.low_in {
+            value >= self.low
+        } else {
+            value > self.low
+        };
+        let below_high = if self.high_in {
+            value <= self.high
+        } else {
+            value < self.high
+        };
+        if value.is_finite() && above_low && below_high {
+            return Ok(());
+        }
+        let (open, close) = (
+            if self.low_in { '[' } else { '(' },
+            if self.high_in { ']' } else { ')' },
+        );
+        Err(ConfigError::Invalid {
+            field,
+            message: format!(
+                "{value} is outside the allowed range {open}{}, {}{close}",
+                self.low, self.high
+            ),
+        })
     }
 }
 
@@ -632,6 +655,14 @@ mod tests {
             e.contains("MountainCar-v0") && e.contains("CartPole-v1"),
             "{e}"
         );
+        let e = bad(r#"{"env": "CartPole-v1", "learning_rate": 0.0}"#);
+        assert!(e.contains("learning_rate") && e.contains("(0, 1]"), "{e}");
+        let e = bad(r#"{"env": "CartPole-v1", "gae_lambda": 1.5}"#);
+        assert!(e.contains("gae_lambda") && e.contains("[0, 1]"), "{e}");
+        let e = bad(r#"{"env": "CartPole-v1", "max_grad_norm": -1.0}"#);
+        assert!(e.contains("max_grad_norm") && e.contains("(0, inf)"), "{e}");
+        let e = bad(r#"{"env": "CartPole-v1", "batch_size": 1}"#);
+        assert!(e.contains("batch_size") && e.contains("[2, 2048]"), "{e}");
         let e = bad(r#"{"env": "Pendulum-v1", "algorithm": "ppo", "adaptive_entropy": true}"#);
         assert!(e.contains("uncertainty_head"), "{e}");
     }
