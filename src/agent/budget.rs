@@ -5,7 +5,7 @@
 
 use super::certify;
 use super::config::{ConfigError, TrainConfig};
-use super::model::{ModelSpec, PolicyKind};
+use super::model::ModelSpec;
 use crate::env;
 
 /// One run's demands.
@@ -52,12 +52,7 @@ pub fn demands(config: &TrainConfig) -> Result<Demands, ConfigError> {
             field: "env_options",
             message: e.to_string(),
         })?;
-    let spec = ModelSpec {
-        obs_dim: probe.observation_space().dim(),
-        hidden: config.hidden_dim,
-        policy: PolicyKind::from_space(&probe.action_space()),
-        uncertainty_head: config.uncertainty_head,
-    };
+    let spec = ModelSpec::of(config, probe.as_ref());
     let rollout = config.rollout_size() as u64;
     let obs = spec.obs_dim as u64;
     let width = spec.policy.action_width() as u64;

@@ -11,7 +11,7 @@ use serde::Deserialize;
 
 use super::config::TrainConfig;
 use super::conformal::Calibrator;
-use super::model::{ActorCritic, ModelSpec, PolicyKind};
+use super::model::{ActorCritic, ModelSpec};
 use super::trainer::{RunState, TrainError};
 use crate::env;
 
@@ -78,11 +78,12 @@ impl Checkpoint {
         let optimizer = sections.pop().unwrap_or_default();
         let model = sections.pop().unwrap_or_default();
         let state = sections.pop().unwrap_or_default();
-        let parsed = parse_saved_run(&state)?;
+        // The run's fields only: the envs' snapshot is read when a run resumes.
+        let run = parse_run(&state)?;
         Ok(Checkpoint {
-            step: parsed.run.progress.steps,
-            eval_reward: parsed.run.last_evaluation.as_ref().map(|e| e.reward_mean),
-            config: parsed.run.config,
+            step: run.progress.steps,
+            eval_reward: run.last_evaluation.as_ref().map(|e| e.reward_mean),
+            config: run.config,
             state,
             model,
             optimizer,
@@ -103,7 +104,7 @@ impl Checkpoint {
 
     /// q-hat and the window size at the time of the checkpoint (None without intervals).
     pub fn calibration(&self) -> Result<Option<Calibrator>, TrainError> {
-        Ok(self.saved_run()?.run.calibrator)
+        Ok(parse_run(&self.state)?.calibrator)
     }
 
     pub(super) fn saved_run(&self) -> Result<SavedRun, TrainError> {
@@ -152,22 +153,27 @@ fn state_json(run: &RunState, envs: &serde_json::Value) -> Result<Vec<u8>, Train
     Ok(json)
 }
 
+fn state_error(e: serde_json::Error) -> TrainError {
+    TrainError::Checkpoint(format!("state: {e}"))
+}
+
+/// The run's fields of the JSON section (the envs' key is skipped).
+fn parse_run(state: &[u8]) -> Result<RunState, TrainError> {
+    serde_json::from_slice(state).map_err(state_error)
+}
+
 /// Each part reads the keys it knows and skips the other's.
 fn parse_saved_run(state: &[u8]) -> Result<SavedRun, TrainError> {
-    let failed = |e: serde_json::Error| TrainError::Checkpoint(format!("state: {e}"));
-    let run: RunState = serde_json::from_slice(state).map_err(failed)?;
-    let SavedEnvs { envs } = serde_json::from_slice(state).map_err(failed)?;
-    Ok(SavedRun { run, envs })
+    let SavedEnvs { envs } = serde_json::from_slice(state).map_err(state_error)?;
+    Ok(SavedRun {
+        run: parse_run(state)?,
+        envs,
+    })
 }
 
 pub(super) fn model_spec(config: &TrainConfig) -> Result<ModelSpec, TrainError> {
     let probe = env::make_with(&config.env, &config.env_options)?;
-    Ok(ModelSpec {
-        obs_dim: probe.observation_space().dim(),
-        hidden: config.hidden_dim,
-        policy: PolicyKind::from_space(&probe.action_space()),
-        uncertainty_head: config.uncertainty_head,
-    })
+    Ok(ModelSpec::of(config, probe.as_ref()))
 }
 
 pub(super) fn load_record(

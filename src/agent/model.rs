@@ -12,8 +12,9 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
+use super::config::TrainConfig;
 use super::tanh::tanh_in_place;
-use crate::env::{Action, Space};
+use crate::env::{Action, Env, Space};
 
 /// ln(2 pi) / 2, the constant of the Gaussian log-density.
 pub const HALF_LN_2PI: f32 = 0.918_938_5;
@@ -71,6 +72,17 @@ pub struct ModelSpec {
 }
 
 impl ModelSpec {
+    /// The networks a run of `config` trains on `env` (one of its kind: only its spaces are
+    /// read).
+    pub fn of(config: &TrainConfig, env: &dyn Env) -> ModelSpec {
+        ModelSpec {
+            obs_dim: env.observation_space().dim(),
+            hidden: config.hidden_dim,
+            policy: PolicyKind::from_space(&env.action_space()),
+            uncertainty_head: config.uncertainty_head,
+        }
+    }
+
     /// Floats in the networks [`ActorCritic::new`] builds from this spec.
     pub fn parameter_count(&self) -> usize {
         let (h, head) = (self.hidden, self.policy.head_dim());
