@@ -146,7 +146,7 @@ struct ServeArgs {
     #[arg(long, env = "CP_PPO_MAX_PREDICT_WORK", default_value_t = ServiceConfig::default().max_predict_work)]
     max_predict_work: u64,
     /// A job whose server died under it this many times ends failed instead of being requeued.
-    #[arg(long, env = "CP_PPO_MAX_ATTEMPTS", default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, env = "CP_PPO_MAX_ATTEMPTS", default_value_t = ServiceConfig::default().max_attempts, value_parser = clap::value_parser!(u32).range(1..))]
     max_attempts: u32,
     /// Bytes of decoded checkpoints POST /predict keeps loaded.
     #[arg(long, env = "CP_PPO_PREDICTOR_CACHE_BYTES", default_value_t = ServiceConfig::default().predictor_cache_bytes)]

@@ -87,19 +87,22 @@ pub async fn request_calibration(
         .limits
         .check(&asked)
         .map_err(|e| ApiError::Unprocessable(e.to_string()))?;
+    // The latest checkpoint exists by definition; an asked-for one is looked up.
     let n = match request.checkpoint {
-        Some(n) => n,
+        Some(n) => {
+            if !state.store.has_checkpoint(id, n).await? {
+                return Err(ApiError::NotFound(format!(
+                    "job {id} has no checkpoint {n}"
+                )));
+            }
+            n
+        }
         None => state.store.latest_checkpoint_n(id).await?.ok_or_else(|| {
             ApiError::Conflict(format!(
                 "job {id} has no checkpoint yet; the first one is taken at its first evaluation"
             ))
         })?,
     };
-    if !state.store.has_checkpoint(id, n).await? {
-        return Err(ApiError::NotFound(format!(
-            "job {id} has no checkpoint {n}"
-        )));
-    }
     let (record, created) = state
         .store
         .request_calibration(id, n, &options, state.config.max_queued)

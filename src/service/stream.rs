@@ -92,10 +92,6 @@ impl StreamSlots {
             job_id,
         })
     }
-
-    pub fn open_count(&self) -> usize {
-        self.open.lock().unwrap_or_else(|e| e.into_inner()).total
-    }
 }
 
 impl Drop for StreamSlot {
@@ -185,17 +181,24 @@ impl Stream {
     }
 
     async fn send_frame(&mut self, frame: Message) -> Result<(), String> {
-        match tokio::time::timeout(self.limits.send_timeout, self.socket.send(frame)).await {
-            Ok(sent) => sent.map_err(|e| e.to_string()),
-            Err(_) => Err("the client stopped reading: dropped".into()),
-        }
+        let timeout = self.limits.send_timeout;
+        within(timeout, self.socket.send(frame)).await
     }
 
     async fn close(&mut self) -> Result<(), String> {
-        match tokio::time::timeout(self.limits.send_timeout, self.socket.close()).await {
-            Ok(closed) => closed.map_err(|e| e.to_string()),
-            Err(_) => Err("the client stopped reading: dropped".into()),
-        }
+        let timeout = self.limits.send_timeout;
+        within(timeout, self.socket.close()).await
+    }
+}
+
+/// A write to the client, dropped with it when the client stops reading for `timeout`.
+async fn within(
+    timeout: Duration,
+    write: impl std::future::Future<Output = Result<(), axum::Error>>,
+) -> Result<(), String> {
+    match tokio::time::timeout(timeout, write).await {
+        Ok(written) => written.map_err(|e| e.to_string()),
+        Err(_) => Err("the client stopped reading: dropped".into()),
     }
 }
 

@@ -74,7 +74,8 @@ impl StoreError {
     /// details going to the server's log.
     pub fn public_message(&self) -> String {
         if self.is_full() {
-            "the database is full (its disk, or the server's --max-database-bytes); delete              finished jobs or give it room"
+            "the database is full (its disk, or the server's --max-database-bytes); delete \
+             finished jobs or give it room"
                 .into()
         } else if self.is_transient() {
             "the database stayed busy through every retry".into()
@@ -543,14 +544,16 @@ impl Store {
                 .execute(&mut *tx)
                 .await?;
         }
+        // The flag comes back with the job's summary when there is one to write.
+        let mut cancel_requested = None;
         if let Some(last) = points.last() {
             let json = to_json(last)?;
-            sqlx::query(concat!("UPDATE jobs SET steps_done = ?, train_seconds = ?, latest_metrics = ?, updated_at = ", now!(), " WHERE id = ?"))
+            cancel_requested = sqlx::query_scalar(concat!("UPDATE jobs SET steps_done = ?, train_seconds = ?, latest_metrics = ?, updated_at = ", now!(), " WHERE id = ? RETURNING cancel_requested = 1"))
             .bind(last.step as i64)
             .bind(train_seconds)
             .bind(json)
             .bind(job_id)
-            .execute(&mut *tx)
+            .fetch_optional(&mut *tx)
             .await?;
         }
         let info = match checkpoint {
@@ -589,12 +592,10 @@ impl Store {
             }
             None => None,
         };
-        let cancel_requested: bool =
-            sqlx::query_scalar("SELECT cancel_requested = 1 FROM jobs WHERE id = ?")
-                .bind(job_id)
-                .fetch_optional(&mut *tx)
-                .await?
-                .unwrap_or(true);
+        let cancel_requested = match cancel_requested {
+            Some(flag) => flag,
+            None => cancel_flag(&mut *tx, job_id).await?,
+        };
         tx.commit().await?;
         Ok(RecordedProgress {
             checkpoint: info,
@@ -604,12 +605,7 @@ impl Store {
 
     /// Whether a cancel of the job is stored (a job that no longer exists counts as one).
     pub async fn cancel_requested(&self, id: i64) -> Result<bool, StoreError> {
-        let flag: Option<bool> =
-            sqlx::query_scalar("SELECT cancel_requested = 1 FROM jobs WHERE id = ?")
-                .bind(id)
-                .fetch_optional(&self.pool)
-                .await?;
-        Ok(flag.unwrap_or(true))
+        cancel_flag(&self.pool, id).await
     }
 
     /// Ends a job: `succeeded` with its result, `failed` with the error, or `cancelled`.
@@ -839,6 +835,19 @@ async fn job_status(
         .bind(id)
         .fetch_optional(&mut **tx)
         .await?)
+}
+
+/// Whether a cancel of the job is stored; a job that no longer exists counts as cancelled.
+async fn cancel_flag<'e>(
+    executor: impl sqlx::SqliteExecutor<'e>,
+    id: i64,
+) -> Result<bool, StoreError> {
+    let flag: Option<bool> =
+        sqlx::query_scalar("SELECT cancel_requested = 1 FROM jobs WHERE id = ?")
+            .bind(id)
+            .fetch_optional(executor)
+            .await?;
+    Ok(flag.unwrap_or(true))
 }
 
 /// A job that ends without succeeding ends its own certification too (a shutdown may have sent
