@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use cp_ppo::agent::budget::Limits;
 use cp_ppo::agent::certify::{CertifyOptions, FrozenPolicy};
+use cp_ppo::agent::config::{Calibration, CalibrationSet};
 use cp_ppo::agent::eval::Evaluation;
 use cp_ppo::agent::{
     Algorithm, BackendKind, Checkpoint, ConfigOverrides, MetricPoint, Observer, Outcome,
@@ -83,7 +84,7 @@ struct CalibrateArgs {
 
 #[derive(Args)]
 struct ReproduceArgs {
-    /// table3, table4, alpha, ncal, overhead; calibration (window vs ACI) and certified (the
+    /// table3, table4, alpha, ncal, overhead; calibration (every calibration method, online) and certified (the
     /// certified calibration of every final checkpoint), not in the paper.
     experiment: Experiment,
     /// Seeds per configuration [default: 10 for table3, 5 for table4, 3 otherwise].
@@ -188,6 +189,12 @@ struct TrainArgs {
     /// Calibration window size N_cal.
     #[arg(long)]
     n_cal: Option<usize>,
+    /// How q-hat follows the stream: window (the paper), aci or quantile_tracking.
+    #[arg(long, value_parser = serde_name::<Calibration>)]
+    calibration: Option<Calibration>,
+    /// The calibration set: fifo (the paper's newest N_cal tuples) or spread (over the rollout).
+    #[arg(long, value_parser = serde_name::<CalibrationSet>)]
+    calibration_set: Option<CalibrationSet>,
     /// JSON file with further overrides of any config field (SB3 names), e.g. {"n_envs": 8}.
     #[arg(long)]
     config: Option<PathBuf>,
@@ -531,7 +538,8 @@ fn overrides(args: &TrainArgs) -> Result<ConfigOverrides, String> {
     take!(env <- args.env.clone(), algorithm <- args.algo, seed <- args.seed,
           total_steps <- args.total_steps, alpha <- args.alpha,
           exploration_lambda <- args.lambda, n_cal <- args.n_cal,
-          env_options <- args.env_options.clone(), backend <- args.backend);
+          env_options <- args.env_options.clone(), backend <- args.backend,
+          calibration <- args.calibration, calibration_set <- args.calibration_set);
     if o.env.is_none() {
         return Err("no environment: give --env, or \"env\" in the --config file".into());
     }

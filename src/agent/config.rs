@@ -9,19 +9,44 @@
 use serde::{Deserialize, Serialize};
 
 use super::certify;
+pub use super::conformal::CalibrationSet;
 use super::conformal::{CalibrationMode, CalibratorConfig};
 use crate::env::{self, EnvError, EnvOptions};
 
-/// How q-hat follows the stream: the paper's sliding window, or ACI on top of it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, utoipa::ToSchema)]
+/// How q-hat follows the stream during training (agent::conformal has each one's guarantee).
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, utoipa::ToSchema, Hash,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Calibration {
-    /// The paper: q-hat at the fixed level alpha over the newest N_cal tuples.
+    /// The paper: q-hat at the fixed level alpha over the calibration set, every N_update episodes.
     #[default]
     Window,
-    /// Adaptive conformal inference (Gibbs & Candes 2021): the level moves with the measured
-    /// online miscoverage, for coverage that holds under drift.
+    /// Adaptive conformal inference as published (Gibbs & Candes 2021): the level alpha_t steps
+    /// after every tuple by `aci_eta (alpha - err)`; long-run coverage holds on any stream.
     Aci,
+    /// Quantile tracking (Angelopoulos, Candes & Tibshirani 2023) on the log-score: ln q steps
+    /// after every tuple by `tracking_lr (err - alpha)`; long-run coverage, never infinite.
+    QuantileTracking,
+}
+
+impl Calibration {
+    pub const ALL: [Calibration; 3] = [
+        Calibration::Window,
+        Calibration::Aci,
+        Calibration::QuantileTracking,
+    ];
+}
+
+impl CalibrationMode {
+    /// The config's name of this mode, without its step size.
+    pub fn kind(self) -> Calibration {
+        match self {
+            CalibrationMode::Window => Calibration::Window,
+            CalibrationMode::Aci { .. } => Calibration::Aci,
+            CalibrationMode::QuantileTracking { .. } => Calibration::QuantileTracking,
+        }
+    }
 }
 
 /// PPO or CP-PPO. They share one code path; the algorithm only picks the defaults of the
@@ -106,12 +131,26 @@ pub struct TrainConfig {
     pub n_min: usize,
     pub n_update: usize,
     pub calibration: Calibration,
-    /// ACI's step size eta (per rollout); used only with `calibration = "aci"`.
+    /// Which tuples form the calibration set: the paper's FIFO tail or a spread over the rollout.
+    #[serde(default)]
+    pub calibration_set: CalibrationSet,
+    /// ACI's step size eta, per tuple; used only with `calibration = "aci"`.
     pub aci_eta: f64,
+    /// Quantile tracking's step of ln q, per tuple; used only with
+    /// `calibration = "quantile_tracking"`.
+    #[serde(default = "default_tracking_lr")]
+    pub tracking_lr: f64,
+    /// Also score every other calibration (method and set) on this run's stream, reported side by
+    /// side in the summary's `calibrations`. The training is the same: the others only watch.
+    #[serde(default)]
+    pub compare_calibrations: bool,
     // --- ablation switches (Table 4) ---
     pub uncertainty_head: bool,
     pub conformal: bool,
     pub adaptive_entropy: bool,
+    /// The uncertainty head reads the critic's features detached: L_UNC trains the head only.
+    #[serde(default)]
+    pub detach_uncertainty: bool,
     // --- evaluation protocol (paper 5.1) ---
     /// Number of evaluations over the run: one every floor(total_steps / n_evaluations) steps.
     pub n_evaluations: usize,
@@ -135,6 +174,12 @@ fn default_certify_episodes() -> usize {
 
 fn default_certify_test_episodes() -> usize {
     500
+}
+
+/// A miss at alpha = 0.1 raises q by 1 - e^0.09 = 9%, so a tenfold jump of the scores is caught
+/// within ~26 misses; the long-run bound (R + lr) / (lr T) is ~1e-3 at T = 1e5 for R = 10.
+fn default_tracking_lr() -> f64 {
+    0.1
 }
 
 /// Every field of [`TrainConfig`] as optional: what a user posts or types.
@@ -167,10 +212,14 @@ pub struct ConfigOverrides {
     pub n_min: Option<usize>,
     pub n_update: Option<usize>,
     pub calibration: Option<Calibration>,
+    pub calibration_set: Option<CalibrationSet>,
     pub aci_eta: Option<f64>,
+    pub tracking_lr: Option<f64>,
+    pub compare_calibrations: Option<bool>,
     pub uncertainty_head: Option<bool>,
     pub conformal: Option<bool>,
     pub adaptive_entropy: Option<bool>,
+    pub detach_uncertainty: Option<bool>,
     pub n_evaluations: Option<usize>,
     pub eval_episodes: Option<usize>,
     pub backend: Option<BackendKind>,
@@ -324,10 +373,15 @@ impl TrainConfig {
             n_min: 100,
             n_update: 15,
             calibration: Calibration::Window,
-            aci_eta: 0.05,
+            calibration_set: CalibrationSet::Fifo,
+            // Gibbs & Candes' own step (2021, section 5).
+            aci_eta: 0.005,
+            tracking_lr: default_tracking_lr(),
+            compare_calibrations: false,
             uncertainty_head: cp,
             conformal: cp,
             adaptive_entropy: cp,
+            detach_uncertainty: false,
             n_evaluations: 20,
             eval_episodes: 10,
             backend: BackendKind::default(),
@@ -354,15 +408,28 @@ impl TrainConfig {
 
     /// The calibrator's share of the config.
     pub fn calibrator_config(&self) -> CalibratorConfig {
+        self.calibrator_config_for(self.calibration, self.calibration_set)
+    }
+
+    /// The calibrator of this run with another method and set (`compare_calibrations`).
+    pub fn calibrator_config_for(
+        &self,
+        calibration: Calibration,
+        set: CalibrationSet,
+    ) -> CalibratorConfig {
         CalibratorConfig {
             alpha: self.alpha,
             n_cal: self.n_cal,
             n_min: self.n_min,
             n_update: self.n_update,
-            mode: match self.calibration {
+            mode: match calibration {
                 Calibration::Window => CalibrationMode::Window,
                 Calibration::Aci => CalibrationMode::Aci { eta: self.aci_eta },
+                Calibration::QuantileTracking => CalibrationMode::QuantileTracking {
+                    lr: self.tracking_lr,
+                },
             },
+            set,
             conformal: self.conformal,
         }
     }
@@ -397,6 +464,7 @@ impl TrainConfig {
                 Real::between(0.0, f64::INFINITY),
             ),
             ("aci_eta", self.aci_eta, Real::above(0.0, 1.0)),
+            ("tracking_lr", self.tracking_lr, Real::above(0.0, 10.0)),
         ];
         for (field, value, range) in reals {
             range.check(field, value)?;
@@ -562,10 +630,14 @@ impl ConfigOverrides {
             n_min,
             n_update,
             calibration,
+            calibration_set,
             aci_eta,
+            tracking_lr,
+            compare_calibrations,
             uncertainty_head,
             conformal,
             adaptive_entropy,
+            detach_uncertainty,
             n_evaluations,
             eval_episodes,
             backend,
@@ -665,6 +737,58 @@ mod tests {
         assert!(e.contains("batch_size") && e.contains("[2, 2048]"), "{e}");
         let e = bad(r#"{"env": "Pendulum-v1", "algorithm": "ppo", "adaptive_entropy": true}"#);
         assert!(e.contains("uncertainty_head"), "{e}");
+    }
+
+    #[test]
+    fn every_calibration_and_set_reaches_the_calibrator() {
+        let c = TrainConfig::preset("CartPole-v1", Algorithm::CpPpo).unwrap();
+        for calibration in Calibration::ALL {
+            for set in CalibrationSet::ALL {
+                let cal = c.calibrator_config_for(calibration, set);
+                assert_eq!((cal.mode.kind(), cal.set), (calibration, set));
+            }
+        }
+        let steps = |calibration| {
+            c.calibrator_config_for(calibration, CalibrationSet::Fifo)
+                .mode
+        };
+        assert_eq!(
+            steps(Calibration::Aci),
+            CalibrationMode::Aci { eta: c.aci_eta }
+        );
+        assert_eq!(
+            steps(Calibration::QuantileTracking),
+            CalibrationMode::QuantileTracking { lr: c.tracking_lr }
+        );
+        let bad = ConfigOverrides {
+            env: Some("CartPole-v1".into()),
+            tracking_lr: Some(0.0),
+            ..Default::default()
+        };
+        assert!(matches!(
+            bad.resolve(),
+            Err(ConfigError::Invalid {
+                field: "tracking_lr",
+                ..
+            })
+        ));
+    }
+
+    /// A job stored before the calibration fields existed still reads, with their defaults.
+    #[test]
+    fn a_config_without_the_newer_fields_reads_with_their_defaults() {
+        let c = TrainConfig::preset("Acrobot-v1", Algorithm::CpPpo).unwrap();
+        let mut json = serde_json::to_value(&c).unwrap();
+        let object = json.as_object_mut().unwrap();
+        for field in [
+            "calibration_set",
+            "tracking_lr",
+            "compare_calibrations",
+            "detach_uncertainty",
+        ] {
+            assert!(object.remove(field).is_some(), "{field}");
+        }
+        assert_eq!(serde_json::from_value::<TrainConfig>(json).unwrap(), c);
     }
 
     #[test]

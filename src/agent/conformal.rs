@@ -100,18 +100,54 @@ fn is_covered(t: &CalibrationTuple, q: f64) -> bool {
     conformity_score(t) <= q
 }
 
-/// How q-hat follows the stream.
+/// How q-hat follows the stream. Each method's guarantee is in its variant's doc; all three score
+/// a tuple against the q in force before its own target entered the set (out of sample).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "snake_case")]
 pub enum CalibrationMode {
-    /// The paper's sliding window: q-hat at the fixed level alpha over the newest N_cal tuples.
+    /// The paper's split-conformal window: q-hat at the fixed level alpha over the calibration
+    /// set, recomputed every N_update finished episodes (Algorithm 1 lines 9-10). Exchangeable
+    /// data would give coverage >= 1 - alpha; a drifting stream has no guarantee.
     Window,
-    /// Beyond the paper: adaptive conformal inference (Gibbs & Candes 2021), which moves the level
-    /// `alpha_t` by `eta * (alpha - err)` after every rollout so long-run coverage holds under drift.
+    /// Adaptive conformal inference as published (Gibbs & Candes 2021): one step per tuple in
+    /// time order, `alpha_{t+1} = alpha_t + eta (alpha - err_t)`, with `q_t` the set's conformal
+    /// quantile at level `alpha_t` (infinite while `alpha_t < 1/(n + 1)`, zero once
+    /// `alpha_t >= 1`). The set is sorted once per rollout, so a lookup is one index. Guarantee,
+    /// for any stream: `|mean err - alpha| <= (max(alpha, 1 - alpha) + eta) / (eta T)` over T tuples.
     Aci {
-        /// Step size of the level update (per rollout).
+        /// Step size of the level update, per tuple.
         eta: f64,
     },
+    /// Quantile tracking, the P term of conformal PID control (Angelopoulos, Candes & Tibshirani
+    /// 2023), on the log-score: `ln q_{t+1} = ln q_t + lr (err_t - alpha)`, one step per tuple,
+    /// from the set's conformal quantile once it holds `n_min` tuples. Tracking the log makes
+    /// the step free of the scores' units and lets q follow a jump of the scores by a factor f
+    /// within about `ln f / lr` misses. q is never infinite nor zero. Guarantee, for any stream
+    /// whose log-scores lie in a range of width R (sigma's floor and finite values bound it):
+    /// `|mean err - alpha| <= (R + lr) / (lr T)` over T tuples.
+    QuantileTracking {
+        /// Step of ln q per unit of miscoverage, per tuple.
+        lr: f64,
+    },
+}
+
+/// Which tuples of the stream form the calibration set.
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema, Hash,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum CalibrationSet {
+    /// The paper's FIFO (Algorithm 1 line 8): the newest N_cal tuples. A rollout longer than
+    /// N_cal leaves only its tail, whose lambda-returns the rollout's end cuts short.
+    #[default]
+    Fifo,
+    /// min(N_cal, rollout length) tuples spread evenly over each rollout enter the FIFO, so the
+    /// set holds the states and returns of whole rollouts rather than of their tail.
+    Spread,
+}
+
+impl CalibrationSet {
+    pub const ALL: [CalibrationSet; 2] = [CalibrationSet::Fifo, CalibrationSet::Spread];
 }
 
 /// Calibration hyperparameters (Algorithm 1's "Require" line; defaults from paper Table 2).
@@ -119,14 +155,15 @@ pub enum CalibrationMode {
 pub struct CalibratorConfig {
     /// Target miscoverage rate alpha.
     pub alpha: f64,
-    /// Window capacity N_cal (FIFO, newest tuples kept).
+    /// Calibration set capacity N_cal (FIFO, newest tuples kept).
     pub n_cal: usize,
-    /// Minimum window size N_min before q-hat is ever recomputed.
+    /// Minimum set size N_min before the set is ever read.
     pub n_min: usize,
-    /// Recompute q-hat every N_update finished episodes.
+    /// Window mode: recompute q-hat every N_update finished episodes.
     pub n_update: usize,
-    /// Fixed-level window or ACI.
     pub mode: CalibrationMode,
+    #[serde(default)]
+    pub set: CalibrationSet,
     /// `false` is the "no conformal" ablation (paper Table 4): q-hat stays fixed at 1.0, coverage is
     /// still measured.
     pub conformal: bool,
@@ -140,22 +177,53 @@ impl Default for CalibratorConfig {
             n_min: 100,
             n_update: 15,
             mode: CalibrationMode::Window,
+            set: CalibrationSet::Fifo,
             conformal: true,
         }
     }
 }
 
-/// What observing one rollout reports.
+/// What observing one rollout reports, each tuple scored with the q it met (out of sample).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RolloutCalibration {
-    /// Fraction of this rollout's tuples covered by the q-hat in force before they entered the
-    /// window: out of sample, the honest coverage. NaN for an empty rollout.
+    /// Fraction of this rollout's tuples covered. NaN for an empty rollout.
     pub coverage_online: f64,
-    /// Mean interval width `2 * q * max(sigma, 1e-6)` (eq. 6) over this rollout's tuples with that
-    /// same q; `f64::INFINITY` when q is infinite, NaN for an empty rollout.
+    /// Mean interval width `2 q max(sigma, 1e-6)` (eq. 6); `f64::INFINITY` when any interval was
+    /// infinite, NaN for an empty rollout.
     pub mean_width: f64,
+    /// Median interval width (infinite when more than half the intervals were).
+    pub median_width: f64,
+    /// Fraction of this rollout's intervals that were infinite.
+    pub infinite_share: f64,
+    /// Whether the q this rollout met was calibrated on data. The rollouts before (burn-in,
+    /// scored with the initial q = 1) are left out of the run's online record.
+    pub calibrated: bool,
     /// Whether q-hat was recomputed at the end of this rollout.
     pub q_updated: bool,
+}
+
+/// The online record of a run over its calibrated rollouts (burn-in left out): what the summary,
+/// the API and the experiments report.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct OnlineRecord {
+    /// Coverage over all their tuples, each scored in time order against the q its predecessors
+    /// left (the online protocol of Gibbs & Candes: a label is revealed before the next tuple).
+    pub coverage: Option<f64>,
+    /// The same tuples against the q in force when their rollout began: the coverage a live
+    /// deployment would see, since a lambda-return is known only at the rollout's end. Equal to
+    /// `coverage` for the window, which moves only between rollouts.
+    #[serde(default)]
+    pub coverage_delayed: Option<f64>,
+    /// Median and quartiles of the per-rollout coverage (linear interpolation).
+    pub coverage_median: Option<f64>,
+    pub coverage_q25: Option<f64>,
+    pub coverage_q75: Option<f64>,
+    /// Share of their intervals that were infinite.
+    pub infinite_share: Option<f64>,
+    /// Median over rollouts of each rollout's median width; None when it is infinite.
+    pub width_median: Option<f64>,
+    /// Rollouts counted.
+    pub rollouts: u64,
 }
 
 /// Counts targets that fall inside their intervals. Serves `coverage_eval` (Monte-Carlo returns on
@@ -184,13 +252,17 @@ impl CoverageMeter {
     }
 
     fn record(&mut self, covered: bool) {
-        self.covered += u64::from(covered);
-        self.total += 1;
+        self.record_many(u64::from(covered), 1);
+    }
+
+    fn record_many(&mut self, covered: u64, total: u64) {
+        self.covered += covered;
+        self.total += total;
     }
 }
 
-/// The calibration window and q-hat of Algorithm 1, with its coverage bookkeeping. Serializable as a
-/// whole so a resumed run continues with the same window, q-hat, episode counter and ACI level.
+/// The calibration set and q-hat of Algorithm 1, with its coverage bookkeeping. Serializable as a
+/// whole so a resumed run continues with the same set, q-hat, episode counter and ACI level.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Calibrator {
     cfg: CalibratorConfig,
@@ -201,34 +273,60 @@ pub struct Calibrator {
     q_hat: f64,
     /// Finished episodes since q-hat was last recomputed.
     episodes_since_update: usize,
-    /// Out-of-sample coverage over all rollouts so far.
+    /// q-hat has been calibrated on data (or is fixed by the no-conformal ablation); rollouts
+    /// scored before are burn-in.
+    #[serde(default)]
+    calibrated: bool,
+    /// Out-of-sample coverage over the calibrated rollouts.
     online: CoverageMeter,
-    /// ACI's current level; stays at `alpha` in Window mode.
+    /// The same tuples against the q in force when their rollout began: what a deployment sees,
+    /// where a tuple's lambda-return is known only at the rollout's end.
+    #[serde(default)]
+    delayed: CoverageMeter,
+    /// Of the same tuples, those whose interval was infinite (counted as "covered").
+    #[serde(default)]
+    infinite: CoverageMeter,
+    /// Per calibrated rollout: its coverage and its median width (None: infinite).
+    #[serde(default)]
+    rollout_coverage: Vec<f64>,
+    #[serde(default)]
+    rollout_width: Vec<Option<f64>>,
+    /// ACI's current level; stays at `alpha` in the other modes.
     alpha_t: f64,
 }
 
 impl Calibrator {
-    /// Empty window, q-hat = 1.0 (Algorithm 1 line 1).
+    /// Empty set, q-hat = 1.0 (Algorithm 1 line 1).
     pub fn new(cfg: CalibratorConfig) -> Self {
         Self {
             window: VecDeque::with_capacity(cfg.n_cal),
             q_hat: 1.0,
             episodes_since_update: 0,
+            calibrated: !cfg.conformal,
             online: CoverageMeter::new(),
+            delayed: CoverageMeter::new(),
+            infinite: CoverageMeter::new(),
+            rollout_coverage: Vec::new(),
+            rollout_width: Vec::new(),
             alpha_t: cfg.alpha,
             cfg,
         }
     }
 
+    pub fn config(&self) -> &CalibratorConfig {
+        &self.cfg
+    }
+
     /// Algorithm 1 lines 5-11 for one PPO rollout (`tuples` in time order, oldest first):
-    /// 1. online coverage of these tuples under the q-hat in force (before they can influence it);
-    /// 2. in Aci mode, `alpha_t <- alpha_t + eta * (alpha - err)` with err this rollout's online
-    ///    miscoverage fraction (Gibbs & Candes 2021, one step per rollout);
-    /// 3. push the tuples into the FIFO window, keeping only the newest `n_cal` (line 8);
-    /// 4. add `finished_episodes` to the episode counter; once it reaches `n_update` and the window
-    ///    holds `n_min` tuples (line 9), recompute q-hat from the window's scores (line 10) at level
-    ///    `alpha_t` and reset the counter. Episodes finished while the window is still short keep
-    ///    counting, so the first update comes as soon as the window is full enough.
+    /// 1. each tuple is scored against the q in force for it: q-hat (Window), the set's quantile
+    ///    at `alpha_t` (Aci) or the tracked q (QuantileTracking), the last two stepping after
+    ///    every tuple once the set holds `n_min` tuples;
+    /// 2. the tuples enter the set (line 8): the newest `n_cal`, or an even spread (Spread);
+    /// 3. Window: `finished_episodes` add to the episode counter; once it reaches `n_update` and
+    ///    the set holds `n_min` tuples (line 9), q-hat is recomputed at level alpha (line 10) and
+    ///    the counter reset. Episodes finished while the set is short keep counting, so the first
+    ///    update comes as soon as the set is full enough. Aci and QuantileTracking refresh their
+    ///    sorted set (and Aci its q-hat at `alpha_t`) after every rollout.
     ///
     /// With `conformal == false` q-hat stays 1.0 and `alpha_t` stays `alpha`; coverage is measured.
     pub fn observe_rollout(
@@ -236,56 +334,107 @@ impl Calibrator {
         tuples: &[CalibrationTuple],
         finished_episodes: usize,
     ) -> RolloutCalibration {
-        let q = self.q_hat;
-        let mut covered = 0usize;
-        let mut width_sum = 0.0;
+        let counted = self.calibrated;
+        let stepping = self.calibrated && self.cfg.conformal;
+        let sorted = match self.cfg.mode {
+            CalibrationMode::Aci { .. } if stepping => self.sorted_scores(),
+            _ => Vec::new(),
+        };
+        let q_start = match self.cfg.mode {
+            CalibrationMode::Aci { .. } if stepping => sorted_quantile(&sorted, self.alpha_t),
+            _ => self.q_hat,
+        };
+        let mut covered = 0u64;
+        let mut covered_at_start = 0u64;
+        let mut infinite = 0u64;
+        let mut widths = Vec::with_capacity(tuples.len());
         for t in tuples {
+            let q = match self.cfg.mode {
+                CalibrationMode::Aci { .. } if stepping => sorted_quantile(&sorted, self.alpha_t),
+                _ => self.q_hat,
+            };
             let hit = is_covered(t, q);
-            covered += usize::from(hit);
-            self.online.record(hit);
-            width_sum += 2.0 * q * floored_sigma(t.sigma.into());
+            let err = if hit { 0.0 } else { 1.0 };
+            match self.cfg.mode {
+                CalibrationMode::Aci { eta } if stepping => {
+                    self.alpha_t += eta * (self.cfg.alpha - err);
+                }
+                CalibrationMode::QuantileTracking { lr } if stepping => {
+                    self.q_hat *= (lr * (err - self.cfg.alpha)).exp();
+                }
+                _ => {}
+            }
+            covered += u64::from(hit);
+            covered_at_start += u64::from(is_covered(t, q_start));
+            infinite += u64::from(q.is_infinite());
+            widths.push(2.0 * q * floored_sigma(t.sigma.into()));
         }
         let n = tuples.len() as f64;
+        let mean_width = widths.iter().sum::<f64>() / n;
+        widths.sort_by(f64::total_cmp);
+        let median_width = percentile(&widths, 0.5).unwrap_or(f64::NAN);
         let coverage_online = covered as f64 / n;
-
-        if let CalibrationMode::Aci { eta } = self.cfg.mode
-            && self.cfg.conformal
-            && !tuples.is_empty()
-        {
-            let err = 1.0 - coverage_online;
-            // Without clamping, ACI keeps alpha_t in [-eta, 1 + eta] by itself when q-hat follows
-            // alpha_t every rollout (level <= 0 covers everything, level >= 1 nothing). q-hat only
-            // follows on the N_update schedule, so clamp to that range to stop a stale q-hat from
-            // winding alpha_t up without bound.
-            self.alpha_t = (self.alpha_t + eta * (self.cfg.alpha - err)).clamp(-eta, 1.0 + eta);
+        if counted && !tuples.is_empty() {
+            self.online.record_many(covered, tuples.len() as u64);
+            self.delayed
+                .record_many(covered_at_start, tuples.len() as u64);
+            self.infinite.record_many(infinite, tuples.len() as u64);
+            self.rollout_coverage.push(coverage_online);
+            self.rollout_width
+                .push(median_width.is_finite().then_some(median_width));
         }
 
-        let keep = tuples.len().min(self.cfg.n_cal);
-        for t in &tuples[tuples.len() - keep..] {
-            if self.window.len() == self.cfg.n_cal {
-                self.window.pop_front();
-            }
-            self.window.push_back(*t);
-        }
+        self.enter(tuples);
 
         self.episodes_since_update += finished_episodes;
         let q_updated = self.cfg.conformal
-            && self.episodes_since_update >= self.cfg.n_update
-            && self.window.len() >= self.cfg.n_min;
+            && self.window.len() >= self.cfg.n_min
+            && (self.episodes_since_update >= self.cfg.n_update
+                || self.cfg.mode != CalibrationMode::Window);
         if q_updated {
             let mut scores = self.window_scores();
-            self.q_hat = quantile_in_place(&mut scores, self.alpha_t);
-            self.episodes_since_update = 0;
+            match self.cfg.mode {
+                CalibrationMode::Window => {
+                    self.q_hat = quantile_in_place(&mut scores, self.cfg.alpha);
+                    self.episodes_since_update = 0;
+                }
+                CalibrationMode::Aci { .. } => {
+                    self.q_hat = quantile_in_place(&mut scores, self.alpha_t);
+                }
+                CalibrationMode::QuantileTracking { .. } if !self.calibrated => {
+                    // Start from the set's own quantile instead of the arbitrary 1.
+                    self.q_hat = tracking_start(&mut scores, self.cfg.alpha);
+                }
+                CalibrationMode::QuantileTracking { .. } => {}
+            }
+            self.calibrated = true;
         }
 
         RolloutCalibration {
             coverage_online,
-            mean_width: if q.is_infinite() {
-                f64::INFINITY
-            } else {
-                width_sum / n
-            },
+            mean_width,
+            median_width,
+            infinite_share: infinite as f64 / n,
+            calibrated: counted,
             q_updated,
+        }
+    }
+
+    /// Line 8: the rollout's tuples enter the FIFO, all of its newest `n_cal` or an even spread.
+    fn enter(&mut self, tuples: &[CalibrationTuple]) {
+        let keep = tuples.len().min(self.cfg.n_cal);
+        let mut push = |t: CalibrationTuple| {
+            if self.window.len() == self.cfg.n_cal {
+                self.window.pop_front();
+            }
+            self.window.push_back(t);
+        };
+        match self.cfg.set {
+            CalibrationSet::Fifo => tuples[tuples.len() - keep..].iter().for_each(|t| push(*t)),
+            // The midpoints of `keep` equal strides: deterministic, in time order.
+            CalibrationSet::Spread => (0..keep)
+                .map(|j| (2 * j + 1) * tuples.len() / (2 * keep))
+                .for_each(|i| push(tuples[i])),
         }
     }
 
@@ -299,7 +448,7 @@ impl Calibrator {
         interval(value, sigma, self.q_hat)
     }
 
-    /// In-sample coverage: the fraction of the window's own scores `<= q-hat`; `None` while empty.
+    /// In-sample coverage: the fraction of the set's own scores `<= q-hat`; `None` while empty.
     pub fn coverage_window(&self) -> Option<f64> {
         if self.window.is_empty() {
             return None;
@@ -312,17 +461,39 @@ impl Calibrator {
         Some(covered as f64 / self.window.len() as f64)
     }
 
-    /// Cumulative out-of-sample coverage over every rollout observed; `None` before any tuple.
+    /// Cumulative out-of-sample coverage over the calibrated rollouts; `None` before any.
     pub fn coverage_online_cumulative(&self) -> Option<f64> {
         self.online.fraction()
     }
 
-    /// Tuples currently in the window (at most `n_cal`).
+    /// The run's online record so far.
+    pub fn online_record(&self) -> OnlineRecord {
+        let mut coverage = self.rollout_coverage.clone();
+        coverage.sort_by(f64::total_cmp);
+        let mut widths: Vec<f64> = self
+            .rollout_width
+            .iter()
+            .map(|w| w.unwrap_or(f64::INFINITY))
+            .collect();
+        widths.sort_by(f64::total_cmp);
+        OnlineRecord {
+            coverage: self.online.fraction(),
+            coverage_delayed: self.delayed.fraction(),
+            coverage_median: percentile(&coverage, 0.5),
+            coverage_q25: percentile(&coverage, 0.25),
+            coverage_q75: percentile(&coverage, 0.75),
+            infinite_share: self.infinite.fraction(),
+            width_median: percentile(&widths, 0.5).filter(|w| w.is_finite()),
+            rollouts: coverage.len() as u64,
+        }
+    }
+
+    /// Tuples currently in the set (at most `n_cal`).
     pub fn window_len(&self) -> usize {
         self.window.len()
     }
 
-    /// The level q-hat is computed at: ACI's `alpha_t`, or `alpha` in Window mode.
+    /// ACI's level after the latest tuple, or `alpha` in the other modes.
     pub fn alpha_t(&self) -> f64 {
         self.alpha_t
     }
@@ -330,6 +501,54 @@ impl Calibrator {
     fn window_scores(&self) -> Vec<f64> {
         self.window.iter().map(conformity_score).collect()
     }
+
+    fn sorted_scores(&self) -> Vec<f64> {
+        let mut scores = self.window_scores();
+        scores.sort_by(f64::total_cmp);
+        scores
+    }
+}
+
+/// [`conformal_quantile`] on scores sorted ascending: one index, for ACI's per-tuple lookups.
+fn sorted_quantile(sorted: &[f64], alpha: f64) -> f64 {
+    if alpha >= 1.0 {
+        return 0.0;
+    }
+    let k = conformal_rank(sorted.len(), alpha);
+    if k == 0 || k > sorted.len() {
+        return f64::INFINITY;
+    }
+    sorted[k - 1]
+}
+
+/// Where quantile tracking starts: the set's conformal quantile, or its largest finite score
+/// when the level asks for more tuples than the set holds; 1 for a set with no positive finite
+/// score. Always positive and finite, so the multiplicative steps keep it so.
+fn tracking_start(scores: &mut [f64], alpha: f64) -> f64 {
+    let q = quantile_in_place(scores, alpha);
+    if q.is_finite() && q > 0.0 {
+        return q;
+    }
+    scores
+        .iter()
+        .copied()
+        .filter(|s| s.is_finite() && *s > 0.0)
+        .max_by(f64::total_cmp)
+        .unwrap_or(1.0)
+}
+
+/// The `p`-quantile of values sorted ascending, interpolated linearly between order statistics
+/// (numpy's default); `None` for no values. An infinite neighbour gives infinity, not NaN.
+pub fn percentile(sorted: &[f64], p: f64) -> Option<f64> {
+    let last = sorted.len().checked_sub(1)?;
+    let rank = p.clamp(0.0, 1.0) * last as f64;
+    let (lo, hi) = (sorted[rank.floor() as usize], sorted[rank.ceil() as usize]);
+    let frac = rank - rank.floor();
+    Some(if lo == hi || frac == 0.0 {
+        lo
+    } else {
+        lo + frac * (hi - lo)
+    })
 }
 
 /// Serde for an f64 that may be `+inf`: stored as `null`, because JSON has no infinity and
@@ -377,6 +596,7 @@ mod tests {
             n_min,
             n_update,
             mode: CalibrationMode::Window,
+            set: CalibrationSet::Fifo,
             conformal: true,
         }
     }
@@ -559,7 +779,70 @@ mod tests {
         let second = cal.observe_rollout(&batch, 0);
         assert_eq!(second.coverage_online, 0.75);
         assert_eq!(second.mean_width, 5.0);
-        assert_eq!(cal.coverage_online_cumulative(), Some(0.5));
+        assert_eq!(second.median_width, 5.0);
+        assert_eq!(second.infinite_share, 0.0);
+        // The first rollout met the initial q = 1, not one calibrated on data: burn-in.
+        assert!(!first.calibrated && second.calibrated);
+        assert_eq!(cal.coverage_online_cumulative(), Some(0.75));
+    }
+
+    #[test]
+    fn the_online_record_leaves_out_the_burn_in_and_reports_the_spread_of_rollouts() {
+        let mut cal = Calibrator::new(config(0.5, 4, 4, 2));
+        // Two rollouts of 2 fill the set to n_min = 4 and finish n_update = 2 episodes: both
+        // are burn-in.
+        for _ in 0..2 {
+            assert!(
+                !cal.observe_rollout(&[scored(1.0), scored(3.0)], 1)
+                    .calibrated
+            );
+        }
+        assert_eq!(cal.online_record().rollouts, 0);
+        assert_eq!(cal.coverage_online_cumulative(), None);
+        assert_eq!(cal.q_hat(), 3.0); // k = ceil(2.5) = 3 of [1, 1, 3, 3]
+        // No episode ends, so q-hat stays 3: coverage 1, 1/2, 0 and 1/2 of four rollouts.
+        let rollouts: [&[f32]; 4] = [&[1.0, 2.0], &[2.0, 9.0], &[9.0, 9.0], &[1.0, 9.0]];
+        for scores in rollouts {
+            let batch: Vec<_> = scores.iter().map(|&s| scored(s)).collect();
+            assert!(cal.observe_rollout(&batch, 0).calibrated);
+        }
+        let record = cal.online_record();
+        assert_eq!(record.rollouts, 4);
+        assert_eq!(record.coverage, Some(0.5));
+        assert_eq!(record.coverage_delayed, Some(0.5));
+        assert_eq!(record.coverage_median, Some(0.5));
+        assert_eq!(record.coverage_q25, Some(0.375));
+        assert_eq!(record.coverage_q75, Some(0.625));
+        assert_eq!(record.infinite_share, Some(0.0));
+        assert_eq!(record.width_median, Some(6.0)); // 2 q sigma
+    }
+
+    #[test]
+    fn a_spread_set_takes_evenly_spaced_tuples_of_a_long_rollout() {
+        let mut cfg = config(0.1, 4, 1, 1);
+        cfg.set = CalibrationSet::Spread;
+        let mut cal = Calibrator::new(cfg);
+        let long: Vec<_> = (0..16).map(|i| scored(i as f32)).collect();
+        cal.observe_rollout(&long, 0);
+        let kept: Vec<f32> = cal.window.iter().map(|t| t.target).collect();
+        assert_eq!(kept, [2.0, 6.0, 10.0, 14.0]);
+        // A rollout shorter than N_cal enters whole, pushing out the oldest.
+        cal.observe_rollout(&[scored(100.0), scored(101.0)], 0);
+        let kept: Vec<f32> = cal.window.iter().map(|t| t.target).collect();
+        assert_eq!(kept, [10.0, 14.0, 100.0, 101.0]);
+    }
+
+    #[test]
+    fn percentile_interpolates_between_order_statistics_like_numpy() {
+        let xs = [1.0, 2.0, 4.0, 8.0];
+        assert_eq!(percentile(&xs, 0.5), Some(3.0));
+        assert_eq!(percentile(&xs, 0.25), Some(1.75));
+        assert_eq!(percentile(&xs, 1.0), Some(8.0));
+        assert_eq!(percentile(&[5.0], 0.3), Some(5.0));
+        assert_eq!(percentile(&[], 0.5), None);
+        let inf = f64::INFINITY;
+        assert_eq!(percentile(&[1.0, inf, inf], 0.5), Some(inf));
+        assert_eq!(percentile(&[1.0, 2.0, inf], 0.75), Some(inf));
     }
 
     #[test]
@@ -646,7 +929,7 @@ mod tests {
     }
 
     #[test]
-    fn calibration_mode_serializes_as_window_or_aci() {
+    fn calibration_modes_and_sets_serialize_by_name_and_old_configs_read_as_fifo() {
         assert_eq!(
             serde_json::to_string(&CalibrationMode::Window).expect("serialize"),
             r#""window""#
@@ -654,67 +937,142 @@ mod tests {
         let aci: CalibrationMode =
             serde_json::from_str(r#"{"aci":{"eta":0.01}}"#).expect("deserialize");
         assert_eq!(aci, CalibrationMode::Aci { eta: 0.01 });
+        let tracking = CalibrationMode::QuantileTracking { lr: 0.02 };
+        assert_eq!(
+            serde_json::to_string(&tracking).expect("serialize"),
+            r#"{"quantile_tracking":{"lr":0.02}}"#
+        );
+        assert_eq!(
+            serde_json::to_string(&CalibrationSet::ALL).expect("serialize"),
+            r#"["fifo","spread"]"#
+        );
+        // A checkpoint written before calibration sets existed.
+        let old: CalibratorConfig = serde_json::from_str(
+            r#"{"alpha":0.1,"n_cal":500,"n_min":100,"n_update":15,"mode":"window","conformal":true}"#,
+        )
+        .expect("deserialize");
+        assert_eq!(old, CalibratorConfig::default());
     }
 
+    /// A set of scores 1..=10 (n = 10), then tuples that must each meet the level left by the
+    /// tuple before them.
     #[test]
-    fn aci_level_moves_against_miscoverage() {
-        let mut cfg = config(0.1, 100, 1, 1_000);
+    fn aci_steps_its_level_after_every_tuple_and_reads_the_sets_quantile_at_it() {
+        let mut cfg = config(0.1, 10, 10, 1_000);
         cfg.mode = CalibrationMode::Aci { eta: 0.1 };
         let mut cal = Calibrator::new(cfg);
-        // Every tuple missed (score 5 > q = 1): alpha_t <- 0.1 + 0.1 * (0.1 - 1) = 0.01.
-        cal.observe_rollout(&[scored(5.0); 4], 0);
-        assert!((cal.alpha_t() - 0.01).abs() < 1e-12);
-        // Every tuple covered: alpha_t <- 0.01 + 0.1 * 0.1 = 0.02.
-        cal.observe_rollout(&[scored(0.5); 4], 0);
-        assert!((cal.alpha_t() - 0.02).abs() < 1e-12);
-        // A stale q-hat keeps missing: alpha_t bottoms out at -eta instead of winding up.
-        for _ in 0..100 {
-            cal.observe_rollout(&[scored(5.0); 4], 0);
-        }
-        assert_eq!(cal.alpha_t(), -0.1);
+        let set: Vec<_> = (1..=10).map(|i| scored(i as f32)).collect();
+        assert!(!cal.observe_rollout(&set, 0).calibrated);
+        assert_eq!(cal.q_hat(), 10.0); // k = ceil(0.9 * 11) = 10
+        assert_eq!(cal.alpha_t(), 0.1);
+        let report = cal.observe_rollout(&[scored(20.0), scored(20.0), scored(0.5)], 0);
+        // 1st: q = 10 misses, alpha_t = 0.1 + 0.1 (0.1 - 1) = 0.01, where k = 11 > n: q = inf.
+        // 2nd: covered by the infinite interval, alpha_t = 0.02: k = ceil(0.98 * 11) = 11, inf.
+        // 3rd: covered, alpha_t = 0.03.
+        assert!(report.calibrated);
+        assert!((report.coverage_online - 2.0 / 3.0).abs() < 1e-12);
+        assert!((report.infinite_share - 2.0 / 3.0).abs() < 1e-12);
+        assert_eq!(report.mean_width, f64::INFINITY);
+        assert_eq!(report.median_width, f64::INFINITY);
+        assert!((cal.alpha_t() - 0.03).abs() < 1e-12);
+        let record = cal.online_record();
+        assert_eq!((record.rollouts, record.width_median), (1, None));
+        // Against the rollout's starting q = 10 only the last tuple is covered.
+        assert!((record.coverage_delayed.unwrap() - 1.0 / 3.0).abs() < 1e-12);
     }
 
-    /// Errors whose scale grows every rollout while sigma does not keep up: the window's q-hat lags
-    /// and undercovers, ACI moves its level until long-run coverage is back at 1 - alpha. With q-hat
-    /// refreshed every rollout, Gibbs & Candes' bound gives |coverage - (1 - alpha)| <=
-    /// (max(alpha, 1 - alpha) + eta) / (eta * T) = 0.019 here, whatever the stream.
     #[test]
-    fn aci_holds_long_run_coverage_on_a_drifting_stream_where_the_window_undercovers() {
-        const ROLLOUTS: usize = 1_000;
-        const ROLLOUT_LEN: usize = 64;
-        const GROWTH: f64 = 0.04; // error scale x e^0.04 per rollout
-        let alpha = 0.1;
-        let run = |mode: CalibrationMode| {
-            let mut cfg = config(alpha, 500, 100, 15);
-            cfg.mode = mode;
-            let mut cal = Calibrator::new(cfg);
-            let mut rng = ChaCha8Rng::seed_from_u64(42);
-            let noise = Normal::new(0.0f64, 1.0).expect("valid normal");
-            for r in 0..ROLLOUTS {
-                let scale = (GROWTH * r as f64).exp();
-                let batch: Vec<_> = (0..ROLLOUT_LEN)
+    fn quantile_tracking_steps_the_log_of_q_after_every_tuple() {
+        let mut cfg = config(0.1, 2, 2, 1_000);
+        cfg.mode = CalibrationMode::QuantileTracking { lr: 0.5 };
+        let mut cal = Calibrator::new(cfg.clone());
+        cal.observe_rollout(&[scored(1.0), scored(3.0)], 0);
+        // k = 3 > n = 2: q starts at the largest score.
+        assert_eq!(cal.q_hat(), 3.0);
+        let report = cal.observe_rollout(&[scored(4.0), scored(0.5)], 0);
+        // Miss: q = 3 e^(0.5 * 0.9); covered: q = 3 e^(0.45 - 0.05) = 3 e^0.4.
+        assert_eq!(report.coverage_online, 0.5);
+        assert!((cal.q_hat() - 3.0 * 0.4f64.exp()).abs() < 1e-12);
+        assert_eq!(report.infinite_share, 0.0);
+        // The set moved on, but tracking does not restart from it.
+        cal.observe_rollout(&[scored(100.0), scored(100.0)], 0);
+        assert!((cal.q_hat() - 3.0 * 1.3f64.exp()).abs() < 1e-9);
+
+        // A long covered stretch shrinks q towards 0 without reaching it.
+        let mut cal = Calibrator::new(cfg);
+        cal.observe_rollout(&[scored(1.0), scored(3.0)], 0);
+        cal.observe_rollout(&[scored(0.0); 1_000], 0);
+        assert!(cal.q_hat() > 0.0 && cal.q_hat() < 1e-10, "{}", cal.q_hat());
+    }
+
+    fn drifting_stream(growth: f64, rollouts: usize, len: usize) -> Vec<Vec<CalibrationTuple>> {
+        let mut rng = ChaCha8Rng::seed_from_u64(42);
+        let noise = Normal::new(0.0f64, 1.0).expect("valid normal");
+        (0..rollouts)
+            .map(|r| {
+                let scale = (growth * r as f64).exp();
+                (0..len)
                     .map(|_| {
                         let sigma = rng.random_range(0.5..1.5);
-                        tuple(
-                            0.0,
-                            (scale * sigma * noise.sample(&mut rng)) as f32,
-                            sigma as f32,
-                        )
+                        let error = scale * sigma * noise.sample(&mut rng);
+                        tuple(0.0, error as f32, sigma as f32)
                     })
-                    .collect();
-                // 15 episodes per rollout: q-hat follows every rollout.
-                cal.observe_rollout(&batch, 15);
-            }
-            cal.coverage_online_cumulative().expect("observed rollouts")
-        };
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// Online record of `mode` on `stream`, 15 episodes per rollout so the window follows every
+    /// rollout.
+    fn run_online(
+        mode: CalibrationMode,
+        alpha: f64,
+        stream: &[Vec<CalibrationTuple>],
+    ) -> OnlineRecord {
+        let mut cfg = config(alpha, 500, 100, 15);
+        cfg.mode = mode;
+        let mut cal = Calibrator::new(cfg);
+        for batch in stream {
+            cal.observe_rollout(batch, 15);
+        }
+        cal.online_record()
+    }
+
+    /// Errors whose scale grows every rollout while sigma does not keep up: the window's q-hat
+    /// lags and undercovers; both online methods hold long-run coverage. ACI has Gibbs & Candes'
+    /// bound, whatever the stream: |coverage - (1 - alpha)| <= (max(alpha, 1 - alpha) + eta) /
+    /// (eta T), 0.0036 here (T = 998 * 64 tuples after the burn-in). Quantile tracking, whose ln q
+    /// moves by `lr` per unit of miscoverage, must lag a growth of the scores' log by g per
+    /// rollout of n tuples by a miscoverage of about g / (n lr) = 0.0125: allowed 1.5 times that.
+    #[test]
+    fn aci_and_quantile_tracking_hold_long_run_coverage_on_a_drifting_stream() {
+        let alpha = 0.1;
+        let eta = 0.005;
+        let (growth, len, lr) = (0.04, 64, 0.05);
+        let stream = drifting_stream(growth, 1_000, len);
         let target = 1.0 - alpha;
-        let window_gap = (run(CalibrationMode::Window) - target).abs();
-        let aci_gap = (run(CalibrationMode::Aci { eta: 0.05 }) - target).abs();
-        assert!(aci_gap <= 0.03, "ACI coverage off by {aci_gap}");
-        assert!(aci_gap < window_gap, "ACI {aci_gap} vs window {window_gap}");
+        let gap = |r: &OnlineRecord| (r.coverage.expect("counted rollouts") - target).abs();
+        let window = run_online(CalibrationMode::Window, alpha, &stream);
+        let aci = run_online(CalibrationMode::Aci { eta }, alpha, &stream);
+        let tracking = run_online(CalibrationMode::QuantileTracking { lr }, alpha, &stream);
+        let bound = (0.9 + eta) / (eta * (aci.rollouts as usize * len) as f64);
+        assert!(gap(&aci) <= bound, "ACI off by {} > {bound}", gap(&aci));
+        let lag = growth / (len as f64 * lr);
         assert!(
-            window_gap > 0.03,
-            "the drift should defeat the fixed-level window: {window_gap}"
+            gap(&tracking) <= 1.5 * lag,
+            "tracking off by {} > 1.5 x {lag}",
+            gap(&tracking)
+        );
+        assert!(
+            gap(&window) > 0.03,
+            "the drift should defeat the window: {}",
+            gap(&window)
+        );
+        assert_eq!(tracking.infinite_share, Some(0.0));
+        assert!(
+            aci.infinite_share.expect("counted") < 0.05,
+            "ACI infinite share {:?}",
+            aci.infinite_share
         );
     }
 }

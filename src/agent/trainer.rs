@@ -16,8 +16,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 pub use super::checkpoint::Checkpoint;
-use super::config::{BackendKind, TrainConfig};
-use super::conformal::{CalibrationTuple, Calibrator};
+use super::config::{BackendKind, Calibration, CalibrationSet, TrainConfig};
+use super::conformal::{CalibrationTuple, Calibrator, OnlineRecord, RolloutCalibration};
 use super::eval::{EvalProtocol, Evaluation, IntervalSpec, evaluate};
 use super::learner::Learner;
 use super::loss::UpdateStats;
@@ -83,15 +83,33 @@ pub struct MetricPoint {
     pub q_hat: Option<f64>,
     /// Out-of-sample coverage of this update's rollout, before it entered the window.
     pub coverage_online: Option<f64>,
-    /// The same, cumulated over the run so far.
+    /// The same over every tuple of the run's calibrated rollouts so far: the burn-in (rollouts
+    /// that met the initial q = 1, before any calibration on data) is left out.
     pub coverage_online_cumulative: Option<f64>,
+    /// Median and quartiles of the per-rollout `coverage_online` over the calibrated rollouts so
+    /// far: the mean hides a heavy left tail.
+    #[serde(default)]
+    pub coverage_online_median: Option<f64>,
+    #[serde(default)]
+    pub coverage_online_q25: Option<f64>,
+    #[serde(default)]
+    pub coverage_online_q75: Option<f64>,
+    /// Share of infinite intervals over the calibrated rollouts' tuples so far.
+    #[serde(default)]
+    pub infinite_share: Option<f64>,
     /// In-sample coverage of the calibration window by its own q-hat.
     pub coverage_window: Option<f64>,
     /// Coverage of Monte-Carlo returns on this evaluation's episodes.
     pub coverage_eval: Option<f64>,
-    /// Mean interval width 2 q sigma over this rollout.
+    /// Mean interval width 2 q sigma over this rollout (None when any interval was infinite).
     pub interval_width: Option<f64>,
-    /// ACI's current level (equals alpha in window mode).
+    /// Median interval width over this rollout (None when it is infinite).
+    #[serde(default)]
+    pub interval_width_median: Option<f64>,
+    /// Share of this rollout's intervals that were infinite.
+    #[serde(default)]
+    pub interval_infinite_share: Option<f64>,
+    /// ACI's level after this rollout's last tuple (alpha in the other modes).
     pub alpha_t: Option<f64>,
     pub entropy: f64,
     pub policy_loss: f64,
@@ -115,13 +133,40 @@ pub struct TrainResult {
     /// The last evaluation's mean return (paper 5.1: "final reported reward").
     pub final_reward: f64,
     pub final_reward_std: f64,
+    /// Online coverage over the calibrated rollouts (burn-in left out), as `MetricPoint`'s
+    /// `coverage_online_cumulative`; the next four are its spread, as there.
     pub coverage_online: Option<f64>,
+    #[serde(default)]
+    pub coverage_online_median: Option<f64>,
+    #[serde(default)]
+    pub coverage_online_q25: Option<f64>,
+    #[serde(default)]
+    pub coverage_online_q75: Option<f64>,
+    #[serde(default)]
+    pub infinite_share: Option<f64>,
     pub coverage_window: Option<f64>,
     pub coverage_eval: Option<f64>,
     pub q_hat: Option<f64>,
+    /// Mean width over the last rollout.
     pub interval_width: Option<f64>,
+    /// Median over the calibrated rollouts of each rollout's median width.
+    #[serde(default)]
+    pub interval_width_median: Option<f64>,
     pub steps_per_second: f64,
     pub wall_seconds: f64,
+    /// With `compare_calibrations`: the online record of every calibration on this run's
+    /// stream, the run's own first.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub calibrations: Vec<CalibrationReport>,
+}
+
+/// One calibration's online record on a run's stream.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct CalibrationReport {
+    pub calibration: Calibration,
+    pub calibration_set: CalibrationSet,
+    #[serde(flatten)]
+    pub online: OnlineRecord,
 }
 
 /// How a call to [`Trainer::run`] ended.
@@ -181,6 +226,9 @@ pub struct RunState {
     pub rng: ChaCha8Rng,
     /// The calibration window and q-hat (eq. 4-5); None for a run without intervals.
     pub calibrator: Option<Calibrator>,
+    /// With `compare_calibrations`: every other method and set, fed the same tuples.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub compared: Vec<Calibrator>,
     /// The envs' current observations, and which of them start an episode.
     pub obs: Vec<f32>,
     pub starts: Vec<bool>,
@@ -200,6 +248,19 @@ pub struct Trainer {
     last_width: Option<f64>,
     /// `run` returned [`Outcome::Abandoned`]: the state is not a rollout boundary's.
     abandoned: bool,
+}
+
+/// With `compare_calibrations`, a calibrator for every other (method, set), in a fixed order.
+fn compared_calibrators(config: &TrainConfig) -> Vec<Calibrator> {
+    if !(config.compare_calibrations && config.measures_coverage()) {
+        return Vec::new();
+    }
+    Calibration::ALL
+        .into_iter()
+        .flat_map(|c| CalibrationSet::ALL.map(|s| (c, s)))
+        .filter(|&pair| pair != (config.calibration, config.calibration_set))
+        .map(|(c, s)| Calibrator::new(config.calibrator_config_for(c, s)))
+        .collect()
 }
 
 /// Seeds of the evaluation episodes sit far from the training envs' seeds.
@@ -234,6 +295,7 @@ impl Trainer {
                 calibrator: config
                     .measures_coverage()
                     .then(|| Calibrator::new(config.calibrator_config())),
+                compared: compared_calibrators(&config),
                 obs,
                 starts: vec![true; config.n_envs],
                 recent_returns: VecDeque::new(),
@@ -450,10 +512,7 @@ impl Trainer {
     }
 
     /// Algorithm 1 lines 5-11: the rollout's (V, G, sigma) enter the window; q-hat follows.
-    fn calibrate(
-        &mut self,
-        finished_episodes: usize,
-    ) -> Option<super::conformal::RolloutCalibration> {
+    fn calibrate(&mut self, finished_episodes: usize) -> Option<RolloutCalibration> {
         let calibrator = self.run.calibrator.as_mut()?;
         let tuples: Vec<CalibrationTuple> = (0..self.buffer.len())
             .map(|i| CalibrationTuple {
@@ -462,6 +521,9 @@ impl Trainer {
                 sigma: self.buffer.sigmas[i],
             })
             .collect();
+        for other in &mut self.run.compared {
+            other.observe_rollout(&tuples, finished_episodes);
+        }
         Some(calibrator.observe_rollout(&tuples, finished_episodes))
     }
 
@@ -510,10 +572,13 @@ impl Trainer {
     fn metric_point(
         &self,
         stats: &UpdateStats,
-        calibration: Option<super::conformal::RolloutCalibration>,
+        calibration: Option<RolloutCalibration>,
     ) -> MetricPoint {
         let finite = |x: f64| x.is_finite().then_some(x);
         let calibrator = self.run.calibrator.as_ref();
+        let online = calibrator
+            .map(Calibrator::online_record)
+            .unwrap_or_default();
         MetricPoint {
             step: self.run.progress.steps,
             update: self.run.progress.updates,
@@ -525,10 +590,18 @@ impl Trainer {
             eval_reward_std: None,
             q_hat: calibrator.and_then(|c| finite(c.q_hat())),
             coverage_online: calibration.and_then(|c| finite(c.coverage_online)),
-            coverage_online_cumulative: calibrator.and_then(Calibrator::coverage_online_cumulative),
+            coverage_online_cumulative: online.coverage,
+            coverage_online_median: online.coverage_median,
+            coverage_online_q25: online.coverage_q25,
+            coverage_online_q75: online.coverage_q75,
+            infinite_share: online.infinite_share,
             coverage_window: calibrator.and_then(Calibrator::coverage_window),
             coverage_eval: None,
             interval_width: calibration.and_then(|c| finite(c.mean_width)),
+            interval_width_median: calibration.and_then(|c| finite(c.median_width)),
+            interval_infinite_share: calibration
+                .map(|c| c.infinite_share)
+                .filter(|s| !s.is_nan()),
             alpha_t: calibrator.map(Calibrator::alpha_t),
             entropy: stats.entropy,
             policy_loss: stats.policy_loss,
@@ -545,7 +618,15 @@ impl Trainer {
     fn result(&self) -> TrainResult {
         let finite = |x: f64| x.is_finite().then_some(x);
         let calibrator = self.run.calibrator.as_ref();
+        let online = calibrator
+            .map(Calibrator::online_record)
+            .unwrap_or_default();
         let last = self.run.last_evaluation.as_ref();
+        let report = |c: &Calibrator| CalibrationReport {
+            calibration: c.config().mode.kind(),
+            calibration_set: c.config().set,
+            online: c.online_record(),
+        };
         TrainResult {
             env: self.run.config.env.clone(),
             algorithm: self.run.config.algorithm.name().to_string(),
@@ -554,14 +635,28 @@ impl Trainer {
             episodes: self.run.progress.episodes,
             final_reward: last.map_or(f64::NAN, |e| e.reward_mean),
             final_reward_std: last.map_or(f64::NAN, |e| e.reward_std),
-            coverage_online: calibrator.and_then(Calibrator::coverage_online_cumulative),
+            coverage_online: online.coverage,
+            coverage_online_median: online.coverage_median,
+            coverage_online_q25: online.coverage_q25,
+            coverage_online_q75: online.coverage_q75,
+            infinite_share: online.infinite_share,
             coverage_window: calibrator.and_then(Calibrator::coverage_window),
             coverage_eval: last.and_then(|e| e.coverage_eval),
             q_hat: calibrator.and_then(|c| finite(c.q_hat())),
             interval_width: self.last_width,
+            interval_width_median: online.width_median,
             steps_per_second: self.run.progress.steps as f64
                 / self.run.progress.train_seconds.max(1e-9),
             wall_seconds: self.run.progress.wall_seconds,
+            calibrations: if self.run.compared.is_empty() {
+                Vec::new()
+            } else {
+                calibrator
+                    .into_iter()
+                    .chain(&self.run.compared)
+                    .map(report)
+                    .collect()
+            },
         }
     }
 }

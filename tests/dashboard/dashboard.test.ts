@@ -90,7 +90,16 @@ function drawnPoints(page: Page): Promise<Record<string, number>> {
   );
 }
 
-const FIELDS = ["eval_reward_mean", "q_hat", "coverage_online", "coverage_window", "coverage_eval", "interval_width"];
+const FIELDS = [
+  "eval_reward_mean",
+  "q_hat",
+  "coverage_online",
+  "coverage_online_median",
+  "coverage_window",
+  "coverage_eval",
+  "interval_width",
+  "interval_width_median",
+];
 
 test("a job launched from the form draws live charts, and a late viewer sees its whole history", async () => {
   const server = await startServer();
@@ -127,6 +136,9 @@ test("a job launched from the form draws live charts, and a late viewer sees its
   const drawn = await drawnPoints(page);
   for (const field of FIELDS) assert.equal(drawn[field], expected[field], field);
   assert.equal(drawn["band:reward"], expected.eval_reward_mean, "the ± std band has a point per evaluation");
+  assert.equal(drawn["band:coverage"], expected.coverage_online_median, "the IQR band follows the median");
+  assert.ok(expected.coverage_online_median! > 0, "the job has calibrated rollouts");
+  assert.match(await page.locator("#job-head").innerText(), /per rollout [\d.]+ \[[\d.]+, [\d.]+\]/);
   assert.equal(await page.locator("[data-chart=coverage] [data-ref='target 0.9']").count(), 1);
   assert.match(await page.locator(`tbody tr[data-job='${jobId}']`).innerText(), /succeeded/);
   // The job certified its final checkpoint before it succeeded: the head says what was found.

@@ -268,10 +268,10 @@ export interface components {
          */
         BackendKind: "flex" | "ndarray";
         /**
-         * @description How q-hat follows the stream: the paper's sliding window, or ACI on top of it.
+         * @description How q-hat follows the stream during training (agent::conformal has each one's guarantee).
          * @enum {string}
          */
-        Calibration: "window" | "aci";
+        Calibration: "window" | "aci" | "quantile_tracking";
         /**
          * @description Which calibration built the intervals of a response.
          * @enum {string}
@@ -318,6 +318,11 @@ export interface components {
             updated_at: string;
             certification?: components["schemas"]["CertificationSummary"] | null;
         };
+        /** @description One calibration's online record on a run's stream. */
+        CalibrationReport: components["schemas"]["OnlineRecord"] & {
+            calibration: components["schemas"]["Calibration"];
+            calibration_set: components["schemas"]["CalibrationSet"];
+        };
         /** @description What to certify; every field is optional. */
         CalibrationRequest: {
             /**
@@ -338,6 +343,11 @@ export interface components {
              */
             seed?: number | null;
         };
+        /**
+         * @description Which tuples of the stream form the calibration set.
+         * @enum {string}
+         */
+        CalibrationSet: "fifo" | "spread";
         /** @description The calibration behind a response's intervals. */
         CalibrationUsed: {
             kind: components["schemas"]["CalibrationKind"];
@@ -481,11 +491,16 @@ export interface components {
             n_min?: number | null;
             n_update?: number | null;
             calibration?: components["schemas"]["Calibration"] | null;
+            calibration_set?: components["schemas"]["CalibrationSet"] | null;
             /** Format: double */
             aci_eta?: number | null;
+            /** Format: double */
+            tracking_lr?: number | null;
+            compare_calibrations?: boolean | null;
             uncertainty_head?: boolean | null;
             conformal?: boolean | null;
             adaptive_entropy?: boolean | null;
+            detach_uncertainty?: boolean | null;
             n_evaluations?: number | null;
             eval_episodes?: number | null;
             backend?: components["schemas"]["BackendKind"] | null;
@@ -622,9 +637,25 @@ export interface components {
             coverage_online?: number | null;
             /**
              * Format: double
-             * @description The same, cumulated over the run so far.
+             * @description The same over every tuple of the run's calibrated rollouts so far: the burn-in (rollouts
+             *     that met the initial q = 1, before any calibration on data) is left out.
              */
             coverage_online_cumulative?: number | null;
+            /**
+             * Format: double
+             * @description Median and quartiles of the per-rollout `coverage_online` over the calibrated rollouts so
+             *     far: the mean hides a heavy left tail.
+             */
+            coverage_online_median?: number | null;
+            /** Format: double */
+            coverage_online_q25?: number | null;
+            /** Format: double */
+            coverage_online_q75?: number | null;
+            /**
+             * Format: double
+             * @description Share of infinite intervals over the calibrated rollouts' tuples so far.
+             */
+            infinite_share?: number | null;
             /**
              * Format: double
              * @description In-sample coverage of the calibration window by its own q-hat.
@@ -637,12 +668,22 @@ export interface components {
             coverage_eval?: number | null;
             /**
              * Format: double
-             * @description Mean interval width 2 q sigma over this rollout.
+             * @description Mean interval width 2 q sigma over this rollout (None when any interval was infinite).
              */
             interval_width?: number | null;
             /**
              * Format: double
-             * @description ACI's current level (equals alpha in window mode).
+             * @description Median interval width over this rollout (None when it is infinite).
+             */
+            interval_width_median?: number | null;
+            /**
+             * Format: double
+             * @description Share of this rollout's intervals that were infinite.
+             */
+            interval_infinite_share?: number | null;
+            /**
+             * Format: double
+             * @description ACI's level after this rollout's last tuple (alpha in the other modes).
              */
             alpha_t?: number | null;
             /** Format: double */
@@ -664,6 +705,49 @@ export interface components {
              * @description Training env steps per second of training wall time (evaluation excluded), cumulative.
              */
             steps_per_second: number;
+        };
+        /**
+         * @description The online record of a run over its calibrated rollouts (burn-in left out): what the summary,
+         *     the API and the experiments report.
+         */
+        OnlineRecord: {
+            /**
+             * Format: double
+             * @description Coverage over all their tuples, each scored in time order against the q its predecessors
+             *     left (the online protocol of Gibbs & Candes: a label is revealed before the next tuple).
+             */
+            coverage?: number | null;
+            /**
+             * Format: double
+             * @description The same tuples against the q in force when their rollout began: the coverage a live
+             *     deployment would see, since a lambda-return is known only at the rollout's end. Equal to
+             *     `coverage` for the window, which moves only between rollouts.
+             */
+            coverage_delayed?: number | null;
+            /**
+             * Format: double
+             * @description Median and quartiles of the per-rollout coverage (linear interpolation).
+             */
+            coverage_median?: number | null;
+            /** Format: double */
+            coverage_q25?: number | null;
+            /** Format: double */
+            coverage_q75?: number | null;
+            /**
+             * Format: double
+             * @description Share of their intervals that were infinite.
+             */
+            infinite_share?: number | null;
+            /**
+             * Format: double
+             * @description Median over rollouts of each rollout's median width; None when it is infinite.
+             */
+            width_median?: number | null;
+            /**
+             * Format: int64
+             * @description Rollouts counted.
+             */
+            rollouts: number;
         };
         /** @description The action distribution of the policy at a state. */
         PolicyDistribution: {
@@ -824,14 +908,29 @@ export interface components {
             n_min: number;
             n_update: number;
             calibration: components["schemas"]["Calibration"];
+            /** @description Which tuples form the calibration set: the paper's FIFO tail or a spread over the rollout. */
+            calibration_set?: components["schemas"]["CalibrationSet"];
             /**
              * Format: double
-             * @description ACI's step size eta (per rollout); used only with `calibration = "aci"`.
+             * @description ACI's step size eta, per tuple; used only with `calibration = "aci"`.
              */
             aci_eta: number;
+            /**
+             * Format: double
+             * @description Quantile tracking's step of ln q, per tuple; used only with
+             *     `calibration = "quantile_tracking"`.
+             */
+            tracking_lr?: number;
+            /**
+             * @description Also score every other calibration (method and set) on this run's stream, reported side by
+             *     side in the summary's `calibrations`. The training is the same: the others only watch.
+             */
+            compare_calibrations?: boolean;
             uncertainty_head: boolean;
             conformal: boolean;
             adaptive_entropy: boolean;
+            /** @description The uncertainty head reads the critic's features detached: L_UNC trains the head only. */
+            detach_uncertainty?: boolean;
             /** @description Number of evaluations over the run: one every floor(total_steps / n_evaluations) steps. */
             n_evaluations: number;
             eval_episodes: number;
@@ -861,20 +960,45 @@ export interface components {
             final_reward: number;
             /** Format: double */
             final_reward_std: number;
-            /** Format: double */
+            /**
+             * Format: double
+             * @description Online coverage over the calibrated rollouts (burn-in left out), as `MetricPoint`'s
+             *     `coverage_online_cumulative`; the next four are its spread, as there.
+             */
             coverage_online?: number | null;
+            /** Format: double */
+            coverage_online_median?: number | null;
+            /** Format: double */
+            coverage_online_q25?: number | null;
+            /** Format: double */
+            coverage_online_q75?: number | null;
+            /** Format: double */
+            infinite_share?: number | null;
             /** Format: double */
             coverage_window?: number | null;
             /** Format: double */
             coverage_eval?: number | null;
             /** Format: double */
             q_hat?: number | null;
-            /** Format: double */
+            /**
+             * Format: double
+             * @description Mean width over the last rollout.
+             */
             interval_width?: number | null;
+            /**
+             * Format: double
+             * @description Median over the calibrated rollouts of each rollout's median width.
+             */
+            interval_width_median?: number | null;
             /** Format: double */
             steps_per_second: number;
             /** Format: double */
             wall_seconds: number;
+            /**
+             * @description With `compare_calibrations`: the online record of every calibration on this run's
+             *     stream, the run's own first.
+             */
+            calibrations?: components["schemas"]["CalibrationReport"][];
         };
     };
     responses: never;

@@ -6,7 +6,9 @@ from .calibration import Calibration
 from .calibration_kind import CalibrationKind
 from .calibration_list import CalibrationList
 from .calibration_record import CalibrationRecord
+from .calibration_report import CalibrationReport
 from .calibration_request import CalibrationRequest
+from .calibration_set import CalibrationSet
 from .calibration_used import CalibrationUsed
 from .calibration_view import CalibrationView
 from .certification_summary import CertificationSummary
@@ -27,6 +29,7 @@ from .job_status import JobStatus
 from .list_meta import ListMeta
 from .metric_history import MetricHistory
 from .metric_point import MetricPoint
+from .online_record import OnlineRecord
 from .policy_distribution_type_0 import PolicyDistributionType0
 from .policy_distribution_type_1 import PolicyDistributionType1
 from .predict_request import PredictRequest
@@ -45,7 +48,9 @@ __all__ = (
     "CalibrationKind",
     "CalibrationList",
     "CalibrationRecord",
+    "CalibrationReport",
     "CalibrationRequest",
+    "CalibrationSet",
     "CalibrationUsed",
     "CalibrationView",
     "CertificationSummary",
@@ -66,6 +71,7 @@ __all__ = (
     "ListMeta",
     "MetricHistory",
     "MetricPoint",
+    "OnlineRecord",
     "PolicyDistributionType0",
     "PolicyDistributionType1",
     "PredictRequest",

@@ -3,6 +3,7 @@ from enum import StrEnum
 
 class Calibration(StrEnum):
     ACI = "aci"
+    QUANTILE_TRACKING = "quantile_tracking"
     WINDOW = "window"
 
     def __str__(self) -> str:

@@ -8,6 +8,7 @@ from attrs import define as _attrs_define
 from ..models.algorithm import Algorithm
 from ..models.backend_kind import BackendKind
 from ..models.calibration import Calibration
+from ..models.calibration_set import CalibrationSet
 from ..types import UNSET, Unset
 
 if TYPE_CHECKING:
@@ -48,10 +49,14 @@ class ConfigOverrides:
         n_min (int | None | Unset):
         n_update (int | None | Unset):
         calibration (Calibration | None | Unset):
+        calibration_set (CalibrationSet | None | Unset):
         aci_eta (float | None | Unset):
+        tracking_lr (float | None | Unset):
+        compare_calibrations (bool | None | Unset):
         uncertainty_head (bool | None | Unset):
         conformal (bool | None | Unset):
         adaptive_entropy (bool | None | Unset):
+        detach_uncertainty (bool | None | Unset):
         n_evaluations (int | None | Unset):
         eval_episodes (int | None | Unset):
         backend (BackendKind | None | Unset):
@@ -83,10 +88,14 @@ class ConfigOverrides:
     n_min: int | None | Unset = UNSET
     n_update: int | None | Unset = UNSET
     calibration: Calibration | None | Unset = UNSET
+    calibration_set: CalibrationSet | None | Unset = UNSET
     aci_eta: float | None | Unset = UNSET
+    tracking_lr: float | None | Unset = UNSET
+    compare_calibrations: bool | None | Unset = UNSET
     uncertainty_head: bool | None | Unset = UNSET
     conformal: bool | None | Unset = UNSET
     adaptive_entropy: bool | None | Unset = UNSET
+    detach_uncertainty: bool | None | Unset = UNSET
     n_evaluations: int | None | Unset = UNSET
     eval_episodes: int | None | Unset = UNSET
     backend: BackendKind | None | Unset = UNSET
@@ -248,11 +257,31 @@ class ConfigOverrides:
         else:
             calibration = self.calibration
 
+        calibration_set: None | str | Unset
+        if isinstance(self.calibration_set, Unset):
+            calibration_set = UNSET
+        elif isinstance(self.calibration_set, CalibrationSet):
+            calibration_set = self.calibration_set.value
+        else:
+            calibration_set = self.calibration_set
+
         aci_eta: float | None | Unset
         if isinstance(self.aci_eta, Unset):
             aci_eta = UNSET
         else:
             aci_eta = self.aci_eta
+
+        tracking_lr: float | None | Unset
+        if isinstance(self.tracking_lr, Unset):
+            tracking_lr = UNSET
+        else:
+            tracking_lr = self.tracking_lr
+
+        compare_calibrations: bool | None | Unset
+        if isinstance(self.compare_calibrations, Unset):
+            compare_calibrations = UNSET
+        else:
+            compare_calibrations = self.compare_calibrations
 
         uncertainty_head: bool | None | Unset
         if isinstance(self.uncertainty_head, Unset):
@@ -271,6 +300,12 @@ class ConfigOverrides:
             adaptive_entropy = UNSET
         else:
             adaptive_entropy = self.adaptive_entropy
+
+        detach_uncertainty: bool | None | Unset
+        if isinstance(self.detach_uncertainty, Unset):
+            detach_uncertainty = UNSET
+        else:
+            detach_uncertainty = self.detach_uncertainty
 
         n_evaluations: int | None | Unset
         if isinstance(self.n_evaluations, Unset):
@@ -355,14 +390,22 @@ class ConfigOverrides:
             field_dict["n_update"] = n_update
         if calibration is not UNSET:
             field_dict["calibration"] = calibration
+        if calibration_set is not UNSET:
+            field_dict["calibration_set"] = calibration_set
         if aci_eta is not UNSET:
             field_dict["aci_eta"] = aci_eta
+        if tracking_lr is not UNSET:
+            field_dict["tracking_lr"] = tracking_lr
+        if compare_calibrations is not UNSET:
+            field_dict["compare_calibrations"] = compare_calibrations
         if uncertainty_head is not UNSET:
             field_dict["uncertainty_head"] = uncertainty_head
         if conformal is not UNSET:
             field_dict["conformal"] = conformal
         if adaptive_entropy is not UNSET:
             field_dict["adaptive_entropy"] = adaptive_entropy
+        if detach_uncertainty is not UNSET:
+            field_dict["detach_uncertainty"] = detach_uncertainty
         if n_evaluations is not UNSET:
             field_dict["n_evaluations"] = n_evaluations
         if eval_episodes is not UNSET:
@@ -628,6 +671,23 @@ class ConfigOverrides:
 
         calibration = _parse_calibration(d.pop("calibration", UNSET))
 
+        def _parse_calibration_set(data: object) -> CalibrationSet | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            try:
+                if not isinstance(data, str):
+                    raise TypeError()
+                calibration_set_type_0 = CalibrationSet(data)
+
+                return calibration_set_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            return cast(CalibrationSet | None | Unset, data)
+
+        calibration_set = _parse_calibration_set(d.pop("calibration_set", UNSET))
+
         def _parse_aci_eta(data: object) -> float | None | Unset:
             if data is None:
                 return data
@@ -636,6 +696,26 @@ class ConfigOverrides:
             return cast(float | None | Unset, data)
 
         aci_eta = _parse_aci_eta(d.pop("aci_eta", UNSET))
+
+        def _parse_tracking_lr(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        tracking_lr = _parse_tracking_lr(d.pop("tracking_lr", UNSET))
+
+        def _parse_compare_calibrations(data: object) -> bool | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(bool | None | Unset, data)
+
+        compare_calibrations = _parse_compare_calibrations(
+            d.pop("compare_calibrations", UNSET)
+        )
 
         def _parse_uncertainty_head(data: object) -> bool | None | Unset:
             if data is None:
@@ -663,6 +743,17 @@ class ConfigOverrides:
             return cast(bool | None | Unset, data)
 
         adaptive_entropy = _parse_adaptive_entropy(d.pop("adaptive_entropy", UNSET))
+
+        def _parse_detach_uncertainty(data: object) -> bool | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(bool | None | Unset, data)
+
+        detach_uncertainty = _parse_detach_uncertainty(
+            d.pop("detach_uncertainty", UNSET)
+        )
 
         def _parse_n_evaluations(data: object) -> int | None | Unset:
             if data is None:
@@ -744,10 +835,14 @@ class ConfigOverrides:
             n_min=n_min,
             n_update=n_update,
             calibration=calibration,
+            calibration_set=calibration_set,
             aci_eta=aci_eta,
+            tracking_lr=tracking_lr,
+            compare_calibrations=compare_calibrations,
             uncertainty_head=uncertainty_head,
             conformal=conformal,
             adaptive_entropy=adaptive_entropy,
+            detach_uncertainty=detach_uncertainty,
             n_evaluations=n_evaluations,
             eval_episodes=eval_episodes,
             backend=backend,

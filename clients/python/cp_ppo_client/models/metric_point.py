@@ -35,11 +35,23 @@ class MetricPoint:
                 intervals).
             coverage_online (float | None | Unset): Out-of-sample coverage of this update's rollout, before it entered the
                 window.
-            coverage_online_cumulative (float | None | Unset): The same, cumulated over the run so far.
+            coverage_online_cumulative (float | None | Unset): The same over every tuple of the run's calibrated rollouts so
+                far: the burn-in (rollouts
+                that met the initial q = 1, before any calibration on data) is left out.
+            coverage_online_median (float | None | Unset): Median and quartiles of the per-rollout `coverage_online` over
+                the calibrated rollouts so
+                far: the mean hides a heavy left tail.
+            coverage_online_q25 (float | None | Unset):
+            coverage_online_q75 (float | None | Unset):
+            infinite_share (float | None | Unset): Share of infinite intervals over the calibrated rollouts' tuples so far.
             coverage_window (float | None | Unset): In-sample coverage of the calibration window by its own q-hat.
             coverage_eval (float | None | Unset): Coverage of Monte-Carlo returns on this evaluation's episodes.
-            interval_width (float | None | Unset): Mean interval width 2 q sigma over this rollout.
-            alpha_t (float | None | Unset): ACI's current level (equals alpha in window mode).
+            interval_width (float | None | Unset): Mean interval width 2 q sigma over this rollout (None when any interval
+                was infinite).
+            interval_width_median (float | None | Unset): Median interval width over this rollout (None when it is
+                infinite).
+            interval_infinite_share (float | None | Unset): Share of this rollout's intervals that were infinite.
+            alpha_t (float | None | Unset): ACI's level after this rollout's last tuple (alpha in the other modes).
             uncertainty_loss (float | None | Unset):
             beta_mean (float | None | Unset):
     """
@@ -59,9 +71,15 @@ class MetricPoint:
     q_hat: float | None | Unset = UNSET
     coverage_online: float | None | Unset = UNSET
     coverage_online_cumulative: float | None | Unset = UNSET
+    coverage_online_median: float | None | Unset = UNSET
+    coverage_online_q25: float | None | Unset = UNSET
+    coverage_online_q75: float | None | Unset = UNSET
+    infinite_share: float | None | Unset = UNSET
     coverage_window: float | None | Unset = UNSET
     coverage_eval: float | None | Unset = UNSET
     interval_width: float | None | Unset = UNSET
+    interval_width_median: float | None | Unset = UNSET
+    interval_infinite_share: float | None | Unset = UNSET
     alpha_t: float | None | Unset = UNSET
     uncertainty_loss: float | None | Unset = UNSET
     beta_mean: float | None | Unset = UNSET
@@ -122,6 +140,30 @@ class MetricPoint:
         else:
             coverage_online_cumulative = self.coverage_online_cumulative
 
+        coverage_online_median: float | None | Unset
+        if isinstance(self.coverage_online_median, Unset):
+            coverage_online_median = UNSET
+        else:
+            coverage_online_median = self.coverage_online_median
+
+        coverage_online_q25: float | None | Unset
+        if isinstance(self.coverage_online_q25, Unset):
+            coverage_online_q25 = UNSET
+        else:
+            coverage_online_q25 = self.coverage_online_q25
+
+        coverage_online_q75: float | None | Unset
+        if isinstance(self.coverage_online_q75, Unset):
+            coverage_online_q75 = UNSET
+        else:
+            coverage_online_q75 = self.coverage_online_q75
+
+        infinite_share: float | None | Unset
+        if isinstance(self.infinite_share, Unset):
+            infinite_share = UNSET
+        else:
+            infinite_share = self.infinite_share
+
         coverage_window: float | None | Unset
         if isinstance(self.coverage_window, Unset):
             coverage_window = UNSET
@@ -139,6 +181,18 @@ class MetricPoint:
             interval_width = UNSET
         else:
             interval_width = self.interval_width
+
+        interval_width_median: float | None | Unset
+        if isinstance(self.interval_width_median, Unset):
+            interval_width_median = UNSET
+        else:
+            interval_width_median = self.interval_width_median
+
+        interval_infinite_share: float | None | Unset
+        if isinstance(self.interval_infinite_share, Unset):
+            interval_infinite_share = UNSET
+        else:
+            interval_infinite_share = self.interval_infinite_share
 
         alpha_t: float | None | Unset
         if isinstance(self.alpha_t, Unset):
@@ -185,12 +239,24 @@ class MetricPoint:
             field_dict["coverage_online"] = coverage_online
         if coverage_online_cumulative is not UNSET:
             field_dict["coverage_online_cumulative"] = coverage_online_cumulative
+        if coverage_online_median is not UNSET:
+            field_dict["coverage_online_median"] = coverage_online_median
+        if coverage_online_q25 is not UNSET:
+            field_dict["coverage_online_q25"] = coverage_online_q25
+        if coverage_online_q75 is not UNSET:
+            field_dict["coverage_online_q75"] = coverage_online_q75
+        if infinite_share is not UNSET:
+            field_dict["infinite_share"] = infinite_share
         if coverage_window is not UNSET:
             field_dict["coverage_window"] = coverage_window
         if coverage_eval is not UNSET:
             field_dict["coverage_eval"] = coverage_eval
         if interval_width is not UNSET:
             field_dict["interval_width"] = interval_width
+        if interval_width_median is not UNSET:
+            field_dict["interval_width_median"] = interval_width_median
+        if interval_infinite_share is not UNSET:
+            field_dict["interval_infinite_share"] = interval_infinite_share
         if alpha_t is not UNSET:
             field_dict["alpha_t"] = alpha_t
         if uncertainty_loss is not UNSET:
@@ -277,6 +343,48 @@ class MetricPoint:
             d.pop("coverage_online_cumulative", UNSET)
         )
 
+        def _parse_coverage_online_median(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        coverage_online_median = _parse_coverage_online_median(
+            d.pop("coverage_online_median", UNSET)
+        )
+
+        def _parse_coverage_online_q25(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        coverage_online_q25 = _parse_coverage_online_q25(
+            d.pop("coverage_online_q25", UNSET)
+        )
+
+        def _parse_coverage_online_q75(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        coverage_online_q75 = _parse_coverage_online_q75(
+            d.pop("coverage_online_q75", UNSET)
+        )
+
+        def _parse_infinite_share(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        infinite_share = _parse_infinite_share(d.pop("infinite_share", UNSET))
+
         def _parse_coverage_window(data: object) -> float | None | Unset:
             if data is None:
                 return data
@@ -303,6 +411,28 @@ class MetricPoint:
             return cast(float | None | Unset, data)
 
         interval_width = _parse_interval_width(d.pop("interval_width", UNSET))
+
+        def _parse_interval_width_median(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        interval_width_median = _parse_interval_width_median(
+            d.pop("interval_width_median", UNSET)
+        )
+
+        def _parse_interval_infinite_share(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        interval_infinite_share = _parse_interval_infinite_share(
+            d.pop("interval_infinite_share", UNSET)
+        )
 
         def _parse_alpha_t(data: object) -> float | None | Unset:
             if data is None:
@@ -347,9 +477,15 @@ class MetricPoint:
             q_hat=q_hat,
             coverage_online=coverage_online,
             coverage_online_cumulative=coverage_online_cumulative,
+            coverage_online_median=coverage_online_median,
+            coverage_online_q25=coverage_online_q25,
+            coverage_online_q75=coverage_online_q75,
+            infinite_share=infinite_share,
             coverage_window=coverage_window,
             coverage_eval=coverage_eval,
             interval_width=interval_width,
+            interval_width_median=interval_width_median,
+            interval_infinite_share=interval_infinite_share,
             alpha_t=alpha_t,
             uncertainty_loss=uncertainty_loss,
             beta_mean=beta_mean,

@@ -8,6 +8,7 @@ from attrs import define as _attrs_define
 from ..models.algorithm import Algorithm
 from ..models.backend_kind import BackendKind
 from ..models.calibration import Calibration
+from ..models.calibration_set import CalibrationSet
 from ..types import UNSET, Unset
 
 if TYPE_CHECKING:
@@ -45,8 +46,9 @@ class TrainConfig:
         n_cal (int):
         n_min (int):
         n_update (int):
-        calibration (Calibration): How q-hat follows the stream: the paper's sliding window, or ACI on top of it.
-        aci_eta (float): ACI's step size eta (per rollout); used only with `calibration = "aci"`.
+        calibration (Calibration): How q-hat follows the stream during training (agent::conformal has each one's
+            guarantee).
+        aci_eta (float): ACI's step size eta, per tuple; used only with `calibration = "aci"`.
         uncertainty_head (bool):
         conformal (bool):
         adaptive_entropy (bool):
@@ -56,6 +58,14 @@ class TrainConfig:
         env_options (TrainConfigEnvOptions | Unset): Keyword arguments of `gymnasium.make(env, **env_options)`, e.g.
             `{"continuous": true}` for
             LunarLander-v3; empty for Gymnasium's defaults.
+        calibration_set (CalibrationSet | Unset): Which tuples of the stream form the calibration set.
+        tracking_lr (float | Unset): Quantile tracking's step of ln q, per tuple; used only with
+            `calibration = "quantile_tracking"`.
+        compare_calibrations (bool | Unset): Also score every other calibration (method and set) on this run's stream,
+            reported side by
+            side in the summary's `calibrations`. The training is the same: the others only watch.
+        detach_uncertainty (bool | Unset): The uncertainty head reads the critic's features detached: L_UNC trains the
+            head only.
         certify_episodes (int | Unset): Calibration episodes M_cal run with the frozen final checkpoint before a service
             job
             succeeds; 0 skips the certification (then `/predict` serves the training window's q-hat).
@@ -93,6 +103,10 @@ class TrainConfig:
     eval_episodes: int
     backend: BackendKind
     env_options: TrainConfigEnvOptions | Unset = UNSET
+    calibration_set: CalibrationSet | Unset = UNSET
+    tracking_lr: float | Unset = UNSET
+    compare_calibrations: bool | Unset = UNSET
+    detach_uncertainty: bool | Unset = UNSET
     certify_episodes: int | Unset = UNSET
     certify_test_episodes: int | Unset = UNSET
 
@@ -161,6 +175,16 @@ class TrainConfig:
         if not isinstance(self.env_options, Unset):
             env_options = self.env_options.to_dict()
 
+        calibration_set: str | Unset = UNSET
+        if not isinstance(self.calibration_set, Unset):
+            calibration_set = self.calibration_set.value
+
+        tracking_lr = self.tracking_lr
+
+        compare_calibrations = self.compare_calibrations
+
+        detach_uncertainty = self.detach_uncertainty
+
         certify_episodes = self.certify_episodes
 
         certify_test_episodes = self.certify_test_episodes
@@ -203,6 +227,14 @@ class TrainConfig:
         )
         if env_options is not UNSET:
             field_dict["env_options"] = env_options
+        if calibration_set is not UNSET:
+            field_dict["calibration_set"] = calibration_set
+        if tracking_lr is not UNSET:
+            field_dict["tracking_lr"] = tracking_lr
+        if compare_calibrations is not UNSET:
+            field_dict["compare_calibrations"] = compare_calibrations
+        if detach_uncertainty is not UNSET:
+            field_dict["detach_uncertainty"] = detach_uncertainty
         if certify_episodes is not UNSET:
             field_dict["certify_episodes"] = certify_episodes
         if certify_test_episodes is not UNSET:
@@ -282,6 +314,19 @@ class TrainConfig:
         else:
             env_options = TrainConfigEnvOptions.from_dict(_env_options)
 
+        _calibration_set = d.pop("calibration_set", UNSET)
+        calibration_set: CalibrationSet | Unset
+        if isinstance(_calibration_set, Unset):
+            calibration_set = UNSET
+        else:
+            calibration_set = CalibrationSet(_calibration_set)
+
+        tracking_lr = d.pop("tracking_lr", UNSET)
+
+        compare_calibrations = d.pop("compare_calibrations", UNSET)
+
+        detach_uncertainty = d.pop("detach_uncertainty", UNSET)
+
         certify_episodes = d.pop("certify_episodes", UNSET)
 
         certify_test_episodes = d.pop("certify_test_episodes", UNSET)
@@ -318,6 +363,10 @@ class TrainConfig:
             eval_episodes=eval_episodes,
             backend=backend,
             env_options=env_options,
+            calibration_set=calibration_set,
+            tracking_lr=tracking_lr,
+            compare_calibrations=compare_calibrations,
+            detach_uncertainty=detach_uncertainty,
             certify_episodes=certify_episodes,
             certify_test_episodes=certify_test_episodes,
         )

@@ -1,12 +1,16 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any, Self, TypeVar, cast
+from typing import TYPE_CHECKING, Any, Self, TypeVar, cast
 
 from attrs import define as _attrs_define
 from attrs import field as _attrs_field
 
 from ..types import UNSET, Unset
+
+if TYPE_CHECKING:
+    from ..models.calibration_report import CalibrationReport
+
 
 T = TypeVar("T", bound="TrainResult")
 
@@ -25,11 +29,22 @@ class TrainResult:
         final_reward_std (float):
         steps_per_second (float):
         wall_seconds (float):
-        coverage_online (float | None | Unset):
+        coverage_online (float | None | Unset): Online coverage over the calibrated rollouts (burn-in left out), as
+            `MetricPoint`'s
+            `coverage_online_cumulative`; the next four are its spread, as there.
+        coverage_online_median (float | None | Unset):
+        coverage_online_q25 (float | None | Unset):
+        coverage_online_q75 (float | None | Unset):
+        infinite_share (float | None | Unset):
         coverage_window (float | None | Unset):
         coverage_eval (float | None | Unset):
         q_hat (float | None | Unset):
-        interval_width (float | None | Unset):
+        interval_width (float | None | Unset): Mean width over the last rollout.
+        interval_width_median (float | None | Unset): Median over the calibrated rollouts of each rollout's median
+            width.
+        calibrations (list[CalibrationReport] | Unset): With `compare_calibrations`: the online record of every
+            calibration on this run's
+            stream, the run's own first.
     """
 
     env: str
@@ -42,10 +57,16 @@ class TrainResult:
     steps_per_second: float
     wall_seconds: float
     coverage_online: float | None | Unset = UNSET
+    coverage_online_median: float | None | Unset = UNSET
+    coverage_online_q25: float | None | Unset = UNSET
+    coverage_online_q75: float | None | Unset = UNSET
+    infinite_share: float | None | Unset = UNSET
     coverage_window: float | None | Unset = UNSET
     coverage_eval: float | None | Unset = UNSET
     q_hat: float | None | Unset = UNSET
     interval_width: float | None | Unset = UNSET
+    interval_width_median: float | None | Unset = UNSET
+    calibrations: list[CalibrationReport] | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -73,6 +94,30 @@ class TrainResult:
         else:
             coverage_online = self.coverage_online
 
+        coverage_online_median: float | None | Unset
+        if isinstance(self.coverage_online_median, Unset):
+            coverage_online_median = UNSET
+        else:
+            coverage_online_median = self.coverage_online_median
+
+        coverage_online_q25: float | None | Unset
+        if isinstance(self.coverage_online_q25, Unset):
+            coverage_online_q25 = UNSET
+        else:
+            coverage_online_q25 = self.coverage_online_q25
+
+        coverage_online_q75: float | None | Unset
+        if isinstance(self.coverage_online_q75, Unset):
+            coverage_online_q75 = UNSET
+        else:
+            coverage_online_q75 = self.coverage_online_q75
+
+        infinite_share: float | None | Unset
+        if isinstance(self.infinite_share, Unset):
+            infinite_share = UNSET
+        else:
+            infinite_share = self.infinite_share
+
         coverage_window: float | None | Unset
         if isinstance(self.coverage_window, Unset):
             coverage_window = UNSET
@@ -97,6 +142,19 @@ class TrainResult:
         else:
             interval_width = self.interval_width
 
+        interval_width_median: float | None | Unset
+        if isinstance(self.interval_width_median, Unset):
+            interval_width_median = UNSET
+        else:
+            interval_width_median = self.interval_width_median
+
+        calibrations: list[dict[str, Any]] | Unset = UNSET
+        if not isinstance(self.calibrations, Unset):
+            calibrations = []
+            for calibrations_item_data in self.calibrations:
+                calibrations_item = calibrations_item_data.to_dict()
+                calibrations.append(calibrations_item)
+
         field_dict: dict[str, Any] = {}
         field_dict.update(self.additional_properties)
         field_dict.update(
@@ -114,6 +172,14 @@ class TrainResult:
         )
         if coverage_online is not UNSET:
             field_dict["coverage_online"] = coverage_online
+        if coverage_online_median is not UNSET:
+            field_dict["coverage_online_median"] = coverage_online_median
+        if coverage_online_q25 is not UNSET:
+            field_dict["coverage_online_q25"] = coverage_online_q25
+        if coverage_online_q75 is not UNSET:
+            field_dict["coverage_online_q75"] = coverage_online_q75
+        if infinite_share is not UNSET:
+            field_dict["infinite_share"] = infinite_share
         if coverage_window is not UNSET:
             field_dict["coverage_window"] = coverage_window
         if coverage_eval is not UNSET:
@@ -122,11 +188,17 @@ class TrainResult:
             field_dict["q_hat"] = q_hat
         if interval_width is not UNSET:
             field_dict["interval_width"] = interval_width
+        if interval_width_median is not UNSET:
+            field_dict["interval_width_median"] = interval_width_median
+        if calibrations is not UNSET:
+            field_dict["calibrations"] = calibrations
 
         return field_dict
 
     @classmethod
     def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
+        from ..models.calibration_report import CalibrationReport
+
         d = dict(src_dict)
         env = d.pop("env")
 
@@ -154,6 +226,48 @@ class TrainResult:
             return cast(float | None | Unset, data)
 
         coverage_online = _parse_coverage_online(d.pop("coverage_online", UNSET))
+
+        def _parse_coverage_online_median(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        coverage_online_median = _parse_coverage_online_median(
+            d.pop("coverage_online_median", UNSET)
+        )
+
+        def _parse_coverage_online_q25(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        coverage_online_q25 = _parse_coverage_online_q25(
+            d.pop("coverage_online_q25", UNSET)
+        )
+
+        def _parse_coverage_online_q75(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        coverage_online_q75 = _parse_coverage_online_q75(
+            d.pop("coverage_online_q75", UNSET)
+        )
+
+        def _parse_infinite_share(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        infinite_share = _parse_infinite_share(d.pop("infinite_share", UNSET))
 
         def _parse_coverage_window(data: object) -> float | None | Unset:
             if data is None:
@@ -191,6 +305,26 @@ class TrainResult:
 
         interval_width = _parse_interval_width(d.pop("interval_width", UNSET))
 
+        def _parse_interval_width_median(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        interval_width_median = _parse_interval_width_median(
+            d.pop("interval_width_median", UNSET)
+        )
+
+        _calibrations = d.pop("calibrations", UNSET)
+        calibrations: list[CalibrationReport] | Unset = UNSET
+        if _calibrations is not UNSET:
+            calibrations = []
+            for calibrations_item_data in _calibrations:
+                calibrations_item = CalibrationReport.from_dict(calibrations_item_data)
+
+                calibrations.append(calibrations_item)
+
         train_result = cls(
             env=env,
             algorithm=algorithm,
@@ -202,10 +336,16 @@ class TrainResult:
             steps_per_second=steps_per_second,
             wall_seconds=wall_seconds,
             coverage_online=coverage_online,
+            coverage_online_median=coverage_online_median,
+            coverage_online_q25=coverage_online_q25,
+            coverage_online_q75=coverage_online_q75,
+            infinite_share=infinite_share,
             coverage_window=coverage_window,
             coverage_eval=coverage_eval,
             q_hat=q_hat,
             interval_width=interval_width,
+            interval_width_median=interval_width_median,
+            calibrations=calibrations,
         )
 
         train_result.additional_properties = d
