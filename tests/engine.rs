@@ -3,6 +3,7 @@
 
 use std::sync::Arc;
 
+use cp_ppo::agent::config::{Calibration, CalibrationSet};
 use cp_ppo::agent::eval::Evaluation;
 use cp_ppo::agent::{
     Algorithm, BackendKind, Checkpoint, ConfigOverrides, MetricPoint, Observer, Outcome,
@@ -148,6 +149,65 @@ fn cp_ppo_reports_all_coverage_numbers_and_ppo_reports_none() {
     assert!(
         last.q_hat.is_none() && last.coverage_online.is_none() && last.uncertainty_loss.is_none()
     );
+}
+
+/// `compare_calibrations` only watches: the metric history is the run's without it, the summary
+/// carries every method and set once, the run's own first and equal to its own numbers, and the
+/// watchers survive a checkpoint.
+#[test]
+fn compared_calibrations_watch_the_same_stream_without_changing_the_run() {
+    let config = TrainConfig {
+        calibration: Calibration::QuantileTracking,
+        ..short_config("CartPole-v1", Algorithm::CpPpo, 5, BackendKind::Flex)
+    };
+    let (alone, alone_outcome) = run(config.clone());
+    let watching = TrainConfig {
+        compare_calibrations: true,
+        ..config
+    };
+    let (watched, outcome) = run(watching.clone());
+    assert_eq!(
+        without_timing(&alone.points),
+        without_timing(&watched.points)
+    );
+    let (Outcome::Finished(alone), Outcome::Finished(result)) = (alone_outcome, outcome) else {
+        panic!("not finished")
+    };
+    assert!(alone.calibrations.is_empty());
+    let methods: std::collections::HashSet<_> = result
+        .calibrations
+        .iter()
+        .map(|c| (c.calibration, c.calibration_set))
+        .collect();
+    assert_eq!((result.calibrations.len(), methods.len()), (6, 6));
+    let own = &result.calibrations[0];
+    assert_eq!(
+        (own.calibration, own.calibration_set),
+        (Calibration::QuantileTracking, CalibrationSet::Fifo)
+    );
+    assert_eq!(own.online.coverage, result.coverage_online);
+    assert_eq!(own.online.coverage_median, result.coverage_online_median);
+    assert!(
+        own.online.rollouts > 0,
+        "the short run has calibrated rollouts"
+    );
+
+    let stop = Arc::new(StopSignal::default());
+    let mut first = Recorder {
+        pause_after: Some((1, stop.clone())),
+        ..Default::default()
+    };
+    let mut trainer = Trainer::new(watching).unwrap();
+    assert_eq!(trainer.run(&mut first, &stop).unwrap(), Outcome::Stopped);
+    let bytes = trainer.checkpoint().unwrap().to_bytes();
+    let mut resumed = Trainer::resume(&Checkpoint::from_bytes(&bytes).unwrap()).unwrap();
+    let Outcome::Finished(again) = resumed
+        .run(&mut Recorder::default(), &StopSignal::default())
+        .unwrap()
+    else {
+        panic!("not finished")
+    };
+    assert_eq!(again.calibrations, result.calibrations);
 }
 
 #[test]

@@ -97,7 +97,7 @@ impl Learner {
                     config.normalize_advantage,
                     &self.train_device,
                 );
-                let heads = self.model.forward(obs);
+                let heads = self.model.forward(obs, config.detach_uncertainty);
                 let log_std = self.model.log_std();
                 let outputs = Outputs {
                     policy: to_host(heads.policy.clone()),

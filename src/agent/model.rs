@@ -227,9 +227,11 @@ impl ActorCritic {
         }
     }
 
-    /// Evaluates all heads on `obs` [batch, obs_dim].
-    pub fn forward(&self, obs: Tensor<2>) -> Heads {
-        let (value, sigma_logit) = self.critic(obs.clone());
+    /// Evaluates all heads on `obs` [batch, obs_dim]. With `detach_uncertainty` the uncertainty
+    /// head reads the critic's features outside the graph: L_UNC then trains the head alone,
+    /// not the critic's trunk (an ablation; the paper's head shares the trunk).
+    pub fn forward(&self, obs: Tensor<2>, detach_uncertainty: bool) -> Heads {
+        let (value, sigma_logit) = self.critic(obs.clone(), detach_uncertainty);
         Heads {
             policy: self.policy(obs),
             value,
@@ -255,18 +257,22 @@ impl ActorCritic {
     }
 
     /// V(s) and the uncertainty head's pre-softplus output (when the run has the head).
-    fn critic(&self, obs: Tensor<2>) -> (Tensor<2>, Option<Tensor<2>>) {
+    fn critic(&self, obs: Tensor<2>, detach_uncertainty: bool) -> (Tensor<2>, Option<Tensor<2>>) {
         let features = self.critic.forward(obs);
-        let sigma_logit = self
-            .uncertainty
-            .as_ref()
-            .map(|u| u.forward(features.clone()));
+        let sigma_logit = self.uncertainty.as_ref().map(|u| {
+            let input = features.clone();
+            u.forward(if detach_uncertainty {
+                input.detach()
+            } else {
+                input
+            })
+        });
         (self.value_head.forward(features), sigma_logit)
     }
 
     /// V(s) and sigma(s) of every row of `obs`, on the host.
     pub fn critic_host(&self, obs: Tensor<2>) -> (Vec<f32>, Option<Vec<f32>>) {
-        let (value, sigma_logit) = self.critic(obs);
+        let (value, sigma_logit) = self.critic(obs, false);
         let sigma = sigma_logit.map(|z| to_host(z).into_iter().map(softplus).collect());
         (to_host(value), sigma)
     }

@@ -6,6 +6,7 @@
 //! use, driven through its observer.
 
 pub mod aggregate;
+pub mod inference;
 pub mod paper;
 pub mod plan;
 pub mod plots;

@@ -4,14 +4,15 @@
 //! and a `cp-ppo train` / `POST /jobs` with the same fields are the same run. Ablations are
 //! configuration switches, never forks (docs/ARCHITECTURE.md).
 
-use crate::agent::config::Calibration;
-use crate::agent::config::PRESET_ENVS;
+use crate::agent::config::{Calibration, PRESET_ENVS};
 use crate::agent::{Algorithm, ConfigError, ConfigOverrides, TrainConfig};
 
 /// One of the paper's experiments.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Experiment {
-    /// Table 3 (and Figures 3, 7): PPO vs CP-PPO on all five environments.
+    /// Table 3 (and Figures 3, 7): PPO vs CP-PPO on all five environments, with two controls
+    /// not in the paper: PPO with CP-PPO's mean entropy coefficient, and CP-PPO whose
+    /// uncertainty head does not train the critic.
     Table3,
     /// Table 4: the five ablation variants on Pendulum-v1.
     Table4,
@@ -21,8 +22,8 @@ pub enum Experiment {
     Ncal,
     /// Section 5.7: wall-clock overhead of CP-PPO over PPO, interleaved pairs.
     Overhead,
-    /// Not in the paper: the fixed calibration window against adaptive conformal inference
-    /// (ACI), which steers alpha_t by the coverage it observes out of sample.
+    /// Not in the paper: every calibration method and set scored online on the same training
+    /// streams, all five envs, at three alphas.
     Calibration,
     /// Not in the paper: the certified calibration of every run's final checkpoint (PPO and
     /// CP-PPO, all five envs), its test coverage at several alphas and its width against the
@@ -55,26 +56,26 @@ impl Experiment {
     }
 
     /// Seeds per configuration when none are asked for: the paper's 10 (section 5.1) for
-    /// Table 3 and 5 for Table 4; the paper does not say for the sweeps, we take 3; the
-    /// overhead takes 3 interleaved pairs.
+    /// Table 3 and 5 for Table 4 and the calibration comparison; the paper does not say for the
+    /// sweeps, we take 3; the overhead takes 3 interleaved pairs.
     pub fn default_seeds(self) -> usize {
         match self {
             Experiment::Table3 => 10,
-            Experiment::Table4 => 5,
-            Experiment::Alpha
-            | Experiment::Ncal
-            | Experiment::Overhead
-            | Experiment::Calibration
-            | Experiment::Certified => 3,
+            Experiment::Table4 | Experiment::Calibration => 5,
+            Experiment::Alpha | Experiment::Ncal | Experiment::Overhead | Experiment::Certified => {
+                3
+            }
         }
     }
 
     /// The environments it runs on, in the paper's order.
     pub fn envs(self) -> &'static [&'static str] {
         match self {
-            Experiment::Table3 | Experiment::Overhead | Experiment::Certified => &PRESET_ENVS,
+            Experiment::Table3
+            | Experiment::Overhead
+            | Experiment::Certified
+            | Experiment::Calibration => &PRESET_ENVS,
             Experiment::Table4 | Experiment::Alpha | Experiment::Ncal => &["Pendulum-v1"],
-            Experiment::Calibration => &["CartPole-v1", "Pendulum-v1", "Acrobot-v1"],
         }
     }
 
@@ -86,7 +87,27 @@ impl Experiment {
         };
         let cp = || algo(Algorithm::CpPpo);
         match self {
-            Experiment::Table3 | Experiment::Overhead | Experiment::Certified => vec![
+            Experiment::Table3 => vec![
+                Variant::new("ppo", "PPO", algo(Algorithm::Ppo)),
+                Variant::new("cp-ppo", "CP-PPO", cp()),
+                Variant {
+                    matched_entropy: true,
+                    ..Variant::new(
+                        "ppo-matched-entropy",
+                        "PPO, c2 + CP-PPO's mean beta",
+                        algo(Algorithm::Ppo),
+                    )
+                },
+                Variant::new(
+                    "cp-ppo-detached",
+                    "CP-PPO, sigma head on detached features",
+                    ConfigOverrides {
+                        detach_uncertainty: Some(true),
+                        ..cp()
+                    },
+                ),
+            ],
+            Experiment::Overhead | Experiment::Certified => vec![
                 Variant::new("ppo", "PPO", algo(Algorithm::Ppo)),
                 Variant::new("cp-ppo", "CP-PPO", cp()),
             ],
@@ -144,17 +165,24 @@ impl Experiment {
                     )
                 })
                 .collect(),
-            Experiment::Calibration => vec![
-                Variant::new("window", "fixed window", cp()),
-                Variant::new(
-                    "aci",
-                    "ACI",
-                    ConfigOverrides {
-                        calibration: Some(Calibration::Aci),
-                        ..cp()
-                    },
-                ),
-            ],
+            // Trained with quantile tracking, so each run's own `coverage_online` is what
+            // `cp-ppo train --calibration quantile_tracking` reports; every other method and
+            // set is scored on the same stream.
+            Experiment::Calibration => CALIBRATION_ALPHAS
+                .iter()
+                .map(|&alpha| {
+                    Variant::new(
+                        &format!("alpha-{alpha}"),
+                        &format!("alpha = {alpha}"),
+                        ConfigOverrides {
+                            alpha: Some(alpha),
+                            calibration: Some(Calibration::QuantileTracking),
+                            compare_calibrations: Some(true),
+                            ..cp()
+                        },
+                    )
+                })
+                .collect(),
         }
     }
 }
@@ -181,6 +209,18 @@ impl std::str::FromStr for Experiment {
 
 /// The alpha grid of section 5.5.2 / Table 5.
 pub const ALPHAS: &[f64] = &[0.01, 0.05, 0.1, 0.2, 0.3];
+/// The miscoverage rates of the calibration comparison.
+pub const CALIBRATION_ALPHAS: &[f64] = &[0.05, 0.1, 0.2];
+/// Mean beta(s) of CP-PPO per env: the mean over the 10 seeds of the mean `beta_mean` over
+/// every update, in the committed `results/table3/curves/<env>.cp-ppo.s*.jsonl` (a test
+/// recomputes them). PPO with `ent_coef` = c2 + this weighs entropy as CP-PPO does on average.
+pub const MEAN_BETA: [(&str, f64); 5] = [
+    ("CartPole-v1", 0.02291),
+    ("Pendulum-v1", 0.02206),
+    ("Acrobot-v1", 0.04303),
+    ("LunarLander-v3", 0.01036),
+    ("BipedalWalker-v3", 0.01272),
+];
 /// The miscoverage rates the certified experiment reads every certification at.
 pub const CERTIFIED_ALPHAS: &[f64] = &[0.05, 0.1, 0.2];
 /// The N_cal grid of section 5.5.2 / Figure 6.
@@ -193,7 +233,9 @@ pub struct Variant {
     pub key: String,
     /// What the tables print.
     pub label: String,
-    pub overrides: ConfigOverrides,
+    overrides: ConfigOverrides,
+    /// `ent_coef` is the preset's c2 plus the env's [`MEAN_BETA`].
+    matched_entropy: bool,
 }
 
 impl Variant {
@@ -202,7 +244,26 @@ impl Variant {
             key: key.to_string(),
             label: label.to_string(),
             overrides,
+            matched_entropy: false,
         }
+    }
+
+    /// The variant's fields on `env`.
+    pub fn overrides_for(&self, env: &str) -> Result<ConfigOverrides, ConfigError> {
+        let mut overrides = ConfigOverrides {
+            env: Some(env.to_string()),
+            ..self.overrides.clone()
+        };
+        if self.matched_entropy {
+            let c2 = TrainConfig::preset(env, Algorithm::Ppo)?.ent_coef;
+            let beta = MEAN_BETA
+                .iter()
+                .find(|(e, _)| *e == env)
+                .map(|(_, b)| *b)
+                .ok_or_else(|| ConfigError::UnknownEnv(env.to_string()))?;
+            overrides.ent_coef = Some(c2 + beta);
+        }
+        Ok(overrides)
     }
 }
 
@@ -232,10 +293,9 @@ pub fn plan(
         for env in experiment.envs() {
             for variant in &variants {
                 let config = ConfigOverrides {
-                    env: Some(env.to_string()),
                     seed: Some(seed),
                     total_steps,
-                    ..variant.overrides.clone()
+                    ..variant.overrides_for(env)?
                 }
                 .resolve()?;
                 runs.push(RunSpec {
@@ -285,8 +345,8 @@ mod tests {
     #[test]
     fn plans_are_seed_major_with_unique_ids_and_the_override() {
         let runs = plan(Experiment::Table3, 2, Some(4096)).unwrap();
-        assert_eq!(runs.len(), 2 * 5 * 2);
-        assert!(runs[..10].iter().all(|r| r.config.seed == 0));
+        assert_eq!(runs.len(), 2 * 5 * 4);
+        assert!(runs[..20].iter().all(|r| r.config.seed == 0));
         assert_eq!(runs[0].id, "CartPole-v1.ppo.s0");
         assert_eq!(runs[1].id, "CartPole-v1.cp-ppo.s0");
         let mut ids: Vec<_> = runs.iter().map(|r| &r.id).collect();
@@ -300,6 +360,56 @@ mod tests {
             .map(|r| r.config.alpha)
             .collect();
         assert_eq!(alphas, ALPHAS);
+    }
+
+    #[test]
+    fn the_matched_entropy_baseline_is_ppo_with_c2_plus_the_envs_mean_beta() {
+        let runs = plan(Experiment::Table3, 1, None).unwrap();
+        for (env, beta) in MEAN_BETA {
+            let config = |key: &str| {
+                &runs
+                    .iter()
+                    .find(|r| r.config.env == env && r.variant == key)
+                    .unwrap()
+                    .config
+            };
+            let (ppo, matched) = (config("ppo"), config("ppo-matched-entropy"));
+            assert_eq!(matched.ent_coef, ppo.ent_coef + beta, "{env}");
+            assert_eq!(matched.algorithm, Algorithm::Ppo);
+            let reset = TrainConfig {
+                ent_coef: ppo.ent_coef,
+                ..matched.clone()
+            };
+            assert_eq!(&reset, ppo, "{env}: only ent_coef differs");
+            assert!(config("cp-ppo-detached").detach_uncertainty);
+        }
+    }
+
+    /// MEAN_BETA is a measurement: it must match the committed CP-PPO curves it came from.
+    #[test]
+    fn mean_beta_matches_the_committed_table3_curves() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("results/table3/curves");
+        for (env, beta) in MEAN_BETA {
+            let per_seed: Vec<f64> = (0..10)
+                .map(|seed| {
+                    let path = dir.join(format!("{env}.cp-ppo.s{seed}.jsonl"));
+                    let text = std::fs::read_to_string(&path).unwrap();
+                    let betas: Vec<f64> = text
+                        .lines()
+                        .filter_map(|l| {
+                            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+                            v["beta_mean"].as_f64()
+                        })
+                        .collect();
+                    betas.iter().sum::<f64>() / betas.len() as f64
+                })
+                .collect();
+            let measured = per_seed.iter().sum::<f64>() / per_seed.len() as f64;
+            assert!(
+                (measured - beta).abs() < 1e-5,
+                "{env}: {measured} vs {beta}"
+            );
+        }
     }
 
     #[test]

@@ -6,6 +6,8 @@
 //! - table4: the five variants' learning curves (Figure 4's story as curves).
 //! - alpha: Figure 5 (coverage vs target, reward vs alpha).
 //! - ncal: Figure 6 (reward and coverage vs N_cal).
+//! - calibration: every method's online coverage against its target, and the spread (median
+//!   and interquartile range) of its per-rollout coverage.
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -16,6 +18,7 @@ use plotters::style::FontStyle;
 use super::aggregate::{Stats, band, stats};
 use super::records::{CurvePoint, RunRecord};
 use super::{Experiment, ExperimentError, Results};
+use crate::agent::conformal::OnlineRecord;
 
 /// The family every text style below names.
 const FONT: &str = "sans-serif";
@@ -47,7 +50,25 @@ struct Series {
     label: String,
     color: RGBColor,
     look: Look,
-    points: Vec<(f64, Stats)>,
+    points: Vec<Point>,
+}
+
+/// A value with the band drawn around it (± std, or quartiles).
+struct Point {
+    x: f64,
+    y: f64,
+    band: Option<(f64, f64)>,
+}
+
+impl Point {
+    /// The mean, banded by ± std.
+    fn mean_std(x: f64, st: Stats) -> Point {
+        Point {
+            x,
+            y: st.mean,
+            band: st.std.map(|d| (st.mean - d, st.mean + d)),
+        }
+    }
 }
 
 struct Panel {
@@ -87,11 +108,18 @@ pub fn draw(results: &Results) -> Result<Vec<PathBuf>, ExperimentError> {
         Experiment::Overhead => Vec::new(),
         Experiment::Calibration => {
             let envs = available_envs(results);
-            vec![(
-                "online_coverage.png",
-                envs.len(),
-                online_coverage_panels(results, &envs)?,
-            )]
+            vec![
+                (
+                    "online_coverage.png",
+                    envs.len(),
+                    method_panels(results, &envs, MethodView::Coverage),
+                ),
+                (
+                    "rollout_coverage.png",
+                    envs.len(),
+                    method_panels(results, &envs, MethodView::Rollouts),
+                ),
+            ]
         }
         Experiment::Certified => {
             let envs = available_envs(results);
@@ -143,7 +171,10 @@ fn curve_series(
         label: label.to_string(),
         color,
         look: Look::Curve,
-        points: points.into_iter().map(|(s, st)| (s as f64, st)).collect(),
+        points: points
+            .into_iter()
+            .map(|(s, st)| Point::mean_std(s as f64, st))
+            .collect(),
     }
 }
 
@@ -155,14 +186,7 @@ fn reference(label: &str, points: impl IntoIterator<Item = (f64, f64)>) -> Serie
         look: Look::Reference,
         points: points
             .into_iter()
-            .map(|(x, y)| {
-                let st = Stats {
-                    n: 1,
-                    mean: y,
-                    std: None,
-                };
-                (x, st)
-            })
+            .map(|(x, y)| Point { x, y, band: None })
             .collect(),
     }
 }
@@ -240,46 +264,76 @@ fn calibration_panels(results: &Results, envs: &[&str]) -> Result<Vec<Panel>, Ex
     Ok(panels)
 }
 
-/// Per environment, the out-of-sample (online) coverage of every variant over training.
-fn online_coverage_panels(results: &Results, envs: &[&str]) -> Result<Vec<Panel>, ExperimentError> {
-    let mut panels = Vec::new();
-    for env in envs {
-        let mut series = Vec::new();
-        let mut target = None;
-        for (i, group) in results
-            .groups
-            .iter()
-            .filter(|g| g.env == *env && !g.records.is_empty())
-            .enumerate()
-        {
-            target.get_or_insert(1.0 - group.records[0].config.alpha);
-            series.push(curve_series(
-                &results.curves(group)?,
-                &group.variant.label,
-                COLORS[i % COLORS.len()],
-                |p| p.coverage_online,
-            ));
-        }
-        let span = series.first().and_then(|s| step_span(&s.points));
-        if let (Some(target), Some((a, b))) = (target, span) {
-            series.push(reference(
-                &format!("target {target:.2}"),
-                [(a, target), (b, target)],
-            ));
-        }
-        panels.push(Panel {
-            title: format!("{env}: online coverage"),
-            x_label: "env steps",
-            y_label: "coverage (out of sample)",
-            fraction: true,
-            series,
-        });
-    }
-    Ok(panels)
+/// What a calibration-method panel shows against the target 1 - alpha.
+#[derive(Clone, Copy, PartialEq)]
+enum MethodView {
+    /// Online coverage over the run, mean ± std over seeds.
+    Coverage,
+    /// Per-rollout coverage: the mean over seeds of each run's median, banded by the means of
+    /// its quartiles.
+    Rollouts,
 }
 
-fn step_span(points: &[(f64, Stats)]) -> Option<(f64, f64)> {
-    Some((points.first()?.0, points.last()?.0))
+/// Per environment, every calibration method and set against its target (the diagonal), read
+/// from the runs' side-by-side `calibrations`.
+fn method_panels(results: &Results, envs: &[&str], view: MethodView) -> Vec<Panel> {
+    let alphas = super::plan::CALIBRATION_ALPHAS;
+    let (lo, hi) = (1.0 - alphas.iter().cloned().fold(0.0, f64::max), 1.0);
+    envs.iter()
+        .map(|env| {
+            let groups: Vec<_> = results.groups.iter().filter(|g| g.env == *env).collect();
+            let mut series: Vec<Series> = super::summary::methods()
+                .into_iter()
+                .enumerate()
+                .map(|(i, method)| Series {
+                    label: super::summary::method_name(method),
+                    color: COLORS[i % COLORS.len()],
+                    look: Look::Sweep,
+                    points: groups
+                        .iter()
+                        .filter_map(|g| {
+                            let target = 1.0 - g.records.first()?.config.alpha;
+                            let reports = super::summary::method_reports(&g.records, method);
+                            let mean = |f: fn(&OnlineRecord) -> Option<f64>| {
+                                stats(reports.iter().filter_map(|r| f(&r.online)))
+                            };
+                            match view {
+                                MethodView::Coverage => {
+                                    Some(Point::mean_std(target, mean(|o| o.coverage)?))
+                                }
+                                MethodView::Rollouts => Some(Point {
+                                    x: target,
+                                    y: mean(|o| o.coverage_median)?.mean,
+                                    band: mean(|o| o.coverage_q25)
+                                        .zip(mean(|o| o.coverage_q75))
+                                        .map(|(a, b)| (a.mean, b.mean)),
+                                }),
+                            }
+                        })
+                        .collect(),
+                })
+                .collect();
+            series.push(reference("coverage = target", [(lo, lo), (hi, hi)]));
+            let (title, y_label) = match view {
+                MethodView::Coverage => ("online coverage", "coverage (mean ± std over seeds)"),
+                MethodView::Rollouts => (
+                    "per-rollout coverage",
+                    "median, interquartile band (mean over seeds)",
+                ),
+            };
+            Panel {
+                title: format!("{env}: {title}"),
+                x_label: "target coverage 1 - alpha",
+                y_label,
+                fraction: view == MethodView::Rollouts,
+                series,
+            }
+        })
+        .collect()
+}
+
+fn step_span(points: &[Point]) -> Option<(f64, f64)> {
+    Some((points.first()?.x, points.last()?.x))
 }
 
 /// The final-result field of every group at the group's parameter value.
@@ -295,7 +349,8 @@ fn sweep_series(
         .iter()
         .filter_map(|g| {
             let first = g.records.first()?;
-            Some((x(first), stats(g.records.iter().filter_map(field))?))
+            let st = stats(g.records.iter().filter_map(field))?;
+            Some(Point::mean_std(x(first), st))
         })
         .collect();
     Series {
@@ -375,7 +430,7 @@ fn certified_panels(results: &Results, envs: &[&str]) -> Vec<Panel> {
                             let coverage = g.records.iter().filter_map(|r| {
                                 r.certification.as_ref()?.levels.get(k)?.test_coverage
                             });
-                            Some((1.0 - alpha, stats(coverage)?))
+                            Some(Point::mean_std(1.0 - alpha, stats(coverage)?))
                         })
                         .collect(),
                 })
@@ -433,12 +488,12 @@ fn register_font() -> Result<(), String> {
 fn ranges(panel: &Panel) -> ((f64, f64), (f64, f64)) {
     let points = panel.series.iter().flat_map(|s| s.points.iter());
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for (x, st) in points {
-        let spread = st.std.unwrap_or(0.0);
-        x0 = x0.min(*x);
-        x1 = x1.max(*x);
-        y0 = y0.min(st.mean - spread);
-        y1 = y1.max(st.mean + spread);
+    for p in points {
+        let (lo, hi) = p.band.unwrap_or((p.y, p.y));
+        x0 = x0.min(p.x);
+        x1 = x1.max(p.x);
+        y0 = y0.min(lo.min(p.y));
+        y1 = y1.max(hi.max(p.y));
     }
     let pad = |lo: f64, hi: f64| {
         if lo > hi {
@@ -499,7 +554,7 @@ fn draw_panel<'a>(area: &Area<'a>, panel: &Panel) -> DrawResult<'a> {
         let (upper, lower): (Vec<_>, Vec<_>) = s
             .points
             .iter()
-            .filter_map(|(x, st)| st.std.map(|d| ((*x, st.mean + d), (*x, st.mean - d))))
+            .filter_map(|p| p.band.map(|(lo, hi)| ((p.x, hi), (p.x, lo))))
             .unzip();
         if s.look != Look::Reference && upper.len() > 1 {
             let outline: Vec<_> = upper.into_iter().chain(lower.into_iter().rev()).collect();
@@ -508,7 +563,7 @@ fn draw_panel<'a>(area: &Area<'a>, panel: &Panel) -> DrawResult<'a> {
                 color.mix(0.18).filled(),
             )))?;
         }
-        let line: Vec<(f64, f64)> = s.points.iter().map(|(x, st)| (*x, st.mean)).collect();
+        let line: Vec<(f64, f64)> = s.points.iter().map(|p| (p.x, p.y)).collect();
         // A sweep marks its values; a curve of one point (a one-update smoke run) would
         // otherwise be invisible.
         if s.look == Look::Sweep || (s.look == Look::Curve && line.len() == 1) {

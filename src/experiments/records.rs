@@ -81,6 +81,11 @@ pub struct CurvePoint {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub interval_width: Option<f32>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interval_width_median: Option<f32>,
+    /// Written only when some interval of the rollout was infinite.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interval_infinite_share: Option<f32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub beta_mean: Option<f32>,
 }
 
@@ -98,6 +103,8 @@ impl From<&MetricPoint> for CurvePoint {
             coverage_window: f(p.coverage_window),
             coverage_eval: f(p.coverage_eval),
             interval_width: f(p.interval_width),
+            interval_width_median: f(p.interval_width_median),
+            interval_infinite_share: f(p.interval_infinite_share.filter(|s| *s > 0.0)),
             beta_mean: f(p.beta_mean),
         }
     }

@@ -3,16 +3,19 @@
 use std::path::PathBuf;
 
 use super::aggregate::{Stats, delta_percent, format_delta, format_stats, stats};
+use super::inference::{Difference, Estimate, iqm_stratified, paired, welch};
 use super::plan::CERTIFIED_ALPHAS;
 use super::records::{CertifiedRun, RunRecord};
 use super::{Experiment, ExperimentError, Group, Results, paper};
+use crate::agent::TrainConfig;
 use crate::agent::certify::CertifiedLevel;
-use crate::agent::{ConfigOverrides, TrainConfig};
+use crate::agent::config::{Calibration, CalibrationSet, PRESET_ENVS};
+use crate::agent::trainer::CalibrationReport;
 
 /// Writes `<dir>/summary.md` and returns its path.
 pub fn write(results: &Results) -> Result<PathBuf, ExperimentError> {
     let path = results.dir.join("summary.md");
-    std::fs::write(&path, render(results)).map_err(|source| ExperimentError::Io {
+    std::fs::write(&path, render(results)?).map_err(|source| ExperimentError::Io {
         path: path.clone(),
         source,
     })?;
@@ -20,10 +23,10 @@ pub fn write(results: &Results) -> Result<PathBuf, ExperimentError> {
 }
 
 /// The whole document.
-pub fn render(results: &Results) -> String {
+pub fn render(results: &Results) -> Result<String, ExperimentError> {
     let runs: usize = results.groups.iter().map(|g| g.records.len()).sum();
     let (title, table) = match results.experiment {
-        Experiment::Table3 => ("Table 3: PPO vs CP-PPO", table3(results)),
+        Experiment::Table3 => ("Table 3: PPO vs CP-PPO", table3(results)?),
         Experiment::Table4 => ("Table 4: ablation on Pendulum-v1", table4(results)),
         Experiment::Alpha => (
             "Table 5 / Figure 5: miscoverage rate alpha on Pendulum-v1",
@@ -35,10 +38,8 @@ pub fn render(results: &Results) -> String {
         ),
         Experiment::Overhead => ("Section 5.7: wall-clock overhead", overhead(results)),
         Experiment::Calibration => (
-            "Calibration: fixed window vs adaptive conformal inference (ACI), alpha = 0.1",
-            sweep(results, "env, calibration", |r| {
-                format!("{}, {}", r.config.env, r.variant)
-            }),
+            "Calibration: every method and set, online on the same training streams",
+            calibration(results),
         ),
         Experiment::Certified => (
             "Certified calibration of the final checkpoint",
@@ -50,7 +51,7 @@ pub fn render(results: &Results) -> String {
         results.experiment
     );
     out.push_str(NOTES);
-    out
+    Ok(out)
 }
 
 const NOTES: &str = "
@@ -58,11 +59,15 @@ Notes:
 - mean ± std over seeds, std the sample standard deviation (n - 1); a single seed shows its value.
 - Reward: the last evaluation (10 deterministic episodes), paper section 5.1.
 - Delta (%) = 100 (treatment - baseline) / |baseline|, as in the paper's Table 3.
-- coverage online: each rollout's lambda-returns against the q-hat in force before they entered
-  the window (out of sample), cumulated over the run. coverage window: the window's own scores
-  under its q-hat (in sample, >= 1 - alpha by construction). coverage eval: Monte-Carlo returns
-  of the last evaluation's states. q-hat and width (2 q sigma, mean over the last rollout) at the
-  end of the run.
+- coverage online: each tuple's lambda-return against the q in force for it, before it entered
+  the calibration set (out of sample), over every rollout after the first calibration on data
+  (the burn-in, scored with the initial q = 1, is left out). The per-tuple methods (aci,
+  quantile_tracking) step q after every tuple in time order; coverage delayed scores the same
+  tuples against the q in force when their rollout began, which is what a deployment sees (a
+  lambda-return is known only at its rollout's end). coverage window: the set's own scores under
+  its q-hat (in sample, >= 1 - alpha by construction). coverage eval: Monte-Carlo returns of the
+  last evaluation's states. q-hat and width (2 q sigma, mean over the last rollout) at the end of
+  the run.
 ";
 
 fn markdown(header: &[&str], rows: &[Vec<String>]) -> String {
@@ -93,8 +98,27 @@ fn interval_columns(records: &[RunRecord]) -> Vec<String> {
         format_stats(over(records, |r| r.result.coverage_window), 3),
         format_stats(over(records, |r| r.result.coverage_eval), 3),
         format_stats(over(records, |r| r.result.q_hat), 2),
-        format_stats(over(records, |r| r.result.interval_width), 2),
+        spread_aware(records.iter().filter_map(|r| r.result.interval_width), 2),
     ]
+}
+
+/// mean ± std, or the median where the std exceeds the mean: a skewed quantity such as a width
+/// whose mean a few huge runs make.
+fn spread_aware(values: impl IntoIterator<Item = f64>, decimals: usize) -> String {
+    let mut values: Vec<f64> = values.into_iter().filter(|v| v.is_finite()).collect();
+    let summary = stats(values.iter().copied());
+    match summary {
+        Some(Stats {
+            mean,
+            std: Some(std),
+            ..
+        }) if std > mean.abs() => {
+            values.sort_by(f64::total_cmp);
+            let median = crate::agent::conformal::percentile(&values, 0.5).unwrap_or(mean);
+            format!("median {median:.decimals$}")
+        }
+        _ => format_stats(summary, decimals),
+    }
 }
 
 const INTERVAL_HEADER: [&str; 5] = [
@@ -120,7 +144,7 @@ fn records<'a>(results: &'a Results, env: &str, key: &str) -> &'a [RunRecord] {
     results.group(env, key).map_or(&[], |g| &g.records)
 }
 
-fn table3(results: &Results) -> String {
+fn table3(results: &Results) -> Result<String, ExperimentError> {
     let mut header = vec![
         "Environment",
         "PPO",
@@ -158,7 +182,331 @@ fn table3(results: &Results) -> String {
         row.push(format!("{}/{}", ppo.len(), cp.len()));
         rows.push(row);
     }
-    markdown(&header, &rows)
+    Ok(format!(
+        "{}\n{}",
+        markdown(&header, &rows),
+        table3_controls(results)?
+    ))
+}
+
+/// Table 3's variants, in column order: the paper's two, then the two controls.
+const TABLE3_VARIANTS: [&str; 4] = ["ppo", "ppo-matched-entropy", "cp-ppo", "cp-ppo-detached"];
+
+/// The comparisons tested by seed: (baseline, treatment, what it asks).
+const TABLE3_PAIRS: [(&str, &str, &str); 3] = [
+    ("ppo", "cp-ppo", "CP-PPO - PPO"),
+    (
+        "ppo-matched-entropy",
+        "cp-ppo",
+        "CP-PPO - matched-entropy PPO",
+    ),
+    ("cp-ppo", "cp-ppo-detached", "detached - CP-PPO"),
+];
+
+/// A group's runs by seed: the final reward, and the mean of the last 3 evaluations.
+struct Outcomes {
+    last: Vec<(u64, f64)>,
+    last3: Vec<(u64, f64)>,
+}
+
+fn outcomes(results: &Results, env: &str, key: &str) -> Result<Outcomes, ExperimentError> {
+    let Some(group) = results.group(env, key) else {
+        return Ok(Outcomes {
+            last: Vec::new(),
+            last3: Vec::new(),
+        });
+    };
+    let curves = results.curves(group)?;
+    let last3 = group
+        .records
+        .iter()
+        .zip(&curves)
+        .filter_map(|(r, curve)| {
+            let evals: Vec<f64> = curve
+                .iter()
+                .filter_map(|p| p.eval_reward_mean.map(f64::from))
+                .collect();
+            let tail = &evals[evals.len().saturating_sub(3)..];
+            (!tail.is_empty())
+                .then(|| (r.config.seed, tail.iter().sum::<f64>() / tail.len() as f64))
+        })
+        .collect();
+    let last = group
+        .records
+        .iter()
+        .map(|r| (r.config.seed, r.result.final_reward))
+        .collect();
+    Ok(Outcomes { last, last3 })
+}
+
+fn values(by_seed: &[(u64, f64)]) -> Vec<f64> {
+    by_seed.iter().map(|(_, v)| *v).collect()
+}
+
+fn format_difference(d: Option<Difference>, baseline: Option<f64>) -> Vec<String> {
+    match d {
+        None => vec!["-".into(); 4],
+        Some(d) => vec![
+            format!("{:+.1} [{:+.1}, {:+.1}]", d.mean, d.low, d.high),
+            format_delta(baseline.and_then(|b| delta_percent(b, b + d.mean))),
+            if d.t.is_finite() {
+                format!("{:.2}", d.t)
+            } else {
+                "-".into()
+            },
+            if d.p.is_finite() {
+                format!("{:.3}", d.p)
+            } else {
+                "-".into()
+            },
+        ],
+    }
+}
+
+fn format_estimate(e: Option<Estimate>, decimals: usize) -> String {
+    e.map_or("-".into(), |e| {
+        format!(
+            "{:.decimals$} [{:.decimals$}, {:.decimals$}]",
+            e.value, e.low, e.high
+        )
+    })
+}
+
+/// The controls of Table 3, the comparisons paired by seed, the IQM with bootstrap intervals
+/// and the cross-check against Stable-Baselines3's PPO.
+fn table3_controls(results: &Results) -> Result<String, ExperimentError> {
+    let envs = results.experiment.envs();
+    let mut by_env = Vec::new();
+    for env in envs {
+        let mut row = Vec::new();
+        for key in TABLE3_VARIANTS {
+            row.push(outcomes(results, env, key)?);
+        }
+        by_env.push(row);
+    }
+    let column = |key: &str| TABLE3_VARIANTS.iter().position(|k| *k == key).unwrap_or(0);
+
+    let mut header = vec!["Environment", "measure"];
+    header.extend([
+        "PPO",
+        "PPO, c2 + mean beta",
+        "CP-PPO",
+        "CP-PPO, detached sigma head",
+        "c2 of the control",
+        "seeds",
+    ]);
+    let mut reward_rows = Vec::new();
+    for (env, row) in envs.iter().zip(&by_env) {
+        for (measure, pick) in [
+            (
+                "last evaluation",
+                (|o: &Outcomes| &o.last) as fn(&Outcomes) -> &Vec<(u64, f64)>,
+            ),
+            ("mean of last 3", |o: &Outcomes| &o.last3),
+        ] {
+            let mut cells = vec![env.to_string(), measure.to_string()];
+            cells.extend(row.iter().map(|o| format_stats(stats(values(pick(o))), 1)));
+            cells.push(
+                variant_config_of(results, env, "ppo-matched-entropy")
+                    .map_or("-".into(), |c| format!("{:.5}", c.ent_coef)),
+            );
+            cells.push(
+                row.iter()
+                    .map(|o| pick(o).len().to_string())
+                    .collect::<Vec<_>>()
+                    .join("/"),
+            );
+            reward_rows.push(cells);
+        }
+    }
+
+    let mut paired_rows = Vec::new();
+    for (env, row) in envs.iter().zip(&by_env) {
+        for (base, treat, question) in TABLE3_PAIRS {
+            for (measure, pick) in [
+                (
+                    "last evaluation",
+                    (|o: &Outcomes| &o.last) as fn(&Outcomes) -> &Vec<(u64, f64)>,
+                ),
+                ("mean of last 3", |o: &Outcomes| &o.last3),
+            ] {
+                let (b, t) = (pick(&row[column(base)]), pick(&row[column(treat)]));
+                let baseline = stats(values(b)).map(|s| s.mean);
+                let d = paired(b, t);
+                let mut cells = vec![env.to_string(), question.to_string(), measure.to_string()];
+                cells.extend(format_difference(d, baseline));
+                cells.push(d.map_or("0".into(), |d| d.n.to_string()));
+                paired_rows.push(cells);
+            }
+        }
+    }
+
+    // IQM per env over seeds, then over all envs on scores min-max normalised per env across
+    // every run of the table (no env's reward scale dominates), stratified by env.
+    let mut iqm_rows = Vec::new();
+    let mut normalised: Vec<Vec<Vec<f64>>> = vec![Vec::new(); TABLE3_VARIANTS.len()];
+    for (env, row) in envs.iter().zip(&by_env) {
+        let mut cells = vec![env.to_string()];
+        cells.extend(
+            row.iter()
+                .map(|o| format_estimate(iqm_stratified(&[values(&o.last)]), 1)),
+        );
+        iqm_rows.push(cells);
+        let all: Vec<f64> = row.iter().flat_map(|o| values(&o.last)).collect();
+        let (lo, hi) = all
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(*v), b.max(*v))
+            });
+        for (k, o) in row.iter().enumerate() {
+            normalised[k].push(
+                values(&o.last)
+                    .iter()
+                    .map(|v| if hi > lo { (v - lo) / (hi - lo) } else { 0.5 })
+                    .collect(),
+            );
+        }
+    }
+    let mut aggregate = vec!["all envs, min-max normalised".to_string()];
+    aggregate.extend(
+        normalised
+            .iter()
+            .map(|strata| format_estimate(iqm_stratified(strata), 3)),
+    );
+    iqm_rows.push(aggregate);
+
+    Ok(format!(
+        "\n## Controls: matched entropy and a detached sigma head\n\n\
+         PPO with `ent_coef` = c2 + CP-PPO's mean beta (plan::MEAN_BETA, measured on the CP-PPO \
+         runs of this table) weighs entropy as CP-PPO does on average: if CP-PPO's gain is an \
+         entropy effect, this control has it too. The detached variant trains the sigma head on \
+         the critic's features without letting L_UNC train the critic's trunk.\n\n{}\n\
+         ## Paired by seed\n\nRuns of one seed share the env seeds and the initial actor and \
+         critic, so differences are taken seed by seed: mean difference (absolute reward) with \
+         its 95% t-interval, Delta (%) of the means, the paired t statistic and its two-sided p. \
+         \"CP-PPO - matched-entropy PPO\" asks whether CP-PPO is more than an entropy schedule; \
+         \"detached - CP-PPO\" whether L_UNC's gradient through the critic's trunk matters.\n\n{}\n## Interquartile mean (IQM)\n\nIQM of the final reward over seeds with 95% \
+         percentile-bootstrap intervals (2000 resamples; across envs, stratified by env), as \
+         Agarwal et al. (2021) recommend for few seeds.\n\n{}\n{}",
+        markdown(&header, &reward_rows),
+        markdown(
+            &[
+                "Environment",
+                "comparison",
+                "measure",
+                "difference [95% CI]",
+                "Delta (%)",
+                "t",
+                "p",
+                "pairs",
+            ],
+            &paired_rows
+        ),
+        markdown(
+            &[
+                "Environment",
+                "PPO",
+                "PPO, c2 + mean beta",
+                "CP-PPO",
+                "CP-PPO, detached sigma head",
+            ],
+            &iqm_rows
+        ),
+        sb3_cross_check(results, envs, &by_env, column("ppo"))?,
+    ))
+}
+
+/// One run of Stable-Baselines3's PPO on a Table 2 preset (`benches/sb3_learning.sh`).
+#[derive(serde::Deserialize)]
+struct Sb3Run {
+    env: String,
+    final_reward: f64,
+    final_reward_last3: f64,
+}
+
+/// SB3's PPO beside ours on the envs it was run on: the claim "SB3 semantics" on outcomes.
+fn sb3_cross_check(
+    results: &Results,
+    envs: &[&str],
+    by_env: &[Vec<Outcomes>],
+    ppo: usize,
+) -> Result<String, ExperimentError> {
+    let path = results.dir.join("../sb3/runs.jsonl");
+    let text = match std::fs::read_to_string(&path) {
+        Ok(text) => text,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Ok(
+                "\n## SB3 cross-check\n\nNot run: `benches/sb3_learning.sh` writes \
+                       `results/sb3/runs.jsonl`.\n"
+                    .into(),
+            );
+        }
+        Err(source) => return Err(ExperimentError::Io { path, source }),
+    };
+    let runs: Vec<Sb3Run> = text
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(serde_json::from_str)
+        .collect::<Result<_, _>>()
+        .map_err(|e| ExperimentError::Io {
+            path: path.clone(),
+            source: std::io::Error::new(std::io::ErrorKind::InvalidData, e),
+        })?;
+    let mut rows = Vec::new();
+    for (env, row) in envs.iter().zip(by_env) {
+        let sb3: Vec<&Sb3Run> = runs.iter().filter(|r| r.env == *env).collect();
+        if sb3.is_empty() {
+            continue;
+        }
+        let ours = &row[ppo];
+        for (measure, theirs, mine) in [
+            (
+                "last evaluation",
+                sb3.iter().map(|r| r.final_reward).collect::<Vec<_>>(),
+                values(&ours.last),
+            ),
+            (
+                "mean of last 3",
+                sb3.iter().map(|r| r.final_reward_last3).collect(),
+                values(&ours.last3),
+            ),
+        ] {
+            let d = welch(&theirs, &mine);
+            rows.push(vec![
+                env.to_string(),
+                measure.to_string(),
+                format_stats(stats(theirs.iter().copied()), 1),
+                format_stats(stats(mine.iter().copied()), 1),
+                d.map_or("-".into(), |d| {
+                    format!("{:+.1} [{:+.1}, {:+.1}]", d.mean, d.low, d.high)
+                }),
+                d.map_or("-".into(), |d| format!("{:.3}", d.p)),
+                format!("{}/{}", theirs.len(), mine.len()),
+            ]);
+        }
+    }
+    Ok(format!(
+        "\n## SB3 cross-check\n\nStable-Baselines3's PPO on the same Table 2 presets and \
+         evaluation protocol (`benches/sb3_learning.sh`; results/sb3/summary.md has its \
+         versions), beside our PPO. Seeds do not pair across implementations: Welch's test.\n\n{}",
+        markdown(
+            &[
+                "Environment",
+                "measure",
+                "SB3 PPO",
+                "our PPO",
+                "ours - SB3 [95% CI]",
+                "p",
+                "seeds (SB3/ours)",
+            ],
+            &rows
+        )
+    ))
+}
+
+/// The resolved config of one of the experiment's variants on `env`.
+fn variant_config_of(results: &Results, env: &str, key: &str) -> Option<TrainConfig> {
+    results.group(env, key).and_then(variant_config)
 }
 
 fn tick(on: bool) -> String {
@@ -241,6 +589,171 @@ fn sweep(results: &Results, parameter: &str, value: impl Fn(&RunRecord) -> Strin
         })
         .collect::<Vec<_>>();
     markdown(&header, &rows)
+}
+
+/// How close online coverage must come to its target, and how rare infinite intervals must be,
+/// for a method to meet the calibration experiment's goal in a cell (env, alpha).
+const COVERAGE_GOAL: f64 = 0.02;
+const INFINITE_GOAL: f64 = 0.01;
+
+/// One method and set of the calibration comparison.
+pub(super) type Method = (Calibration, CalibrationSet);
+
+pub(super) fn methods() -> Vec<Method> {
+    Calibration::ALL
+        .into_iter()
+        .flat_map(|c| CalibrationSet::ALL.map(|s| (c, s)))
+        .collect()
+}
+
+/// The method as the config names it, e.g. "quantile_tracking, fifo".
+pub(super) fn method_name((calibration, set): Method) -> String {
+    format!("{}, {}", serde_name(&calibration), serde_name(&set))
+}
+
+fn serde_name<T: serde::Serialize>(value: &T) -> String {
+    serde_json::to_value(value)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default()
+}
+
+/// A method's online record in each run of a group.
+pub(super) fn method_reports(records: &[RunRecord], method: Method) -> Vec<&CalibrationReport> {
+    records
+        .iter()
+        .filter_map(|r| {
+            r.result
+                .calibrations
+                .iter()
+                .find(|c| (c.calibration, c.calibration_set) == method)
+        })
+        .collect()
+}
+
+/// Whether one run's record meets the goal at `target`.
+fn meets_goal(report: &CalibrationReport, target: f64) -> bool {
+    report
+        .online
+        .coverage
+        .is_some_and(|c| (c - target).abs() <= COVERAGE_GOAL)
+        && report.online.infinite_share.unwrap_or(1.0) <= INFINITE_GOAL
+}
+
+/// The calibration comparison: first how far each method gets towards the goal over every
+/// (env, alpha), then each cell in full, then the training runs' rewards.
+fn calibration(results: &Results) -> String {
+    let cells: Vec<&Group> = results
+        .groups
+        .iter()
+        .filter(|g| !g.records.is_empty())
+        .collect();
+    let mut goal_rows = Vec::new();
+    let mut detail_rows = Vec::new();
+    for method in methods() {
+        let (mut met, mut worst_gap, mut worst_infinite) = (0, 0.0f64, 0.0f64);
+        for g in &cells {
+            let target = 1.0 - g.records[0].config.alpha;
+            let reports = method_reports(&g.records, method);
+            let coverage = stats(reports.iter().filter_map(|r| r.online.coverage));
+            let infinite = stats(reports.iter().filter_map(|r| r.online.infinite_share));
+            let gap = coverage.map_or(f64::INFINITY, |c| (c.mean - target).abs());
+            let infinite_mean = infinite.map_or(1.0, |i| i.mean);
+            met += usize::from(gap <= COVERAGE_GOAL && infinite_mean <= INFINITE_GOAL);
+            worst_gap = worst_gap.max(gap);
+            worst_infinite = worst_infinite.max(infinite_mean);
+            let mean_of = |f: fn(&CalibrationReport) -> Option<f64>| {
+                stats(reports.iter().filter_map(|r| f(r)))
+            };
+            let mut widths: Vec<f64> = reports
+                .iter()
+                .map(|r| r.online.width_median.unwrap_or(f64::INFINITY))
+                .collect();
+            widths.sort_by(f64::total_cmp);
+            let seeds_met = reports.iter().filter(|r| meets_goal(r, target)).count();
+            let mean =
+                |s: Option<Stats>, d: usize| s.map_or("-".into(), |s| format!("{:.d$}", s.mean));
+            detail_rows.push(vec![
+                g.env.clone(),
+                format!("{:.2}", target),
+                method_name(method),
+                format_stats(coverage, 3),
+                format_stats(mean_of(|r| r.online.coverage_delayed), 3),
+                mean(mean_of(|r| r.online.coverage_median), 3),
+                format!(
+                    "{} – {}",
+                    mean(mean_of(|r| r.online.coverage_q25), 3),
+                    mean(mean_of(|r| r.online.coverage_q75), 3)
+                ),
+                infinite.map_or("-".into(), |i| format!("{:.2}", 100.0 * i.mean)),
+                crate::agent::conformal::percentile(&widths, 0.5).map_or("-".into(), |w| {
+                    if w.is_finite() {
+                        format!("{w:.3}")
+                    } else {
+                        "inf".into()
+                    }
+                }),
+                format!("{seeds_met}/{}", reports.len()),
+            ]);
+        }
+        goal_rows.push(vec![
+            method_name(method),
+            format!("{met}/{}", cells.len()),
+            format!("{:.1}", 100.0 * worst_gap),
+            format!("{:.2}", 100.0 * worst_infinite),
+        ]);
+    }
+    // Cells env-major, as the runs were planned; the loop above went method-major.
+    detail_rows.sort_by_key(|row| {
+        let env = PRESET_ENVS
+            .iter()
+            .position(|e| *e == row[0])
+            .unwrap_or(usize::MAX);
+        (env, row[1].clone())
+    });
+    let rewards: Vec<Vec<String>> = cells
+        .iter()
+        .map(|g| {
+            vec![
+                g.env.clone(),
+                format!("{}", g.records[0].config.alpha),
+                format_stats(reward(&g.records), 1),
+                g.records.len().to_string(),
+            ]
+        })
+        .collect();
+    format!(
+        "## How far each method gets\n\nGoal in a cell (env, alpha): mean online coverage over \
+         seeds within ±{:.0} points of 1 - alpha, and at most {:.0}% of intervals infinite.\n\n\
+         {}\n## Every cell\n\n{}\n## The training runs\n\n{}",
+        100.0 * COVERAGE_GOAL,
+        100.0 * INFINITE_GOAL,
+        markdown(
+            &[
+                "method, set",
+                "cells meeting the goal",
+                "worst gap to the target (points)",
+                "worst infinite share (%)",
+            ],
+            &goal_rows
+        ),
+        markdown(
+            &[
+                "env",
+                "target",
+                "method, set",
+                "coverage online",
+                "coverage delayed",
+                "per-rollout median",
+                "per-rollout IQR",
+                "infinite (%)",
+                "median width",
+                "seeds meeting the goal",
+            ],
+            &detail_rows
+        ),
+        markdown(&["env", "alpha", "Reward", "seeds"], &rewards),
+    )
 }
 
 /// Per environment, PPO and CP-PPO runs paired by seed (they ran one after the other): the
@@ -390,12 +903,7 @@ fn certified(results: &Results) -> String {
 
 /// The configuration of a group's variant (known before any of its runs has finished).
 fn variant_config(group: &Group) -> Option<TrainConfig> {
-    ConfigOverrides {
-        env: Some(group.env.clone()),
-        ..group.variant.overrides.clone()
-    }
-    .resolve()
-    .ok()
+    group.variant.overrides_for(&group.env).ok()?.resolve().ok()
 }
 
 #[cfg(test)]
