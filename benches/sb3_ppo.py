@@ -27,7 +27,31 @@ PRESETS = {
                         n_epochs=4, batch_size=64, n_envs=1, n_steps=2048),
     "Pendulum-v1": dict(learning_rate=1e-3, gamma=0.9, gae_lambda=0.95, ent_coef=0.0,
                         n_epochs=10, batch_size=64, n_envs=4, n_steps=1024),
+    "Acrobot-v1": dict(learning_rate=2.5e-4, gamma=0.99, gae_lambda=0.95, ent_coef=0.01,
+                       n_epochs=4, batch_size=64, n_envs=1, n_steps=2048),
 }
+
+
+def make_model(env_id, seed):
+    """SB3 PPO on `env_id`'s Table 2 preset, with the hyperparameters shared by every env (as
+    TrainConfig::preset on our side); benches/sb3_learning.py builds its models here too."""
+    preset = dict(PRESETS[env_id])
+    n_envs = preset.pop("n_envs")
+    env = make_vec_env(env_id, n_envs=n_envs, seed=seed, vec_env_cls=DummyVecEnv)
+    return PPO(
+        "MlpPolicy",
+        env,
+        clip_range=0.2,
+        vf_coef=0.5,
+        max_grad_norm=0.5,
+        normalize_advantage=True,
+        # Separate 64x64 actor and critic; Tanh is SB3's default, spelled out because we match it.
+        policy_kwargs=dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=torch.nn.Tanh),
+        seed=seed,
+        device="cpu",
+        verbose=0,
+        **preset,
+    )
 
 
 def main():
@@ -41,23 +65,7 @@ def main():
     torch.set_num_threads(1)
     threadpool_limits(1)
 
-    preset = dict(PRESETS[args.env])
-    n_envs = preset.pop("n_envs")
-    env = make_vec_env(args.env, n_envs=n_envs, seed=args.seed, vec_env_cls=DummyVecEnv)
-    model = PPO(
-        "MlpPolicy",
-        env,
-        clip_range=0.2,
-        vf_coef=0.5,
-        max_grad_norm=0.5,
-        normalize_advantage=True,
-        # Separate 64x64 actor and critic; Tanh is SB3's default, spelled out because we match it.
-        policy_kwargs=dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=torch.nn.Tanh),
-        seed=args.seed,
-        device="cpu",
-        verbose=0,
-        **preset,
-    )
+    model = make_model(args.env, args.seed)
 
     t0 = time.perf_counter()
     model.learn(total_timesteps=args.total_steps)
