@@ -190,7 +190,7 @@ enum Work {
 
 /// How a job's run ended, as far as the worker is concerned.
 enum JobEnd {
-    Succeeded(TrainResult),
+    Succeeded(Box<TrainResult>),
     Cancelled,
     /// Shutdown: checkpointed, back to the queue.
     Interrupted,
@@ -218,7 +218,7 @@ fn run_job(ctx: &WorkerContext, job: ClaimedJob) {
     });
     ctx.control.unregister(Task::Job(id));
     let (status, result, error) = match outcome {
-        Ok(JobEnd::Succeeded(result)) => (JobStatus::Succeeded, Some(result), None),
+        Ok(JobEnd::Succeeded(result)) => (JobStatus::Succeeded, Some(*result), None),
         Ok(JobEnd::Cancelled) => (JobStatus::Cancelled, None, None),
         Ok(JobEnd::Interrupted) => {
             // A cancel stored meanwhile makes the requeue a cancel.
@@ -308,7 +308,7 @@ fn certify_job_end(
     ctx: &WorkerContext,
     job: &ClaimedJob,
     stop: &StopSignal,
-    result: TrainResult,
+    result: Box<TrainResult>,
 ) -> Result<JobEnd, String> {
     let Some(options) = CertifyOptions::of_run(&job.config) else {
         return Ok(JobEnd::Succeeded(result));

@@ -179,7 +179,7 @@ fn compared_calibrations_watch_the_same_stream_without_changing_the_run() {
         .iter()
         .map(|c| (c.calibration, c.calibration_set))
         .collect();
-    assert_eq!((result.calibrations.len(), methods.len()), (6, 6));
+    assert_eq!((result.calibrations.len(), methods.len()), (8, 8));
     let own = &result.calibrations[0];
     assert_eq!(
         (own.calibration, own.calibration_set),
@@ -187,27 +187,43 @@ fn compared_calibrations_watch_the_same_stream_without_changing_the_run() {
     );
     assert_eq!(own.online.coverage, result.coverage_online);
     assert_eq!(own.online.coverage_median, result.coverage_online_median);
-    assert!(
-        own.online.rollouts > 0,
-        "the short run has calibrated rollouts"
-    );
+    for c in &result.calibrations {
+        assert!(
+            c.online.rollouts > 0,
+            "{c:?}: the short run has calibrated rollouts"
+        );
+    }
+    let window = result
+        .calibrations
+        .iter()
+        .find(|c| c.calibration == Calibration::Window)
+        .unwrap();
+    assert_ne!(window.online, own.online, "another method, another record");
 
+    let (_, _, outcome) = run_with_a_restart(watching);
+    let Outcome::Finished(again) = outcome else {
+        panic!("not finished")
+    };
+    assert_eq!(again.calibrations, result.calibrations);
+}
+
+/// Runs `config`, pausing after the first update and resuming from the checkpoint's bytes, as a
+/// server restart would: the two halves' recorders and the outcome.
+fn run_with_a_restart(config: TrainConfig) -> (Recorder, Recorder, Outcome) {
     let stop = Arc::new(StopSignal::default());
     let mut first = Recorder {
         pause_after: Some((1, stop.clone())),
         ..Default::default()
     };
-    let mut trainer = Trainer::new(watching).unwrap();
+    let mut trainer = Trainer::new(config).unwrap();
     assert_eq!(trainer.run(&mut first, &stop).unwrap(), Outcome::Stopped);
+    assert_eq!(trainer.progress().updates, 1);
     let bytes = trainer.checkpoint().unwrap().to_bytes();
+    drop(trainer);
     let mut resumed = Trainer::resume(&Checkpoint::from_bytes(&bytes).unwrap()).unwrap();
-    let Outcome::Finished(again) = resumed
-        .run(&mut Recorder::default(), &StopSignal::default())
-        .unwrap()
-    else {
-        panic!("not finished")
-    };
-    assert_eq!(again.calibrations, result.calibrations);
+    let mut second = Recorder::default();
+    let outcome = resumed.run(&mut second, &StopSignal::default()).unwrap();
+    (first, second, outcome)
 }
 
 #[test]
@@ -253,22 +269,7 @@ fn a_paused_run_resumes_exactly_where_it_stopped() {
     ] {
         let env = config.env.clone();
         let (whole, _) = run(config.clone());
-
-        let stop = Arc::new(StopSignal::default());
-        let mut first = Recorder {
-            pause_after: Some((1, stop.clone())),
-            ..Default::default()
-        };
-        let mut trainer = Trainer::new(config).unwrap();
-        assert_eq!(trainer.run(&mut first, &stop).unwrap(), Outcome::Stopped);
-        assert_eq!(trainer.progress().updates, 1);
-
-        // Through bytes, as a server restart would.
-        let bytes = trainer.checkpoint().unwrap().to_bytes();
-        drop(trainer);
-        let mut resumed = Trainer::resume(&Checkpoint::from_bytes(&bytes).unwrap()).unwrap();
-        let mut second = Recorder::default();
-        let outcome = resumed.run(&mut second, &StopSignal::default()).unwrap();
+        let (first, second, outcome) = run_with_a_restart(config);
         assert!(matches!(outcome, Outcome::Finished(_)));
 
         let mut joined = first.points.clone();

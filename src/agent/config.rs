@@ -28,13 +28,17 @@ pub enum Calibration {
     /// Quantile tracking (Angelopoulos, Candes & Tibshirani 2023) on the log-score: ln q steps
     /// after every tuple by `tracking_lr (err - alpha)`; long-run coverage, never infinite.
     QuantileTracking,
+    /// The window's quantile, recomputed after every rollout, times a factor that steps once per
+    /// rollout by `tracked_window_eta (err - alpha)`: q fixed within a rollout, as deployed.
+    TrackedWindow,
 }
 
 impl Calibration {
-    pub const ALL: [Calibration; 3] = [
+    pub const ALL: [Calibration; 4] = [
         Calibration::Window,
         Calibration::Aci,
         Calibration::QuantileTracking,
+        Calibration::TrackedWindow,
     ];
 }
 
@@ -45,6 +49,7 @@ impl CalibrationMode {
             CalibrationMode::Window => Calibration::Window,
             CalibrationMode::Aci { .. } => Calibration::Aci,
             CalibrationMode::QuantileTracking { .. } => Calibration::QuantileTracking,
+            CalibrationMode::TrackedWindow { .. } => Calibration::TrackedWindow,
         }
     }
 }
@@ -140,6 +145,10 @@ pub struct TrainConfig {
     /// `calibration = "quantile_tracking"`.
     #[serde(default = "default_tracking_lr")]
     pub tracking_lr: f64,
+    /// The tracked window's step of ln c per unit of a rollout's miscoverage; used only with
+    /// `calibration = "tracked_window"`.
+    #[serde(default = "default_tracked_window_eta")]
+    pub tracked_window_eta: f64,
     /// Also score every other calibration (method and set) on this run's stream, reported side by
     /// side in the summary's `calibrations`. The training is the same: the others only watch.
     #[serde(default)]
@@ -182,6 +191,13 @@ fn default_tracking_lr() -> f64 {
     0.1
 }
 
+/// A rollout that misses twice as often as asked (0.2 at alpha = 0.1) widens the next one's
+/// intervals by e^0.2 = 22%. Chosen among 0.5, 1 and 2 on seed 1 of CartPole and Pendulum at
+/// alpha = 0.1: the deployable coverage 0.900 / 0.893-0.896 at 2, 0.900 / 0.878 at 0.5.
+fn default_tracked_window_eta() -> f64 {
+    2.0
+}
+
 /// Every field of [`TrainConfig`] as optional: what a user posts or types.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -215,6 +231,7 @@ pub struct ConfigOverrides {
     pub calibration_set: Option<CalibrationSet>,
     pub aci_eta: Option<f64>,
     pub tracking_lr: Option<f64>,
+    pub tracked_window_eta: Option<f64>,
     pub compare_calibrations: Option<bool>,
     pub uncertainty_head: Option<bool>,
     pub conformal: Option<bool>,
@@ -377,6 +394,7 @@ impl TrainConfig {
             // Gibbs & Candes' own step (2021, section 5).
             aci_eta: 0.005,
             tracking_lr: default_tracking_lr(),
+            tracked_window_eta: default_tracked_window_eta(),
             compare_calibrations: false,
             uncertainty_head: cp,
             conformal: cp,
@@ -428,6 +446,9 @@ impl TrainConfig {
                 Calibration::QuantileTracking => CalibrationMode::QuantileTracking {
                     lr: self.tracking_lr,
                 },
+                Calibration::TrackedWindow => CalibrationMode::TrackedWindow {
+                    eta: self.tracked_window_eta,
+                },
             },
             set,
             conformal: self.conformal,
@@ -465,6 +486,11 @@ impl TrainConfig {
             ),
             ("aci_eta", self.aci_eta, Real::above(0.0, 1.0)),
             ("tracking_lr", self.tracking_lr, Real::above(0.0, 10.0)),
+            (
+                "tracked_window_eta",
+                self.tracked_window_eta,
+                Real::above(0.0, 100.0),
+            ),
         ];
         for (field, value, range) in reals {
             range.check(field, value)?;
@@ -633,6 +659,7 @@ impl ConfigOverrides {
             calibration_set,
             aci_eta,
             tracking_lr,
+            tracked_window_eta,
             compare_calibrations,
             uncertainty_head,
             conformal,
@@ -783,6 +810,7 @@ mod tests {
         for field in [
             "calibration_set",
             "tracking_lr",
+            "tracked_window_eta",
             "compare_calibrations",
             "detach_uncertainty",
         ] {

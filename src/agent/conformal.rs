@@ -21,6 +21,11 @@ const SIGMA_FLOOR: f64 = 1e-6;
 /// far below any real distance from an integer that a user-chosen alpha produces.
 const RANK_SLACK: f64 = 1e-12;
 
+/// Quantile tracking's q stays within this range.
+const TRACKED_Q_RANGE: (f64, f64) = (1e-30, 1e30);
+/// The tracked window's ln c stays within +- this (a factor of 1000 either way).
+const LOG_FACTOR_BOUND: f64 = 6.907_755_278_982_137;
+
 /// One calibration tuple from a rollout: the value prediction V(s) made at rollout time,
 /// the lambda-return target G, the uncertainty sigma(s).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -100,8 +105,15 @@ fn is_covered(t: &CalibrationTuple, q: f64) -> bool {
     conformity_score(t) <= q
 }
 
-/// How q-hat follows the stream. Each method's guarantee is in its variant's doc; all three score
-/// a tuple against the q in force before its own target entered the set (out of sample).
+/// How q-hat follows the stream. Each method's guarantee is in its variant's doc.
+///
+/// The guarantees of the per-tuple methods (Aci, QuantileTracking) are for the sequential
+/// protocol, where a tuple's target is revealed before the next tuple is scored. A lambda-return
+/// is known only at its rollout's end, and it shares rewards with its neighbours', so stepping
+/// through a rollout in time order lets q_t lean on targets that overlap tuple t's own: their
+/// per-tuple coverage meets 1 - alpha by construction, not as a forecast. What a deployment sees
+/// is [`OnlineRecord::coverage_delayed`], every tuple against the q in force when its rollout
+/// began; for the window, which moves only between rollouts, the two are the same.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CalibrationMode {
@@ -122,12 +134,25 @@ pub enum CalibrationMode {
     /// 2023), on the log-score: `ln q_{t+1} = ln q_t + lr (err_t - alpha)`, one step per tuple,
     /// from the set's conformal quantile once it holds `n_min` tuples. Tracking the log makes
     /// the step free of the scores' units and lets q follow a jump of the scores by a factor f
-    /// within about `ln f / lr` misses. q is never infinite nor zero. Guarantee, for any stream
-    /// whose log-scores lie in a range of width R (sigma's floor and finite values bound it):
+    /// within about `ln f / lr` misses. q is kept within [1e-30, 1e30], so it is never infinite
+    /// nor zero. Guarantee, for any stream whose log-scores lie in a range of width R (a score
+    /// of exactly 0 or beyond 1e30 leaves the clamp to absorb the difference):
     /// `|mean err - alpha| <= (R + lr) / (lr T)` over T tuples.
     QuantileTracking {
         /// Step of ln q per unit of miscoverage, per tuple.
         lr: f64,
+    },
+    /// The window corrected between rollouts, for the deployable protocol: q is the set's
+    /// conformal quantile at alpha, recomputed after every rollout, times a factor tracked once
+    /// per rollout on that rollout's miscoverage, `ln c_{r+1} = ln c_r + eta (err_r - alpha)`.
+    /// q moves only between rollouts, so every tuple meets the q in force when its rollout
+    /// began. The set's quantile follows the scale of the scores (the scorecaster of conformal
+    /// PID), the factor corrects the bias that the window's exchangeability assumption leaves.
+    /// Guarantee, for any stream on which ln c stays inside its clamp [-ln 1000, ln 1000]: the
+    /// mean over R rollouts of err_r is within 2 ln 1000 / (eta R) of alpha.
+    TrackedWindow {
+        /// Step of ln c per unit of a rollout's miscoverage.
+        eta: f64,
     },
 }
 
@@ -183,7 +208,8 @@ impl Default for CalibratorConfig {
     }
 }
 
-/// What observing one rollout reports, each tuple scored with the q it met (out of sample).
+/// What observing one rollout reports, each tuple scored with the q it met (before it entered the
+/// set).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RolloutCalibration {
     /// Fraction of this rollout's tuples covered. NaN for an empty rollout.
@@ -198,7 +224,8 @@ pub struct RolloutCalibration {
     /// Whether the q this rollout met was calibrated on data. The rollouts before (burn-in,
     /// scored with the initial q = 1) are left out of the run's online record.
     pub calibrated: bool,
-    /// Whether q-hat was recomputed at the end of this rollout.
+    /// Whether q-hat was recomputed from the set at the end of this rollout (Window, Aci,
+    /// TrackedWindow), or the set refreshed (QuantileTracking, whose q moves by itself).
     pub q_updated: bool,
 }
 
@@ -274,9 +301,10 @@ pub struct Calibrator {
     /// Finished episodes since q-hat was last recomputed.
     episodes_since_update: usize,
     /// q-hat has been calibrated on data (or is fixed by the no-conformal ablation); rollouts
-    /// scored before are burn-in.
+    /// scored before are burn-in. None in a checkpoint written before it existed: see
+    /// [`Calibrator::is_calibrated`].
     #[serde(default)]
-    calibrated: bool,
+    calibrated: Option<bool>,
     /// Out-of-sample coverage over the calibrated rollouts.
     online: CoverageMeter,
     /// The same tuples against the q in force when their rollout began: what a deployment sees,
@@ -293,6 +321,9 @@ pub struct Calibrator {
     rollout_width: Vec<Option<f64>>,
     /// ACI's current level; stays at `alpha` in the other modes.
     alpha_t: f64,
+    /// The tracked window's ln c; 0 in the other modes.
+    #[serde(default)]
+    log_factor: f64,
 }
 
 impl Calibrator {
@@ -302,13 +333,14 @@ impl Calibrator {
             window: VecDeque::with_capacity(cfg.n_cal),
             q_hat: 1.0,
             episodes_since_update: 0,
-            calibrated: !cfg.conformal,
+            calibrated: Some(!cfg.conformal),
             online: CoverageMeter::new(),
             delayed: CoverageMeter::new(),
             infinite: CoverageMeter::new(),
             rollout_coverage: Vec::new(),
             rollout_width: Vec::new(),
             alpha_t: cfg.alpha,
+            log_factor: 0.0,
             cfg,
         }
     }
@@ -317,16 +349,25 @@ impl Calibrator {
         &self.cfg
     }
 
+    /// Whether q-hat was calibrated on data. A checkpoint from before the flag existed has the
+    /// ablation's fixed q, or a set that reached N_min (its q-hat has been computed since), or
+    /// is still in its burn-in.
+    fn is_calibrated(&self) -> bool {
+        self.calibrated
+            .unwrap_or(!self.cfg.conformal || self.window.len() >= self.cfg.n_min)
+    }
+
     /// Algorithm 1 lines 5-11 for one PPO rollout (`tuples` in time order, oldest first):
-    /// 1. each tuple is scored against the q in force for it: q-hat (Window), the set's quantile
-    ///    at `alpha_t` (Aci) or the tracked q (QuantileTracking), the last two stepping after
-    ///    every tuple once the set holds `n_min` tuples;
+    /// 1. each tuple is scored against the q in force for it: q-hat (Window, TrackedWindow), the
+    ///    set's quantile at `alpha_t` (Aci) or the tracked q (QuantileTracking), the last two
+    ///    stepping after every tuple once the set holds `n_min` tuples; TrackedWindow steps its
+    ///    factor once on the rollout's miscoverage;
     /// 2. the tuples enter the set (line 8): the newest `n_cal`, or an even spread (Spread);
     /// 3. Window: `finished_episodes` add to the episode counter; once it reaches `n_update` and
     ///    the set holds `n_min` tuples (line 9), q-hat is recomputed at level alpha (line 10) and
     ///    the counter reset. Episodes finished while the set is short keep counting, so the first
-    ///    update comes as soon as the set is full enough. Aci and QuantileTracking refresh their
-    ///    sorted set (and Aci its q-hat at `alpha_t`) after every rollout.
+    ///    update comes as soon as the set is full enough. The other modes refresh after every
+    ///    rollout: Aci its q-hat at `alpha_t`, TrackedWindow its q-hat as quantile times factor.
     ///
     /// With `conformal == false` q-hat stays 1.0 and `alpha_t` stays `alpha`; coverage is measured.
     pub fn observe_rollout(
@@ -334,8 +375,8 @@ impl Calibrator {
         tuples: &[CalibrationTuple],
         finished_episodes: usize,
     ) -> RolloutCalibration {
-        let counted = self.calibrated;
-        let stepping = self.calibrated && self.cfg.conformal;
+        let counted = self.is_calibrated();
+        let stepping = counted && self.cfg.conformal;
         let sorted = match self.cfg.mode {
             CalibrationMode::Aci { .. } if stepping => self.sorted_scores(),
             _ => Vec::new(),
@@ -353,14 +394,22 @@ impl Calibrator {
                 CalibrationMode::Aci { .. } if stepping => sorted_quantile(&sorted, self.alpha_t),
                 _ => self.q_hat,
             };
-            let hit = is_covered(t, q);
+            // A level alpha_t >= 1 asks for the empty set: a miss even for a score of 0, or
+            // alpha_t would keep rising past Gibbs & Candes' range [-eta, 1 + eta].
+            let empty = matches!(self.cfg.mode, CalibrationMode::Aci { .. })
+                && stepping
+                && self.alpha_t >= 1.0;
+            let hit = !empty && is_covered(t, q);
             let err = if hit { 0.0 } else { 1.0 };
             match self.cfg.mode {
                 CalibrationMode::Aci { eta } if stepping => {
                     self.alpha_t += eta * (self.cfg.alpha - err);
                 }
                 CalibrationMode::QuantileTracking { lr } if stepping => {
-                    self.q_hat *= (lr * (err - self.cfg.alpha)).exp();
+                    // Clamped, so a diverged stream (every score infinite) cannot drive q to
+                    // infinity or to 0, from where no number of steps brings it back.
+                    self.q_hat = (self.q_hat * (lr * (err - self.cfg.alpha)).exp())
+                        .clamp(TRACKED_Q_RANGE.0, TRACKED_Q_RANGE.1);
                 }
                 _ => {}
             }
@@ -374,6 +423,13 @@ impl Calibrator {
         widths.sort_by(f64::total_cmp);
         let median_width = percentile(&widths, 0.5).unwrap_or(f64::NAN);
         let coverage_online = covered as f64 / n;
+        if let CalibrationMode::TrackedWindow { eta } = self.cfg.mode
+            && stepping
+            && !tuples.is_empty()
+        {
+            self.log_factor = (self.log_factor + eta * (1.0 - coverage_online - self.cfg.alpha))
+                .clamp(-LOG_FACTOR_BOUND, LOG_FACTOR_BOUND);
+        }
         if counted && !tuples.is_empty() {
             self.online.record_many(covered, tuples.len() as u64);
             self.delayed
@@ -401,13 +457,17 @@ impl Calibrator {
                 CalibrationMode::Aci { .. } => {
                     self.q_hat = quantile_in_place(&mut scores, self.alpha_t);
                 }
-                CalibrationMode::QuantileTracking { .. } if !self.calibrated => {
+                CalibrationMode::QuantileTracking { .. } if !counted => {
                     // Start from the set's own quantile instead of the arbitrary 1.
                     self.q_hat = tracking_start(&mut scores, self.cfg.alpha);
                 }
                 CalibrationMode::QuantileTracking { .. } => {}
+                CalibrationMode::TrackedWindow { .. } => {
+                    self.q_hat =
+                        quantile_in_place(&mut scores, self.cfg.alpha) * self.log_factor.exp();
+                }
             }
-            self.calibrated = true;
+            self.calibrated = Some(true);
         }
 
         RolloutCalibration {
@@ -1005,6 +1065,75 @@ mod tests {
         assert!(cal.q_hat() > 0.0 && cal.q_hat() < 1e-10, "{}", cal.q_hat());
     }
 
+    #[test]
+    fn quantile_tracking_survives_a_diverged_stream() {
+        let mut cfg = config(0.1, 2, 2, 1_000);
+        cfg.mode = CalibrationMode::QuantileTracking { lr: 1.0 };
+        let mut cal = Calibrator::new(cfg);
+        cal.observe_rollout(&[scored(1.0), scored(3.0)], 0);
+        // NaN values score infinity: every tuple misses (ln q + 0.9), q grows until the clamp.
+        cal.observe_rollout(&[tuple(f32::NAN, 0.0, 1.0); 100], 0);
+        assert_eq!(cal.q_hat(), 1e30);
+        // Once the stream recovers, q comes back down to the scores (ln q - 0.1 per hit).
+        cal.observe_rollout(&[scored(0.5); 1_000], 0);
+        assert!((0.1..10.0).contains(&cal.q_hat()), "{}", cal.q_hat());
+    }
+
+    #[test]
+    fn aci_counts_a_level_of_one_or_more_as_a_miss_even_for_a_zero_score() {
+        let mut cfg = config(0.5, 2, 2, 1_000);
+        cfg.mode = CalibrationMode::Aci { eta: 1.0 };
+        let mut cal = Calibrator::new(cfg);
+        cal.observe_rollout(&[scored(0.0), scored(0.0)], 0);
+        // A covered zero score raises alpha_t from 0.5 to 1.0; at 1.0 the set is empty, a miss
+        // that brings it back to 0.5; then covered again. Counted as covered, the second zero
+        // would have pushed alpha_t on to 1.5 and 2.5.
+        let report = cal.observe_rollout(&[scored(0.0), scored(0.0), scored(0.0)], 0);
+        assert!((report.coverage_online - 2.0 / 3.0).abs() < 1e-12);
+        assert!((cal.alpha_t() - 1.0).abs() < 1e-12, "{}", cal.alpha_t());
+    }
+
+    /// A checkpoint from before the burn-in flag: a full set counts as calibrated, the no-conformal
+    /// ablation always does, and a short set is still in its burn-in.
+    #[test]
+    fn an_old_checkpoint_without_the_burn_in_flag_resumes_sensibly() {
+        let old = |conformal: bool, tuples: usize| {
+            let mut cfg = config(0.1, 10, 4, 1);
+            cfg.conformal = conformal;
+            let mut cal = Calibrator::new(cfg);
+            let batch: Vec<_> = (0..tuples).map(|i| scored(i as f32)).collect();
+            cal.observe_rollout(&batch, 1);
+            let mut json = serde_json::to_value(&cal).unwrap();
+            json.as_object_mut().unwrap().remove("calibrated");
+            let restored: Calibrator = serde_json::from_value(json).unwrap();
+            restored.is_calibrated()
+        };
+        assert!(old(true, 6));
+        assert!(!old(true, 2));
+        assert!(old(false, 2));
+    }
+
+    #[test]
+    fn the_tracked_window_steps_its_factor_once_per_rollout_on_the_rollouts_miscoverage() {
+        let mut cfg = config(0.5, 4, 4, 1_000);
+        cfg.mode = CalibrationMode::TrackedWindow { eta: 1.0 };
+        let mut cal = Calibrator::new(cfg);
+        let set = [scored(1.0), scored(2.0), scored(3.0), scored(4.0)];
+        cal.observe_rollout(&set, 0);
+        assert_eq!(cal.q_hat(), 3.0); // k = ceil(0.5 * 5) = 3, factor 1
+        // q = 3 for the whole rollout: 1 of 4 covered, err 0.75; ln c = 0.75 - 0.5 = 0.25.
+        let far = [scored(2.0), scored(5.0), scored(6.0), scored(7.0)];
+        let report = cal.observe_rollout(&far, 0);
+        assert_eq!(report.coverage_online, 0.25);
+        // The set is now `far`: its quantile 6, times e^0.25.
+        assert!(
+            (cal.q_hat() - 6.0 * 0.25f64.exp()).abs() < 1e-12,
+            "{}",
+            cal.q_hat()
+        );
+        assert_eq!(cal.online_record().coverage_delayed, Some(0.25));
+    }
+
     fn drifting_stream(growth: f64, rollouts: usize, len: usize) -> Vec<Vec<CalibrationTuple>> {
         let mut rng = ChaCha8Rng::seed_from_u64(42);
         let noise = Normal::new(0.0f64, 1.0).expect("valid normal");
@@ -1041,7 +1170,7 @@ mod tests {
     /// Errors whose scale grows every rollout while sigma does not keep up: the window's q-hat
     /// lags and undercovers; both online methods hold long-run coverage. ACI has Gibbs & Candes'
     /// bound, whatever the stream: |coverage - (1 - alpha)| <= (max(alpha, 1 - alpha) + eta) /
-    /// (eta T), 0.0036 here (T = 998 * 64 tuples after the burn-in). Quantile tracking, whose ln q
+    /// (eta T), 0.0028 here (T = 998 * 64 tuples after the burn-in). Quantile tracking, whose ln q
     /// moves by `lr` per unit of miscoverage, must lag a growth of the scores' log by g per
     /// rollout of n tuples by a miscoverage of about g / (n lr) = 0.0125: allowed 1.5 times that.
     #[test]
@@ -1055,6 +1184,20 @@ mod tests {
         let window = run_online(CalibrationMode::Window, alpha, &stream);
         let aci = run_online(CalibrationMode::Aci { eta }, alpha, &stream);
         let tracking = run_online(CalibrationMode::QuantileTracking { lr }, alpha, &stream);
+        let tracked_window =
+            run_online(CalibrationMode::TrackedWindow { eta: 1.0 }, alpha, &stream);
+        // Moving only between rollouts, it is scored as a deployment would see it.
+        assert_eq!(tracked_window.coverage, tracked_window.coverage_delayed);
+        let tracked_gap = gap(&tracked_window);
+        assert!(
+            tracked_gap <= 2.0 * LOG_FACTOR_BOUND / tracked_window.rollouts as f64,
+            "tracked window off by {tracked_gap}"
+        );
+        assert!(
+            tracked_gap < gap(&window),
+            "{tracked_gap} vs {}",
+            gap(&window)
+        );
         let bound = (0.9 + eta) / (eta * (aci.rollouts as usize * len) as f64);
         assert!(gap(&aci) <= bound, "ACI off by {} > {bound}", gap(&aci));
         let lag = growth / (len as f64 * lr);

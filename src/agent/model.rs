@@ -521,6 +521,40 @@ mod tests {
 
     use crate::agent::test_support::assert_close;
 
+    /// The ablation's point: with the head detached, L_UNC's gradient reaches the head's own
+    /// weights and stops there.
+    #[test]
+    fn a_detached_uncertainty_head_sends_no_gradient_into_the_critic() {
+        let device = crate::agent::test_support::autodiff_device();
+        let spec = ModelSpec {
+            obs_dim: 3,
+            hidden: 8,
+            policy: PolicyKind::Categorical { n: 2 },
+            uncertainty_head: true,
+        };
+        let model = ActorCritic::new(&spec, &mut ChaCha8Rng::seed_from_u64(1), &device);
+        let obs: Tensor<2> = Tensor::from_data(
+            burn::tensor::TensorData::new(vec![0.1f32, -0.2, 0.3, 0.5, 0.0, -0.4], [2, 3]),
+            &device,
+        );
+        let moved =
+            |grad: Option<Tensor<2>>| grad.is_some_and(|g| to_host(g).iter().any(|v| *v != 0.0));
+        for detach in [false, true] {
+            let heads = model.forward(obs.clone(), detach);
+            let grads = heads.sigma_logit.expect("the head").sum().backward();
+            let head = model
+                .uncertainty
+                .as_ref()
+                .expect("the head")
+                .out
+                .weight
+                .val();
+            assert!(moved(head.grad(&grads)), "detach {detach}: the head learns");
+            let trunk = model.critic.hidden1.weight.val().grad(&grads);
+            assert_eq!(moved(trunk), !detach, "detach {detach}: the critic's trunk");
+        }
+    }
+
     #[test]
     fn the_parameter_count_is_what_burn_counts() {
         let device = crate::agent::test_support::autodiff_device();

@@ -172,7 +172,8 @@ pub struct CalibrationReport {
 /// How a call to [`Trainer::run`] ended.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Outcome {
-    Finished(TrainResult),
+    /// Boxed: the summary is large beside the other variants.
+    Finished(Box<TrainResult>),
     /// A stop was raised; the trainer sits at the last rollout boundary.
     Stopped,
     /// An abandon was raised inside an update or an evaluation: the trainer's state is half
@@ -404,7 +405,7 @@ impl Trainer {
                 observer.checkpoint(&self.checkpoint()?, &evaluation);
             }
         }
-        Ok(Outcome::Finished(self.result()))
+        Ok(Outcome::Finished(Box::new(self.result())))
     }
 
     /// Algorithm 1 line 3: n_steps steps of every env with the current policy, without autodiff.

@@ -12,6 +12,8 @@ use statrs::distribution::{ContinuousCDF, StudentsT};
 pub struct Difference {
     /// Pairs (paired) or the smaller sample (Welch).
     pub n: usize,
+    /// The baseline's mean over the values compared (the pairs, when paired).
+    pub baseline: f64,
     /// treatment - baseline.
     pub mean: f64,
     pub low: f64,
@@ -21,7 +23,7 @@ pub struct Difference {
 }
 
 /// The t-interval and test of a mean `mean` with standard error `se` on `df` degrees of freedom.
-fn t_test(n: usize, mean: f64, se: f64, df: f64) -> Option<Difference> {
+fn t_test(n: usize, baseline: f64, mean: f64, se: f64, df: f64) -> Option<Difference> {
     let dist = StudentsT::new(0.0, 1.0, df).ok()?;
     let half = dist.inverse_cdf(0.975) * se;
     let t = if se > 0.0 { mean / se } else { f64::NAN };
@@ -32,6 +34,7 @@ fn t_test(n: usize, mean: f64, se: f64, df: f64) -> Option<Difference> {
     };
     Some(Difference {
         n,
+        baseline,
         mean,
         low: mean - half,
         high: mean + half,
@@ -43,21 +46,26 @@ fn t_test(n: usize, mean: f64, se: f64, df: f64) -> Option<Difference> {
 /// Paired t-test of `treatment - baseline` over the seeds both have: `(seed, value)` pairs.
 /// None with fewer than two pairs.
 pub fn paired(baseline: &[(u64, f64)], treatment: &[(u64, f64)]) -> Option<Difference> {
-    let diffs: Vec<f64> = treatment
+    let pairs: Vec<(f64, f64)> = treatment
         .iter()
         .filter_map(|(seed, t)| {
             let (_, b) = baseline.iter().find(|(s, _)| s == seed)?;
-            Some(t - b)
+            Some((*b, *t))
         })
-        .filter(|d| d.is_finite())
+        .filter(|(b, t)| b.is_finite() && t.is_finite())
         .collect();
-    let n = diffs.len();
+    let n = pairs.len();
     if n < 2 {
         return None;
     }
-    let mean = diffs.iter().sum::<f64>() / n as f64;
-    let var = diffs.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
-    t_test(n, mean, (var / n as f64).sqrt(), (n - 1) as f64)
+    let base = pairs.iter().map(|(b, _)| b).sum::<f64>() / n as f64;
+    let mean = pairs.iter().map(|(b, t)| t - b).sum::<f64>() / n as f64;
+    let var = pairs
+        .iter()
+        .map(|(b, t)| (t - b - mean).powi(2))
+        .sum::<f64>()
+        / (n - 1) as f64;
+    t_test(n, base, mean, (var / n as f64).sqrt(), (n - 1) as f64)
 }
 
 /// Welch's t-test of `mean(treatment) - mean(baseline)` for unpaired samples (different
@@ -81,6 +89,7 @@ pub fn welch(baseline: &[f64], treatment: &[f64]) -> Option<Difference> {
     let df = (a + b).powi(2) / (a * a / (n1 - 1.0) + b * b / (n2 - 1.0));
     t_test(
         baseline.len().min(treatment.len()),
+        m1,
         m2 - m1,
         (a + b).sqrt(),
         df,
@@ -157,7 +166,7 @@ mod tests {
         assert!((d.mean - 3.0).abs() < 1e-12);
         assert!((d.t - 4.242_640_687).abs() < 1e-6, "{}", d.t);
         assert!((d.p - 0.013_236).abs() < 1e-5, "{}", d.p);
-        assert!((d.high - d.mean - 2.776_445 * 0.707_106_78).abs() < 1e-5);
+        assert!((d.high - d.mean - 2.776_445 * std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-5);
         // Seeds pair by value, not position; an unpaired seed is left out.
         let shuffled: Vec<(u64, f64)> = treat.iter().rev().copied().chain([(9, 1e9)]).collect();
         assert_eq!(paired(&base, &shuffled), Some(d));

@@ -4,17 +4,17 @@
 //! and a `cp-ppo train` / `POST /jobs` with the same fields are the same run. Ablations are
 //! configuration switches, never forks (docs/ARCHITECTURE.md).
 
-use crate::agent::config::{Calibration, PRESET_ENVS};
+use crate::agent::config::{Calibration, CalibrationSet, PRESET_ENVS};
 use crate::agent::{Algorithm, ConfigError, ConfigOverrides, TrainConfig};
 
 /// One of the paper's experiments.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Experiment {
-    /// Table 3 (and Figures 3, 7): PPO vs CP-PPO on all five environments, with two controls
-    /// not in the paper: PPO with CP-PPO's mean entropy coefficient, and CP-PPO whose
-    /// uncertainty head does not train the critic.
+    /// Table 3 (and Figures 3, 7): PPO vs CP-PPO on all five environments, with a control not
+    /// in the paper: PPO with CP-PPO's mean entropy coefficient.
     Table3,
-    /// Table 4: the five ablation variants on Pendulum-v1.
+    /// Table 4: the five ablation variants on Pendulum-v1, and a sixth not in the paper: the
+    /// uncertainty head on detached critic features.
     Table4,
     /// Table 5 and Figure 5: miscoverage rate alpha on Pendulum-v1.
     Alpha,
@@ -98,14 +98,6 @@ impl Experiment {
                         algo(Algorithm::Ppo),
                     )
                 },
-                Variant::new(
-                    "cp-ppo-detached",
-                    "CP-PPO, sigma head on detached features",
-                    ConfigOverrides {
-                        detach_uncertainty: Some(true),
-                        ..cp()
-                    },
-                ),
             ],
             Experiment::Overhead | Experiment::Certified => vec![
                 Variant::new("ppo", "PPO", algo(Algorithm::Ppo)),
@@ -138,20 +130,16 @@ impl Experiment {
                     },
                 ),
                 Variant::new("v5-full", "(5) CP-PPO full", cp()),
+                Variant::new(
+                    "v6-detached",
+                    "(6) CP-PPO, sigma head on detached critic features",
+                    ConfigOverrides {
+                        detach_uncertainty: Some(true),
+                        ..cp()
+                    },
+                ),
             ],
-            Experiment::Alpha => ALPHAS
-                .iter()
-                .map(|&alpha| {
-                    Variant::new(
-                        &format!("alpha-{alpha}"),
-                        &format!("alpha = {alpha}"),
-                        ConfigOverrides {
-                            alpha: Some(alpha),
-                            ..cp()
-                        },
-                    )
-                })
-                .collect(),
+            Experiment::Alpha => per_alpha(ALPHAS, cp()),
             Experiment::Ncal => N_CALS
                 .iter()
                 .map(|&n_cal| {
@@ -165,26 +153,38 @@ impl Experiment {
                     )
                 })
                 .collect(),
-            // Trained with quantile tracking, so each run's own `coverage_online` is what
-            // `cp-ppo train --calibration quantile_tracking` reports; every other method and
-            // set is scored on the same stream.
-            Experiment::Calibration => CALIBRATION_ALPHAS
-                .iter()
-                .map(|&alpha| {
-                    Variant::new(
-                        &format!("alpha-{alpha}"),
-                        &format!("alpha = {alpha}"),
-                        ConfigOverrides {
-                            alpha: Some(alpha),
-                            calibration: Some(Calibration::QuantileTracking),
-                            compare_calibrations: Some(true),
-                            ..cp()
-                        },
-                    )
-                })
-                .collect(),
+            // Trained with the tracked window on the spread set, so each run's own
+            // `coverage_online` is what `cp-ppo train --calibration tracked_window
+            // --calibration-set spread` reports; every other method and set is scored on the
+            // same stream.
+            Experiment::Calibration => per_alpha(
+                CALIBRATION_ALPHAS,
+                ConfigOverrides {
+                    calibration: Some(Calibration::TrackedWindow),
+                    calibration_set: Some(CalibrationSet::Spread),
+                    compare_calibrations: Some(true),
+                    ..cp()
+                },
+            ),
         }
     }
+}
+
+/// One variant per alpha on top of `base`, keyed `alpha-<alpha>`.
+fn per_alpha(alphas: &[f64], base: ConfigOverrides) -> Vec<Variant> {
+    alphas
+        .iter()
+        .map(|&alpha| {
+            Variant::new(
+                &format!("alpha-{alpha}"),
+                &format!("alpha = {alpha}"),
+                ConfigOverrides {
+                    alpha: Some(alpha),
+                    ..base.clone()
+                },
+            )
+        })
+        .collect()
 }
 
 impl std::fmt::Display for Experiment {
@@ -326,17 +326,19 @@ mod tests {
                     c.conformal,
                     c.adaptive_entropy,
                     c.ent_coef,
+                    c.detach_uncertainty,
                 )
             })
             .collect();
         assert_eq!(
             switches,
             vec![
-                (false, false, false, 0.0),
-                (false, false, false, 0.05),
-                (true, false, true, 0.0),
-                (true, true, false, 0.0),
-                (true, true, true, 0.0),
+                (false, false, false, 0.0, false),
+                (false, false, false, 0.05, false),
+                (true, false, true, 0.0, false),
+                (true, true, false, 0.0, false),
+                (true, true, true, 0.0, false),
+                (true, true, true, 0.0, true),
             ]
         );
         assert!(runs.iter().all(|r| r.config.env == "Pendulum-v1"));
@@ -345,8 +347,8 @@ mod tests {
     #[test]
     fn plans_are_seed_major_with_unique_ids_and_the_override() {
         let runs = plan(Experiment::Table3, 2, Some(4096)).unwrap();
-        assert_eq!(runs.len(), 2 * 5 * 4);
-        assert!(runs[..20].iter().all(|r| r.config.seed == 0));
+        assert_eq!(runs.len(), 2 * 5 * 3);
+        assert!(runs[..15].iter().all(|r| r.config.seed == 0));
         assert_eq!(runs[0].id, "CartPole-v1.ppo.s0");
         assert_eq!(runs[1].id, "CartPole-v1.cp-ppo.s0");
         let mut ids: Vec<_> = runs.iter().map(|r| &r.id).collect();
@@ -381,7 +383,6 @@ mod tests {
                 ..matched.clone()
             };
             assert_eq!(&reset, ppo, "{env}: only ent_coef differs");
-            assert!(config("cp-ppo-detached").detach_uncertainty);
         }
     }
 

@@ -24,13 +24,15 @@ use crate::agent::conformal::OnlineRecord;
 const FONT: &str = "sans-serif";
 
 /// Line colours in series order (colour-blind safe, Okabe-Ito).
-const COLORS: [RGBColor; 6] = [
+const COLORS: [RGBColor; 8] = [
     RGBColor(0, 114, 178),
     RGBColor(213, 94, 0),
     RGBColor(0, 158, 115),
     RGBColor(204, 121, 167),
     RGBColor(230, 159, 0),
     RGBColor(86, 180, 233),
+    RGBColor(0, 0, 0),
+    RGBColor(240, 228, 66),
 ];
 const GREY: RGBColor = RGBColor(90, 90, 90);
 const PANEL_SIZE: (u32, u32) = (620, 420);

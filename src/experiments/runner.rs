@@ -167,7 +167,7 @@ fn execute(
     Ok(RunRecord {
         id: spec.id.clone(),
         variant: spec.variant.clone(),
-        result,
+        result: *result,
         config: spec.config.clone(),
         certification,
     })

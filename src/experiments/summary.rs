@@ -10,6 +10,7 @@ use super::{Experiment, ExperimentError, Group, Results, paper};
 use crate::agent::TrainConfig;
 use crate::agent::certify::CertifiedLevel;
 use crate::agent::config::{Calibration, CalibrationSet, PRESET_ENVS};
+use crate::agent::conformal::OnlineRecord;
 use crate::agent::trainer::CalibrationReport;
 
 /// Writes `<dir>/summary.md` and returns its path.
@@ -189,18 +190,17 @@ fn table3(results: &Results) -> Result<String, ExperimentError> {
     ))
 }
 
-/// Table 3's variants, in column order: the paper's two, then the two controls.
-const TABLE3_VARIANTS: [&str; 4] = ["ppo", "ppo-matched-entropy", "cp-ppo", "cp-ppo-detached"];
+/// Table 3's variants, in column order: the paper's two and the matched-entropy control.
+const TABLE3_VARIANTS: [&str; 3] = ["ppo", "ppo-matched-entropy", "cp-ppo"];
 
 /// The comparisons tested by seed: (baseline, treatment, what it asks).
-const TABLE3_PAIRS: [(&str, &str, &str); 3] = [
+const TABLE3_PAIRS: [(&str, &str, &str); 2] = [
     ("ppo", "cp-ppo", "CP-PPO - PPO"),
     (
         "ppo-matched-entropy",
         "cp-ppo",
         "CP-PPO - matched-entropy PPO",
     ),
-    ("cp-ppo", "cp-ppo-detached", "detached - CP-PPO"),
 ];
 
 /// A group's runs by seed: the final reward, and the mean of the last 3 evaluations.
@@ -243,12 +243,12 @@ fn values(by_seed: &[(u64, f64)]) -> Vec<f64> {
     by_seed.iter().map(|(_, v)| *v).collect()
 }
 
-fn format_difference(d: Option<Difference>, baseline: Option<f64>) -> Vec<String> {
+fn format_difference(d: Option<Difference>) -> Vec<String> {
     match d {
         None => vec!["-".into(); 4],
         Some(d) => vec![
             format!("{:+.1} [{:+.1}, {:+.1}]", d.mean, d.low, d.high),
-            format_delta(baseline.and_then(|b| delta_percent(b, b + d.mean))),
+            format_delta(delta_percent(d.baseline, d.baseline + d.mean)),
             if d.t.is_finite() {
                 format!("{:.2}", d.t)
             } else {
@@ -284,14 +284,18 @@ fn table3_controls(results: &Results) -> Result<String, ExperimentError> {
         }
         by_env.push(row);
     }
-    let column = |key: &str| TABLE3_VARIANTS.iter().position(|k| *k == key).unwrap_or(0);
+    let column = |key: &str| {
+        TABLE3_VARIANTS
+            .iter()
+            .position(|k| *k == key)
+            .expect("TABLE3_PAIRS names Table 3's variants")
+    };
 
     let mut header = vec!["Environment", "measure"];
     header.extend([
         "PPO",
         "PPO, c2 + mean beta",
         "CP-PPO",
-        "CP-PPO, detached sigma head",
         "c2 of the control",
         "seeds",
     ]);
@@ -331,10 +335,9 @@ fn table3_controls(results: &Results) -> Result<String, ExperimentError> {
                 ("mean of last 3", |o: &Outcomes| &o.last3),
             ] {
                 let (b, t) = (pick(&row[column(base)]), pick(&row[column(treat)]));
-                let baseline = stats(values(b)).map(|s| s.mean);
                 let d = paired(b, t);
                 let mut cells = vec![env.to_string(), question.to_string(), measure.to_string()];
-                cells.extend(format_difference(d, baseline));
+                cells.extend(format_difference(d));
                 cells.push(d.map_or("0".into(), |d| d.n.to_string()));
                 paired_rows.push(cells);
             }
@@ -376,16 +379,16 @@ fn table3_controls(results: &Results) -> Result<String, ExperimentError> {
     iqm_rows.push(aggregate);
 
     Ok(format!(
-        "\n## Controls: matched entropy and a detached sigma head\n\n\
+        "\n## Control: matched entropy\n\n\
          PPO with `ent_coef` = c2 + CP-PPO's mean beta (plan::MEAN_BETA, measured on the CP-PPO \
          runs of this table) weighs entropy as CP-PPO does on average: if CP-PPO's gain is an \
-         entropy effect, this control has it too. The detached variant trains the sigma head on \
-         the critic's features without letting L_UNC train the critic's trunk.\n\n{}\n\
+         entropy effect, this control has it too.\n\n{}\n\
          ## Paired by seed\n\nRuns of one seed share the env seeds and the initial actor and \
          critic, so differences are taken seed by seed: mean difference (absolute reward) with \
-         its 95% t-interval, Delta (%) of the means, the paired t statistic and its two-sided p. \
-         \"CP-PPO - matched-entropy PPO\" asks whether CP-PPO is more than an entropy schedule; \
-         \"detached - CP-PPO\" whether L_UNC's gradient through the critic's trunk matters.\n\n{}\n## Interquartile mean (IQM)\n\nIQM of the final reward over seeds with 95% \
+         its 95% t-interval, Delta (%) of the paired means, the paired t statistic and its two-sided p. \
+         \"CP-PPO - matched-entropy PPO\" asks whether CP-PPO is more than an entropy \
+         schedule.\n\n{}\n## Interquartile mean (IQM)\n\nIQM of the final reward over seeds \
+         with 95% \
          percentile-bootstrap intervals (2000 resamples; across envs, stratified by env), as \
          Agarwal et al. (2021) recommend for few seeds.\n\n{}\n{}",
         markdown(&header, &reward_rows),
@@ -403,13 +406,7 @@ fn table3_controls(results: &Results) -> Result<String, ExperimentError> {
             &paired_rows
         ),
         markdown(
-            &[
-                "Environment",
-                "PPO",
-                "PPO, c2 + mean beta",
-                "CP-PPO",
-                "CP-PPO, detached sigma head",
-            ],
+            &["Environment", "PPO", "PPO, c2 + mean beta", "CP-PPO",],
             &iqm_rows
         ),
         sb3_cross_check(results, envs, &by_env, column("ppo"))?,
@@ -565,7 +562,26 @@ fn table4(results: &Results) -> String {
             row
         })
         .collect::<Vec<_>>();
-    markdown(&header, &rows)
+    let by_seed = |key: &str| -> Vec<(u64, f64)> {
+        records(results, "Pendulum-v1", key)
+            .iter()
+            .map(|r| (r.config.seed, r.result.final_reward))
+            .collect()
+    };
+    let detached = paired(&by_seed("v5-full"), &by_seed("v6-detached")).map_or(
+        "not enough paired seeds".to_string(),
+        |d| {
+            format!(
+                "{:+.1} [{:+.1}, {:+.1}], t = {:.2}, p = {:.3} over {} seeds",
+                d.mean, d.low, d.high, d.t, d.p, d.n
+            )
+        },
+    );
+    format!(
+        "{}\n(6) - (5), paired by seed: {detached}. (6) keeps L_UNC's gradient out of the \
+         critic's trunk: the head learns on the critic's features without shaping them.\n",
+        markdown(&header, &rows)
+    )
 }
 
 /// One row per value of the swept parameter (alpha or N_cal), coverage first: the question of
@@ -631,13 +647,58 @@ pub(super) fn method_reports(records: &[RunRecord], method: Method) -> Vec<&Cali
         .collect()
 }
 
-/// Whether one run's record meets the goal at `target`.
+/// Whether one run's record meets the goal at `target`, on the coverage a deployment sees.
 fn meets_goal(report: &CalibrationReport, target: f64) -> bool {
     report
         .online
-        .coverage
+        .coverage_delayed
         .is_some_and(|c| (c - target).abs() <= COVERAGE_GOAL)
         && report.online.infinite_share.unwrap_or(1.0) <= INFINITE_GOAL
+}
+
+/// How one method did over a cell's runs.
+struct CellRecord<'a> {
+    reports: Vec<&'a CalibrationReport>,
+    target: f64,
+}
+
+impl CellRecord<'_> {
+    fn stats(&self, field: fn(&OnlineRecord) -> Option<f64>) -> Option<Stats> {
+        stats(self.reports.iter().filter_map(|r| field(&r.online)))
+    }
+
+    fn mean(&self, field: fn(&OnlineRecord) -> Option<f64>, decimals: usize) -> String {
+        self.stats(field)
+            .map_or("-".into(), |s| format!("{:.decimals$}", s.mean))
+    }
+
+    /// |mean deployable coverage - target|, infinite without data.
+    fn gap(&self) -> f64 {
+        self.stats(|o| o.coverage_delayed)
+            .map_or(f64::INFINITY, |c| (c.mean - self.target).abs())
+    }
+
+    fn infinite_share(&self) -> f64 {
+        self.stats(|o| o.infinite_share).map_or(1.0, |s| s.mean)
+    }
+
+    fn meets_goal(&self) -> bool {
+        self.gap() <= COVERAGE_GOAL && self.infinite_share() <= INFINITE_GOAL
+    }
+
+    fn median_width(&self) -> String {
+        let mut widths: Vec<f64> = self
+            .reports
+            .iter()
+            .map(|r| r.online.width_median.unwrap_or(f64::INFINITY))
+            .collect();
+        widths.sort_by(f64::total_cmp);
+        match crate::agent::conformal::percentile(&widths, 0.5) {
+            None => "-".into(),
+            Some(w) if w.is_finite() => format!("{w:.3}"),
+            Some(_) => "inf".into(),
+        }
+    }
 }
 
 /// The calibration comparison: first how far each method gets towards the goal over every
@@ -651,57 +712,69 @@ fn calibration(results: &Results) -> String {
     let mut goal_rows = Vec::new();
     let mut detail_rows = Vec::new();
     for method in methods() {
-        let (mut met, mut worst_gap, mut worst_infinite) = (0, 0.0f64, 0.0f64);
-        for g in &cells {
-            let target = 1.0 - g.records[0].config.alpha;
-            let reports = method_reports(&g.records, method);
-            let coverage = stats(reports.iter().filter_map(|r| r.online.coverage));
-            let infinite = stats(reports.iter().filter_map(|r| r.online.infinite_share));
-            let gap = coverage.map_or(f64::INFINITY, |c| (c.mean - target).abs());
-            let infinite_mean = infinite.map_or(1.0, |i| i.mean);
-            met += usize::from(gap <= COVERAGE_GOAL && infinite_mean <= INFINITE_GOAL);
-            worst_gap = worst_gap.max(gap);
-            worst_infinite = worst_infinite.max(infinite_mean);
-            let mean_of = |f: fn(&CalibrationReport) -> Option<f64>| {
-                stats(reports.iter().filter_map(|r| f(r)))
-            };
-            let mut widths: Vec<f64> = reports
-                .iter()
-                .map(|r| r.online.width_median.unwrap_or(f64::INFINITY))
-                .collect();
-            widths.sort_by(f64::total_cmp);
-            let seeds_met = reports.iter().filter(|r| meets_goal(r, target)).count();
-            let mean =
-                |s: Option<Stats>, d: usize| s.map_or("-".into(), |s| format!("{:.d$}", s.mean));
-            detail_rows.push(vec![
-                g.env.clone(),
-                format!("{:.2}", target),
-                method_name(method),
-                format_stats(coverage, 3),
-                format_stats(mean_of(|r| r.online.coverage_delayed), 3),
-                mean(mean_of(|r| r.online.coverage_median), 3),
-                format!(
-                    "{} – {}",
-                    mean(mean_of(|r| r.online.coverage_q25), 3),
-                    mean(mean_of(|r| r.online.coverage_q75), 3)
-                ),
-                infinite.map_or("-".into(), |i| format!("{:.2}", 100.0 * i.mean)),
-                crate::agent::conformal::percentile(&widths, 0.5).map_or("-".into(), |w| {
-                    if w.is_finite() {
-                        format!("{w:.3}")
-                    } else {
-                        "inf".into()
-                    }
-                }),
-                format!("{seeds_met}/{}", reports.len()),
-            ]);
-        }
+        let records: Vec<CellRecord> = cells
+            .iter()
+            .map(|g| CellRecord {
+                reports: method_reports(&g.records, method),
+                target: 1.0 - g.records[0].config.alpha,
+            })
+            .collect();
+        let runs: Vec<(&CalibrationReport, f64)> = records
+            .iter()
+            .flat_map(|c| c.reports.iter().map(|r| (*r, c.target)))
+            .collect();
+        // Of any single run: how far a rerun at another seed may land.
+        let worst_run = |field: fn(&OnlineRecord) -> Option<f64>| {
+            runs.iter()
+                .map(|(r, target)| field(&r.online).map_or(f64::INFINITY, |c| (c - target).abs()))
+                .fold(0.0, f64::max)
+        };
+        let worst_gap = records.iter().map(CellRecord::gap).fold(0.0, f64::max);
+        let worst_infinite = records
+            .iter()
+            .map(CellRecord::infinite_share)
+            .fold(0.0, f64::max);
         goal_rows.push(vec![
             method_name(method),
-            format!("{met}/{}", cells.len()),
+            format!(
+                "{}/{}",
+                records.iter().filter(|c| c.meets_goal()).count(),
+                records.len()
+            ),
+            format!(
+                "{}/{}",
+                runs.iter().filter(|(r, t)| meets_goal(r, *t)).count(),
+                runs.len()
+            ),
             format!("{:.1}", 100.0 * worst_gap),
+            format!("{:.1}", 100.0 * worst_run(|o| o.coverage_delayed)),
+            format!("{:.1}", 100.0 * worst_run(|o| o.coverage)),
             format!("{:.2}", 100.0 * worst_infinite),
         ]);
+        for (g, c) in cells.iter().zip(&records) {
+            detail_rows.push(vec![
+                g.env.clone(),
+                format!("{:.2}", c.target),
+                method_name(method),
+                format_stats(c.stats(|o| o.coverage_delayed), 3),
+                format_stats(c.stats(|o| o.coverage), 3),
+                c.mean(|o| o.coverage_median, 3),
+                format!(
+                    "{} – {}",
+                    c.mean(|o| o.coverage_q25, 3),
+                    c.mean(|o| o.coverage_q75, 3)
+                ),
+                c.stats(|o| o.infinite_share)
+                    .map_or("-".into(), |i| format!("{:.2}", 100.0 * i.mean)),
+                c.median_width(),
+                c.mean(|o| Some(o.rollouts as f64), 0),
+                format!(
+                    "{}/{}",
+                    c.reports.iter().filter(|r| meets_goal(r, c.target)).count(),
+                    c.reports.len()
+                ),
+            ]);
+        }
     }
     // Cells env-major, as the runs were planned; the loop above went method-major.
     detail_rows.sort_by_key(|row| {
@@ -723,17 +796,26 @@ fn calibration(results: &Results) -> String {
         })
         .collect();
     format!(
-        "## How far each method gets\n\nGoal in a cell (env, alpha): mean online coverage over \
-         seeds within ±{:.0} points of 1 - alpha, and at most {:.0}% of intervals infinite.\n\n\
-         {}\n## Every cell\n\n{}\n## The training runs\n\n{}",
+        "## How far each method gets\n\nGoal in a cell (env, alpha): mean deployable coverage \
+         over seeds within ±{:.0} points of 1 - alpha, and at most {:.0}% of intervals infinite. \
+         Deployable: every tuple against the q in force when its rollout began, since a \
+         lambda-return is known only at its rollout's end. The per-tuple methods (aci, \
+         quantile_tracking) also have a sequential coverage, each tuple against the q that the \
+         targets before it left; those targets overlap its own, so it meets 1 - alpha by \
+         construction (agent::conformal::CalibrationMode) and is shown, not ranked.\n\n{}\n\
+         ## Every cell\n\nThe per-rollout median and IQR are of the sequential coverage (the same \
+         as the deployable one for the window).\n\n{}\n## The training runs\n\n{}",
         100.0 * COVERAGE_GOAL,
         100.0 * INFINITE_GOAL,
         markdown(
             &[
                 "method, set",
                 "cells meeting the goal",
-                "worst gap to the target (points)",
-                "worst infinite share (%)",
+                "runs meeting it",
+                "worst cell's gap (points)",
+                "worst run's gap (points)",
+                "worst run's sequential gap (points)",
+                "worst cell's infinite share (%)",
             ],
             &goal_rows
         ),
@@ -742,12 +824,13 @@ fn calibration(results: &Results) -> String {
                 "env",
                 "target",
                 "method, set",
-                "coverage online",
-                "coverage delayed",
+                "coverage, deployable",
+                "coverage, sequential",
                 "per-rollout median",
                 "per-rollout IQR",
                 "infinite (%)",
                 "median width",
+                "rollouts counted",
                 "seeds meeting the goal",
             ],
             &detail_rows
@@ -909,6 +992,37 @@ fn variant_config(group: &Group) -> Option<TrainConfig> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_skewed_quantity_shows_its_median() {
+        assert_eq!(spread_aware([1.0, 2.0, 3.0], 1), "2.0 ± 1.0");
+        // std 57 > mean 34: the median says more.
+        assert_eq!(spread_aware([1.0, 1.0, 100.0], 2), "median 1.00");
+        assert_eq!(spread_aware([], 1), "-");
+    }
+
+    #[test]
+    fn the_goal_is_met_on_the_deployable_coverage_with_few_infinite_intervals() {
+        let report = |sequential: f64, delayed: f64, infinite: f64| CalibrationReport {
+            calibration: Calibration::Aci,
+            calibration_set: CalibrationSet::Fifo,
+            online: OnlineRecord {
+                coverage: Some(sequential),
+                coverage_delayed: Some(delayed),
+                infinite_share: Some(infinite),
+                ..OnlineRecord::default()
+            },
+        };
+        assert!(meets_goal(&report(0.90, 0.885, 0.0), 0.9));
+        assert!(
+            !meets_goal(&report(0.90, 0.85, 0.0), 0.9),
+            "the sequential number does not count"
+        );
+        assert!(
+            !meets_goal(&report(0.90, 0.90, 0.02), 0.9),
+            "too many infinite intervals"
+        );
+    }
 
     #[test]
     fn markdown_tables_have_a_header_rule_and_rows() {

@@ -271,7 +271,7 @@ export interface components {
          * @description How q-hat follows the stream during training (agent::conformal has each one's guarantee).
          * @enum {string}
          */
-        Calibration: "window" | "aci" | "quantile_tracking";
+        Calibration: "window" | "aci" | "quantile_tracking" | "tracked_window";
         /**
          * @description Which calibration built the intervals of a response.
          * @enum {string}
@@ -496,6 +496,8 @@ export interface components {
             aci_eta?: number | null;
             /** Format: double */
             tracking_lr?: number | null;
+            /** Format: double */
+            tracked_window_eta?: number | null;
             compare_calibrations?: boolean | null;
             uncertainty_head?: boolean | null;
             conformal?: boolean | null;
@@ -921,6 +923,12 @@ export interface components {
              *     `calibration = "quantile_tracking"`.
              */
             tracking_lr?: number;
+            /**
+             * Format: double
+             * @description The tracked window's step of ln c per unit of a rollout's miscoverage; used only with
+             *     `calibration = "tracked_window"`.
+             */
+            tracked_window_eta?: number;
             /**
              * @description Also score every other calibration (method and set) on this run's stream, reported side by
              *     side in the summary's `calibrations`. The training is the same: the others only watch.

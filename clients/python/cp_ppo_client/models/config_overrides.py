@@ -52,6 +52,7 @@ class ConfigOverrides:
         calibration_set (CalibrationSet | None | Unset):
         aci_eta (float | None | Unset):
         tracking_lr (float | None | Unset):
+        tracked_window_eta (float | None | Unset):
         compare_calibrations (bool | None | Unset):
         uncertainty_head (bool | None | Unset):
         conformal (bool | None | Unset):
@@ -91,6 +92,7 @@ class ConfigOverrides:
     calibration_set: CalibrationSet | None | Unset = UNSET
     aci_eta: float | None | Unset = UNSET
     tracking_lr: float | None | Unset = UNSET
+    tracked_window_eta: float | None | Unset = UNSET
     compare_calibrations: bool | None | Unset = UNSET
     uncertainty_head: bool | None | Unset = UNSET
     conformal: bool | None | Unset = UNSET
@@ -277,6 +279,12 @@ class ConfigOverrides:
         else:
             tracking_lr = self.tracking_lr
 
+        tracked_window_eta: float | None | Unset
+        if isinstance(self.tracked_window_eta, Unset):
+            tracked_window_eta = UNSET
+        else:
+            tracked_window_eta = self.tracked_window_eta
+
         compare_calibrations: bool | None | Unset
         if isinstance(self.compare_calibrations, Unset):
             compare_calibrations = UNSET
@@ -396,6 +404,8 @@ class ConfigOverrides:
             field_dict["aci_eta"] = aci_eta
         if tracking_lr is not UNSET:
             field_dict["tracking_lr"] = tracking_lr
+        if tracked_window_eta is not UNSET:
+            field_dict["tracked_window_eta"] = tracked_window_eta
         if compare_calibrations is not UNSET:
             field_dict["compare_calibrations"] = compare_calibrations
         if uncertainty_head is not UNSET:
@@ -706,6 +716,17 @@ class ConfigOverrides:
 
         tracking_lr = _parse_tracking_lr(d.pop("tracking_lr", UNSET))
 
+        def _parse_tracked_window_eta(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        tracked_window_eta = _parse_tracked_window_eta(
+            d.pop("tracked_window_eta", UNSET)
+        )
+
         def _parse_compare_calibrations(data: object) -> bool | None | Unset:
             if data is None:
                 return data
@@ -838,6 +859,7 @@ class ConfigOverrides:
             calibration_set=calibration_set,
             aci_eta=aci_eta,
             tracking_lr=tracking_lr,
+            tracked_window_eta=tracked_window_eta,
             compare_calibrations=compare_calibrations,
             uncertainty_head=uncertainty_head,
             conformal=conformal,

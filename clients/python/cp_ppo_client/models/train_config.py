@@ -61,6 +61,9 @@ class TrainConfig:
         calibration_set (CalibrationSet | Unset): Which tuples of the stream form the calibration set.
         tracking_lr (float | Unset): Quantile tracking's step of ln q, per tuple; used only with
             `calibration = "quantile_tracking"`.
+        tracked_window_eta (float | Unset): The tracked window's step of ln c per unit of a rollout's miscoverage; used
+            only with
+            `calibration = "tracked_window"`.
         compare_calibrations (bool | Unset): Also score every other calibration (method and set) on this run's stream,
             reported side by
             side in the summary's `calibrations`. The training is the same: the others only watch.
@@ -105,6 +108,7 @@ class TrainConfig:
     env_options: TrainConfigEnvOptions | Unset = UNSET
     calibration_set: CalibrationSet | Unset = UNSET
     tracking_lr: float | Unset = UNSET
+    tracked_window_eta: float | Unset = UNSET
     compare_calibrations: bool | Unset = UNSET
     detach_uncertainty: bool | Unset = UNSET
     certify_episodes: int | Unset = UNSET
@@ -181,6 +185,8 @@ class TrainConfig:
 
         tracking_lr = self.tracking_lr
 
+        tracked_window_eta = self.tracked_window_eta
+
         compare_calibrations = self.compare_calibrations
 
         detach_uncertainty = self.detach_uncertainty
@@ -231,6 +237,8 @@ class TrainConfig:
             field_dict["calibration_set"] = calibration_set
         if tracking_lr is not UNSET:
             field_dict["tracking_lr"] = tracking_lr
+        if tracked_window_eta is not UNSET:
+            field_dict["tracked_window_eta"] = tracked_window_eta
         if compare_calibrations is not UNSET:
             field_dict["compare_calibrations"] = compare_calibrations
         if detach_uncertainty is not UNSET:
@@ -323,6 +331,8 @@ class TrainConfig:
 
         tracking_lr = d.pop("tracking_lr", UNSET)
 
+        tracked_window_eta = d.pop("tracked_window_eta", UNSET)
+
         compare_calibrations = d.pop("compare_calibrations", UNSET)
 
         detach_uncertainty = d.pop("detach_uncertainty", UNSET)
@@ -365,6 +375,7 @@ class TrainConfig:
             env_options=env_options,
             calibration_set=calibration_set,
             tracking_lr=tracking_lr,
+            tracked_window_eta=tracked_window_eta,
             compare_calibrations=compare_calibrations,
             detach_uncertainty=detach_uncertainty,
             certify_episodes=certify_episodes,
