@@ -1,5 +1,5 @@
-//! `cp-ppo reproduce` end to end, as CI's smoke run: Table 4's five variants, one seed, one
-//! rollout each, into a temporary folder; then again, which must train nothing.
+//! `cp-ppo reproduce` end to end, as CI's smoke run: Table 4's six variants, one seed, two
+//! rollouts each (the first is the calibration's burn-in), into a temporary folder; then again, which must train nothing.
 //! Run with `--release` (a few seconds).
 
 use std::path::Path;
@@ -13,7 +13,7 @@ fn reproduce(out: &Path) -> std::process::Output {
             "--seeds",
             "1",
             "--total-steps",
-            "2048",
+            "8192",
             "--jobs",
             "2",
         ])
@@ -36,12 +36,12 @@ fn table4_smoke_run_writes_runs_summary_and_plots_and_resumes() {
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
-    assert_eq!(lines.len(), 5, "five variants x one seed");
+    assert_eq!(lines.len(), 6, "six variants x one seed");
     for line in &lines {
         assert_eq!(line["env"], "Pendulum-v1");
         assert!(line["final_reward"].as_f64().unwrap().is_finite(), "{line}");
         assert!(line["wall_seconds"].as_f64().unwrap() > 0.0);
-        assert_eq!(line["config"]["total_steps"], 2048);
+        assert_eq!(line["config"]["total_steps"], 8192);
         let curve = dir
             .join("curves")
             .join(format!("{}.jsonl", line["id"].as_str().unwrap()));
@@ -75,7 +75,7 @@ fn table4_smoke_run_writes_runs_summary_and_plots_and_resumes() {
     let stderr = String::from_utf8_lossy(&second.stderr);
     assert!(second.status.success(), "{stderr}");
     assert!(
-        stderr.contains("0 run(s) trained, 5 already finished"),
+        stderr.contains("0 run(s) trained, 6 already finished"),
         "{stderr}"
     );
     assert_eq!(
