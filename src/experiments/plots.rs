@@ -113,12 +113,12 @@ pub fn draw(results: &Results) -> Result<Vec<PathBuf>, ExperimentError> {
             vec![
                 (
                     "online_coverage.png",
-                    envs.len(),
+                    envs.len().min(3),
                     method_panels(results, &envs, MethodView::Coverage),
                 ),
                 (
                     "rollout_coverage.png",
-                    envs.len(),
+                    envs.len().min(3),
                     method_panels(results, &envs, MethodView::Rollouts),
                 ),
             ]
@@ -269,7 +269,8 @@ fn calibration_panels(results: &Results, envs: &[&str]) -> Result<Vec<Panel>, Ex
 /// What a calibration-method panel shows against the target 1 - alpha.
 #[derive(Clone, Copy, PartialEq)]
 enum MethodView {
-    /// Online coverage over the run, mean ± std over seeds.
+    /// Deployable online coverage over the run (q fixed within a rollout), mean ± std over
+    /// seeds: the per-tuple methods' sequential coverage meets the target by construction.
     Coverage,
     /// Per-rollout coverage: the mean over seeds of each run's median, banded by the means of
     /// its quartiles.
@@ -301,7 +302,7 @@ fn method_panels(results: &Results, envs: &[&str], view: MethodView) -> Vec<Pane
                             };
                             match view {
                                 MethodView::Coverage => {
-                                    Some(Point::mean_std(target, mean(|o| o.coverage)?))
+                                    Some(Point::mean_std(target, mean(|o| o.coverage_delayed)?))
                                 }
                                 MethodView::Rollouts => Some(Point {
                                     x: target,
@@ -317,9 +318,12 @@ fn method_panels(results: &Results, envs: &[&str], view: MethodView) -> Vec<Pane
                 .collect();
             series.push(reference("coverage = target", [(lo, lo), (hi, hi)]));
             let (title, y_label) = match view {
-                MethodView::Coverage => ("online coverage", "coverage (mean ± std over seeds)"),
+                MethodView::Coverage => (
+                    "deployable online coverage",
+                    "coverage (mean ± std over seeds)",
+                ),
                 MethodView::Rollouts => (
-                    "per-rollout coverage",
+                    "per-rollout coverage (sequential)",
                     "median, interquartile band (mean over seeds)",
                 ),
             };
