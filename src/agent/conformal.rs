@@ -149,7 +149,8 @@ pub enum CalibrationMode {
     /// began. The set's quantile follows the scale of the scores (the scorecaster of conformal
     /// PID), the factor corrects the bias that the window's exchangeability assumption leaves.
     /// Guarantee, for any stream on which ln c stays inside its clamp [-ln 1000, ln 1000]: the
-    /// mean over R rollouts of err_r is within 2 ln 1000 / (eta R) of alpha.
+    /// steps telescope, so the mean over R rollouts of err_r is within ln 1000 / (eta R) of
+    /// alpha (the mean over tuples too, a trainer's rollouts being all of one size).
     TrackedWindow {
         /// Step of ln c per unit of a rollout's miscoverage.
         eta: f64,
@@ -350,11 +351,14 @@ impl Calibrator {
     }
 
     /// Whether q-hat was calibrated on data. A checkpoint from before the flag existed has the
-    /// ablation's fixed q, or a set that reached N_min (its q-hat has been computed since), or
-    /// is still in its burn-in.
+    /// ablation's fixed q, or a set that reached N_min and (the window, which also waits for
+    /// N_update episodes) a q-hat moved from its initial 1, or is still in its burn-in.
     fn is_calibrated(&self) -> bool {
-        self.calibrated
-            .unwrap_or(!self.cfg.conformal || self.window.len() >= self.cfg.n_min)
+        self.calibrated.unwrap_or_else(|| {
+            let computed = self.window.len() >= self.cfg.n_min
+                && (self.cfg.mode != CalibrationMode::Window || self.q_hat != 1.0);
+            !self.cfg.conformal || computed
+        })
     }
 
     /// Algorithm 1 lines 5-11 for one PPO rollout (`tuples` in time order, oldest first):
@@ -385,6 +389,9 @@ impl Calibrator {
             CalibrationMode::Aci { .. } if stepping => sorted_quantile(&sorted, self.alpha_t),
             _ => self.q_hat,
         };
+        // ACI's empty set at the rollout's start, as for every tuple below.
+        let empty_at_start =
+            matches!(self.cfg.mode, CalibrationMode::Aci { .. }) && stepping && self.alpha_t >= 1.0;
         let mut covered = 0u64;
         let mut covered_at_start = 0u64;
         let mut infinite = 0u64;
@@ -414,7 +421,7 @@ impl Calibrator {
                 _ => {}
             }
             covered += u64::from(hit);
-            covered_at_start += u64::from(is_covered(t, q_start));
+            covered_at_start += u64::from(!empty_at_start && is_covered(t, q_start));
             infinite += u64::from(q.is_infinite());
             widths.push(2.0 * q * floored_sigma(t.sigma.into()));
         }
@@ -423,9 +430,12 @@ impl Calibrator {
         widths.sort_by(f64::total_cmp);
         let median_width = percentile(&widths, 0.5).unwrap_or(f64::NAN);
         let coverage_online = covered as f64 / n;
+        // Not while the set's quantile is infinite (a short set at a small alpha): every tuple
+        // is covered then, and the factor would fall to its clamp before q is first finite.
         if let CalibrationMode::TrackedWindow { eta } = self.cfg.mode
             && stepping
             && !tuples.is_empty()
+            && self.q_hat.is_finite()
         {
             self.log_factor = (self.log_factor + eta * (1.0 - coverage_online - self.cfg.alpha))
                 .clamp(-LOG_FACTOR_BOUND, LOG_FACTOR_BOUND);
@@ -1097,8 +1107,8 @@ mod tests {
     /// ablation always does, and a short set is still in its burn-in.
     #[test]
     fn an_old_checkpoint_without_the_burn_in_flag_resumes_sensibly() {
-        let old = |conformal: bool, tuples: usize| {
-            let mut cfg = config(0.1, 10, 4, 1);
+        let old = |conformal: bool, tuples: usize, n_update: usize| {
+            let mut cfg = config(0.1, 10, 4, n_update);
             cfg.conformal = conformal;
             let mut cal = Calibrator::new(cfg);
             let batch: Vec<_> = (0..tuples).map(|i| scored(i as f32)).collect();
@@ -1108,9 +1118,11 @@ mod tests {
             let restored: Calibrator = serde_json::from_value(json).unwrap();
             restored.is_calibrated()
         };
-        assert!(old(true, 6));
-        assert!(!old(true, 2));
-        assert!(old(false, 2));
+        assert!(old(true, 6, 1));
+        assert!(!old(true, 2, 1));
+        assert!(old(false, 2, 1));
+        // A full set whose window is still waiting for N_update episodes: q-hat is still 1.
+        assert!(!old(true, 6, 5));
     }
 
     #[test]
@@ -1188,9 +1200,10 @@ mod tests {
             run_online(CalibrationMode::TrackedWindow { eta: 1.0 }, alpha, &stream);
         // Moving only between rollouts, it is scored as a deployment would see it.
         assert_eq!(tracked_window.coverage, tracked_window.coverage_delayed);
+        // The telescoping bound holds only if each step used the miscoverage it counted.
         let tracked_gap = gap(&tracked_window);
         assert!(
-            tracked_gap <= 2.0 * LOG_FACTOR_BOUND / tracked_window.rollouts as f64,
+            tracked_gap <= LOG_FACTOR_BOUND / tracked_window.rollouts as f64,
             "tracked window off by {tracked_gap}"
         );
         assert!(

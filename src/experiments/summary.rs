@@ -803,8 +803,9 @@ fn calibration(results: &Results) -> String {
          quantile_tracking) also have a sequential coverage, each tuple against the q that the \
          targets before it left; those targets overlap its own, so it meets 1 - alpha by \
          construction (agent::conformal::CalibrationMode) and is shown, not ranked.\n\n{}\n\
-         ## Every cell\n\nThe per-rollout median and IQR are of the sequential coverage (the same \
-         as the deployable one for the window).\n\n{}\n## The training runs\n\n{}",
+         ## Every cell\n\nThe per-rollout median and IQR, and the infinite share, are of the \
+         sequential intervals (the same as the deployable ones for the window and the tracked \
+         window).\n\n{}\n## The training runs\n\n{}",
         100.0 * COVERAGE_GOAL,
         100.0 * INFINITE_GOAL,
         markdown(
