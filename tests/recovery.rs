@@ -50,6 +50,34 @@ fn start_with(db: &str, port: u16, flags: &[&str]) -> Service {
     Service { child, base }
 }
 
+impl Service {
+    /// POST /jobs; the created job.
+    fn create(&self, job: &Value) -> Value {
+        reqwest::blocking::Client::new()
+            .post(format!("{}/jobs", self.base))
+            .json(job)
+            .send()
+            .unwrap()
+            .json()
+            .unwrap()
+    }
+
+    /// Sends `signal` (e.g. "-TERM") to the server process.
+    fn signal(&self, signal: &str) {
+        let status = Command::new("kill")
+            .args([signal, &self.child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(status.success());
+    }
+
+    /// Kills the server and reaps it.
+    fn kill(mut self) {
+        self.child.kill().unwrap();
+        self.child.wait().unwrap();
+    }
+}
+
 fn get(url: &str) -> Value {
     reqwest::blocking::get(url).unwrap().json().unwrap()
 }
@@ -102,14 +130,7 @@ fn interrupt_then_finish(signal: &str) {
     let db = format!("sqlite://{}/jobs.db", dir.path().display());
     let port = free_port();
     let mut first = start(&db, port);
-    let client = reqwest::blocking::Client::new();
-    let created: Value = client
-        .post(format!("{}/jobs", first.base))
-        .json(&job())
-        .send()
-        .unwrap()
-        .json()
-        .unwrap();
+    let created = first.create(&job());
     let id = created["id"].as_i64().unwrap();
     let config: TrainConfig = serde_json::from_value(created["config"].clone()).unwrap();
     // Past the first checkpoint (step 4096), and mid-way to the next.
@@ -118,11 +139,7 @@ fn interrupt_then_finish(signal: &str) {
         Duration::from_secs(60),
         |j| j["progress"]["steps_done"].as_u64().unwrap_or(0) >= 5 * 1024,
     );
-    let status = Command::new("kill")
-        .args([signal, &first.child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
+    first.signal(signal);
     let exit = first.child.wait().unwrap();
     if signal == "-TERM" {
         assert!(
@@ -156,9 +173,7 @@ fn interrupt_then_finish(signal: &str) {
         got, expected,
         "the resumed run is the run that was never interrupted"
     );
-    let mut second = second;
-    second.child.kill().unwrap();
-    second.child.wait().unwrap();
+    second.kill();
 }
 
 #[test]
@@ -178,18 +193,11 @@ fn sigterm_inside_a_long_update_exits_within_the_grace_and_the_job_runs_again() 
     let dir = tempfile::tempdir().unwrap();
     let db = format!("sqlite://{}/jobs.db", dir.path().display());
     let mut first = start_with(&db, free_port(), &["--shutdown-grace", "1"]);
-    let client = reqwest::blocking::Client::new();
     // The first update (100 epochs of 512 two-state minibatches) takes many seconds.
-    let created: Value = client
-        .post(format!("{}/jobs", first.base))
-        .json(
-            &json!({"env": "CartPole-v1", "total_steps": 4096, "n_steps": 1024,
+    let created = first.create(
+        &json!({"env": "CartPole-v1", "total_steps": 4096, "n_steps": 1024,
                       "batch_size": 2, "n_epochs": 100, "certify_episodes": 0}),
-        )
-        .send()
-        .unwrap()
-        .json()
-        .unwrap();
+    );
     let id = created["id"].as_i64().unwrap();
     wait_for(
         &format!("{}/jobs/{id}", first.base),
@@ -198,11 +206,7 @@ fn sigterm_inside_a_long_update_exits_within_the_grace_and_the_job_runs_again() 
     );
     std::thread::sleep(Duration::from_secs(1));
     let asked = Instant::now();
-    let status = Command::new("kill")
-        .args(["-TERM", &first.child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
+    first.signal("-TERM");
     let exit = first.child.wait().unwrap();
     let took = asked.elapsed();
     assert!(exit.success(), "{exit:?}");
@@ -220,9 +224,7 @@ fn sigterm_inside_a_long_update_exits_within_the_grace_and_the_job_runs_again() 
     );
     assert_eq!(job["attempts"], 2, "{job}");
     assert_eq!(job["error"], Value::Null);
-    let mut second = second;
-    second.child.kill().unwrap();
-    second.child.wait().unwrap();
+    second.kill();
 }
 
 #[test]
@@ -231,13 +233,7 @@ fn a_cancel_posted_just_before_sigterm_ends_the_job_cancelled_not_requeued() {
     let db = format!("sqlite://{}/jobs.db", dir.path().display());
     let mut first = start(&db, free_port());
     let client = reqwest::blocking::Client::new();
-    let created: Value = client
-        .post(format!("{}/jobs", first.base))
-        .json(&job())
-        .send()
-        .unwrap()
-        .json()
-        .unwrap();
+    let created = first.create(&job());
     let id = created["id"].as_i64().unwrap();
     wait_for(
         &format!("{}/jobs/{id}", first.base),
@@ -249,18 +245,13 @@ fn a_cancel_posted_just_before_sigterm_ends_the_job_cancelled_not_requeued() {
         .send()
         .unwrap();
     assert_eq!(cancel.status(), reqwest::StatusCode::ACCEPTED);
-    let status = Command::new("kill")
-        .args(["-TERM", &first.child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
+    first.signal("-TERM");
     assert!(first.child.wait().unwrap().success());
-    let mut second = start(&db, free_port());
+    let second = start(&db, free_port());
     let job = get(&format!("{}/jobs/{id}", second.base));
     assert_eq!(job["status"], "cancelled", "{job}");
     assert_eq!(job["attempts"], 1, "never trained again: {job}");
-    second.child.kill().unwrap();
-    second.child.wait().unwrap();
+    second.kill();
 }
 
 #[test]
@@ -271,13 +262,7 @@ fn a_job_killed_three_times_ends_failed_instead_of_being_requeued() {
     // Long, with a checkpoint after every 4096-step rollout, so that each attempt gets somewhere.
     let long = json!({"env": "Pendulum-v1", "total_steps": 4_096_000, "n_evaluations": 1000,
                       "eval_episodes": 1, "seed": 1});
-    let created: Value = reqwest::blocking::Client::new()
-        .post(format!("{}/jobs", service.base))
-        .json(&long)
-        .send()
-        .unwrap()
-        .json()
-        .unwrap();
+    let created = service.create(&long);
     let id = created["id"].as_i64().unwrap();
     let checkpoints = |base: &str| {
         get(&format!("{base}/jobs/{id}/checkpoints"))
@@ -295,8 +280,7 @@ fn a_job_killed_three_times_ends_failed_instead_of_being_requeued() {
             );
             std::thread::sleep(Duration::from_millis(30));
         }
-        service.child.kill().unwrap();
-        service.child.wait().unwrap();
+        service.kill();
         service = start(&db, free_port());
         let job = get(&format!("{}/jobs/{id}", service.base));
         if kill < 3 {
@@ -316,8 +300,7 @@ fn a_job_killed_three_times_ends_failed_instead_of_being_requeued() {
         !metrics["points"].as_array().unwrap().is_empty(),
         "its history is kept"
     );
-    service.child.kill().unwrap();
-    service.child.wait().unwrap();
+    service.kill();
 }
 
 /// A server on a non-loopback address without a token makes one and prints it (as Jupyter
