@@ -17,7 +17,7 @@ use crate::agent::eval::Evaluation;
 use crate::agent::{Checkpoint, MetricPoint, Observer, Outcome, StopSignal, TrainResult, Trainer};
 use crate::store::calibrations::{CalibrationRecord, ClaimedCalibration};
 use crate::store::notify::{Notifier, StatusEvent, StreamMessage};
-use crate::store::{ClaimedJob, JobStatus, NewCheckpoint, Store, StoreError};
+use crate::store::{ClaimedJob, JobId, JobStatus, NewCheckpoint, Store, StoreError};
 
 /// Metric points are committed at least this often while a job runs (one transaction each):
 /// often enough for a live dashboard, rarely enough to cost training nothing measurable.
@@ -40,7 +40,7 @@ pub struct JobControl {
 impl JobControl {
     /// Cancels a job running here; false when it does not run here (the store's flag, which
     /// its worker reads at the start and at every flush, still reaches it).
-    pub fn cancel(&self, job_id: i64) -> bool {
+    pub fn cancel(&self, job_id: JobId) -> bool {
         let running = self.running.lock().unwrap_or_else(|e| e.into_inner());
         running
             .get(&Task::Job(job_id))
@@ -116,7 +116,7 @@ impl JobControl {
 /// asked for over the API.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 enum Task {
-    Job(i64),
+    Job(JobId),
     Calibration(i64),
 }
 
@@ -469,7 +469,7 @@ fn publish_calibration(ctx: &WorkerContext, id: i64) {
 /// Persists the trainer's events in batches and announces them once committed.
 struct StoreObserver<'a> {
     ctx: &'a WorkerContext,
-    job_id: i64,
+    job_id: JobId,
     pending: Vec<MetricPoint>,
     last_flush: Instant,
     /// A store failure abandons the run and fails the job.
@@ -478,7 +478,7 @@ struct StoreObserver<'a> {
 }
 
 impl<'a> StoreObserver<'a> {
-    fn new(ctx: &'a WorkerContext, job_id: i64, stop: &'a StopSignal) -> Self {
+    fn new(ctx: &'a WorkerContext, job_id: JobId, stop: &'a StopSignal) -> Self {
         StoreObserver {
             ctx,
             job_id,
@@ -558,7 +558,7 @@ impl Observer for StoreObserver<'_> {
 
 fn publish_status(
     ctx: &WorkerContext,
-    id: i64,
+    id: JobId,
     status: JobStatus,
     result: Option<TrainResult>,
     error: Option<String>,
@@ -605,12 +605,12 @@ where
 
 /// The job's error for a store failure while `doing`: a clean sentence; the database's own
 /// text goes to the log.
-fn store_failure(job_id: i64, doing: &str, e: &StoreError) -> String {
+fn store_failure(job_id: JobId, doing: &str, e: &StoreError) -> String {
     tracing::error!("job {job_id}: {doing} failed: {e}");
     format!("{doing} failed: {}", e.public_message())
 }
 
-fn log(ctx: &WorkerContext, id: i64, message: String) {
+fn log(ctx: &WorkerContext, id: JobId, message: String) {
     tracing::info!("job {id}: {message}");
     ctx.notifier.publish(id, StreamMessage::Log { message });
 }

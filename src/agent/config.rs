@@ -99,80 +99,115 @@ pub enum BackendKind {
     Ndarray,
 }
 
-/// A complete, validated training configuration. Names follow Stable-Baselines3.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct TrainConfig {
-    pub env: String,
+/// Defines [`TrainConfig`] and [`ConfigOverrides`] from one list of fields, so that a field
+/// added to the config is an override and applied by [`ConfigOverrides::resolve`] at once.
+/// A field's plain attributes (its doc, a rename) go to both structs; `@config #[...]` only to
+/// the config, `@overrides #[...]` only to the overrides (whose fields are all `Option`).
+macro_rules! config_fields {
+    ($(
+        $(#[$both:meta])*
+        $(@config #[$config:meta])*
+        $(@overrides #[$overrides:meta])*
+        $field:ident: $ty:ty,
+    )*) => {
+        /// A complete, validated training configuration. Names follow Stable-Baselines3.
+        #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+        #[serde(deny_unknown_fields)]
+        pub struct TrainConfig {
+            $($(#[$both])* $(#[$config])* pub $field: $ty,)*
+        }
+
+        /// Every field of [`TrainConfig`] as optional: what a user posts or types. A field not
+        /// given takes the preset of the env and algorithm.
+        #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+        #[serde(deny_unknown_fields)]
+        pub struct ConfigOverrides {
+            $($(#[$both])* $(#[$overrides])* pub $field: Option<$ty>,)*
+        }
+
+        impl ConfigOverrides {
+            /// Writes every given field over `config`.
+            fn apply_to(&self, config: &mut TrainConfig) {
+                $(if let Some(value) = &self.$field {
+                    config.$field = value.clone();
+                })*
+            }
+        }
+    };
+}
+
+config_fields! {
+    env: String,
     /// Keyword arguments of `gymnasium.make(env, **env_options)`, e.g. `{"continuous": true}` for
     /// LunarLander-v3; empty for Gymnasium's defaults.
-    #[serde(default, skip_serializing_if = "EnvOptions::is_empty")]
-    #[schema(value_type = Object)]
-    pub env_options: EnvOptions,
-    pub algorithm: Algorithm,
-    pub seed: u64,
-    pub total_steps: u64,
+    @config #[serde(default, skip_serializing_if = "EnvOptions::is_empty")]
+    @config #[schema(value_type = Object)]
+    @overrides #[schema(value_type = Option<Object>)]
+    env_options: EnvOptions,
+    algorithm: Algorithm,
+    seed: u64,
+    total_steps: u64,
     // --- PPO (Table 2, upper half) ---
-    pub learning_rate: f64,
-    pub gamma: f64,
-    pub gae_lambda: f64,
-    pub clip_range: f64,
-    pub vf_coef: f64,
-    pub ent_coef: f64,
-    pub n_epochs: usize,
-    pub batch_size: usize,
-    pub hidden_dim: usize,
-    pub n_envs: usize,
-    pub n_steps: usize,
-    pub max_grad_norm: f64,
-    pub normalize_advantage: bool,
+    learning_rate: f64,
+    gamma: f64,
+    gae_lambda: f64,
+    clip_range: f64,
+    vf_coef: f64,
+    ent_coef: f64,
+    n_epochs: usize,
+    batch_size: usize,
+    hidden_dim: usize,
+    n_envs: usize,
+    n_steps: usize,
+    max_grad_norm: f64,
+    normalize_advantage: bool,
     // --- CP-PPO (Table 2, lower half) ---
     /// Miscoverage rate: the intervals target 1 - alpha coverage.
-    pub alpha: f64,
+    alpha: f64,
     /// lambda of eq. 6: the scale of the adaptive entropy bonus.
     #[serde(rename = "lambda")]
-    pub exploration_lambda: f64,
-    pub n_cal: usize,
-    pub n_min: usize,
-    pub n_update: usize,
-    pub calibration: Calibration,
+    exploration_lambda: f64,
+    n_cal: usize,
+    n_min: usize,
+    n_update: usize,
+    calibration: Calibration,
     /// Which tuples form the calibration set: the paper's FIFO tail or a spread over the rollout.
-    #[serde(default)]
-    pub calibration_set: CalibrationSet,
+    @config #[serde(default)]
+    calibration_set: CalibrationSet,
     /// ACI's step size eta, per tuple; used only with `calibration = "aci"`.
-    pub aci_eta: f64,
+    aci_eta: f64,
     /// Quantile tracking's step of ln q, per tuple; used only with
     /// `calibration = "quantile_tracking"`.
-    #[serde(default = "default_tracking_lr")]
-    pub tracking_lr: f64,
+    @config #[serde(default = "default_tracking_lr")]
+    tracking_lr: f64,
     /// The tracked window's step of ln c per unit of a rollout's miscoverage; used only with
     /// `calibration = "tracked_window"`.
-    #[serde(default = "default_tracked_window_eta")]
-    pub tracked_window_eta: f64,
+    @config #[serde(default = "default_tracked_window_eta")]
+    tracked_window_eta: f64,
     /// Also score every other calibration (method and set) on this run's stream, reported side by
     /// side in the summary's `calibrations`. The training is the same: the others only watch.
-    #[serde(default)]
-    pub compare_calibrations: bool,
+    @config #[serde(default)]
+    compare_calibrations: bool,
     // --- ablation switches (Table 4) ---
-    pub uncertainty_head: bool,
-    pub conformal: bool,
-    pub adaptive_entropy: bool,
+    uncertainty_head: bool,
+    conformal: bool,
+    adaptive_entropy: bool,
     /// The uncertainty head reads the critic's features detached: L_UNC trains the head only.
-    #[serde(default)]
-    pub detach_uncertainty: bool,
+    @config #[serde(default)]
+    detach_uncertainty: bool,
     // --- evaluation protocol (paper 5.1) ---
     /// Number of evaluations over the run: one every floor(total_steps / n_evaluations) steps.
-    pub n_evaluations: usize,
-    pub eval_episodes: usize,
-    pub backend: BackendKind,
+    n_evaluations: usize,
+    eval_episodes: usize,
+    backend: BackendKind,
     // --- certified calibration of the final checkpoint (agent::certify) ---
     /// Calibration episodes M_cal run with the frozen final checkpoint before a service job
     /// succeeds; 0 skips the certification (then `/predict` serves the training window's q-hat).
-    #[serde(default = "default_certify_episodes")]
-    pub certify_episodes: usize,
+    @config #[serde(default = "default_certify_episodes")]
+    certify_episodes: usize,
     /// Held-out episodes M_test that measure the certified coverage.
-    #[serde(default = "default_certify_test_episodes")]
-    pub certify_test_episodes: usize,
+    @config #[serde(default = "default_certify_test_episodes")]
+    certify_test_episodes: usize,
 }
 
 /// M_cal = 1000: the coverage conditional on the calibration draw then has a standard deviation
@@ -196,52 +231,6 @@ fn default_tracking_lr() -> f64 {
 /// alpha = 0.1: the deployable coverage 0.900 / 0.893-0.896 at 2, 0.900 / 0.878 at 0.5.
 fn default_tracked_window_eta() -> f64 {
     2.0
-}
-
-/// Every field of [`TrainConfig`] as optional: what a user posts or types.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct ConfigOverrides {
-    pub env: Option<String>,
-    #[schema(value_type = Option<Object>)]
-    pub env_options: Option<EnvOptions>,
-    pub algorithm: Option<Algorithm>,
-    pub seed: Option<u64>,
-    pub total_steps: Option<u64>,
-    pub learning_rate: Option<f64>,
-    pub gamma: Option<f64>,
-    pub gae_lambda: Option<f64>,
-    pub clip_range: Option<f64>,
-    pub vf_coef: Option<f64>,
-    pub ent_coef: Option<f64>,
-    pub n_epochs: Option<usize>,
-    pub batch_size: Option<usize>,
-    pub hidden_dim: Option<usize>,
-    pub n_envs: Option<usize>,
-    pub n_steps: Option<usize>,
-    pub max_grad_norm: Option<f64>,
-    pub normalize_advantage: Option<bool>,
-    pub alpha: Option<f64>,
-    #[serde(rename = "lambda")]
-    pub exploration_lambda: Option<f64>,
-    pub n_cal: Option<usize>,
-    pub n_min: Option<usize>,
-    pub n_update: Option<usize>,
-    pub calibration: Option<Calibration>,
-    pub calibration_set: Option<CalibrationSet>,
-    pub aci_eta: Option<f64>,
-    pub tracking_lr: Option<f64>,
-    pub tracked_window_eta: Option<f64>,
-    pub compare_calibrations: Option<bool>,
-    pub uncertainty_head: Option<bool>,
-    pub conformal: Option<bool>,
-    pub adaptive_entropy: Option<bool>,
-    pub detach_uncertainty: Option<bool>,
-    pub n_evaluations: Option<usize>,
-    pub eval_episodes: Option<usize>,
-    pub backend: Option<BackendKind>,
-    pub certify_episodes: Option<usize>,
-    pub certify_test_episodes: Option<usize>,
 }
 
 /// A configuration that cannot run, with the field and the allowed values.
@@ -628,49 +617,7 @@ impl ConfigOverrides {
     pub fn resolve(&self) -> Result<TrainConfig, ConfigError> {
         let env = self.env.as_deref().ok_or(ConfigError::MissingEnv)?;
         let mut c = TrainConfig::preset(env, self.algorithm.unwrap_or_default())?;
-        macro_rules! apply {
-            ($($field:ident),* $(,)?) => {
-                $(if let Some(v) = &self.$field { c.$field = v.clone(); })*
-            };
-        }
-        apply!(
-            env_options,
-            seed,
-            total_steps,
-            learning_rate,
-            gamma,
-            gae_lambda,
-            clip_range,
-            vf_coef,
-            ent_coef,
-            n_epochs,
-            batch_size,
-            hidden_dim,
-            n_envs,
-            n_steps,
-            max_grad_norm,
-            normalize_advantage,
-            alpha,
-            exploration_lambda,
-            n_cal,
-            n_min,
-            n_update,
-            calibration,
-            calibration_set,
-            aci_eta,
-            tracking_lr,
-            tracked_window_eta,
-            compare_calibrations,
-            uncertainty_head,
-            conformal,
-            adaptive_entropy,
-            detach_uncertainty,
-            n_evaluations,
-            eval_episodes,
-            backend,
-            certify_episodes,
-            certify_test_episodes,
-        );
+        self.apply_to(&mut c);
         c.validate()?;
         Ok(c)
     }
@@ -712,6 +659,51 @@ mod tests {
         registered.sort_unstable();
         presets.sort_unstable();
         assert_eq!(registered, presets);
+    }
+
+    #[test]
+    fn every_config_field_is_an_override_that_applies() {
+        // A config unlike its preset in every field the range checks allow to differ.
+        let mut config = TrainConfig::preset("Pendulum-v1", Algorithm::Ppo).unwrap();
+        config.seed = 9;
+        config.total_steps = 4096;
+        config.learning_rate = 5e-4;
+        config.gamma = 0.95;
+        config.gae_lambda = 0.9;
+        config.clip_range = 0.3;
+        config.vf_coef = 0.7;
+        config.ent_coef = 0.02;
+        config.n_epochs = 3;
+        config.batch_size = 32;
+        config.hidden_dim = 16;
+        config.n_envs = 2;
+        config.n_steps = 256;
+        config.max_grad_norm = 0.9;
+        config.normalize_advantage = false;
+        config.alpha = 0.2;
+        config.exploration_lambda = 0.3;
+        config.n_cal = 300;
+        config.n_min = 50;
+        config.n_update = 5;
+        config.calibration = Calibration::TrackedWindow;
+        config.calibration_set = CalibrationSet::Spread;
+        config.aci_eta = 0.01;
+        config.tracking_lr = 0.2;
+        config.tracked_window_eta = 1.0;
+        config.compare_calibrations = true;
+        config.uncertainty_head = true;
+        config.conformal = true;
+        config.detach_uncertainty = true;
+        config.n_evaluations = 4;
+        config.eval_episodes = 2;
+        config.backend = BackendKind::Ndarray;
+        config.certify_episodes = 10;
+        config.certify_test_episodes = 5;
+        config.validate().unwrap();
+        // The config's JSON read as overrides: every name is an override's (deny_unknown_fields).
+        let overrides: ConfigOverrides =
+            serde_json::from_value(serde_json::to_value(&config).unwrap()).unwrap();
+        assert_eq!(overrides.resolve().unwrap(), config);
     }
 
     #[test]

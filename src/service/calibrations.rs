@@ -15,6 +15,7 @@ use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem, responses};
 use super::jobs::find_job;
 use crate::agent::TrainConfig;
 use crate::agent::certify::{self, CertifiedLevel, CertifyOptions};
+use crate::store::JobId;
 use crate::store::calibrations::CalibrationRecord;
 
 pub fn router() -> OpenApiRouter<AppState> {
@@ -64,7 +65,7 @@ pub struct CalibrationRequest {
 )]
 pub async fn request_calibration(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<i64>,
+    ApiPath(id): ApiPath<JobId>,
     ApiJson(request): ApiJson<CalibrationRequest>,
 ) -> Result<Response, ApiError> {
     let job = find_job(&state, id).await?;
@@ -138,7 +139,8 @@ pub struct CalibrationView {
 
 #[derive(Debug, Serialize, Deserialize, ToSchema)]
 pub struct CalibrationList {
-    pub job_id: i64,
+    #[schema(value_type = i64)]
+    pub job_id: JobId,
     /// Newest first.
     pub calibrations: Vec<CalibrationView>,
 }
@@ -157,7 +159,7 @@ pub struct CalibrationList {
 )]
 pub async fn list_calibrations(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<i64>,
+    ApiPath(id): ApiPath<JobId>,
     ApiQuery(query): ApiQuery<CalibrationsQuery>,
 ) -> Result<axum::Json<CalibrationList>, ApiError> {
     find_job(&state, id).await?;

@@ -14,7 +14,8 @@ use crate::agent::{ConfigOverrides, MetricPoint, TrainConfig, TrainResult};
 use crate::store::calibrations::CalibrationRecord;
 use crate::store::notify::StreamMessage;
 use crate::store::{
-    CancelOutcome, CheckpointInfo, CreatedJob, DeleteOutcome, JobFilter, JobRecord, JobStatus,
+    CancelOutcome, CheckpointInfo, CreatedJob, DeleteOutcome, JobFilter, JobId, JobRecord,
+    JobStatus,
 };
 
 pub fn router() -> OpenApiRouter<AppState> {
@@ -30,7 +31,8 @@ pub fn router() -> OpenApiRouter<AppState> {
 /// A job: its resolved configuration, state, progress and results.
 #[derive(Debug, Serialize, Deserialize, ToSchema)]
 pub struct Job {
-    pub id: i64,
+    #[schema(value_type = i64)]
+    pub id: JobId,
     pub status: JobStatus,
     pub env: String,
     pub algorithm: String,
@@ -234,7 +236,7 @@ pub async fn list_jobs(
         .cursor
         .as_deref()
         .map(|c| {
-            c.parse::<i64>().map_err(|_| {
+            c.parse::<i64>().map(JobId).map_err(|_| {
                 ApiError::BadRequest(format!("cursor '{c}' is not one this API issued"))
             })
         })
@@ -258,7 +260,7 @@ pub async fn list_jobs(
 
 /// The jobs as the API shows them, each with its certification (one query for all).
 async fn with_certifications(state: &AppState, jobs: Vec<JobRecord>) -> Result<Vec<Job>, ApiError> {
-    let ids: Vec<i64> = jobs.iter().map(|j| j.id).collect();
+    let ids: Vec<JobId> = jobs.iter().map(|j| j.id).collect();
     let mut certifications = state.store.latest_certifications(&ids).await?;
     Ok(jobs
         .into_iter()
@@ -269,7 +271,7 @@ async fn with_certifications(state: &AppState, jobs: Vec<JobRecord>) -> Result<V
         .collect())
 }
 
-pub(super) async fn find_job(state: &AppState, id: i64) -> Result<JobRecord, ApiError> {
+pub(super) async fn find_job(state: &AppState, id: JobId) -> Result<JobRecord, ApiError> {
     state
         .store
         .job(id)
@@ -290,7 +292,7 @@ pub(super) async fn find_job(state: &AppState, id: i64) -> Result<JobRecord, Api
 )]
 pub async fn get_job(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<i64>,
+    ApiPath(id): ApiPath<JobId>,
 ) -> Result<axum::Json<Job>, ApiError> {
     let job = find_job(&state, id).await?;
     Ok(axum::Json(
@@ -316,7 +318,7 @@ pub async fn get_job(
 )]
 pub async fn delete_job(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<i64>,
+    ApiPath(id): ApiPath<JobId>,
 ) -> Result<StatusCode, ApiError> {
     match state.store.delete_job(id).await? {
         None => Err(ApiError::NotFound(format!("job {id} does not exist"))),
@@ -353,7 +355,7 @@ pub async fn delete_job(
 )]
 pub async fn cancel_job(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<i64>,
+    ApiPath(id): ApiPath<JobId>,
 ) -> Result<Response, ApiError> {
     let outcome = state
         .store
@@ -400,7 +402,8 @@ pub struct MetricsQuery {
 
 #[derive(Debug, Serialize, Deserialize, ToSchema)]
 pub struct MetricHistory {
-    pub job_id: i64,
+    #[schema(value_type = i64)]
+    pub job_id: JobId,
     pub points: Vec<MetricPoint>,
     /// Pass as `since` for the next page; None on the last page.
     pub next_since: Option<u64>,
@@ -422,7 +425,7 @@ const MAX_METRICS_PAGE: u32 = 10_000;
 )]
 pub async fn get_metrics(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<i64>,
+    ApiPath(id): ApiPath<JobId>,
     ApiQuery(query): ApiQuery<MetricsQuery>,
 ) -> Result<axum::Json<MetricHistory>, ApiError> {
     let since = query.since.unwrap_or(0);
@@ -458,7 +461,7 @@ pub async fn get_metrics(
 )]
 pub async fn list_checkpoints(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<i64>,
+    ApiPath(id): ApiPath<JobId>,
 ) -> Result<axum::Json<Vec<CheckpointInfo>>, ApiError> {
     find_job(&state, id).await?;
     Ok(axum::Json(state.store.checkpoints(id).await?))
@@ -477,7 +480,7 @@ pub async fn list_checkpoints(
 )]
 pub async fn download_checkpoint(
     State(state): State<AppState>,
-    ApiPath((id, n)): ApiPath<(i64, i64)>,
+    ApiPath((id, n)): ApiPath<(JobId, i64)>,
 ) -> Result<Response, ApiError> {
     let Some(data) = state.store.checkpoint_data(id, n).await? else {
         // 404 for the job itself when it is the job that is missing.

@@ -18,6 +18,7 @@ use super::jobs::find_job;
 use crate::agent::Checkpoint;
 use crate::agent::certify::{Certification, CertifiedQuantiles};
 use crate::agent::inference::{Prediction, Predictor};
+use crate::store::JobId;
 
 pub fn router() -> OpenApiRouter<AppState> {
     OpenApiRouter::new().routes(routes!(predict))
@@ -26,7 +27,8 @@ pub fn router() -> OpenApiRouter<AppState> {
 #[derive(Debug, Deserialize, Serialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PredictRequest {
-    pub job_id: i64,
+    #[schema(value_type = i64)]
+    pub job_id: JobId,
     /// Checkpoint number; the latest when omitted (so a running job serves its newest model).
     pub checkpoint: Option<i64>,
     /// Observations, each as long as the env's observation space.
@@ -38,7 +40,8 @@ pub struct PredictRequest {
 
 #[derive(Debug, Deserialize, Serialize, ToSchema)]
 pub struct PredictResponse {
-    pub job_id: i64,
+    #[schema(value_type = i64)]
+    pub job_id: JobId,
     /// The checkpoint that answered.
     pub checkpoint: i64,
     /// How the intervals were calibrated.
@@ -98,9 +101,9 @@ struct Certified {
 /// store each time (a running job takes a new checkpoint at each evaluation only, seconds
 /// apart; a certification takes seconds).
 pub struct PredictorCache {
-    predictors: quick_cache::sync::Cache<(i64, i64), Arc<Predictor>, PredictorBytes>,
-    latest: Fresh<i64, i64>,
-    certified: Fresh<(i64, i64), Arc<Certified>>,
+    predictors: quick_cache::sync::Cache<(JobId, i64), Arc<Predictor>, PredictorBytes>,
+    latest: Fresh<JobId, i64>,
+    certified: Fresh<(JobId, i64), Arc<Certified>>,
     /// Entries of the certified map (each holds every drawn state of its certification).
     capacity: usize,
 }
@@ -109,8 +112,8 @@ pub struct PredictorCache {
 #[derive(Clone)]
 struct PredictorBytes;
 
-impl quick_cache::Weighter<(i64, i64), Arc<Predictor>> for PredictorBytes {
-    fn weight(&self, _key: &(i64, i64), predictor: &Arc<Predictor>) -> u64 {
+impl quick_cache::Weighter<(JobId, i64), Arc<Predictor>> for PredictorBytes {
+    fn weight(&self, _key: &(JobId, i64), predictor: &Arc<Predictor>) -> u64 {
         predictor.memory_bytes().max(1)
     }
 }
@@ -163,7 +166,7 @@ impl PredictorCache {
 /// the moment it is stored.
 async fn certified(
     state: &AppState,
-    job_id: i64,
+    job_id: JobId,
     n: i64,
 ) -> Result<Option<Arc<Certified>>, ApiError> {
     let cache = &state.predictors;
@@ -387,13 +390,13 @@ mod tests {
         assert!(big.memory_bytes() > budget);
         let cache = PredictorCache::new(budget, 16);
         for n in 0..10 {
-            cache.predictors.insert((1, n), small.clone());
+            cache.predictors.insert((JobId(1), n), small.clone());
             assert!(cache.bytes() <= budget, "{} > {budget}", cache.bytes());
         }
         assert!(cache.predictors.len() <= 3);
         // One heavier than the whole budget is not kept.
-        cache.predictors.insert((2, 1), big);
-        assert!(cache.predictors.get(&(2, 1)).is_none());
+        cache.predictors.insert((JobId(2), 1), big);
+        assert!(cache.predictors.get(&(JobId(2), 1)).is_none());
         assert!(cache.bytes() <= budget);
     }
 }

@@ -21,6 +21,7 @@ use utoipa_axum::routes;
 use super::AppState;
 use super::error::{ApiError, ApiPath, Problem, responses};
 use super::jobs::find_job;
+use crate::store::JobId;
 use crate::store::notify::StreamMessage;
 
 /// The limits of the streams of one process.
@@ -60,18 +61,18 @@ pub struct StreamSlots {
 #[derive(Debug, Default)]
 struct OpenStreams {
     total: usize,
-    per_job: HashMap<i64, usize>,
+    per_job: HashMap<JobId, usize>,
 }
 
 /// One open stream's place; dropping it frees the place.
 pub struct StreamSlot {
     open: Arc<Mutex<OpenStreams>>,
-    job_id: i64,
+    job_id: JobId,
 }
 
 impl StreamSlots {
     /// A place for one more stream of `job_id`, or the problem that says which cap is full.
-    fn take(&self, job_id: i64, limits: &StreamLimits) -> Result<StreamSlot, ApiError> {
+    fn take(&self, job_id: JobId, limits: &StreamLimits) -> Result<StreamSlot, ApiError> {
         let mut open = self.open.lock().unwrap_or_else(|e| e.into_inner());
         if open.total >= limits.max_connections {
             return Err(ApiError::TooManyRequests(format!(
@@ -142,7 +143,7 @@ pub fn router() -> OpenApiRouter<AppState> {
 )]
 pub async fn stream_job(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<i64>,
+    ApiPath(id): ApiPath<JobId>,
     upgrade: Result<WebSocketUpgrade, axum::extract::ws::rejection::WebSocketUpgradeRejection>,
 ) -> Result<Response, ApiError> {
     let upgrade = upgrade
@@ -206,7 +207,7 @@ async fn within(
 /// `*last_step`.
 async fn send_history(
     state: &AppState,
-    id: i64,
+    id: JobId,
     stream: &mut Stream,
     last_step: &mut u64,
 ) -> Result<(), String> {
@@ -226,7 +227,7 @@ async fn send_history(
     }
 }
 
-async fn follow(state: &AppState, id: i64, stream: &mut Stream) -> Result<(), String> {
+async fn follow(state: &AppState, id: JobId, stream: &mut Stream) -> Result<(), String> {
     // Subscribe before reading the history, so nothing falls between the two; what both
     // deliver is told apart by its step.
     let mut events = state.notifier.subscribe(id);

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 use sqlx::Row;
 
-use super::{JobStatus, Store, StoreError, parse_json, to_json};
+use super::{JobId, JobStatus, Store, StoreError, parse_json, to_json};
 use crate::agent::certify::{Certification, CertifiedLevel, CertifyOptions};
 
 /// A certified calibration of one checkpoint, without its drawn states: the resource of
@@ -12,7 +12,8 @@ use crate::agent::certify::{Certification, CertifiedLevel, CertifyOptions};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct CalibrationRecord {
     pub id: i64,
-    pub job_id: i64,
+    #[schema(value_type = i64)]
+    pub job_id: JobId,
     /// The number of the checkpoint certified.
     #[serde(rename = "checkpoint")]
     pub checkpoint_n: i64,
@@ -78,7 +79,7 @@ impl Store {
     /// More than `max_queued` queued calibrations is refused.
     pub async fn request_calibration(
         &self,
-        job_id: i64,
+        job_id: JobId,
         n: i64,
         options: &CertifyOptions,
         max_queued: i64,
@@ -127,7 +128,7 @@ impl Store {
     /// Returns the running row, or the succeeded one when an earlier attempt finished it.
     pub async fn begin_job_end_calibration(
         &self,
-        job_id: i64,
+        job_id: JobId,
         n: i64,
         options: &CertifyOptions,
     ) -> Result<CalibrationRecord, StoreError> {
@@ -288,7 +289,7 @@ impl Store {
     }
 
     /// The calibrations of a job, newest first.
-    pub async fn calibrations(&self, job_id: i64) -> Result<Vec<CalibrationRecord>, StoreError> {
+    pub async fn calibrations(&self, job_id: JobId) -> Result<Vec<CalibrationRecord>, StoreError> {
         let rows = sqlx::query_as::<_, CalibrationRow>(concat!(
             "SELECT ",
             calibration_columns!(),
@@ -304,7 +305,7 @@ impl Store {
     /// serves.
     pub async fn certified_calibration_id(
         &self,
-        job_id: i64,
+        job_id: JobId,
         n: i64,
     ) -> Result<Option<i64>, StoreError> {
         Ok(sqlx::query_scalar(
@@ -321,7 +322,7 @@ impl Store {
     /// shows), for many jobs in one query.
     pub async fn latest_certifications(
         &self,
-        job_ids: &[i64],
+        job_ids: &[JobId],
     ) -> Result<Vec<CalibrationRecord>, StoreError> {
         let ids = to_json(&job_ids)?;
         let rows = sqlx::query_as::<_, CalibrationRow>(concat!(
@@ -342,7 +343,7 @@ impl Store {
 
 async fn insert_calibration(
     tx: &mut sqlx::Transaction<'static, sqlx::Sqlite>,
-    job_id: i64,
+    job_id: JobId,
     n: i64,
     options: &CertifyOptions,
     status: &str,
@@ -374,7 +375,7 @@ async fn insert_calibration(
 #[derive(sqlx::FromRow)]
 struct CalibrationRow {
     id: i64,
-    job_id: i64,
+    job_id: JobId,
     checkpoint_n: i64,
     status: JobStatus,
     at_job_end: bool,
@@ -429,7 +430,7 @@ mod tests {
     use crate::store::{CancelOutcome, NewCheckpoint};
 
     /// A store in a file of its own (an in-memory database would be one per pool connection).
-    async fn store_with_a_checkpointed_job() -> (Store, i64, tempfile::TempDir) {
+    async fn store_with_a_checkpointed_job() -> (Store, JobId, tempfile::TempDir) {
         let dir = tempfile::tempdir().unwrap();
         let url = format!("sqlite://{}/test.db", dir.path().display());
         let store = Store::connect(&url).await.unwrap();

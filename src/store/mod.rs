@@ -159,10 +159,25 @@ impl std::fmt::Display for JobStatus {
     }
 }
 
+/// A job's id, the `jobs` table's key: a type of its own, so that it cannot be passed where a
+/// calibration's id, a checkpoint's number or a step is meant. Serialised as the bare integer.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, sqlx::Type,
+)]
+#[serde(transparent)]
+#[sqlx(transparent)]
+pub struct JobId(pub i64);
+
+impl std::fmt::Display for JobId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
 /// A job as stored.
 #[derive(Debug, Clone, PartialEq)]
 pub struct JobRecord {
-    pub id: i64,
+    pub id: JobId,
     pub status: JobStatus,
     pub config: TrainConfig,
     pub steps_done: u64,
@@ -207,7 +222,7 @@ pub struct NewCheckpoint<'a> {
 
 /// A job handed to a worker.
 pub struct ClaimedJob {
-    pub id: i64,
+    pub id: JobId,
     pub config: TrainConfig,
     /// The latest checkpoint, when the job ran before (a restart after a crash or shutdown).
     pub checkpoint: Option<Vec<u8>>,
@@ -241,7 +256,7 @@ pub struct JobFilter {
     pub status: Option<JobStatus>,
     pub env: Option<String>,
     /// Seek pagination: jobs with an id below this one (newest first).
-    pub before_id: Option<i64>,
+    pub before_id: Option<JobId>,
     pub limit: i64,
 }
 
@@ -313,7 +328,7 @@ impl Store {
                 if row.get::<String, _>(0) != hash {
                     return Err(StoreError::IdempotencyConflict);
                 }
-                let id: i64 = row.get(1);
+                let id: JobId = row.get(1);
                 tx.commit().await?;
                 let job = self
                     .job(id)
@@ -335,7 +350,7 @@ impl Store {
             });
         }
         let config_json = to_json(config)?;
-        let id: i64 = sqlx::query_scalar(concat!("INSERT INTO jobs (status, env, algorithm, config, total_steps, created_at, updated_at) \
+        let id: JobId = sqlx::query_scalar(concat!("INSERT INTO jobs (status, env, algorithm, config, total_steps, created_at, updated_at) \
              VALUES ('queued', ?, ?, ?, ?, ", now!(), ", ", now!(), ") RETURNING id"))
         .bind(&config.env)
         .bind(config.algorithm.name())
@@ -359,7 +374,7 @@ impl Store {
         Ok(CreatedJob { job, created: true })
     }
 
-    pub async fn job(&self, id: i64) -> Result<Option<JobRecord>, StoreError> {
+    pub async fn job(&self, id: JobId) -> Result<Option<JobRecord>, StoreError> {
         let row = sqlx::query_as::<_, JobRow>(concat!(
             "SELECT ",
             job_columns!(),
@@ -409,7 +424,7 @@ impl Store {
     /// the resumed run recomputes them exactly.
     pub async fn claim_job(&self) -> Result<Option<ClaimedJob>, StoreError> {
         let mut tx = self.write_transaction().await?;
-        let row: Option<(i64, String)> = sqlx::query_as(concat!(
+        let row: Option<(JobId, String)> = sqlx::query_as(concat!(
             "UPDATE jobs SET status = 'running', started_at = COALESCE(started_at, ",
             now!(),
             "), \
@@ -453,7 +468,7 @@ impl Store {
     pub async fn requeue_interrupted(&self, max_attempts: u32) -> Result<Recovery, StoreError> {
         let mut tx = self.write_transaction().await?;
         // A cancel stored before the crash is honoured, not retrained.
-        let cancelled_ids: Vec<i64> = sqlx::query_scalar(concat!(
+        let cancelled_ids: Vec<JobId> = sqlx::query_scalar(concat!(
             "UPDATE jobs SET status = 'cancelled', finished_at = ",
             now!(),
             ", updated_at = ",
@@ -529,7 +544,7 @@ impl Store {
     /// stored checkpoint's metadata and whether a cancel is stored.
     pub async fn record_progress(
         &self,
-        job_id: i64,
+        job_id: JobId,
         points: &[MetricPoint],
         train_seconds: f64,
         checkpoint: Option<NewCheckpoint<'_>>,
@@ -604,14 +619,14 @@ impl Store {
     }
 
     /// Whether a cancel of the job is stored (a job that no longer exists counts as one).
-    pub async fn cancel_requested(&self, id: i64) -> Result<bool, StoreError> {
+    pub async fn cancel_requested(&self, id: JobId) -> Result<bool, StoreError> {
         cancel_flag(&self.pool, id).await
     }
 
     /// Ends a job: `succeeded` with its result, `failed` with the error, or `cancelled`.
     pub async fn finish_job(
         &self,
-        id: i64,
+        id: JobId,
         status: JobStatus,
         result: Option<&TrainResult>,
         error: Option<&str>,
@@ -640,7 +655,7 @@ impl Store {
 
     /// A running job goes back to the queue (graceful shutdown, after its checkpoint), or ends
     /// `cancelled` when a cancel of it is stored. Returns its status now.
-    pub async fn requeue(&self, id: i64) -> Result<JobStatus, StoreError> {
+    pub async fn requeue(&self, id: JobId) -> Result<JobStatus, StoreError> {
         let mut tx = self.write_transaction().await?;
         let status: Option<JobStatus> = sqlx::query_scalar(concat!(
             "UPDATE jobs SET status = CASE WHEN cancel_requested = 1 THEN 'cancelled' ELSE \
@@ -669,7 +684,7 @@ impl Store {
     /// Deletes an ended job with its metrics, checkpoints and calibrations; None when there
     /// is no such job. The freed pages are reused by later writes, so a store whose ended
     /// jobs are deleted stops growing.
-    pub async fn delete_job(&self, id: i64) -> Result<Option<DeleteOutcome>, StoreError> {
+    pub async fn delete_job(&self, id: JobId) -> Result<Option<DeleteOutcome>, StoreError> {
         let mut tx = self.write_transaction().await?;
         let Some(status) = job_status(&mut tx, id).await? else {
             return Ok(None);
@@ -701,7 +716,7 @@ impl Store {
     }
 
     /// Cancels a queued job at once, or flags a running one for its worker.
-    pub async fn request_cancel(&self, id: i64) -> Result<Option<CancelOutcome>, StoreError> {
+    pub async fn request_cancel(&self, id: JobId) -> Result<Option<CancelOutcome>, StoreError> {
         let mut tx = self.write_transaction().await?;
         let Some(status) = job_status(&mut tx, id).await? else {
             return Ok(None);
@@ -742,7 +757,7 @@ impl Store {
     /// follow.
     pub async fn metrics_page(
         &self,
-        job_id: i64,
+        job_id: JobId,
         since: u64,
         limit: u32,
     ) -> Result<(Vec<MetricPoint>, bool), StoreError> {
@@ -763,7 +778,7 @@ impl Store {
         Ok((points, more))
     }
 
-    pub async fn checkpoints(&self, job_id: i64) -> Result<Vec<CheckpointInfo>, StoreError> {
+    pub async fn checkpoints(&self, job_id: JobId) -> Result<Vec<CheckpointInfo>, StoreError> {
         let rows: Vec<(i64, i64, Option<f64>, String, i64)> = sqlx::query_as(
             "SELECT n, step, eval_reward, created_at, length(data) FROM checkpoints WHERE job_id = ? ORDER BY n",
         )
@@ -787,7 +802,7 @@ impl Store {
     /// The bytes of checkpoint `n` of a job.
     pub async fn checkpoint_data(
         &self,
-        job_id: i64,
+        job_id: JobId,
         n: i64,
     ) -> Result<Option<Vec<u8>>, StoreError> {
         Ok(
@@ -800,7 +815,7 @@ impl Store {
     }
 
     /// Whether a job has checkpoint `n`.
-    pub async fn has_checkpoint(&self, job_id: i64, n: i64) -> Result<bool, StoreError> {
+    pub async fn has_checkpoint(&self, job_id: JobId, n: i64) -> Result<bool, StoreError> {
         Ok(sqlx::query_scalar(
             "SELECT EXISTS (SELECT 1 FROM checkpoints WHERE job_id = ? AND n = ?)",
         )
@@ -811,7 +826,7 @@ impl Store {
     }
 
     /// The number of the latest checkpoint of a job.
-    pub async fn latest_checkpoint_n(&self, job_id: i64) -> Result<Option<i64>, StoreError> {
+    pub async fn latest_checkpoint_n(&self, job_id: JobId) -> Result<Option<i64>, StoreError> {
         Ok(
             sqlx::query_scalar("SELECT MAX(n) FROM checkpoints WHERE job_id = ?")
                 .bind(job_id)
@@ -829,7 +844,7 @@ impl Store {
 /// A job's status inside a write transaction; None when there is no such job.
 async fn job_status(
     tx: &mut sqlx::Transaction<'static, sqlx::Sqlite>,
-    id: i64,
+    id: JobId,
 ) -> Result<Option<JobStatus>, StoreError> {
     Ok(sqlx::query_scalar("SELECT status FROM jobs WHERE id = ?")
         .bind(id)
@@ -840,7 +855,7 @@ async fn job_status(
 /// Whether a cancel of the job is stored; a job that no longer exists counts as cancelled.
 async fn cancel_flag<'e>(
     executor: impl sqlx::SqliteExecutor<'e>,
-    id: i64,
+    id: JobId,
 ) -> Result<bool, StoreError> {
     let flag: Option<bool> =
         sqlx::query_scalar("SELECT cancel_requested = 1 FROM jobs WHERE id = ?")
@@ -854,7 +869,7 @@ async fn cancel_flag<'e>(
 /// both back to the queue, or a panic left it running): nothing else would ever run it.
 async fn close_job_end_calibration(
     tx: &mut sqlx::Transaction<'static, sqlx::Sqlite>,
-    job_id: i64,
+    job_id: JobId,
     status: JobStatus,
 ) -> Result<(), StoreError> {
     let status = match status {
@@ -876,7 +891,7 @@ async fn close_job_end_calibration(
     Ok(())
 }
 
-fn readable<T>(parsed: Result<T, StoreError>, job_id: i64) -> Option<T> {
+fn readable<T>(parsed: Result<T, StoreError>, job_id: JobId) -> Option<T> {
     parsed
         .map_err(|e| tracing::warn!("job {job_id}: {e}; shown without it"))
         .ok()
@@ -893,7 +908,7 @@ fn parse_json<T: serde::de::DeserializeOwned>(text: &str, what: &str) -> Result<
 /// A `jobs` row as SQLite holds it, read by column name ([`job_columns!`]).
 #[derive(sqlx::FromRow)]
 struct JobRow {
-    id: i64,
+    id: JobId,
     status: JobStatus,
     config: String,
     steps_done: i64,
@@ -946,7 +961,7 @@ mod tests {
 
     /// A store in a file of its own (an in-memory database would be one per pool connection),
     /// with one job, claimed: running.
-    async fn store_with_a_running_job(options: StoreOptions) -> (Store, i64, tempfile::TempDir) {
+    async fn store_with_a_running_job(options: StoreOptions) -> (Store, JobId, tempfile::TempDir) {
         let dir = tempfile::tempdir().unwrap();
         let url = format!("sqlite://{}/test.db", dir.path().display());
         let store = Store::connect_with(&url, options).await.unwrap();

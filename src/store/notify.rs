@@ -14,6 +14,7 @@ use tokio::sync::broadcast;
 use super::calibrations::CalibrationRecord;
 use super::{CheckpointInfo, JobRecord, JobStatus};
 use crate::agent::{MetricPoint, TrainResult};
+use crate::store::JobId;
 
 /// One WebSocket message of `GET /jobs/{id}/stream`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
@@ -58,10 +59,10 @@ impl From<&JobRecord> for StatusEvent {
 
 /// Publishes job events and lets subscribers follow one job.
 pub trait Notifier: Send + Sync + 'static {
-    fn publish(&self, job_id: i64, message: StreamMessage);
-    fn subscribe(&self, job_id: i64) -> Subscription;
+    fn publish(&self, job_id: JobId, message: StreamMessage);
+    fn subscribe(&self, job_id: JobId) -> Subscription;
     /// The job ended: no more events; subscribers drain what is buffered, then see the end.
-    fn close(&self, job_id: i64);
+    fn close(&self, job_id: JobId);
 }
 
 /// One subscriber's events of one job. Dropping the last subscription of a job frees the
@@ -97,7 +98,7 @@ impl Drop for Subscription {
     }
 }
 
-type Channels = Arc<Mutex<HashMap<i64, broadcast::Sender<Arc<StreamMessage>>>>>;
+type Channels = Arc<Mutex<HashMap<JobId, broadcast::Sender<Arc<StreamMessage>>>>>;
 
 /// The in-process notifier of a single `cp-ppo serve`: one bounded broadcast channel per
 /// watched job. A slow subscriber never blocks the publisher: it lags and is told so.
@@ -124,7 +125,7 @@ impl LocalNotifier {
 }
 
 impl Notifier for LocalNotifier {
-    fn publish(&self, job_id: i64, message: StreamMessage) {
+    fn publish(&self, job_id: JobId, message: StreamMessage) {
         let channels = self.channels.lock().unwrap_or_else(|e| e.into_inner());
         // No channel, or no receiver, is not an error: nobody is watching this job now.
         if let Some(sender) = channels.get(&job_id) {
@@ -132,7 +133,7 @@ impl Notifier for LocalNotifier {
         }
     }
 
-    fn subscribe(&self, job_id: i64) -> Subscription {
+    fn subscribe(&self, job_id: JobId) -> Subscription {
         let mut channels = self.channels.lock().unwrap_or_else(|e| e.into_inner());
         let receiver = channels
             .entry(job_id)
@@ -156,7 +157,7 @@ impl Notifier for LocalNotifier {
         }
     }
 
-    fn close(&self, job_id: i64) {
+    fn close(&self, job_id: JobId) {
         self.channels
             .lock()
             .unwrap_or_else(|e| e.into_inner())
@@ -177,14 +178,14 @@ mod tests {
     #[test]
     fn a_slow_subscriber_lags_without_blocking_the_publisher_or_others() {
         let notifier = LocalNotifier::new(4);
-        let mut slow = notifier.subscribe(1);
-        let mut fast = notifier.subscribe(1);
+        let mut slow = notifier.subscribe(JobId(1));
+        let mut fast = notifier.subscribe(JobId(1));
         for i in 0..3 {
-            notifier.publish(1, log(i));
+            notifier.publish(JobId(1), log(i));
             assert_eq!(*fast.try_recv().unwrap(), log(i));
         }
         for i in 3..10 {
-            notifier.publish(1, log(i));
+            notifier.publish(JobId(1), log(i));
         }
         assert!(matches!(
             slow.try_recv(),
@@ -200,9 +201,9 @@ mod tests {
     #[test]
     fn close_ends_the_stream_after_buffered_events() {
         let notifier = LocalNotifier::new(4);
-        let mut rx = notifier.subscribe(7);
-        notifier.publish(7, log(1));
-        notifier.close(7);
+        let mut rx = notifier.subscribe(JobId(7));
+        notifier.publish(JobId(7), log(1));
+        notifier.close(JobId(7));
         assert_eq!(*rx.try_recv().unwrap(), log(1));
         assert!(matches!(
             rx.try_recv(),
@@ -213,23 +214,23 @@ mod tests {
     #[test]
     fn a_channel_lives_only_while_someone_watches() {
         let notifier = LocalNotifier::new(4);
-        notifier.publish(3, log(0));
+        notifier.publish(JobId(3), log(0));
         assert_eq!(
             notifier.channel_count(),
             0,
             "publishing to nobody keeps nothing"
         );
-        let first = notifier.subscribe(3);
-        let mut second = notifier.subscribe(3);
+        let first = notifier.subscribe(JobId(3));
+        let mut second = notifier.subscribe(JobId(3));
         drop(first);
-        notifier.publish(3, log(1));
+        notifier.publish(JobId(3), log(1));
         assert_eq!(*second.try_recv().unwrap(), log(1));
         assert_eq!(notifier.channel_count(), 1);
         drop(second);
         assert_eq!(notifier.channel_count(), 0, "the last subscriber frees it");
         // A subscriber of a job that has already ended (closed) frees what it made too.
-        notifier.close(3);
-        drop(notifier.subscribe(3));
+        notifier.close(JobId(3));
+        drop(notifier.subscribe(JobId(3)));
         assert_eq!(notifier.channel_count(), 0);
     }
 

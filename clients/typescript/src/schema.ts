@@ -454,9 +454,16 @@ export interface components {
             /** Format: int64 */
             size_bytes: number;
         };
-        /** @description Every field of [`TrainConfig`] as optional: what a user posts or types. */
+        /**
+         * @description Every field of [`TrainConfig`] as optional: what a user posts or types. A field not
+         *     given takes the preset of the env and algorithm.
+         */
         ConfigOverrides: {
             env?: string | null;
+            /**
+             * @description Keyword arguments of `gymnasium.make(env, **env_options)`, e.g. `{"continuous": true}` for
+             *     LunarLander-v3; empty for Gymnasium's defaults.
+             */
             env_options?: Record<string, never> | null;
             algorithm?: components["schemas"]["Algorithm"] | null;
             /** Format: int64 */
@@ -483,30 +490,58 @@ export interface components {
             /** Format: double */
             max_grad_norm?: number | null;
             normalize_advantage?: boolean | null;
-            /** Format: double */
+            /**
+             * Format: double
+             * @description Miscoverage rate: the intervals target 1 - alpha coverage.
+             */
             alpha?: number | null;
-            /** Format: double */
+            /**
+             * Format: double
+             * @description lambda of eq. 6: the scale of the adaptive entropy bonus.
+             */
             lambda?: number | null;
             n_cal?: number | null;
             n_min?: number | null;
             n_update?: number | null;
             calibration?: components["schemas"]["Calibration"] | null;
             calibration_set?: components["schemas"]["CalibrationSet"] | null;
-            /** Format: double */
+            /**
+             * Format: double
+             * @description ACI's step size eta, per tuple; used only with `calibration = "aci"`.
+             */
             aci_eta?: number | null;
-            /** Format: double */
+            /**
+             * Format: double
+             * @description Quantile tracking's step of ln q, per tuple; used only with
+             *     `calibration = "quantile_tracking"`.
+             */
             tracking_lr?: number | null;
-            /** Format: double */
+            /**
+             * Format: double
+             * @description The tracked window's step of ln c per unit of a rollout's miscoverage; used only with
+             *     `calibration = "tracked_window"`.
+             */
             tracked_window_eta?: number | null;
+            /**
+             * @description Also score every other calibration (method and set) on this run's stream, reported side by
+             *     side in the summary's `calibrations`. The training is the same: the others only watch.
+             */
             compare_calibrations?: boolean | null;
             uncertainty_head?: boolean | null;
             conformal?: boolean | null;
             adaptive_entropy?: boolean | null;
+            /** @description The uncertainty head reads the critic's features detached: L_UNC trains the head only. */
             detach_uncertainty?: boolean | null;
+            /** @description Number of evaluations over the run: one every floor(total_steps / n_evaluations) steps. */
             n_evaluations?: number | null;
             eval_episodes?: number | null;
             backend?: components["schemas"]["BackendKind"] | null;
+            /**
+             * @description Calibration episodes M_cal run with the frozen final checkpoint before a service job
+             *     succeeds; 0 skips the certification (then `/predict` serves the training window's q-hat).
+             */
             certify_episodes?: number | null;
+            /** @description Held-out episodes M_test that measure the certified coverage. */
             certify_test_episodes?: number | null;
         };
         EnvInfo: {

@@ -22,47 +22,59 @@ T = TypeVar("T", bound="ConfigOverrides")
 
 @_attrs_define
 class ConfigOverrides:
-    """Every field of [`TrainConfig`] as optional: what a user posts or types.
+    """Every field of [`TrainConfig`] as optional: what a user posts or types. A field not
+    given takes the preset of the env and algorithm.
 
-    Attributes:
-        env (None | str | Unset):
-        env_options (ConfigOverridesEnvOptionsType0 | None | Unset):
-        algorithm (Algorithm | None | Unset):
-        seed (int | None | Unset):
-        total_steps (int | None | Unset):
-        learning_rate (float | None | Unset):
-        gamma (float | None | Unset):
-        gae_lambda (float | None | Unset):
-        clip_range (float | None | Unset):
-        vf_coef (float | None | Unset):
-        ent_coef (float | None | Unset):
-        n_epochs (int | None | Unset):
-        batch_size (int | None | Unset):
-        hidden_dim (int | None | Unset):
-        n_envs (int | None | Unset):
-        n_steps (int | None | Unset):
-        max_grad_norm (float | None | Unset):
-        normalize_advantage (bool | None | Unset):
-        alpha (float | None | Unset):
-        lambda_ (float | None | Unset):
-        n_cal (int | None | Unset):
-        n_min (int | None | Unset):
-        n_update (int | None | Unset):
-        calibration (Calibration | None | Unset):
-        calibration_set (CalibrationSet | None | Unset):
-        aci_eta (float | None | Unset):
-        tracking_lr (float | None | Unset):
-        tracked_window_eta (float | None | Unset):
-        compare_calibrations (bool | None | Unset):
-        uncertainty_head (bool | None | Unset):
-        conformal (bool | None | Unset):
-        adaptive_entropy (bool | None | Unset):
-        detach_uncertainty (bool | None | Unset):
-        n_evaluations (int | None | Unset):
-        eval_episodes (int | None | Unset):
-        backend (BackendKind | None | Unset):
-        certify_episodes (int | None | Unset):
-        certify_test_episodes (int | None | Unset):
+        Attributes:
+            env (None | str | Unset):
+            env_options (ConfigOverridesEnvOptionsType0 | None | Unset): Keyword arguments of `gymnasium.make(env,
+                **env_options)`, e.g. `{"continuous": true}` for
+                LunarLander-v3; empty for Gymnasium's defaults.
+            algorithm (Algorithm | None | Unset):
+            seed (int | None | Unset):
+            total_steps (int | None | Unset):
+            learning_rate (float | None | Unset):
+            gamma (float | None | Unset):
+            gae_lambda (float | None | Unset):
+            clip_range (float | None | Unset):
+            vf_coef (float | None | Unset):
+            ent_coef (float | None | Unset):
+            n_epochs (int | None | Unset):
+            batch_size (int | None | Unset):
+            hidden_dim (int | None | Unset):
+            n_envs (int | None | Unset):
+            n_steps (int | None | Unset):
+            max_grad_norm (float | None | Unset):
+            normalize_advantage (bool | None | Unset):
+            alpha (float | None | Unset): Miscoverage rate: the intervals target 1 - alpha coverage.
+            lambda_ (float | None | Unset): lambda of eq. 6: the scale of the adaptive entropy bonus.
+            n_cal (int | None | Unset):
+            n_min (int | None | Unset):
+            n_update (int | None | Unset):
+            calibration (Calibration | None | Unset):
+            calibration_set (CalibrationSet | None | Unset):
+            aci_eta (float | None | Unset): ACI's step size eta, per tuple; used only with `calibration = "aci"`.
+            tracking_lr (float | None | Unset): Quantile tracking's step of ln q, per tuple; used only with
+                `calibration = "quantile_tracking"`.
+            tracked_window_eta (float | None | Unset): The tracked window's step of ln c per unit of a rollout's
+                miscoverage; used only with
+                `calibration = "tracked_window"`.
+            compare_calibrations (bool | None | Unset): Also score every other calibration (method and set) on this run's
+                stream, reported side by
+                side in the summary's `calibrations`. The training is the same: the others only watch.
+            uncertainty_head (bool | None | Unset):
+            conformal (bool | None | Unset):
+            adaptive_entropy (bool | None | Unset):
+            detach_uncertainty (bool | None | Unset): The uncertainty head reads the critic's features detached: L_UNC
+                trains the head only.
+            n_evaluations (int | None | Unset): Number of evaluations over the run: one every floor(total_steps /
+                n_evaluations) steps.
+            eval_episodes (int | None | Unset):
+            backend (BackendKind | None | Unset):
+            certify_episodes (int | None | Unset): Calibration episodes M_cal run with the frozen final checkpoint before a
+                service job
+                succeeds; 0 skips the certification (then `/predict` serves the training window's q-hat).
+            certify_test_episodes (int | None | Unset): Held-out episodes M_test that measure the certified coverage.
     """
 
     env: None | str | Unset = UNSET

@@ -11,6 +11,11 @@ T = TypeVar("T", bound="ConfigOverridesEnvOptionsType0")
 
 @_attrs_define
 class ConfigOverridesEnvOptionsType0:
+    """Keyword arguments of `gymnasium.make(env, **env_options)`, e.g. `{"continuous": true}` for
+    LunarLander-v3; empty for Gymnasium's defaults.
+
+    """
+
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:

@@ -118,7 +118,8 @@ def sync_detailed(
     Args:
         idempotency_key (None | str | Unset):
         body (ConfigOverrides): Every field of [`TrainConfig`] as optional: what a user posts or
-            types.
+            types. A field not
+            given takes the preset of the env and algorithm.
 
     Raises:
         errors.UnexpectedStatus: If the server returns an undocumented status code and Client.raise_on_unexpected_status is True.
@@ -155,7 +156,8 @@ def sync(
     Args:
         idempotency_key (None | str | Unset):
         body (ConfigOverrides): Every field of [`TrainConfig`] as optional: what a user posts or
-            types.
+            types. A field not
+            given takes the preset of the env and algorithm.
 
     Raises:
         errors.UnexpectedStatus: If the server returns an undocumented status code and Client.raise_on_unexpected_status is True.
@@ -187,7 +189,8 @@ async def asyncio_detailed(
     Args:
         idempotency_key (None | str | Unset):
         body (ConfigOverrides): Every field of [`TrainConfig`] as optional: what a user posts or
-            types.
+            types. A field not
+            given takes the preset of the env and algorithm.
 
     Raises:
         errors.UnexpectedStatus: If the server returns an undocumented status code and Client.raise_on_unexpected_status is True.
@@ -222,7 +225,8 @@ async def asyncio(
     Args:
         idempotency_key (None | str | Unset):
         body (ConfigOverrides): Every field of [`TrainConfig`] as optional: what a user posts or
-            types.
+            types. A field not
+            given takes the preset of the env and algorithm.
 
     Raises:
         errors.UnexpectedStatus: If the server returns an undocumented status code and Client.raise_on_unexpected_status is True.
