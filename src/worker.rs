@@ -661,9 +661,9 @@ mod tests {
         let ended = runtime.block_on(ctx.store.job(job.id)).unwrap().unwrap();
         assert_eq!(ended.status, JobStatus::Cancelled);
         assert_eq!(ended.steps_done, 0, "it never trained");
-        let (points, _) = runtime
+        let page = runtime
             .block_on(ctx.store.metrics_page(job.id, 0, 10))
             .unwrap();
-        assert!(points.is_empty());
+        assert!(page.items.is_empty());
     }
 }

@@ -16,7 +16,7 @@ use super::jobs::find_job;
 use crate::agent::TrainConfig;
 use crate::agent::certify::{self, CertifiedLevel, CertifyOptions};
 use crate::store::JobId;
-use crate::store::calibrations::CalibrationRecord;
+use crate::store::calibrations::{CalibrationRecord, RequestedCalibration};
 
 pub fn router() -> OpenApiRouter<AppState> {
     OpenApiRouter::new().routes(routes!(request_calibration, list_calibrations))
@@ -104,7 +104,7 @@ pub async fn request_calibration(
             ))
         })?,
     };
-    let (record, created) = state
+    let RequestedCalibration { record, created } = state
         .store
         .request_calibration(id, n, &options, state.config.max_queued)
         .await?;

@@ -15,7 +15,7 @@ use crate::store::calibrations::CalibrationRecord;
 use crate::store::notify::StreamMessage;
 use crate::store::{
     CancelOutcome, CheckpointInfo, CreatedJob, DeleteOutcome, JobFilter, JobId, JobRecord,
-    JobStatus,
+    JobStatus, Page,
 };
 
 pub fn router() -> OpenApiRouter<AppState> {
@@ -247,7 +247,7 @@ pub async fn list_jobs(
         before_id,
         limit,
     };
-    let (jobs, more) = state.store.list_jobs(&filter).await?;
+    let Page { items: jobs, more } = state.store.list_jobs(&filter).await?;
     let total = state.store.count_jobs(&filter).await?;
     let next_cursor = more
         .then(|| jobs.last().map(|j| j.id.to_string()))
@@ -439,7 +439,10 @@ pub async fn get_metrics(
         )));
     }
     find_job(&state, id).await?;
-    let (points, more) = state.store.metrics_page(id, since, limit).await?;
+    let Page {
+        items: points,
+        more,
+    } = state.store.metrics_page(id, since, limit).await?;
     let next_since = more.then(|| points.last().map(|p| p.step)).flatten();
     Ok(axum::Json(MetricHistory {
         job_id: id,

@@ -21,8 +21,8 @@ use utoipa_axum::routes;
 use super::AppState;
 use super::error::{ApiError, ApiPath, Problem, responses};
 use super::jobs::find_job;
-use crate::store::JobId;
 use crate::store::notify::StreamMessage;
+use crate::store::{JobId, Page};
 
 /// The limits of the streams of one process.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -212,7 +212,10 @@ async fn send_history(
     last_step: &mut u64,
 ) -> Result<(), String> {
     loop {
-        let (points, more) = state
+        let Page {
+            items: points,
+            more,
+        } = state
             .store
             .metrics_page(id, *last_step, HISTORY_PAGE)
             .await

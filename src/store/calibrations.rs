@@ -72,6 +72,14 @@ macro_rules! calibration_columns {
     };
 }
 
+/// What `request_calibration` did: the calibration, and whether this call queued it (false:
+/// the same certification was already queued, running or done).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RequestedCalibration {
+    pub record: CalibrationRecord,
+    pub created: bool,
+}
+
 impl Store {
     /// Queues a certification of checkpoint `n` of a job, or returns the one already there with
     /// the same options (queued, running or succeeded: a certification is deterministic, so
@@ -83,7 +91,7 @@ impl Store {
         n: i64,
         options: &CertifyOptions,
         max_queued: i64,
-    ) -> Result<(CalibrationRecord, bool), StoreError> {
+    ) -> Result<RequestedCalibration, StoreError> {
         let mut tx = self.write_transaction().await?;
         let existing: Option<i64> = sqlx::query_scalar(
             "SELECT id FROM calibrations WHERE job_id = ? AND checkpoint_n = ? AND episodes = ? \
@@ -120,7 +128,7 @@ impl Store {
             .calibration(id)
             .await?
             .ok_or_else(|| StoreError::Corrupt(format!("calibration {id} missing")))?;
-        Ok((record, created))
+        Ok(RequestedCalibration { record, created })
     }
 
     /// The job's own certification of checkpoint `n`, taken by its worker: the row a previous
@@ -479,7 +487,10 @@ mod tests {
         let row = store.calibration(row.id).await.unwrap().unwrap();
         assert_eq!(row.status, JobStatus::Cancelled);
         // And asking for the same certification again queues a new one, not the dead row.
-        let (asked, created) = store
+        let RequestedCalibration {
+            record: asked,
+            created,
+        } = store
             .request_calibration(id, 1, &OPTIONS, 10)
             .await
             .unwrap();
@@ -499,13 +510,14 @@ mod tests {
         .unwrap();
         let job = store.job(id).await.unwrap().unwrap();
         assert_eq!(job.latest_metrics, None);
-        let (listed, _) = store
+        let listed = store
             .list_jobs(&crate::store::JobFilter {
                 limit: 10,
                 ..Default::default()
             })
             .await
-            .unwrap();
+            .unwrap()
+            .items;
         assert_eq!(listed.len(), 1);
     }
 
@@ -527,7 +539,11 @@ mod tests {
             (row.status, row.error.as_deref()),
             (JobStatus::Failed, Some("its job failed"))
         );
-        let (_, created) = store.request_calibration(id, 1, &OPTIONS, 1).await.unwrap();
+        let created = store
+            .request_calibration(id, 1, &OPTIONS, 1)
+            .await
+            .unwrap()
+            .created;
         assert!(created);
         let other = CertifyOptions { seed: 1, ..OPTIONS };
         assert!(matches!(

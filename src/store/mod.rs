@@ -116,6 +116,13 @@ pub struct RecordedProgress {
     pub cancel_requested: bool,
 }
 
+/// One page of a listing, in its order, and whether more follow it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Page<T> {
+    pub items: Vec<T>,
+    pub more: bool,
+}
+
 /// What a delete request did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DeleteOutcome {
@@ -387,10 +394,7 @@ impl Store {
     }
 
     /// Newest first, filtered, one page of `limit` (plus whether more follow).
-    pub async fn list_jobs(
-        &self,
-        filter: &JobFilter,
-    ) -> Result<(Vec<JobRecord>, bool), StoreError> {
+    pub async fn list_jobs(&self, filter: &JobFilter) -> Result<Page<JobRecord>, StoreError> {
         let rows = sqlx::query_as::<_, JobRow>(concat!("SELECT ", job_columns!(), " FROM jobs \
              WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR env = ?2) AND (?3 IS NULL OR id < ?3) \
              ORDER BY id DESC LIMIT ?4"))
@@ -406,7 +410,7 @@ impl Store {
             .collect::<Result<Vec<_>, _>>()?;
         let more = jobs.len() as i64 > filter.limit;
         jobs.truncate(filter.limit as usize);
-        Ok((jobs, more))
+        Ok(Page { items: jobs, more })
     }
 
     pub async fn count_jobs(&self, filter: &JobFilter) -> Result<i64, StoreError> {
@@ -760,7 +764,7 @@ impl Store {
         job_id: JobId,
         since: u64,
         limit: u32,
-    ) -> Result<(Vec<MetricPoint>, bool), StoreError> {
+    ) -> Result<Page<MetricPoint>, StoreError> {
         let rows: Vec<String> = sqlx::query_scalar(
             "SELECT point FROM metrics WHERE job_id = ? AND step > ? ORDER BY step LIMIT ?",
         )
@@ -775,7 +779,10 @@ impl Store {
             .take(limit as usize)
             .map(|r| parse_json(r, "metric point"))
             .collect::<Result<_, _>>()?;
-        Ok((points, more))
+        Ok(Page {
+            items: points,
+            more,
+        })
     }
 
     pub async fn checkpoints(&self, job_id: JobId) -> Result<Vec<CheckpointInfo>, StoreError> {
