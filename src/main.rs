@@ -17,11 +17,14 @@ use cp_ppo::agent::{
 use cp_ppo::env::{self, EnvOptions, OwnedAction, Space};
 use cp_ppo::experiments::{self, Experiment, ReproduceOptions};
 use cp_ppo::service::{Server, ServiceConfig, TokenChoice, token_for};
-use cp_ppo::store::StoreOptions;
+use cp_ppo::store::notify::LocalNotifier;
+use cp_ppo::store::{Store, StoreOptions};
+use cp_ppo::worker::{JobControl, WorkerContext, WorkerPool};
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
+use std::sync::Arc;
 
 #[derive(Parser)]
 #[command(
@@ -43,6 +46,9 @@ enum Command {
     Env(EnvCommand),
     /// Run the training service: REST API, WebSocket stream, worker pool, SQLite store.
     Serve(ServeArgs),
+    /// Run workers only: they train the jobs queued in a database that `serve` processes (with
+    /// `--workers 0` or not) share with them.
+    Worker(WorkArgs),
     /// Print the service's OpenAPI document.
     Openapi,
     /// Reproduce a table or figure of the paper: trains the missing runs (resumable), then
@@ -109,13 +115,8 @@ struct ServeArgs {
     /// Address to listen on.
     #[arg(long, env = "CP_PPO_ADDR", default_value = "127.0.0.1:8080")]
     addr: std::net::SocketAddr,
-    /// The SQLite database (created if missing).
-    #[arg(long, env = "CP_PPO_DATABASE", default_value = "sqlite://cp-ppo.db")]
-    database: String,
-    /// Training worker threads (default: the number of cores); 0 serves the API only, and
-    /// queued jobs wait for a server with workers on the same database.
-    #[arg(long, env = "CP_PPO_WORKERS")]
-    workers: Option<usize>,
+    #[command(flatten)]
+    work: WorkArgs,
     /// Require `Authorization: Bearer <token>` on every route but /health. On an address other
     /// than the loopback, one is generated and printed when none is given.
     #[arg(long, env = "CP_PPO_API_TOKEN", hide_env_values = true)]
@@ -133,6 +134,24 @@ struct ServeArgs {
     /// Refuse new jobs (429) once this many are queued.
     #[arg(long, env = "CP_PPO_MAX_QUEUED", default_value_t = 1000)]
     max_queued: i64,
+    /// Multiply-adds (states x the model's parameters) one POST /predict may ask for.
+    #[arg(long, env = "CP_PPO_MAX_PREDICT_WORK", default_value_t = ServiceConfig::default().max_predict_work)]
+    max_predict_work: u64,
+    /// Bytes of decoded checkpoints POST /predict keeps loaded.
+    #[arg(long, env = "CP_PPO_PREDICTOR_CACHE_BYTES", default_value_t = ServiceConfig::default().predictor_cache_bytes)]
+    predictor_cache_bytes: u64,
+}
+
+/// The store and the workers: what `serve` and `worker` share.
+#[derive(Args)]
+struct WorkArgs {
+    /// The SQLite database (created if missing).
+    #[arg(long, env = "CP_PPO_DATABASE", default_value = "sqlite://cp-ppo.db")]
+    database: String,
+    /// Training worker threads (default: the number of cores); `serve --workers 0` serves the
+    /// API only, and queued jobs wait for a process with workers on the same database.
+    #[arg(long, env = "CP_PPO_WORKERS")]
+    workers: Option<usize>,
     /// Memory one job may take, in bytes (its rollout buffer, networks and minibatches, computed
     /// from its config); a bigger job is refused with a 422 [default: 2 GiB].
     #[arg(long, env = "CP_PPO_MAX_JOB_MEMORY")]
@@ -143,15 +162,10 @@ struct ServeArgs {
     /// Updates (stored metric points) one job may take [default: 100000].
     #[arg(long, env = "CP_PPO_MAX_JOB_UPDATES")]
     max_job_updates: Option<u64>,
-    /// Multiply-adds (states x the model's parameters) one POST /predict may ask for.
-    #[arg(long, env = "CP_PPO_MAX_PREDICT_WORK", default_value_t = ServiceConfig::default().max_predict_work)]
-    max_predict_work: u64,
-    /// A job whose server died under it this many times ends failed instead of being requeued.
+    /// A job found with its worker gone (its lease ended) this many times ends failed instead
+    /// of being requeued.
     #[arg(long, env = "CP_PPO_MAX_ATTEMPTS", default_value_t = ServiceConfig::default().max_attempts, value_parser = clap::value_parser!(u32).range(1..))]
     max_attempts: u32,
-    /// Bytes of decoded checkpoints POST /predict keeps loaded.
-    #[arg(long, env = "CP_PPO_PREDICTOR_CACHE_BYTES", default_value_t = ServiceConfig::default().predictor_cache_bytes)]
-    predictor_cache_bytes: u64,
     /// Checkpoints kept per job: the newest ones, besides any a calibration refers to.
     #[arg(long, env = "CP_PPO_KEEP_CHECKPOINTS", default_value_t = StoreOptions::default().keep_checkpoints, value_parser = clap::value_parser!(u32).range(1..))]
     keep_checkpoints: u32,
@@ -163,6 +177,42 @@ struct ServeArgs {
     /// them, jobs stop within a step and resume from their latest stored checkpoint.
     #[arg(long, env = "CP_PPO_SHUTDOWN_GRACE", default_value_t = ServiceConfig::default().shutdown_grace.as_secs_f64())]
     shutdown_grace: f64,
+    /// Seconds a claimed job stays with its worker without a renewal (workers renew twice a
+    /// second): after a worker's process dies, its jobs resume elsewhere once this has passed.
+    #[arg(long, env = "CP_PPO_LEASE_SECONDS", default_value_t = StoreOptions::default().lease.as_secs_f64())]
+    lease_seconds: f64,
+}
+
+impl WorkArgs {
+    fn workers(&self) -> usize {
+        self.workers
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+    }
+
+    fn limits(&self) -> Limits {
+        let defaults = Limits::default();
+        Limits {
+            max_job_memory: self.max_job_memory.unwrap_or(defaults.max_job_memory),
+            max_job_steps: self.max_job_steps.unwrap_or(defaults.max_job_steps),
+            max_job_updates: self.max_job_updates.unwrap_or(defaults.max_job_updates),
+        }
+    }
+
+    fn store(&self) -> Result<StoreOptions, String> {
+        Ok(StoreOptions {
+            keep_checkpoints: self.keep_checkpoints,
+            max_bytes: self.max_database_bytes,
+            lease: seconds("--lease-seconds", self.lease_seconds)?,
+        })
+    }
+
+    fn shutdown_grace(&self) -> Result<std::time::Duration, String> {
+        seconds("--shutdown-grace", self.shutdown_grace)
+    }
+}
+
+fn seconds(flag: &str, value: f64) -> Result<std::time::Duration, String> {
+    std::time::Duration::try_from_secs_f64(value).map_err(|e| format!("{flag} {value}: {e}"))
 }
 
 #[derive(Args)]
@@ -248,6 +298,7 @@ fn main() -> ExitCode {
         Command::Env(EnvCommand::Replay) => replay(),
         Command::Env(EnvCommand::Stats(args)) => stats(args),
         Command::Serve(args) => serve(args),
+        Command::Worker(args) => worker(args),
         Command::Openapi => openapi(),
         Command::Reproduce(args) => reproduce(args),
         Command::Calibrate(args) => calibrate(args),
@@ -263,7 +314,7 @@ fn main() -> ExitCode {
 
 type CliResult = Result<(), String>;
 
-fn serve(args: ServeArgs) -> CliResult {
+fn init_log() {
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()
@@ -272,10 +323,12 @@ fn serve(args: ServeArgs) -> CliResult {
         // Colour codes only for a terminal, not for a container's log or a file.
         .with_ansi(std::io::stdout().is_terminal())
         .init();
-    let workers = args
-        .workers
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let defaults = Limits::default();
+}
+
+fn serve(args: ServeArgs) -> CliResult {
+    init_log();
+    let work = &args.work;
+    let workers = work.workers();
     let token = token_for(args.addr, args.api_token, args.insecure_no_token);
     if let TokenChoice::Generated(token) = &token {
         // On stderr, where a container's log and a terminal show it, and once.
@@ -291,35 +344,64 @@ fn serve(args: ServeArgs) -> CliResult {
         allowed_origins: args.allowed_origin,
         allowed_hosts: args.allowed_host,
         max_queued: args.max_queued,
-        limits: Limits {
-            max_job_memory: args.max_job_memory.unwrap_or(defaults.max_job_memory),
-            max_job_steps: args.max_job_steps.unwrap_or(defaults.max_job_steps),
-            max_job_updates: args.max_job_updates.unwrap_or(defaults.max_job_updates),
-        },
-        max_attempts: args.max_attempts,
+        limits: work.limits(),
+        max_attempts: work.max_attempts,
         max_predict_work: args.max_predict_work,
         predictor_cache_bytes: args.predictor_cache_bytes,
-        store: StoreOptions {
-            keep_checkpoints: args.keep_checkpoints,
-            max_bytes: args.max_database_bytes,
-        },
-        shutdown_grace: std::time::Duration::try_from_secs_f64(args.shutdown_grace)
-            .map_err(|e| format!("--shutdown-grace {}: {e}", args.shutdown_grace))?,
+        store: work.store()?,
+        shutdown_grace: work.shutdown_grace()?,
         ..Default::default()
     };
     let runtime = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
     runtime.block_on(async {
-        let server = Server::start(args.addr, &args.database, workers, config)
+        let server = Server::start(args.addr, &work.database, workers, config)
             .await
             .map_err(|e| format!("cannot start the service: {e}"))?;
         tracing::info!(
             "cp-ppo serving on http://{} with {workers} worker(s), database {}",
             server.addr,
-            args.database
+            work.database
         );
         shutdown_signal().await;
         tracing::info!("shutting down: checkpointing running jobs");
         server.stop().await;
+        Ok(())
+    })
+}
+
+/// A process of workers only: claims, trains and certifies the jobs of the shared database
+/// until Ctrl-C or SIGTERM, then checkpoints them back into the queue, as `serve` does.
+fn worker(args: WorkArgs) -> CliResult {
+    init_log();
+    let workers = args.workers();
+    if workers == 0 {
+        return Err("--workers must be at least 1 for a worker process".into());
+    }
+    let options = args.store()?;
+    let grace = args.shutdown_grace()?;
+    let runtime = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
+    runtime.block_on(async {
+        let store = Store::connect_with(&args.database, options)
+            .await
+            .map_err(|e| format!("cannot open the database {}: {e}", args.database))?;
+        let ctx = WorkerContext {
+            process: cp_ppo::worker::process_name(),
+            store,
+            notifier: Arc::new(LocalNotifier::new(16)),
+            runtime: tokio::runtime::Handle::current(),
+            control: Arc::new(JobControl::default()),
+            limits: args.limits(),
+            max_attempts: args.max_attempts,
+        };
+        let process = ctx.process.clone();
+        let pool = WorkerPool::start(workers, ctx).map_err(|e| e.to_string())?;
+        tracing::info!(
+            "cp-ppo worker {process}: {workers} worker(s) on {}",
+            args.database
+        );
+        shutdown_signal().await;
+        tracing::info!("shutting down: checkpointing running jobs");
+        pool.stop(grace).await;
         Ok(())
     })
 }

@@ -15,9 +15,9 @@ use crate::agent::budget::Limits;
 use crate::agent::certify::{Certification, CertifyOptions, FrozenPolicy};
 use crate::agent::eval::Evaluation;
 use crate::agent::{Checkpoint, MetricPoint, Observer, Outcome, StopSignal, TrainResult, Trainer};
-use crate::store::calibrations::{CalibrationRecord, ClaimedCalibration};
+use crate::store::calibrations::{CalibrationRecord, ClaimedCalibration, JobEndCalibration};
 use crate::store::notify::{Notifier, StatusEvent, StreamMessage};
-use crate::store::{ClaimedJob, JobId, JobStatus, NewCheckpoint, Store, StoreError};
+use crate::store::{ClaimedJob, JobId, JobStatus, Lease, NewCheckpoint, Store, StoreError};
 
 /// Metric points are committed at least this often while a job runs (one transaction each):
 /// often enough for a live dashboard, rarely enough to cost training nothing measurable.
@@ -27,6 +27,10 @@ const FLUSH_INTERVAL: Duration = Duration::from_millis(250);
 /// about 1.5 s of waits on top of SQLite's own busy timeout per try.
 const STORE_TRIES: u32 = 6;
 const FIRST_RETRY_DELAY: Duration = Duration::from_millis(50);
+
+/// How often a worker renews the leases it holds (and reads its job's stored cancel, so that a
+/// cancel answered by any process stops the job within this).
+pub const HEARTBEAT: Duration = Duration::from_millis(500);
 
 /// The stop signals of the work running in this process, the shutdown flag, and the bell that
 /// wakes idle workers when a job is queued.
@@ -46,6 +50,15 @@ impl JobControl {
             .get(&Task::Job(job_id))
             .map(|stop| stop.cancel())
             .is_some()
+    }
+
+    /// Whether a worker of this process runs the job (then its events reach this process's
+    /// notifier; another process's reach it only through the store).
+    pub fn runs_here(&self, job_id: JobId) -> bool {
+        self.running
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .contains_key(&Task::Job(job_id))
     }
 
     /// Stops every worker: running jobs stop at their next rollout boundary, are
@@ -123,6 +136,8 @@ enum Task {
 /// What a worker needs.
 #[derive(Clone)]
 pub struct WorkerContext {
+    /// This process among the store's workers (`host:pid`); each worker adds its number.
+    pub process: Arc<str>,
     pub store: Store,
     pub notifier: Arc<dyn Notifier>,
     /// The service's runtime: workers block on store calls through it from their own threads.
@@ -130,49 +145,107 @@ pub struct WorkerContext {
     pub control: Arc<JobControl>,
     /// A job beyond them (queued under larger ones) fails instead of being allocated.
     pub limits: Limits,
+    /// Work found running with an ended lease this many times ends failed, not requeued.
+    pub max_attempts: u32,
+}
+
+/// This process's name among the workers of a store: host and process id.
+pub fn process_name() -> Arc<str> {
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .map(|h| h.trim().to_string())
+        .filter(|h| !h.is_empty())
+        .unwrap_or_else(|| "localhost".into());
+    format!("{host}:{}", std::process::id()).into()
 }
 
 pub struct WorkerPool {
     handles: Vec<JoinHandle<()>>,
+    reaper: tokio::task::JoinHandle<()>,
+    control: Arc<JobControl>,
 }
 
 impl WorkerPool {
+    /// Starts `workers` worker threads and the reaper, which requeues the work whose lease
+    /// ended (its worker's process died) every half lease, from this process.
     pub fn start(workers: usize, ctx: WorkerContext) -> std::io::Result<WorkerPool> {
         let handles = (0..workers)
             .map(|i| {
                 let ctx = ctx.clone();
+                let worker = format!("{}/{i}", ctx.process);
                 std::thread::Builder::new()
                     .name(format!("cp-ppo-worker-{i}"))
-                    .spawn(move || worker_loop(&ctx))
+                    .spawn(move || worker_loop(&ctx, &worker))
             })
             .collect::<std::io::Result<Vec<_>>>()?;
-        Ok(WorkerPool { handles })
+        let (runtime, control) = (ctx.runtime.clone(), ctx.control.clone());
+        let reaper = runtime.spawn(reap(ctx));
+        Ok(WorkerPool {
+            handles,
+            reaper,
+            control,
+        })
     }
 
-    /// Waits for every worker to finish (after [`JobControl::shutdown`]).
-    pub fn join(self) {
-        for handle in self.handles {
-            let _ = handle.join();
+    /// Graceful stop: running jobs are checkpointed at their next rollout boundary and
+    /// requeued. Past `grace`, jobs still in an update stop within a step and resume from their
+    /// latest stored checkpoint: the stop takes at most the grace plus about a second.
+    pub async fn stop(self, grace: Duration) {
+        self.control.shutdown();
+        self.reaper.abort();
+        let handles = self.handles;
+        let mut joined = tokio::task::spawn_blocking(move || {
+            for handle in handles {
+                let _ = handle.join();
+            }
+        });
+        if tokio::time::timeout(grace, &mut joined).await.is_err() {
+            tracing::warn!(
+                "jobs still running after the {grace:?} shutdown grace: stopping them now; they \
+                 resume from their latest stored checkpoint"
+            );
+            self.control.abandon_all();
+            let _ = joined.await;
         }
     }
 }
 
-fn worker_loop(ctx: &WorkerContext) {
+/// Requeues the work whose lease ended, now and then every half lease; wakes the workers when
+/// some came back.
+async fn reap(ctx: WorkerContext) {
+    let mut ticks = tokio::time::interval(ctx.store.lease() / 2);
+    ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    loop {
+        ticks.tick().await;
+        match ctx.store.requeue_expired(ctx.max_attempts).await {
+            Ok(recovery) => {
+                recovery.log(ctx.max_attempts);
+                if recovery.requeued > 0 {
+                    ctx.control.ring();
+                }
+            }
+            Err(e) => tracing::warn!("requeueing work whose lease ended failed: {e}"),
+        }
+    }
+}
+
+fn worker_loop(ctx: &WorkerContext, worker: &str) {
     while !ctx.control.is_shutting_down() {
         // Calibrations first: they are short, and someone asked for each one.
         let claimed = ctx
             .runtime
-            .block_on(ctx.store.claim_calibration())
+            .block_on(ctx.store.claim_calibration(worker))
             .map(|c| c.map(Work::Calibration))
             .and_then(|c| match c {
                 Some(work) => Ok(Some(work)),
                 None => ctx
                     .runtime
-                    .block_on(ctx.store.claim_job())
+                    .block_on(ctx.store.claim_job(worker))
                     .map(|j| j.map(Work::Job)),
             });
         match claimed {
-            Ok(Some(Work::Job(job))) => run_job(ctx, job),
+            Ok(Some(Work::Job(job))) => run_job(ctx, worker, job),
             Ok(Some(Work::Calibration(calibration))) => run_calibration(ctx, calibration),
             Ok(None) => ctx.control.wait_for_work(Duration::from_millis(500)),
             Err(e) => {
@@ -196,9 +269,10 @@ enum JobEnd {
     Interrupted,
 }
 
-fn run_job(ctx: &WorkerContext, job: ClaimedJob) {
+fn run_job(ctx: &WorkerContext, worker: &str, job: ClaimedJob) {
     let id = job.id;
     let stop = ctx.control.register(Task::Job(id));
+    let heartbeat = Heartbeat::start(ctx, Held::Job(id, job.lease), stop.clone());
     // The store's flag wins: a cancel answered between the claim and the registration above
     // found no running job to tell, but it is stored.
     if with_retries(ctx, || ctx.store.cancel_requested(id)).unwrap_or(false) {
@@ -208,7 +282,9 @@ fn run_job(ctx: &WorkerContext, job: ClaimedJob) {
     // A panic in the trainer ends this job as failed; it never takes the server down.
     let outcome = std::panic::catch_unwind(AssertUnwindSafe(|| {
         train(ctx, &job, &stop).and_then(|end| match end {
-            JobEnd::Succeeded(result) => certify_job_end(ctx, &job, &stop, result),
+            JobEnd::Succeeded(result) => {
+                certify_job_end(ctx, worker, &job, &stop, &heartbeat, result)
+            }
             other => Ok(other),
         })
     }))
@@ -217,17 +293,17 @@ fn run_job(ctx: &WorkerContext, job: ClaimedJob) {
         Err("an internal error stopped the training (details in the server's log)".into())
     });
     ctx.control.unregister(Task::Job(id));
+    // The end is written under the lease, not renewed any more.
+    drop(heartbeat);
+    let lease = job.lease;
     let (status, result, error) = match outcome {
         Ok(JobEnd::Succeeded(result)) => (JobStatus::Succeeded, Some(*result), None),
         Ok(JobEnd::Cancelled) => (JobStatus::Cancelled, None, None),
         Ok(JobEnd::Interrupted) => {
             // A cancel stored meanwhile makes the requeue a cancel.
-            let status = match with_retries(ctx, || ctx.store.requeue(id)) {
+            let status = match with_retries(ctx, || ctx.store.requeue(id, lease)) {
                 Ok(status) => status,
-                Err(e) => {
-                    tracing::error!("job {id}: requeue failed: {e}");
-                    JobStatus::Running
-                }
+                Err(e) => return end_not_stored(id, "its requeue", &e),
             };
             publish_status(ctx, id, status, None, None);
             if status.is_terminal() {
@@ -242,12 +318,24 @@ fn run_job(ctx: &WorkerContext, job: ClaimedJob) {
     }
     if let Err(e) = with_retries(ctx, || {
         ctx.store
-            .finish_job(id, status, result.as_ref(), error.as_deref())
+            .finish_job(id, lease, status, result.as_ref(), error.as_deref())
     }) {
-        tracing::error!("job {id}: recording its end failed: {e}");
+        return end_not_stored(id, "its end", &e);
     }
     publish_status(ctx, id, status, result, error);
     ctx.notifier.close(id);
+}
+
+/// A job's end the store did not take: with the lease lost, another worker has the job (and
+/// this one says nothing more of it); otherwise the reaper requeues it once its lease ends.
+fn end_not_stored(id: JobId, what: &str, e: &StoreError) {
+    match e {
+        StoreError::LeaseLost => tracing::warn!(
+            "job {id}: its lease ended before {what} was stored; it resumes from its latest \
+             checkpoint wherever it is claimed next"
+        ),
+        e => tracing::error!("job {id}: recording {what} failed: {e}"),
+    }
 }
 
 fn train(ctx: &WorkerContext, job: &ClaimedJob, stop: &StopSignal) -> Result<JobEnd, String> {
@@ -279,7 +367,7 @@ fn train(ctx: &WorkerContext, job: &ClaimedJob, stop: &StopSignal) -> Result<Job
             trainer
         }
     };
-    let mut observer = StoreObserver::new(ctx, job.id, stop);
+    let mut observer = StoreObserver::new(ctx, job, stop);
     let outcome = trainer.run(&mut observer, stop);
     // The points before a failure (a divergence) or a cancel are history too.
     observer.flush(None)?;
@@ -306,8 +394,10 @@ fn train(ctx: &WorkerContext, job: &ClaimedJob, stop: &StopSignal) -> Result<Job
 /// (`Store::finish_job`).
 fn certify_job_end(
     ctx: &WorkerContext,
+    worker: &str,
     job: &ClaimedJob,
     stop: &StopSignal,
+    heartbeat: &Heartbeat,
     result: Box<TrainResult>,
 ) -> Result<JobEnd, String> {
     let Some(options) = CertifyOptions::of_run(&job.config) else {
@@ -324,13 +414,18 @@ fn certify_job_end(
         .block_on(ctx.store.checkpoint_data(job.id, n))
         .map_err(stored)?
         .ok_or("the final checkpoint vanished")?;
-    let record = ctx
+    let begun = ctx
         .runtime
-        .block_on(ctx.store.begin_job_end_calibration(job.id, n, &options))
+        .block_on(
+            ctx.store
+                .begin_job_end_calibration(job.id, n, &options, worker),
+        )
         .map_err(stored)?;
-    if record.status == JobStatus::Succeeded {
-        return Ok(JobEnd::Succeeded(result));
-    }
+    let (record, lease) = match begun {
+        JobEndCalibration::Done(_) => return Ok(JobEnd::Succeeded(result)),
+        JobEndCalibration::Begun { record, lease } => (record, lease),
+    };
+    heartbeat.hold(Held::Calibration(record.id, lease));
     log(
         ctx,
         job.id,
@@ -339,7 +434,7 @@ fn certify_job_end(
             options.episodes, options.test_episodes
         ),
     );
-    match certify(ctx, &record, &checkpoint, stop)? {
+    match certify(ctx, &record, lease, &checkpoint, stop)? {
         CalibrationEnd::Succeeded => Ok(JobEnd::Succeeded(result)),
         CalibrationEnd::Stopped if stop.is_cancelled() => Ok(JobEnd::Cancelled),
         CalibrationEnd::Stopped => Ok(JobEnd::Interrupted),
@@ -355,11 +450,13 @@ enum CalibrationEnd {
 
 /// A calibration asked for over the API: certifies its checkpoint on this thread.
 fn run_calibration(ctx: &WorkerContext, claimed: ClaimedCalibration) {
-    let record = claimed.record;
+    let (record, lease) = (claimed.record, claimed.lease);
     let stop = ctx.control.register(Task::Calibration(record.id));
+    let heartbeat = Heartbeat::start(ctx, Held::Calibration(record.id, lease), stop.clone());
     let outcome = std::panic::catch_unwind(AssertUnwindSafe(|| {
-        certify(ctx, &record, &claimed.checkpoint, &stop)
+        certify(ctx, &record, lease, &claimed.checkpoint, &stop)
     }));
+    drop(heartbeat);
     ctx.control.unregister(Task::Calibration(record.id));
     // certify() records its own ends, failures included; a panic has not been recorded.
     if let Err(panic) = outcome {
@@ -369,7 +466,14 @@ fn run_calibration(ctx: &WorkerContext, claimed: ClaimedCalibration) {
             panic_message(&panic)
         );
         let error = "an internal error stopped the certification (details in the server's log)";
-        let _ = end_calibration(ctx, &record, JobStatus::Failed, None, Some(error.into()));
+        let _ = end_calibration(
+            ctx,
+            &record,
+            lease,
+            JobStatus::Failed,
+            None,
+            Some(error.into()),
+        );
     }
 }
 
@@ -378,6 +482,7 @@ fn run_calibration(ctx: &WorkerContext, claimed: ClaimedCalibration) {
 fn certify(
     ctx: &WorkerContext,
     record: &CalibrationRecord,
+    lease: Lease,
     checkpoint: &[u8],
     stop: &StopSignal,
 ) -> Result<CalibrationEnd, String> {
@@ -387,11 +492,14 @@ fn certify(
         let mut last = last_report.lock().unwrap_or_else(|e| e.into_inner());
         if last.elapsed() >= FLUSH_INTERVAL {
             *last = Instant::now();
-            if let Err(e) = ctx
-                .runtime
-                .block_on(ctx.store.calibration_progress(record.id, done as u64))
-            {
-                tracing::warn!("calibration {}: progress not stored: {e}", record.id);
+            match ctx.runtime.block_on(ctx.store.calibration_progress(
+                record.id,
+                lease,
+                done as u64,
+            )) {
+                Ok(()) => {}
+                Err(StoreError::LeaseLost) => stop.abandon(),
+                Err(e) => tracing::warn!("calibration {}: progress not stored: {e}", record.id),
             }
             publish_calibration(ctx, record.id);
         }
@@ -412,6 +520,7 @@ fn certify(
             end_calibration(
                 ctx,
                 record,
+                lease,
                 JobStatus::Succeeded,
                 Some((&certification, alpha)),
                 None,
@@ -425,12 +534,19 @@ fn certify(
             } else {
                 JobStatus::Queued
             };
-            end_calibration(ctx, record, status, None, None).map_err(stored)?;
+            end_calibration(ctx, record, lease, status, None, None).map_err(stored)?;
             Ok(CalibrationEnd::Stopped)
         }
         Err(e) => {
             let error = format!("certification failed: {e}");
-            let _ = end_calibration(ctx, record, JobStatus::Failed, None, Some(error.clone()));
+            let _ = end_calibration(
+                ctx,
+                record,
+                lease,
+                JobStatus::Failed,
+                None,
+                Some(error.clone()),
+            );
             Err(error)
         }
     }
@@ -440,6 +556,7 @@ fn certify(
 fn end_calibration(
     ctx: &WorkerContext,
     record: &CalibrationRecord,
+    lease: Lease,
     status: JobStatus,
     certification: Option<(&Certification, f64)>,
     error: Option<String>,
@@ -449,7 +566,7 @@ fn end_calibration(
     }
     let stored = with_retries(ctx, || {
         ctx.store
-            .finish_calibration(record.id, status, certification, error.as_deref())
+            .finish_calibration(record.id, lease, status, certification, error.as_deref())
     });
     if let Err(e) = &stored {
         tracing::error!("calibration {}: recording its end failed: {e}", record.id);
@@ -470,6 +587,7 @@ fn publish_calibration(ctx: &WorkerContext, id: i64) {
 struct StoreObserver<'a> {
     ctx: &'a WorkerContext,
     job_id: JobId,
+    lease: Lease,
     pending: Vec<MetricPoint>,
     last_flush: Instant,
     /// A store failure abandons the run and fails the job.
@@ -478,10 +596,11 @@ struct StoreObserver<'a> {
 }
 
 impl<'a> StoreObserver<'a> {
-    fn new(ctx: &'a WorkerContext, job_id: JobId, stop: &'a StopSignal) -> Self {
+    fn new(ctx: &'a WorkerContext, job: &ClaimedJob, stop: &'a StopSignal) -> Self {
         StoreObserver {
             ctx,
-            job_id,
+            job_id: job.id,
+            lease: job.lease,
             pending: Vec::new(),
             last_flush: Instant::now(),
             failure: None,
@@ -512,6 +631,7 @@ impl<'a> StoreObserver<'a> {
         let stored = with_retries(self.ctx, || {
             self.ctx.store.record_progress(
                 self.job_id,
+                self.lease,
                 &self.pending,
                 train_seconds,
                 new_checkpoint,
@@ -553,6 +673,72 @@ impl Observer for StoreObserver<'_> {
 
     fn checkpoint(&mut self, checkpoint: &Checkpoint, _evaluation: &Evaluation) {
         self.flush_or_stop(Some(checkpoint));
+    }
+}
+
+/// A lease a worker holds.
+#[derive(Debug, Clone, Copy)]
+enum Held {
+    Job(JobId, Lease),
+    Calibration(i64, Lease),
+}
+
+/// Renews the leases of one worker's work every [`HEARTBEAT`], on the runtime rather than the
+/// worker's thread (an update can run for seconds between two flushes). A cancel stored by any
+/// process cancels the job; a lease found lost abandons the work, whose writes the store
+/// refuses from then on. Stops when dropped.
+struct Heartbeat {
+    held: Arc<Mutex<Vec<Held>>>,
+    task: tokio::task::JoinHandle<()>,
+}
+
+impl Heartbeat {
+    fn start(ctx: &WorkerContext, first: Held, stop: Arc<StopSignal>) -> Heartbeat {
+        let held = Arc::new(Mutex::new(vec![first]));
+        let store = ctx.store.clone();
+        let leases = held.clone();
+        let task = ctx.runtime.spawn(async move {
+            let mut ticks = tokio::time::interval(HEARTBEAT);
+            ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+            loop {
+                ticks.tick().await;
+                let now_held = leases.lock().unwrap_or_else(|e| e.into_inner()).clone();
+                for lease in now_held {
+                    let renewed = match lease {
+                        Held::Job(id, lease) => store.renew_job_lease(id, lease).await,
+                        Held::Calibration(id, lease) => store
+                            .renew_calibration_lease(id, lease)
+                            .await
+                            .map(|()| false),
+                    };
+                    match renewed {
+                        Ok(true) => stop.cancel(),
+                        Ok(false) => {}
+                        Err(StoreError::LeaseLost) => {
+                            tracing::warn!("{lease:?} ended: stopping that work");
+                            stop.abandon();
+                            return;
+                        }
+                        Err(e) => tracing::warn!("renewing {lease:?} failed: {e}"),
+                    }
+                }
+            }
+        });
+        Heartbeat { held, task }
+    }
+
+    /// Renews this lease too from now on.
+    fn hold(&self, lease: Held) {
+        self.held
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .push(lease);
+    }
+}
+
+impl Drop for Heartbeat {
+    fn drop(&mut self) {
+        self.task.abort();
     }
 }
 
@@ -641,7 +827,10 @@ mod tests {
             .block_on(store.create_job(&config, None, 10))
             .unwrap()
             .job;
-        let claimed = runtime.block_on(store.claim_job()).unwrap().unwrap();
+        let claimed = runtime
+            .block_on(store.claim_job("test/0"))
+            .unwrap()
+            .unwrap();
         // The API answers the cancel now: the job is running in the store, but its worker has
         // not registered it, so no in-process signal can be raised.
         let control = Arc::new(JobControl::default());
@@ -651,13 +840,15 @@ mod tests {
         );
         assert!(!control.cancel(job.id));
         let ctx = WorkerContext {
+            process: "test".into(),
             store,
             notifier: Arc::new(LocalNotifier::new(16)),
             runtime: runtime.handle().clone(),
             control,
             limits: Limits::default(),
+            max_attempts: 3,
         };
-        run_job(&ctx, claimed);
+        run_job(&ctx, "test/0", claimed);
         let ended = runtime.block_on(ctx.store.job(job.id)).unwrap().unwrap();
         assert_eq!(ended.status, JobStatus::Cancelled);
         assert_eq!(ended.steps_done, 0, "it never trained");

@@ -25,6 +25,13 @@ fn start(db: &str, port: u16) -> Service {
 }
 
 fn start_with(db: &str, port: u16, flags: &[&str]) -> Service {
+    serve(db, port, "1", flags)
+}
+
+/// A killed process's job resumes once its lease has ended: soon, for the tests.
+const LEASE: [&str; 2] = ["--lease-seconds", "2"];
+
+fn serve(db: &str, port: u16, workers: &str, flags: &[&str]) -> Service {
     let child = Command::new(env!("CARGO_BIN_EXE_cp-ppo"))
         .args([
             "serve",
@@ -33,8 +40,9 @@ fn start_with(db: &str, port: u16, flags: &[&str]) -> Service {
             "--database",
             db,
             "--workers",
-            "1",
+            workers,
         ])
+        .args(LEASE)
         .args(flags)
         .env("RUST_LOG", "warn")
         .stdout(Stdio::null())
@@ -159,7 +167,13 @@ fn interrupt_then_finish(signal: &str) {
         done["attempts"], 2,
         "started twice: before and after the {signal}"
     );
-    let history = get(&format!("{}/jobs/{id}/metrics", second.base));
+    assert_history_is_the_uninterrupted_run(&second.base, id, config);
+    second.kill();
+}
+
+/// The job's stored metric history is the one its config gives trained in one go.
+fn assert_history_is_the_uninterrupted_run(base: &str, id: i64, config: TrainConfig) {
+    let history = get(&format!("{base}/jobs/{id}/metrics"));
     let got: Vec<Value> = history["points"]
         .as_array()
         .unwrap()
@@ -173,7 +187,139 @@ fn interrupt_then_finish(signal: &str) {
         got, expected,
         "the resumed run is the run that was never interrupted"
     );
+}
+
+/// A `cp-ppo worker` process with one worker on the database.
+fn start_worker(db: &str) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_cp-ppo"))
+        .args(["worker", "--database", db, "--workers", "1"])
+        .args(LEASE)
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+#[test]
+fn two_servers_on_one_database_never_take_each_others_jobs() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = format!("sqlite://{}/jobs.db", dir.path().display());
+    let first = start(&db, free_port());
+    let created = first.create(&job());
+    let id = created["id"].as_i64().unwrap();
+    let config: TrainConfig = serde_json::from_value(created["config"].clone()).unwrap();
+    let url = format!("{}/jobs/{id}", first.base);
+    let running = wait_for(&url, Duration::from_secs(60), |j| {
+        j["progress"]["steps_done"].as_u64().unwrap_or(0) > 0
+    });
+    // The second server's reaper looks at the running job at its start and every second.
+    let second = start(&db, free_port());
+    let done = wait_for(&url, Duration::from_secs(120), |j| {
+        j["status"] == "succeeded" || j["status"] == "failed"
+    });
+    assert_eq!(done["status"], "succeeded", "{done}");
+    assert_eq!(done["attempts"], 1, "trained once, by one server: {done}");
+    assert_eq!(done["worker"], running["worker"]);
+    assert_history_is_the_uninterrupted_run(&first.base, id, config);
+    first.kill();
     second.kill();
+}
+
+/// One API process and two worker processes: the jobs spread over both; the API's stream
+/// follows a job trained elsewhere; a cancel posted to the API stops a job on a worker within
+/// a heartbeat or two; a SIGKILLed worker's job resumes on the other once its lease has ended
+/// and ends with the uninterrupted run's history.
+#[test]
+fn worker_processes_share_the_queue_obey_the_api_and_take_over_a_killed_ones_job() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = format!("sqlite://{}/jobs.db", dir.path().display());
+    let api = serve(&db, free_port(), "0", &[]);
+    let mut workers = [start_worker(&db), start_worker(&db)];
+    let kept = api.create(&job());
+    let cancelled = api.create(&json!({"env": "CartPole-v1", "total_steps": 1_000_000}));
+    let (kept_id, cancelled_id) = (
+        kept["id"].as_i64().unwrap(),
+        cancelled["id"].as_i64().unwrap(),
+    );
+    let config: TrainConfig = serde_json::from_value(kept["config"].clone()).unwrap();
+    let kept_url = format!("{}/jobs/{kept_id}", api.base);
+    let cancelled_url = format!("{}/jobs/{cancelled_id}", api.base);
+    let training = |j: &Value| j["progress"]["steps_done"].as_u64().unwrap_or(0) > 0;
+    let first_run = wait_for(&kept_url, Duration::from_secs(60), training);
+    let other = wait_for(&cancelled_url, Duration::from_secs(60), training);
+    assert_ne!(
+        first_run["worker"], other["worker"],
+        "one job on each worker process"
+    );
+
+    // The API process trains nothing, yet its stream shows the job's new points live.
+    let seen = first_run["progress"]["steps_done"].as_u64().unwrap();
+    let live_step = tokio::runtime::Runtime::new().unwrap().block_on(async {
+        use futures_util::StreamExt;
+        let ws = format!(
+            "ws{}/jobs/{kept_id}/stream",
+            api.base.trim_start_matches("http")
+        );
+        let (mut socket, _) = tokio_tungstenite::connect_async(ws).await.unwrap();
+        loop {
+            let message = tokio::time::timeout(Duration::from_secs(30), socket.next())
+                .await
+                .expect("a live metric within 30 s")
+                .unwrap()
+                .unwrap();
+            let Ok(text) = message.to_text() else {
+                continue;
+            };
+            let event: Value = serde_json::from_str(text).unwrap();
+            let step = event["step"].as_u64().unwrap_or(0);
+            if event["type"] == "metric" && step > seen {
+                return step;
+            }
+        }
+    });
+    assert!(live_step > seen);
+
+    // A cancel posted to the API reaches the other process's worker.
+    let asked = Instant::now();
+    reqwest::blocking::Client::new()
+        .post(format!("{cancelled_url}/cancel"))
+        .send()
+        .unwrap();
+    wait_for(&cancelled_url, Duration::from_secs(5), |j| {
+        j["status"] == "cancelled"
+    });
+    let took = asked.elapsed();
+    eprintln!("a cancel reached the worker process and ended the job in {took:?}");
+    assert!(took < Duration::from_secs(2), "{took:?}");
+
+    // Past the job's first checkpoint (step 4096), SIGKILL the worker process that holds it.
+    wait_for(&kept_url, Duration::from_secs(60), |j| {
+        j["progress"]["steps_done"].as_u64().unwrap_or(0) >= 5 * 1024
+    });
+    // A worker is named `host:pid/n`.
+    let held_by = first_run["worker"].as_str().unwrap();
+    let index = workers
+        .iter()
+        .position(|w| held_by.contains(&format!(":{}/", w.id())))
+        .unwrap_or_else(|| panic!("{held_by} is none of the worker processes"));
+    workers[index].kill().unwrap();
+    workers[index].wait().unwrap();
+    let done = wait_for(&kept_url, Duration::from_secs(120), |j| {
+        j["status"] == "succeeded" || j["status"] == "failed"
+    });
+    assert_eq!(done["status"], "succeeded", "{done}");
+    assert_eq!(done["attempts"], 2, "{done}");
+    assert_ne!(
+        done["worker"], first_run["worker"],
+        "resumed by the other process"
+    );
+    assert_history_is_the_uninterrupted_run(&api.base, kept_id, config);
+    for mut worker in workers {
+        let _ = worker.kill();
+        let _ = worker.wait();
+    }
+    api.kill();
 }
 
 #[test]
@@ -282,10 +428,16 @@ fn a_job_killed_three_times_ends_failed_instead_of_being_requeued() {
         }
         service.kill();
         service = start(&db, free_port());
-        let job = get(&format!("{}/jobs/{id}", service.base));
         if kill < 3 {
+            let job = get(&format!("{}/jobs/{id}", service.base));
             assert_ne!(job["status"], "failed", "requeued after kill {kill}: {job}");
         } else {
+            // Once the dead process's lease has ended, the reaper finds the third interruption.
+            let job = wait_for(
+                &format!("{}/jobs/{id}", service.base),
+                Duration::from_secs(10),
+                |j| j["status"] != "running",
+            );
             assert_eq!(job["status"], "failed", "{job}");
             let error = job["error"].as_str().unwrap();
             assert!(

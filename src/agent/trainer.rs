@@ -67,7 +67,7 @@ pub fn device_for(kind: BackendKind) -> Result<Device, TrainError> {
 /// One metric point, emitted after every update. Field names are the same in the CLI's
 /// `--json`, the service's API and stream, and the store. Coverage fields are None for a run
 /// without intervals (vanilla PPO); eval fields are set on the updates that evaluated.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct MetricPoint {
     /// Env steps done (all envs).
     pub step: u64,

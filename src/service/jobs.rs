@@ -48,6 +48,9 @@ pub struct Job {
     pub cancel_requested: bool,
     /// How many times a worker started the job (more than one after a restart).
     pub attempts: i64,
+    /// The worker that claimed the job last, as `host:pid/n` (its process and its number
+    /// there); None before any did.
+    pub worker: Option<String>,
     /// The certified calibration `/predict` serves for the job's latest checkpoint: the
     /// newest succeeded one of that checkpoint (None while there is none).
     pub certification: Option<CalibrationRecord>,
@@ -94,6 +97,7 @@ impl Job {
             error: j.error,
             cancel_requested: j.cancel_requested,
             attempts: j.attempts,
+            worker: j.worker,
             certification,
             created_at: j.created_at,
             started_at: j.started_at,

@@ -222,15 +222,15 @@ fn request_log() -> TraceLayer<
 pub struct Server {
     pub addr: SocketAddr,
     shutdown_grace: Duration,
-    control: Arc<JobControl>,
     shutdown: tokio::sync::watch::Sender<bool>,
     task: tokio::task::JoinHandle<std::io::Result<()>>,
     workers: WorkerPool,
 }
 
 impl Server {
-    /// Opens the store, requeues jobs a dead process left running, starts `workers` worker
-    /// threads and serves on `addr` (port 0: any free port).
+    /// Opens the store, starts `workers` worker threads (and the reaper that requeues work a
+    /// dead process left running once its lease ends) and serves on `addr` (port 0: any free
+    /// port).
     pub async fn start(
         addr: SocketAddr,
         database: &str,
@@ -240,36 +240,18 @@ impl Server {
         config.loopback_only = addr.ip().is_loopback();
         let state_grace = config.shutdown_grace;
         let store = Store::connect_with(database, config.store).await?;
-        let recovery = store.requeue_interrupted(config.max_attempts).await?;
-        if recovery.requeued > 0 {
-            tracing::info!(
-                "{} interrupted job(s) requeued; they resume from their latest checkpoint",
-                recovery.requeued
-            );
-        }
-        if recovery.cancelled > 0 {
-            tracing::info!(
-                "{} interrupted job(s) had a stored cancel: ended cancelled",
-                recovery.cancelled
-            );
-        }
-        if recovery.failed > 0 {
-            tracing::warn!(
-                "{} job(s) interrupted {} times ended failed (--max-attempts)",
-                recovery.failed,
-                config.max_attempts
-            );
-        }
         let notifier: Arc<dyn Notifier> = Arc::new(LocalNotifier::new(1024));
         let control = Arc::new(JobControl::default());
         let pool = WorkerPool::start(
             workers,
             WorkerContext {
+                process: crate::worker::process_name(),
                 store: store.clone(),
                 notifier: notifier.clone(),
                 runtime: tokio::runtime::Handle::current(),
                 control: control.clone(),
                 limits: config.limits,
+                max_attempts: config.max_attempts,
             },
         )?;
         let state = AppState {
@@ -297,7 +279,6 @@ impl Server {
         Ok(Server {
             addr,
             shutdown_grace: state_grace,
-            control,
             shutdown,
             task,
             workers: pool,
@@ -309,21 +290,7 @@ impl Server {
     /// within a step and resume from their latest stored checkpoint: the stop takes at most the
     /// grace plus about a second.
     pub async fn stop(self) {
-        self.control.shutdown();
-        let workers = self.workers;
-        let mut joined = tokio::task::spawn_blocking(move || workers.join());
-        if tokio::time::timeout(self.shutdown_grace, &mut joined)
-            .await
-            .is_err()
-        {
-            tracing::warn!(
-                "jobs still running after the {:?} shutdown grace: stopping them now; they \
-                 resume from their latest stored checkpoint",
-                self.shutdown_grace
-            );
-            self.control.abandon_all();
-            let _ = joined.await;
-        }
+        self.workers.stop(self.shutdown_grace).await;
         let _ = self.shutdown.send(true);
         let _ = self.task.await;
     }

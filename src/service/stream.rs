@@ -22,7 +22,7 @@ use super::AppState;
 use super::error::{ApiError, ApiPath, Problem, responses};
 use super::jobs::find_job;
 use crate::store::notify::StreamMessage;
-use crate::store::{JobId, Page};
+use crate::store::{JobId, JobStatus, Page};
 
 /// The limits of the streams of one process.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -110,6 +110,9 @@ impl Drop for StreamSlot {
 
 /// History rows read and sent per page.
 const HISTORY_PAGE: u32 = 1000;
+
+/// How often a stream reads the store for a job that no worker of this process runs.
+const STORE_POLL: Duration = Duration::from_millis(500);
 
 pub fn router() -> OpenApiRouter<AppState> {
     OpenApiRouter::new().routes(routes!(stream_job))
@@ -230,28 +233,90 @@ async fn send_history(
     }
 }
 
-async fn follow(state: &AppState, id: JobId, stream: &mut Stream) -> Result<(), String> {
-    // Subscribe before reading the history, so nothing falls between the two; what both
-    // deliver is told apart by its step.
-    let mut events = state.notifier.subscribe(id);
-    let job = find_job(state, id).await.map_err(|e| e.to_string())?;
-    stream.send(&StreamMessage::Status((&job).into())).await?;
+/// What a stream has sent of its job, so that what the notifier and the store both deliver
+/// is sent once.
+struct Sent {
+    last_step: u64,
+    last_checkpoint: i64,
+    status: JobStatus,
+}
+
+impl Sent {
+    /// Whether this message tells something new (and, if so, notes it).
+    fn is_new(&mut self, message: &StreamMessage) -> bool {
+        match message {
+            StreamMessage::Metric(point) if point.step <= self.last_step => false,
+            StreamMessage::Metric(point) => {
+                self.last_step = point.step;
+                true
+            }
+            StreamMessage::Checkpoint(info) if info.n <= self.last_checkpoint => false,
+            StreamMessage::Checkpoint(info) => {
+                self.last_checkpoint = info.n;
+                true
+            }
+            StreamMessage::Status(s) => {
+                self.status = s.status;
+                true
+            }
+            _ => true,
+        }
+    }
+}
+
+/// Sends what the store has of the job that this stream has not sent: new metric points and
+/// checkpoints, and its status when it changed. True once the job has ended (and that was
+/// sent). How a stream follows a job trained by another process (a `cp-ppo worker`, another
+/// server on the same database), whose events never reach this process's notifier.
+async fn catch_up(
+    state: &AppState,
+    id: JobId,
+    stream: &mut Stream,
+    sent: &mut Sent,
+) -> Result<bool, String> {
+    send_history(state, id, stream, &mut sent.last_step).await?;
     for checkpoint in state
         .store
         .checkpoints(id)
         .await
         .map_err(|e| e.to_string())?
     {
-        stream.send(&StreamMessage::Checkpoint(checkpoint)).await?;
+        let message = StreamMessage::Checkpoint(checkpoint);
+        if sent.is_new(&message) {
+            stream.send(&message).await?;
+        }
     }
-    let mut last_step = 0u64;
-    send_history(state, id, stream, &mut last_step).await?;
-    if job.status.is_terminal() {
+    let job = find_job(state, id).await.map_err(|e| e.to_string())?;
+    if job.status != sent.status {
+        sent.status = job.status;
         stream.send(&StreamMessage::Status((&job).into())).await?;
+    }
+    Ok(job.status.is_terminal())
+}
+
+async fn follow(state: &AppState, id: JobId, stream: &mut Stream) -> Result<(), String> {
+    // Subscribe before reading the history, so nothing falls between the two; what both
+    // deliver is told apart by its step.
+    let mut events = state.notifier.subscribe(id);
+    let job = find_job(state, id).await.map_err(|e| e.to_string())?;
+    stream.send(&StreamMessage::Status((&job).into())).await?;
+    let mut sent = Sent {
+        last_step: 0,
+        last_checkpoint: 0,
+        status: job.status,
+    };
+    if catch_up(state, id, stream, &mut sent).await? {
+        // A job that had ended at the start: its status again, as the closing message (one
+        // that ended since was just sent).
+        if job.status.is_terminal() {
+            stream.send(&StreamMessage::Status((&job).into())).await?;
+        }
         return stream.close().await;
     }
     let mut ping = tokio::time::interval(stream.limits.ping_interval);
     ping.reset();
+    let mut store_poll = tokio::time::interval(STORE_POLL);
+    store_poll.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     loop {
         let event = tokio::select! {
             event = events.recv() => event,
@@ -270,14 +335,17 @@ async fn follow(state: &AppState, id: JobId, stream: &mut Stream) -> Result<(), 
                 stream.send_frame(Message::Ping(Default::default())).await?;
                 continue;
             }
+            _ = store_poll.tick() => {
+                if !state.control.runs_here(id) && catch_up(state, id, stream, &mut sent).await? {
+                    return stream.close().await;
+                }
+                continue;
+            }
         };
         match event {
             Ok(message) => {
-                if let StreamMessage::Metric(point) = message.as_ref() {
-                    if point.step <= last_step {
-                        continue;
-                    }
-                    last_step = point.step;
+                if !sent.is_new(&message) {
+                    continue;
                 }
                 stream.send(&message).await?;
                 if let StreamMessage::Status(s) = message.as_ref()
@@ -288,11 +356,11 @@ async fn follow(state: &AppState, id: JobId, stream: &mut Stream) -> Result<(), 
             }
             Err(RecvError::Lagged(missed)) => {
                 stream.send(&StreamMessage::Lagged { missed }).await?;
-                send_history(state, id, stream, &mut last_step).await?;
+                send_history(state, id, stream, &mut sent.last_step).await?;
             }
             Err(RecvError::Closed) => {
                 // The job ended (or this process stopped announcing it): the store has the end.
-                send_history(state, id, stream, &mut last_step).await?;
+                send_history(state, id, stream, &mut sent.last_step).await?;
                 let job = find_job(state, id).await.map_err(|e| e.to_string())?;
                 if job.status.is_terminal() {
                     stream.send(&StreamMessage::Status((&job).into())).await?;

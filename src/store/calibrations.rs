@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 use sqlx::Row;
 
-use super::{JobId, JobStatus, Store, StoreError, parse_json, to_json};
+use super::{JobId, JobStatus, Lease, Store, StoreError, parse_json, to_json};
 use crate::agent::certify::{Certification, CertifiedLevel, CertifyOptions};
 
 /// A certified calibration of one checkpoint, without its drawn states: the resource of
@@ -62,7 +62,18 @@ impl CertificationSummary {
 /// A calibration handed to a worker, with the checkpoint to certify.
 pub struct ClaimedCalibration {
     pub record: CalibrationRecord,
+    pub lease: Lease,
     pub checkpoint: Vec<u8>,
+}
+
+/// What `begin_job_end_calibration` found: the certification done by an earlier attempt, or
+/// the row this attempt now runs, leased to its worker.
+pub enum JobEndCalibration {
+    Done(CalibrationRecord),
+    Begun {
+        record: CalibrationRecord,
+        lease: Lease,
+    },
 }
 
 macro_rules! calibration_columns {
@@ -119,7 +130,7 @@ impl Store {
                         what: "calibrations",
                     });
                 }
-                let id = insert_calibration(&mut tx, job_id, n, options, "queued", false).await?;
+                let id = insert_calibration(&mut tx, job_id, n, options, false).await?;
                 (id, true)
             }
         };
@@ -133,13 +144,15 @@ impl Store {
 
     /// The job's own certification of checkpoint `n`, taken by its worker: the row a previous
     /// attempt left (queued again after a crash or shutdown) is reused, else one is inserted.
-    /// Returns the running row, or the succeeded one when an earlier attempt finished it.
+    /// Returns the running row, leased to `worker`, or the succeeded one when an earlier attempt
+    /// finished it.
     pub async fn begin_job_end_calibration(
         &self,
         job_id: JobId,
         n: i64,
         options: &CertifyOptions,
-    ) -> Result<CalibrationRecord, StoreError> {
+        worker: &str,
+    ) -> Result<JobEndCalibration, StoreError> {
         let mut tx = self.write_transaction().await?;
         let existing = sqlx::query(
             "SELECT id, status FROM calibrations WHERE job_id = ? AND checkpoint_n = ? \
@@ -153,47 +166,71 @@ impl Store {
         .bind(options.seed as i64)
         .fetch_optional(&mut *tx)
         .await?;
-        let id = match existing {
-            Some(row) if row.get::<String, _>(1) == "succeeded" => row.get(0),
-            Some(row) => {
-                let id: i64 = row.get(0);
-                sqlx::query(concat!(
-                    "UPDATE calibrations SET status = 'running', attempts = attempts + 1, \
-                     episodes_done = 0, started_at = COALESCE(started_at, ",
-                    now!(),
-                    "), updated_at = ",
-                    now!(),
-                    " WHERE id = ?"
-                ))
-                .bind(id)
-                .execute(&mut *tx)
-                .await?;
-                id
+        let (id, done) = match existing {
+            Some(row) => (row.get(0), row.get::<String, _>(1) == "succeeded"),
+            None => {
+                let id = insert_calibration(&mut tx, job_id, n, options, true).await?;
+                (id, false)
             }
-            None => insert_calibration(&mut tx, job_id, n, options, "running", true).await?,
+        };
+        let attempt = if done {
+            None
+        } else {
+            let attempt: i64 = sqlx::query_scalar(concat!(
+                "UPDATE calibrations SET status = 'running', attempts = attempts + 1, \
+                 episodes_done = 0, worker_id = ?, lease_expires_at = ",
+                lease_end!(),
+                ", started_at = COALESCE(started_at, ",
+                now!(),
+                "), updated_at = ",
+                now!(),
+                " WHERE id = ? RETURNING attempts"
+            ))
+            .bind(worker)
+            .bind(self.lease_modifier())
+            .bind(id)
+            .fetch_one(&mut *tx)
+            .await?;
+            Some(attempt)
         };
         tx.commit().await?;
-        self.calibration(id)
+        let record = self
+            .calibration(id)
             .await?
-            .ok_or_else(|| StoreError::Corrupt(format!("calibration {id} missing")))
+            .ok_or_else(|| StoreError::Corrupt(format!("calibration {id} missing")))?;
+        Ok(match attempt {
+            None => JobEndCalibration::Done(record),
+            Some(attempt) => JobEndCalibration::Begun {
+                record,
+                lease: Lease { attempt },
+            },
+        })
     }
 
-    /// Atomically moves the oldest queued calibration asked for over the API to running and
-    /// returns it with its checkpoint. (A job's own certification is run by the job's worker.)
-    pub async fn claim_calibration(&self) -> Result<Option<ClaimedCalibration>, StoreError> {
+    /// Atomically moves the oldest queued calibration asked for over the API to running, leased
+    /// to `worker`, and returns it with its checkpoint. (A job's own certification is run by the
+    /// job's worker.)
+    pub async fn claim_calibration(
+        &self,
+        worker: &str,
+    ) -> Result<Option<ClaimedCalibration>, StoreError> {
         let mut tx = self.write_transaction().await?;
-        let id: Option<i64> = sqlx::query_scalar(concat!(
+        let claimed: Option<(i64, i64)> = sqlx::query_as(concat!(
             "UPDATE calibrations SET status = 'running', attempts = attempts + 1, \
-             episodes_done = 0, started_at = COALESCE(started_at, ",
+             episodes_done = 0, worker_id = ?, lease_expires_at = ",
+            lease_end!(),
+            ", started_at = COALESCE(started_at, ",
             now!(),
             "), updated_at = ",
             now!(),
             " WHERE id = (SELECT id FROM calibrations WHERE status = 'queued' AND at_job_end = 0 \
-             ORDER BY id LIMIT 1) RETURNING id"
+             ORDER BY id LIMIT 1) RETURNING id, attempts"
         ))
+        .bind(worker)
+        .bind(self.lease_modifier())
         .fetch_optional(&mut *tx)
         .await?;
-        let Some(id) = id else {
+        let Some((id, attempt)) = claimed else {
             tx.commit().await?;
             return Ok(None);
         };
@@ -213,20 +250,56 @@ impl Store {
                 .fetch_one(&mut *tx)
                 .await?;
         tx.commit().await?;
-        Ok(Some(ClaimedCalibration { record, checkpoint }))
+        Ok(Some(ClaimedCalibration {
+            record,
+            lease: Lease { attempt },
+            checkpoint,
+        }))
     }
 
-    /// Records how many episodes a running calibration has played.
-    pub async fn calibration_progress(&self, id: i64, done: u64) -> Result<(), StoreError> {
-        sqlx::query(concat!(
-            "UPDATE calibrations SET episodes_done = ?, updated_at = ",
+    /// Records how many episodes a running calibration has played, and renews its lease.
+    pub async fn calibration_progress(
+        &self,
+        id: i64,
+        lease: Lease,
+        done: u64,
+    ) -> Result<(), StoreError> {
+        let held = sqlx::query(concat!(
+            "UPDATE calibrations SET episodes_done = ?, lease_expires_at = ",
+            lease_end!(),
+            ", updated_at = ",
             now!(),
-            " WHERE id = ? AND status = 'running'"
+            " WHERE id = ? AND status = 'running' AND attempts = ?"
         ))
         .bind(done as i64)
+        .bind(self.lease_modifier())
         .bind(id)
+        .bind(lease.attempt)
         .execute(&self.pool)
-        .await?;
+        .await?
+        .rows_affected();
+        if held == 0 {
+            return Err(StoreError::LeaseLost);
+        }
+        Ok(())
+    }
+
+    /// Renews the worker's lease on a running calibration.
+    pub async fn renew_calibration_lease(&self, id: i64, lease: Lease) -> Result<(), StoreError> {
+        let held = sqlx::query(concat!(
+            "UPDATE calibrations SET lease_expires_at = ",
+            lease_end!(),
+            " WHERE id = ? AND status = 'running' AND attempts = ?"
+        ))
+        .bind(self.lease_modifier())
+        .bind(id)
+        .bind(lease.attempt)
+        .execute(&self.pool)
+        .await?
+        .rows_affected();
+        if held == 0 {
+            return Err(StoreError::LeaseLost);
+        }
         Ok(())
     }
 
@@ -236,6 +309,7 @@ impl Store {
     pub async fn finish_calibration(
         &self,
         id: i64,
+        lease: Lease,
         status: JobStatus,
         certification: Option<(&Certification, f64)>,
         error: Option<&str>,
@@ -246,14 +320,14 @@ impl Store {
         let result = certification.map(|(c, _)| to_json(c)).transpose()?;
         let done =
             certification.map(|(c, _)| (c.options.episodes + c.options.test_episodes) as i64);
-        sqlx::query(concat!(
+        let ended = sqlx::query(concat!(
             "UPDATE calibrations SET status = ?1, summary = ?2, result = ?3, error = ?4, \
              episodes_done = COALESCE(?5, episodes_done), \
              finished_at = CASE WHEN ?1 = 'queued' THEN NULL ELSE ",
             now!(),
-            " END, updated_at = ",
+            " END, lease_expires_at = NULL, updated_at = ",
             now!(),
-            " WHERE id = ?6"
+            " WHERE id = ?6 AND status = 'running' AND attempts = ?7"
         ))
         .bind(status)
         .bind(summary)
@@ -261,8 +335,13 @@ impl Store {
         .bind(error)
         .bind(done)
         .bind(id)
+        .bind(lease.attempt)
         .execute(&self.pool)
-        .await?;
+        .await?
+        .rows_affected();
+        if ended == 0 {
+            return Err(StoreError::LeaseLost);
+        }
         Ok(())
     }
 
@@ -354,23 +433,18 @@ async fn insert_calibration(
     job_id: JobId,
     n: i64,
     options: &CertifyOptions,
-    status: &str,
     at_job_end: bool,
 ) -> Result<i64, StoreError> {
     Ok(sqlx::query_scalar(concat!(
         "INSERT INTO calibrations (job_id, checkpoint_n, status, at_job_end, episodes, \
-         test_episodes, seed, attempts, created_at, started_at, updated_at) \
-         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?4, ",
+         test_episodes, seed, created_at, updated_at) VALUES (?1, ?2, 'queued', ?3, ?4, ?5, ?6, ",
         now!(),
-        ", CASE WHEN ?3 = 'running' THEN ",
-        now!(),
-        " END, ",
+        ", ",
         now!(),
         ") RETURNING id"
     ))
     .bind(job_id)
     .bind(n)
-    .bind(status)
     .bind(at_job_end)
     .bind(options.episodes as i64)
     .bind(options.test_episodes as i64)
@@ -435,18 +509,23 @@ impl TryFrom<CalibrationRow> for CalibrationRecord {
 mod tests {
     use super::*;
     use crate::agent::{Algorithm, TrainConfig};
-    use crate::store::{CancelOutcome, NewCheckpoint};
+    use crate::store::{CancelOutcome, NewCheckpoint, StoreOptions};
 
-    /// A store in a file of its own (an in-memory database would be one per pool connection).
-    async fn store_with_a_checkpointed_job() -> (Store, JobId, tempfile::TempDir) {
+    /// A store in a file of its own (an in-memory database would be one per pool connection),
+    /// with one job claimed by worker "a" that stored checkpoint 1.
+    async fn store_with_a_checkpointed_job(
+        options: StoreOptions,
+    ) -> (Store, JobId, Lease, tempfile::TempDir) {
         let dir = tempfile::tempdir().unwrap();
         let url = format!("sqlite://{}/test.db", dir.path().display());
-        let store = Store::connect(&url).await.unwrap();
+        let store = Store::connect_with(&url, options).await.unwrap();
         let config = TrainConfig::preset("CartPole-v1", Algorithm::CpPpo).unwrap();
         let job = store.create_job(&config, None, 10).await.unwrap().job;
+        let lease = store.claim_job("a").await.unwrap().unwrap().lease;
         store
             .record_progress(
                 job.id,
+                lease,
                 &[],
                 0.0,
                 Some(NewCheckpoint {
@@ -457,7 +536,7 @@ mod tests {
             )
             .await
             .unwrap();
-        (store, job.id, dir)
+        (store, job.id, lease, dir)
     }
 
     const OPTIONS: CertifyOptions = CertifyOptions {
@@ -466,20 +545,28 @@ mod tests {
         seed: 0,
     };
 
+    async fn begin(store: &Store, id: JobId) -> (CalibrationRecord, Lease) {
+        match store
+            .begin_job_end_calibration(id, 1, &OPTIONS, "a")
+            .await
+            .unwrap()
+        {
+            JobEndCalibration::Begun { record, lease } => (record, lease),
+            JobEndCalibration::Done(_) => panic!("nothing was certified yet"),
+        }
+    }
+
     #[tokio::test]
     async fn a_job_cancelled_in_the_queue_cancels_its_pending_certification() {
-        let (store, id, _dir) = store_with_a_checkpointed_job().await;
-        // Claimed, certifying, then sent back to the queue by a shutdown: job and row queued.
-        store.claim_job().await.unwrap().unwrap();
-        let row = store
-            .begin_job_end_calibration(id, 1, &OPTIONS)
-            .await
-            .unwrap();
+        let (store, id, job_lease, _dir) =
+            store_with_a_checkpointed_job(StoreOptions::default()).await;
+        // Certifying, then sent back to the queue by a shutdown: job and row queued.
+        let (row, lease) = begin(&store, id).await;
         store
-            .finish_calibration(row.id, JobStatus::Queued, None, None)
+            .finish_calibration(row.id, lease, JobStatus::Queued, None, None)
             .await
             .unwrap();
-        store.requeue(id).await.unwrap();
+        store.requeue(id, job_lease).await.unwrap();
         assert_eq!(
             store.request_cancel(id).await.unwrap(),
             Some(CancelOutcome::CancelledWhileQueued)
@@ -499,7 +586,7 @@ mod tests {
 
     #[tokio::test]
     async fn a_job_whose_stored_summary_no_longer_reads_is_still_listed() {
-        let (store, id, _dir) = store_with_a_checkpointed_job().await;
+        let (store, id, _, _dir) = store_with_a_checkpointed_job(StoreOptions::default()).await;
         // What an older version wrote for a diverged run: NaN as null in a plain number.
         sqlx::query(
             "UPDATE jobs SET latest_metrics = '{\"step\": 1, \"entropy\": null}' WHERE id = ?",
@@ -523,15 +610,18 @@ mod tests {
 
     #[tokio::test]
     async fn a_failed_job_fails_its_running_certification_and_the_queue_is_bounded() {
-        let (store, id, _dir) = store_with_a_checkpointed_job().await;
-        store.claim_job().await.unwrap().unwrap();
-        let row = store
-            .begin_job_end_calibration(id, 1, &OPTIONS)
-            .await
-            .unwrap();
+        let (store, id, job_lease, _dir) =
+            store_with_a_checkpointed_job(StoreOptions::default()).await;
+        let (row, _) = begin(&store, id).await;
         assert_eq!(row.status, JobStatus::Running);
         store
-            .finish_job(id, JobStatus::Failed, None, Some("trainer panicked"))
+            .finish_job(
+                id,
+                job_lease,
+                JobStatus::Failed,
+                None,
+                Some("trainer panicked"),
+            )
             .await
             .unwrap();
         let row = store.calibration(row.id).await.unwrap().unwrap();
@@ -553,5 +643,44 @@ mod tests {
                 what: "calibrations"
             })
         ));
+    }
+
+    #[tokio::test]
+    async fn a_calibration_whose_lease_ended_is_requeued_and_its_old_worker_refused() {
+        let options = StoreOptions {
+            lease: std::time::Duration::ZERO,
+            ..StoreOptions::default()
+        };
+        let (store, id, job_lease, _dir) = store_with_a_checkpointed_job(options).await;
+        store
+            .finish_job(id, job_lease, JobStatus::Succeeded, None, None)
+            .await
+            .unwrap();
+        store
+            .request_calibration(id, 1, &OPTIONS, 10)
+            .await
+            .unwrap();
+        let old = store.claim_calibration("a").await.unwrap().unwrap();
+        store.requeue_expired(3).await.unwrap();
+        let new = store.claim_calibration("b").await.unwrap().unwrap();
+        assert_eq!(new.record.id, old.record.id);
+        assert!(matches!(
+            store
+                .calibration_progress(old.record.id, old.lease, 3)
+                .await,
+            Err(StoreError::LeaseLost)
+        ));
+        assert!(matches!(
+            store
+                .finish_calibration(old.record.id, old.lease, JobStatus::Failed, None, Some("x"))
+                .await,
+            Err(StoreError::LeaseLost)
+        ));
+        store
+            .calibration_progress(new.record.id, new.lease, 3)
+            .await
+            .unwrap();
+        let row = store.calibration(new.record.id).await.unwrap().unwrap();
+        assert_eq!((row.status, row.episodes_done), (JobStatus::Running, 3));
     }
 }

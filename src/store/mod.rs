@@ -22,10 +22,26 @@ macro_rules! now {
     };
 }
 
+/// The end of a lease taken or renewed now: `now!()` plus the bound modifier (`+15.000 seconds`,
+/// [`Store::lease_modifier`]), in the same format, so that the text compares as time.
+macro_rules! lease_end {
+    () => {
+        "strftime('%Y-%m-%dT%H:%M:%fZ', 'now', ?)"
+    };
+}
+
+/// A running row's lease has ended at the instant bound as `?1` (or it has none: it ran
+/// before leases).
+macro_rules! lease_ended {
+    () => {
+        "(lease_expires_at IS NULL OR lease_expires_at <= ?1)"
+    };
+}
+
 macro_rules! job_columns {
     () => {
         "id, status, config, steps_done, train_seconds, cancel_requested, latest_metrics, result, \
-         error, attempts, created_at, started_at, finished_at, updated_at"
+         error, attempts, worker_id, created_at, started_at, finished_at, updated_at"
     };
 }
 
@@ -44,6 +60,10 @@ pub enum StoreError {
     QueueFull { queued: i64, what: &'static str },
     #[error("idempotency key already used with another request body")]
     IdempotencyConflict,
+    /// The worker's lease on a job or calibration ended (it expired and the row was requeued,
+    /// and maybe claimed again): the write was refused, and the worker must stop.
+    #[error("the lease on this work was lost: it expired and the work went back to the queue")]
+    LeaseLost,
 }
 
 impl StoreError {
@@ -97,6 +117,9 @@ pub struct StoreOptions {
     pub keep_checkpoints: u32,
     /// The database file's largest size; a write beyond it fails as a full disk would.
     pub max_bytes: Option<u64>,
+    /// How long a claim holds a job or calibration without a renewal: a worker renews it every
+    /// [`HEARTBEAT`](crate::worker::HEARTBEAT); past it, the work is another worker's to resume.
+    pub lease: std::time::Duration,
 }
 
 impl Default for StoreOptions {
@@ -104,6 +127,9 @@ impl Default for StoreOptions {
         StoreOptions {
             keep_checkpoints: 5,
             max_bytes: None,
+            // Thirty missed heartbeats: a worker stalled that long (a database busy through
+            // its retries) is taken for dead.
+            lease: std::time::Duration::from_secs(15),
         }
     }
 }
@@ -194,6 +220,8 @@ pub struct JobRecord {
     pub result: Option<TrainResult>,
     pub error: Option<String>,
     pub attempts: i64,
+    /// The worker that claimed the job last (`host:pid/n`).
+    pub worker: Option<String>,
     pub created_at: String,
     pub started_at: Option<String>,
     pub finished_at: Option<String>,
@@ -227,16 +255,26 @@ pub struct NewCheckpoint<'a> {
     pub data: &'a [u8],
 }
 
+/// A worker's hold on the job or calibration it claimed: the row's attempt number at the claim,
+/// which every write of the worker names (a fencing token). A row whose lease expired was
+/// requeued and, claimed again, has a newer attempt: the old holder's writes then match nothing
+/// and fail with [`StoreError::LeaseLost`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Lease {
+    attempt: i64,
+}
+
 /// A job handed to a worker.
 pub struct ClaimedJob {
     pub id: JobId,
+    pub lease: Lease,
     pub config: TrainConfig,
     /// The latest checkpoint, when the job ran before (a restart after a crash or shutdown).
     pub checkpoint: Option<Vec<u8>>,
 }
 
-/// What a starting server did with the jobs a dead process left running.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// What [`Store::requeue_expired`] did with the jobs whose lease ended (their process died).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Recovery {
     /// Back in the queue, to resume from their latest checkpoint.
     pub requeued: u64,
@@ -244,6 +282,31 @@ pub struct Recovery {
     pub failed: u64,
     /// Their cancel had been stored: ended cancelled.
     pub cancelled: u64,
+}
+
+impl Recovery {
+    /// Says in the log what was done, if anything.
+    pub fn log(&self, max_attempts: u32) {
+        if self.requeued > 0 {
+            tracing::info!(
+                "{} job(s) whose worker stopped renewing its lease requeued; they resume from \
+                 their latest checkpoint",
+                self.requeued
+            );
+        }
+        if self.cancelled > 0 {
+            tracing::info!(
+                "{} interrupted job(s) had a stored cancel: ended cancelled",
+                self.cancelled
+            );
+        }
+        if self.failed > 0 {
+            tracing::warn!(
+                "{} job(s) interrupted {max_attempts} times ended failed (--max-attempts)",
+                self.failed
+            );
+        }
+    }
 }
 
 /// What a cancel request did.
@@ -300,7 +363,7 @@ impl Store {
             .max_connections(8)
             .connect_with(options)
             .await?;
-        sqlx::migrate!("./migrations").run(&pool).await?;
+        sqlx::migrate!("./migrations/sqlite").run(&pool).await?;
         Ok(Store {
             pool,
             options: store_options,
@@ -314,6 +377,16 @@ impl Store {
         &self,
     ) -> Result<sqlx::Transaction<'static, sqlx::Sqlite>, StoreError> {
         Ok(self.pool.begin_with("BEGIN IMMEDIATE").await?)
+    }
+
+    /// How long a claim holds its work without a renewal.
+    pub fn lease(&self) -> std::time::Duration {
+        self.options.lease
+    }
+
+    /// The lease as an SQLite date modifier, bound to [`lease_end!`].
+    fn lease_modifier(&self) -> String {
+        format!("+{:.3} seconds", self.options.lease.as_secs_f64())
     }
 
     /// Inserts a queued job. With an idempotency key already seen for the same body, returns
@@ -423,24 +496,27 @@ impl Store {
         .await?)
     }
 
-    /// Atomically moves the oldest queued job to running and returns it with its latest
-    /// checkpoint. Metric points past that checkpoint (written before a crash) are dropped:
-    /// the resumed run recomputes them exactly.
-    pub async fn claim_job(&self) -> Result<Option<ClaimedJob>, StoreError> {
+    /// Atomically moves the oldest queued job to running, leased to `worker`, and returns it
+    /// with its latest checkpoint. Metric points past that checkpoint (written before a crash)
+    /// are dropped: the resumed run recomputes them exactly.
+    pub async fn claim_job(&self, worker: &str) -> Result<Option<ClaimedJob>, StoreError> {
         let mut tx = self.write_transaction().await?;
-        let row: Option<(JobId, String)> = sqlx::query_as(concat!(
-            "UPDATE jobs SET status = 'running', started_at = COALESCE(started_at, ",
+        let row: Option<(JobId, String, i64)> = sqlx::query_as(concat!(
+            "UPDATE jobs SET status = 'running', worker_id = ?, lease_expires_at = ",
+            lease_end!(),
+            ", started_at = COALESCE(started_at, ",
             now!(),
-            "), \
-             updated_at = ",
+            "), updated_at = ",
             now!(),
             ", attempts = attempts + 1 \
              WHERE id = (SELECT id FROM jobs WHERE status = 'queued' ORDER BY id LIMIT 1) \
-             RETURNING id, config"
+             RETURNING id, config, attempts"
         ))
+        .bind(worker)
+        .bind(self.lease_modifier())
         .fetch_optional(&mut *tx)
         .await?;
-        let Some((id, config)) = row else {
+        let Some((id, config, attempt)) = row else {
             tx.commit().await?;
             return Ok(None);
         };
@@ -460,25 +536,33 @@ impl Store {
         tx.commit().await?;
         Ok(Some(ClaimedJob {
             id,
+            lease: Lease { attempt },
             config,
             checkpoint: checkpoint.map(|(_, data)| data),
         }))
     }
 
-    /// Jobs left `running` by a process that died go back to the queue (single-process store:
-    /// no other worker can hold them), and so do the calibrations they were running; one that
-    /// has now been interrupted `max_attempts` times ends `failed` instead, with its checkpoints
-    /// and metrics kept.
-    pub async fn requeue_interrupted(&self, max_attempts: u32) -> Result<Recovery, StoreError> {
+    /// Jobs whose lease ended while running (their process died, or lost the database) go back
+    /// to the queue, to resume from their latest checkpoint, and so do the calibrations such a
+    /// process was running; one found so `max_attempts` times ends `failed` instead, with its
+    /// checkpoints and metrics kept. Any process may call it at any time: a job whose worker
+    /// still renews its lease is not touched.
+    pub async fn requeue_expired(&self, max_attempts: u32) -> Result<Recovery, StoreError> {
         let mut tx = self.write_transaction().await?;
+        // One instant for every statement, so that a lease ending between two of them cannot
+        // be requeued without the attempts check.
+        let now: String = sqlx::query_scalar(concat!("SELECT ", now!()))
+            .fetch_one(&mut *tx)
+            .await?;
         // A cancel stored before the crash is honoured, not retrained.
         let cancelled_ids: Vec<JobId> = sqlx::query_scalar(concat!(
-            "UPDATE jobs SET status = 'cancelled', finished_at = ",
-            now!(),
-            ", updated_at = ",
-            now!(),
-            " WHERE status = 'running' AND cancel_requested = 1 RETURNING id"
+            "UPDATE jobs SET status = 'cancelled', lease_expires_at = NULL, \
+             finished_at = ?1, updated_at = ?1 WHERE status = 'running' AND cancel_requested = 1 \
+             AND ",
+            lease_ended!(),
+            " RETURNING id"
         ))
+        .bind(&now)
         .fetch_all(&mut *tx)
         .await?;
         for &id in &cancelled_ids {
@@ -487,52 +571,53 @@ impl Store {
         let failed = sqlx::query(concat!(
             "UPDATE jobs SET status = 'failed', crashes = crashes + 1, error = 'interrupted ' || \
              (crashes + 1) || ' times before it could finish (the server''s --max-attempts is ' \
-             || ?1 || '): it is not requeued again; its metrics and checkpoints are kept', \
-             finished_at = ",
-            now!(),
-            ", updated_at = ",
-            now!(),
-            " WHERE status = 'running' AND crashes + 1 >= ?1"
+             || ?2 || '): it is not requeued again; its metrics and checkpoints are kept', \
+             lease_expires_at = NULL, finished_at = ?1, updated_at = ?1 \
+             WHERE status = 'running' AND crashes + 1 >= ?2 AND ",
+            lease_ended!()
         ))
+        .bind(&now)
         .bind(max_attempts)
         .execute(&mut *tx)
         .await?
         .rows_affected();
         let requeued = sqlx::query(concat!(
-            "UPDATE jobs SET status = 'queued', crashes = crashes + 1, updated_at = ",
-            now!(),
-            " WHERE status = 'running'"
+            "UPDATE jobs SET status = 'queued', crashes = crashes + 1, \
+             lease_expires_at = NULL, updated_at = ?1 WHERE status = 'running' AND ",
+            lease_ended!()
         ))
+        .bind(&now)
         .execute(&mut *tx)
         .await?
         .rows_affected();
         // A failed job's own certification will never be run by its worker.
-        sqlx::query(concat!(
-            "UPDATE calibrations SET status = 'failed', error = 'its job failed', finished_at = ",
-            now!(),
-            ", updated_at = ",
-            now!(),
-            " WHERE at_job_end = 1 AND status IN ('queued', 'running') \
-             AND job_id IN (SELECT id FROM jobs WHERE status = 'failed')"
-        ))
+        sqlx::query(
+            "UPDATE calibrations SET status = 'failed', error = 'its job failed', \
+             lease_expires_at = NULL, finished_at = ?1, updated_at = ?1 \
+             WHERE at_job_end = 1 AND status IN ('queued', 'running') \
+             AND job_id IN (SELECT id FROM jobs WHERE status = 'failed')",
+        )
+        .bind(&now)
         .execute(&mut *tx)
         .await?;
         sqlx::query(concat!(
             "UPDATE calibrations SET status = 'failed', crashes = crashes + 1, error = \
-             'interrupted ' || (crashes + 1) || ' times before it could finish', finished_at = ",
-            now!(),
-            ", updated_at = ",
-            now!(),
-            " WHERE status = 'running' AND crashes + 1 >= ?"
+             'interrupted ' || (crashes + 1) || ' times before it could finish', \
+             lease_expires_at = NULL, finished_at = ?1, updated_at = ?1 \
+             WHERE status = 'running' AND crashes + 1 >= ?2 AND ",
+            lease_ended!()
         ))
+        .bind(&now)
         .bind(max_attempts)
         .execute(&mut *tx)
         .await?;
+        // A job's own certification waits for the job's next attempt, which takes this row up.
         sqlx::query(concat!(
-            "UPDATE calibrations SET status = 'queued', crashes = crashes + 1, updated_at = ",
-            now!(),
-            " WHERE status = 'running'"
+            "UPDATE calibrations SET status = 'queued', crashes = crashes + 1, \
+             lease_expires_at = NULL, updated_at = ?1 WHERE status = 'running' AND ",
+            lease_ended!()
         ))
+        .bind(&now)
         .execute(&mut *tx)
         .await?;
         tx.commit().await?;
@@ -543,17 +628,25 @@ impl Store {
         })
     }
 
+    /// Renews the worker's lease on a running job; returns whether a cancel of it is stored.
+    pub async fn renew_job_lease(&self, id: JobId, lease: Lease) -> Result<bool, StoreError> {
+        hold_job(&self.pool, id, lease, &self.lease_modifier()).await
+    }
+
     /// Commits a batch of metric points and, optionally, a checkpoint in one transaction, and
     /// prunes the job's checkpoints to the retention policy ([`StoreOptions`]). Returns the
     /// stored checkpoint's metadata and whether a cancel is stored.
     pub async fn record_progress(
         &self,
         job_id: JobId,
+        lease: Lease,
         points: &[MetricPoint],
         train_seconds: f64,
         checkpoint: Option<NewCheckpoint<'_>>,
     ) -> Result<RecordedProgress, StoreError> {
         let mut tx = self.write_transaction().await?;
+        // First, so that a worker that lost the job writes nothing (the transaction rolls back).
+        let cancel_requested = hold_job(&mut *tx, job_id, lease, &self.lease_modifier()).await?;
         for point in points {
             let json = to_json(point)?;
             sqlx::query("INSERT OR REPLACE INTO metrics (job_id, step, point) VALUES (?, ?, ?)")
@@ -563,16 +656,19 @@ impl Store {
                 .execute(&mut *tx)
                 .await?;
         }
-        // The flag comes back with the job's summary when there is one to write.
-        let mut cancel_requested = None;
         if let Some(last) = points.last() {
             let json = to_json(last)?;
-            cancel_requested = sqlx::query_scalar(concat!("UPDATE jobs SET steps_done = ?, train_seconds = ?, latest_metrics = ?, updated_at = ", now!(), " WHERE id = ? RETURNING cancel_requested = 1"))
+            sqlx::query(concat!(
+                "UPDATE jobs SET steps_done = ?, train_seconds = ?, latest_metrics = ?, \
+                 updated_at = ",
+                now!(),
+                " WHERE id = ?"
+            ))
             .bind(last.step as i64)
             .bind(train_seconds)
             .bind(json)
             .bind(job_id)
-            .fetch_optional(&mut *tx)
+            .execute(&mut *tx)
             .await?;
         }
         let info = match checkpoint {
@@ -611,10 +707,6 @@ impl Store {
             }
             None => None,
         };
-        let cancel_requested = match cancel_requested {
-            Some(flag) => flag,
-            None => cancel_flag(&mut *tx, job_id).await?,
-        };
         tx.commit().await?;
         Ok(RecordedProgress {
             checkpoint: info,
@@ -631,25 +723,32 @@ impl Store {
     pub async fn finish_job(
         &self,
         id: JobId,
+        lease: Lease,
         status: JobStatus,
         result: Option<&TrainResult>,
         error: Option<&str>,
     ) -> Result<(), StoreError> {
         let result = result.map(to_json).transpose()?;
         let mut tx = self.write_transaction().await?;
-        sqlx::query(concat!(
-            "UPDATE jobs SET status = ?, result = ?, error = ?, finished_at = ",
+        let ended = sqlx::query(concat!(
+            "UPDATE jobs SET status = ?, result = ?, error = ?, \
+             lease_expires_at = NULL, finished_at = ",
             now!(),
             ", updated_at = ",
             now!(),
-            " WHERE id = ?"
+            " WHERE id = ? AND status = 'running' AND attempts = ?"
         ))
         .bind(status)
         .bind(result)
         .bind(error)
         .bind(id)
+        .bind(lease.attempt)
         .execute(&mut *tx)
-        .await?;
+        .await?
+        .rows_affected();
+        if ended == 0 {
+            return Err(StoreError::LeaseLost);
+        }
         if status != JobStatus::Succeeded {
             close_job_end_calibration(&mut tx, id, status).await?;
         }
@@ -659,25 +758,21 @@ impl Store {
 
     /// A running job goes back to the queue (graceful shutdown, after its checkpoint), or ends
     /// `cancelled` when a cancel of it is stored. Returns its status now.
-    pub async fn requeue(&self, id: JobId) -> Result<JobStatus, StoreError> {
+    pub async fn requeue(&self, id: JobId, lease: Lease) -> Result<JobStatus, StoreError> {
         let mut tx = self.write_transaction().await?;
-        let status: Option<JobStatus> = sqlx::query_scalar(concat!(
+        let status: JobStatus = sqlx::query_scalar(concat!(
             "UPDATE jobs SET status = CASE WHEN cancel_requested = 1 THEN 'cancelled' ELSE \
              'queued' END, finished_at = CASE WHEN cancel_requested = 1 THEN ",
             now!(),
-            " END, updated_at = ",
+            " END, lease_expires_at = NULL, updated_at = ",
             now!(),
-            " WHERE id = ? AND status = 'running' RETURNING status"
+            " WHERE id = ? AND status = 'running' AND attempts = ? RETURNING status"
         ))
         .bind(id)
+        .bind(lease.attempt)
         .fetch_optional(&mut *tx)
-        .await?;
-        let status = match status {
-            Some(status) => status,
-            None => job_status(&mut tx, id)
-                .await?
-                .ok_or_else(|| StoreError::Corrupt(format!("job {id} missing")))?,
-        };
+        .await?
+        .ok_or(StoreError::LeaseLost)?;
         if status == JobStatus::Cancelled {
             close_job_end_calibration(&mut tx, id, status).await?;
         }
@@ -859,6 +954,28 @@ async fn job_status(
         .await?)
 }
 
+/// Renews a worker's lease on a running job, inside a flush's transaction or alone (the
+/// heartbeat); returns whether a cancel of the job is stored. A lease that ended is not renewed:
+/// [`StoreError::LeaseLost`].
+async fn hold_job<'e>(
+    executor: impl sqlx::SqliteExecutor<'e>,
+    id: JobId,
+    lease: Lease,
+    lease_modifier: &str,
+) -> Result<bool, StoreError> {
+    let flag: Option<bool> = sqlx::query_scalar(concat!(
+        "UPDATE jobs SET lease_expires_at = ",
+        lease_end!(),
+        " WHERE id = ? AND status = 'running' AND attempts = ? RETURNING cancel_requested = 1"
+    ))
+    .bind(lease_modifier)
+    .bind(id)
+    .bind(lease.attempt)
+    .fetch_optional(executor)
+    .await?;
+    flag.ok_or(StoreError::LeaseLost)
+}
+
 /// Whether a cancel of the job is stored; a job that no longer exists counts as cancelled.
 async fn cancel_flag<'e>(
     executor: impl sqlx::SqliteExecutor<'e>,
@@ -925,6 +1042,7 @@ struct JobRow {
     result: Option<String>,
     error: Option<String>,
     attempts: i64,
+    worker_id: Option<String>,
     created_at: String,
     started_at: Option<String>,
     finished_at: Option<String>,
@@ -953,6 +1071,7 @@ impl TryFrom<JobRow> for JobRecord {
                 .and_then(|t| readable(parse_json(&t, "result"), id)),
             error: row.error,
             attempts: row.attempts,
+            worker: row.worker_id,
             created_at: row.created_at,
             started_at: row.started_at,
             finished_at: row.finished_at,
@@ -965,18 +1084,29 @@ impl TryFrom<JobRow> for JobRecord {
 mod tests {
     use super::*;
     use crate::agent::Algorithm;
+    use std::time::Duration;
 
     /// A store in a file of its own (an in-memory database would be one per pool connection),
-    /// with one job, claimed: running.
-    async fn store_with_a_running_job(options: StoreOptions) -> (Store, JobId, tempfile::TempDir) {
+    /// with one job, claimed by worker "a": running.
+    async fn store_with_a_running_job(
+        options: StoreOptions,
+    ) -> (Store, JobId, Lease, tempfile::TempDir) {
         let dir = tempfile::tempdir().unwrap();
         let url = format!("sqlite://{}/test.db", dir.path().display());
         let store = Store::connect_with(&url, options).await.unwrap();
         let config = TrainConfig::preset("CartPole-v1", Algorithm::CpPpo).unwrap();
         let job = store.create_job(&config, None, 10).await.unwrap().job;
-        let claimed = store.claim_job().await.unwrap().unwrap();
+        let claimed = store.claim_job("a").await.unwrap().unwrap();
         assert_eq!(claimed.id, job.id);
-        (store, job.id, dir)
+        (store, job.id, claimed.lease, dir)
+    }
+
+    /// Leases that end at once: a claimed job is as if its worker had died.
+    fn ending_leases() -> StoreOptions {
+        StoreOptions {
+            lease: Duration::ZERO,
+            ..StoreOptions::default()
+        }
     }
 
     fn checkpoint(step: u64) -> NewCheckpoint<'static> {
@@ -987,9 +1117,16 @@ mod tests {
         }
     }
 
+    fn point(step: u64) -> MetricPoint {
+        MetricPoint {
+            step,
+            ..MetricPoint::default()
+        }
+    }
+
     #[tokio::test]
     async fn a_status_has_one_name_in_the_api_in_messages_and_in_the_table() {
-        let (store, id, _dir) = store_with_a_running_job(StoreOptions::default()).await;
+        let (store, id, _, _dir) = store_with_a_running_job(StoreOptions::default()).await;
         let stored: String = sqlx::query_scalar("SELECT status FROM jobs WHERE id = ?")
             .bind(id)
             .fetch_one(&store.pool)
@@ -1006,22 +1143,25 @@ mod tests {
     #[tokio::test]
     async fn a_stored_cancel_wins_over_a_shutdown_requeue_and_over_a_crash() {
         // Shutdown: the worker requeues, but the cancel stored meanwhile ends the job.
-        let (store, id, _dir) = store_with_a_running_job(StoreOptions::default()).await;
+        let (store, id, lease, _dir) = store_with_a_running_job(StoreOptions::default()).await;
         assert_eq!(
             store.request_cancel(id).await.unwrap(),
             Some(CancelOutcome::Requested)
         );
         assert!(store.cancel_requested(id).await.unwrap());
-        assert_eq!(store.requeue(id).await.unwrap(), JobStatus::Cancelled);
+        assert_eq!(
+            store.requeue(id, lease).await.unwrap(),
+            JobStatus::Cancelled
+        );
         assert!(
-            store.claim_job().await.unwrap().is_none(),
+            store.claim_job("a").await.unwrap().is_none(),
             "never trains again"
         );
 
-        // Crash: the starting server finds it running with a stored cancel.
-        let (store, id, _dir) = store_with_a_running_job(StoreOptions::default()).await;
+        // Crash: the reaper finds it running, its lease ended, with a stored cancel.
+        let (store, id, _, _dir) = store_with_a_running_job(ending_leases()).await;
         store.request_cancel(id).await.unwrap();
-        let recovery = store.requeue_interrupted(3).await.unwrap();
+        let recovery = store.requeue_expired(3).await.unwrap();
         assert_eq!(
             recovery,
             Recovery {
@@ -1036,25 +1176,120 @@ mod tests {
     }
 
     #[tokio::test]
-    async fn every_flush_reports_a_stored_cancel() {
-        let (store, id, _dir) = store_with_a_running_job(StoreOptions::default()).await;
-        let flushed = store.record_progress(id, &[], 0.0, None).await.unwrap();
+    async fn every_flush_and_heartbeat_reports_a_stored_cancel() {
+        let (store, id, lease, _dir) = store_with_a_running_job(StoreOptions::default()).await;
+        let flushed = store
+            .record_progress(id, lease, &[], 0.0, None)
+            .await
+            .unwrap();
         assert!(!flushed.cancel_requested);
+        assert!(!store.renew_job_lease(id, lease).await.unwrap());
         store.request_cancel(id).await.unwrap();
-        let flushed = store.record_progress(id, &[], 0.0, None).await.unwrap();
+        let flushed = store
+            .record_progress(id, lease, &[], 0.0, None)
+            .await
+            .unwrap();
         assert!(flushed.cancel_requested);
+        assert!(store.renew_job_lease(id, lease).await.unwrap());
+    }
+
+    #[tokio::test]
+    async fn only_a_job_whose_lease_ended_is_requeued() {
+        // A second server on the same database finds the first one's job running: its lease
+        // is being renewed, so it is left alone.
+        let (store, id, lease, _dir) = store_with_a_running_job(StoreOptions::default()).await;
+        store.renew_job_lease(id, lease).await.unwrap();
+        assert_eq!(store.requeue_expired(3).await.unwrap(), Recovery::default());
+        assert_eq!(
+            store.job(id).await.unwrap().unwrap().status,
+            JobStatus::Running
+        );
+        let worker: Option<String> = sqlx::query_scalar("SELECT worker_id FROM jobs WHERE id = ?")
+            .bind(id)
+            .fetch_one(&store.pool)
+            .await
+            .unwrap();
+        assert_eq!(worker.as_deref(), Some("a"));
+
+        // Its worker died: the lease ends, and the job goes back to the queue.
+        let (store, id, _, _dir) = store_with_a_running_job(ending_leases()).await;
+        assert_eq!(store.requeue_expired(3).await.unwrap().requeued, 1);
+        assert_eq!(
+            store.job(id).await.unwrap().unwrap().status,
+            JobStatus::Queued
+        );
+    }
+
+    #[tokio::test]
+    async fn a_worker_that_lost_its_lease_writes_nothing_more() {
+        let (store, id, old, _dir) = store_with_a_running_job(ending_leases()).await;
+        store
+            .record_progress(id, old, &[point(1)], 1.0, Some(checkpoint(1)))
+            .await
+            .unwrap();
+        // Worker "a" stalls past its lease; the job is requeued and worker "b" takes it.
+        assert_eq!(store.requeue_expired(3).await.unwrap().requeued, 1);
+        let new = store.claim_job("b").await.unwrap().unwrap().lease;
+        assert_ne!(new, old);
+        // Every write of "a" is refused and leaves the job as "b" has it.
+        let refused = store
+            .record_progress(id, old, &[point(2)], 2.0, Some(checkpoint(2)))
+            .await;
+        assert!(matches!(refused, Err(StoreError::LeaseLost)), "{refused:?}");
+        assert!(matches!(
+            store.renew_job_lease(id, old).await,
+            Err(StoreError::LeaseLost)
+        ));
+        assert!(matches!(
+            store
+                .finish_job(id, old, JobStatus::Failed, None, Some("x"))
+                .await,
+            Err(StoreError::LeaseLost)
+        ));
+        assert!(matches!(
+            store.requeue(id, old).await,
+            Err(StoreError::LeaseLost)
+        ));
+        let job = store.job(id).await.unwrap().unwrap();
+        assert_eq!((job.status, job.steps_done), (JobStatus::Running, 1));
+        assert_eq!(store.metrics_page(id, 0, 10).await.unwrap().items.len(), 1);
+        assert_eq!(store.checkpoints(id).await.unwrap().len(), 1);
+        // "b" goes on.
+        store
+            .record_progress(id, new, &[point(2)], 2.0, None)
+            .await
+            .unwrap();
+        store
+            .finish_job(id, new, JobStatus::Succeeded, None, None)
+            .await
+            .unwrap();
+        assert_eq!(
+            store.job(id).await.unwrap().unwrap().status,
+            JobStatus::Succeeded
+        );
+    }
+
+    #[tokio::test]
+    async fn a_job_found_with_an_ended_lease_max_attempts_times_ends_failed() {
+        let (store, id, _, _dir) = store_with_a_running_job(ending_leases()).await;
+        assert_eq!(store.requeue_expired(2).await.unwrap().requeued, 1);
+        store.claim_job("b").await.unwrap().unwrap();
+        assert_eq!(store.requeue_expired(2).await.unwrap().failed, 1);
+        let job = store.job(id).await.unwrap().unwrap();
+        assert_eq!(job.status, JobStatus::Failed);
+        assert!(job.error.unwrap().contains("interrupted 2 times"));
     }
 
     #[tokio::test]
     async fn retention_keeps_the_newest_and_those_a_calibration_refers_to() {
         let options = StoreOptions {
             keep_checkpoints: 2,
-            max_bytes: None,
+            ..StoreOptions::default()
         };
-        let (store, id, _dir) = store_with_a_running_job(options).await;
+        let (store, id, lease, _dir) = store_with_a_running_job(options).await;
         for step in 1..=3 {
             store
-                .record_progress(id, &[], 0.0, Some(checkpoint(step)))
+                .record_progress(id, lease, &[], 0.0, Some(checkpoint(step)))
                 .await
                 .unwrap();
         }
@@ -1072,7 +1307,7 @@ mod tests {
             .unwrap();
         for step in 4..=6 {
             store
-                .record_progress(id, &[], 0.0, Some(checkpoint(step)))
+                .record_progress(id, lease, &[], 0.0, Some(checkpoint(step)))
                 .await
                 .unwrap();
         }
@@ -1081,9 +1316,9 @@ mod tests {
 
     #[tokio::test]
     async fn only_an_ended_job_without_pending_calibrations_is_deleted_with_all_it_has() {
-        let (store, id, _dir) = store_with_a_running_job(StoreOptions::default()).await;
+        let (store, id, lease, _dir) = store_with_a_running_job(StoreOptions::default()).await;
         store
-            .record_progress(id, &[], 0.0, Some(checkpoint(1)))
+            .record_progress(id, lease, &[], 0.0, Some(checkpoint(1)))
             .await
             .unwrap();
         assert_eq!(
@@ -1091,7 +1326,7 @@ mod tests {
             Some(DeleteOutcome::NotEnded(JobStatus::Running))
         );
         store
-            .finish_job(id, JobStatus::Failed, None, Some("x"))
+            .finish_job(id, lease, JobStatus::Failed, None, Some("x"))
             .await
             .unwrap();
         assert_eq!(

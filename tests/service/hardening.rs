@@ -126,7 +126,7 @@ async fn retention_and_delete_keep_the_database_bounded() {
     let config = ServiceConfig {
         store: StoreOptions {
             keep_checkpoints: 2,
-            max_bytes: None,
+            ..StoreOptions::default()
         },
         ..ServiceConfig::default()
     };
@@ -206,8 +206,8 @@ async fn retention_and_delete_keep_the_database_bounded() {
 async fn a_full_database_fails_the_job_with_a_clear_error_and_the_server_serves_on() {
     let config = ServiceConfig {
         store: StoreOptions {
-            keep_checkpoints: 5,
             max_bytes: Some(1 << 20),
+            ..StoreOptions::default()
         },
         ..ServiceConfig::default()
     };

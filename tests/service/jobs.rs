@@ -257,9 +257,11 @@ async fn a_job_whose_trainer_fails_ends_failed_with_the_message_and_the_server_c
         .resolve()
         .unwrap();
         let job = store.create_job(&config, None, 10).await.unwrap().job;
+        let claimed = store.claim_job("test").await.unwrap().unwrap();
         store
             .record_progress(
                 job.id,
+                claimed.lease,
                 &[],
                 0.0,
                 Some(cp_ppo::store::NewCheckpoint {
@@ -270,6 +272,7 @@ async fn a_job_whose_trainer_fails_ends_failed_with_the_message_and_the_server_c
             )
             .await
             .unwrap();
+        store.requeue(job.id, claimed.lease).await.unwrap();
     }
     let server = Server::start(
         "127.0.0.1:0".parse().unwrap(),

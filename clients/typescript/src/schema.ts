@@ -582,6 +582,11 @@ export interface components {
              * @description How many times a worker started the job (more than one after a restart).
              */
             attempts: number;
+            /**
+             * @description The worker that claimed the job last, as `host:pid/n` (its process and its number
+             *     there); None before any did.
+             */
+            worker?: string | null;
             certification?: components["schemas"]["CalibrationRecord"] | null;
             created_at: string;
             started_at?: string | null;

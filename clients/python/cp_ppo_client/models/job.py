@@ -38,6 +38,8 @@ class Job:
         latest_metrics (MetricPoint | None | Unset):
         result (None | TrainResult | Unset):
         error (None | str | Unset): Why a failed job failed.
+        worker (None | str | Unset): The worker that claimed the job last, as `host:pid/n` (its process and its number
+            there); None before any did.
         certification (CalibrationRecord | None | Unset):
         started_at (None | str | Unset):
         finished_at (None | str | Unset):
@@ -56,6 +58,7 @@ class Job:
     latest_metrics: MetricPoint | None | Unset = UNSET
     result: None | TrainResult | Unset = UNSET
     error: None | str | Unset = UNSET
+    worker: None | str | Unset = UNSET
     certification: CalibrationRecord | None | Unset = UNSET
     started_at: None | str | Unset = UNSET
     finished_at: None | str | Unset = UNSET
@@ -108,6 +111,12 @@ class Job:
         else:
             error = self.error
 
+        worker: None | str | Unset
+        if isinstance(self.worker, Unset):
+            worker = UNSET
+        else:
+            worker = self.worker
+
         certification: dict[str, Any] | None | Unset
         if isinstance(self.certification, Unset):
             certification = UNSET
@@ -150,6 +159,8 @@ class Job:
             field_dict["result"] = result
         if error is not UNSET:
             field_dict["error"] = error
+        if worker is not UNSET:
+            field_dict["worker"] = worker
         if certification is not UNSET:
             field_dict["certification"] = certification
         if started_at is not UNSET:
@@ -231,6 +242,15 @@ class Job:
 
         error = _parse_error(d.pop("error", UNSET))
 
+        def _parse_worker(data: object) -> None | str | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(None | str | Unset, data)
+
+        worker = _parse_worker(d.pop("worker", UNSET))
+
         def _parse_certification(data: object) -> CalibrationRecord | None | Unset:
             if data is None:
                 return data
@@ -280,6 +300,7 @@ class Job:
             latest_metrics=latest_metrics,
             result=result,
             error=error,
+            worker=worker,
             certification=certification,
             started_at=started_at,
             finished_at=finished_at,
