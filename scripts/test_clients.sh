@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# The tests around the service that are not cargo's: the generated clients are in sync with
-# openapi/openapi.json, the Python and TypeScript clients and the dashboard against a real
-# `cp-ppo serve`, and the Dockerfile. Installs what they need when it is missing (Debian
+# The tests around the service beyond a plain `cargo test`: the generated clients are in sync
+# with openapi/openapi.json, the Python and TypeScript clients and the dashboard against a real
+# `cp-ppo serve`, the Dockerfile, and the store, service and process tests again on PostgreSQL
+# (a throwaway cluster the tests start). Installs what they need when it is missing (Debian
 # packages, a Python venv outside the repo, npm packages from the lockfiles), then prints one
 # line per suite and a closing 'N passed, M failed'; exits non-zero on any failure.
 #
@@ -36,6 +37,9 @@ apt_install() {
 command -v curl > /dev/null || apt_install curl
 command -v python3 > /dev/null || apt_install python3
 command -v node > /dev/null || apt_install nodejs npm
+# The PostgreSQL server (Debian puts its programs in /usr/lib/postgresql/<version>/bin).
+command -v initdb > /dev/null || ls /usr/lib/postgresql/*/bin/initdb > /dev/null 2>&1 \
+    || apt_install postgresql
 # import.meta.dirname and playwright-core need Node 20.
 [ "$(node -p 'process.versions.node.split(".")[0]')" -ge 20 ] || die "Node $(node --version) is too old: 20 or newer needed"
 
@@ -91,6 +95,10 @@ suite "dashboard in chromium" bash -c "cd '$repo/tests/dashboard' && npm test --
 suite "dockerfile" "$repo/tests/docker_check.sh"
 suite "certified intervals against the real Gymnasium" "$repo/scripts/gymnasium_check.sh"
 suite "schemathesis over the OpenAPI document" "$repo/scripts/schemathesis_check.sh"
+# The same release build as the plain `cargo test --release` before it: nothing is recompiled.
+suite "store, service and processes on PostgreSQL" bash -c "cd '$repo' && \
+    CP_PPO_TEST_POSTGRES=1 cargo test --release -q --lib -- store:: worker:: && \
+    CP_PPO_TEST_POSTGRES=1 cargo test --release -q --test service --test recovery"
 
 [ "$failed" -eq 0 ] || echo "test_clients: failed: ${failures[*]}"
 echo "$passed passed, $failed failed"

@@ -19,7 +19,7 @@ use cp_ppo::experiments::{self, Experiment, ReproduceOptions};
 use cp_ppo::service::{Server, ServiceConfig, TokenChoice, token_for};
 use cp_ppo::store::notify::LocalNotifier;
 use cp_ppo::store::{Store, StoreOptions};
-use cp_ppo::worker::{JobControl, WorkerContext, WorkerPool};
+use cp_ppo::worker::{HEARTBEAT, JobControl, WorkerContext, WorkerPool};
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -199,6 +199,15 @@ impl WorkArgs {
     }
 
     fn store(&self) -> Result<StoreOptions, String> {
+        // Four heartbeats at least, so that one late renewal does not lose a live job; a day at
+        // most, past which a dead worker's jobs would wait for nothing.
+        let shortest = 4.0 * HEARTBEAT.as_secs_f64();
+        if !(shortest..=86_400.0).contains(&self.lease_seconds) {
+            return Err(format!(
+                "--lease-seconds {} is outside the allowed range [{shortest}, 86400]",
+                self.lease_seconds
+            ));
+        }
         Ok(StoreOptions {
             keep_checkpoints: self.keep_checkpoints,
             max_bytes: self.max_database_bytes,

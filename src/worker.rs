@@ -214,7 +214,7 @@ impl WorkerPool {
 /// Requeues the work whose lease ended, now and then every half lease; wakes the workers when
 /// some came back.
 async fn reap(ctx: WorkerContext) {
-    let mut ticks = tokio::time::interval(ctx.store.lease() / 2);
+    let mut ticks = tokio::time::interval((ctx.store.lease() / 2).max(HEARTBEAT));
     ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     loop {
         ticks.tick().await;
@@ -293,15 +293,16 @@ fn run_job(ctx: &WorkerContext, worker: &str, job: ClaimedJob) {
         Err("an internal error stopped the training (details in the server's log)".into())
     });
     ctx.control.unregister(Task::Job(id));
-    // The end is written under the lease, not renewed any more.
-    drop(heartbeat);
+    // The heartbeat lives on until the end is stored: the end's retries may outlast a lease.
     let lease = job.lease;
     let (status, result, error) = match outcome {
         Ok(JobEnd::Succeeded(result)) => (JobStatus::Succeeded, Some(*result), None),
         Ok(JobEnd::Cancelled) => (JobStatus::Cancelled, None, None),
         Ok(JobEnd::Interrupted) => {
             // A cancel stored meanwhile makes the requeue a cancel.
-            let status = match with_retries(ctx, || ctx.store.requeue(id, lease)) {
+            let requeued = with_retries(ctx, || ctx.store.requeue(id, lease));
+            drop(heartbeat);
+            let status = match requeued {
                 Ok(status) => status,
                 Err(e) => return end_not_stored(id, "its requeue", &e),
             };
@@ -316,10 +317,12 @@ fn run_job(ctx: &WorkerContext, worker: &str, job: ClaimedJob) {
     if let Some(e) = &error {
         tracing::warn!("job {id} failed: {e}");
     }
-    if let Err(e) = with_retries(ctx, || {
+    let finished = with_retries(ctx, || {
         ctx.store
             .finish_job(id, lease, status, result.as_ref(), error.as_deref())
-    }) {
+    });
+    drop(heartbeat);
+    if let Err(e) = finished {
         return end_not_stored(id, "its end", &e);
     }
     publish_status(ctx, id, status, result, error);
@@ -414,13 +417,14 @@ fn certify_job_end(
         .block_on(ctx.store.checkpoint_data(job.id, n))
         .map_err(stored)?
         .ok_or("the final checkpoint vanished")?;
-    let begun = ctx
-        .runtime
-        .block_on(
-            ctx.store
-                .begin_job_end_calibration(job.id, n, &options, worker),
-        )
-        .map_err(stored)?;
+    let begun = match ctx.runtime.block_on(
+        ctx.store
+            .begin_job_end_calibration(job.id, job.lease, n, &options, worker),
+    ) {
+        // Another worker has the job now: this one stops, and writes nothing more.
+        Err(StoreError::LeaseLost) => return Ok(JobEnd::Interrupted),
+        begun => begun.map_err(stored)?,
+    };
     let (record, lease) = match begun {
         JobEndCalibration::Done(_) => return Ok(JobEnd::Succeeded(result)),
         JobEndCalibration::Begun { record, lease } => (record, lease),
@@ -514,28 +518,33 @@ fn certify(
                 .map_err(|e| e.to_string())?;
             Ok((alpha, certified))
         });
-    let stored = |e: StoreError| store_failure(record.job_id, "storing the certification", &e);
+    let stored = |e: StoreError| match e {
+        // Another worker has the work now: stopped here, not failed.
+        StoreError::LeaseLost => Ok(CalibrationEnd::Stopped),
+        e => Err(store_failure(
+            record.job_id,
+            "storing the certification",
+            &e,
+        )),
+    };
     match outcome {
-        Ok((alpha, Some(certification))) => {
-            end_calibration(
-                ctx,
-                record,
-                lease,
-                JobStatus::Succeeded,
-                Some((&certification, alpha)),
-                None,
-            )
-            .map_err(stored)?;
-            Ok(CalibrationEnd::Succeeded)
-        }
+        Ok((alpha, Some(certification))) => end_calibration(
+            ctx,
+            record,
+            lease,
+            JobStatus::Succeeded,
+            Some((&certification, alpha)),
+            None,
+        )
+        .map_or_else(stored, |()| Ok(CalibrationEnd::Succeeded)),
         Ok((_, None)) => {
             let status = if stop.is_cancelled() {
                 JobStatus::Cancelled
             } else {
                 JobStatus::Queued
             };
-            end_calibration(ctx, record, lease, status, None, None).map_err(stored)?;
-            Ok(CalibrationEnd::Stopped)
+            end_calibration(ctx, record, lease, status, None, None)
+                .map_or_else(stored, |()| Ok(CalibrationEnd::Stopped))
         }
         Err(e) => {
             let error = format!("certification failed: {e}");
@@ -715,7 +724,7 @@ impl Heartbeat {
                         Ok(true) => stop.cancel(),
                         Ok(false) => {}
                         Err(StoreError::LeaseLost) => {
-                            tracing::warn!("{lease:?} ended: stopping that work");
+                            tracing::warn!("{lease:?} is no longer held: stopping that work");
                             stop.abandon();
                             return;
                         }
@@ -820,7 +829,7 @@ mod tests {
     fn a_cancel_stored_between_the_claim_and_the_start_stops_the_job_before_it_trains() {
         let runtime = tokio::runtime::Runtime::new().unwrap();
         let dir = tempfile::tempdir().unwrap();
-        let url = format!("sqlite://{}/test.db", dir.path().display());
+        let url = crate::store::test_database::url(dir.path());
         let store = runtime.block_on(Store::connect(&url)).unwrap();
         let config = TrainConfig::preset("CartPole-v1", Algorithm::CpPpo).unwrap();
         let job = runtime

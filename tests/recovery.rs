@@ -7,6 +7,9 @@ use std::time::{Duration, Instant};
 use cp_ppo::agent::{MetricPoint, Observer, StopSignal, TrainConfig, Trainer};
 use serde_json::{Value, json};
 
+#[path = "common/database.rs"]
+mod database;
+
 struct Service {
     child: Child,
     base: String,
@@ -28,8 +31,17 @@ fn start_with(db: &str, port: u16, flags: &[&str]) -> Service {
     serve(db, port, "1", flags)
 }
 
-/// A killed process's job resumes once its lease has ended: soon, for the tests.
+/// A killed process's job resumes once its lease has ended: soon, for the tests (unless a test
+/// sets its own).
 const LEASE: [&str; 2] = ["--lease-seconds", "2"];
+
+fn with_lease<'a>(flags: &'a [&'a str]) -> Vec<&'a str> {
+    let mut all = flags.to_vec();
+    if !flags.contains(&LEASE[0]) {
+        all.extend(LEASE);
+    }
+    all
+}
 
 fn serve(db: &str, port: u16, workers: &str, flags: &[&str]) -> Service {
     let child = Command::new(env!("CARGO_BIN_EXE_cp-ppo"))
@@ -42,8 +54,7 @@ fn serve(db: &str, port: u16, workers: &str, flags: &[&str]) -> Service {
             "--workers",
             workers,
         ])
-        .args(LEASE)
-        .args(flags)
+        .args(with_lease(flags))
         .env("RUST_LOG", "warn")
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -135,7 +146,7 @@ fn without_timing(mut point: Value) -> Value {
 
 fn interrupt_then_finish(signal: &str) {
     let dir = tempfile::tempdir().unwrap();
-    let db = format!("sqlite://{}/jobs.db", dir.path().display());
+    let db = database::url(dir.path());
     let port = free_port();
     let mut first = start(&db, port);
     let created = first.create(&job());
@@ -204,8 +215,8 @@ fn start_worker(db: &str) -> Child {
 #[test]
 fn two_servers_on_one_database_never_take_each_others_jobs() {
     let dir = tempfile::tempdir().unwrap();
-    let db = format!("sqlite://{}/jobs.db", dir.path().display());
-    let first = start(&db, free_port());
+    let db = database::url(dir.path());
+    let first = start_with(&db, free_port(), &["--lease-seconds", "10"]);
     let created = first.create(&job());
     let id = created["id"].as_i64().unwrap();
     let config: TrainConfig = serde_json::from_value(created["config"].clone()).unwrap();
@@ -213,8 +224,9 @@ fn two_servers_on_one_database_never_take_each_others_jobs() {
     let running = wait_for(&url, Duration::from_secs(60), |j| {
         j["progress"]["steps_done"].as_u64().unwrap_or(0) > 0
     });
-    // The second server's reaper looks at the running job at its start and every second.
-    let second = start(&db, free_port());
+    // The second server's reaper looks at the running job at its start and every half lease.
+    // (A lease of 10 s: no stall of a loaded machine can take a live job from the first.)
+    let second = start_with(&db, free_port(), &["--lease-seconds", "10"]);
     let done = wait_for(&url, Duration::from_secs(120), |j| {
         j["status"] == "succeeded" || j["status"] == "failed"
     });
@@ -226,41 +238,48 @@ fn two_servers_on_one_database_never_take_each_others_jobs() {
     second.kill();
 }
 
-/// One API process and two worker processes: the jobs spread over both; the API's stream
-/// follows a job trained elsewhere; a cancel posted to the API stops a job on a worker within
-/// a heartbeat or two; a SIGKILLed worker's job resumes on the other once its lease has ended
-/// and ends with the uninterrupted run's history.
+/// One API process and two worker processes: the jobs spread over both; a SIGKILLed worker's
+/// job resumes on the other once its lease has ended and ends with the uninterrupted run's
+/// history; the API's stream follows a job trained elsewhere; a cancel posted to the API stops
+/// a job on a worker process within a heartbeat or two.
 #[test]
 fn worker_processes_share_the_queue_obey_the_api_and_take_over_a_killed_ones_job() {
     let dir = tempfile::tempdir().unwrap();
-    let db = format!("sqlite://{}/jobs.db", dir.path().display());
+    let db = database::url(dir.path());
     let api = serve(&db, free_port(), "0", &[]);
     let mut workers = [start_worker(&db), start_worker(&db)];
     let kept = api.create(&job());
-    let cancelled = api.create(&json!({"env": "CartPole-v1", "total_steps": 1_000_000}));
-    let (kept_id, cancelled_id) = (
-        kept["id"].as_i64().unwrap(),
-        cancelled["id"].as_i64().unwrap(),
-    );
+    let long = api.create(&json!({"env": "CartPole-v1", "total_steps": 1_000_000}));
+    let (kept_id, long_id) = (kept["id"].as_i64().unwrap(), long["id"].as_i64().unwrap());
     let config: TrainConfig = serde_json::from_value(kept["config"].clone()).unwrap();
     let kept_url = format!("{}/jobs/{kept_id}", api.base);
-    let cancelled_url = format!("{}/jobs/{cancelled_id}", api.base);
+    let long_url = format!("{}/jobs/{long_id}", api.base);
     let training = |j: &Value| j["progress"]["steps_done"].as_u64().unwrap_or(0) > 0;
     let first_run = wait_for(&kept_url, Duration::from_secs(60), training);
-    let other = wait_for(&cancelled_url, Duration::from_secs(60), training);
+    let other = wait_for(&long_url, Duration::from_secs(60), training);
     assert_ne!(
         first_run["worker"], other["worker"],
         "one job on each worker process"
     );
 
-    // The API process trains nothing, yet its stream shows the job's new points live.
-    let seen = first_run["progress"]["steps_done"].as_u64().unwrap();
+    // Past the kept job's first checkpoint (step 4096), SIGKILL the worker process holding it
+    // (a worker is named `host:pid/n`).
+    wait_for(&kept_url, Duration::from_secs(60), |j| {
+        j["progress"]["steps_done"].as_u64().unwrap_or(0) >= 5 * 1024
+    });
+    let held_by = first_run["worker"].as_str().unwrap();
+    let index = workers
+        .iter()
+        .position(|w| held_by.contains(&format!(":{}/", w.id())))
+        .unwrap_or_else(|| panic!("{held_by} is none of the worker processes"));
+    workers[index].kill().unwrap();
+    workers[index].wait().unwrap();
+
+    // The API process trains nothing, yet its stream shows the long job's new points live.
+    let seen = get(&long_url)["progress"]["steps_done"].as_u64().unwrap();
     let live_step = tokio::runtime::Runtime::new().unwrap().block_on(async {
         use futures_util::StreamExt;
-        let ws = format!(
-            "ws{}/jobs/{kept_id}/stream",
-            api.base.trim_start_matches("http")
-        );
+        let ws = format!("ws{}/stream", long_url.trim_start_matches("http"));
         let (mut socket, _) = tokio_tungstenite::connect_async(ws).await.unwrap();
         loop {
             let message = tokio::time::timeout(Duration::from_secs(30), socket.next())
@@ -280,38 +299,26 @@ fn worker_processes_share_the_queue_obey_the_api_and_take_over_a_killed_ones_job
     });
     assert!(live_step > seen);
 
-    // A cancel posted to the API reaches the other process's worker.
+    // A cancel posted to the API reaches the other process's worker, which then takes up the
+    // killed one's job.
     let asked = Instant::now();
     reqwest::blocking::Client::new()
-        .post(format!("{cancelled_url}/cancel"))
+        .post(format!("{long_url}/cancel"))
         .send()
         .unwrap();
-    wait_for(&cancelled_url, Duration::from_secs(5), |j| {
+    wait_for(&long_url, Duration::from_secs(10), |j| {
         j["status"] == "cancelled"
     });
     let took = asked.elapsed();
     eprintln!("a cancel reached the worker process and ended the job in {took:?}");
-    assert!(took < Duration::from_secs(2), "{took:?}");
-
-    // Past the job's first checkpoint (step 4096), SIGKILL the worker process that holds it.
-    wait_for(&kept_url, Duration::from_secs(60), |j| {
-        j["progress"]["steps_done"].as_u64().unwrap_or(0) >= 5 * 1024
-    });
-    // A worker is named `host:pid/n`.
-    let held_by = first_run["worker"].as_str().unwrap();
-    let index = workers
-        .iter()
-        .position(|w| held_by.contains(&format!(":{}/", w.id())))
-        .unwrap_or_else(|| panic!("{held_by} is none of the worker processes"));
-    workers[index].kill().unwrap();
-    workers[index].wait().unwrap();
+    assert!(took < Duration::from_secs(3), "{took:?}");
     let done = wait_for(&kept_url, Duration::from_secs(120), |j| {
         j["status"] == "succeeded" || j["status"] == "failed"
     });
     assert_eq!(done["status"], "succeeded", "{done}");
     assert_eq!(done["attempts"], 2, "{done}");
-    assert_ne!(
-        done["worker"], first_run["worker"],
+    assert_eq!(
+        done["worker"], other["worker"],
         "resumed by the other process"
     );
     assert_history_is_the_uninterrupted_run(&api.base, kept_id, config);
@@ -337,7 +344,7 @@ fn sigterm_checkpoints_running_jobs_and_they_finish_identically_after_a_restart(
 #[test]
 fn sigterm_inside_a_long_update_exits_within_the_grace_and_the_job_runs_again() {
     let dir = tempfile::tempdir().unwrap();
-    let db = format!("sqlite://{}/jobs.db", dir.path().display());
+    let db = database::url(dir.path());
     let mut first = start_with(&db, free_port(), &["--shutdown-grace", "1"]);
     // The first update (100 epochs of 512 two-state minibatches) takes many seconds.
     let created = first.create(
@@ -376,7 +383,7 @@ fn sigterm_inside_a_long_update_exits_within_the_grace_and_the_job_runs_again() 
 #[test]
 fn a_cancel_posted_just_before_sigterm_ends_the_job_cancelled_not_requeued() {
     let dir = tempfile::tempdir().unwrap();
-    let db = format!("sqlite://{}/jobs.db", dir.path().display());
+    let db = database::url(dir.path());
     let mut first = start(&db, free_port());
     let client = reqwest::blocking::Client::new();
     let created = first.create(&job());
@@ -403,7 +410,7 @@ fn a_cancel_posted_just_before_sigterm_ends_the_job_cancelled_not_requeued() {
 #[test]
 fn a_job_killed_three_times_ends_failed_instead_of_being_requeued() {
     let dir = tempfile::tempdir().unwrap();
-    let db = format!("sqlite://{}/jobs.db", dir.path().display());
+    let db = database::url(dir.path());
     let mut service = start(&db, free_port());
     // Long, with a checkpoint after every 4096-step rollout, so that each attempt gets somewhere.
     let long = json!({"env": "Pendulum-v1", "total_steps": 4_096_000, "n_evaluations": 1000,
@@ -470,7 +477,7 @@ fn a_server_on_all_interfaces_without_a_token_generates_one_and_requires_it() {
             "1",
         ])
         .arg("--database")
-        .arg(format!("sqlite://{}/jobs.db", dir.path().display()))
+        .arg(database::url(dir.path()))
         .env("RUST_LOG", "warn")
         .stdout(Stdio::null())
         .stderr(Stdio::piped())

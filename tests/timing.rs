@@ -3,6 +3,8 @@
 //! other service tests, and one at a time, so that no other test's training shares the two
 //! cores while one is measured.
 
+#[path = "common/database.rs"]
+mod database;
 // The service tests' helpers; this binary needs only some of them.
 #[allow(dead_code)]
 #[path = "service/support.rs"]

@@ -274,6 +274,8 @@ async fn catch_up(
     stream: &mut Stream,
     sent: &mut Sent,
 ) -> Result<bool, String> {
+    // The status first: a job that had ended by then has all its points stored.
+    let job = find_job(state, id).await.map_err(|e| e.to_string())?;
     send_history(state, id, stream, &mut sent.last_step).await?;
     for checkpoint in state
         .store
@@ -286,7 +288,6 @@ async fn catch_up(
             stream.send(&message).await?;
         }
     }
-    let job = find_job(state, id).await.map_err(|e| e.to_string())?;
     if job.status != sent.status {
         sent.status = job.status;
         stream.send(&StreamMessage::Status((&job).into())).await?;

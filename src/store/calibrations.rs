@@ -105,8 +105,8 @@ impl Store {
     ) -> Result<RequestedCalibration, StoreError> {
         let mut tx = self.write_transaction().await?;
         let existing: Option<i64> = sqlx::query_scalar(
-            "SELECT id FROM calibrations WHERE job_id = ? AND checkpoint_n = ? AND episodes = ? \
-             AND test_episodes = ? AND seed = ? AND status IN ('queued', 'running', 'succeeded') \
+            "SELECT id FROM calibrations WHERE job_id = $1 AND checkpoint_n = $2 AND episodes = $3 \
+             AND test_episodes = $4 AND seed = $5 AND status IN ('queued', 'running', 'succeeded') \
              ORDER BY id DESC LIMIT 1",
         )
         .bind(job_id)
@@ -145,18 +145,21 @@ impl Store {
     /// The job's own certification of checkpoint `n`, taken by its worker: the row a previous
     /// attempt left (queued again after a crash or shutdown) is reused, else one is inserted.
     /// Returns the running row, leased to `worker`, or the succeeded one when an earlier attempt
-    /// finished it.
+    /// finished it. Only the holder of the job's lease may take it up.
     pub async fn begin_job_end_calibration(
         &self,
         job_id: JobId,
+        job_lease: Lease,
         n: i64,
         options: &CertifyOptions,
         worker: &str,
     ) -> Result<JobEndCalibration, StoreError> {
         let mut tx = self.write_transaction().await?;
+        // A worker that lost the job must not take its certification from the one that has it.
+        super::hold_job(&mut *tx, job_id, job_lease, &self.lease_modifier()).await?;
         let existing = sqlx::query(
-            "SELECT id, status FROM calibrations WHERE job_id = ? AND checkpoint_n = ? \
-             AND at_job_end = 1 AND episodes = ? AND test_episodes = ? AND seed = ? \
+            "SELECT id, status FROM calibrations WHERE job_id = $1 AND checkpoint_n = $2 \
+             AND at_job_end = 1 AND episodes = $3 AND test_episodes = $4 AND seed = $5 \
              AND status IN ('queued', 'running', 'succeeded') ORDER BY id DESC LIMIT 1",
         )
         .bind(job_id)
@@ -178,13 +181,13 @@ impl Store {
         } else {
             let attempt: i64 = sqlx::query_scalar(concat!(
                 "UPDATE calibrations SET status = 'running', attempts = attempts + 1, \
-                 episodes_done = 0, worker_id = ?, lease_expires_at = ",
-                lease_end!(),
+                 episodes_done = 0, worker_id = $1, lease_expires_at = ",
+                lease_end!(2),
                 ", started_at = COALESCE(started_at, ",
                 now!(),
                 "), updated_at = ",
                 now!(),
-                " WHERE id = ? RETURNING attempts"
+                " WHERE id = $3 RETURNING attempts"
             ))
             .bind(worker)
             .bind(self.lease_modifier())
@@ -215,21 +218,33 @@ impl Store {
         worker: &str,
     ) -> Result<Option<ClaimedCalibration>, StoreError> {
         let mut tx = self.write_transaction().await?;
-        let claimed: Option<(i64, i64)> = sqlx::query_as(concat!(
-            "UPDATE calibrations SET status = 'running', attempts = attempts + 1, \
-             episodes_done = 0, worker_id = ?, lease_expires_at = ",
-            lease_end!(),
-            ", started_at = COALESCE(started_at, ",
-            now!(),
-            "), updated_at = ",
-            now!(),
-            " WHERE id = (SELECT id FROM calibrations WHERE status = 'queued' AND at_job_end = 0 \
-             ORDER BY id LIMIT 1) RETURNING id, attempts"
-        ))
-        .bind(worker)
-        .bind(self.lease_modifier())
-        .fetch_optional(&mut *tx)
-        .await?;
+        // As a job's claim (Store::claim_job).
+        macro_rules! claim {
+            ($lock:literal) => {
+                concat!(
+                    "UPDATE calibrations SET status = 'running', attempts = attempts + 1, \
+                     episodes_done = 0, worker_id = $1, lease_expires_at = ",
+                    lease_end!(2),
+                    ", started_at = COALESCE(started_at, ",
+                    now!(),
+                    "), updated_at = ",
+                    now!(),
+                    " WHERE status = 'queued' AND id = (SELECT id FROM calibrations \
+                     WHERE status = 'queued' AND at_job_end = 0 ORDER BY id LIMIT 1",
+                    $lock,
+                    ") RETURNING id, attempts"
+                )
+            };
+        }
+        let claim = match self.dialect {
+            super::Dialect::Sqlite => claim!(""),
+            super::Dialect::Postgres => claim!(" FOR UPDATE SKIP LOCKED"),
+        };
+        let claimed: Option<(i64, i64)> = sqlx::query_as(claim)
+            .bind(worker)
+            .bind(self.lease_modifier())
+            .fetch_optional(&mut *tx)
+            .await?;
         let Some((id, attempt)) = claimed else {
             tx.commit().await?;
             return Ok(None);
@@ -237,14 +252,14 @@ impl Store {
         let row = sqlx::query_as::<_, CalibrationRow>(concat!(
             "SELECT ",
             calibration_columns!(),
-            " FROM calibrations WHERE id = ?"
+            " FROM calibrations WHERE id = $1"
         ))
         .bind(id)
         .fetch_one(&mut *tx)
         .await?;
         let record = CalibrationRecord::try_from(row)?;
         let checkpoint: Vec<u8> =
-            sqlx::query_scalar("SELECT data FROM checkpoints WHERE job_id = ? AND n = ?")
+            sqlx::query_scalar("SELECT data FROM checkpoints WHERE job_id = $1 AND n = $2")
                 .bind(record.job_id)
                 .bind(record.checkpoint_n)
                 .fetch_one(&mut *tx)
@@ -265,11 +280,11 @@ impl Store {
         done: u64,
     ) -> Result<(), StoreError> {
         let held = sqlx::query(concat!(
-            "UPDATE calibrations SET episodes_done = ?, lease_expires_at = ",
-            lease_end!(),
+            "UPDATE calibrations SET episodes_done = $1, lease_expires_at = ",
+            lease_end!(2),
             ", updated_at = ",
             now!(),
-            " WHERE id = ? AND status = 'running' AND attempts = ?"
+            " WHERE id = $3 AND status = 'running' AND attempts = $4"
         ))
         .bind(done as i64)
         .bind(self.lease_modifier())
@@ -288,8 +303,8 @@ impl Store {
     pub async fn renew_calibration_lease(&self, id: i64, lease: Lease) -> Result<(), StoreError> {
         let held = sqlx::query(concat!(
             "UPDATE calibrations SET lease_expires_at = ",
-            lease_end!(),
-            " WHERE id = ? AND status = 'running' AND attempts = ?"
+            lease_end!(1),
+            " WHERE id = $2 AND status = 'running' AND attempts = $3"
         ))
         .bind(self.lease_modifier())
         .bind(id)
@@ -321,13 +336,13 @@ impl Store {
         let done =
             certification.map(|(c, _)| (c.options.episodes + c.options.test_episodes) as i64);
         let ended = sqlx::query(concat!(
-            "UPDATE calibrations SET status = ?1, summary = ?2, result = ?3, error = ?4, \
-             episodes_done = COALESCE(?5, episodes_done), \
-             finished_at = CASE WHEN ?1 = 'queued' THEN NULL ELSE ",
+            "UPDATE calibrations SET status = $1, summary = $2, result = $3, error = $4, \
+             episodes_done = COALESCE($5, episodes_done), \
+             finished_at = CASE WHEN $1 = 'queued' THEN NULL ELSE ",
             now!(),
             " END, lease_expires_at = NULL, updated_at = ",
             now!(),
-            " WHERE id = ?6 AND status = 'running' AND attempts = ?7"
+            " WHERE id = $6 AND status = 'running' AND attempts = $7"
         ))
         .bind(status)
         .bind(summary)
@@ -349,7 +364,7 @@ impl Store {
         let row = sqlx::query_as::<_, CalibrationRow>(concat!(
             "SELECT ",
             calibration_columns!(),
-            " FROM calibrations WHERE id = ?"
+            " FROM calibrations WHERE id = $1"
         ))
         .bind(id)
         .fetch_optional(&self.pool)
@@ -368,7 +383,7 @@ impl Store {
     /// The same as stored, JSON, for a caller that parses it off the async threads.
     pub async fn certification_json(&self, id: i64) -> Result<Option<String>, StoreError> {
         let text: Option<Option<String>> =
-            sqlx::query_scalar("SELECT result FROM calibrations WHERE id = ?")
+            sqlx::query_scalar("SELECT result FROM calibrations WHERE id = $1")
                 .bind(id)
                 .fetch_optional(&self.pool)
                 .await?;
@@ -380,7 +395,7 @@ impl Store {
         let rows = sqlx::query_as::<_, CalibrationRow>(concat!(
             "SELECT ",
             calibration_columns!(),
-            " FROM calibrations WHERE job_id = ? ORDER BY id DESC"
+            " FROM calibrations WHERE job_id = $1 ORDER BY id DESC"
         ))
         .bind(job_id)
         .fetch_all(&self.pool)
@@ -396,7 +411,7 @@ impl Store {
         n: i64,
     ) -> Result<Option<i64>, StoreError> {
         Ok(sqlx::query_scalar(
-            "SELECT MAX(id) FROM calibrations WHERE job_id = ? AND checkpoint_n = ? \
+            "SELECT MAX(id) FROM calibrations WHERE job_id = $1 AND checkpoint_n = $2 \
              AND status = 'succeeded'",
         )
         .bind(job_id)
@@ -411,25 +426,35 @@ impl Store {
         &self,
         job_ids: &[JobId],
     ) -> Result<Vec<CalibrationRecord>, StoreError> {
-        let ids = to_json(&job_ids)?;
-        let rows = sqlx::query_as::<_, CalibrationRow>(concat!(
-            "SELECT ",
-            calibration_columns!(),
-            " FROM calibrations WHERE id IN (\
-               SELECT MAX(c.id) FROM calibrations c \
-               WHERE c.job_id IN (SELECT value FROM json_each(?)) AND c.status = 'succeeded' \
-               AND c.checkpoint_n = (SELECT MAX(n) FROM checkpoints k WHERE k.job_id = c.job_id) \
-               GROUP BY c.job_id)"
-        ))
-        .bind(ids)
-        .fetch_all(&self.pool)
-        .await?;
+        if job_ids.is_empty() {
+            return Ok(Vec::new());
+        }
+        // One placeholder per id (a page of the job list: at most a few hundred).
+        let placeholders = (1..=job_ids.len())
+            .map(|i| format!("${i}"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let sql = format!(
+            concat!(
+                "SELECT ",
+                calibration_columns!(),
+                " FROM calibrations WHERE id IN (SELECT MAX(c.id) FROM calibrations c \
+                 WHERE c.job_id IN ({}) AND c.status = 'succeeded' AND c.checkpoint_n = \
+                 (SELECT MAX(n) FROM checkpoints k WHERE k.job_id = c.job_id) GROUP BY c.job_id)"
+            ),
+            placeholders
+        );
+        let mut query = sqlx::query_as::<_, CalibrationRow>(sqlx::AssertSqlSafe(sql));
+        for id in job_ids {
+            query = query.bind(*id);
+        }
+        let rows = query.fetch_all(&self.pool).await?;
         rows.into_iter().map(CalibrationRecord::try_from).collect()
     }
 }
 
 async fn insert_calibration(
-    tx: &mut sqlx::Transaction<'static, sqlx::Sqlite>,
+    tx: &mut sqlx::Transaction<'static, sqlx::Any>,
     job_id: JobId,
     n: i64,
     options: &CertifyOptions,
@@ -437,7 +462,7 @@ async fn insert_calibration(
 ) -> Result<i64, StoreError> {
     Ok(sqlx::query_scalar(concat!(
         "INSERT INTO calibrations (job_id, checkpoint_n, status, at_job_end, episodes, \
-         test_episodes, seed, created_at, updated_at) VALUES (?1, ?2, 'queued', ?3, ?4, ?5, ?6, ",
+         test_episodes, seed, created_at, updated_at) VALUES ($1, $2, 'queued', $3, $4, $5, $6, ",
         now!(),
         ", ",
         now!(),
@@ -445,7 +470,7 @@ async fn insert_calibration(
     ))
     .bind(job_id)
     .bind(n)
-    .bind(at_job_end)
+    .bind(i64::from(at_job_end))
     .bind(options.episodes as i64)
     .bind(options.test_episodes as i64)
     .bind(options.seed as i64)
@@ -460,7 +485,8 @@ struct CalibrationRow {
     job_id: JobId,
     checkpoint_n: i64,
     status: JobStatus,
-    at_job_end: bool,
+    /// 0 or 1.
+    at_job_end: i64,
     episodes: i64,
     test_episodes: i64,
     /// The u64 seed's bits.
@@ -484,7 +510,7 @@ impl TryFrom<CalibrationRow> for CalibrationRecord {
             job_id: row.job_id,
             checkpoint_n: row.checkpoint_n,
             status: row.status,
-            at_job_end: row.at_job_end,
+            at_job_end: row.at_job_end != 0,
             options: CertifyOptions {
                 episodes: row.episodes as usize,
                 test_episodes: row.test_episodes as usize,
@@ -517,7 +543,7 @@ mod tests {
         options: StoreOptions,
     ) -> (Store, JobId, Lease, tempfile::TempDir) {
         let dir = tempfile::tempdir().unwrap();
-        let url = format!("sqlite://{}/test.db", dir.path().display());
+        let url = crate::store::test_database::url(dir.path());
         let store = Store::connect_with(&url, options).await.unwrap();
         let config = TrainConfig::preset("CartPole-v1", Algorithm::CpPpo).unwrap();
         let job = store.create_job(&config, None, 10).await.unwrap().job;
@@ -545,9 +571,9 @@ mod tests {
         seed: 0,
     };
 
-    async fn begin(store: &Store, id: JobId) -> (CalibrationRecord, Lease) {
+    async fn begin(store: &Store, id: JobId, lease: Lease) -> (CalibrationRecord, Lease) {
         match store
-            .begin_job_end_calibration(id, 1, &OPTIONS, "a")
+            .begin_job_end_calibration(id, lease, 1, &OPTIONS, "a")
             .await
             .unwrap()
         {
@@ -561,7 +587,7 @@ mod tests {
         let (store, id, job_lease, _dir) =
             store_with_a_checkpointed_job(StoreOptions::default()).await;
         // Certifying, then sent back to the queue by a shutdown: job and row queued.
-        let (row, lease) = begin(&store, id).await;
+        let (row, lease) = begin(&store, id, job_lease).await;
         store
             .finish_calibration(row.id, lease, JobStatus::Queued, None, None)
             .await
@@ -589,7 +615,7 @@ mod tests {
         let (store, id, _, _dir) = store_with_a_checkpointed_job(StoreOptions::default()).await;
         // What an older version wrote for a diverged run: NaN as null in a plain number.
         sqlx::query(
-            "UPDATE jobs SET latest_metrics = '{\"step\": 1, \"entropy\": null}' WHERE id = ?",
+            "UPDATE jobs SET latest_metrics = '{\"step\": 1, \"entropy\": null}' WHERE id = $1",
         )
         .bind(id)
         .execute(&store.pool)
@@ -612,7 +638,7 @@ mod tests {
     async fn a_failed_job_fails_its_running_certification_and_the_queue_is_bounded() {
         let (store, id, job_lease, _dir) =
             store_with_a_checkpointed_job(StoreOptions::default()).await;
-        let (row, _) = begin(&store, id).await;
+        let (row, _) = begin(&store, id, job_lease).await;
         assert_eq!(row.status, JobStatus::Running);
         store
             .finish_job(

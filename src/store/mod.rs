@@ -1,40 +1,45 @@
-//! Persistence over sqlx + SQLite: jobs, metric points, checkpoints and idempotency keys.
-//! All SQL of the project lives in this module.
+//! Persistence over sqlx: jobs, metric points, checkpoints, idempotency keys and calibrations,
+//! on SQLite (the embedded default) or PostgreSQL (many machines). All SQL of the project lives
+//! in this module.
 //!
-//! Claiming a job is one atomic statement (`UPDATE ... WHERE id = (SELECT ...) RETURNING`), the
-//! shape that becomes `FOR UPDATE SKIP LOCKED` on PostgreSQL when workers scale out.
+//! One SQL text serves both engines, through sqlx's Any driver: `$N` placeholders (which SQLite
+//! reads too), `ON CONFLICT`, `RETURNING`, the same column types on both (flags are 0/1
+//! integers, timestamps RFC 3339 text), and SQLite's `strftime` for the clock, which the
+//! PostgreSQL migrations define for the two forms used here. What differs is chosen by
+//! [`Dialect`]: how a write transaction begins, the claims' `FOR UPDATE SKIP LOCKED`, the
+//! connection's settings and the migrations. Claiming a job is one atomic statement
+//! (`UPDATE ... WHERE id = (SELECT ...) RETURNING`).
 
 pub mod notify;
 
-use std::str::FromStr;
-
 use serde::{Deserialize, Serialize};
-use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
-use sqlx::{Row, SqlitePool};
+use sqlx::any::AnyPoolOptions;
+use sqlx::{Any, AnyPool, Executor, Row};
 
 use crate::agent::{MetricPoint, TrainConfig, TrainResult};
 
-/// RFC 3339 UTC timestamp with milliseconds, computed by SQLite. (Macros, not consts: sqlx
-/// takes only static SQL, which `concat!` builds from literals.)
+/// RFC 3339 UTC timestamp with milliseconds, computed by the database. (Macros, not consts:
+/// sqlx takes static SQL, which `concat!` builds from literals.)
 macro_rules! now {
     () => {
         "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')"
     };
 }
 
-/// The end of a lease taken or renewed now: `now!()` plus the bound modifier (`+15.000 seconds`,
-/// [`Store::lease_modifier`]), in the same format, so that the text compares as time.
+/// The end of a lease taken or renewed now: `now!()` plus the modifier bound as `$N`
+/// (`+15.000 seconds`, [`Store::lease_modifier`]), in the same format, so that the text compares
+/// as time.
 macro_rules! lease_end {
-    () => {
-        "strftime('%Y-%m-%dT%H:%M:%fZ', 'now', ?)"
+    ($n:literal) => {
+        concat!("strftime('%Y-%m-%dT%H:%M:%fZ', 'now', $", $n, ")")
     };
 }
 
-/// A running row's lease has ended at the instant bound as `?1` (or it has none: it ran
+/// A running row's lease has ended at the instant bound as `$1` (or it has none: it ran
 /// before leases).
 macro_rules! lease_ended {
     () => {
-        "(lease_expires_at IS NULL OR lease_expires_at <= ?1)"
+        "(lease_expires_at IS NULL OR lease_expires_at <= $1)"
     };
 }
 
@@ -48,10 +53,16 @@ macro_rules! job_columns {
 // After the macros, which it uses (macro_rules! scope is textual).
 pub mod calibrations;
 
+#[cfg(test)]
+#[path = "../../tests/common/database.rs"]
+pub(crate) mod test_database;
+
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {
     #[error("database error: {0}")]
     Database(#[from] sqlx::Error),
+    #[error("{0}")]
+    Unsupported(String),
     #[error("migration failed: {0}")]
     Migration(#[from] sqlx::migrate::MigrateError),
     #[error("stored data is corrupt: {0}")]
@@ -68,24 +79,30 @@ pub enum StoreError {
 
 impl StoreError {
     /// A failure that a later try can overcome: the database was locked by another writer
-    /// past the busy timeout, or no pooled connection was free in time.
+    /// past the busy timeout, a transaction lost a serialisation or deadlock race, or no
+    /// pooled connection was free in time.
     pub fn is_transient(&self) -> bool {
         match self {
             StoreError::Database(sqlx::Error::PoolTimedOut) => true,
-            StoreError::Database(sqlx::Error::Database(e)) => {
-                // SQLITE_BUSY (5) and SQLITE_LOCKED (6), with their extended codes.
-                matches!(sqlite_primary_code(e.as_ref()), Some(5 | 6))
-            }
+            StoreError::Database(sqlx::Error::Database(e)) => match engine_code(e.as_ref()) {
+                // SQLITE_BUSY and SQLITE_LOCKED, with their extended codes.
+                Some(EngineCode::Sqlite(code)) => matches!(code, 5 | 6),
+                // serialization_failure, deadlock_detected, lock_not_available.
+                Some(EngineCode::Postgres(state)) => matches!(state, "40001" | "40P01" | "55P03"),
+                None => false,
+            },
             _ => false,
         }
     }
 
-    /// The disk is full, or the database reached `--max-database-bytes` (SQLITE_FULL).
+    /// The disk is full, or the database reached `--max-database-bytes` (SQLITE_FULL;
+    /// PostgreSQL's disk_full).
     pub fn is_full(&self) -> bool {
         match self {
-            StoreError::Database(sqlx::Error::Database(e)) => {
-                sqlite_primary_code(e.as_ref()) == Some(13)
-            }
+            StoreError::Database(sqlx::Error::Database(e)) => matches!(
+                engine_code(e.as_ref()),
+                Some(EngineCode::Sqlite(13) | EngineCode::Postgres("53100"))
+            ),
             _ => false,
         }
     }
@@ -105,9 +122,33 @@ impl StoreError {
     }
 }
 
-/// SQLite's primary result code (the low byte of an extended code).
-fn sqlite_primary_code(e: &dyn sqlx::error::DatabaseError) -> Option<i64> {
-    e.code()?.parse::<i64>().ok().map(|code| code & 0xff)
+/// A SQLite URL that creates its file when missing (as `mode=rwc` asks), unless it says
+/// otherwise or is an in-memory database.
+fn creating(url: &str) -> String {
+    if url.contains("mode=") || url.contains(":memory:") {
+        url.to_string()
+    } else if url.contains('?') {
+        format!("{url}&mode=rwc")
+    } else {
+        format!("{url}?mode=rwc")
+    }
+}
+
+/// What the engine says of a failure.
+enum EngineCode<'a> {
+    /// SQLite's primary result code (the low byte of an extended code).
+    Sqlite(i64),
+    /// PostgreSQL's SQLSTATE.
+    Postgres(&'a str),
+}
+
+fn engine_code(e: &dyn sqlx::error::DatabaseError) -> Option<EngineCode<'_>> {
+    if let Some(pg) = e.try_downcast_ref::<sqlx::postgres::PgDatabaseError>() {
+        return Some(EngineCode::Postgres(pg.code()));
+    }
+    e.try_downcast_ref::<sqlx::sqlite::SqliteError>()?;
+    let code = e.code()?.parse::<i64>().ok()?;
+    Some(EngineCode::Sqlite(code & 0xff))
 }
 
 /// What a store keeps, and how much.
@@ -173,6 +214,26 @@ pub enum JobStatus {
     Succeeded,
     Failed,
     Cancelled,
+}
+
+// Stored as its name, TEXT on both engines, read through the Any driver.
+impl sqlx::Type<Any> for JobStatus {
+    fn type_info() -> sqlx::any::AnyTypeInfo {
+        <str as sqlx::Type<Any>>::type_info()
+    }
+
+    fn compatible(ty: &sqlx::any::AnyTypeInfo) -> bool {
+        <str as sqlx::Type<Any>>::compatible(ty)
+    }
+}
+
+impl<'r> sqlx::Decode<'r, Any> for JobStatus {
+    fn decode(value: sqlx::any::AnyValueRef<'r>) -> Result<Self, sqlx::error::BoxDynError> {
+        let name = <&str as sqlx::Decode<Any>>::decode(value)?;
+        Ok(serde_json::from_value(serde_json::Value::String(
+            name.into(),
+        ))?)
+    }
 }
 
 impl JobStatus {
@@ -332,8 +393,32 @@ pub struct JobFilter {
 
 #[derive(Clone)]
 pub struct Store {
-    pool: SqlitePool,
+    pool: AnyPool,
+    dialect: Dialect,
     options: StoreOptions,
+}
+
+/// The engine behind a store, for the little SQL and set-up that differ.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Dialect {
+    Sqlite,
+    Postgres,
+}
+
+impl Dialect {
+    /// The engine a database URL names: `sqlite:...` or `postgres://` / `postgresql://`.
+    pub fn of_url(url: &str) -> Result<Dialect, StoreError> {
+        if url.starts_with("sqlite:") {
+            Ok(Dialect::Sqlite)
+        } else if url.starts_with("postgres://") || url.starts_with("postgresql://") {
+            Ok(Dialect::Postgres)
+        } else {
+            Err(StoreError::Unsupported(format!(
+                "the database URL must start with sqlite: or postgres://, not {:?}",
+                url.split(':').next().unwrap_or(url)
+            )))
+        }
+    }
 }
 
 /// SQLite's default page size, which the migrations keep.
@@ -345,38 +430,74 @@ impl Store {
         Store::connect_with(url, StoreOptions::default()).await
     }
 
-    /// Opens (creating if missing) the database at `url` (`sqlite://PATH` or `sqlite::memory:`),
-    /// in WAL mode, and applies the migrations.
+    /// Opens the database at `url` and applies its migrations: `sqlite://PATH` (created if
+    /// missing, in WAL mode) or `sqlite::memory:`, or `postgres://USER@HOST/DB` (which must
+    /// exist).
     pub async fn connect_with(url: &str, store_options: StoreOptions) -> Result<Store, StoreError> {
-        let mut options = SqliteConnectOptions::from_str(url)?
-            .create_if_missing(true)
-            .journal_mode(SqliteJournalMode::Wal)
-            // FULL: a committed transaction survives power loss, not only a process crash.
-            .synchronous(SqliteSynchronous::Full)
-            .foreign_keys(true)
-            .busy_timeout(std::time::Duration::from_secs(10));
-        if let Some(bytes) = store_options.max_bytes {
-            // The pages of the main file; the WAL is checkpointed back into them.
-            options = options.pragma("max_page_count", (bytes / PAGE_BYTES).max(1).to_string());
+        sqlx::any::install_default_drivers();
+        let dialect = Dialect::of_url(url)?;
+        let pool_options = AnyPoolOptions::new().max_connections(8);
+        let pool = match dialect {
+            Dialect::Sqlite => {
+                let max_pages = store_options.max_bytes.map(|b| (b / PAGE_BYTES).max(1));
+                pool_options
+                    .after_connect(move |connection, _| {
+                        Box::pin(async move {
+                            // FULL: a committed transaction survives power loss, not only a
+                            // process crash.
+                            connection
+                                .execute(
+                                    "PRAGMA journal_mode = WAL; PRAGMA synchronous = FULL; \
+                                     PRAGMA foreign_keys = ON; PRAGMA busy_timeout = 10000;",
+                                )
+                                .await?;
+                            if let Some(pages) = max_pages {
+                                // The pages of the main file; the WAL is checkpointed back
+                                // into them.
+                                let pragma = format!("PRAGMA max_page_count = {pages}");
+                                connection.execute(sqlx::AssertSqlSafe(pragma)).await?;
+                            }
+                            Ok(())
+                        })
+                    })
+                    .connect(&creating(url))
+                    .await?
+            }
+            Dialect::Postgres => {
+                if store_options.max_bytes.is_some() {
+                    return Err(StoreError::Unsupported(
+                        "--max-database-bytes is for SQLite; on PostgreSQL, size the server's \
+                         disk or quota instead"
+                            .into(),
+                    ));
+                }
+                pool_options.connect(url).await?
+            }
+        };
+        match dialect {
+            Dialect::Sqlite => sqlx::migrate!("./migrations/sqlite").run(&pool).await?,
+            Dialect::Postgres => sqlx::migrate!("./migrations/postgres").run(&pool).await?,
         }
-        let pool = SqlitePoolOptions::new()
-            .max_connections(8)
-            .connect_with(options)
-            .await?;
-        sqlx::migrate!("./migrations/sqlite").run(&pool).await?;
         Ok(Store {
             pool,
+            dialect,
             options: store_options,
         })
     }
 
-    /// A transaction that takes SQLite's write lock at once. A deferred one that reads first
-    /// fails with SQLITE_BUSY (no waiting) when another connection writes before it upgrades;
-    /// BEGIN IMMEDIATE waits for the lock instead (busy_timeout).
-    async fn write_transaction(
-        &self,
-    ) -> Result<sqlx::Transaction<'static, sqlx::Sqlite>, StoreError> {
-        Ok(self.pool.begin_with("BEGIN IMMEDIATE").await?)
+    pub fn dialect(&self) -> Dialect {
+        self.dialect
+    }
+
+    /// A transaction for writes. SQLite's takes the write lock at once: a deferred one that
+    /// reads first fails with SQLITE_BUSY (no waiting) when another connection writes before
+    /// it upgrades, while BEGIN IMMEDIATE waits for the lock (busy_timeout). PostgreSQL's
+    /// rows are locked by the statements themselves.
+    async fn write_transaction(&self) -> Result<sqlx::Transaction<'static, Any>, StoreError> {
+        Ok(match self.dialect {
+            Dialect::Sqlite => self.pool.begin_with("BEGIN IMMEDIATE").await?,
+            Dialect::Postgres => self.pool.begin().await?,
+        })
     }
 
     /// How long a claim holds its work without a renewal.
@@ -400,7 +521,7 @@ impl Store {
         let mut tx = self.write_transaction().await?;
         if let Some((key, hash)) = idempotency {
             let row =
-                sqlx::query("SELECT request_hash, job_id FROM idempotency_keys WHERE key = ?")
+                sqlx::query("SELECT request_hash, job_id FROM idempotency_keys WHERE key = $1")
                     .bind(key)
                     .fetch_optional(&mut *tx)
                     .await?;
@@ -431,7 +552,7 @@ impl Store {
         }
         let config_json = to_json(config)?;
         let id: JobId = sqlx::query_scalar(concat!("INSERT INTO jobs (status, env, algorithm, config, total_steps, created_at, updated_at) \
-             VALUES ('queued', ?, ?, ?, ?, ", now!(), ", ", now!(), ") RETURNING id"))
+             VALUES ('queued', $1, $2, $3, $4, ", now!(), ", ", now!(), ") RETURNING id"))
         .bind(&config.env)
         .bind(config.algorithm.name())
         .bind(config_json)
@@ -439,7 +560,7 @@ impl Store {
         .fetch_one(&mut *tx)
         .await?;
         if let Some((key, hash)) = idempotency {
-            sqlx::query(concat!("INSERT INTO idempotency_keys (key, request_hash, job_id, created_at) VALUES (?, ?, ?, ", now!(), ")"))
+            sqlx::query(concat!("INSERT INTO idempotency_keys (key, request_hash, job_id, created_at) VALUES ($1, $2, $3, ", now!(), ")"))
             .bind(key)
             .bind(hash)
             .bind(id)
@@ -458,7 +579,7 @@ impl Store {
         let row = sqlx::query_as::<_, JobRow>(concat!(
             "SELECT ",
             job_columns!(),
-            " FROM jobs WHERE id = ?"
+            " FROM jobs WHERE id = $1"
         ))
         .bind(id)
         .fetch_optional(&self.pool)
@@ -469,8 +590,8 @@ impl Store {
     /// Newest first, filtered, one page of `limit` (plus whether more follow).
     pub async fn list_jobs(&self, filter: &JobFilter) -> Result<Page<JobRecord>, StoreError> {
         let rows = sqlx::query_as::<_, JobRow>(concat!("SELECT ", job_columns!(), " FROM jobs \
-             WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR env = ?2) AND (?3 IS NULL OR id < ?3) \
-             ORDER BY id DESC LIMIT ?4"))
+             WHERE ($1 IS NULL OR status = $1) AND ($2 IS NULL OR env = $2) AND ($3 IS NULL OR id < $3) \
+             ORDER BY id DESC LIMIT $4"))
         .bind(filter.status)
         .bind(filter.env.as_deref())
         .bind(filter.before_id)
@@ -488,7 +609,7 @@ impl Store {
 
     pub async fn count_jobs(&self, filter: &JobFilter) -> Result<i64, StoreError> {
         Ok(sqlx::query_scalar(
-            "SELECT COUNT(*) FROM jobs WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR env = ?2)",
+            "SELECT COUNT(*) FROM jobs WHERE ($1 IS NULL OR status = $1) AND ($2 IS NULL OR env = $2)",
         )
         .bind(filter.status)
         .bind(filter.env.as_deref())
@@ -501,34 +622,46 @@ impl Store {
     /// are dropped: the resumed run recomputes them exactly.
     pub async fn claim_job(&self, worker: &str) -> Result<Option<ClaimedJob>, StoreError> {
         let mut tx = self.write_transaction().await?;
-        let row: Option<(JobId, String, i64)> = sqlx::query_as(concat!(
-            "UPDATE jobs SET status = 'running', worker_id = ?, lease_expires_at = ",
-            lease_end!(),
-            ", started_at = COALESCE(started_at, ",
-            now!(),
-            "), updated_at = ",
-            now!(),
-            ", attempts = attempts + 1 \
-             WHERE id = (SELECT id FROM jobs WHERE status = 'queued' ORDER BY id LIMIT 1) \
-             RETURNING id, config, attempts"
-        ))
-        .bind(worker)
-        .bind(self.lease_modifier())
-        .fetch_optional(&mut *tx)
-        .await?;
+        // `lock`: on PostgreSQL, concurrent claims skip the rows others are taking, and the
+        // status is checked again on the row the UPDATE locked.
+        macro_rules! claim {
+            ($lock:literal) => {
+                concat!(
+                    "UPDATE jobs SET status = 'running', worker_id = $1, lease_expires_at = ",
+                    lease_end!(2),
+                    ", started_at = COALESCE(started_at, ",
+                    now!(),
+                    "), updated_at = ",
+                    now!(),
+                    ", attempts = attempts + 1 WHERE status = 'queued' AND id = (SELECT id \
+                     FROM jobs WHERE status = 'queued' ORDER BY id LIMIT 1",
+                    $lock,
+                    ") RETURNING id, config, attempts"
+                )
+            };
+        }
+        let claim = match self.dialect {
+            Dialect::Sqlite => claim!(""),
+            Dialect::Postgres => claim!(" FOR UPDATE SKIP LOCKED"),
+        };
+        let row: Option<(JobId, String, i64)> = sqlx::query_as(claim)
+            .bind(worker)
+            .bind(self.lease_modifier())
+            .fetch_optional(&mut *tx)
+            .await?;
         let Some((id, config, attempt)) = row else {
             tx.commit().await?;
             return Ok(None);
         };
         let config = parse_json::<TrainConfig>(&config, "config")?;
         let checkpoint: Option<(i64, Vec<u8>)> = sqlx::query_as(
-            "SELECT step, data FROM checkpoints WHERE job_id = ? ORDER BY n DESC LIMIT 1",
+            "SELECT step, data FROM checkpoints WHERE job_id = $1 ORDER BY n DESC LIMIT 1",
         )
         .bind(id)
         .fetch_optional(&mut *tx)
         .await?;
         let resume_step = checkpoint.as_ref().map_or(0, |(step, _)| *step);
-        sqlx::query("DELETE FROM metrics WHERE job_id = ? AND step > ?")
+        sqlx::query("DELETE FROM metrics WHERE job_id = $1 AND step > $2")
             .bind(id)
             .bind(resume_step)
             .execute(&mut *tx)
@@ -557,7 +690,7 @@ impl Store {
         // A cancel stored before the crash is honoured, not retrained.
         let cancelled_ids: Vec<JobId> = sqlx::query_scalar(concat!(
             "UPDATE jobs SET status = 'cancelled', lease_expires_at = NULL, \
-             finished_at = ?1, updated_at = ?1 WHERE status = 'running' AND cancel_requested = 1 \
+             finished_at = $1, updated_at = $1 WHERE status = 'running' AND cancel_requested = 1 \
              AND ",
             lease_ended!(),
             " RETURNING id"
@@ -571,19 +704,19 @@ impl Store {
         let failed = sqlx::query(concat!(
             "UPDATE jobs SET status = 'failed', crashes = crashes + 1, error = 'interrupted ' || \
              (crashes + 1) || ' times before it could finish (the server''s --max-attempts is ' \
-             || ?2 || '): it is not requeued again; its metrics and checkpoints are kept', \
-             lease_expires_at = NULL, finished_at = ?1, updated_at = ?1 \
-             WHERE status = 'running' AND crashes + 1 >= ?2 AND ",
+             || $2 || '): it is not requeued again; its metrics and checkpoints are kept', \
+             lease_expires_at = NULL, finished_at = $1, updated_at = $1 \
+             WHERE status = 'running' AND crashes + 1 >= $2 AND ",
             lease_ended!()
         ))
         .bind(&now)
-        .bind(max_attempts)
+        .bind(i64::from(max_attempts))
         .execute(&mut *tx)
         .await?
         .rows_affected();
         let requeued = sqlx::query(concat!(
             "UPDATE jobs SET status = 'queued', crashes = crashes + 1, \
-             lease_expires_at = NULL, updated_at = ?1 WHERE status = 'running' AND ",
+             lease_expires_at = NULL, updated_at = $1 WHERE status = 'running' AND ",
             lease_ended!()
         ))
         .bind(&now)
@@ -593,7 +726,7 @@ impl Store {
         // A failed job's own certification will never be run by its worker.
         sqlx::query(
             "UPDATE calibrations SET status = 'failed', error = 'its job failed', \
-             lease_expires_at = NULL, finished_at = ?1, updated_at = ?1 \
+             lease_expires_at = NULL, finished_at = $1, updated_at = $1 \
              WHERE at_job_end = 1 AND status IN ('queued', 'running') \
              AND job_id IN (SELECT id FROM jobs WHERE status = 'failed')",
         )
@@ -603,18 +736,18 @@ impl Store {
         sqlx::query(concat!(
             "UPDATE calibrations SET status = 'failed', crashes = crashes + 1, error = \
              'interrupted ' || (crashes + 1) || ' times before it could finish', \
-             lease_expires_at = NULL, finished_at = ?1, updated_at = ?1 \
-             WHERE status = 'running' AND crashes + 1 >= ?2 AND ",
+             lease_expires_at = NULL, finished_at = $1, updated_at = $1 \
+             WHERE status = 'running' AND crashes + 1 >= $2 AND ",
             lease_ended!()
         ))
         .bind(&now)
-        .bind(max_attempts)
+        .bind(i64::from(max_attempts))
         .execute(&mut *tx)
         .await?;
         // A job's own certification waits for the job's next attempt, which takes this row up.
         sqlx::query(concat!(
             "UPDATE calibrations SET status = 'queued', crashes = crashes + 1, \
-             lease_expires_at = NULL, updated_at = ?1 WHERE status = 'running' AND ",
+             lease_expires_at = NULL, updated_at = $1 WHERE status = 'running' AND ",
             lease_ended!()
         ))
         .bind(&now)
@@ -649,20 +782,23 @@ impl Store {
         let cancel_requested = hold_job(&mut *tx, job_id, lease, &self.lease_modifier()).await?;
         for point in points {
             let json = to_json(point)?;
-            sqlx::query("INSERT OR REPLACE INTO metrics (job_id, step, point) VALUES (?, ?, ?)")
-                .bind(job_id)
-                .bind(point.step as i64)
-                .bind(json)
-                .execute(&mut *tx)
-                .await?;
+            sqlx::query(
+                "INSERT INTO metrics (job_id, step, point) VALUES ($1, $2, $3) \
+                 ON CONFLICT (job_id, step) DO UPDATE SET point = excluded.point",
+            )
+            .bind(job_id)
+            .bind(point.step as i64)
+            .bind(json)
+            .execute(&mut *tx)
+            .await?;
         }
         if let Some(last) = points.last() {
             let json = to_json(last)?;
             sqlx::query(concat!(
-                "UPDATE jobs SET steps_done = ?, train_seconds = ?, latest_metrics = ?, \
+                "UPDATE jobs SET steps_done = $1, train_seconds = $2, latest_metrics = $3, \
                  updated_at = ",
                 now!(),
-                " WHERE id = ?"
+                " WHERE id = $4"
             ))
             .bind(last.step as i64)
             .bind(train_seconds)
@@ -678,7 +814,7 @@ impl Store {
                 data,
             }) => {
                 let row = sqlx::query(concat!("INSERT INTO checkpoints (job_id, n, step, eval_reward, created_at, data) \
-                     VALUES (?1, (SELECT COALESCE(MAX(n), 0) + 1 FROM checkpoints WHERE job_id = ?1), ?2, ?3, ", now!(), ", ?4) \
+                     VALUES ($1, (SELECT COALESCE(MAX(n), 0) + 1 FROM checkpoints WHERE job_id = $1), $2, $3, ", now!(), ", $4) \
                      RETURNING n, created_at"))
                 .bind(job_id)
                 .bind(step as i64)
@@ -689,8 +825,8 @@ impl Store {
                 let n: i64 = row.get(0);
                 // The newest K, and any a calibration refers to (it serves /predict).
                 sqlx::query(
-                    "DELETE FROM checkpoints WHERE job_id = ?1 AND n <= ?2 - ?3 \
-                     AND n NOT IN (SELECT checkpoint_n FROM calibrations WHERE job_id = ?1)",
+                    "DELETE FROM checkpoints WHERE job_id = $1 AND n <= $2 - $3 \
+                     AND n NOT IN (SELECT checkpoint_n FROM calibrations WHERE job_id = $1)",
                 )
                 .bind(job_id)
                 .bind(n)
@@ -731,12 +867,12 @@ impl Store {
         let result = result.map(to_json).transpose()?;
         let mut tx = self.write_transaction().await?;
         let ended = sqlx::query(concat!(
-            "UPDATE jobs SET status = ?, result = ?, error = ?, \
+            "UPDATE jobs SET status = $1, result = $2, error = $3, \
              lease_expires_at = NULL, finished_at = ",
             now!(),
             ", updated_at = ",
             now!(),
-            " WHERE id = ? AND status = 'running' AND attempts = ?"
+            " WHERE id = $4 AND status = 'running' AND attempts = $5"
         ))
         .bind(status)
         .bind(result)
@@ -766,7 +902,7 @@ impl Store {
             now!(),
             " END, lease_expires_at = NULL, updated_at = ",
             now!(),
-            " WHERE id = ? AND status = 'running' AND attempts = ? RETURNING status"
+            " WHERE id = $1 AND status = 'running' AND attempts = $2 RETURNING status"
         ))
         .bind(id)
         .bind(lease.attempt)
@@ -791,22 +927,22 @@ impl Store {
         if !status.is_terminal() {
             return Ok(Some(DeleteOutcome::NotEnded(status)));
         }
-        let pending: bool = sqlx::query_scalar(
-            "SELECT EXISTS (SELECT 1 FROM calibrations WHERE job_id = ? \
-             AND status IN ('queued', 'running'))",
+        let pending: i64 = sqlx::query_scalar(
+            "SELECT COUNT(*) FROM calibrations WHERE job_id = $1 \
+             AND status IN ('queued', 'running')",
         )
         .bind(id)
         .fetch_one(&mut *tx)
         .await?;
-        if pending {
+        if pending > 0 {
             return Ok(Some(DeleteOutcome::CalibrationPending));
         }
         // Calibrations go with their checkpoints, the rest with the job (ON DELETE CASCADE).
-        sqlx::query("DELETE FROM checkpoints WHERE job_id = ?")
+        sqlx::query("DELETE FROM checkpoints WHERE job_id = $1")
             .bind(id)
             .execute(&mut *tx)
             .await?;
-        sqlx::query("DELETE FROM jobs WHERE id = ?")
+        sqlx::query("DELETE FROM jobs WHERE id = $1")
             .bind(id)
             .execute(&mut *tx)
             .await?;
@@ -827,7 +963,7 @@ impl Store {
                     now!(),
                     ", updated_at = ",
                     now!(),
-                    " WHERE id = ?"
+                    " WHERE id = $1"
                 ))
                 .bind(id)
                 .execute(&mut *tx)
@@ -839,7 +975,7 @@ impl Store {
                 sqlx::query(concat!(
                     "UPDATE jobs SET cancel_requested = 1, updated_at = ",
                     now!(),
-                    " WHERE id = ?"
+                    " WHERE id = $1"
                 ))
                 .bind(id)
                 .execute(&mut *tx)
@@ -861,7 +997,7 @@ impl Store {
         limit: u32,
     ) -> Result<Page<MetricPoint>, StoreError> {
         let rows: Vec<String> = sqlx::query_scalar(
-            "SELECT point FROM metrics WHERE job_id = ? AND step > ? ORDER BY step LIMIT ?",
+            "SELECT point FROM metrics WHERE job_id = $1 AND step > $2 ORDER BY step LIMIT $3",
         )
         .bind(job_id)
         .bind(i64::try_from(since).unwrap_or(i64::MAX))
@@ -882,7 +1018,7 @@ impl Store {
 
     pub async fn checkpoints(&self, job_id: JobId) -> Result<Vec<CheckpointInfo>, StoreError> {
         let rows: Vec<(i64, i64, Option<f64>, String, i64)> = sqlx::query_as(
-            "SELECT n, step, eval_reward, created_at, length(data) FROM checkpoints WHERE job_id = ? ORDER BY n",
+            "SELECT n, step, eval_reward, created_at, length(data) FROM checkpoints WHERE job_id = $1 ORDER BY n",
         )
         .bind(job_id)
         .fetch_all(&self.pool)
@@ -908,7 +1044,7 @@ impl Store {
         n: i64,
     ) -> Result<Option<Vec<u8>>, StoreError> {
         Ok(
-            sqlx::query_scalar("SELECT data FROM checkpoints WHERE job_id = ? AND n = ?")
+            sqlx::query_scalar("SELECT data FROM checkpoints WHERE job_id = $1 AND n = $2")
                 .bind(job_id)
                 .bind(n)
                 .fetch_optional(&self.pool)
@@ -918,19 +1054,19 @@ impl Store {
 
     /// Whether a job has checkpoint `n`.
     pub async fn has_checkpoint(&self, job_id: JobId, n: i64) -> Result<bool, StoreError> {
-        Ok(sqlx::query_scalar(
-            "SELECT EXISTS (SELECT 1 FROM checkpoints WHERE job_id = ? AND n = ?)",
-        )
-        .bind(job_id)
-        .bind(n)
-        .fetch_one(&self.pool)
-        .await?)
+        let found: i64 =
+            sqlx::query_scalar("SELECT COUNT(*) FROM checkpoints WHERE job_id = $1 AND n = $2")
+                .bind(job_id)
+                .bind(n)
+                .fetch_one(&self.pool)
+                .await?;
+        Ok(found > 0)
     }
 
     /// The number of the latest checkpoint of a job.
     pub async fn latest_checkpoint_n(&self, job_id: JobId) -> Result<Option<i64>, StoreError> {
         Ok(
-            sqlx::query_scalar("SELECT MAX(n) FROM checkpoints WHERE job_id = ?")
+            sqlx::query_scalar("SELECT MAX(n) FROM checkpoints WHERE job_id = $1")
                 .bind(job_id)
                 .fetch_one(&self.pool)
                 .await?,
@@ -945,10 +1081,10 @@ impl Store {
 
 /// A job's status inside a write transaction; None when there is no such job.
 async fn job_status(
-    tx: &mut sqlx::Transaction<'static, sqlx::Sqlite>,
+    tx: &mut sqlx::Transaction<'static, Any>,
     id: JobId,
 ) -> Result<Option<JobStatus>, StoreError> {
-    Ok(sqlx::query_scalar("SELECT status FROM jobs WHERE id = ?")
+    Ok(sqlx::query_scalar("SELECT status FROM jobs WHERE id = $1")
         .bind(id)
         .fetch_optional(&mut **tx)
         .await?)
@@ -957,42 +1093,41 @@ async fn job_status(
 /// Renews a worker's lease on a running job, inside a flush's transaction or alone (the
 /// heartbeat); returns whether a cancel of the job is stored. A lease that ended is not renewed:
 /// [`StoreError::LeaseLost`].
-async fn hold_job<'e>(
-    executor: impl sqlx::SqliteExecutor<'e>,
+pub(super) async fn hold_job<'e>(
+    executor: impl sqlx::AnyExecutor<'e>,
     id: JobId,
     lease: Lease,
     lease_modifier: &str,
 ) -> Result<bool, StoreError> {
-    let flag: Option<bool> = sqlx::query_scalar(concat!(
+    let flag: Option<i64> = sqlx::query_scalar(concat!(
         "UPDATE jobs SET lease_expires_at = ",
-        lease_end!(),
-        " WHERE id = ? AND status = 'running' AND attempts = ? RETURNING cancel_requested = 1"
+        lease_end!(1),
+        " WHERE id = $2 AND status = 'running' AND attempts = $3 RETURNING cancel_requested"
     ))
     .bind(lease_modifier)
     .bind(id)
     .bind(lease.attempt)
     .fetch_optional(executor)
     .await?;
-    flag.ok_or(StoreError::LeaseLost)
+    flag.map(|flag| flag != 0).ok_or(StoreError::LeaseLost)
 }
 
 /// Whether a cancel of the job is stored; a job that no longer exists counts as cancelled.
 async fn cancel_flag<'e>(
-    executor: impl sqlx::SqliteExecutor<'e>,
+    executor: impl sqlx::AnyExecutor<'e>,
     id: JobId,
 ) -> Result<bool, StoreError> {
-    let flag: Option<bool> =
-        sqlx::query_scalar("SELECT cancel_requested = 1 FROM jobs WHERE id = ?")
-            .bind(id)
-            .fetch_optional(executor)
-            .await?;
-    Ok(flag.unwrap_or(true))
+    let flag: Option<i64> = sqlx::query_scalar("SELECT cancel_requested FROM jobs WHERE id = $1")
+        .bind(id)
+        .fetch_optional(executor)
+        .await?;
+    Ok(flag.is_none_or(|flag| flag != 0))
 }
 
 /// A job that ends without succeeding ends its own certification too (a shutdown may have sent
 /// both back to the queue, or a panic left it running): nothing else would ever run it.
 async fn close_job_end_calibration(
-    tx: &mut sqlx::Transaction<'static, sqlx::Sqlite>,
+    tx: &mut sqlx::Transaction<'static, Any>,
     job_id: JobId,
     status: JobStatus,
 ) -> Result<(), StoreError> {
@@ -1001,12 +1136,12 @@ async fn close_job_end_calibration(
         _ => "failed",
     };
     sqlx::query(concat!(
-        "UPDATE calibrations SET status = ?1, error = CASE WHEN ?1 = 'failed' THEN 'its job \
+        "UPDATE calibrations SET status = $1, error = CASE WHEN $1 = 'failed' THEN 'its job \
          failed' END, finished_at = ",
         now!(),
         ", updated_at = ",
         now!(),
-        " WHERE job_id = ?2 AND at_job_end = 1 AND status IN ('queued', 'running')"
+        " WHERE job_id = $2 AND at_job_end = 1 AND status IN ('queued', 'running')"
     ))
     .bind(status)
     .bind(job_id)
@@ -1037,7 +1172,8 @@ struct JobRow {
     config: String,
     steps_done: i64,
     train_seconds: f64,
-    cancel_requested: bool,
+    /// 0 or 1 (the flags are integers on both engines).
+    cancel_requested: i64,
     latest_metrics: Option<String>,
     result: Option<String>,
     error: Option<String>,
@@ -1060,7 +1196,7 @@ impl TryFrom<JobRow> for JobRecord {
             config: parse_json(&row.config, "config")?,
             steps_done: row.steps_done as u64,
             train_seconds: row.train_seconds,
-            cancel_requested: row.cancel_requested,
+            cancel_requested: row.cancel_requested != 0,
             // A summary that no longer reads (a NaN written as null by an older version) is left
             // out of this job's view rather than failing every list that holds the job.
             latest_metrics: row
@@ -1092,7 +1228,7 @@ mod tests {
         options: StoreOptions,
     ) -> (Store, JobId, Lease, tempfile::TempDir) {
         let dir = tempfile::tempdir().unwrap();
-        let url = format!("sqlite://{}/test.db", dir.path().display());
+        let url = crate::store::test_database::url(dir.path());
         let store = Store::connect_with(&url, options).await.unwrap();
         let config = TrainConfig::preset("CartPole-v1", Algorithm::CpPpo).unwrap();
         let job = store.create_job(&config, None, 10).await.unwrap().job;
@@ -1127,7 +1263,7 @@ mod tests {
     #[tokio::test]
     async fn a_status_has_one_name_in_the_api_in_messages_and_in_the_table() {
         let (store, id, _, _dir) = store_with_a_running_job(StoreOptions::default()).await;
-        let stored: String = sqlx::query_scalar("SELECT status FROM jobs WHERE id = ?")
+        let stored: String = sqlx::query_scalar("SELECT status FROM jobs WHERE id = $1")
             .bind(id)
             .fetch_one(&store.pool)
             .await
@@ -1204,7 +1340,7 @@ mod tests {
             store.job(id).await.unwrap().unwrap().status,
             JobStatus::Running
         );
-        let worker: Option<String> = sqlx::query_scalar("SELECT worker_id FROM jobs WHERE id = ?")
+        let worker: Option<String> = sqlx::query_scalar("SELECT worker_id FROM jobs WHERE id = $1")
             .bind(id)
             .fetch_one(&store.pool)
             .await
@@ -1266,6 +1402,37 @@ mod tests {
         assert_eq!(
             store.job(id).await.unwrap().unwrap().status,
             JobStatus::Succeeded
+        );
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn concurrent_claims_take_every_job_once() {
+        let (store, _, _, _dir) = store_with_a_running_job(StoreOptions::default()).await;
+        let config = TrainConfig::preset("CartPole-v1", Algorithm::Ppo).unwrap();
+        for _ in 0..24 {
+            store.create_job(&config, None, 100).await.unwrap();
+        }
+        let claimers = (0..6).map(|w| {
+            let store = store.clone();
+            tokio::spawn(async move {
+                let mut taken = Vec::new();
+                while let Some(job) = store.claim_job(&format!("w{w}")).await.unwrap() {
+                    taken.push(job.id);
+                }
+                taken
+            })
+        });
+        let mut taken = Vec::new();
+        for claimer in claimers {
+            taken.extend(claimer.await.unwrap());
+        }
+        taken.sort();
+        let before = taken.len();
+        taken.dedup();
+        assert_eq!(
+            (before, taken.len()),
+            (24, 24),
+            "each queued job claimed exactly once"
         );
     }
 

@@ -130,7 +130,8 @@ async fn retention_and_delete_keep_the_database_bounded() {
         },
         ..ServiceConfig::default()
     };
-    let t = spawn(1, config).await;
+    // Measured on the SQLite file.
+    let t = spawn_on_sqlite(1, config).await;
     // 16 evaluations, each with a checkpoint of a 256-wide network (~1 MB with Adam's state).
     let job = json!({"env": "CartPole-v1", "total_steps": 16 * 256, "n_steps": 256,
                      "n_epochs": 1, "n_evaluations": 16, "eval_episodes": 1,
@@ -211,7 +212,8 @@ async fn a_full_database_fails_the_job_with_a_clear_error_and_the_server_serves_
         },
         ..ServiceConfig::default()
     };
-    let t = spawn(1, config).await;
+    // The size limit is SQLite's (max_page_count).
+    let t = spawn_on_sqlite(1, config).await;
     // A 1024-wide network: its first checkpoint (~30 MB with Adam's state) cannot fit.
     let id = t
         .create(
@@ -315,7 +317,7 @@ async fn a_request_over_the_time_limit_is_a_problem_document() {
         .await;
     t.server.stop().await;
     // The same database behind a server with a limit of one millisecond.
-    let db = format!("sqlite://{}/test.db", t.dir.path().display());
+    let db = t.db.clone();
     let config = ServiceConfig {
         request_timeout: Duration::from_millis(1),
         ..ServiceConfig::default()

@@ -246,7 +246,7 @@ async fn an_idempotency_key_makes_a_retried_post_return_the_same_job() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_job_whose_trainer_fails_ends_failed_with_the_message_and_the_server_carries_on() {
     let dir = tempfile::tempdir().unwrap();
-    let db = format!("sqlite://{}/test.db", dir.path().display());
+    let db = crate::database::url(dir.path());
     // A job whose stored checkpoint is corrupt: resuming it must fail, not crash the worker.
     {
         let store = cp_ppo::store::Store::connect(&db).await.unwrap();
@@ -287,6 +287,7 @@ async fn a_job_whose_trainer_fails_ends_failed_with_the_message_and_the_server_c
         server,
         client: reqwest::Client::new(),
         dir,
+        db,
     };
     let failed = t
         .wait_for(1, Duration::from_secs(30), status_is("failed"))

@@ -1,9 +1,12 @@
 //! The service over real HTTP and a real WebSocket: a server on a random port with a fresh
-//! SQLite file per test, one module per resource, and the hardening against careless and
-//! hostile use. One test binary, so that burn is linked once for all of them.
+//! database per test (SQLite, or PostgreSQL with CP_PPO_TEST_POSTGRES=1), one module per
+//! resource, and the hardening against careless and hostile use. One test binary, so that burn
+//! is linked once for all of them.
 
 mod api;
 mod calibrations;
+#[path = "../common/database.rs"]
+mod database;
 mod hardening;
 mod jobs;
 mod predict;

@@ -1,4 +1,4 @@
-//! What the service tests share: a server on a random port with a fresh SQLite file, an HTTP
+//! What the service tests share: a server on a random port with a fresh database, an HTTP
 //! client for it, polling, and readers of problem documents and streams.
 
 use std::time::{Duration, Instant};
@@ -14,11 +14,30 @@ pub struct TestServer {
     pub base: String,
     pub client: reqwest::Client,
     pub dir: tempfile::TempDir,
+    /// The server's database URL.
+    pub db: String,
 }
 
+/// A server with `workers` workers on a fresh database of the test run's engine.
 pub async fn spawn(workers: usize, config: ServiceConfig) -> TestServer {
     let dir = tempfile::tempdir().unwrap();
-    let db = format!("sqlite://{}/test.db", dir.path().display());
+    let db = crate::database::url(dir.path());
+    spawn_on(workers, config, dir, db).await
+}
+
+/// A server on a fresh SQLite file, for what only SQLite has (its file, its size limit).
+pub async fn spawn_on_sqlite(workers: usize, config: ServiceConfig) -> TestServer {
+    let dir = tempfile::tempdir().unwrap();
+    let db = crate::database::sqlite_url(dir.path());
+    spawn_on(workers, config, dir, db).await
+}
+
+async fn spawn_on(
+    workers: usize,
+    config: ServiceConfig,
+    dir: tempfile::TempDir,
+    db: String,
+) -> TestServer {
     let server = Server::start("127.0.0.1:0".parse().unwrap(), &db, workers, config)
         .await
         .unwrap();
@@ -28,6 +47,7 @@ pub async fn spawn(workers: usize, config: ServiceConfig) -> TestServer {
         base,
         client: reqwest::Client::new(),
         dir,
+        db,
     }
 }
 
