@@ -2,7 +2,8 @@
 # Scale-out, measured on this machine against a throwaway PostgreSQL cluster (and SQLite beside
 # it where both apply), with the real binary:
 #   1. throughput: JOBS identical jobs through one API process (`serve --workers 0`) and 1, then
-#      2, `cp-ppo worker` processes of one worker each: jobs per hour, and the ratio;
+#      2, `cp-ppo worker` processes of one worker each: jobs per hour, and the ratio, beside
+#      the ratio two plain `cp-ppo train` processes reach on this machine;
 #   2. idle cost: the CPU an idle worker process takes (claim polling, reaper) over 30 s;
 #   3. reads: POST /predict and GET /jobs/{id} requests/s and p99 with wrk, on SQLite and on
 #      PostgreSQL, in the same run.
@@ -36,11 +37,10 @@ pgport=$(free_port)
 "${owner[@]}" "$pgbin/initdb" -D "$dir/pg" -U postgres --auth=trust > /dev/null
 "${owner[@]}" "$pgbin/pg_ctl" -D "$dir/pg" -l "$dir/pg.log" -w \
     -o "-p $pgport -k $dir -c listen_addresses=127.0.0.1" start > /dev/null
-database_n=0
-new_database() {  # prints a fresh PostgreSQL database's URL
-    database_n=$((database_n + 1))
-    "$pgbin/createdb" -h 127.0.0.1 -p "$pgport" -U postgres "bench_$database_n"
-    echo "postgres://postgres@127.0.0.1:$pgport/bench_$database_n"
+new_database() {  # prints a fresh PostgreSQL database's URL (called in a subshell)
+    local name="bench_$(date +%s%N)"
+    "$pgbin/createdb" -h 127.0.0.1 -p "$pgport" -U postgres "$name"
+    echo "postgres://postgres@127.0.0.1:$pgport/$name"
 }
 
 serve_api() {  # serve_api DB WORKERS: starts a server, prints its base URL
@@ -62,8 +62,9 @@ sys.exit(0 if all(j["status"] in ("succeeded", "failed", "cancelled") for j in j
 }
 
 # --- 1. Throughput with 1 and 2 worker processes. ---
-# CartPole, 40 updates of 512 steps, no certification: training is what the workers share.
-job='{"env": "CartPole-v1", "total_steps": 20480, "n_steps": 512, "certify_episodes": 0}'
+# CartPole, 160 updates of 512 steps (a few seconds each), no certification: training is
+# what the workers share.
+job='{"env": "CartPole-v1", "total_steps": 81920, "n_steps": 512, "certify_episodes": 0}'
 declare -A per_hour
 for workers in 1 2; do
     db=$(new_database)
@@ -89,6 +90,14 @@ print(dict(collections.Counter(j["worker"].split("/")[0] for j in json.load(sys.
     for pid in "${started[@]}"; do kill "$pid"; done
 done
 python3 -c "print(f'throughput ratio, 2 processes / 1: {${per_hour[2]} / ${per_hour[1]}:.2f}')"
+# The machine's own ceiling for two CPU-bound processes: the same training as the jobs, by the
+# CLI, one alone and then two at once.
+echo "$job" > "$dir/job.json"
+train() { "$bin" train --config "$dir/job.json" --seed "$1" --json > /dev/null; }
+t0=$(date +%s.%N); train 1; t1=$(date +%s.%N)
+train 1 & train 2 & wait
+t2=$(date +%s.%N)
+python3 -c "print(f'reference, cp-ppo train: one alone {$t1 - $t0:.2f} s, two at once {$t2 - $t1:.2f} s: ratio {2 * ($t1 - $t0) / ($t2 - $t1):.2f}')"
 
 # --- 2. What an idle worker process costs. ---
 db=$(new_database)

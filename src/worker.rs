@@ -17,7 +17,9 @@ use crate::agent::eval::Evaluation;
 use crate::agent::{Checkpoint, MetricPoint, Observer, Outcome, StopSignal, TrainResult, Trainer};
 use crate::store::calibrations::{CalibrationRecord, ClaimedCalibration, JobEndCalibration};
 use crate::store::notify::{Notifier, StatusEvent, StreamMessage};
-use crate::store::{ClaimedJob, JobId, JobStatus, Lease, NewCheckpoint, Store, StoreError};
+use crate::store::{
+    ClaimedJob, JobId, JobStatus, Lease, NewCheckpoint, Store, StoreError, StoreEvent,
+};
 
 /// Metric points are committed at least this often while a job runs (one transaction each):
 /// often enough for a live dashboard, rarely enough to cost training nothing measurable.
@@ -32,16 +34,33 @@ const FIRST_RETRY_DELAY: Duration = Duration::from_millis(50);
 /// cancel answered by any process stops the job within this).
 pub const HEARTBEAT: Duration = Duration::from_millis(500);
 
-/// The stop signals of the work running in this process, the shutdown flag, and the bell that
-/// wakes idle workers when a job is queued.
-#[derive(Default)]
+/// The stop signals of the work running in this process, the shutdown flag, the bell that
+/// wakes idle workers when a job is queued, and the news of jobs that other processes changed.
 pub struct JobControl {
     running: Mutex<HashMap<Task, Arc<StopSignal>>>,
     shutdown: AtomicBool,
     bell: (Mutex<u64>, Condvar),
+    changed: tokio::sync::broadcast::Sender<JobId>,
+}
+
+impl Default for JobControl {
+    fn default() -> Self {
+        JobControl {
+            running: Mutex::default(),
+            shutdown: AtomicBool::default(),
+            bell: Default::default(),
+            // Lagging is harmless: a stream that lagged reads the store.
+            changed: tokio::sync::broadcast::channel(1024).0,
+        }
+    }
 }
 
 impl JobControl {
+    /// The ids of the jobs that some process changed (PostgreSQL's events; nothing on SQLite).
+    pub fn changes(&self) -> tokio::sync::broadcast::Receiver<JobId> {
+        self.changed.subscribe()
+    }
+
     /// Cancels a job running here; false when it does not run here (the store's flag, which
     /// its worker reads at the start and at every flush, still reaches it).
     pub fn cancel(&self, job_id: JobId) -> bool {
@@ -163,12 +182,13 @@ pub fn process_name() -> Arc<str> {
 pub struct WorkerPool {
     handles: Vec<JoinHandle<()>>,
     reaper: tokio::task::JoinHandle<()>,
+    listener: tokio::task::JoinHandle<()>,
     control: Arc<JobControl>,
 }
 
 impl WorkerPool {
-    /// Starts `workers` worker threads and the reaper, which requeues the work whose lease
-    /// ended (its worker's process died) every half lease, from this process.
+    /// Starts `workers` worker threads, the reaper, which requeues the work whose lease ended
+    /// (its worker's process died) every half lease, and the listener of the store's events.
     pub fn start(workers: usize, ctx: WorkerContext) -> std::io::Result<WorkerPool> {
         let handles = (0..workers)
             .map(|i| {
@@ -180,10 +200,12 @@ impl WorkerPool {
             })
             .collect::<std::io::Result<Vec<_>>>()?;
         let (runtime, control) = (ctx.runtime.clone(), ctx.control.clone());
+        let listener = runtime.spawn(listen(ctx.store.clone(), control.clone()));
         let reaper = runtime.spawn(reap(ctx));
         Ok(WorkerPool {
             handles,
             reaper,
+            listener,
             control,
         })
     }
@@ -194,6 +216,7 @@ impl WorkerPool {
     pub async fn stop(self, grace: Duration) {
         self.control.shutdown();
         self.reaper.abort();
+        self.listener.abort();
         let handles = self.handles;
         let mut joined = tokio::task::spawn_blocking(move || {
             for handle in handles {
@@ -208,6 +231,27 @@ impl WorkerPool {
             self.control.abandon_all();
             let _ = joined.await;
         }
+    }
+}
+
+/// Hears of what other processes commit (PostgreSQL): a cancel reaches a job running here at
+/// once (the heartbeat would within half a second), and the streams hear of every change.
+async fn listen(store: Store, control: Arc<JobControl>) {
+    let listened = store
+        .listen(|event| {
+            let id = match event {
+                StoreEvent::CancelRequested(id) => {
+                    control.cancel(id);
+                    id
+                }
+                StoreEvent::Changed(id) => id,
+            };
+            // None listens in a process without streams.
+            let _ = control.changed.send(id);
+        })
+        .await;
+    if let Err(e) = listened {
+        tracing::warn!("not listening to the store's events ({e}): heartbeats and polls only");
     }
 }
 

@@ -238,7 +238,7 @@ fn two_servers_on_one_database_never_take_each_others_jobs() {
     second.kill();
 }
 
-/// One API process and two worker processes: the jobs spread over both; a SIGKILLed worker's
+/// One API process and two worker processes: six jobs spread over both; a SIGKILLed worker's
 /// job resumes on the other once its lease has ended and ends with the uninterrupted run's
 /// history; the API's stream follows a job trained elsewhere; a cancel posted to the API stops
 /// a job on a worker process within a heartbeat or two.
@@ -248,7 +248,26 @@ fn worker_processes_share_the_queue_obey_the_api_and_take_over_a_killed_ones_job
     let db = database::url(dir.path());
     let api = serve(&db, free_port(), "0", &[]);
     let mut workers = [start_worker(&db), start_worker(&db)];
-    let kept = api.create(&job());
+    // Four short jobs first: both processes take some.
+    let short = json!({"env": "CartPole-v1", "total_steps": 2048, "n_steps": 256,
+                       "n_evaluations": 2, "eval_episodes": 2, "certify_episodes": 0});
+    let shorts: Vec<String> = (0..4)
+        .map(|_| format!("{}/jobs/{}", api.base, api.create(&short)["id"]))
+        .collect();
+    let mut holders = std::collections::HashSet::new();
+    for url in &shorts {
+        let done = wait_for(url, Duration::from_secs(60), |j| j["status"] == "succeeded");
+        holders.insert(done["worker"].as_str().unwrap().to_string());
+    }
+    assert_eq!(
+        holders.len(),
+        2,
+        "the jobs spread over both processes: {holders:?}"
+    );
+    // Long enough to be killed mid-way: 100 updates, a checkpoint after every 10.
+    let kept = api.create(&json!({"env": "Pendulum-v1", "total_steps": 100 * 1024,
+        "n_steps": 256, "n_epochs": 2, "n_min": 50, "n_update": 2, "n_evaluations": 10,
+        "eval_episodes": 2, "seed": 9}));
     let long = api.create(&json!({"env": "CartPole-v1", "total_steps": 1_000_000}));
     let (kept_id, long_id) = (kept["id"].as_i64().unwrap(), long["id"].as_i64().unwrap());
     let config: TrainConfig = serde_json::from_value(kept["config"].clone()).unwrap();
@@ -262,11 +281,12 @@ fn worker_processes_share_the_queue_obey_the_api_and_take_over_a_killed_ones_job
         "one job on each worker process"
     );
 
-    // Past the kept job's first checkpoint (step 4096), SIGKILL the worker process holding it
+    // Past the kept job's first checkpoint (step 10240), SIGKILL the worker process holding it
     // (a worker is named `host:pid/n`).
-    wait_for(&kept_url, Duration::from_secs(60), |j| {
-        j["progress"]["steps_done"].as_u64().unwrap_or(0) >= 5 * 1024
+    let past = wait_for(&kept_url, Duration::from_secs(60), |j| {
+        j["progress"]["steps_done"].as_u64().unwrap_or(0) >= 11 * 1024
     });
+    assert_eq!(past["status"], "running", "killed mid-way: {past}");
     let held_by = first_run["worker"].as_str().unwrap();
     let index = workers
         .iter()

@@ -318,6 +318,7 @@ async fn follow(state: &AppState, id: JobId, stream: &mut Stream) -> Result<(), 
     ping.reset();
     let mut store_poll = tokio::time::interval(STORE_POLL);
     store_poll.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    let mut changes = state.control.changes();
     loop {
         let event = tokio::select! {
             event = events.recv() => event,
@@ -338,6 +339,21 @@ async fn follow(state: &AppState, id: JobId, stream: &mut Stream) -> Result<(), 
             }
             _ = store_poll.tick() => {
                 if !state.control.runs_here(id) && catch_up(state, id, stream, &mut sent).await? {
+                    return stream.close().await;
+                }
+                continue;
+            }
+            // Another process announced a change (PostgreSQL): read it now, not at the poll.
+            changed = changes.recv() => {
+                let ours = match changed {
+                    Ok(job) => job == id,
+                    Err(RecvError::Lagged(_)) => true,
+                    Err(RecvError::Closed) => false,
+                };
+                if ours
+                    && !state.control.runs_here(id)
+                    && catch_up(state, id, stream, &mut sent).await?
+                {
                     return stream.close().await;
                 }
                 continue;

@@ -279,33 +279,31 @@ impl Store {
         lease: Lease,
         done: u64,
     ) -> Result<(), StoreError> {
-        let held = sqlx::query(concat!(
-            "UPDATE calibrations SET episodes_done = $1, lease_expires_at = ",
-            lease_end!(2),
-            ", updated_at = ",
-            now!(),
-            " WHERE id = $3 AND status = 'running' AND attempts = $4"
-        ))
-        .bind(done as i64)
-        .bind(self.lease_modifier())
-        .bind(id)
-        .bind(lease.attempt)
-        .execute(&self.pool)
-        .await?
-        .rows_affected();
-        if held == 0 {
-            return Err(StoreError::LeaseLost);
-        }
-        Ok(())
+        self.hold_calibration(id, lease, Some(done)).await
     }
 
     /// Renews the worker's lease on a running calibration.
     pub async fn renew_calibration_lease(&self, id: i64, lease: Lease) -> Result<(), StoreError> {
+        self.hold_calibration(id, lease, None).await
+    }
+
+    /// Renews the lease (and records the episodes done, when given); a lease that ended is
+    /// not renewed: [`StoreError::LeaseLost`].
+    async fn hold_calibration(
+        &self,
+        id: i64,
+        lease: Lease,
+        done: Option<u64>,
+    ) -> Result<(), StoreError> {
         let held = sqlx::query(concat!(
-            "UPDATE calibrations SET lease_expires_at = ",
-            lease_end!(1),
-            " WHERE id = $2 AND status = 'running' AND attempts = $3"
+            "UPDATE calibrations SET episodes_done = COALESCE($1, episodes_done), \
+             updated_at = CASE WHEN $1 IS NULL THEN updated_at ELSE ",
+            now!(),
+            " END, lease_expires_at = ",
+            lease_end!(2),
+            " WHERE id = $3 AND status = 'running' AND attempts = $4"
         ))
+        .bind(done.map(|done| done as i64))
         .bind(self.lease_modifier())
         .bind(id)
         .bind(lease.attempt)

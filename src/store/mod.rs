@@ -395,7 +395,39 @@ pub struct JobFilter {
 pub struct Store {
     pool: AnyPool,
     dialect: Dialect,
+    /// For the LISTEN connection ([`Store::listen`]), which is PostgreSQL's own.
+    url: std::sync::Arc<str>,
     options: StoreOptions,
+}
+
+/// The PostgreSQL channel on which the store announces what it committed of a job to every
+/// process: `c<id>` (its points, checkpoints or status changed) or `x<id>` (a cancel of it).
+const EVENTS_CHANNEL: &str = "cp_ppo_jobs";
+
+/// A change of a job that some process committed, as [`Store::listen`] hears of it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StoreEvent {
+    Changed(JobId),
+    CancelRequested(JobId),
+}
+
+impl StoreEvent {
+    fn payload(self) -> String {
+        match self {
+            StoreEvent::Changed(id) => format!("c{id}"),
+            StoreEvent::CancelRequested(id) => format!("x{id}"),
+        }
+    }
+
+    fn parse(payload: &str) -> Option<StoreEvent> {
+        let (kind, id) = payload.split_at_checked(1)?;
+        let id = JobId(id.parse().ok()?);
+        match kind {
+            "c" => Some(StoreEvent::Changed(id)),
+            "x" => Some(StoreEvent::CancelRequested(id)),
+            _ => None,
+        }
+    }
 }
 
 /// The engine behind a store, for the little SQL and set-up that differ.
@@ -481,8 +513,48 @@ impl Store {
         Ok(Store {
             pool,
             dialect,
+            url: url.into(),
             options: store_options,
         })
+    }
+
+    /// Announces `event` to every process's [`Store::listen`] when the transaction commits
+    /// (PostgreSQL's NOTIFY; nothing on SQLite, whose processes share one machine and poll).
+    async fn announce(
+        &self,
+        executor: impl sqlx::AnyExecutor<'_>,
+        event: StoreEvent,
+    ) -> Result<(), StoreError> {
+        if self.dialect == Dialect::Postgres {
+            // NOTIFY takes no parameters; the payload is a letter and an integer.
+            let notify = format!("NOTIFY {EVENTS_CHANNEL}, '{}'", event.payload());
+            executor.execute(sqlx::AssertSqlSafe(notify)).await?;
+        }
+        Ok(())
+    }
+
+    /// Calls `on_event` for every change of a job that any process commits, for as long as
+    /// the future runs (PostgreSQL's LISTEN; a lost connection is made again, and what was
+    /// announced meanwhile is missed: listeners also poll). Returns at once on SQLite.
+    pub async fn listen(&self, on_event: impl Fn(StoreEvent)) -> Result<(), StoreError> {
+        if self.dialect != Dialect::Postgres {
+            return Ok(());
+        }
+        let mut listener = sqlx::postgres::PgListener::connect(&self.url).await?;
+        listener.listen(EVENTS_CHANNEL).await?;
+        loop {
+            match listener.recv().await {
+                Ok(notification) => {
+                    if let Some(event) = StoreEvent::parse(notification.payload()) {
+                        on_event(event);
+                    }
+                }
+                Err(e) => {
+                    tracing::warn!("listening to the store's events: {e}; again in 1 s");
+                    tokio::time::sleep(std::time::Duration::from_secs(1)).await;
+                }
+            }
+        }
     }
 
     pub fn dialect(&self) -> Dialect {
@@ -666,6 +738,7 @@ impl Store {
             .bind(resume_step)
             .execute(&mut *tx)
             .await?;
+        self.announce(&mut *tx, StoreEvent::Changed(id)).await?;
         tx.commit().await?;
         Ok(Some(ClaimedJob {
             id,
@@ -843,6 +916,7 @@ impl Store {
             }
             None => None,
         };
+        self.announce(&mut *tx, StoreEvent::Changed(job_id)).await?;
         tx.commit().await?;
         Ok(RecordedProgress {
             checkpoint: info,
@@ -888,6 +962,7 @@ impl Store {
         if status != JobStatus::Succeeded {
             close_job_end_calibration(&mut tx, id, status).await?;
         }
+        self.announce(&mut *tx, StoreEvent::Changed(id)).await?;
         tx.commit().await?;
         Ok(())
     }
@@ -912,6 +987,7 @@ impl Store {
         if status == JobStatus::Cancelled {
             close_job_end_calibration(&mut tx, id, status).await?;
         }
+        self.announce(&mut *tx, StoreEvent::Changed(id)).await?;
         tx.commit().await?;
         Ok(status)
     }
@@ -956,33 +1032,41 @@ impl Store {
         let Some(status) = job_status(&mut tx, id).await? else {
             return Ok(None);
         };
-        let outcome = match status {
-            JobStatus::Queued => {
-                sqlx::query(concat!(
-                    "UPDATE jobs SET status = 'cancelled', cancel_requested = 1, finished_at = ",
-                    now!(),
-                    ", updated_at = ",
-                    now!(),
-                    " WHERE id = $1"
-                ))
-                .bind(id)
-                .execute(&mut *tx)
-                .await?;
+        if status.is_terminal() {
+            return Ok(Some(CancelOutcome::AlreadyEnded(status)));
+        }
+        // One statement decides, on the row as it is now: a queued job ends cancelled, a
+        // running one is flagged for its worker (a claim between the read above and this one,
+        // on PostgreSQL, leaves it running and flagged).
+        let now_status: Option<JobStatus> = sqlx::query_scalar(concat!(
+            "UPDATE jobs SET cancel_requested = 1, \
+             status = CASE WHEN status = 'queued' THEN 'cancelled' ELSE status END, \
+             finished_at = CASE WHEN status = 'queued' THEN ",
+            now!(),
+            " ELSE finished_at END, updated_at = ",
+            now!(),
+            " WHERE id = $1 AND status IN ('queued', 'running') RETURNING status"
+        ))
+        .bind(id)
+        .fetch_optional(&mut *tx)
+        .await?;
+        let outcome = match now_status {
+            Some(JobStatus::Cancelled) => {
                 close_job_end_calibration(&mut tx, id, JobStatus::Cancelled).await?;
+                self.announce(&mut *tx, StoreEvent::Changed(id)).await?;
                 CancelOutcome::CancelledWhileQueued
             }
-            JobStatus::Running => {
-                sqlx::query(concat!(
-                    "UPDATE jobs SET cancel_requested = 1, updated_at = ",
-                    now!(),
-                    " WHERE id = $1"
-                ))
-                .bind(id)
-                .execute(&mut *tx)
-                .await?;
+            Some(_) => {
+                self.announce(&mut *tx, StoreEvent::CancelRequested(id))
+                    .await?;
                 CancelOutcome::Requested
             }
-            ended => CancelOutcome::AlreadyEnded(ended),
+            // It ended meanwhile.
+            None => CancelOutcome::AlreadyEnded(
+                job_status(&mut tx, id)
+                    .await?
+                    .ok_or_else(|| StoreError::Corrupt(format!("job {id} missing")))?,
+            ),
         };
         tx.commit().await?;
         Ok(Some(outcome))
@@ -1403,6 +1487,63 @@ mod tests {
             store.job(id).await.unwrap().unwrap().status,
             JobStatus::Succeeded
         );
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn every_listener_hears_of_progress_and_of_a_cancel_on_postgres() {
+        let (store, id, lease, _dir) = store_with_a_running_job(StoreOptions::default()).await;
+        let (heard, mut events) = tokio::sync::mpsc::unbounded_channel();
+        let listener = store.clone();
+        let listening = tokio::spawn(async move {
+            listener
+                .listen(move |event| {
+                    let _ = heard.send(event);
+                })
+                .await
+        });
+        if store.dialect() == Dialect::Sqlite {
+            // Nothing to hear on SQLite: its processes poll.
+            assert!(listening.await.unwrap().is_ok());
+            return;
+        }
+        // Flushes until the listener, connecting meanwhile, hears one.
+        let deadline = tokio::time::Instant::now() + Duration::from_secs(10);
+        loop {
+            store
+                .record_progress(id, lease, &[], 0.0, None)
+                .await
+                .unwrap();
+            let next = tokio::time::timeout(Duration::from_millis(100), events.recv()).await;
+            if let Ok(Some(event)) = next {
+                assert_eq!(event, StoreEvent::Changed(id));
+                break;
+            }
+            assert!(tokio::time::Instant::now() < deadline, "no event heard");
+        }
+        store.request_cancel(id).await.unwrap();
+        let cancel = loop {
+            let event = tokio::time::timeout(Duration::from_secs(5), events.recv())
+                .await
+                .expect("the cancel is heard")
+                .unwrap();
+            if event != StoreEvent::Changed(id) {
+                break event;
+            }
+        };
+        assert_eq!(cancel, StoreEvent::CancelRequested(id));
+        listening.abort();
+    }
+
+    #[test]
+    fn an_event_reads_back_from_its_payload() {
+        for event in [
+            StoreEvent::Changed(JobId(7)),
+            StoreEvent::CancelRequested(JobId(123_456)),
+        ] {
+            assert_eq!(StoreEvent::parse(&event.payload()), Some(event));
+        }
+        assert_eq!(StoreEvent::parse("q1"), None);
+        assert_eq!(StoreEvent::parse("c"), None);
     }
 
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
