@@ -21,7 +21,8 @@ services:
     volumes:
       - pgdata:/var/lib/postgresql/data
     healthcheck:
-      test: ["CMD-SHELL", "pg_isready -U cp_ppo -d cp_ppo"]
+      # Over TCP: on a fresh volume the image's set-up server answers on the socket only.
+      test: ["CMD-SHELL", "pg_isready -h 127.0.0.1 -U cp_ppo -d cp_ppo"]
       interval: 2s
       timeout: 5s
       retries: 30
@@ -30,6 +31,7 @@ services:
     build: .
     image: cp-ppo
     command: ["serve", "--workers", "0"]
+    restart: on-failure
     environment:
       <<: *database
       CP_PPO_API_TOKEN: ${CP_PPO_API_TOKEN:?set CP_PPO_API_TOKEN to the token clients send}
@@ -42,6 +44,7 @@ services:
   worker:
     image: cp-ppo
     command: ["worker"]
+    restart: on-failure
     environment:
       <<: *database
       # One training thread per container; scale with --scale worker=N.

@@ -29,14 +29,15 @@ dir="$(mktemp -d)"
 pids=()
 cleanup() {
     for pid in "${pids[@]}"; do kill "$pid" 2> /dev/null || true; done
-    "${owner[@]}" "$pgbin/pg_ctl" -D "$dir/pg" stop -m fast > /dev/null 2>&1 || true
+    (cd "$dir" && "${owner[@]}" "$pgbin/pg_ctl" -D "$dir/pg" stop -m fast > /dev/null 2>&1) || true
     rm -rf "$dir"
 }
 trap cleanup EXIT
 pgport=$(free_port)
-"${owner[@]}" "$pgbin/initdb" -D "$dir/pg" -U postgres --auth=trust > /dev/null
-"${owner[@]}" "$pgbin/pg_ctl" -D "$dir/pg" -l "$dir/pg.log" -w \
-    -o "-p $pgport -k $dir -c listen_addresses=127.0.0.1" start > /dev/null
+# From a folder the postgres user can enter: PostgreSQL's programs return to it.
+(cd "$dir" && "${owner[@]}" "$pgbin/initdb" -D "$dir/pg" -U postgres --auth=trust --locale=C > /dev/null)
+(cd "$dir" && "${owner[@]}" "$pgbin/pg_ctl" -D "$dir/pg" -l "$dir/pg.log" -w \
+    -o "-p $pgport -k $dir -c listen_addresses=127.0.0.1" start > /dev/null)
 new_database() {  # prints a fresh PostgreSQL database's URL (called in a subshell)
     local name="bench_$(date +%s%N)"
     "$pgbin/createdb" -h 127.0.0.1 -p "$pgport" -U postgres "$name"
@@ -118,7 +119,8 @@ for engine in sqlite postgres; do
     if [ "$engine" = sqlite ]; then db="sqlite://$dir/bench.db"; else db=$(new_database); fi
     base=$(serve_api "$db" 1)
     id=$(post "$base" '{"env": "CartPole-v1", "total_steps": 4096, "n_evaluations": 1, "certify_episodes": 0}' | id_of)
-    until curl -sf "$base/jobs/$id" | grep -q '"status":"succeeded"'; do sleep 0.2; done
+    until curl -sf "$base/jobs/$id" | grep -qE '"status":"(succeeded|failed)"'; do sleep 0.2; done
+    curl -sf "$base/jobs/$id" | grep -q '"status":"succeeded"' || { echo "the model's job failed" >&2; exit 1; }
     cat > "$dir/predict.lua" << LUA
 wrk.method = "POST"
 wrk.headers["Content-Type"] = "application/json"

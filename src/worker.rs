@@ -237,7 +237,7 @@ impl WorkerPool {
 /// Hears of what other processes commit (PostgreSQL): a cancel reaches a job running here at
 /// once (the heartbeat would within half a second), and the streams hear of every change.
 async fn listen(store: Store, control: Arc<JobControl>) {
-    let listened = store
+    store
         .listen(|event| {
             let id = match event {
                 StoreEvent::CancelRequested(id) => {
@@ -250,9 +250,6 @@ async fn listen(store: Store, control: Arc<JobControl>) {
             let _ = control.changed.send(id);
         })
         .await;
-    if let Err(e) = listened {
-        tracing::warn!("not listening to the store's events ({e}): heartbeats and polls only");
-    }
 }
 
 /// Requeues the work whose lease ended, now and then every half lease; wakes the workers when

@@ -126,6 +126,7 @@ impl From<StoreError> for ApiError {
             StoreError::QueueFull { queued, what } => ApiError::TooManyRequests(format!(
                 "the queue is full ({queued} {what} queued); retry later"
             )),
+            missing @ StoreError::NoCheckpoint(..) => ApiError::NotFound(missing.to_string()),
             StoreError::IdempotencyConflict => ApiError::Unprocessable(
                 "this Idempotency-Key was already used with a different request body".into(),
             ),

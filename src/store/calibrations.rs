@@ -104,6 +104,17 @@ impl Store {
         max_queued: i64,
     ) -> Result<RequestedCalibration, StoreError> {
         let mut tx = self.write_transaction().await?;
+        self.lock_job(&mut tx, job_id).await?;
+        // Looked up under the lock: the retention may have pruned it since the caller looked.
+        let kept: i64 =
+            sqlx::query_scalar("SELECT COUNT(*) FROM checkpoints WHERE job_id = $1 AND n = $2")
+                .bind(job_id)
+                .bind(n)
+                .fetch_one(&mut *tx)
+                .await?;
+        if kept == 0 {
+            return Err(StoreError::NoCheckpoint(job_id, n));
+        }
         let existing: Option<i64> = sqlx::query_scalar(
             "SELECT id FROM calibrations WHERE job_id = $1 AND checkpoint_n = $2 AND episodes = $3 \
              AND test_episodes = $4 AND seed = $5 AND status IN ('queued', 'running', 'succeeded') \

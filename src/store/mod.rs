@@ -75,6 +75,8 @@ pub enum StoreError {
     /// and maybe claimed again): the write was refused, and the worker must stop.
     #[error("the lease on this work was lost: it expired and the work went back to the queue")]
     LeaseLost,
+    #[error("job {0} has no checkpoint {1}")]
+    NoCheckpoint(JobId, i64),
 }
 
 impl StoreError {
@@ -536,12 +538,29 @@ impl Store {
     /// Calls `on_event` for every change of a job that any process commits, for as long as
     /// the future runs (PostgreSQL's LISTEN; a lost connection is made again, and what was
     /// announced meanwhile is missed: listeners also poll). Returns at once on SQLite.
-    pub async fn listen(&self, on_event: impl Fn(StoreEvent)) -> Result<(), StoreError> {
+    pub async fn listen(&self, on_event: impl Fn(StoreEvent)) {
         if self.dialect != Dialect::Postgres {
-            return Ok(());
+            return;
         }
-        let mut listener = sqlx::postgres::PgListener::connect(&self.url).await?;
-        listener.listen(EVENTS_CHANNEL).await?;
+        let mut delay = std::time::Duration::from_secs(1);
+        let mut listener = loop {
+            let connected = async {
+                let mut listener = sqlx::postgres::PgListener::connect(&self.url).await?;
+                listener.listen(EVENTS_CHANNEL).await?;
+                Ok::<_, sqlx::Error>(listener)
+            };
+            match connected.await {
+                Ok(listener) => break listener,
+                Err(e) => {
+                    tracing::warn!(
+                        "cannot listen to the store's events ({e}); heartbeats and polls \
+                         only until a try in {delay:?} succeeds"
+                    );
+                    tokio::time::sleep(delay).await;
+                    delay = (delay * 2).min(std::time::Duration::from_secs(30));
+                }
+            }
+        };
         loop {
             match listener.recv().await {
                 Ok(notification) => {
@@ -572,6 +591,23 @@ impl Store {
         })
     }
 
+    /// Takes the job's row lock for the transaction on PostgreSQL, where a flush (which takes
+    /// it first, renewing its lease) prunes checkpoints that a calibration request or a delete
+    /// looks at; SQLite's write transactions are serial already.
+    async fn lock_job(
+        &self,
+        tx: &mut sqlx::Transaction<'static, Any>,
+        id: JobId,
+    ) -> Result<(), StoreError> {
+        if self.dialect == Dialect::Postgres {
+            sqlx::query("SELECT id FROM jobs WHERE id = $1 FOR UPDATE")
+                .bind(id)
+                .execute(&mut **tx)
+                .await?;
+        }
+        Ok(())
+    }
+
     /// How long a claim holds its work without a renewal.
     pub fn lease(&self) -> std::time::Duration {
         self.options.lease
@@ -590,6 +626,25 @@ impl Store {
         idempotency: Option<(&str, &str)>,
         max_queued: i64,
     ) -> Result<CreatedJob, StoreError> {
+        // A second try finds the key that a concurrent request with the same one committed
+        // first (PostgreSQL; SQLite's write lock serialises the two).
+        match self.try_create_job(config, idempotency, max_queued).await? {
+            Some(created) => Ok(created),
+            None => self
+                .try_create_job(config, idempotency, max_queued)
+                .await?
+                .ok_or_else(|| StoreError::Corrupt("an idempotency key vanished".into())),
+        }
+    }
+
+    /// [`Store::create_job`], or None (nothing stored) when another request stored the same
+    /// idempotency key since this one looked.
+    async fn try_create_job(
+        &self,
+        config: &TrainConfig,
+        idempotency: Option<(&str, &str)>,
+        max_queued: i64,
+    ) -> Result<Option<CreatedJob>, StoreError> {
         let mut tx = self.write_transaction().await?;
         if let Some((key, hash)) = idempotency {
             let row =
@@ -607,10 +662,10 @@ impl Store {
                     .job(id)
                     .await?
                     .ok_or_else(|| StoreError::Corrupt(format!("job {id} missing")))?;
-                return Ok(CreatedJob {
+                return Ok(Some(CreatedJob {
                     job,
                     created: false,
-                });
+                }));
             }
         }
         let queued: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE status = 'queued'")
@@ -632,19 +687,30 @@ impl Store {
         .fetch_one(&mut *tx)
         .await?;
         if let Some((key, hash)) = idempotency {
-            sqlx::query(concat!("INSERT INTO idempotency_keys (key, request_hash, job_id, created_at) VALUES ($1, $2, $3, ", now!(), ")"))
+            let stored = sqlx::query(concat!(
+                "INSERT INTO idempotency_keys (key, request_hash, job_id, created_at) \
+                 VALUES ($1, $2, $3, ",
+                now!(),
+                ") ON CONFLICT (key) DO NOTHING"
+            ))
             .bind(key)
             .bind(hash)
             .bind(id)
             .execute(&mut *tx)
-            .await?;
+            .await?
+            .rows_affected();
+            if stored == 0 {
+                // Rolled back with the job: the caller tries again and finds the key.
+                return Ok(None);
+            }
         }
+        self.announce(&mut *tx, StoreEvent::Changed(id)).await?;
         tx.commit().await?;
         let job = self
             .job(id)
             .await?
             .ok_or_else(|| StoreError::Corrupt(format!("job {id} missing")))?;
-        Ok(CreatedJob { job, created: true })
+        Ok(Some(CreatedJob { job, created: true }))
     }
 
     pub async fn job(&self, id: JobId) -> Result<Option<JobRecord>, StoreError> {
@@ -997,6 +1063,7 @@ impl Store {
     /// jobs are deleted stops growing.
     pub async fn delete_job(&self, id: JobId) -> Result<Option<DeleteOutcome>, StoreError> {
         let mut tx = self.write_transaction().await?;
+        self.lock_job(&mut tx, id).await?;
         let Some(status) = job_status(&mut tx, id).await? else {
             return Ok(None);
         };
@@ -1503,7 +1570,7 @@ mod tests {
         });
         if store.dialect() == Dialect::Sqlite {
             // Nothing to hear on SQLite: its processes poll.
-            assert!(listening.await.unwrap().is_ok());
+            listening.await.unwrap();
             return;
         }
         // Flushes until the listener, connecting meanwhile, hears one.
@@ -1532,6 +1599,27 @@ mod tests {
         };
         assert_eq!(cancel, StoreEvent::CancelRequested(id));
         listening.abort();
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn concurrent_posts_with_one_idempotency_key_make_one_job() {
+        let (store, _, _, _dir) = store_with_a_running_job(StoreOptions::default()).await;
+        let config = TrainConfig::preset("CartPole-v1", Algorithm::Ppo).unwrap();
+        let posts = (0..8).map(|_| {
+            let (store, config) = (store.clone(), config.clone());
+            tokio::spawn(async move {
+                store
+                    .create_job(&config, Some(("key", "hash")), 100)
+                    .await
+                    .unwrap()
+            })
+        });
+        let mut made = Vec::new();
+        for post in posts {
+            made.push(post.await.unwrap());
+        }
+        assert!(made.iter().all(|m| m.job.id == made[0].job.id), "one job");
+        assert_eq!(made.iter().filter(|m| m.created).count(), 1);
     }
 
     #[test]

@@ -60,7 +60,14 @@ fn postgres_bin() -> PathBuf {
         })
         .unwrap_or_default();
     versions.retain(|bin| bin.join("initdb").exists());
-    versions.sort();
+    // The newest: by version number (9.6 < 15).
+    versions.sort_by_key(|bin| {
+        let version = bin
+            .parent()
+            .and_then(|v| v.file_name())
+            .and_then(|v| v.to_str());
+        version.and_then(|v| v.split('.').next()?.parse::<u32>().ok())
+    });
     versions.pop().unwrap_or_else(|| {
         panic!(
             "CP_PPO_TEST_POSTGRES is set but no PostgreSQL server is installed (no initdb on the \
@@ -76,15 +83,18 @@ fn is_root() -> bool {
         .is_ok_and(|out| String::from_utf8_lossy(&out.stdout).trim() == "0")
 }
 
-/// `program args...`, as the `postgres` user when this process is root.
-fn as_owner(program: &Path) -> Command {
-    if is_root() {
+/// `program args...` in `dir`, as the `postgres` user when this process is root (from a
+/// folder that user can enter: PostgreSQL's programs return to it when they find themselves).
+fn as_owner(program: &Path, dir: &Path) -> Command {
+    let mut command = if is_root() {
         let mut command = Command::new("runuser");
         command.args(["-u", "postgres", "--"]).arg(program);
         command
     } else {
         Command::new(program)
-    }
+    };
+    command.current_dir(dir);
+    command
 }
 
 fn free_port() -> u16 {
@@ -113,10 +123,18 @@ impl Cluster {
             assert!(status.success(), "chown of the cluster's folder failed");
         }
         let data = dir.join("data");
-        let initdb = as_owner(&bin.join("initdb"))
+        let initdb = as_owner(&bin.join("initdb"), &dir)
             .arg("-D")
             .arg(&data)
-            .args(["-U", "postgres", "--auth=trust", "-E", "UTF8", "--no-sync"])
+            .args([
+                "-U",
+                "postgres",
+                "--auth=trust",
+                "-E",
+                "UTF8",
+                "--locale=C",
+                "--no-sync",
+            ])
             .stdout(Stdio::null())
             .output()
             .unwrap();
@@ -128,12 +146,13 @@ impl Cluster {
         let port = free_port();
         // The server runs under a watcher shell that stops it once this test process is gone:
         // the test harness has no hook at exit. fsync off: a throwaway cluster.
+        // TCP only: a socket path under a long TMPDIR can pass the 107-byte limit.
         let postgres = format!(
-            "{} -D {} -p {port} -k {} -c listen_addresses=127.0.0.1 -c max_connections=500 \
-             -c fsync=off -c synchronous_commit=off -c full_page_writes=off",
+            "{} -D {} -p {port} -c listen_addresses=127.0.0.1 -c unix_socket_directories='' \
+             -c max_connections=500 -c fsync=off -c synchronous_commit=off \
+             -c full_page_writes=off",
             bin.join("postgres").display(),
             data.display(),
-            dir.display(),
         );
         // pg_ctl stops it (runuser would not pass a signal on).
         let owner = if is_root() {
@@ -142,7 +161,7 @@ impl Cluster {
             ""
         };
         let watcher = format!(
-            "{owner}{postgres} > {log} 2>&1 & \
+            "cd {dir} || exit 1; {owner}{postgres} > {log} 2>&1 & \
              while kill -0 {parent} 2>/dev/null; do sleep 0.5; done; \
              {owner}{pg_ctl} -D {data} stop -m immediate > /dev/null 2>&1; wait; rm -rf {dir}",
             log = dir.join("server.log").display(),
@@ -165,7 +184,8 @@ impl Cluster {
         while !cluster.is_ready() {
             assert!(
                 Instant::now() < deadline,
-                "the PostgreSQL test cluster did not come up on port {port}"
+                "the PostgreSQL test cluster did not come up on port {port}: {}",
+                std::fs::read_to_string(dir.join("server.log")).unwrap_or_default()
             );
             std::thread::sleep(Duration::from_millis(100));
         }
