@@ -76,6 +76,22 @@ pub enum JobEndCalibration {
     },
 }
 
+/// The UPDATE that hands calibrations to worker `$1` under a new lease (modifier `$2`); the
+/// caller adds which rows.
+macro_rules! take_calibration {
+    () => {
+        concat!(
+            "UPDATE calibrations SET status = 'running', attempts = attempts + 1, \
+             episodes_done = 0, worker_id = $1, lease_expires_at = ",
+            lease_end!(2),
+            ", started_at = COALESCE(started_at, ",
+            now!(),
+            "), updated_at = ",
+            now!()
+        )
+    };
+}
+
 macro_rules! calibration_columns {
     () => {
         "id, job_id, checkpoint_n, status, at_job_end, episodes, test_episodes, seed, \
@@ -191,13 +207,7 @@ impl Store {
             None
         } else {
             let attempt: i64 = sqlx::query_scalar(concat!(
-                "UPDATE calibrations SET status = 'running', attempts = attempts + 1, \
-                 episodes_done = 0, worker_id = $1, lease_expires_at = ",
-                lease_end!(2),
-                ", started_at = COALESCE(started_at, ",
-                now!(),
-                "), updated_at = ",
-                now!(),
+                take_calibration!(),
                 " WHERE id = $3 RETURNING attempts"
             ))
             .bind(worker)
@@ -233,13 +243,7 @@ impl Store {
         macro_rules! claim {
             ($lock:literal) => {
                 concat!(
-                    "UPDATE calibrations SET status = 'running', attempts = attempts + 1, \
-                     episodes_done = 0, worker_id = $1, lease_expires_at = ",
-                    lease_end!(2),
-                    ", started_at = COALESCE(started_at, ",
-                    now!(),
-                    "), updated_at = ",
-                    now!(),
+                    take_calibration!(),
                     " WHERE status = 'queued' AND id = (SELECT id FROM calibrations \
                      WHERE status = 'queued' AND at_job_end = 0 ORDER BY id LIMIT 1",
                     $lock,
