@@ -234,12 +234,17 @@ impl WorkerPool {
     }
 }
 
-/// Hears of what other processes commit (PostgreSQL): a cancel reaches a job running here at
-/// once (the heartbeat would within half a second), and the streams hear of every change.
+/// Hears of what other processes commit (PostgreSQL): a queued job wakes the idle workers
+/// here at once (they would poll within half a second), a cancel reaches a job running here
+/// at once (the heartbeat would within half a second), and the streams hear of every change.
 async fn listen(store: Store, control: Arc<JobControl>) {
     store
         .listen(|event| {
             let id = match event {
+                StoreEvent::Queued(id) => {
+                    control.ring();
+                    id
+                }
                 StoreEvent::CancelRequested(id) => {
                     control.cancel(id);
                     id

@@ -248,9 +248,10 @@ fn worker_processes_share_the_queue_obey_the_api_and_take_over_a_killed_ones_job
     let db = database::url(dir.path());
     let api = serve(&db, free_port(), "0", &[]);
     let mut workers = [start_worker(&db), start_worker(&db)];
-    // Four short jobs first: both processes take some.
-    let short = json!({"env": "CartPole-v1", "total_steps": 2048, "n_steps": 256,
-                       "n_evaluations": 2, "eval_episodes": 2, "certify_episodes": 0});
+    // Four short jobs first, of a second or so each: longer than an idle worker's claim poll,
+    // so both processes take some.
+    let short = json!({"env": "CartPole-v1", "total_steps": 40960, "n_evaluations": 2,
+                       "eval_episodes": 2, "certify_episodes": 0});
     let shorts: Vec<String> = (0..4)
         .map(|_| format!("{}/jobs/{}", api.base, api.create(&short)["id"]))
         .collect();
@@ -331,7 +332,10 @@ fn worker_processes_share_the_queue_obey_the_api_and_take_over_a_killed_ones_job
     });
     let took = asked.elapsed();
     eprintln!("a cancel reached the worker process and ended the job in {took:?}");
-    assert!(took < Duration::from_secs(3), "{took:?}");
+    // PostgreSQL's NOTIFY reaches the worker at once; on SQLite its heartbeat reads the
+    // stored cancel within half a second (plus a loaded machine's delays).
+    let bound = Duration::from_secs(if database::on_postgres() { 1 } else { 2 });
+    assert!(took < bound, "{took:?}");
     let done = wait_for(&kept_url, Duration::from_secs(120), |j| {
         j["status"] == "succeeded" || j["status"] == "failed"
     });

@@ -403,12 +403,15 @@ pub struct Store {
 }
 
 /// The PostgreSQL channel on which the store announces what it committed of a job to every
-/// process: `c<id>` (its points, checkpoints or status changed) or `x<id>` (a cancel of it).
+/// process: `q<id>` (queued, or back in the queue), `c<id>` (its points, checkpoints or status
+/// changed) or `x<id>` (a cancel of it).
 const EVENTS_CHANNEL: &str = "cp_ppo_jobs";
 
 /// A change of a job that some process committed, as [`Store::listen`] hears of it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StoreEvent {
+    /// Queued, or back in the queue: an idle worker can take it.
+    Queued(JobId),
     Changed(JobId),
     CancelRequested(JobId),
 }
@@ -416,6 +419,7 @@ pub enum StoreEvent {
 impl StoreEvent {
     fn payload(self) -> String {
         match self {
+            StoreEvent::Queued(id) => format!("q{id}"),
             StoreEvent::Changed(id) => format!("c{id}"),
             StoreEvent::CancelRequested(id) => format!("x{id}"),
         }
@@ -425,6 +429,7 @@ impl StoreEvent {
         let (kind, id) = payload.split_at_checked(1)?;
         let id = JobId(id.parse().ok()?);
         match kind {
+            "q" => Some(StoreEvent::Queued(id)),
             "c" => Some(StoreEvent::Changed(id)),
             "x" => Some(StoreEvent::CancelRequested(id)),
             _ => None,
@@ -704,7 +709,7 @@ impl Store {
                 return Ok(None);
             }
         }
-        self.announce(&mut *tx, StoreEvent::Changed(id)).await?;
+        self.announce(&mut *tx, StoreEvent::Queued(id)).await?;
         tx.commit().await?;
         let job = self
             .job(id)
@@ -1053,7 +1058,7 @@ impl Store {
         if status == JobStatus::Cancelled {
             close_job_end_calibration(&mut tx, id, status).await?;
         }
-        self.announce(&mut *tx, StoreEvent::Changed(id)).await?;
+        self.announce(&mut *tx, StoreEvent::Queued(id)).await?;
         tx.commit().await?;
         Ok(status)
     }
@@ -1625,12 +1630,13 @@ mod tests {
     #[test]
     fn an_event_reads_back_from_its_payload() {
         for event in [
+            StoreEvent::Queued(JobId(1)),
             StoreEvent::Changed(JobId(7)),
             StoreEvent::CancelRequested(JobId(123_456)),
         ] {
             assert_eq!(StoreEvent::parse(&event.payload()), Some(event));
         }
-        assert_eq!(StoreEvent::parse("q1"), None);
+        assert_eq!(StoreEvent::parse("z1"), None);
         assert_eq!(StoreEvent::parse("c"), None);
     }
 
