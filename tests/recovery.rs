@@ -10,17 +10,11 @@ use serde_json::{Value, json};
 #[path = "common/database.rs"]
 mod database;
 
+use database::free_port;
+
 struct Service {
     child: Child,
     base: String,
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
 }
 
 fn start(db: &str, port: u16) -> Service {

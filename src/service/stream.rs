@@ -295,6 +295,17 @@ async fn catch_up(
     Ok(job.status.is_terminal())
 }
 
+/// [`catch_up`] for a job that no worker of this process runs (this process's notifier tells
+/// the rest); false for one that runs here.
+async fn catch_up_if_elsewhere(
+    state: &AppState,
+    id: JobId,
+    stream: &mut Stream,
+    sent: &mut Sent,
+) -> Result<bool, String> {
+    Ok(!state.control.runs_here(id) && catch_up(state, id, stream, sent).await?)
+}
+
 async fn follow(state: &AppState, id: JobId, stream: &mut Stream) -> Result<(), String> {
     // Subscribe before reading the history, so nothing falls between the two; what both
     // deliver is told apart by its step.
@@ -338,7 +349,7 @@ async fn follow(state: &AppState, id: JobId, stream: &mut Stream) -> Result<(), 
                 continue;
             }
             _ = store_poll.tick() => {
-                if !state.control.runs_here(id) && catch_up(state, id, stream, &mut sent).await? {
+                if catch_up_if_elsewhere(state, id, stream, &mut sent).await? {
                     return stream.close().await;
                 }
                 continue;
@@ -350,10 +361,7 @@ async fn follow(state: &AppState, id: JobId, stream: &mut Stream) -> Result<(), 
                     Err(RecvError::Lagged(_)) => true,
                     Err(RecvError::Closed) => false,
                 };
-                if ours
-                    && !state.control.runs_here(id)
-                    && catch_up(state, id, stream, &mut sent).await?
-                {
+                if ours && catch_up_if_elsewhere(state, id, stream, &mut sent).await? {
                     return stream.close().await;
                 }
                 continue;
