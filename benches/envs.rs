@@ -17,11 +17,11 @@ fn steps_per_second(id: &str, steps: usize) -> f64 {
     let space = env.action_space();
     let actions: Vec<OwnedAction> = (0..steps).map(|_| space.sample(&mut rng)).collect();
     let start = Instant::now();
-    env.reset(Some(SEED));
+    env.reset(Some(SEED)).unwrap();
     for action in &actions {
         let step = env.step(action.as_action()).expect("valid action");
         if step.terminated || step.truncated {
-            env.reset(None);
+            env.reset(None).unwrap();
         }
     }
     steps as f64 / start.elapsed().as_secs_f64()

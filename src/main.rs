@@ -14,6 +14,7 @@ use cp_ppo::agent::{
     Algorithm, BackendKind, Checkpoint, ConfigOverrides, MetricPoint, Observer, Outcome,
     StopSignal, Trainer,
 };
+use cp_ppo::env::remote::{self, AddressPolicy};
 use cp_ppo::env::{self, EnvOptions, OwnedAction, Space};
 use cp_ppo::experiments::{self, Experiment, ReproduceOptions};
 use cp_ppo::service::{Server, ServiceConfig, TokenChoice, token_for};
@@ -181,12 +182,20 @@ struct WorkArgs {
     /// second): after a worker's process dies, its jobs resume elsewhere once this has passed.
     #[arg(long, env = "CP_PPO_LEASE_SECONDS", default_value_t = StoreOptions::default().lease.as_secs_f64())]
     lease_seconds: f64,
+    /// The networks registered env servers may be on, comma-separated: networks (10.0.0.0/8),
+    /// addresses, `loopback` or `any`. Registration and the workers connect nowhere else.
+    #[arg(long, env = "CP_PPO_ALLOW_ENV_HOSTS", default_value = "loopback")]
+    allow_env_hosts: String,
 }
 
 impl WorkArgs {
     fn workers(&self) -> usize {
         self.workers
             .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+    }
+
+    fn env_hosts(&self) -> Result<AddressPolicy, String> {
+        AddressPolicy::parse(&self.allow_env_hosts).map_err(|e| format!("--allow-env-hosts: {e}"))
     }
 
     fn limits(&self) -> Limits {
@@ -277,6 +286,33 @@ enum EnvCommand {
     Replay,
     /// Play episodes with a seeded policy; one {"return", "length"} line per episode.
     Stats(StatsArgs),
+    /// Check an env server against the protocol (docs/ENV_PROTOCOL.md): one line per check,
+    /// a non-zero exit when any fails.
+    Check(CheckArgs),
+    /// Env steps per second through an env server, as a training run steps it; one JSON line.
+    Bench(BenchArgs),
+}
+
+#[derive(Args)]
+struct CheckArgs {
+    /// host:port of the env server.
+    address: String,
+    /// Envs on the vector connections.
+    #[arg(long, default_value_t = 4)]
+    num_envs: usize,
+    /// Vector steps of random actions.
+    #[arg(long, default_value_t = 500)]
+    steps: usize,
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// host:port of the env server.
+    address: String,
+    #[arg(long, default_value_t = 8)]
+    num_envs: usize,
+    #[arg(long, default_value_t = 10.0)]
+    seconds: f64,
 }
 
 #[derive(Args)]
@@ -306,6 +342,8 @@ fn main() -> ExitCode {
         Command::Train(args) => train(args),
         Command::Env(EnvCommand::Replay) => replay(),
         Command::Env(EnvCommand::Stats(args)) => stats(args),
+        Command::Env(EnvCommand::Check(args)) => check_env_server(args),
+        Command::Env(EnvCommand::Bench(args)) => bench_env_server(args),
         Command::Serve(args) => serve(args),
         Command::Worker(args) => worker(args),
         Command::Openapi => openapi(),
@@ -322,6 +360,55 @@ fn main() -> ExitCode {
 }
 
 type CliResult = Result<(), String>;
+
+/// The env server's addresses: any host the operator names on the command line.
+fn env_server(address: &str) -> Result<Vec<std::net::SocketAddr>, String> {
+    AddressPolicy::parse("any")?.resolve(address)
+}
+
+fn check_env_server(args: CheckArgs) -> CliResult {
+    let checks = remote::conformance::check(&env_server(&args.address)?, args.num_envs, args.steps);
+    let failed = checks.iter().filter(|c| c.failure.is_some()).count();
+    for check in &checks {
+        match &check.failure {
+            None => println!("ok    {}", check.name),
+            Some(why) => println!("FAIL  {}\n      {why}", check.name),
+        }
+    }
+    println!("{} passed, {failed} failed", checks.len() - failed);
+    if failed > 0 {
+        return Err(format!(
+            "{} does not follow the env-server protocol",
+            args.address
+        ));
+    }
+    Ok(())
+}
+
+fn bench_env_server(args: BenchArgs) -> CliResult {
+    let addresses = env_server(&args.address)?;
+    let spec = remote::probe(&addresses, remote::DEFAULT_TIMEOUT).map_err(|(_, m)| m)?;
+    let limit = (spec.max_episode_steps == 0).then_some(1000);
+    let registration = remote::Registration::from_spec(
+        "bench",
+        &args.address,
+        spec,
+        limit,
+        remote::DEFAULT_TIMEOUT,
+    )?;
+    let env_name = registration.env_name.clone();
+    let known = Arc::new(remote::KnownEnv::new(registration, addresses));
+    let rate = remote::conformance::bench(
+        known,
+        args.num_envs,
+        std::time::Duration::from_secs_f64(args.seconds),
+    )?;
+    println!(
+        "{}",
+        serde_json::json!({"env": env_name, "n_envs": args.num_envs, "env_steps_per_second": rate})
+    );
+    Ok(())
+}
 
 fn init_log() {
     tracing_subscriber::fmt()
@@ -359,6 +446,7 @@ fn serve(args: ServeArgs) -> CliResult {
         predictor_cache_bytes: args.predictor_cache_bytes,
         store: work.store()?,
         shutdown_grace: work.shutdown_grace()?,
+        env_hosts: work.env_hosts()?,
         ..Default::default()
     };
     let runtime = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
@@ -401,6 +489,7 @@ fn worker(args: WorkArgs) -> CliResult {
             control: Arc::new(JobControl::default()),
             limits: args.limits(),
             max_attempts: args.max_attempts,
+            env_hosts: args.env_hosts()?,
         };
         let process = ctx.process.clone();
         let pool = WorkerPool::start(workers, ctx).map_err(|e| e.to_string())?;
@@ -756,7 +845,7 @@ fn replay() -> CliResult {
         )
     })?;
     let mut env = env::make(&request.env).map_err(|e| e.to_string())?;
-    env.reset(Some(0));
+    env.reset(Some(0)).map_err(|e| e.to_string())?;
     env.set_state(&request.state).map_err(|e| e.to_string())?;
     let space = env.action_space();
     let stdout = std::io::stdout();
@@ -830,7 +919,9 @@ fn stats(args: StatsArgs) -> CliResult {
     let mut out = stdout.lock();
     for episode in 0..args.episodes {
         // Seed once, then let the env's stream continue, as a Gymnasium script would.
-        let mut obs = env.reset((episode == 0).then_some(args.seed));
+        let mut obs = env
+            .reset((episode == 0).then_some(args.seed))
+            .map_err(|e| e.to_string())?;
         let mut controller = match args.policy {
             StatsPolicy::Heuristic => env::heuristic_controller(env.as_ref()),
             StatsPolicy::Random => None,

@@ -15,8 +15,10 @@ use crate::agent::budget::Limits;
 use crate::agent::certify::{Certification, CertifyOptions, FrozenPolicy};
 use crate::agent::eval::Evaluation;
 use crate::agent::{Checkpoint, MetricPoint, Observer, Outcome, StopSignal, TrainResult, Trainer};
+use crate::env::remote::AddressPolicy;
 use crate::store::calibrations::{CalibrationRecord, ClaimedCalibration, JobEndCalibration};
 use crate::store::notify::{Notifier, StatusEvent, StreamMessage};
+use crate::store::remote_envs::EnvLookup;
 use crate::store::{
     ClaimedJob, JobId, JobStatus, Lease, NewCheckpoint, Store, StoreError, StoreEvent,
 };
@@ -166,6 +168,24 @@ pub struct WorkerContext {
     pub limits: Limits,
     /// Work found running with an ended lease this many times ends failed, not requeued.
     pub max_attempts: u32,
+    /// The networks the env servers of remote envs may be on.
+    pub env_hosts: AddressPolicy,
+}
+
+/// Puts a remote env that work names in this process's catalog: it was registered through an
+/// API process, which may be another one.
+fn ensure_env(ctx: &WorkerContext, env: &str) -> Result<(), String> {
+    match ctx
+        .runtime
+        .block_on(ctx.store.catalog_env(env, &ctx.env_hosts))
+    {
+        Ok(EnvLookup::Known) => Ok(()),
+        Ok(EnvLookup::Unknown) => Err(format!(
+            "the env {env} is neither built in nor registered (was its registration deleted?)"
+        )),
+        Ok(EnvLookup::Refused(message)) => Err(format!("remote env {env}: {message}")),
+        Err(e) => Err(format!("reading the registration of {env} failed: {e}")),
+    }
 }
 
 /// This process's name among the workers of a store: host and process id.
@@ -388,6 +408,7 @@ fn end_not_stored(id: JobId, what: &str, e: &StoreError) {
 }
 
 fn train(ctx: &WorkerContext, job: &ClaimedJob, stop: &StopSignal) -> Result<JobEnd, String> {
+    ensure_env(ctx, &job.config.env)?;
     ctx.limits
         .check(&job.config)
         .map_err(|e| format!("the job exceeds this server's limits: {e}"))?;
@@ -395,10 +416,18 @@ fn train(ctx: &WorkerContext, job: &ClaimedJob, stop: &StopSignal) -> Result<Job
         Some(bytes) => {
             let checkpoint = Checkpoint::from_bytes(bytes).map_err(|e| e.to_string())?;
             let trainer = Trainer::resume(&checkpoint).map_err(|e| e.to_string())?;
+            let episodes = if trainer.has_env_snapshot() {
+                "its episodes continue exactly"
+            } else {
+                "the remote env has no snapshot, so its episodes start afresh"
+            };
             log(
                 ctx,
                 job.id,
-                format!("resumed from the checkpoint at step {}", checkpoint.step),
+                format!(
+                    "resumed from the checkpoint at step {}: {episodes}",
+                    checkpoint.step
+                ),
             );
             trainer
         }
@@ -555,8 +584,12 @@ fn certify(
         }
     };
     let outcome = Checkpoint::from_bytes(checkpoint)
-        .and_then(|c| Ok((c.config().alpha, FrozenPolicy::from_checkpoint(&c)?)))
         .map_err(|e| e.to_string())
+        .and_then(|c| {
+            ensure_env(ctx, &c.config().env)?;
+            let policy = FrozenPolicy::from_checkpoint(&c).map_err(|e| e.to_string())?;
+            Ok((c.config().alpha, policy))
+        })
         .and_then(|(alpha, policy)| {
             // One thread: each worker is one core's worth of the pool.
             let certified = policy
@@ -902,6 +935,7 @@ mod tests {
             control,
             limits: Limits::default(),
             max_attempts: 3,
+            env_hosts: AddressPolicy::default(),
         };
         run_job(&ctx, "test/0", claimed);
         let ended = runtime.block_on(ctx.store.job(job.id)).unwrap().unwrap();

@@ -114,7 +114,7 @@ fn play(
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let (mut returns, mut lengths) = (Vec::new(), Vec::new());
     for episode in 0..episodes {
-        let mut obs = env.reset(Some(seed + episode as u64));
+        let mut obs = env.reset(Some(seed + episode as u64)).unwrap();
         let mut controller = heuristic.then(|| env::heuristic_controller(env.as_ref()).unwrap());
         let (mut total, mut length) = (0.0, 0);
         loop {

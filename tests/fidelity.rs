@@ -105,7 +105,7 @@ fn compare_step(got: &env::Step, episode: &Episode, t: usize) -> Result<bool, St
 
 fn replay(id: &str, episode: &Episode) -> Agreement {
     let mut env = env::make(id).expect("registered id");
-    env.reset(Some(0));
+    env.reset(Some(0)).unwrap();
     let state: Vec<f64> = episode.initial_state.iter().map(|v| v.0).collect();
     let reset_obs = env.set_state(&state).expect("recorded state is valid");
     // Gymnasium's Acrobot takes cos/sin of its float32 reset state in float32; ours are float64

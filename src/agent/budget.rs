@@ -47,17 +47,17 @@ const ACTIVATION_FLOATS: u64 = 24;
 
 /// The demands of `config` (already validated: its env and options exist).
 pub fn demands(config: &TrainConfig) -> Result<Demands, ConfigError> {
-    let probe =
-        env::make_with(&config.env, &config.env_options).map_err(|e| ConfigError::Invalid {
+    let env =
+        env::describe(&config.env, &config.env_options).map_err(|e| ConfigError::Invalid {
             field: "env_options",
             message: e.to_string(),
         })?;
-    let spec = ModelSpec::of(config, probe.as_ref());
+    let spec = ModelSpec::of(config, &env);
     let rollout = config.rollout_size() as u64;
     let obs = spec.obs_dim as u64;
     let width = spec.policy.action_width() as u64;
     let updates = config.total_steps.div_ceil(rollout.max(1));
-    let limit = probe.max_episode_steps() as u64;
+    let limit = env.max_episode_steps as u64;
     let horizon = certify::horizon(config.gamma).map_or(0, |k| k as u64);
     let certified = (config.certify_episodes + config.certify_test_episodes) as u64;
     Ok(Demands {

@@ -413,7 +413,7 @@ impl FrozenPolicy {
         rng: &mut ChaCha8Rng,
     ) -> Result<Draw, EnvError> {
         let limit = env.max_episode_steps();
-        let mut obs = env.reset(Some(rng.random()));
+        let mut obs = env.reset(Some(rng.random()))?;
         let dim = obs.len();
         let mut visited: Vec<f32> = Vec::with_capacity(limit * dim);
         let mut rewards: Vec<f64> = Vec::with_capacity(limit);

@@ -172,8 +172,8 @@ fn parse_saved_run(state: &[u8]) -> Result<SavedRun, TrainError> {
 }
 
 pub(super) fn model_spec(config: &TrainConfig) -> Result<ModelSpec, TrainError> {
-    let probe = env::make_with(&config.env, &config.env_options)?;
-    Ok(ModelSpec::of(config, probe.as_ref()))
+    let description = env::describe(&config.env, &config.env_options)?;
+    Ok(ModelSpec::of(config, &description))
 }
 
 pub(super) fn load_record(

@@ -236,9 +236,9 @@ fn default_tracked_window_eta() -> f64 {
 /// A configuration that cannot run, with the field and the allowed values.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ConfigError {
-    #[error("unknown environment '{0}'; allowed: {allowed}", allowed = PRESET_ENVS.join(", "))]
+    #[error("unknown environment '{0}'; allowed: {allowed}, or a registered remote env", allowed = PRESET_ENVS.join(", "))]
     UnknownEnv(String),
-    #[error("missing field 'env'; allowed: {allowed}", allowed = PRESET_ENVS.join(", "))]
+    #[error("missing field 'env'; allowed: {allowed}, or a registered remote env", allowed = PRESET_ENVS.join(", "))]
     MissingEnv,
     #[error("invalid {field}: {message}")]
     Invalid {
@@ -332,6 +332,24 @@ const TABLE_2: [Table2Row; 5] = [
     },
 ];
 
+/// A registered remote env's defaults: Stable-Baselines3's PPO defaults (learning rate 3e-4,
+/// gamma 0.99, GAE lambda 0.95, no entropy bonus, 10 epochs of minibatches of 64 over a
+/// 2048-step rollout), the rollout collected as 8 envs x 256 steps so that one round trip to
+/// the env server steps 8 envs; lambda of eq. 6 as for most of Table 2.
+const REMOTE_DEFAULTS: Table2Row = Table2Row {
+    env: "",
+    learning_rate: 3e-4,
+    gamma: 0.99,
+    gae_lambda: 0.95,
+    ent_coef: 0.0,
+    n_epochs: 10,
+    batch_size: 64,
+    n_envs: 8,
+    n_steps: 256,
+    total_steps: 200_000,
+    exploration_lambda: 0.1,
+};
+
 /// The environments that have a Table 2 preset, in the paper's order.
 pub const PRESET_ENVS: [&str; TABLE_2.len()] = {
     let mut envs = [""; TABLE_2.len()];
@@ -349,12 +367,23 @@ pub const MAX_TOTAL_STEPS: u64 = 100_000_000;
 impl TrainConfig {
     /// The paper's Table 2 preset for `env` and `algorithm`.
     pub fn preset(env: &str, algorithm: Algorithm) -> Result<TrainConfig, ConfigError> {
-        let row = TABLE_2
-            .iter()
-            .find(|row| row.env == env)
-            .ok_or_else(|| ConfigError::UnknownEnv(env.to_string()))?;
+        match TABLE_2.iter().find(|row| row.env == env) {
+            Some(row) => Ok(TrainConfig::from_row(row, env, algorithm)),
+            None if env::remote::lookup(env).is_some() => {
+                Ok(TrainConfig::remote_preset(env, algorithm))
+            }
+            None => Err(ConfigError::UnknownEnv(env.to_string())),
+        }
+    }
+
+    /// The preset of a remote env: [`REMOTE_DEFAULTS`].
+    pub fn remote_preset(env: &str, algorithm: Algorithm) -> TrainConfig {
+        TrainConfig::from_row(&REMOTE_DEFAULTS, env, algorithm)
+    }
+
+    fn from_row(row: &Table2Row, env: &str, algorithm: Algorithm) -> TrainConfig {
         let cp = algorithm == Algorithm::CpPpo;
-        Ok(TrainConfig {
+        TrainConfig {
             env: env.to_string(),
             env_options: EnvOptions::new(),
             algorithm,
@@ -394,7 +423,7 @@ impl TrainConfig {
             backend: BackendKind::default(),
             certify_episodes: default_certify_episodes(),
             certify_test_episodes: default_certify_test_episodes(),
-        })
+        }
     }
 
     /// Env steps between two evaluations: floor(total_steps / n_evaluations), at least 1.
@@ -446,10 +475,10 @@ impl TrainConfig {
 
     /// Checks every field against its allowed range; the message names the field and the range.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        if !PRESET_ENVS.contains(&self.env.as_str()) {
+        if !env::is_builtin(&self.env) && env::remote::lookup(&self.env).is_none() {
             return Err(ConfigError::UnknownEnv(self.env.clone()));
         }
-        if let Err(e) = env::make_with(&self.env, &self.env_options) {
+        if let Err(e) = env::describe(&self.env, &self.env_options) {
             let message = match e {
                 EnvError::BadOptions { message, .. } => message,
                 other => other.to_string(),

@@ -61,7 +61,7 @@ pub fn evaluate(
     let mut coverage = CoverageMeter::new();
     let (mut returns, mut lengths) = (Vec::new(), Vec::new());
     for episode in 0..episodes {
-        let mut obs = env.reset(Some(seed_base.wrapping_add(episode as u64)));
+        let mut obs = env.reset(Some(seed_base.wrapping_add(episode as u64)))?;
         // The visited states and their rewards, for V, sigma and the Monte-Carlo returns after
         // the episode: one batched critic pass instead of one per step.
         let (mut states, mut rewards) = (Vec::new(), Vec::new());

@@ -14,7 +14,7 @@ use rand_distr::{Distribution, StandardNormal};
 
 use super::config::TrainConfig;
 use super::tanh::tanh_in_place;
-use crate::env::{Action, Env, Space};
+use crate::env::{Action, EnvDescription, Space};
 
 /// ln(2 pi) / 2, the constant of the Gaussian log-density.
 pub const HALF_LN_2PI: f32 = 0.918_938_5;
@@ -74,11 +74,11 @@ pub struct ModelSpec {
 impl ModelSpec {
     /// The networks a run of `config` trains on `env` (one of its kind: only its spaces are
     /// read).
-    pub fn of(config: &TrainConfig, env: &dyn Env) -> ModelSpec {
+    pub fn of(config: &TrainConfig, env: &EnvDescription) -> ModelSpec {
         ModelSpec {
-            obs_dim: env.observation_space().dim(),
+            obs_dim: env.observation_space.dim(),
             hidden: config.hidden_dim,
-            policy: PolicyKind::from_space(&env.action_space()),
+            policy: PolicyKind::from_space(&env.action_space),
             uncertainty_head: config.uncertainty_head,
         }
     }

@@ -276,7 +276,7 @@ impl Trainer {
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
         let learner = Learner::new(&config, &mut rng)?;
         let mut envs = VecEnv::new(&config.env, &config.env_options, config.n_envs)?;
-        let obs = envs.reset(Some(config.seed));
+        let obs = envs.reset(Some(config.seed))?;
         let spec = learner.spec();
         Ok(Trainer {
             buffer: RolloutBuffer::new(
@@ -308,16 +308,30 @@ impl Trainer {
 
     /// Continues a run from a checkpoint: the rest of the run is the same as if it had not stopped.
     pub fn resume(checkpoint: &Checkpoint) -> Result<Trainer, TrainError> {
-        let saved = checkpoint.saved_run()?;
+        let mut saved = checkpoint.saved_run()?;
         let mut trainer = Trainer::new(saved.run.config.clone())?;
         trainer.learner.restore(checkpoint)?;
-        trainer.envs.restore(&saved.envs)?;
+        if trainer.envs.is_remote() {
+            // A remote env has no snapshot: fresh episodes, seeded apart from the first ones
+            // (env i of the first reset is seed + i, these are seed + steps + i).
+            let seed = saved.run.config.seed.wrapping_add(saved.run.progress.steps);
+            saved.run.obs = trainer.envs.reset(Some(seed))?;
+            saved.run.starts = vec![true; trainer.envs.num_envs()];
+        } else {
+            trainer.envs.restore(&saved.envs)?;
+        }
         trainer.run = saved.run;
         Ok(trainer)
     }
 
     pub fn config(&self) -> &TrainConfig {
         &self.run.config
+    }
+
+    /// Whether the envs have a snapshot, so that a resumed run continues their episodes exactly
+    /// (false for a remote env: a resumed run starts fresh episodes).
+    pub fn has_env_snapshot(&self) -> bool {
+        !self.envs.is_remote()
     }
 
     pub fn progress(&self) -> &Progress {
@@ -428,7 +442,11 @@ impl Trainer {
         for _ in 0..self.run.config.n_steps {
             if stop.is_raised() {
                 let (envs, rng, obs, starts) = rollback;
-                self.envs.restore(&envs)?;
+                // Remote envs cannot go back; the run stops here, and resumes with fresh
+                // episodes from the checkpoint this rollback leaves exact otherwise.
+                if !self.envs.is_remote() {
+                    self.envs.restore(&envs)?;
+                }
                 (self.run.rng, self.run.obs, self.run.starts) = (rng, obs, starts);
                 return Ok(None);
             }

@@ -192,7 +192,7 @@ mod tests {
     #[test]
     fn only_actions_zero_to_two_are_accepted() {
         let mut env = make("Acrobot-v1").expect("registered");
-        env.reset(Some(0));
+        env.reset(Some(0)).unwrap();
         assert!(matches!(
             env.step(Action::Discrete(3)),
             Err(EnvError::BadAction { .. })
@@ -220,7 +220,7 @@ mod tests {
     #[test]
     fn hanging_still_with_no_torque_barely_moves_and_pays_minus_one() {
         let mut env = make("Acrobot-v1").expect("registered");
-        env.reset(Some(0));
+        env.reset(Some(0)).unwrap();
         env.set_state(&[0.0; 4]).expect("valid state");
         let step = env.step(Action::Discrete(1)).expect("valid action");
         // cos(-pi/2) is not exactly 0 in floating point, so the arm drifts by about 1e-17; these are
@@ -241,7 +241,7 @@ mod tests {
     #[test]
     fn reaching_above_one_link_length_terminates_with_reward_zero() {
         let mut env = make("Acrobot-v1").expect("registered");
-        env.reset(Some(0));
+        env.reset(Some(0)).unwrap();
         env.set_state(&[PI, 0.0, 0.0, 0.0]).expect("valid state");
         let step = env.step(Action::Discrete(1)).expect("valid action");
         assert!(step.terminated);
@@ -251,7 +251,7 @@ mod tests {
     #[test]
     fn velocities_are_clipped_and_angles_wrapped() {
         let mut env = make("Acrobot-v1").expect("registered");
-        env.reset(Some(0));
+        env.reset(Some(0)).unwrap();
         env.set_state(&[3.1, -3.1, 100.0, -100.0])
             .expect("valid state");
         let step = env.step(Action::Discrete(0)).expect("valid action");

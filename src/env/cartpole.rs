@@ -137,7 +137,7 @@ mod tests {
     #[test]
     fn only_actions_zero_and_one_are_accepted() {
         let mut env = make("CartPole-v1").expect("registered");
-        env.reset(Some(0));
+        env.reset(Some(0)).unwrap();
         assert!(matches!(
             env.step(Action::Discrete(2)),
             Err(EnvError::BadAction { .. })
@@ -153,7 +153,7 @@ mod tests {
     fn reset_draws_each_component_in_the_small_box() {
         let mut env = make("CartPole-v1").expect("registered");
         for seed in 0..50 {
-            let obs = env.reset(Some(seed));
+            let obs = env.reset(Some(seed)).unwrap();
             assert!(obs.iter().all(|v| v.abs() < 0.05), "{obs:?}");
         }
     }
@@ -161,7 +161,7 @@ mod tests {
     #[test]
     fn the_terminating_step_pays_one_and_steps_after_it_pay_zero() {
         let mut env = make("CartPole-v1").expect("registered");
-        env.reset(Some(0));
+        env.reset(Some(0)).unwrap();
         env.set_state(&[0.0, 0.0, 0.2, 1.0]).expect("valid state");
         let step = env.step(Action::Discrete(1)).expect("valid action");
         assert!(step.terminated && !step.truncated);
@@ -171,7 +171,7 @@ mod tests {
             .expect("stepping on does not fail");
         assert!(after.terminated);
         assert_eq!(after.reward, 0.0);
-        env.reset(None);
+        env.reset(None).unwrap();
         assert_eq!(
             env.step(Action::Discrete(1)).expect("valid action").reward,
             1.0
@@ -181,7 +181,7 @@ mod tests {
     #[test]
     fn the_cart_leaving_the_track_terminates() {
         let mut env = make("CartPole-v1").expect("registered");
-        env.reset(Some(0));
+        env.reset(Some(0)).unwrap();
         let obs = env.set_state(&[2.39, 1.0, 0.0, 0.0]).expect("valid state");
         assert_eq!(obs, vec![2.39_f32, 1.0, 0.0, 0.0]);
         assert!(

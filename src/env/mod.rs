@@ -8,6 +8,7 @@ mod cartpole;
 mod exact_f64;
 mod numpy;
 mod pendulum;
+pub mod remote;
 mod time_limit;
 mod vec_env;
 
@@ -185,7 +186,9 @@ pub enum EnvError {
         message: String,
     },
     /// `set_state` on an env whose state Gymnasium does not let one set.
-    #[error("{env} has no settable state (Gymnasium's Box2D envs have none); use reset instead")]
+    #[error(
+        "{env} has no settable state (Gymnasium's Box2D envs and remote envs have none); use reset instead"
+    )]
     NoSettableState {
         /// Env id.
         env: &'static str,
@@ -201,6 +204,16 @@ pub enum EnvError {
     /// `restore` got a value that is not a snapshot of this kind of env.
     #[error("invalid snapshot: {0}")]
     BadSnapshot(String),
+    /// A remote env's server could not be reached, stalled, or sent what the protocol forbids.
+    #[error("remote env {env}: {message}")]
+    Remote {
+        /// The registered name.
+        env: &'static str,
+        /// What kind of fault.
+        fault: remote::RemoteFault,
+        /// What was wrong, for a person.
+        message: String,
+    },
 }
 
 /// A Gymnasium environment with its TimeLimit applied, as `gymnasium.make` returns it.
@@ -215,8 +228,8 @@ pub trait Env: Send {
     fn max_episode_steps(&self) -> usize;
     /// Starts an episode. `Some(seed)` reseeds the env's own RNG (as Gymnasium's reset(seed=...));
     /// `None` continues its stream. An env that was never seeded draws its seed from the OS, as
-    /// Gymnasium's does.
-    fn reset(&mut self, seed: Option<u64>) -> Vec<f32>;
+    /// Gymnasium's does. Only a remote env fails here (its server is gone or refuses).
+    fn reset(&mut self, seed: Option<u64>) -> Result<Vec<f32>, EnvError>;
     /// Advances one step. A wrong action, or a step before the first reset, is an error, never a
     /// panic. Stepping on after the episode ended is allowed and follows Gymnasium.
     fn step(&mut self, action: Action<'_>) -> Result<Step, EnvError>;
@@ -273,9 +286,70 @@ pub fn make(id: &str) -> Result<Box<dyn Env>, EnvError> {
 }
 
 /// `gymnasium.make(id, **options)`: unknown options and values outside Gymnasium's ranges are
-/// refused with the allowed ones named.
+/// refused with the allowed ones named. A remote env (in [`remote`]'s catalog) is connected to;
+/// it takes no options (its server sets them).
 pub fn make_with(id: &str, options: &EnvOptions) -> Result<Box<dyn Env>, EnvError> {
-    (registered(id)?.make)(options)
+    match remote_env(id, options)? {
+        Some(known) => Ok(Box::new(remote::RemoteEnv::connect(known)?)),
+        None => (registered(id)?.make)(options),
+    }
+}
+
+/// A remote env's catalog entry when `id` names one (and no built-in env does).
+fn remote_env(
+    id: &str,
+    options: &EnvOptions,
+) -> Result<Option<std::sync::Arc<remote::KnownEnv>>, EnvError> {
+    if REGISTRY.iter().any(|entry| entry.id == id) {
+        return Ok(None);
+    }
+    let Some(known) = remote::lookup(id) else {
+        return Ok(None);
+    };
+    if !options.is_empty() {
+        return Err(EnvError::BadOptions {
+            env: known.id(),
+            message: "a remote env takes no env_options: its env server sets them \
+                      (--env-option key=value)"
+                .into(),
+        });
+    }
+    Ok(Some(known))
+}
+
+/// What a job needs to know of an env before it runs: its spaces and time limit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvDescription {
+    pub observation_space: Space,
+    pub action_space: Space,
+    pub max_episode_steps: usize,
+    /// A remote env: it has no snapshot, so a resumed run starts fresh episodes.
+    pub remote: bool,
+}
+
+/// The spaces and time limit of `make_with(id, options)` without connecting to a remote env.
+pub fn describe(id: &str, options: &EnvOptions) -> Result<EnvDescription, EnvError> {
+    if let Some(known) = remote_env(id, options)? {
+        let registration = &known.registration;
+        return Ok(EnvDescription {
+            observation_space: registration.observation_space(),
+            action_space: registration.action_space(),
+            max_episode_steps: registration.max_episode_steps,
+            remote: true,
+        });
+    }
+    let env = (registered(id)?.make)(options)?;
+    Ok(EnvDescription {
+        observation_space: env.observation_space(),
+        action_space: env.action_space(),
+        max_episode_steps: env.max_episode_steps(),
+        remote: false,
+    })
+}
+
+/// Whether `id` is one of the built-in envs.
+pub fn is_builtin(id: &str) -> bool {
+    REGISTRY.iter().any(|entry| entry.id == id)
 }
 
 /// Every option `make_with(id, ..)` takes, with Gymnasium's default values.
@@ -289,7 +363,7 @@ fn registered(id: &str) -> Result<&'static Registered, EnvError> {
         .find(|entry| entry.id == id)
         .ok_or_else(|| EnvError::UnknownEnv {
             id: id.to_owned(),
-            known: ids().join(", "),
+            known: format!("{}, or a registered remote env", ids().join(", ")),
         })
 }
 
@@ -316,7 +390,7 @@ fn discrete_action(env: &'static str, n: usize, action: Action<'_>) -> Result<us
         Action::Discrete(index) if index < n => Ok(index),
         _ => Err(EnvError::BadAction {
             env,
-            got: describe(action),
+            got: describe_action(action),
             allowed: format!(
                 "a discrete action, an integer in 0..={}",
                 n.saturating_sub(1)
@@ -344,13 +418,13 @@ fn continuous_action<'a>(
         }
         _ => Err(EnvError::BadAction {
             env,
-            got: describe(action),
+            got: describe_action(action),
             allowed: format!("a continuous action, a list of {dim} finite numbers"),
         }),
     }
 }
 
-fn describe(action: Action<'_>) -> String {
+fn describe_action(action: Action<'_>) -> String {
     match action {
         Action::Discrete(index) => format!("{index} (discrete)"),
         Action::Continuous(values) => format!("{values:?} (continuous, {} values)", values.len()),
@@ -383,7 +457,7 @@ mod tests {
         assert_eq!(
             message,
             "unknown environment `CartPole-v0`; known environments: CartPole-v1, Pendulum-v1, \
-             Acrobot-v1, LunarLander-v3, BipedalWalker-v3"
+             Acrobot-v1, LunarLander-v3, BipedalWalker-v3, or a registered remote env"
         );
     }
 

@@ -133,7 +133,7 @@ mod tests {
     fn torque_beyond_the_limit_acts_as_the_limit() {
         let run = |torque: f32| {
             let mut env = make("Pendulum-v1").expect("registered");
-            env.reset(Some(0));
+            env.reset(Some(0)).unwrap();
             env.set_state(&[1.0, 0.5]).expect("valid state");
             env.step(Action::Continuous(&[torque]))
                 .expect("valid action")
@@ -146,7 +146,7 @@ mod tests {
     #[test]
     fn wrong_actions_are_errors() {
         let mut env = make("Pendulum-v1").expect("registered");
-        env.reset(Some(0));
+        env.reset(Some(0)).unwrap();
         assert!(matches!(
             env.step(Action::Continuous(&[f32::NAN])),
             Err(EnvError::NonFinite { .. })
@@ -164,7 +164,7 @@ mod tests {
     #[test]
     fn upright_and_still_costs_nothing_and_never_terminates() {
         let mut env = make("Pendulum-v1").expect("registered");
-        env.reset(Some(0));
+        env.reset(Some(0)).unwrap();
         let obs = env.set_state(&[0.0, 0.0]).expect("valid state");
         assert_eq!(obs, vec![1.0, 0.0, 0.0]);
         let step = env.step(Action::Continuous(&[0.0])).expect("valid action");
@@ -175,7 +175,7 @@ mod tests {
     #[test]
     fn speed_is_clipped_to_eight() {
         let mut env = make("Pendulum-v1").expect("registered");
-        env.reset(Some(0));
+        env.reset(Some(0)).unwrap();
         env.set_state(&[1.5, 7.99]).expect("valid state");
         let step = env.step(Action::Continuous(&[2.0])).expect("valid action");
         assert_eq!(step.obs[2], 8.0);
@@ -193,7 +193,7 @@ mod tests {
     fn reset_draws_theta_in_minus_pi_to_pi_and_speed_in_minus_one_to_one() {
         let mut env = make("Pendulum-v1").expect("registered");
         for seed in 0..50 {
-            let obs = env.reset(Some(seed));
+            let obs = env.reset(Some(seed)).unwrap();
             assert!(obs[2].abs() <= 1.0);
             assert!(((obs[0] * obs[0] + obs[1] * obs[1]) - 1.0).abs() < 1e-6);
         }

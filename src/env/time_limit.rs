@@ -93,12 +93,12 @@ impl<D: Dynamics> Env for TimeLimit<D> {
         D::MAX_EPISODE_STEPS
     }
 
-    fn reset(&mut self, seed: Option<u64>) -> Vec<f32> {
+    fn reset(&mut self, seed: Option<u64>) -> Result<Vec<f32>, EnvError> {
         if let Some(seed) = seed {
             self.rng = ChaCha8Rng::seed_from_u64(seed);
         }
         self.elapsed_steps = Some(0);
-        self.env.reset(&mut self.rng)
+        Ok(self.env.reset(&mut self.rng))
     }
 
     fn step(&mut self, action: Action<'_>) -> Result<Step, EnvError> {
@@ -182,7 +182,7 @@ mod tests {
     fn settable_ids() -> impl Iterator<Item = &'static str> {
         ids().iter().copied().filter(|id| {
             let mut env = make(id).expect("registered");
-            env.reset(Some(0));
+            env.reset(Some(0)).unwrap();
             !matches!(env.set_state(&[]), Err(EnvError::NoSettableState { .. }))
         })
     }
@@ -212,7 +212,7 @@ mod tests {
     #[test]
     fn truncation_comes_exactly_at_max_episode_steps_and_stays() {
         let mut env = make("Pendulum-v1").expect("registered");
-        env.reset(Some(3));
+        env.reset(Some(3)).unwrap();
         for step in 1..=env.max_episode_steps() {
             let outcome = env.step(Action::Continuous(&[0.0])).expect("valid action");
             assert_eq!(outcome.truncated, step == 200, "step {step}");
@@ -222,7 +222,7 @@ mod tests {
                 .expect("valid action")
                 .truncated
         );
-        env.reset(None);
+        env.reset(None).unwrap();
         assert!(
             !env.step(Action::Continuous(&[0.0]))
                 .expect("valid action")
@@ -235,11 +235,11 @@ mod tests {
         for id in ids() {
             let mut a = make(id).expect("registered");
             let mut b = make(id).expect("registered");
-            let first = a.reset(Some(42));
-            assert_eq!(first, b.reset(Some(42)));
-            let second = a.reset(None);
+            let first = a.reset(Some(42)).unwrap();
+            assert_eq!(first, b.reset(Some(42)).unwrap());
+            let second = a.reset(None).unwrap();
             assert_ne!(first, second, "{id}");
-            assert_eq!(second, b.reset(None));
+            assert_eq!(second, b.reset(None).unwrap());
         }
     }
 
@@ -247,7 +247,7 @@ mod tests {
     fn set_state_checks_length_and_finiteness() {
         for id in settable_ids() {
             let mut env = make(id).expect("registered");
-            env.reset(Some(0));
+            env.reset(Some(0)).unwrap();
             let err = env
                 .set_state(&[0.0; 3])
                 .err()
@@ -269,7 +269,7 @@ mod tests {
     #[test]
     fn state_errors_list_the_layout() {
         let mut env = make("Acrobot-v1").expect("registered");
-        env.reset(Some(0));
+        env.reset(Some(0)).unwrap();
         let err = env.set_state(&[0.0]).err().map(|e| e.to_string());
         assert_eq!(
             err.as_deref(),
@@ -281,7 +281,7 @@ mod tests {
     fn restore_through_json_text_resumes_bit_exactly() {
         for id in ids() {
             let mut env = make(id).expect("registered");
-            env.reset(Some(9));
+            env.reset(Some(9)).unwrap();
             for _ in 0..7 {
                 env.step(some_action(env.as_ref()).as_action())
                     .expect("valid action");
@@ -308,7 +308,11 @@ mod tests {
                     "{id}"
                 );
                 if a.terminated || a.truncated {
-                    assert_eq!(env.reset(None), resumed.reset(None), "{id}: RNG restored");
+                    assert_eq!(
+                        env.reset(None).unwrap(),
+                        resumed.reset(None).unwrap(),
+                        "{id}: RNG restored"
+                    );
                 }
             }
         }
@@ -318,7 +322,7 @@ mod tests {
     fn restore_refuses_another_envs_snapshot_and_garbage() {
         let mut cartpole = make("CartPole-v1").expect("registered");
         let mut acrobot = make("Acrobot-v1").expect("registered");
-        acrobot.reset(Some(1));
+        acrobot.reset(Some(1)).unwrap();
         let err = cartpole
             .restore(&acrobot.snapshot())
             .err()

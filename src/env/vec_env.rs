@@ -3,14 +3,15 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{Action, Env, EnvError, EnvOptions, Space, exact_f64, make_with};
+use super::remote::{RemoteVec, wire::Autoreset};
+use super::{Action, Env, EnvError, EnvOptions, Space, describe, exact_f64, make_with};
 
 /// A batch of envs of one id. Env `i` is seeded `seed + i` (SB3's convention); an env whose
 /// episode ends is reset at once, continuing its own RNG stream.
 pub struct VecEnv {
     id: &'static str,
     options: EnvOptions,
-    envs: Vec<Box<dyn Env>>,
+    members: Members,
     action_space: Space,
     obs_dim: usize,
     /// Current observation of every env, flat: env `i` at `i * obs_dim..(i + 1) * obs_dim`.
@@ -19,6 +20,27 @@ pub struct VecEnv {
     episode_returns: Vec<f64>,
     /// Steps taken in each env's episode so far.
     episode_lengths: Vec<usize>,
+}
+
+/// The envs themselves: built in and stepped here, or on an env server behind one connection.
+enum Members {
+    Native(Vec<Box<dyn Env>>),
+    /// The service applies the time limit: the server's envs have none.
+    Remote {
+        envs: RemoteVec,
+        max_episode_steps: usize,
+    },
+}
+
+/// One env's step, before the vector's bookkeeping.
+struct Moved {
+    /// The step's own observation (the last of the episode when it ended).
+    obs: Vec<f32>,
+    reward: f64,
+    terminated: bool,
+    truncated: bool,
+    /// The first observation of the next episode, when the env was reset after the step.
+    next: Option<Vec<f32>>,
 }
 
 /// What one step of every env returns.
@@ -69,22 +91,38 @@ struct Snapshot {
 }
 
 impl VecEnv {
-    /// `n` envs of `id`, not yet reset.
+    /// `n` envs of `id`, not yet reset: built in, or `n` copies on one connection to the env
+    /// server of a registered remote env.
     pub fn new(id: &str, options: &EnvOptions, n: usize) -> Result<Self, EnvError> {
         if n == 0 {
             return Err(EnvError::NoEnvs);
         }
-        let envs = (0..n)
-            .map(|_| make_with(id, options))
-            .collect::<Result<Vec<_>, _>>()?;
-        let first = &envs[0];
-        let (id, action_space) = (first.id(), first.action_space());
-        let obs_dim = first.observation_space().dim();
+        let description = describe(id, options)?;
+        let (id, members) = match super::remote_env(id, options)? {
+            Some(known) => {
+                let max_episode_steps = known.registration.max_episode_steps;
+                let envs = RemoteVec::connect(known, n)?;
+                (
+                    envs.id(),
+                    Members::Remote {
+                        envs,
+                        max_episode_steps,
+                    },
+                )
+            }
+            None => {
+                let envs = (0..n)
+                    .map(|_| make_with(id, options))
+                    .collect::<Result<Vec<_>, _>>()?;
+                (envs[0].id(), Members::Native(envs))
+            }
+        };
+        let obs_dim = description.observation_space.dim();
         Ok(Self {
             id,
             options: options.clone(),
-            envs,
-            action_space,
+            members,
+            action_space: description.action_space,
             obs_dim,
             obs: vec![0.0; n * obs_dim],
             episode_returns: vec![0.0; n],
@@ -99,7 +137,13 @@ impl VecEnv {
 
     /// Number of envs.
     pub fn num_envs(&self) -> usize {
-        self.envs.len()
+        self.episode_returns.len()
+    }
+
+    /// Whether the envs are remote: they have no snapshot, and a resumed run starts fresh
+    /// episodes.
+    pub fn is_remote(&self) -> bool {
+        matches!(self.members, Members::Remote { .. })
     }
 
     /// Space of one env's action.
@@ -114,20 +158,30 @@ impl VecEnv {
 
     /// Starts an episode in every env: `Some(seed)` seeds env `i` with `seed + i`; `None` continues
     /// each env's stream. Returns the flat observations.
-    pub fn reset(&mut self, seed: Option<u64>) -> Vec<f32> {
-        for (i, env) in self.envs.iter_mut().enumerate() {
-            let obs = env.reset(seed.map(|s| s.wrapping_add(i as u64)));
-            self.obs[i * self.obs_dim..(i + 1) * self.obs_dim].copy_from_slice(&obs);
+    pub fn reset(&mut self, seed: Option<u64>) -> Result<Vec<f32>, EnvError> {
+        let seed_of = |i: usize| seed.map(|s| s.wrapping_add(i as u64));
+        match &mut self.members {
+            Members::Native(envs) => {
+                for (i, env) in envs.iter_mut().enumerate() {
+                    let obs = env.reset(seed_of(i))?;
+                    self.obs[i * self.obs_dim..(i + 1) * self.obs_dim].copy_from_slice(&obs);
+                }
+            }
+            Members::Remote { envs, .. } => {
+                let which: Vec<_> = (0..envs.num_envs()).map(|i| (i, seed_of(i))).collect();
+                self.obs = envs.reset(&which)?;
+            }
         }
         self.episode_returns.fill(0.0);
         self.episode_lengths.fill(0);
-        self.obs.clone()
+        Ok(self.obs.clone())
     }
 
     /// Steps env `i` with `actions[i]`, resetting the envs whose episode ends. All actions are
-    /// checked before any env moves, so an error leaves every env as it was.
+    /// checked before any env moves, so an error leaves every env as it was (a remote env's
+    /// fault excepted: its server's envs are then in an unknown state).
     pub fn step(&mut self, actions: &[Action<'_>]) -> Result<VecStep, EnvError> {
-        let n = self.envs.len();
+        let n = self.num_envs();
         if actions.len() != n {
             return Err(EnvError::ActionCount {
                 expected: n,
@@ -137,6 +191,7 @@ impl VecEnv {
         for &action in actions {
             self.action_space.check_action(self.id, action)?;
         }
+        let moved = self.move_members(actions)?;
         let mut out = VecStep {
             obs: Vec::new(),
             rewards: Vec::with_capacity(n),
@@ -145,23 +200,23 @@ impl VecEnv {
             final_obs: vec![None; n],
             finished: Vec::new(),
         };
-        for (i, (env, &action)) in self.envs.iter_mut().zip(actions).enumerate() {
-            let step = env.step(action)?;
+        for (i, step) in moved.into_iter().enumerate() {
             self.episode_returns[i] += step.reward;
             self.episode_lengths[i] += 1;
-            let obs = if step.terminated || step.truncated {
-                out.finished.push(FinishedEpisode {
-                    env: i,
-                    episode_return: self.episode_returns[i],
-                    length: self.episode_lengths[i],
-                    truncated: !step.terminated,
-                });
-                self.episode_returns[i] = 0.0;
-                self.episode_lengths[i] = 0;
-                out.final_obs[i] = Some(step.obs);
-                env.reset(None)
-            } else {
-                step.obs
+            let obs = match step.next {
+                Some(next) => {
+                    out.finished.push(FinishedEpisode {
+                        env: i,
+                        episode_return: self.episode_returns[i],
+                        length: self.episode_lengths[i],
+                        truncated: !step.terminated,
+                    });
+                    self.episode_returns[i] = 0.0;
+                    self.episode_lengths[i] = 0;
+                    out.final_obs[i] = Some(step.obs);
+                    next
+                }
+                None => step.obs,
             };
             self.obs[i * self.obs_dim..(i + 1) * self.obs_dim].copy_from_slice(&obs);
             out.rewards.push(step.reward);
@@ -172,13 +227,78 @@ impl VecEnv {
         Ok(out)
     }
 
+    /// Steps every member, resetting those whose episode ended (a remote vector in the same
+    /// round trip).
+    fn move_members(&mut self, actions: &[Action<'_>]) -> Result<Vec<Moved>, EnvError> {
+        match &mut self.members {
+            Members::Native(envs) => envs
+                .iter_mut()
+                .zip(actions)
+                .map(|(env, &action)| {
+                    let step = env.step(action)?;
+                    let ended = step.terminated || step.truncated;
+                    Ok(Moved {
+                        next: if ended { Some(env.reset(None)?) } else { None },
+                        obs: step.obs,
+                        reward: step.reward,
+                        terminated: step.terminated,
+                        truncated: step.truncated,
+                    })
+                })
+                .collect(),
+            Members::Remote {
+                envs,
+                max_episode_steps,
+            } => {
+                // `>=`, as Gymnasium's TimeLimit: the service's limit, since the server has none.
+                let cut: Vec<bool> = self
+                    .episode_lengths
+                    .iter()
+                    .map(|&length| length + 1 >= *max_episode_steps)
+                    .collect();
+                let autoreset: Vec<Autoreset> = cut
+                    .iter()
+                    .map(|&cut| {
+                        if cut {
+                            Autoreset::Always
+                        } else {
+                            Autoreset::IfDone
+                        }
+                    })
+                    .collect();
+                let step = envs.step(actions, &autoreset)?;
+                let dim = self.obs_dim;
+                Ok((0..actions.len())
+                    .zip(step.final_obs)
+                    .map(|(i, final_obs)| {
+                        let after = step.obs[i * dim..(i + 1) * dim].to_vec();
+                        let (obs, next) = match final_obs {
+                            Some(last) => (last, Some(after)),
+                            None => (after, None),
+                        };
+                        Moved {
+                            obs,
+                            next,
+                            reward: step.rewards[i],
+                            terminated: step.terminated[i],
+                            truncated: cut[i] || step.env_truncated[i],
+                        }
+                    })
+                    .collect())
+            }
+        }
+    }
+
     /// Full state of every env and of the episode statistics, as JSON; `from_snapshot` or
-    /// `restore` continues bit-exactly from it.
+    /// `restore` continues bit-exactly from it. `null` for remote envs, which have none.
     pub fn snapshot(&self) -> serde_json::Value {
+        let Members::Native(envs) = &self.members else {
+            return serde_json::Value::Null;
+        };
         let snapshot = Snapshot {
             id: self.id.to_owned(),
             options: self.options.clone(),
-            envs: self.envs.iter().map(|env| env.snapshot()).collect(),
+            envs: envs.iter().map(|env| env.snapshot()).collect(),
             obs: self.obs.iter().map(|&v| f64::from(v)).collect(),
             episode_returns: self.episode_returns.clone(),
             episode_lengths: self.episode_lengths.clone(),
@@ -205,7 +325,13 @@ impl VecEnv {
                 n * vec_env.obs_dim
             )));
         }
-        for (env, env_snapshot) in vec_env.envs.iter_mut().zip(&snapshot.envs) {
+        let Members::Native(envs) = &mut vec_env.members else {
+            return Err(EnvError::BadSnapshot(format!(
+                "{} is a remote env, which has no snapshot",
+                vec_env.id
+            )));
+        };
+        for (env, env_snapshot) in envs.iter_mut().zip(&snapshot.envs) {
             env.restore(env_snapshot)?;
         }
         vec_env.obs = snapshot.obs.iter().map(|&v| v as f32).collect();
@@ -238,9 +364,9 @@ mod tests {
     #[test]
     fn an_ended_episode_keeps_its_final_obs_and_the_env_starts_anew() {
         let mut envs = VecEnv::new("CartPole-v1", &EnvOptions::new(), 3).expect("registered");
-        envs.reset(Some(0));
+        envs.reset(Some(0)).unwrap();
         let mut reference = make("CartPole-v1").expect("registered");
-        reference.reset(Some(1));
+        reference.reset(Some(1)).unwrap();
         let mut steps = 0;
         loop {
             let out = envs.step(&push_right(3)).expect("valid actions");
@@ -249,7 +375,7 @@ mod tests {
             if out.terminated[1] {
                 assert!(expected.terminated);
                 assert_eq!(out.final_obs[1].as_deref(), Some(expected.obs.as_slice()));
-                let fresh = reference.reset(None);
+                let fresh = reference.reset(None).unwrap();
                 assert_eq!(&out.obs[4..8], fresh.as_slice());
                 assert!(fresh.iter().all(|v| v.abs() < 0.05));
                 let episode = out.finished.iter().find(|e| e.env == 1).expect("reported");
@@ -272,12 +398,12 @@ mod tests {
     #[test]
     fn env_i_is_seeded_seed_plus_i() {
         let mut envs = VecEnv::new("Acrobot-v1", &EnvOptions::new(), 4).expect("registered");
-        let obs = envs.reset(Some(10));
+        let obs = envs.reset(Some(10)).unwrap();
         for i in 0..4 {
             let mut env = make("Acrobot-v1").expect("registered");
             assert_eq!(
                 &obs[i * 6..(i + 1) * 6],
-                env.reset(Some(10 + i as u64)).as_slice()
+                env.reset(Some(10 + i as u64)).unwrap().as_slice()
             );
         }
     }
@@ -286,7 +412,7 @@ mod tests {
     fn same_seed_gives_the_same_trajectory() {
         let run = || {
             let mut envs = VecEnv::new("Pendulum-v1", &EnvOptions::new(), 2).expect("registered");
-            let first = bits(&envs.reset(Some(7)));
+            let first = bits(&envs.reset(Some(7)).unwrap());
             let steps: Vec<(Vec<u32>, Vec<u64>)> = (0..450)
                 .map(|t| {
                     let torque = [(t % 5) as f32 - 2.0];
@@ -306,7 +432,7 @@ mod tests {
     #[test]
     fn truncated_episodes_are_reported_as_truncated() {
         let mut envs = VecEnv::new("Pendulum-v1", &EnvOptions::new(), 2).expect("registered");
-        envs.reset(Some(0));
+        envs.reset(Some(0)).unwrap();
         let actions = [Action::Continuous(&[0.0]), Action::Continuous(&[0.0])];
         for _ in 0..199 {
             assert!(envs.step(&actions).expect("valid").finished.is_empty());
@@ -321,7 +447,7 @@ mod tests {
     #[test]
     fn a_bad_action_moves_no_env() {
         let mut envs = VecEnv::new("CartPole-v1", &EnvOptions::new(), 2).expect("registered");
-        envs.reset(Some(3));
+        envs.reset(Some(3)).unwrap();
         let before = envs.snapshot();
         let err = envs.step(&[Action::Discrete(0), Action::Discrete(2)]);
         assert!(matches!(err, Err(EnvError::BadAction { .. })));
@@ -350,7 +476,7 @@ mod tests {
     #[test]
     fn a_snapshot_through_json_text_resumes_bit_exactly() {
         let mut envs = VecEnv::new("CartPole-v1", &EnvOptions::new(), 3).expect("registered");
-        envs.reset(Some(11));
+        envs.reset(Some(11)).unwrap();
         let alternate = |t: usize| {
             vec![
                 Action::Discrete(t % 2),
@@ -375,7 +501,7 @@ mod tests {
     #[test]
     fn restoring_a_broken_snapshot_leaves_the_env_unchanged() {
         let mut envs = VecEnv::new("Acrobot-v1", &EnvOptions::new(), 2).expect("registered");
-        envs.reset(Some(0));
+        envs.reset(Some(0)).unwrap();
         let before = envs.snapshot();
         let mut broken = before.clone();
         broken["envs"][1] = serde_json::json!({"id": "Acrobot-v1", "env": 3});

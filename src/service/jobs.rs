@@ -11,6 +11,7 @@ use utoipa_axum::routes;
 use super::AppState;
 use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem, responses};
 use crate::agent::{ConfigOverrides, MetricPoint, TrainConfig, TrainResult};
+use crate::env;
 use crate::store::calibrations::CalibrationRecord;
 use crate::store::notify::StreamMessage;
 use crate::store::{
@@ -48,6 +49,11 @@ pub struct Job {
     pub cancel_requested: bool,
     /// How many times a worker started the job (more than one after a restart).
     pub attempts: i64,
+    /// How a resumed attempt continues the episodes: `exact` (a built-in env's state is in
+    /// every checkpoint, so the run is the same as without the stop) or `fresh` (a remote env
+    /// has no snapshot: the attempt starts new episodes, seeded from the job's seed and the
+    /// step it resumes at).
+    pub episode_resume: EpisodeResume,
     /// The worker that claimed the job last, as `host:pid/n` (its process and its number
     /// there); None before any did.
     pub worker: Option<String>,
@@ -58,6 +64,14 @@ pub struct Job {
     pub started_at: Option<String>,
     pub finished_at: Option<String>,
     pub updated_at: String,
+}
+
+/// How a resumed job continues its episodes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum EpisodeResume {
+    Exact,
+    Fresh,
 }
 
 #[derive(Debug, Serialize, Deserialize, ToSchema)]
@@ -80,6 +94,11 @@ impl Job {
             }
             _ => Some(0.0).filter(|_| j.status == JobStatus::Succeeded),
         };
+        let episode_resume = if env::is_builtin(&j.config.env) {
+            EpisodeResume::Exact
+        } else {
+            EpisodeResume::Fresh
+        };
         Job {
             id: j.id,
             status: j.status,
@@ -97,6 +116,7 @@ impl Job {
             error: j.error,
             cancel_requested: j.cancel_requested,
             attempts: j.attempts,
+            episode_resume,
             worker: j.worker,
             certification,
             created_at: j.created_at,
@@ -135,6 +155,9 @@ pub async fn create_job(
     headers: HeaderMap,
     ApiJson(spec): ApiJson<ConfigOverrides>,
 ) -> Result<Response, ApiError> {
+    if let Some(env) = &spec.env {
+        super::envs::ensure_env_known(&state, env).await?;
+    }
     let config = spec
         .resolve()
         .map_err(|e| ApiError::Unprocessable(e.to_string()))?;

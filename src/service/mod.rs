@@ -23,6 +23,7 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_swagger_ui::SwaggerUi;
 
 use crate::agent::budget::Limits;
+use crate::env::remote::AddressPolicy;
 use crate::store::notify::{LocalNotifier, Notifier};
 use crate::store::{Store, StoreOptions};
 use crate::worker::{JobControl, WorkerContext, WorkerPool};
@@ -66,6 +67,9 @@ pub struct ServiceConfig {
     /// there; after it, they stop within a step and resume from their latest stored
     /// checkpoint.
     pub shutdown_grace: Duration,
+    /// The networks a registered env server may be on (loopback unless the operator allows
+    /// more): registration and the workers connect nowhere else.
+    pub env_hosts: AddressPolicy,
 }
 
 impl Default for ServiceConfig {
@@ -88,6 +92,7 @@ impl Default for ServiceConfig {
             store: StoreOptions::default(),
             // Docker's stop waits 10 s before SIGKILL: checkpoint well inside it.
             shutdown_grace: Duration::from_secs(5),
+            env_hosts: AddressPolicy::default(),
         }
     }
 }
@@ -118,7 +123,8 @@ pub struct AppState {
     tags(
         (name = "jobs", description = "Training jobs, their metrics and checkpoints"),
         (name = "predict", description = "Calibrated value intervals from a trained job"),
-        (name = "meta", description = "Environments and health"),
+        (name = "envs", description = "Built-in environments and the remote ones users register"),
+        (name = "meta", description = "Health"),
     )
 )]
 pub struct ApiDoc;
@@ -240,6 +246,7 @@ impl Server {
         config.loopback_only = addr.ip().is_loopback();
         let state_grace = config.shutdown_grace;
         let store = Store::connect_with(database, config.store).await?;
+        store.catalog_all_envs(&config.env_hosts).await?;
         let notifier: Arc<dyn Notifier> = Arc::new(LocalNotifier::new(1024));
         let control = Arc::new(JobControl::default());
         let pool = WorkerPool::start(
@@ -252,6 +259,7 @@ impl Server {
                 control: control.clone(),
                 limits: config.limits,
                 max_attempts: config.max_attempts,
+                env_hosts: config.env_hosts.clone(),
             },
         )?;
         let state = AppState {

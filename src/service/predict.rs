@@ -318,12 +318,19 @@ pub async fn predict(
                     "job {id} has no checkpoint {n}"
                 )));
             };
-            let predictor = tokio::task::spawn_blocking(move || {
-                Checkpoint::from_bytes(&bytes).and_then(|c| Predictor::from_checkpoint(&c))
-            })
-            .await
-            .map_err(|e| ApiError::Internal(e.to_string()))?
-            .map_err(|e| ApiError::Internal(format!("checkpoint {n} of job {id}: {e}")))?;
+            let unreadable =
+                move |e| ApiError::Internal(format!("checkpoint {n} of job {id}: {e}"));
+            let checkpoint = tokio::task::spawn_blocking(move || Checkpoint::from_bytes(&bytes))
+                .await
+                .map_err(|e| ApiError::Internal(e.to_string()))?
+                .map_err(unreadable)?;
+            // A remote env's spaces shape the networks: this process may not know it yet.
+            super::envs::ensure_env_known(&state, &checkpoint.config().env).await?;
+            let predictor =
+                tokio::task::spawn_blocking(move || Predictor::from_checkpoint(&checkpoint))
+                    .await
+                    .map_err(|e| ApiError::Internal(e.to_string()))?
+                    .map_err(unreadable)?;
             let predictor = Arc::new(predictor);
             // A predictor heavier than the whole budget is served but not kept.
             state

@@ -52,6 +52,7 @@ macro_rules! job_columns {
 
 // After the macros, which it uses (macro_rules! scope is textual).
 pub mod calibrations;
+pub mod remote_envs;
 
 #[cfg(test)]
 #[path = "../../tests/common/database.rs"]

@@ -7,6 +7,9 @@ mod api;
 mod calibrations;
 #[path = "../common/database.rs"]
 mod database;
+#[path = "../common/env_server.rs"]
+mod env_server;
+mod envs;
 mod hardening;
 mod jobs;
 mod predict;

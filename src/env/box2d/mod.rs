@@ -615,7 +615,7 @@ mod tests {
     #[test]
     fn box2d_envs_have_no_settable_state() {
         let mut env = make("BipedalWalker-v3").unwrap();
-        env.reset(Some(0));
+        env.reset(Some(0)).unwrap();
         assert!(matches!(
             env.set_state(&[0.0; 4]),
             Err(EnvError::NoSettableState {
@@ -638,7 +638,7 @@ mod tests {
             let mut env = make_with(id, &env_options).unwrap();
             let space = env.action_space();
             let mut rng = ChaCha8Rng::seed_from_u64(5);
-            env.reset(Some(11));
+            env.reset(Some(11)).unwrap();
             for _ in 0..40 {
                 env.step(space.sample(&mut rng).as_action()).unwrap();
             }
@@ -655,7 +655,11 @@ mod tests {
                 let b = resumed.step(action.as_action()).unwrap();
                 assert_eq!(a, b, "{id} step {step}");
                 if a.terminated || a.truncated {
-                    assert_eq!(env.reset(None), resumed.reset(None), "{id}");
+                    assert_eq!(
+                        env.reset(None).unwrap(),
+                        resumed.reset(None).unwrap(),
+                        "{id}"
+                    );
                 }
             }
         }
@@ -667,7 +671,7 @@ mod tests {
         let mut total = 0.0;
         for episode in 0..episodes {
             let mut controller = heuristic_controller(env.as_ref()).unwrap();
-            let mut obs = env.reset(Some(episode));
+            let mut obs = env.reset(Some(episode)).unwrap();
             loop {
                 let step = env.step(controller.act(&obs).as_action()).unwrap();
                 total += step.reward;
