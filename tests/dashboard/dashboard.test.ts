@@ -1,8 +1,11 @@
 // The dashboard in a real browser (Debian's Chromium) against a real server: a job launched
-// from the form draws its charts live, a late viewer gets the whole history, and ?token= is
-// honoured. Leaves a screenshot in target/artifacts/ (or $CP_PPO_ARTIFACTS).
+// from the form draws its charts live, a late viewer gets the whole history, ?token= is
+// honoured, and an env registered from an env server (the Python one, from the venv
+// $CP_PPO_PY_VENV) is offered and trains. Leaves screenshots in target/artifacts/ (or
+// $CP_PPO_ARTIFACTS).
 import assert from "node:assert/strict";
-import { mkdirSync, mkdtempSync, rmSync } from "node:fs";
+import { spawn } from "node:child_process";
+import { mkdirSync, mkdtempSync, readFileSync, rmSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join, resolve } from "node:path";
 import { after, before, test } from "node:test";
@@ -12,6 +15,7 @@ import { startDashboardProxy } from "./proxy.js";
 
 const repo = resolve(import.meta.dirname, "../..");
 const artifacts = process.env.CP_PPO_ARTIFACTS ?? join(repo, "target/artifacts");
+const venv = process.env.CP_PPO_PY_VENV ?? "/var/tmp/cp-ppo-venv";
 
 // 32 updates of 256 steps (4 epochs each), 8 evaluations: long enough to watch the curves grow
 // even on a fast machine.
@@ -23,15 +27,71 @@ interface Dashboard {
   stop(): Promise<void>;
 }
 
-/** The server's own GET / when it has one, else the repo's page through a proxy. */
+/**
+ * The server's own GET / when it serves the repo's dashboard/index.html, else that page through
+ * a proxy: the binary embeds the page when it is built, so one built before the page last
+ * changed serves an older one.
+ */
 async function dashboardFor(server: Server): Promise<Dashboard> {
+  const page = join(repo, "dashboard/index.html");
   const home = await fetch(`${server.baseUrl}/`);
-  if (home.ok && (home.headers.get("content-type") ?? "").startsWith("text/html")) {
+  const html = (home.headers.get("content-type") ?? "").startsWith("text/html") ? await home.text() : null;
+  if (home.ok && html === readFileSync(page, "utf8")) {
     console.log(`the server serves the dashboard at ${server.baseUrl}/`);
     return { origin: server.baseUrl, stop: async () => {} };
   }
-  console.log("this binary has no GET /: serving dashboard/index.html through a proxy");
-  return startDashboardProxy(Number(new URL(server.baseUrl).port), join(repo, "dashboard/index.html"));
+  console.log(
+    html === null
+      ? "this binary has no GET /: serving dashboard/index.html through a proxy"
+      : "this binary serves another dashboard/index.html (built before the page changed): serving the repo's through a proxy",
+  );
+  return startDashboardProxy(Number(new URL(server.baseUrl).port), page);
+}
+
+interface EnvServer {
+  address: string;
+  stop(): Promise<void>;
+}
+
+/** `python -m cp_ppo_client.env_server --env <env> --port 0`, at the address it prints. */
+async function startEnvServer(env: string): Promise<EnvServer> {
+  const child = spawn(join(venv, "bin/python"), ["-m", "cp_ppo_client.env_server", "--env", env, "--port", "0"], {
+    cwd: join(repo, "clients/python"),
+    stdio: ["ignore", "pipe", "pipe"],
+  });
+  const exited = new Promise<void>((done) => child.once("exit", () => done()));
+  let output = "";
+  // Read both pipes to the end, so the server never blocks on a full one; keep the tail.
+  const keep = (chunk: Buffer) => (output = (output + chunk.toString()).slice(-8000));
+  child.stderr.on("data", keep);
+  const address = await new Promise<string>((started, failed) => {
+    const timer = setTimeout(() => {
+      child.kill("SIGKILL");
+      failed(new Error(`env_server did not start within 60 s: ${output}`));
+    }, 60_000);
+    child.stdout.on("data", (chunk: Buffer) => {
+      keep(chunk);
+      const line = /^env_server: serving \S+ on (\S+:\d+)$/m.exec(output);
+      if (line) {
+        clearTimeout(timer);
+        started(line[1]!);
+      }
+    });
+    child.once("error", (e) => failed(e));
+    child.once("exit", (code) => {
+      clearTimeout(timer);
+      failed(new Error(`env_server exited with ${code} before it served: ${output}`));
+    });
+  });
+  return {
+    address,
+    stop: async () => {
+      if (child.exitCode === null && child.signalCode === null) child.kill("SIGTERM");
+      const killer = setTimeout(() => child.kill("SIGKILL"), 10_000);
+      await exited;
+      clearTimeout(killer);
+    },
+  };
 }
 
 let profile: string;
@@ -67,14 +127,14 @@ async function open(url: string): Promise<{ page: Page; errors: string[] }> {
   return { page, errors };
 }
 
-async function launchFromForm(page: Page): Promise<void> {
-  await page.selectOption("select[name=env]", "CartPole-v1");
+async function launchFromForm(page: Page, env = "CartPole-v1", fields: object = JOB_FIELDS): Promise<void> {
+  await page.selectOption("select[name=env]", env);
   await page.selectOption("select[name=algorithm]", "cp-ppo");
   await page.fill("input[name=seed]", "3");
   await page.fill("input[name=alpha]", "0.1");
   await page.fill("input[name=total_steps]", String(TOTAL_STEPS));
   await page.click("details summary");
-  await page.fill("textarea[name=extra]", JSON.stringify(JOB_FIELDS));
+  await page.fill("textarea[name=extra]", JSON.stringify(fields));
   await page.click("form#launch button[type=submit]");
 }
 
@@ -150,8 +210,16 @@ test("a job launched from the form draws live charts, and a late viewer sees its
   assert.ok(distinct.length >= 3, `the curve grew while training: redraws saw ${distinct.join(", ")} points`);
   assert.deepEqual(counts, [...counts].sort((a, b) => a - b), "points are never lost");
 
+  // q-hat and the widths on a log axis, the others linear.
+  const scales = await page.evaluate(() =>
+    Object.fromEntries([...document.querySelectorAll<SVGElement>("svg.chart")].map((svg) => [svg.dataset.chart, svg.dataset.scale])),
+  );
+  assert.deepEqual(scales, { reward: "linear", q_hat: "log", coverage: "linear", interval_width: "log" });
+  assert.equal(await page.locator("#chart-qhat text", { hasText: "log scale" }).count(), 1);
+
   mkdirSync(artifacts, { recursive: true });
   await page.screenshot({ path: join(artifacts, "dashboard.png"), fullPage: true });
+  await page.locator("figure", { has: page.locator("#chart-qhat") }).screenshot({ path: join(artifacts, "qhat-log.png") });
 
   // A viewer who opens the finished job gets the whole curve from the stream's history.
   const late = await open(`${dashboard.origin}/#job=${jobId}`);
@@ -188,4 +256,72 @@ test("opened with ?token=, the page sends the token on its requests and its stre
   await page.waitForSelector("#job-status.succeeded", { timeout: 60_000 });
   await page.waitForFunction(() => Number(document.querySelector("path[data-series=q_hat]")?.getAttribute("data-points")) > 0);
   assert.deepEqual(errors, []);
+});
+
+test("an env registered from an env server is offered in its own group, and a job trains on it", async () => {
+  const server = await startServer();
+  running.push(server);
+  const dashboard = await dashboardFor(server);
+  running.push(dashboard);
+  const envServer = await startEnvServer("CartPole-v1");
+  running.push(envServer);
+
+  // Opened before any env is registered: only built-in envs, and a hint on how to add one.
+  const { page, errors } = await open(`${dashboard.origin}/`);
+  const groups = () =>
+    page.evaluate(() => [...document.querySelectorAll("select[name=env] optgroup")].map((g) => g.getAttribute("label")));
+  assert.deepEqual(await groups(), ["Built-in"]);
+  assert.match(await page.locator("#env-note").innerText(), /POST \/envs curl -d '\{"name": .*"address": .*' http:\/\/\S+\/envs$/);
+  mkdirSync(artifacts, { recursive: true });
+  await page.locator("section", { has: page.locator("form#launch") }).screenshot({ path: join(artifacts, "env-hint.png") });
+  await page.selectOption("select[name=env]", "Acrobot-v1");
+
+  const registered = await fetch(`${server.baseUrl}/envs`, {
+    method: "POST",
+    headers: { "content-type": "application/json" },
+    body: JSON.stringify({ name: "dash-cartpole", address: envServer.address }),
+  });
+  assert.equal(registered.status, 201, await registered.text());
+
+  // The select refreshes when it gains focus, and keeps what was selected.
+  await page.focus("select[name=env]");
+  const option = page.locator("select[name=env] optgroup[label='Your envs (env servers)'] option[value='dash-cartpole']");
+  await option.waitFor({ state: "attached" });
+  assert.equal(await option.innerText(), `dash-cartpole — CartPole-v1 at ${envServer.address}`);
+  assert.deepEqual(await groups(), ["Built-in", "Your envs (env servers)"]);
+  assert.equal(await page.locator("select[name=env]").inputValue(), "Acrobot-v1");
+  assert.ok(await page.locator("#env-note").isHidden(), "no note under a built-in env once one is registered");
+
+  await page.selectOption("select[name=env]", "dash-cartpole");
+  assert.equal(
+    await page.locator("#env-note").innerText(),
+    "Box(4) observations, Discrete(2) actions, time limit 500; a resumed job starts fresh episodes",
+  );
+  // The remote preset (Stable-Baselines3's) fills the placeholders.
+  assert.equal(await page.locator("input[name=lambda]").getAttribute("placeholder"), "0.1");
+
+  await launchFromForm(page, "dash-cartpole", { ...JOB_FIELDS, certify_episodes: 20, certify_test_episodes: 10 });
+  await page.waitForSelector("#job-status.succeeded", { timeout: 60_000 });
+  const jobId = Number(await page.locator("tbody tr.selected").getAttribute("data-job"));
+  const job = (await (await fetch(`${server.baseUrl}/jobs/${jobId}`)).json()) as { env: string; episode_resume: string };
+  assert.deepEqual([job.env, job.episode_resume], ["dash-cartpole", "fresh"]);
+
+  const history = (await (await fetch(`${server.baseUrl}/jobs/${jobId}/metrics?since=0`)).json()) as {
+    points: Record<string, number | null>[];
+  };
+  const qHats = history.points.filter((p) => p.q_hat != null).length;
+  assert.ok(qHats > 0, "the job has calibrated rollouts");
+  await page.waitForFunction(
+    (n) => Number(document.querySelector("path[data-series=q_hat]")?.getAttribute("data-points")) === n,
+    qHats,
+  );
+  assert.ok((await drawnPoints(page)).eval_reward_mean! > 0, "the reward chart has evaluations");
+  assert.match(await page.locator("#job-head .title").innerText(), /dash-cartpole/);
+  assert.equal(await page.locator("#env-kind").innerText(), `env remote: CartPole-v1 at ${envServer.address}`);
+  await page.waitForFunction(() => /test coverage/.test(document.getElementById("certification")?.textContent ?? ""));
+  assert.match(await page.locator("#certification").innerText(), /over 10 episodes/);
+
+  await page.screenshot({ path: join(artifacts, "remote-env.png"), fullPage: true });
+  assert.deepEqual(errors, []);
+  await envServer.stop();
 });

@@ -9,7 +9,7 @@ import pytest
 
 from cp_ppo_client import AuthenticatedClient, Client
 from cp_ppo_client.api.jobs import create_job, get_job, get_metrics
-from cp_ppo_client.api.meta import list_envs
+from cp_ppo_client.api.envs import list_envs
 from cp_ppo_client.api.predict import predict
 from cp_ppo_client.models import (
     CalibrationKind,

@@ -28,11 +28,39 @@ export interface paths {
             path?: never;
             cookie?: never;
         };
-        /** The environments a job can train on. */
+        /** The environments a job can train on: the built-in ones, then the registered remote ones. */
         get: operations["list_envs"];
         put?: never;
-        post?: never;
+        /**
+         * Register a remote env.
+         * @description The service connects to the env server, reads the env's spaces and time limit (the
+         *     protocol's handshake) and stores them under `name`; jobs then name it as they name a
+         *     built-in env. Refused with 422 when the address is not allowed, nothing answers there, the
+         *     server does not speak the protocol, or a space is not supported.
+         */
+        post: operations["register_env"];
         delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/envs/{name}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        post?: never;
+        /**
+         * Delete a remote env's registration.
+         * @description Refused while any job names the env (its checkpoints need the env's spaces to be read):
+         *     delete those jobs first.
+         */
+        delete: operations["delete_env"];
         options?: never;
         head?: never;
         patch?: never;
@@ -545,18 +573,37 @@ export interface components {
             certify_test_episodes?: number | null;
         };
         EnvInfo: {
+            /** @description The name a job's `env` gives. */
             id: string;
+            kind: components["schemas"]["EnvKind"];
+            /** @description As the agent sees it: a Box of the flattened values (a Discrete observation one-hot). */
             observation_space: Record<string, never>;
             action_space: Record<string, never>;
             max_episode_steps: number;
             /**
              * @description The options a job's `env_options` may set, with Gymnasium's defaults (empty when
-             *     `gymnasium.make` takes none).
+             *     `gymnasium.make` takes none, and for a remote env, whose server sets them).
              */
             options: Record<string, never>;
-            /** @description The CP-PPO preset (paper Table 2) a job on this env starts from. */
+            /**
+             * @description The CP-PPO preset a job on this env starts from: the paper's Table 2 for a built-in env,
+             *     Stable-Baselines3's PPO defaults (8 envs x 256 steps a rollout) for a remote one.
+             */
             preset: components["schemas"]["TrainConfig"];
+            remote?: components["schemas"]["Registration"] | null;
+            /** @description When a remote env was registered. */
+            created_at?: string | null;
         };
+        /**
+         * @description Where an env runs.
+         * @enum {string}
+         */
+        EnvKind: "builtin" | "remote";
+        /**
+         * @description How a resumed job continues its episodes.
+         * @enum {string}
+         */
+        EpisodeResume: "exact" | "fresh";
         Health: {
             /** @description "ok" when the database answers. */
             status: string;
@@ -582,6 +629,13 @@ export interface components {
              * @description How many times a worker started the job (more than one after a restart).
              */
             attempts: number;
+            /**
+             * @description How a resumed attempt continues the episodes: `exact` (a built-in env's state is in
+             *     every checkpoint, so the run is the same as without the stop) or `fresh` (a remote env
+             *     has no snapshot: the attempt starts new episodes, seeded from the job's seed and the
+             *     step it resumes at).
+             */
+            episode_resume: components["schemas"]["EpisodeResume"];
             /**
              * @description The worker that claimed the job last, as `host:pid/n` (its process and its number
              *     there); None before any did.
@@ -871,6 +925,49 @@ export interface components {
             /** @description What exactly is wrong, and what is allowed. */
             detail: string;
         };
+        /** @description A remote env to register. */
+        RegisterEnv: {
+            /**
+             * @description The name jobs will give as `env`: 1 to 64 letters, digits and `-_.`, not a built-in
+             *     env's.
+             */
+            name: string;
+            /**
+             * @description `host:port` of the env server; the service connects only to hosts its operator allows
+             *     (`--allow-env-hosts`, loopback by default).
+             */
+            address: string;
+            /**
+             * @description Where the service truncates episodes (the env server serves the env without a time
+             *     limit); default: the `max_episode_steps` the server reports, required when it reports
+             *     none.
+             */
+            max_episode_steps?: number | null;
+            /**
+             * Format: double
+             * @description Each reply of the env server must come within this many seconds (default 30).
+             */
+            timeout_seconds?: number | null;
+        };
+        /** @description A registered remote env, as stored: where it is and what it serves. */
+        Registration: {
+            /** @description The name jobs use. */
+            name: string;
+            /** @description `host:port` of the env server. */
+            address: string;
+            /** @description The env's own name and version, as its server reported them. */
+            env_name: string;
+            env_version: string;
+            observation_space: components["schemas"]["WireSpace"];
+            action_space: components["schemas"]["WireSpace"];
+            /** @description Where the service truncates an episode in training (the server's env has no TimeLimit). */
+            max_episode_steps: number;
+            /**
+             * Format: double
+             * @description Each reply must come within this many seconds.
+             */
+            timeout_seconds: number;
+        };
         StatusEvent: {
             status: components["schemas"]["JobStatus"];
             /** Format: int64 */
@@ -1048,6 +1145,25 @@ export interface components {
              */
             calibrations?: components["schemas"]["CalibrationReport"][];
         };
+        /** @description A space as the env server describes it. */
+        WireSpace: {
+            /** Format: int64 */
+            n: number;
+            /** @enum {string} */
+            type: "discrete";
+        } | {
+            /** @description numpy's dtype name, e.g. `float64`: the precision the env has (values travel as f32). */
+            dtype: string;
+            shape: number[];
+            low: unknown[];
+            high: unknown[];
+            /** @enum {string} */
+            type: "box";
+        } | {
+            description: string;
+            /** @enum {string} */
+            type: "unsupported";
+        };
     };
     responses: never;
     parameters: never;
@@ -1086,7 +1202,7 @@ export interface operations {
         };
         requestBody?: never;
         responses: {
-            /** @description Every registered environment */
+            /** @description Every environment */
             200: {
                 headers: {
                     [name: string]: unknown;
@@ -1097,6 +1213,152 @@ export interface operations {
             };
             /** @description Missing or wrong bearer token */
             401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    register_env: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["RegisterEnv"];
+            };
+        };
+        responses: {
+            /** @description Registered */
+            201: {
+                headers: {
+                    /** @description URL of the env */
+                    Location?: string;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["EnvInfo"];
+                };
+            };
+            /** @description Malformed JSON */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Missing or wrong bearer token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description From a foreign web origin (Origin), or to a name that is not this loopback server's (Host) */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description The name is taken (by a registered or a built-in env) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Body too large */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description The body is not JSON */
+            415: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description A field is out of range, or the env server is not allowed, unreachable, not speaking the protocol, or serves unsupported spaces */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    delete_env: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description The registered name */
+                name: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Deleted */
+            204: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Missing or wrong bearer token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description From a foreign web origin (Origin), or to a name that is not this loopback server's (Host) */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description No remote env of that name */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description A built-in env, or jobs name the env */
+            409: {
                 headers: {
                     [name: string]: unknown;
                 };

@@ -21,6 +21,8 @@ from .env_info import EnvInfo
 from .env_info_action_space import EnvInfoActionSpace
 from .env_info_observation_space import EnvInfoObservationSpace
 from .env_info_options import EnvInfoOptions
+from .env_kind import EnvKind
+from .episode_resume import EpisodeResume
 from .health import Health
 from .job import Job
 from .job_list import JobList
@@ -36,10 +38,18 @@ from .predict_request import PredictRequest
 from .predict_response import PredictResponse
 from .prediction import Prediction
 from .problem import Problem
+from .register_env import RegisterEnv
+from .registration import Registration
 from .status_event import StatusEvent
 from .train_config import TrainConfig
 from .train_config_env_options import TrainConfigEnvOptions
 from .train_result import TrainResult
+from .wire_space_type_0 import WireSpaceType0
+from .wire_space_type_0_type import WireSpaceType0Type
+from .wire_space_type_1 import WireSpaceType1
+from .wire_space_type_1_type import WireSpaceType1Type
+from .wire_space_type_2 import WireSpaceType2
+from .wire_space_type_2_type import WireSpaceType2Type
 
 __all__ = (
     "Algorithm",
@@ -63,6 +73,8 @@ __all__ = (
     "EnvInfoActionSpace",
     "EnvInfoObservationSpace",
     "EnvInfoOptions",
+    "EnvKind",
+    "EpisodeResume",
     "Health",
     "Job",
     "JobList",
@@ -78,8 +90,16 @@ __all__ = (
     "PredictResponse",
     "Prediction",
     "Problem",
+    "RegisterEnv",
+    "Registration",
     "StatusEvent",
     "TrainConfig",
     "TrainConfigEnvOptions",
     "TrainResult",
+    "WireSpaceType0",
+    "WireSpaceType0Type",
+    "WireSpaceType1",
+    "WireSpaceType1Type",
+    "WireSpaceType2",
+    "WireSpaceType2Type",
 )

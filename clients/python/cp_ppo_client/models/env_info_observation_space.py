@@ -11,6 +11,8 @@ T = TypeVar("T", bound="EnvInfoObservationSpace")
 
 @_attrs_define
 class EnvInfoObservationSpace:
+    """As the agent sees it: a Box of the flattened values (a Discrete observation one-hot)."""
+
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:

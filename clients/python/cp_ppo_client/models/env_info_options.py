@@ -12,7 +12,7 @@ T = TypeVar("T", bound="EnvInfoOptions")
 @_attrs_define
 class EnvInfoOptions:
     """The options a job's `env_options` may set, with Gymnasium's defaults (empty when
-    `gymnasium.make` takes none).
+    `gymnasium.make` takes none, and for a remote env, whose server sets them).
 
     """
 

@@ -6,6 +6,7 @@ from typing import TYPE_CHECKING, Any, Self, TypeVar, cast
 from attrs import define as _attrs_define
 from attrs import field as _attrs_field
 
+from ..models.episode_resume import EpisodeResume
 from ..models.job_status import JobStatus
 from ..types import UNSET, Unset
 
@@ -33,6 +34,7 @@ class Job:
         progress (JobProgress):
         cancel_requested (bool):
         attempts (int): How many times a worker started the job (more than one after a restart).
+        episode_resume (EpisodeResume): How a resumed job continues its episodes.
         created_at (str):
         updated_at (str):
         latest_metrics (MetricPoint | None | Unset):
@@ -53,6 +55,7 @@ class Job:
     progress: JobProgress
     cancel_requested: bool
     attempts: int
+    episode_resume: EpisodeResume
     created_at: str
     updated_at: str
     latest_metrics: MetricPoint | None | Unset = UNSET
@@ -84,6 +87,8 @@ class Job:
         cancel_requested = self.cancel_requested
 
         attempts = self.attempts
+
+        episode_resume = self.episode_resume.value
 
         created_at = self.created_at
 
@@ -149,6 +154,7 @@ class Job:
                 "progress": progress,
                 "cancel_requested": cancel_requested,
                 "attempts": attempts,
+                "episode_resume": episode_resume,
                 "created_at": created_at,
                 "updated_at": updated_at,
             }
@@ -194,6 +200,8 @@ class Job:
         cancel_requested = d.pop("cancel_requested")
 
         attempts = d.pop("attempts")
+
+        episode_resume = EpisodeResume(d.pop("episode_resume"))
 
         created_at = d.pop("created_at")
 
@@ -295,6 +303,7 @@ class Job:
             progress=progress,
             cancel_requested=cancel_requested,
             attempts=attempts,
+            episode_resume=episode_resume,
             created_at=created_at,
             updated_at=updated_at,
             latest_metrics=latest_metrics,

@@ -59,7 +59,7 @@ def sync_detailed(
     *,
     client: AuthenticatedClient | Client,
 ) -> Response[Problem | list[EnvInfo]]:
-    """The environments a job can train on.
+    """The environments a job can train on: the built-in ones, then the registered remote ones.
 
     Raises:
         errors.UnexpectedStatus: If the server returns an undocumented status code and Client.raise_on_unexpected_status is True.
@@ -82,7 +82,7 @@ def sync(
     *,
     client: AuthenticatedClient | Client,
 ) -> Problem | list[EnvInfo] | None:
-    """The environments a job can train on.
+    """The environments a job can train on: the built-in ones, then the registered remote ones.
 
     Raises:
         errors.UnexpectedStatus: If the server returns an undocumented status code and Client.raise_on_unexpected_status is True.
@@ -101,7 +101,7 @@ async def asyncio_detailed(
     *,
     client: AuthenticatedClient | Client,
 ) -> Response[Problem | list[EnvInfo]]:
-    """The environments a job can train on.
+    """The environments a job can train on: the built-in ones, then the registered remote ones.
 
     Raises:
         errors.UnexpectedStatus: If the server returns an undocumented status code and Client.raise_on_unexpected_status is True.
@@ -122,7 +122,7 @@ async def asyncio(
     *,
     client: AuthenticatedClient | Client,
 ) -> Problem | list[EnvInfo] | None:
-    """The environments a job can train on.
+    """The environments a job can train on: the built-in ones, then the registered remote ones.
 
     Raises:
         errors.UnexpectedStatus: If the server returns an undocumented status code and Client.raise_on_unexpected_status is True.

@@ -1,0 +1,9 @@
+from enum import StrEnum
+
+
+class EpisodeResume(StrEnum):
+    EXACT = "exact"
+    FRESH = "fresh"
+
+    def __str__(self) -> str:
+        return str(self.value)
