@@ -1,42 +1,124 @@
 #!/usr/bin/env bash
-# Throughput and latency of POST /predict (single-state requests), with idle workers and while
-# every worker trains, and of GET /jobs/{id} while every worker trains, against a real `cp-ppo serve` on loopback, measured with wrk.
+# POST /predict against its floor, with wrk on loopback against a real `cp-ppo serve` with a
+# finished (certified) CartPole job, on SQLite and on PostgreSQL (a throwaway cluster), in one
+# run. The floor is a route that does nothing: an unknown route's 404, through the same
+# middleware (request log, body limit, origin and token checks). Per engine it prints:
+#   - single-state /predict requests/s and p99, the floor's, and the two ratios
+#     (goals: throughput >= 0.80 of the floor's, p99 <= 2x the floor's);
+#   - a 1,000-state /predict: requests/s and states/s;
+#   - /predict with an alpha that is not the job's (served from the certified scores).
 #
-#   benches/predict_load.sh [SECONDS] [CONNECTIONS]     (defaults: 10 s, 16 connections)
+#   benches/predict_load.sh [SECONDS] [CONNECTIONS] [ENGINES]
+#       defaults: 10 s per wrk run, 32 connections, "sqlite postgres"
 #
-# Needs wrk (`apt-get install wrk`) and a release build (`cargo build --release`).
+# Needs a release build (`cargo build --release`), wrk (`apt-get install wrk`) and, for
+# PostgreSQL, its server (initdb, pg_ctl; as root they run as the `postgres` user).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs="${1:-10}"
-conns="${2:-16}"
-bin="${CP_PPO_BIN:-target/release/cp-ppo}"
-command -v wrk >/dev/null || { echo "wrk is missing: apt-get install wrk" >&2; exit 1; }
+conns="${2:-32}"
+engines="${3:-sqlite postgres}"
+bin="$(realpath "${CP_PPO_BIN:-${CARGO_TARGET_DIR:-target}/release/cp-ppo}")"
 [ -x "$bin" ] || { echo "$bin is missing: cargo build --release" >&2; exit 1; }
+command -v wrk > /dev/null || { echo "wrk is missing: apt-get install wrk" >&2; exit 1; }
+free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
+owner=()
+[ "$(id -u)" = 0 ] && owner=(runuser -u postgres --)
 
 dir="$(mktemp -d)"
-port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')
-base="http://127.0.0.1:$port"
-"$bin" serve --addr "127.0.0.1:$port" --database "sqlite://$dir/bench.db" --workers 2 >"$dir/server.log" 2>&1 &
-server=$!
-trap 'kill $server 2>/dev/null; rm -rf "$dir"' EXIT
-until curl -sf "$base/health" >/dev/null; do sleep 0.1; done
+[ "$(id -u)" = 0 ] && chown postgres: "$dir"
+pids=()
+pgbin=""
+cleanup() {
+    for pid in "${pids[@]}"; do kill "$pid" 2> /dev/null || true; done
+    if [ -n "$pgbin" ]; then
+        (cd "$dir" && "${owner[@]}" "$pgbin/pg_ctl" -D "$dir/pg" stop -m fast > /dev/null 2>&1) || true
+    fi
+    rm -rf "$dir"
+}
+trap cleanup EXIT
 
-post() { curl -sf -X POST "$base/jobs" -H 'content-type: application/json' -d "$1"; }
-# A short job gives the model to predict with; two long ones keep both workers busy meanwhile.
-id=$(post '{"env": "CartPole-v1", "total_steps": 4096, "n_evaluations": 1}' | python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')
-until curl -sf "$base/jobs/$id" | grep -q '"status":"succeeded"'; do sleep 0.2; done
-cat >"$dir/predict.lua" <<LUA
+database_for() {  # database_for ENGINE: a fresh database's URL
+    case "$1" in
+        sqlite) echo "sqlite://$dir/bench.db" ;;
+        postgres)
+            pgbin="$(dirname "$(realpath "$(command -v initdb || ls /usr/lib/postgresql/*/bin/initdb | tail -1)")")"
+            local pgport
+            pgport=$(free_port)
+            (cd "$dir" && "${owner[@]}" "$pgbin/initdb" -D "$dir/pg" -U postgres --auth=trust --locale=C > /dev/null)
+            (cd "$dir" && "${owner[@]}" "$pgbin/pg_ctl" -D "$dir/pg" -l "$dir/pg.log" -w \
+                -o "-p $pgport -k $dir -c listen_addresses=127.0.0.1" start > /dev/null)
+            "$pgbin/createdb" -h 127.0.0.1 -p "$pgport" -U postgres bench
+            echo "postgres://postgres@127.0.0.1:$pgport/bench"
+            ;;
+        *) echo "unknown engine $1 (sqlite or postgres)" >&2; exit 1 ;;
+    esac
+}
+
+lua() {  # lua FILE BODY: a wrk script that POSTs BODY
+    cat > "$1" << LUA
 wrk.method = "POST"
 wrk.headers["Content-Type"] = "application/json"
-wrk.body = '{"job_id": $id, "states": [[0.01, -0.02, 0.03, 0.04]]}'
+wrk.body = '$2'
 LUA
-echo "== POST /predict, 1 state per request, $conns connections, workers idle"
-wrk -t2 -c"$conns" -d"${secs}s" --latency -s "$dir/predict.lua" "$base/predict"
+}
 
-post '{"env": "CartPole-v1", "total_steps": 50000000}' >/dev/null
-post '{"env": "Pendulum-v1", "total_steps": 50000000}' >/dev/null
-sleep 1
-echo "== POST /predict, 1 state per request, $conns connections, both workers training"
-wrk -t2 -c"$conns" -d"${secs}s" --latency -s "$dir/predict.lua" "$base/predict"
-echo "== GET /jobs/$id while both workers train"
-wrk -t2 -c"$conns" -d"${secs}s" --latency "$base/jobs/$id"
+# measure NAME URL SCRIPT: one wrk run; prints "requests/s p99_ms"
+measure() {
+    local out
+    out=$(wrk -t2 -c"$conns" -d"${secs}s" --latency -s "$3" "$2")
+    echo "$out" > "$dir/wrk-$1.txt"
+    python3 - "$dir/wrk-$1.txt" << 'PY'
+import re, sys
+text = open(sys.argv[1]).read()
+rps = float(re.search(r"Requests/sec:\s+([\d.]+)", text).group(1))
+value, unit = re.search(r"99%\s+([\d.]+)(us|ms|s)", text).groups()
+p99 = float(value) * {"us": 1e-3, "ms": 1.0, "s": 1e3}[unit]
+codes = re.search(r"Non-2xx or 3xx responses: (\d+)", text)
+print(f"{rps} {p99} {codes.group(1) if codes else 0}")
+PY
+}
+
+for engine in $engines; do
+    db=$(database_for "$engine")
+    port=$(free_port)
+    base="http://127.0.0.1:$port"
+    # The default log level, as a user runs it: every request is logged.
+    "$bin" serve --addr "127.0.0.1:$port" --database "$db" --workers 1 > "$dir/serve-$engine.log" 2>&1 &
+    pids+=($!)
+    until curl -sf "$base/health" > /dev/null; do sleep 0.1; done
+    id=$(curl -sf -X POST "$base/jobs" -H 'content-type: application/json' \
+        -d '{"env": "CartPole-v1", "total_steps": 4096, "n_evaluations": 1, "certify_episodes": 300, "certify_test_episodes": 200}' \
+        | python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')
+    until curl -sf "$base/jobs/$id" | grep -q '"status":"succeeded"'; do sleep 0.2; done
+    state='[0.01, -0.02, 0.03, 0.04]'
+    lua "$dir/one.lua" "{\"job_id\": $id, \"states\": [$state]}"
+    lua "$dir/alpha.lua" "{\"job_id\": $id, \"states\": [$state], \"alpha\": 0.05}"
+    lua "$dir/floor.lua" "{\"job_id\": $id, \"states\": [$state]}"
+    lua "$dir/many.lua" "$(python3 -c "import json; print(json.dumps({'job_id': $id, 'states': [[0.01, -0.02, 0.03, 0.04]] * 1000}))")"
+    # Warm both paths (the checkpoint decoded, the certification parsed) before measuring.
+    curl -sf -X POST "$base/predict" -H 'content-type: application/json' \
+        -d "{\"job_id\": $id, \"states\": [$state], \"alpha\": 0.05}" > /dev/null
+    read -r floor_rps floor_p99 floor_codes < <(measure "$engine-floor" "$base/no-such-route" "$dir/floor.lua")
+    read -r one_rps one_p99 one_codes < <(measure "$engine-one" "$base/predict" "$dir/one.lua")
+    read -r alpha_rps alpha_p99 alpha_codes < <(measure "$engine-alpha" "$base/predict" "$dir/alpha.lua")
+    read -r many_rps many_p99 many_codes < <(measure "$engine-many" "$base/predict" "$dir/many.lua")
+    [ "$one_codes" = 0 ] && [ "$alpha_codes" = 0 ] && [ "$many_codes" = 0 ] \
+        || { echo "non-2xx /predict answers: $one_codes $alpha_codes $many_codes" >&2; exit 1; }
+    python3 - "$engine" "$conns" "$floor_rps" "$floor_p99" "$one_rps" "$one_p99" "$alpha_rps" \
+        "$alpha_p99" "$many_rps" "$many_p99" << 'PY'
+import sys
+engine, conns = sys.argv[1], sys.argv[2]
+floor_rps, floor_p99, one_rps, one_p99, alpha_rps, alpha_p99, many_rps, many_p99 = map(float, sys.argv[3:])
+print(f"== {engine}, {conns} connections")
+print(f"unknown route (404), the floor : {floor_rps:9.0f} req/s  p99 {floor_p99:6.2f} ms")
+print(f"/predict, 1 state              : {one_rps:9.0f} req/s  p99 {one_p99:6.2f} ms")
+print(f"/predict, 1 state, alpha 0.05  : {alpha_rps:9.0f} req/s  p99 {alpha_p99:6.2f} ms")
+print(f"/predict, 1000 states          : {many_rps:9.0f} req/s  p99 {many_p99:6.2f} ms  ({many_rps * 1000:.0f} states/s)")
+ok = lambda good: "ok" if good else "MISSED"
+print(f"throughput / floor: {one_rps / floor_rps:.2f} (goal >= 0.80: {ok(one_rps / floor_rps >= 0.8)});"
+      f" p99 / floor: {one_p99 / floor_p99:.2f} (goal <= 2: {ok(one_p99 / floor_p99 <= 2)})")
+PY
+    kill "${pids[-1]}" 2> /dev/null || true
+    wait "${pids[-1]}" 2> /dev/null || true
+done

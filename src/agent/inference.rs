@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use super::config::BackendKind;
 use super::conformal::interval;
 use super::model::{
-    ActorCritic, HostActor, ModelSpec, PolicyKind, argmax, clip_action, log_normalizer,
+    ActorCritic, HostActor, HostCritic, ModelSpec, PolicyKind, argmax, clip_action, log_normalizer,
 };
 use super::trainer::{Checkpoint, TrainError, device_for};
 
@@ -63,10 +63,14 @@ pub enum StateError {
     NonFinite { index: usize, position: usize },
 }
 
-/// A checkpoint loaded for inference.
+/// A checkpoint loaded for inference. The actor runs on the host; so does the critic for a
+/// request of up to [`HOST_ROWS`] states, where burn's fixed cost per tensor op would be most
+/// of the request, and burn's batched matmul for more (the two agree to float rounding).
 pub struct Predictor {
     model: ActorCritic,
     actor: HostActor,
+    critic: HostCritic,
+    device: Device,
     spec: ModelSpec,
     env: String,
     /// The training window's q-hat at the checkpoint (the `online` calibration); None without
@@ -76,8 +80,10 @@ pub struct Predictor {
     pub online_n: Option<usize>,
     /// The run's miscoverage rate.
     pub alpha: f64,
-    device: Device,
 }
+
+/// Requests of up to this many states run the critic on the host.
+const HOST_ROWS: usize = 64;
 
 impl Predictor {
     pub fn from_checkpoint(checkpoint: &Checkpoint) -> Result<Predictor, TrainError> {
@@ -92,6 +98,7 @@ impl Predictor {
             .filter(|q| q.is_finite());
         Ok(Predictor {
             actor: model.host_actor(),
+            critic: model.host_critic(),
             model,
             spec,
             env: config.env.clone(),
@@ -102,8 +109,8 @@ impl Predictor {
         })
     }
 
-    /// Bytes this predictor holds: its parameters twice (the model on the device and the
-    /// actor's host copy), as f32.
+    /// Bytes this predictor holds: its parameters twice (the model on the device and the host
+    /// copies), as f32.
     pub fn memory_bytes(&self) -> u64 {
         2 * 4 * self.spec.parameter_count() as u64
     }
@@ -140,10 +147,14 @@ impl Predictor {
         let rows = states.len();
         let flat: Vec<f32> = states.iter().flatten().map(|&x| x as f32).collect();
         let policy = self.actor.policy(&flat, rows);
-        let (values, sigmas) = self.model.critic_host(Tensor::from_data(
-            TensorData::new(flat, [rows, dim]),
-            &self.device,
-        ));
+        let (values, sigmas) = if rows <= HOST_ROWS {
+            self.critic.values(&flat, rows)
+        } else {
+            self.model.critic_host(Tensor::from_data(
+                TensorData::new(flat, [rows, dim]),
+                &self.device,
+            ))
+        };
         let widen = |x: &[f32]| x.iter().map(|&v| v as f64).collect::<Vec<f64>>();
         let heads = policy.chunks(self.spec.policy.head_dim());
         let actions: Vec<(PredictedAction, PolicyDistribution)> = match &self.spec.policy {

@@ -256,6 +256,21 @@ impl ActorCritic {
         }
     }
 
+    /// The critic and the uncertainty head on the host, for /predict's few rows a request.
+    pub fn host_critic(&self) -> HostCritic {
+        HostCritic {
+            trunk: [
+                HostLinear::from(&self.critic.hidden1),
+                HostLinear::from(&self.critic.hidden2),
+            ],
+            value: HostLinear::from(&self.value_head),
+            uncertainty: self
+                .uncertainty
+                .as_ref()
+                .map(|u| [HostLinear::from(&u.hidden), HostLinear::from(&u.out)]),
+        }
+    }
+
     /// V(s) and the uncertainty head's pre-softplus output (when the run has the head).
     fn critic(&self, obs: Tensor<2>, detach_uncertainty: bool) -> (Tensor<2>, Option<Tensor<2>>) {
         let features = self.critic.forward(obs);
@@ -310,6 +325,33 @@ impl HostActor {
         let mut h = hidden2.forward(&h, rows);
         tanh_in_place(&mut h);
         head.forward(&h, rows)
+    }
+}
+
+/// The critic on the host: as [`HostActor`], a request of a few rows through burn would pay a
+/// dozen tensor ops' fixed cost for ~10k multiply-adds. Same layers, same order of the
+/// multiply-adds within a row as [`HostLinear::forward`]; it agrees with
+/// [`ActorCritic::critic_host`] to float rounding (burn's matmul sums in another order).
+pub struct HostCritic {
+    trunk: [HostLinear; 2],
+    value: HostLinear,
+    uncertainty: Option<[HostLinear; 2]>,
+}
+
+impl HostCritic {
+    /// V(s) and sigma(s) (None without an uncertainty head) of `rows` observations.
+    pub fn values(&self, obs: &[f32], rows: usize) -> (Vec<f32>, Option<Vec<f32>>) {
+        let [hidden1, hidden2] = &self.trunk;
+        let mut features = hidden1.forward(obs, rows);
+        tanh_in_place(&mut features);
+        let mut features = hidden2.forward(&features, rows);
+        tanh_in_place(&mut features);
+        let sigma = self.uncertainty.as_ref().map(|[hidden, out]| {
+            let mut h = hidden.forward(&features, rows);
+            h.iter_mut().for_each(|v| *v = v.max(0.0));
+            out.forward(&h, rows).into_iter().map(softplus).collect()
+        });
+        (self.value.forward(&features, rows), sigma)
     }
 }
 
@@ -520,6 +562,33 @@ mod tests {
     use rand::SeedableRng;
 
     use crate::agent::test_support::assert_close;
+
+    #[test]
+    fn the_host_critic_agrees_with_the_networks_to_float_rounding() {
+        let device = burn::tensor::Device::flex();
+        for uncertainty_head in [true, false] {
+            let spec = ModelSpec {
+                obs_dim: 5,
+                hidden: 64,
+                policy: PolicyKind::Categorical { n: 3 },
+                uncertainty_head,
+            };
+            let model = ActorCritic::new(&spec, &mut ChaCha8Rng::seed_from_u64(4), &device);
+            let mut rng = ChaCha8Rng::seed_from_u64(5);
+            let rows = 37;
+            let obs: Vec<f32> = (0..rows * 5).map(|_| rng.random_range(-3.0..3.0)).collect();
+            let (values, sigmas) = model.critic_host(Tensor::from_data(
+                burn::tensor::TensorData::new(obs.clone(), [rows, 5]),
+                &device,
+            ));
+            let (host_values, host_sigmas) = model.host_critic().values(&obs, rows);
+            assert_close(&host_values, &values, 1e-6, 1e-5, "V(s)");
+            assert_eq!(host_sigmas.is_some(), uncertainty_head);
+            if let (Some(host), Some(burn)) = (host_sigmas, sigmas) {
+                assert_close(&host, &burn, 1e-6, 1e-5, "sigma(s)");
+            }
+        }
+    }
 
     /// The ablation's point: with the head detached, L_UNC's gradient reaches the head's own
     /// weights and stops there.

@@ -3,7 +3,7 @@
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use axum::extract::State;
 use serde::{Deserialize, Serialize};
@@ -16,7 +16,7 @@ use super::calibrations::check_alpha;
 use super::error::{ApiError, ApiJson, Problem, responses};
 use super::jobs::find_job;
 use crate::agent::Checkpoint;
-use crate::agent::certify::{Certification, CertifiedQuantiles};
+use crate::agent::certify::{Certification, CertifiedLevel, CertifiedQuantiles};
 use crate::agent::inference::{Prediction, Predictor};
 use crate::store::JobId;
 
@@ -84,28 +84,54 @@ pub struct CalibrationUsed {
     pub test_coverage_high: Option<f64>,
 }
 
-/// Values believed for at most [`LATEST_TTL`] after they were read from the store.
-type Fresh<K, V> = Mutex<HashMap<K, (V, Instant)>>;
-
-/// A certified calibration ready to serve any alpha.
+/// A certified calibration ready to serve any alpha: its scores sorted once, and each level
+/// (q-hat, test coverage, Clopper-Pearson interval, median width) computed once per alpha.
 struct Certified {
     id: i64,
     quantiles: CertifiedQuantiles,
+    levels: Mutex<HashMap<u64, CertifiedLevel>>,
 }
 
-/// Decoded checkpoints by (job, checkpoint), kept so that a request rarely decodes one, as
-/// many as fit in a byte budget (a 4096-wide model holds hundreds of MB, a preset's tens of
-/// KB), evicted by quick_cache's S3-FIFO-like policy.
-/// Also which checkpoint is a job's latest and which certification a checkpoint has, each
-/// believed for at most [`LATEST_TTL`], so that a stream of predictions does not query the
-/// store each time (a running job takes a new checkpoint at each evaluation only, seconds
-/// apart; a certification takes seconds).
+/// Alphas whose levels a certification keeps; a client sweeping more is served, uncached.
+const LEVELS_KEPT: usize = 256;
+
+impl Certified {
+    fn level(&self, alpha: f64) -> CertifiedLevel {
+        let key = alpha.to_bits();
+        if let Some(level) = self.levels().get(&key) {
+            return level.clone();
+        }
+        let level = self.quantiles.level(alpha);
+        let mut levels = self.levels();
+        if levels.len() < LEVELS_KEPT {
+            levels.insert(key, level.clone());
+        }
+        level
+    }
+
+    fn levels(&self) -> std::sync::MutexGuard<'_, HashMap<u64, CertifiedLevel>> {
+        self.levels.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+/// What /predict keeps between requests, so that one asks the store only when something may
+/// have changed, and never once per request in flight:
+/// - decoded checkpoints by (job, checkpoint), as many as fit in a byte budget (a 4096-wide
+///   model holds hundreds of MB, a preset's tens of KB), evicted by quick_cache's
+///   S3-FIFO-like policy;
+/// - which checkpoint is a job's latest, and which certification a checkpoint has, each
+///   believed for [`LATEST_TTL`] (a running job takes a new checkpoint at each evaluation,
+///   seconds apart; a certification takes seconds); only what was found is kept, so that a
+///   first checkpoint or a certification serves from the moment it is stored;
+/// - certifications by id, each parsed and sorted once.
+///
+/// Concurrent misses of one key share one load (quick_cache's and moka's single flight): the
+/// requests in flight when an entry expires wait for one store read, not one each.
 pub struct PredictorCache {
     predictors: quick_cache::sync::Cache<(JobId, i64), Arc<Predictor>, PredictorBytes>,
-    latest: Fresh<JobId, i64>,
-    certified: Fresh<(JobId, i64), Arc<Certified>>,
-    /// Entries of the certified map (each holds every drawn state of its certification).
-    capacity: usize,
+    latest: moka::future::Cache<JobId, i64>,
+    certified_id: moka::future::Cache<(JobId, i64), i64>,
+    certifications: moka::future::Cache<i64, Arc<Certified>>,
 }
 
 /// A predictor's weight in the cache: its bytes.
@@ -121,37 +147,30 @@ impl quick_cache::Weighter<(JobId, i64), Arc<Predictor>> for PredictorBytes {
 /// Multiply-adds a request may take on its async thread (about a millisecond).
 const INLINE_WORK: u64 = 1 << 20;
 
-/// How long "the latest checkpoint of job j is n" is believed without asking the store.
+/// How long "the latest checkpoint of job j is n" and "checkpoint n has certification c" are
+/// believed without asking the store.
 const LATEST_TTL: Duration = Duration::from_millis(250);
 
-/// A map of `(value, when)` entries past `limit` entries drops the stale ones.
-fn remember<K: std::hash::Hash + Eq, V>(map: &Fresh<K, V>, limit: usize, key: K, value: V) {
-    let mut map = map.lock().unwrap_or_else(|e| e.into_inner());
-    if map.len() >= limit {
-        map.retain(|_, (_, at)| at.elapsed() < LATEST_TTL);
-    }
-    map.insert(key, (value, Instant::now()));
-}
-
-fn fresh<K: std::hash::Hash + Eq, V: Clone>(map: &Fresh<K, V>, key: &K) -> Option<V> {
-    let map = map.lock().unwrap_or_else(|e| e.into_inner());
-    map.get(key)
-        .filter(|(_, at)| at.elapsed() < LATEST_TTL)
-        .map(|(v, _)| v.clone())
-}
-
 impl PredictorCache {
-    /// A cache of at most `max_bytes` of predictors, and `capacity` certifications.
+    /// A cache of at most `max_bytes` of predictors, and `capacity` certifications (each holds
+    /// every drawn state of its certification).
     pub fn new(max_bytes: u64, capacity: usize) -> PredictorCache {
+        let keys = capacity as u64 * 64;
         PredictorCache {
             predictors: quick_cache::sync::Cache::with_weighter(
                 capacity,
                 max_bytes,
                 PredictorBytes,
             ),
-            latest: Mutex::new(HashMap::new()),
-            certified: Mutex::new(HashMap::new()),
-            capacity,
+            latest: moka::future::Cache::builder()
+                .max_capacity(keys)
+                .time_to_live(LATEST_TTL)
+                .build(),
+            certified_id: moka::future::Cache::builder()
+                .max_capacity(keys)
+                .time_to_live(LATEST_TTL)
+                .build(),
+            certifications: moka::future::Cache::new(capacity as u64),
         }
     }
 
@@ -161,34 +180,87 @@ impl PredictorCache {
     }
 }
 
-/// The newest certified calibration of checkpoint `n` of a job, if any. Only a found one is
-/// cached: a checkpoint without one is asked about again, so that a certification serves from
-/// the moment it is stored.
+/// Why a shared load put nothing in its cache.
+#[derive(Debug)]
+enum NotKept {
+    /// The store has none (yet): asked again next time.
+    Absent,
+    Failed(ApiError),
+}
+
+/// A load shared by concurrent requests failed: each of them gets the same error.
+fn shared(e: Arc<ApiError>) -> ApiError {
+    Arc::try_unwrap(e).unwrap_or_else(|e| ApiError::Internal(e.to_string()))
+}
+
+/// `key`'s value from `cache`, or from `load` (one load for all the requests that miss it at
+/// once); a value the store does not have is not kept.
+async fn found<K, V>(
+    cache: &moka::future::Cache<K, V>,
+    key: K,
+    load: impl std::future::Future<Output = Result<Option<V>, crate::store::StoreError>>,
+) -> Result<Option<V>, ApiError>
+where
+    K: std::hash::Hash + Eq + Send + Sync + 'static,
+    V: Clone + Send + Sync + 'static,
+{
+    let loaded = cache
+        .try_get_with(key, async {
+            match load.await {
+                Ok(Some(value)) => Ok(value),
+                Ok(None) => Err(NotKept::Absent),
+                Err(e) => Err(NotKept::Failed(e.into())),
+            }
+        })
+        .await;
+    match loaded {
+        Ok(value) => Ok(Some(value)),
+        Err(e) => match Arc::try_unwrap(e) {
+            Ok(NotKept::Absent) => Ok(None),
+            Ok(NotKept::Failed(e)) => Err(e),
+            Err(e) => match &*e {
+                NotKept::Absent => Ok(None),
+                NotKept::Failed(e) => Err(ApiError::Internal(e.to_string())),
+            },
+        },
+    }
+}
+
+/// The latest checkpoint of a job, if it has one.
+async fn latest_checkpoint(state: &AppState, job_id: JobId) -> Result<Option<i64>, ApiError> {
+    let store = &state.store;
+    found(
+        &state.predictors.latest,
+        job_id,
+        store.latest_checkpoint_n(job_id),
+    )
+    .await
+}
+
+/// The newest certified calibration of checkpoint `n` of a job, if any.
 async fn certified(
     state: &AppState,
     job_id: JobId,
     n: i64,
 ) -> Result<Option<Arc<Certified>>, ApiError> {
     let cache = &state.predictors;
-    if let Some(known) = fresh(&cache.certified, &(job_id, n)) {
-        return Ok(Some(known));
-    }
-    let Some(id) = state.store.certified_calibration_id(job_id, n).await? else {
+    let id = found(
+        &cache.certified_id,
+        (job_id, n),
+        state.store.certified_calibration_id(job_id, n),
+    )
+    .await?;
+    let Some(id) = id else {
         return Ok(None);
     };
-    let previous = cache
-        .certified
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .get(&(job_id, n))
-        .map(|(c, _)| c.clone())
-        .filter(|c| c.id == id);
-    let current = match previous {
-        Some(previous) => previous,
-        None => {
-            let Some(text) = state.store.certification_json(id).await? else {
-                return Ok(None);
-            };
+    let certified = cache
+        .certifications
+        .try_get_with(id, async {
+            let text = state
+                .store
+                .certification_json(id)
+                .await?
+                .ok_or_else(|| ApiError::Internal(format!("calibration {id} vanished")))?;
             // Up to 200,000 drawn states to parse and sort: off the async threads.
             let quantiles = tokio::task::spawn_blocking(move || {
                 serde_json::from_str::<Certification>(&text).map(|c| c.quantiles())
@@ -196,17 +268,46 @@ async fn certified(
             .await
             .map_err(|e| ApiError::Internal(e.to_string()))?
             .map_err(|e| ApiError::Internal(format!("calibration {id}: {e}")))?;
-            Arc::new(Certified { id, quantiles })
-        }
-    };
-    // As many as the predictors: each holds every drawn state of its certification.
-    remember(
-        &cache.certified,
-        cache.capacity,
-        (job_id, n),
-        current.clone(),
-    );
-    Ok(Some(current))
+            Ok::<_, ApiError>(Arc::new(Certified {
+                id,
+                quantiles,
+                levels: Mutex::default(),
+            }))
+        })
+        .await
+        .map_err(shared)?;
+    Ok(Some(certified))
+}
+
+/// The predictor of checkpoint `n` of a job, decoded once whatever the requests in flight.
+async fn predictor(state: &AppState, id: JobId, n: i64) -> Result<Arc<Predictor>, ApiError> {
+    state
+        .predictors
+        .predictors
+        .get_or_insert_async(&(id, n), async {
+            let Some(bytes) = state.store.checkpoint_data(id, n).await? else {
+                find_job(state, id).await?;
+                return Err(ApiError::NotFound(format!(
+                    "job {id} has no checkpoint {n}"
+                )));
+            };
+            let unreadable =
+                move |e| ApiError::Internal(format!("checkpoint {n} of job {id}: {e}"));
+            let checkpoint = tokio::task::spawn_blocking(move || Checkpoint::from_bytes(&bytes))
+                .await
+                .map_err(|e| ApiError::Internal(e.to_string()))?
+                .map_err(unreadable)?;
+            // A remote env's spaces shape the networks: this process may not know it yet.
+            super::envs::ensure_env_known(state, &checkpoint.config().env).await?;
+            let predictor =
+                tokio::task::spawn_blocking(move || Predictor::from_checkpoint(&checkpoint))
+                    .await
+                    .map_err(|e| ApiError::Internal(e.to_string()))?
+                    .map_err(unreadable)?;
+            // A predictor heavier than the whole budget is served but not kept.
+            Ok(Arc::new(predictor))
+        })
+        .await
 }
 
 /// The calibration a request is served with: the certified one when the checkpoint has one,
@@ -217,7 +318,7 @@ fn calibration_used(
     alpha: Option<f64>,
 ) -> Result<CalibrationUsed, ApiError> {
     if let Some(certified) = certified {
-        let level = certified.quantiles.level(alpha.unwrap_or(predictor.alpha));
+        let level = certified.level(alpha.unwrap_or(predictor.alpha));
         return Ok(CalibrationUsed {
             kind: CalibrationKind::Certified,
             alpha: level.alpha,
@@ -291,55 +392,20 @@ pub async fn predict(
         check_alpha(alpha)?;
     }
     let id = request.job_id;
-    let n = match request
-        .checkpoint
-        .or_else(|| fresh(&state.predictors.latest, &id))
-    {
+    let n = match request.checkpoint {
         Some(n) => n,
-        None => {
-            // The job is looked up only to tell a missing job from one without checkpoints.
-            let Some(n) = state.store.latest_checkpoint_n(id).await? else {
+        None => match latest_checkpoint(&state, id).await? {
+            Some(n) => n,
+            None => {
+                // The job is looked up only to tell a missing job from one without checkpoints.
                 find_job(&state, id).await?;
                 return Err(ApiError::Conflict(format!(
                     "job {id} has no checkpoint yet; the first one is taken at its first evaluation"
                 )));
-            };
-            let cache = &state.predictors;
-            remember(&cache.latest, cache.capacity * 64, id, n);
-            n
-        }
+            }
+        },
     };
-    let predictor = match state.predictors.predictors.get(&(id, n)) {
-        Some(p) => p,
-        None => {
-            let Some(bytes) = state.store.checkpoint_data(id, n).await? else {
-                find_job(&state, id).await?;
-                return Err(ApiError::NotFound(format!(
-                    "job {id} has no checkpoint {n}"
-                )));
-            };
-            let unreadable =
-                move |e| ApiError::Internal(format!("checkpoint {n} of job {id}: {e}"));
-            let checkpoint = tokio::task::spawn_blocking(move || Checkpoint::from_bytes(&bytes))
-                .await
-                .map_err(|e| ApiError::Internal(e.to_string()))?
-                .map_err(unreadable)?;
-            // A remote env's spaces shape the networks: this process may not know it yet.
-            super::envs::ensure_env_known(&state, &checkpoint.config().env).await?;
-            let predictor =
-                tokio::task::spawn_blocking(move || Predictor::from_checkpoint(&checkpoint))
-                    .await
-                    .map_err(|e| ApiError::Internal(e.to_string()))?
-                    .map_err(unreadable)?;
-            let predictor = Arc::new(predictor);
-            // A predictor heavier than the whole budget is served but not kept.
-            state
-                .predictors
-                .predictors
-                .insert((id, n), predictor.clone());
-            predictor
-        }
-    };
+    let predictor = predictor(&state, id, n).await?;
     let work = predictor.work(request.states.len());
     let max_work = state.config.max_predict_work;
     if work > max_work {
