@@ -9,6 +9,10 @@ use serde_json::{Value, json};
 
 #[path = "common/database.rs"]
 mod database;
+// The service tests' env server; this binary needs no faults of it.
+#[allow(dead_code)]
+#[path = "common/env_server.rs"]
+mod env_server;
 
 use database::free_port;
 
@@ -528,4 +532,49 @@ fn a_server_on_all_interfaces_without_a_token_generates_one_and_requires_it() {
     assert_eq!(with.status(), 200);
     child.kill().unwrap();
     child.wait().unwrap();
+}
+
+/// A remote env registered through an API process (`--workers 0`) is trained by a worker
+/// process, which finds the registration in the store; a SIGKILLed worker's job resumes on
+/// another with fresh episodes (the remote env has no snapshot) and finishes.
+#[test]
+fn worker_processes_train_a_remote_env_registered_through_the_api_and_resume_it_afresh() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = database::url(dir.path());
+    let server = env_server::EnvServer::start("CartPole-v1", env_server::Fault::None, 0);
+    let api = serve(&db, free_port(), "0", &[]);
+    let registered: Value = reqwest::blocking::Client::new()
+        .post(format!("{}/envs", api.base))
+        .json(&json!({"name": "far-cartpole", "address": server.address()}))
+        .send()
+        .unwrap()
+        .json()
+        .unwrap();
+    assert_eq!(registered["kind"], "remote", "{registered}");
+    let mut first = start_worker(&db);
+    let job = json!({"env": "far-cartpole", "total_steps": 60000, "n_envs": 2, "n_steps": 256,
+                     "n_epochs": 1, "n_evaluations": 30, "eval_episodes": 2,
+                     "certify_episodes": 20, "certify_test_episodes": 10, "seed": 4});
+    let url = format!("{}/jobs/{}", api.base, api.create(&job)["id"]);
+    let running = wait_for(&url, Duration::from_secs(60), |j| {
+        j["progress"]["steps_done"].as_u64().unwrap_or(0) >= 8192
+    });
+    assert_eq!(running["episode_resume"], "fresh");
+    first.kill().unwrap();
+    first.wait().unwrap();
+    let mut second = start_worker(&db);
+    let done = wait_for(&url, Duration::from_secs(180), |j| {
+        j["status"] == "succeeded" || j["status"] == "failed"
+    });
+    assert_eq!(done["status"], "succeeded", "{done}");
+    assert_eq!(done["attempts"], 2, "resumed once: {done}");
+    assert_ne!(done["worker"], running["worker"]);
+    assert_eq!(
+        done["progress"]["steps_done"], 60416,
+        "whole rollouts of 512 steps"
+    );
+    assert!(done["certification"]["certification"]["test_coverage"].is_number());
+    second.kill().unwrap();
+    second.wait().unwrap();
+    api.kill();
 }
