@@ -33,7 +33,7 @@ use super::conformal::{self, conformal_rank, floored_sigma};
 use super::model::{ActorCritic, HostActor, PolicyKind, env_action, sample_action};
 use super::stop::StopSignal;
 use super::trainer::{Checkpoint, TrainError, device_for};
-use crate::env::{self, Env, EnvError};
+use crate::env::{Action, EnvBatch, EnvError, EnvOptions, LaneStep};
 
 /// The continuation stops once gamma^k falls below this: the rewards left out weigh at most
 /// 1e-4 / (1 - gamma) times the largest reward.
@@ -321,7 +321,7 @@ pub struct FrozenPolicy {
     actor: HostActor,
     policy: PolicyKind,
     env: String,
-    env_options: env::EnvOptions,
+    env_options: EnvOptions,
     gamma: f64,
     uncertainty_head: bool,
     device: Device,
@@ -344,14 +344,27 @@ impl FrozenPolicy {
         })
     }
 
-    /// Runs the certification on `threads` threads (the result does not depend on how many:
-    /// every episode has its own seeded stream). `progress` is called with the episodes done;
-    /// any stop raised on `stop` ends it within one episode and returns None (a certification
-    /// has no resumable state: it is run again whole).
+    /// Runs the certification on `threads` threads, each playing [`LANES`] episodes in lock
+    /// step (one batched actor forward a step; one round trip a step for a remote env). The
+    /// result does not depend on the threads or the lanes: every episode has its own seeded
+    /// stream, and a row of a batched forward is the row's own forward. `progress` is called
+    /// with the episodes done; any stop raised on `stop` ends it within a step and returns None
+    /// (a certification has no resumable state: it is run again whole).
     pub fn certify(
         &self,
         options: &CertifyOptions,
         threads: usize,
+        stop: &StopSignal,
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> Result<Option<Certification>, CertifyError> {
+        self.certify_in_lanes(options, threads, LANES, stop, progress)
+    }
+
+    fn certify_in_lanes(
+        &self,
+        options: &CertifyOptions,
+        threads: usize,
+        lanes: usize,
         stop: &StopSignal,
         progress: &(dyn Fn(usize) + Sync),
     ) -> Result<Option<Certification>, CertifyError> {
@@ -361,23 +374,21 @@ impl FrozenPolicy {
         let total = options.episodes + options.test_episodes;
         let next = AtomicUsize::new(0);
         let done = AtomicUsize::new(0);
+        let threads = threads.clamp(1, total.max(1));
+        let lanes = lanes.min(total.div_ceil(threads)).max(1);
         let play = || -> Result<Vec<(usize, Draw)>, CertifyError> {
-            let mut env = env::make_with(&self.env, &self.env_options)?;
-            let mut draws = Vec::new();
-            loop {
+            let mut batch = EnvBatch::new(&self.env, &self.env_options, lanes)?;
+            let episodes = || {
                 let episode = next.fetch_add(1, Ordering::Relaxed);
-                if episode >= total || stop.is_raised() {
-                    return Ok(draws);
-                }
-                let mut rng = episode_rng(options.seed, episode);
-                draws.push((episode, self.draw(env.as_mut(), horizon, &mut rng)?));
+                (episode < total && !stop.is_raised()).then_some(episode)
+            };
+            let finished = || {
                 progress(done.fetch_add(1, Ordering::Relaxed) + 1);
-            }
+            };
+            Ok(self.play(&mut batch, horizon, options.seed, episodes, stop, finished)?)
         };
         let mut draws: Vec<(usize, Draw)> = std::thread::scope(|scope| {
-            let handles: Vec<_> = (0..threads.clamp(1, total.max(1)))
-                .map(|_| scope.spawn(play))
-                .collect();
+            let handles: Vec<_> = (0..threads).map(|_| scope.spawn(play)).collect();
             handles
                 .into_iter()
                 .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
@@ -404,57 +415,86 @@ impl FrozenPolicy {
         }))
     }
 
-    /// One episode: played with sampled actions up to termination or the time limit, a state
-    /// drawn uniformly among those steps, then continued past the limit for its return-to-go.
-    fn draw(
+    /// Plays the episodes `episodes` hands out, in the batch's lanes in lock step, until it
+    /// hands out none or `stop` is raised. Each episode is played with sampled actions up to
+    /// termination or the time limit, a state is drawn uniformly among those steps, and the
+    /// episode is continued past the limit for its return-to-go (the env steps on past its
+    /// limit as Gymnasium's does), up to the drawn step plus `horizon` or termination.
+    fn play(
         &self,
-        env: &mut dyn Env,
+        batch: &mut EnvBatch,
         horizon: usize,
-        rng: &mut ChaCha8Rng,
-    ) -> Result<Draw, EnvError> {
-        let limit = env.max_episode_steps();
-        let mut obs = env.reset(Some(rng.random()))?;
-        let dim = obs.len();
-        let mut visited: Vec<f32> = Vec::with_capacity(limit * dim);
-        let mut rewards: Vec<f64> = Vec::with_capacity(limit);
-        let mut terminated = false;
-        while !terminated && rewards.len() < limit {
-            visited.extend_from_slice(&obs);
-            (obs, terminated) = self.act(env, &obs, rng, &mut rewards)?;
+        seed: u64,
+        mut episodes: impl FnMut() -> Option<usize>,
+        stop: &StopSignal,
+        mut finished: impl FnMut(),
+    ) -> Result<Vec<(usize, Draw)>, EnvError> {
+        let limit = batch.max_episode_steps();
+        let mut lanes: Vec<Option<Lane>> = (0..batch.len()).map(|_| None).collect();
+        let mut draws = Vec::new();
+        loop {
+            // Every free lane takes the next episode.
+            let mut resets = Vec::new();
+            for (index, lane) in lanes.iter_mut().enumerate() {
+                if lane.is_none()
+                    && let Some(episode) = episodes()
+                {
+                    let mut rng = episode_rng(seed, episode);
+                    resets.push((index, rng.random()));
+                    *lane = Some(Lane::new(episode, rng, limit));
+                }
+            }
+            if !resets.is_empty() {
+                for (&(index, _), obs) in resets.iter().zip(batch.reset(&resets)?) {
+                    if let Some(lane) = &mut lanes[index] {
+                        lane.obs = obs;
+                    }
+                }
+            }
+            let live: Vec<usize> = (0..lanes.len()).filter(|&i| lanes[i].is_some()).collect();
+            if live.is_empty() || stop.is_raised() {
+                return Ok(draws);
+            }
+            let mut rows = Vec::new();
+            for &i in &live {
+                let lane = lanes[i].as_mut().expect("a live lane");
+                if lane.drawn.is_none() {
+                    lane.visited.extend_from_slice(&lane.obs);
+                }
+                rows.extend_from_slice(&lane.obs);
+            }
+            let heads = self.actor.policy(&rows, live.len());
+            let head_dim = heads.len() / live.len();
+            let actions: Vec<Vec<f32>> = live
+                .iter()
+                .enumerate()
+                .map(|(k, &i)| {
+                    let lane = lanes[i].as_mut().expect("a live lane");
+                    let head = &heads[k * head_dim..(k + 1) * head_dim];
+                    sample_action(
+                        &self.policy,
+                        head,
+                        &self.actor.log_std,
+                        false,
+                        &mut lane.rng,
+                    )
+                    .env_action
+                })
+                .collect();
+            let stepped: Vec<(usize, Action<'_>)> = live
+                .iter()
+                .zip(&actions)
+                .map(|(&i, a)| (i, env_action(&self.policy, a)))
+                .collect();
+            for (&i, step) in live.iter().zip(batch.step(&stepped)?) {
+                let lane = lanes[i].as_mut().expect("a live lane");
+                if let Some(draw) = lane.stepped(step, limit, horizon, self.gamma) {
+                    draws.push((lane.episode, draw));
+                    lanes[i] = None;
+                    finished();
+                }
+            }
         }
-        let t = rng.random_range(0..rewards.len());
-        // The time limit ended the episode, not the task: the return goes on (the env steps on
-        // past its limit as Gymnasium's does).
-        while !terminated && rewards.len() < t + horizon {
-            (obs, terminated) = self.act(env, &obs, rng, &mut rewards)?;
-        }
-        let end = rewards.len().min(t + horizon);
-        let target = rewards[t..end]
-            .iter()
-            .rev()
-            .fold(0.0, |g, r| r + self.gamma * g);
-        Ok(Draw {
-            state: visited[t * dim..(t + 1) * dim].to_vec(),
-            index: t,
-            target,
-            steps: rewards.len() as u64,
-        })
-    }
-
-    /// One step with an action sampled from the policy; the next observation and whether the
-    /// task terminated.
-    fn act(
-        &self,
-        env: &mut dyn Env,
-        obs: &[f32],
-        rng: &mut ChaCha8Rng,
-        rewards: &mut Vec<f64>,
-    ) -> Result<(Vec<f32>, bool), EnvError> {
-        let head = self.actor.policy(obs, 1);
-        let action = sample_action(&self.policy, &head, &self.actor.log_std, false, rng);
-        let step = env.step(env_action(&self.policy, &action.env_action))?;
-        rewards.push(step.reward);
-        Ok((step.obs, step.terminated))
     }
 
     /// V and sigma of the drawn states, in batched critic passes.
@@ -493,6 +533,7 @@ mod non_finite_as_null {
 }
 
 /// A drawn state before the critic has seen it.
+#[derive(Debug, Clone, PartialEq)]
 struct Draw {
     state: Vec<f32>,
     /// Its step in the episode.
@@ -500,6 +541,67 @@ struct Draw {
     target: f64,
     /// Steps the episode was played for, continuation included.
     steps: u64,
+}
+
+/// Certification episodes a thread plays in lock step.
+const LANES: usize = 16;
+
+/// An episode in play in one lane of a batch.
+struct Lane {
+    episode: usize,
+    rng: ChaCha8Rng,
+    obs: Vec<f32>,
+    /// The observations inside the time limit, flat: the states one is drawn from.
+    visited: Vec<f32>,
+    rewards: Vec<f64>,
+    /// The drawn step, once the episode has left the time limit (or terminated in it).
+    drawn: Option<usize>,
+}
+
+impl Lane {
+    fn new(episode: usize, rng: ChaCha8Rng, limit: usize) -> Lane {
+        Lane {
+            episode,
+            rng,
+            obs: Vec::new(),
+            visited: Vec::new(),
+            rewards: Vec::with_capacity(limit),
+            drawn: None,
+        }
+    }
+
+    /// Takes a step's outcome; the episode's draw once it is over.
+    fn stepped(
+        &mut self,
+        step: LaneStep,
+        limit: usize,
+        horizon: usize,
+        gamma: f64,
+    ) -> Option<Draw> {
+        self.rewards.push(step.reward);
+        self.obs = step.obs;
+        let played = self.rewards.len();
+        if self.drawn.is_none() && (step.terminated || played >= limit) {
+            self.drawn = Some(self.rng.random_range(0..played));
+        }
+        let t = self.drawn?;
+        if !step.terminated && played < t + horizon {
+            return None;
+        }
+        // Every step inside the limit visited one observation.
+        let dim = self.visited.len() / played.min(limit);
+        let end = played.min(t + horizon);
+        let target = self.rewards[t..end]
+            .iter()
+            .rev()
+            .fold(0.0, |g, r| r + gamma * g);
+        Some(Draw {
+            state: self.visited[t * dim..(t + 1) * dim].to_vec(),
+            index: t,
+            target,
+            steps: played as u64,
+        })
+    }
 }
 
 /// Episode `episode`'s own stream: its env seed, state draw and actions, whatever thread plays it.
@@ -539,16 +641,75 @@ mod tests {
         FrozenPolicy::from_checkpoint(&checkpoint).unwrap()
     }
 
-    fn draws(policy: &FrozenPolicy, episodes: usize) -> Vec<Draw> {
-        let mut env = env::make(&policy.env).unwrap();
+    /// Episodes 0.. of seed 3 played in `lanes` lanes, in episode order.
+    fn draws_in(policy: &FrozenPolicy, episodes: usize, lanes: usize) -> Vec<Draw> {
+        let mut batch = EnvBatch::new(&policy.env, &policy.env_options, lanes).unwrap();
         let k = horizon(policy.gamma).unwrap();
-        (0..episodes)
-            .map(|i| {
-                policy
-                    .draw(env.as_mut(), k, &mut episode_rng(3, i))
-                    .unwrap()
-            })
-            .collect()
+        let mut next = 0..episodes;
+        let mut draws = policy
+            .play(
+                &mut batch,
+                k,
+                3,
+                || next.next(),
+                &StopSignal::default(),
+                || {},
+            )
+            .unwrap();
+        draws.sort_by_key(|(episode, _)| *episode);
+        draws.into_iter().map(|(_, d)| d).collect()
+    }
+
+    fn draws(policy: &FrozenPolicy, episodes: usize) -> Vec<Draw> {
+        draws_in(policy, episodes, LANES)
+    }
+
+    /// The procedure as the module states it, one episode at a time: the oracle of the lanes.
+    fn sequential_draw(policy: &FrozenPolicy, episode: usize) -> Draw {
+        let mut env = crate::env::make(&policy.env).unwrap();
+        let mut rng = episode_rng(3, episode);
+        let (limit, k) = (env.max_episode_steps(), horizon(policy.gamma).unwrap());
+        let mut obs = env.reset(Some(rng.random())).unwrap();
+        let (mut visited, mut rewards, mut terminated) = (Vec::new(), Vec::new(), false);
+        let mut act = |obs: &[f32], rng: &mut ChaCha8Rng, rewards: &mut Vec<f64>| {
+            let head = policy.actor.policy(obs, 1);
+            let action = sample_action(&policy.policy, &head, &policy.actor.log_std, false, rng);
+            let step = env
+                .step(env_action(&policy.policy, &action.env_action))
+                .unwrap();
+            rewards.push(step.reward);
+            (step.obs, step.terminated)
+        };
+        while !terminated && rewards.len() < limit {
+            visited.extend_from_slice(&obs);
+            (obs, terminated) = act(&obs, &mut rng, &mut rewards);
+        }
+        let t = rng.random_range(0..rewards.len());
+        while !terminated && rewards.len() < t + k {
+            (obs, terminated) = act(&obs, &mut rng, &mut rewards);
+        }
+        let end = rewards.len().min(t + k);
+        let dim = obs.len();
+        Draw {
+            state: visited[t * dim..(t + 1) * dim].to_vec(),
+            index: t,
+            target: rewards[t..end]
+                .iter()
+                .rev()
+                .fold(0.0, |g, r| r + policy.gamma * g),
+            steps: rewards.len() as u64,
+        }
+    }
+
+    #[test]
+    fn episodes_in_lock_step_are_the_episodes_played_one_at_a_time() {
+        for env in ["CartPole-v1", "Pendulum-v1", "LunarLander-v3"] {
+            let policy = untrained(env);
+            let sequential: Vec<Draw> = (0..40).map(|i| sequential_draw(&policy, i)).collect();
+            assert_eq!(draws_in(&policy, 40, 1), sequential, "{env}, one lane");
+            assert_eq!(draws_in(&policy, 40, 16), sequential, "{env}, 16 lanes");
+            assert_eq!(draws_in(&policy, 40, 7), sequential, "{env}, 7 lanes");
+        }
     }
 
     #[test]
@@ -610,6 +771,12 @@ mod tests {
         let (one, two) = (run(1), run(2));
         assert_eq!(one.calibration, two.calibration);
         assert_eq!(one.test, two.test);
+        let one_lane = policy
+            .certify_in_lanes(&options, 2, 1, &StopSignal::default(), &|_| {})
+            .unwrap()
+            .unwrap();
+        assert_eq!(one_lane.calibration, one.calibration);
+        assert_eq!(one_lane.test, one.test);
         assert_eq!((one.calibration.len(), one.test.len()), (40, 20));
         assert!(one.uncertainty_head);
         let cancelled = policy

@@ -3,6 +3,7 @@
 //! trajectories by `tests/fidelity.rs`.
 
 mod acrobot;
+mod batch;
 mod box2d;
 mod cartpole;
 mod exact_f64;
@@ -12,6 +13,7 @@ pub mod remote;
 mod time_limit;
 mod vec_env;
 
+pub use batch::{EnvBatch, LaneStep};
 pub use box2d::{Controller, DrawReplay, heuristic_controller, replay_with_draws};
 pub use vec_env::{FinishedEpisode, VecEnv, VecStep};
 
