@@ -1,13 +1,12 @@
 //! Inference from a checkpoint: the calibrated value interval of eq. 5 and the policy's action
 //! for posted states. Loaded once (no autodiff) and reused for every request.
 
-use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
 use super::config::BackendKind;
 use super::conformal::interval;
 use super::model::{
-    ActorCritic, HostActor, HostCritic, ModelSpec, PolicyKind, argmax, clip_action, log_normalizer,
+    HostActor, HostCritic, ModelSpec, PolicyKind, argmax, clip_action, log_normalizer,
 };
 use super::trainer::{Checkpoint, TrainError, device_for};
 
@@ -63,14 +62,13 @@ pub enum StateError {
     NonFinite { index: usize, position: usize },
 }
 
-/// A checkpoint loaded for inference. The actor runs on the host; so does the critic for a
-/// request of up to [`HOST_ROWS`] states, where burn's fixed cost per tensor op would be most
-/// of the request, and burn's batched matmul for more (the two agree to float rounding).
+/// A checkpoint loaded for inference, its networks on the host: a request's few rows cost
+/// microseconds there, where burn's fixed cost per tensor op would be most of the request; and
+/// a state's prediction is the same whatever else the request holds (each row is computed
+/// alone, where burn's matmul rounds a row differently with the batch's size).
 pub struct Predictor {
-    model: ActorCritic,
     actor: HostActor,
     critic: HostCritic,
-    device: Device,
     spec: ModelSpec,
     env: String,
     /// The training window's q-hat at the checkpoint (the `online` calibration); None without
@@ -81,9 +79,6 @@ pub struct Predictor {
     /// The run's miscoverage rate.
     pub alpha: f64,
 }
-
-/// Requests of up to this many states run the critic on the host.
-const HOST_ROWS: usize = 64;
 
 impl Predictor {
     pub fn from_checkpoint(checkpoint: &Checkpoint) -> Result<Predictor, TrainError> {
@@ -99,20 +94,17 @@ impl Predictor {
         Ok(Predictor {
             actor: model.host_actor(),
             critic: model.host_critic(),
-            model,
             spec,
             env: config.env.clone(),
             online_q_hat,
             online_n: calibrator.as_ref().map(|c| c.window_len()),
             alpha: config.alpha,
-            device,
         })
     }
 
-    /// Bytes this predictor holds: its parameters twice (the model on the device and the host
-    /// copies), as f32.
+    /// Bytes this predictor holds: its parameters, as f32.
     pub fn memory_bytes(&self) -> u64 {
-        2 * 4 * self.spec.parameter_count() as u64
+        4 * self.spec.parameter_count() as u64
     }
 
     /// Multiply-adds of predicting `states` states: one pass of every parameter per state.
@@ -147,14 +139,7 @@ impl Predictor {
         let rows = states.len();
         let flat: Vec<f32> = states.iter().flatten().map(|&x| x as f32).collect();
         let policy = self.actor.policy(&flat, rows);
-        let (values, sigmas) = if rows <= HOST_ROWS {
-            self.critic.values(&flat, rows)
-        } else {
-            self.model.critic_host(Tensor::from_data(
-                TensorData::new(flat, [rows, dim]),
-                &self.device,
-            ))
-        };
+        let (values, sigmas) = self.critic.values(&flat, rows);
         let widen = |x: &[f32]| x.iter().map(|&v| v as f64).collect::<Vec<f64>>();
         let heads = policy.chunks(self.spec.policy.head_dim());
         let actions: Vec<(PredictedAction, PolicyDistribution)> = match &self.spec.policy {
@@ -202,5 +187,36 @@ impl Predictor {
                 }
             })
             .collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agent::{ConfigOverrides, Trainer};
+
+    #[test]
+    fn a_states_prediction_does_not_depend_on_the_others_in_the_request() {
+        let config = ConfigOverrides {
+            env: Some("Pendulum-v1".into()),
+            ..Default::default()
+        }
+        .resolve()
+        .unwrap();
+        let checkpoint = Trainer::new(config).unwrap().checkpoint().unwrap();
+        let predictor = Predictor::from_checkpoint(&checkpoint).unwrap();
+        let states: Vec<Vec<f64>> = (0..300)
+            .map(|i| {
+                let theta = i as f64 * 0.021;
+                vec![theta.cos(), theta.sin(), (i % 17) as f64 * 0.3 - 2.4]
+            })
+            .collect();
+        let together = predictor.predict(&states, Some(1.7)).unwrap();
+        for (state, batched) in states.iter().zip(&together).step_by(23) {
+            let alone = predictor
+                .predict(std::slice::from_ref(state), Some(1.7))
+                .unwrap();
+            assert_eq!(&alone[0], batched, "bit for bit");
+        }
     }
 }
