@@ -261,15 +261,19 @@ fn intern(name: &str) -> &'static str {
 /// Connects to the env server at `addresses` and reads its SPEC (a HELLO for no envs):
 /// what registration stores.
 pub fn probe(addresses: &[SocketAddr], timeout: Duration) -> Result<Spec, (RemoteFault, String)> {
-    let connection = Connection::open(addresses, timeout)?;
-    let spec = connection.request(&wire::hello(0), kind::SPEC, |reader| {
+    hello(&Connection::open(addresses, timeout)?, 0)
+}
+
+/// The HELLO for `num_envs` envs, and the SPEC it is answered with, in this client's version.
+fn hello(connection: &Connection, num_envs: usize) -> Result<Spec, (RemoteFault, String)> {
+    let spec = connection.request(&wire::hello(num_envs as u32), kind::SPEC, |reader| {
         wire::spec(reader.rest()).map_err(|e| (RemoteFault::Protocol, e.to_string()))
     })?;
     if spec.version != wire::VERSION {
         return Err((
             RemoteFault::Protocol,
             format!(
-                "the env server speaks protocol version {}, this service {}",
+                "the env server answered protocol version {}, this service speaks {}",
                 spec.version,
                 wire::VERSION
             ),
@@ -310,21 +314,7 @@ impl RemoteVec {
         let fail = |(fault, message): (RemoteFault, String)| remote_error(env.id, fault, message);
         let registration = &env.registration;
         let connection = Connection::open(&env.addresses, registration.timeout()).map_err(fail)?;
-        let spec = connection
-            .request(&wire::hello(num_envs as u32), kind::SPEC, |reader| {
-                wire::spec(reader.rest()).map_err(|e| (RemoteFault::Protocol, e.to_string()))
-            })
-            .map_err(fail)?;
-        if spec.version != wire::VERSION {
-            return Err(fail((
-                RemoteFault::Protocol,
-                format!(
-                    "the env server answered protocol version {}, this service speaks {}",
-                    spec.version,
-                    wire::VERSION
-                ),
-            )));
-        }
+        let spec = hello(&connection, num_envs).map_err(fail)?;
         if spec.observation != registration.observation_space
             || spec.action != registration.action_space
         {
