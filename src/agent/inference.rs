@@ -9,6 +9,7 @@ use super::model::{
     HostActor, HostCritic, ModelSpec, PolicyKind, argmax, clip_action, log_normalizer,
 };
 use super::trainer::{Checkpoint, TrainError, device_for};
+use crate::env::remote::wire::WireSpace;
 
 /// The prediction for one state.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
@@ -60,6 +61,11 @@ pub enum StateError {
     },
     #[error("state {index} holds a non-finite value at position {position}")]
     NonFinite { index: usize, position: usize },
+    #[error(
+        "state {index} is not a Discrete observation of {env}: give its index (one integer in \
+         0..{n}) or its one-hot encoding ({n} values, one of them 1, the others 0)"
+    )]
+    NotDiscrete { index: usize, n: usize, env: String },
 }
 
 /// A checkpoint loaded for inference, its networks on the host: a request's few rows cost
@@ -71,6 +77,9 @@ pub struct Predictor {
     critic: HostCritic,
     spec: ModelSpec,
     env: String,
+    /// A remote env's Discrete observation space (its size), whose states the networks take
+    /// one-hot.
+    one_hot: Option<usize>,
     /// The training window's q-hat at the checkpoint (the `online` calibration); None without
     /// (finite) intervals.
     pub online_q_hat: Option<f64>,
@@ -94,6 +103,12 @@ impl Predictor {
         Ok(Predictor {
             actor: model.host_actor(),
             critic: model.host_critic(),
+            one_hot: crate::env::remote::lookup(&config.env).and_then(|known| {
+                match known.registration.observation_space {
+                    WireSpace::Discrete { n } => Some(n as usize),
+                    _ => None,
+                }
+            }),
             spec,
             env: config.env.clone(),
             online_q_hat,
@@ -112,6 +127,34 @@ impl Predictor {
         states as u64 * self.spec.parameter_count() as u64
     }
 
+    /// A Discrete observation's states, each given as its index or one-hot, one-hot.
+    fn one_hot_states(&self, states: &[Vec<f64>], n: usize) -> Result<Vec<Vec<f64>>, StateError> {
+        states
+            .iter()
+            .enumerate()
+            .map(|(index, state)| {
+                let hot = match state[..] {
+                    [i] if i.fract() == 0.0 && (0.0..n as f64).contains(&i) => Some(i as usize),
+                    _ if state.len() == n
+                        && state.iter().all(|&v| v == 0.0 || v == 1.0)
+                        && state.iter().filter(|&&v| v == 1.0).count() == 1 =>
+                    {
+                        state.iter().position(|&v| v == 1.0)
+                    }
+                    _ => None,
+                };
+                let hot = hot.ok_or_else(|| StateError::NotDiscrete {
+                    index,
+                    n,
+                    env: self.env.clone(),
+                })?;
+                let mut one_hot = vec![0.0; n];
+                one_hot[hot] = 1.0;
+                Ok(one_hot)
+            })
+            .collect()
+    }
+
     /// Validates the states, then predicts all of them in one batched forward, with intervals
     /// of half-width `q * max(sigma(s), 1e-6)` (no interval when `q` is None).
     pub fn predict(
@@ -119,6 +162,14 @@ impl Predictor {
         states: &[Vec<f64>],
         q: Option<f64>,
     ) -> Result<Vec<Prediction>, StateError> {
+        let encoded;
+        let states = match self.one_hot {
+            Some(n) => {
+                encoded = self.one_hot_states(states, n)?;
+                &encoded[..]
+            }
+            None => states,
+        };
         let dim = self.spec.obs_dim;
         for (index, state) in states.iter().enumerate() {
             if state.len() != dim {

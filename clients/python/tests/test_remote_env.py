@@ -180,3 +180,20 @@ def test_registration_refuses_another_version_and_unsupported_spaces(
 
     names = [e["id"] for e in server.get("/envs").json()]
     assert "old-protocol" not in names and "dict-obs" not in names
+
+
+def test_a_discrete_observation_is_posted_as_its_index_or_one_hot(server, start_env_server) -> None:
+    address, _ = start_env_server("--env", "FrozenLake-v1")
+    assert register(server, "lake", address).status_code == 201
+    job = wait_until_ended(server, server.post("/jobs", json={"env": "lake", **SHORT}).json()["id"])
+    assert job["status"] == "succeeded", job
+    one_hot = [0.0] * 16
+    one_hot[5] = 1.0
+    answer = server.post("/predict", json={"job_id": job["id"], "states": [[5], one_hot]})
+    assert answer.status_code == 200, answer.text
+    by_index, by_one_hot = answer.json()["predictions"]
+    assert by_index == by_one_hot
+    for bad in ([0.5] * 16, [0.0] * 16, [16], [2.5]):
+        refused = server.post("/predict", json={"job_id": job["id"], "states": [bad]})
+        assert refused.status_code == 422, (bad, refused.text)
+        assert "one-hot encoding (16 values" in refused.json()["detail"]
