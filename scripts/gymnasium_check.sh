@@ -2,7 +2,8 @@
 # CI's run of scripts/check_gymnasium_coverage.py: a fresh `cp-ppo serve` on a free port and a
 # temporary database, short CartPole and Pendulum jobs (PPO and CP-PPO) at fixed seeds, and the
 # check that each certified interval covers the real Gymnasium's return-to-go within three
-# binomial standard errors of 1 - alpha. (The committed numbers in docs/RESULTS.md come from
+# binomial standard errors of 1 - alpha; then the same for Gymnasium's Pendulum-v1 served by
+# the env server (python -m cp_ppo_client.env_server), a remote env. (The committed numbers in docs/RESULTS.md come from
 # full-length jobs at random seeds and alphas.)
 #
 #   CP_PPO_BIN      the binary under test;  CP_PPO_PY_VENV  a venv with gymnasium and numpy
@@ -20,4 +21,7 @@ for _ in $(seq 100); do
 done
 "$CP_PPO_PY_VENV/bin/python" "$repo/scripts/check_gymnasium_coverage.py" \
     --server "http://127.0.0.1:$port" --envs CartPole-v1,Pendulum-v1 --total-steps 20480 \
-    --episodes 300 --seed 1
+    --episodes 300 --seed 1 && \
+"$CP_PPO_PY_VENV/bin/python" "$repo/scripts/check_gymnasium_coverage.py" \
+    --server "http://127.0.0.1:$port" --remote-envs Pendulum-v1 --algorithms cp-ppo \
+    --total-steps 20480 --episodes 300 --seed 1
