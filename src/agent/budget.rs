@@ -18,6 +18,11 @@ pub struct Demands {
     pub model_bytes: u64,
     /// A minibatch's activations through the graph, in bytes.
     pub minibatch_bytes: u64,
+    /// What the certification keeps of its episodes in play (every lane's observations inside
+    /// the time limit and rewards with their continuation), or an evaluation of one episode,
+    /// whichever is more, in bytes: small for the built-in envs, but a remote env's time
+    /// limit and observations are the user's.
+    pub episode_bytes: u64,
     /// Env steps at most: training (whole rollouts), every evaluation at full episode length,
     /// and the certification with every continuation at full length.
     pub training_steps: u64,
@@ -29,7 +34,7 @@ pub struct Demands {
 
 impl Demands {
     pub fn memory_bytes(&self) -> u64 {
-        self.rollout_bytes + self.model_bytes + self.minibatch_bytes
+        self.rollout_bytes + self.model_bytes + self.minibatch_bytes + self.episode_bytes
     }
 
     pub fn env_steps(&self) -> u64 {
@@ -59,7 +64,18 @@ pub fn demands(config: &TrainConfig) -> Result<Demands, ConfigError> {
     let updates = config.total_steps.div_ceil(rollout.max(1));
     let limit = env.max_episode_steps as u64;
     let horizon = certify::horizon(config.gamma).map_or(0, |k| k as u64);
-    let certified = (config.certify_episodes + config.certify_test_episodes) as u64;
+    // A run with certify_episodes = 0 certifies nothing, its test episodes included.
+    let certified = match config.certify_episodes {
+        0 => 0,
+        n => (n + config.certify_test_episodes) as u64,
+    };
+    let episode = |lanes: u64, continued: u64| lanes * (limit * obs * 4 + (limit + continued) * 8);
+    let episode_bytes = if certified > 0 {
+        episode(certify::LANES as u64, horizon)
+    } else {
+        0
+    }
+    .max(episode(1, 0));
     Ok(Demands {
         rollout_bytes: rollout * (2 * obs + width + STEP_FLOATS) * 4,
         model_bytes: spec.parameter_count() as u64 * 4 * PARAMETER_COPIES,
@@ -67,6 +83,7 @@ pub fn demands(config: &TrainConfig) -> Result<Demands, ConfigError> {
             * config.hidden_dim as u64
             * ACTIVATION_FLOATS
             * 4,
+        episode_bytes,
         training_steps: updates * rollout,
         evaluation_steps: (config.n_evaluations as u64 + 1) * config.eval_episodes as u64 * limit,
         certification_steps: certified * (limit + horizon),
@@ -126,8 +143,17 @@ impl Limits {
                         config.batch_size, config.hidden_dim
                     ),
                 ),
+                (
+                    "env",
+                    d.episode_bytes,
+                    format!(
+                        "the episodes the certification plays at once ({} lanes of the env's \
+                         time limit in observations)",
+                        certify::LANES
+                    ),
+                ),
             ];
-            let (field, _, what) = parts.into_iter().max_by_key(|p| p.1).expect("three parts");
+            let (field, _, what) = parts.into_iter().max_by_key(|p| p.1).expect("four parts");
             return Err(refuse(
                 field,
                 format!(
@@ -192,6 +218,40 @@ mod tests {
             .unwrap()
             .resolve()
             .unwrap()
+    }
+
+    #[test]
+    fn a_remote_envs_episodes_count_in_the_budget() {
+        use crate::env::remote::{self, Registration, wire::WireSpace};
+        let observation = WireSpace::Box {
+            dtype: "float32".into(),
+            shape: vec![32, 32],
+            low: vec![0.0; 1024],
+            high: vec![1.0; 1024],
+        };
+        remote::register(
+            Registration {
+                name: "budget-camera".into(),
+                address: "127.0.0.1:1".into(),
+                env_name: "Camera-v0".into(),
+                env_version: "test".into(),
+                observation_space: observation,
+                action_space: WireSpace::Discrete { n: 3 },
+                max_episode_steps: 1_000_000,
+                timeout_seconds: 30.0,
+            },
+            Vec::new(),
+        );
+        let job = config(serde_json::json!({"env": "budget-camera", "n_envs": 1, "n_steps": 64}));
+        let d = demands(&job).unwrap();
+        // 16 lanes of a million 1024-value observations: 61 GiB, the biggest part by far.
+        assert!(d.episode_bytes > 60 << 30, "{d:?}");
+        let refused = Limits::default().check(&job).unwrap_err().to_string();
+        assert!(refused.starts_with("invalid env: "), "{refused}");
+        assert!(refused.contains("16 lanes"), "{refused}");
+        let uncertified = config(serde_json::json!({"env": "budget-camera", "n_envs": 1,
+                                                    "n_steps": 64, "certify_episodes": 0}));
+        assert!(demands(&uncertified).unwrap().episode_bytes < d.episode_bytes / 15);
     }
 
     #[test]

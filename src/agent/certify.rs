@@ -431,19 +431,28 @@ impl FrozenPolicy {
     ) -> Result<Vec<(usize, Draw)>, EnvError> {
         let limit = batch.max_episode_steps();
         let mut lanes: Vec<Option<Lane>> = (0..batch.len()).map(|_| None).collect();
+        let mut parked = vec![false; lanes.len()];
         let mut draws = Vec::new();
         loop {
-            // Every free lane takes the next episode.
-            let mut resets = Vec::new();
+            // Every free lane takes the next episode; one that gets none is parked, for good.
+            let (mut resets, mut parking) = (Vec::new(), Vec::new());
             for (index, lane) in lanes.iter_mut().enumerate() {
-                if lane.is_none()
-                    && let Some(episode) = episodes()
-                {
-                    let mut rng = episode_rng(seed, episode);
-                    resets.push((index, rng.random()));
-                    *lane = Some(Lane::new(episode, rng, limit));
+                if lane.is_some() || parked[index] {
+                    continue;
+                }
+                match episodes() {
+                    Some(episode) => {
+                        let mut rng = episode_rng(seed, episode);
+                        resets.push((index, rng.random()));
+                        *lane = Some(Lane::new(episode, rng, limit));
+                    }
+                    None => {
+                        parked[index] = true;
+                        parking.push(index);
+                    }
                 }
             }
+            batch.park(&parking)?;
             if !resets.is_empty() {
                 for (&(index, _), obs) in resets.iter().zip(batch.reset(&resets)?) {
                     if let Some(lane) = &mut lanes[index] {
@@ -544,7 +553,7 @@ struct Draw {
 }
 
 /// Certification episodes a thread plays in lock step.
-const LANES: usize = 16;
+pub const LANES: usize = 16;
 
 /// An episode in play in one lane of a batch.
 struct Lane {

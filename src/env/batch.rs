@@ -98,9 +98,21 @@ impl EnvBatch {
         }
     }
 
+    /// Lanes that will get no more episodes: a remote env's are reset (unseeded) once, because
+    /// the protocol steps every env of a connection and a finished episode's env must not be
+    /// stepped on; afterwards each of their steps resets them again.
+    pub fn park(&mut self, lanes: &[usize]) -> Result<(), EnvError> {
+        if let Lanes::Remote(envs) = &mut self.lanes
+            && !lanes.is_empty()
+        {
+            envs.reset(&lanes.iter().map(|&i| (i, None)).collect::<Vec<_>>())?;
+        }
+        Ok(())
+    }
+
     /// Steps lane `i` with `action` for every `(i, action)`, each past its time limit if asked
     /// (nothing here truncates); their steps, in order. Other lanes do not move (a remote
-    /// env's are stepped with a fixed action and reset when they end, their outcome unused).
+    /// env's, parked, are stepped with a fixed action and reset, their outcome unused).
     pub fn step(&mut self, actions: &[(usize, Action<'_>)]) -> Result<Vec<LaneStep>, EnvError> {
         match &mut self.lanes {
             Lanes::Native(envs) => actions
@@ -117,7 +129,7 @@ impl EnvBatch {
             Lanes::Remote(envs) => {
                 let n = envs.num_envs();
                 let mut all = vec![self.idle_action.as_action(); n];
-                let mut autoreset = vec![Autoreset::IfDone; n];
+                let mut autoreset = vec![Autoreset::Always; n];
                 for &(lane, action) in actions {
                     all[lane] = action;
                     autoreset[lane] = Autoreset::Never;

@@ -136,6 +136,11 @@ pub struct RegisterEnv {
 }
 
 const MAX_EPISODE_STEPS: usize = 10_000_000;
+
+/// Registrations probing an env server at once.
+static PROBES: tokio::sync::Semaphore = tokio::sync::Semaphore::const_new(4);
+/// Longest a registration waits for the env server's SPEC.
+const PROBE_TIMEOUT: Duration = Duration::from_secs(10);
 const MAX_TIMEOUT_SECONDS: f64 = 600.0;
 
 impl RegisterEnv {
@@ -207,10 +212,26 @@ pub async fn register_env(
     }
     let policy = state.config.env_hosts.clone();
     let address = request.address.clone();
+    // A few probes at a time, each short: registrations must not be able to take the blocking
+    // threads that /predict and DNS need, whatever answers (or does not) at the address.
+    let _probing = PROBES
+        .acquire()
+        .await
+        .map_err(|e| ApiError::Internal(e.to_string()))?;
     let (addresses, spec) = tokio::task::spawn_blocking(move || {
         let addresses = policy.resolve(&address)?;
-        let spec = remote::probe(&addresses, timeout)
-            .map_err(|(_, message)| format!("the env server at {address}: {message}"))?;
+        let spec =
+            remote::probe(&addresses, timeout.min(PROBE_TIMEOUT)).map_err(|(fault, message)| {
+                match fault {
+                    // Its bytes are not the protocol's: not repeated back (the peer may be any
+                    // service on an allowed host).
+                    remote::RemoteFault::Protocol => format!(
+                        "the server at {address} does not speak the env-server protocol \
+                     (docs/ENV_PROTOCOL.md): its first reply is not a SPEC frame"
+                    ),
+                    _ => format!("the env server at {address}: {message}"),
+                }
+            })?;
         Ok::<_, String>((addresses, spec))
     })
     .await

@@ -127,6 +127,7 @@ impl From<StoreError> for ApiError {
                 "the queue is full ({queued} {what} queued); retry later"
             )),
             missing @ StoreError::NoCheckpoint(..) => ApiError::NotFound(missing.to_string()),
+            gone @ StoreError::EnvGone(_) => ApiError::Unprocessable(gone.to_string()),
             StoreError::IdempotencyConflict => ApiError::Unprocessable(
                 "this Idempotency-Key was already used with a different request body".into(),
             ),

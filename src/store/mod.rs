@@ -76,6 +76,8 @@ pub enum StoreError {
     /// and maybe claimed again): the write was refused, and the worker must stop.
     #[error("the lease on this work was lost: it expired and the work went back to the queue")]
     LeaseLost,
+    #[error("the env {0} is not registered (any more): register it with POST /envs")]
+    EnvGone(String),
     #[error("job {0} has no checkpoint {1}")]
     NoCheckpoint(JobId, i64),
 }
@@ -682,6 +684,11 @@ impl Store {
                 queued,
                 what: "jobs",
             });
+        }
+        // A remote env's registration is still there, and stays while this job commits (a
+        // delete of it waits for the lock, then counts this job).
+        if !crate::env::is_builtin(&config.env) && !self.hold_env(&mut tx, &config.env).await? {
+            return Err(StoreError::EnvGone(config.env.clone()));
         }
         let config_json = to_json(config)?;
         let id: JobId = sqlx::query_scalar(concat!("INSERT INTO jobs (status, env, algorithm, config, total_steps, created_at, updated_at) \

@@ -1,7 +1,7 @@
 //! Registered remote envs (env::remote): the store is their truth; each process puts them in
 //! its catalog before a job or a checkpoint names them.
 
-use super::{Store, StoreError, parse_json, to_json};
+use super::{Dialect, Store, StoreError, parse_json, to_json};
 use crate::env::{self, remote::AddressPolicy, remote::Registration};
 
 /// A registration as stored, with when it was made.
@@ -57,9 +57,16 @@ impl Store {
     }
 
     /// Deletes the registration of `name` unless a job names it (checked in the same
-    /// transaction, so a job created meanwhile is never left without its env).
+    /// transaction, under the registration's lock, so a job created meanwhile is never left
+    /// without its env).
     pub async fn delete_env(&self, name: &str) -> Result<EnvDeletion, StoreError> {
         let mut tx = self.write_transaction().await?;
+        if self.dialect() == Dialect::Postgres {
+            sqlx::query("SELECT name FROM remote_envs WHERE name = $1 FOR UPDATE")
+                .bind(name)
+                .execute(&mut *tx)
+                .await?;
+        }
         let jobs: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE env = $1")
             .bind(name)
             .fetch_one(&mut *tx)
@@ -77,6 +84,26 @@ impl Store {
         } else {
             EnvDeletion::NotFound
         })
+    }
+}
+
+impl Store {
+    /// Whether `name` is registered, holding its registration for the rest of the transaction
+    /// on PostgreSQL (a share lock a delete waits for; SQLite's write transactions are serial).
+    pub(super) async fn hold_env(
+        &self,
+        tx: &mut sqlx::Transaction<'static, sqlx::Any>,
+        name: &str,
+    ) -> Result<bool, StoreError> {
+        let query = match self.dialect() {
+            Dialect::Postgres => "SELECT name FROM remote_envs WHERE name = $1 FOR SHARE",
+            Dialect::Sqlite => "SELECT name FROM remote_envs WHERE name = $1",
+        };
+        Ok(sqlx::query(query)
+            .bind(name)
+            .fetch_optional(&mut **tx)
+            .await?
+            .is_some())
     }
 }
 
@@ -99,20 +126,26 @@ pub enum EnvLookup {
 }
 
 impl Store {
-    /// Makes sure this process's env catalog knows `name` when the store has it registered
-    /// (another process may have registered it): reads the registration, checks its address
-    /// against `policy` and puts it in the catalog.
+    /// Makes this process's env catalog agree with the store on `name` (another process may
+    /// have registered, deleted or re-registered it): reads the registration, checks its
+    /// address against `policy` and puts it in the catalog, or takes a deleted one out.
     pub async fn catalog_env(
         &self,
         name: &str,
         policy: &AddressPolicy,
     ) -> Result<EnvLookup, StoreError> {
-        if env::is_builtin(name) || env::remote::lookup(name).is_some() {
+        if env::is_builtin(name) {
             return Ok(EnvLookup::Known);
         }
+        // The store is the truth: another process may have deleted or re-registered the name.
         let Some(stored) = self.remote_env(name).await? else {
+            env::remote::unregister(name);
             return Ok(EnvLookup::Unknown);
         };
+        if env::remote::lookup(name).is_some_and(|known| known.registration == stored.registration)
+        {
+            return Ok(EnvLookup::Known);
+        }
         Ok(match admit(stored.registration, policy.clone()).await {
             Ok(()) => EnvLookup::Known,
             Err(refused) => EnvLookup::Refused(refused),

@@ -138,6 +138,9 @@ fn serve(
     stream.write_all(&spec.finish())?;
     let obs_dim = observation.dim();
     let mut my_steps = 0;
+    // Strict, as some users' envs are: an env whose episode terminated is not stepped again
+    // before a reset.
+    let mut terminated = vec![false; envs.len()];
     loop {
         let (frame_kind, payload) = read_frame(&mut stream)?;
         if stopped.load(Ordering::Relaxed) && fault == Fault::Die {
@@ -153,6 +156,7 @@ fn serve(
                     let seeded = reader.u8().unwrap() == 1;
                     let seed = reader.u64().unwrap();
                     reply.f32s(&envs[index].reset(seeded.then_some(seed)).unwrap());
+                    terminated[index] = false;
                 }
                 stream.write_all(&reply.finish())?;
             }
@@ -187,6 +191,13 @@ fn serve(
                     })
                     .collect();
                 let autoreset = reader.bytes(num_envs).unwrap().to_vec();
+                if let Some(i) = terminated.iter().position(|&t| t) {
+                    let text = format!("env {i} was stepped after its episode terminated");
+                    let mut error = FrameWriter::new(kind::ERROR);
+                    error.u16(3).u16(text.len() as u16).raw(text.as_bytes());
+                    stream.write_all(&error.finish())?;
+                    return Ok(());
+                }
                 let mut obs = Vec::with_capacity(num_envs * obs_dim);
                 let (mut rewards, mut flags, mut finals) = (Vec::new(), Vec::new(), Vec::new());
                 for (i, env) in envs.iter_mut().enumerate().take(num_envs) {
@@ -205,6 +216,7 @@ fn serve(
                     };
                     rewards.push(step.reward);
                     flags.push(u8::from(step.terminated) | if reset { 4 } else { 0 });
+                    terminated[i] = step.terminated && !reset;
                     if reset {
                         finals.extend_from_slice(&step.obs);
                         obs.extend(env.reset(None).unwrap());

@@ -161,11 +161,10 @@ fn wire_failure(e: WireError) -> Failure {
 impl Link {
     /// Writes `frame` and reads one reply frame into `buffer`; returns its kind.
     fn exchange(&mut self, frame: &[u8]) -> Result<u8, Failure> {
+        // One deadline for the whole exchange: a server that reads a byte now and then must not
+        // keep a write (or the heartbeat, or a cancel waiting on it) going for ever.
         let deadline = Instant::now() + self.timeout;
-        self.stream
-            .set_write_timeout(Some(self.timeout))
-            .and_then(|()| self.stream.write_all(frame))
-            .map_err(|e| self.io_failure(e))?;
+        self.write_all_by(frame, deadline)?;
         let mut header = [0u8; 4];
         self.read_exact_by(&mut header, deadline)?;
         let length = u32::from_le_bytes(header) as usize;
@@ -186,6 +185,30 @@ impl Link {
         buffer.drain(..1);
         self.buffer = buffer;
         read.map(|()| reply_kind)
+    }
+
+    fn write_all_by(&mut self, mut frame: &[u8], deadline: Instant) -> Result<(), Failure> {
+        while !frame.is_empty() {
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return Err(self.stalled());
+            }
+            self.stream
+                .set_write_timeout(Some(left))
+                .map_err(|e| self.io_failure(e))?;
+            match self.stream.write(frame) {
+                Ok(0) => {
+                    return Err((
+                        RemoteFault::Closed,
+                        "the env server closed the connection".into(),
+                    ));
+                }
+                Ok(n) => frame = &frame[n..],
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(self.io_failure(e)),
+            }
+        }
+        Ok(())
     }
 
     fn read_exact_by(&mut self, mut out: &mut [u8], deadline: Instant) -> Result<(), Failure> {

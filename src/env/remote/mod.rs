@@ -271,7 +271,7 @@ fn hello(connection: &Connection, num_envs: usize) -> Result<Spec, (RemoteFault,
     })?;
     if spec.version != wire::VERSION {
         return Err((
-            RemoteFault::Protocol,
+            RemoteFault::Unsupported,
             format!(
                 "the env server answered protocol version {}, this service speaks {}",
                 spec.version,

@@ -63,7 +63,9 @@ impl WireSpace {
     pub fn wire_len(&self) -> usize {
         match self {
             WireSpace::Discrete { .. } | WireSpace::Unsupported { .. } => 1,
-            WireSpace::Box { shape, .. } => shape.iter().map(|&d| d as usize).product(),
+            WireSpace::Box { shape, .. } => shape
+                .iter()
+                .fold(1usize, |size, &d| size.saturating_mul(d as usize)),
         }
     }
 }
@@ -311,7 +313,10 @@ fn space(reader: &mut Reader<'_>) -> Result<WireSpace, WireError> {
             let shape = (0..ndim)
                 .map(|_| reader.u32())
                 .collect::<Result<Vec<_>, _>>()?;
-            let size = shape.iter().map(|&d| u64::from(d)).product::<u64>();
+            let size = shape
+                .iter()
+                .try_fold(1u64, |size, &d| size.checked_mul(u64::from(d)))
+                .unwrap_or(u64::MAX);
             if size > MAX_SPACE_VALUES {
                 return Err(WireError::Malformed(format!(
                     "a Box of shape {shape:?} has {size} values, more than {MAX_SPACE_VALUES}"
