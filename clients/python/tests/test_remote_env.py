@@ -197,3 +197,26 @@ def test_a_discrete_observation_is_posted_as_its_index_or_one_hot(server, start_
         refused = server.post("/predict", json={"job_id": job["id"], "states": [bad]})
         assert refused.status_code == 422, (bad, refused.text)
         assert "one-hot encoding (16 values" in refused.json()["detail"]
+
+
+def conformance(address: str) -> subprocess.CompletedProcess[str]:
+    binary = os.environ.get("CP_PPO_BIN", str(CLIENT_DIR.parents[1] / "target/release/cp-ppo"))
+    return subprocess.run(
+        [binary, "env", "check", address], capture_output=True, text=True, timeout=120
+    )
+
+
+@pytest.mark.parametrize("env_id", ["CartPole-v1", "Pendulum-v1", "FrozenLake-v1"])
+def test_the_env_server_passes_the_conformance_check(start_env_server, env_id) -> None:
+    address, _ = start_env_server("--env", env_id)
+    checked = conformance(address)
+    assert checked.returncode == 0, checked.stdout + checked.stderr
+    assert "8 passed, 0 failed" in checked.stdout
+
+
+def test_the_conformance_check_fails_a_server_that_breaks_the_protocol(start_env_server) -> None:
+    address, _ = start_env_server("--env", "CartPole-v1", "--fault", "wrong_shape")
+    checked = conformance(address)
+    assert checked.returncode != 0
+    assert "FAIL  stepping" in checked.stdout, checked.stdout
+    assert "does not follow the env-server protocol" in checked.stderr
