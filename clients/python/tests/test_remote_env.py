@@ -202,7 +202,11 @@ def test_a_discrete_observation_is_posted_as_its_index_or_one_hot(server, start_
 def conformance(address: str) -> subprocess.CompletedProcess[str]:
     binary = os.environ.get("CP_PPO_BIN", str(CLIENT_DIR.parents[1] / "target/release/cp-ppo"))
     return subprocess.run(
-        [binary, "env", "check", address], capture_output=True, text=True, timeout=120
+        [binary, "env", "check", address],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
 
 
