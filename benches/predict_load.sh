@@ -8,16 +8,21 @@
 #   - a 1,000-state /predict: requests/s and states/s;
 #   - /predict with an alpha that is not the job's (served from the certified scores).
 #
-#   benches/predict_load.sh [SECONDS] [CONNECTIONS] [ENGINES]
-#       defaults: 10 s per wrk run, 32 connections, "sqlite postgres"
+#   benches/predict_load.sh [SECONDS] [CONNECTIONS] [ENGINES] [ROUNDS]
+#       defaults: 5 s per wrk run, 32 connections, "sqlite postgres", 3 rounds
+#
+# wrk and the server share the machine's cores, so one run's numbers move by tens of percent:
+# each engine alternates the floor and /predict ROUNDS times and reports the medians (the
+# ratios of the medians).
 #
 # Needs a release build (`cargo build --release`), wrk (`apt-get install wrk`) and, for
 # PostgreSQL, its server (initdb, pg_ctl; as root they run as the `postgres` user).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-secs="${1:-10}"
+secs="${1:-5}"
 conns="${2:-32}"
 engines="${3:-sqlite postgres}"
+rounds="${4:-3}"
 bin="$(realpath "${CP_PPO_BIN:-${CARGO_TARGET_DIR:-target}/release/cp-ppo}")"
 [ -x "$bin" ] || { echo "$bin is missing: cargo build --release" >&2; exit 1; }
 command -v wrk > /dev/null || { echo "wrk is missing: apt-get install wrk" >&2; exit 1; }
@@ -99,18 +104,32 @@ for engine in $engines; do
     # Warm both paths (the checkpoint decoded, the certification parsed) before measuring.
     curl -sf -X POST "$base/predict" -H 'content-type: application/json' \
         -d "{\"job_id\": $id, \"states\": [$state], \"alpha\": 0.05}" > /dev/null
-    read -r floor_rps floor_p99 floor_codes < <(measure "$engine-floor" "$base/no-such-route" "$dir/floor.lua")
-    read -r one_rps one_p99 one_codes < <(measure "$engine-one" "$base/predict" "$dir/one.lua")
-    read -r alpha_rps alpha_p99 alpha_codes < <(measure "$engine-alpha" "$base/predict" "$dir/alpha.lua")
+    : > "$dir/rounds-$engine.txt"
+    for round in $(seq "$rounds"); do
+        for what in floor one alpha; do
+            url="$base/predict"
+            [ "$what" = floor ] && url="$base/no-such-route"
+            read -r rps p99 codes < <(measure "$engine-$what-$round" "$url" "$dir/$what.lua")
+            if [ "$what" != floor ] && [ "$codes" != 0 ]; then
+                echo "non-2xx /predict answers: $codes" >&2
+                exit 1
+            fi
+            echo "$what $rps $p99" >> "$dir/rounds-$engine.txt"
+        done
+    done
     read -r many_rps many_p99 many_codes < <(measure "$engine-many" "$base/predict" "$dir/many.lua")
-    [ "$one_codes" = 0 ] && [ "$alpha_codes" = 0 ] && [ "$many_codes" = 0 ] \
-        || { echo "non-2xx /predict answers: $one_codes $alpha_codes $many_codes" >&2; exit 1; }
+    [ "$many_codes" = 0 ] || { echo "non-2xx /predict answers: $many_codes" >&2; exit 1; }
+    median() { grep "^$1 " "$dir/rounds-$engine.txt" | awk -v c="$2" '{print $c}' | sort -g | awk '{v[NR]=$1} END {print v[int((NR+1)/2)]}'; }
+    floor_rps=$(median floor 2); floor_p99=$(median floor 3)
+    one_rps=$(median one 2); one_p99=$(median one 3)
+    alpha_rps=$(median alpha 2); alpha_p99=$(median alpha 3)
+    echo "rounds (what req/s p99_ms): $(tr '\n' ';' < "$dir/rounds-$engine.txt")"
     python3 - "$engine" "$conns" "$floor_rps" "$floor_p99" "$one_rps" "$one_p99" "$alpha_rps" \
         "$alpha_p99" "$many_rps" "$many_p99" << 'PY'
 import sys
 engine, conns = sys.argv[1], sys.argv[2]
 floor_rps, floor_p99, one_rps, one_p99, alpha_rps, alpha_p99, many_rps, many_p99 = map(float, sys.argv[3:])
-print(f"== {engine}, {conns} connections")
+print(f"== {engine}, {conns} connections, medians of the rounds")
 print(f"unknown route (404), the floor : {floor_rps:9.0f} req/s  p99 {floor_p99:6.2f} ms")
 print(f"/predict, 1 state              : {one_rps:9.0f} req/s  p99 {one_p99:6.2f} ms")
 print(f"/predict, 1 state, alpha 0.05  : {alpha_rps:9.0f} req/s  p99 {alpha_p99:6.2f} ms")

@@ -97,9 +97,22 @@ impl Default for ServiceConfig {
     }
 }
 
-/// What every handler shares.
+/// What every handler shares, behind one `Arc`: each request clones it several times (the
+/// middleware's and the handler's extractors), and one reference count bounces between the
+/// cores where one per field did.
 #[derive(Clone)]
-pub struct AppState {
+pub struct AppState(Arc<Shared>);
+
+impl std::ops::Deref for AppState {
+    type Target = Shared;
+
+    fn deref(&self) -> &Shared {
+        &self.0
+    }
+}
+
+/// The fields of [`AppState`].
+pub struct Shared {
     pub store: Store,
     pub notifier: Arc<dyn Notifier>,
     pub control: Arc<JobControl>,
@@ -262,7 +275,7 @@ impl Server {
                 env_hosts: config.env_hosts.clone(),
             },
         )?;
-        let state = AppState {
+        let state = AppState(Arc::new(Shared {
             store,
             notifier,
             control: control.clone(),
@@ -272,7 +285,7 @@ impl Server {
             )),
             streams: Arc::default(),
             config: Arc::new(config),
-        };
+        }));
         let listener = tokio::net::TcpListener::bind(addr).await?;
         let addr = listener.local_addr()?;
         let (shutdown, mut stopped) = tokio::sync::watch::channel(false);
