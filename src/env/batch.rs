@@ -5,7 +5,9 @@
 
 use super::remote::RemoteVec;
 use super::remote::wire::Autoreset;
-use super::{Action, Env, EnvError, EnvOptions, OwnedAction, Space, make_with, remote_env};
+use super::{
+    Action, Env, EnvDescription, EnvError, EnvOptions, OwnedAction, Space, make_with, remote_env,
+};
 
 /// The envs of a batch.
 pub struct EnvBatch {
@@ -34,18 +36,22 @@ impl EnvBatch {
         if n == 0 {
             return Err(EnvError::NoEnvs);
         }
-        let description = super::describe(id, options)?;
-        let lanes = match remote_env(id, options)? {
+        let (description, lanes) = match remote_env(id, options)? {
             Some(known) => {
+                let description = EnvDescription::of_remote(&known);
                 let mut envs = RemoteVec::connect(known, n)?;
                 envs.reset(&(0..n).map(|i| (i, None)).collect::<Vec<_>>())?;
-                Lanes::Remote(envs)
+                (description, Lanes::Remote(envs))
             }
-            None => Lanes::Native(
-                (0..n)
+            None => {
+                let envs = (0..n)
                     .map(|_| make_with(id, options))
-                    .collect::<Result<_, _>>()?,
-            ),
+                    .collect::<Result<Vec<_>, _>>()?;
+                (
+                    EnvDescription::of_env(envs[0].as_ref()),
+                    Lanes::Native(envs),
+                )
+            }
         };
         let idle_action = match &description.action_space {
             Space::Discrete { .. } => OwnedAction::Discrete(0),

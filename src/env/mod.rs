@@ -329,24 +329,37 @@ pub struct EnvDescription {
     pub remote: bool,
 }
 
-/// The spaces and time limit of `make_with(id, options)` without connecting to a remote env.
-pub fn describe(id: &str, options: &EnvOptions) -> Result<EnvDescription, EnvError> {
-    if let Some(known) = remote_env(id, options)? {
+impl EnvDescription {
+    /// A built-in env's, read off one made of it.
+    fn of_env(env: &dyn Env) -> EnvDescription {
+        EnvDescription {
+            observation_space: env.observation_space(),
+            action_space: env.action_space(),
+            max_episode_steps: env.max_episode_steps(),
+            remote: false,
+        }
+    }
+
+    /// A remote env's, from its registration.
+    fn of_remote(known: &remote::KnownEnv) -> EnvDescription {
         let registration = &known.registration;
-        return Ok(EnvDescription {
+        EnvDescription {
             observation_space: registration.observation_space(),
             action_space: registration.action_space(),
             max_episode_steps: registration.max_episode_steps,
             remote: true,
-        });
+        }
     }
-    let env = (registered(id)?.make)(options)?;
-    Ok(EnvDescription {
-        observation_space: env.observation_space(),
-        action_space: env.action_space(),
-        max_episode_steps: env.max_episode_steps(),
-        remote: false,
-    })
+}
+
+/// The spaces and time limit of `make_with(id, options)` without connecting to a remote env.
+pub fn describe(id: &str, options: &EnvOptions) -> Result<EnvDescription, EnvError> {
+    match remote_env(id, options)? {
+        Some(known) => Ok(EnvDescription::of_remote(&known)),
+        None => Ok(EnvDescription::of_env(
+            (registered(id)?.make)(options)?.as_ref(),
+        )),
+    }
 }
 
 /// Whether `id` is one of the built-in envs.

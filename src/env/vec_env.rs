@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::remote::{RemoteVec, wire::Autoreset};
-use super::{Action, Env, EnvError, EnvOptions, Space, describe, exact_f64, make_with};
+use super::{Action, Env, EnvDescription, EnvError, EnvOptions, Space, exact_f64, make_with};
 
 /// A batch of envs of one id. Env `i` is seeded `seed + i` (SB3's convention); an env whose
 /// episode ends is reset at once, continuing its own RNG stream.
@@ -97,13 +97,14 @@ impl VecEnv {
         if n == 0 {
             return Err(EnvError::NoEnvs);
         }
-        let description = describe(id, options)?;
-        let (id, members) = match super::remote_env(id, options)? {
+        let (id, description, members) = match super::remote_env(id, options)? {
             Some(known) => {
-                let max_episode_steps = known.registration.max_episode_steps;
+                let description = EnvDescription::of_remote(&known);
                 let envs = RemoteVec::connect(known, n)?;
+                let max_episode_steps = description.max_episode_steps;
                 (
                     envs.id(),
+                    description,
                     Members::Remote {
                         envs,
                         max_episode_steps,
@@ -114,7 +115,8 @@ impl VecEnv {
                 let envs = (0..n)
                     .map(|_| make_with(id, options))
                     .collect::<Result<Vec<_>, _>>()?;
-                (envs[0].id(), Members::Native(envs))
+                let description = EnvDescription::of_env(envs[0].as_ref());
+                (envs[0].id(), description, Members::Native(envs))
             }
         };
         let obs_dim = description.observation_space.dim();

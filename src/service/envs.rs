@@ -89,15 +89,16 @@ pub async fn list_envs(
 ) -> Result<axum::Json<Vec<EnvInfo>>, ApiError> {
     let mut out = Vec::new();
     for id in env::ids() {
-        let e = env::make(id).map_err(|e| ApiError::Internal(e.to_string()))?;
+        let e =
+            env::describe(id, &EnvOptions::new()).map_err(|e| ApiError::Internal(e.to_string()))?;
         let preset = TrainConfig::preset(id, Algorithm::CpPpo)
             .map_err(|e| ApiError::Internal(e.to_string()))?;
         out.push(EnvInfo {
             id: id.to_string(),
             kind: EnvKind::Builtin,
-            observation_space: e.observation_space(),
-            action_space: e.action_space(),
-            max_episode_steps: e.max_episode_steps(),
+            observation_space: e.observation_space,
+            action_space: e.action_space,
+            max_episode_steps: e.max_episode_steps,
             options: env::default_options(id).map_err(|e| ApiError::Internal(e.to_string()))?,
             preset,
             remote: None,
