@@ -20,7 +20,7 @@
 //! uniformly per episode) and over the calibration draw.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::{Rng, SeedableRng};
@@ -151,6 +151,10 @@ pub struct Certification {
     pub env_steps: u64,
     /// Wall time of the certification.
     pub seconds: f64,
+    /// Seconds spent inside the env's resets and steps, summed over the threads: the part of
+    /// `seconds` that is the env's own speed (0 in certifications stored before it was kept).
+    #[serde(default)]
+    pub env_seconds: f64,
 }
 
 /// A certification read at one miscoverage rate: q-hat and the measured test coverage.
@@ -376,7 +380,7 @@ impl FrozenPolicy {
         let done = AtomicUsize::new(0);
         let threads = threads.clamp(1, total.max(1));
         let lanes = lanes.min(total.div_ceil(threads)).max(1);
-        let play = || -> Result<Vec<(usize, Draw)>, CertifyError> {
+        let play = || -> Result<(Vec<(usize, Draw)>, Duration), CertifyError> {
             let mut batch = EnvBatch::new(&self.env, &self.env_options, lanes)?;
             let episodes = || {
                 let episode = next.fetch_add(1, Ordering::Relaxed);
@@ -387,16 +391,15 @@ impl FrozenPolicy {
             };
             Ok(self.play(&mut batch, horizon, options.seed, episodes, stop, finished)?)
         };
-        let mut draws: Vec<(usize, Draw)> = std::thread::scope(|scope| {
+        let played = std::thread::scope(|scope| {
             let handles: Vec<_> = (0..threads).map(|_| scope.spawn(play)).collect();
             handles
                 .into_iter()
                 .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
                 .collect::<Result<Vec<_>, _>>()
-        })?
-        .into_iter()
-        .flatten()
-        .collect();
+        })?;
+        let env_seconds = played.iter().map(|(_, env)| env.as_secs_f64()).sum();
+        let mut draws: Vec<(usize, Draw)> = played.into_iter().flat_map(|(d, _)| d).collect();
         if stop.is_raised() {
             return Ok(None);
         }
@@ -412,6 +415,7 @@ impl FrozenPolicy {
             test,
             env_steps,
             seconds: started.elapsed().as_secs_f64(),
+            env_seconds,
         }))
     }
 
@@ -428,8 +432,9 @@ impl FrozenPolicy {
         mut episodes: impl FnMut() -> Option<usize>,
         stop: &StopSignal,
         mut finished: impl FnMut(),
-    ) -> Result<Vec<(usize, Draw)>, EnvError> {
+    ) -> Result<(Vec<(usize, Draw)>, Duration), EnvError> {
         let limit = batch.max_episode_steps();
+        let mut in_env = Duration::ZERO;
         let mut lanes: Vec<Option<Lane>> = (0..batch.len()).map(|_| None).collect();
         let mut parked = vec![false; lanes.len()];
         let mut draws = Vec::new();
@@ -452,6 +457,7 @@ impl FrozenPolicy {
                     }
                 }
             }
+            let entered = Instant::now();
             batch.park(&parking)?;
             if !resets.is_empty() {
                 for (&(index, _), obs) in resets.iter().zip(batch.reset(&resets)?) {
@@ -460,9 +466,10 @@ impl FrozenPolicy {
                     }
                 }
             }
+            in_env += entered.elapsed();
             let live: Vec<usize> = (0..lanes.len()).filter(|&i| lanes[i].is_some()).collect();
             if live.is_empty() || stop.is_raised() {
-                return Ok(draws);
+                return Ok((draws, in_env));
             }
             let mut rows = Vec::new();
             for &i in &live {
@@ -495,7 +502,10 @@ impl FrozenPolicy {
                 .zip(&actions)
                 .map(|(&i, a)| (i, env_action(&self.policy, a)))
                 .collect();
-            for (&i, step) in live.iter().zip(batch.step(&stepped)?) {
+            let entered = Instant::now();
+            let steps = batch.step(&stepped)?;
+            in_env += entered.elapsed();
+            for (&i, step) in live.iter().zip(steps) {
                 let lane = lanes[i].as_mut().expect("a live lane");
                 if let Some(draw) = lane.stepped(step, limit, horizon, self.gamma) {
                     draws.push((lane.episode, draw));
@@ -655,7 +665,7 @@ mod tests {
         let mut batch = EnvBatch::new(&policy.env, &policy.env_options, lanes).unwrap();
         let k = horizon(policy.gamma).unwrap();
         let mut next = 0..episodes;
-        let mut draws = policy
+        let (mut draws, _) = policy
             .play(
                 &mut batch,
                 k,
@@ -836,6 +846,7 @@ mod tests {
             test: Vec::new(),
             env_steps: 0,
             seconds: 0.0,
+            env_seconds: 0.0,
         };
         let q = cert.quantiles();
         assert_eq!(q.q_hat(0.1), Some(9.0));
@@ -920,6 +931,7 @@ mod tests {
                     test: (0..test_n).map(|_| draw(&mut rng)).collect(),
                     env_steps: 0,
                     seconds: 0.0,
+                    env_seconds: 0.0,
                 };
                 let level = cert.level(alpha);
                 covered += (level.test_coverage.unwrap() * test_n as f64).round() as usize;

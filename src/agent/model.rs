@@ -371,24 +371,63 @@ impl From<&Linear> for HostLinear {
 }
 
 impl HostLinear {
+    /// `x W + b` for `rows` rows of `x`. Every output is summed in one order whatever the
+    /// blocking: the bias, then `x_i w_i` for i = 0, 1, ... (so a row's outputs do not depend
+    /// on the other rows of its batch, and the blocked and the plain loops agree bit for bit).
+    /// Blocks of [`BLOCK_ROWS`] rows x [`BLOCK_OUTPUTS`] outputs keep their sums in registers
+    /// over the whole input, so each weight is loaded once per block instead of once per row.
     fn forward(&self, x: &[f32], rows: usize) -> Vec<f32> {
         let d_out = self.bias.len();
         let d_in = self.weight.len() / d_out;
-        let mut out = Vec::with_capacity(rows * d_out);
-        for row in x.chunks_exact(d_in).take(rows) {
-            let start = out.len();
-            out.extend_from_slice(&self.bias);
-            let acc = &mut out[start..];
-            // Row by row of the weight, so the inner loop is a contiguous multiply-add.
-            for (&xi, w) in row.iter().zip(self.weight.chunks_exact(d_out)) {
-                for (a, &wi) in acc.iter_mut().zip(w) {
-                    *a += xi * wi;
-                }
+        let mut out = vec![0.0; rows * d_out];
+        let blocked_rows = rows - rows % BLOCK_ROWS;
+        let blocked_outputs = d_out - d_out % BLOCK_OUTPUTS;
+        for r in (0..blocked_rows).step_by(BLOCK_ROWS) {
+            for o in (0..blocked_outputs).step_by(BLOCK_OUTPUTS) {
+                self.block(x, &mut out, r, o, d_in);
+            }
+        }
+        // What the blocks leave: the last rows, and the outputs past the last whole block.
+        for r in 0..rows {
+            let first = if r < blocked_rows { blocked_outputs } else { 0 };
+            let row = &x[r * d_in..(r + 1) * d_in];
+            for o in first..d_out {
+                out[r * d_out + o] = row.iter().enumerate().fold(self.bias[o], |acc, (i, &xi)| {
+                    acc + xi * self.weight[i * d_out + o]
+                });
             }
         }
         out
     }
+
+    /// Outputs `o..o + BLOCK_OUTPUTS` of rows `r..r + BLOCK_ROWS`.
+    #[inline(always)]
+    fn block(&self, x: &[f32], out: &mut [f32], r: usize, o: usize, d_in: usize) {
+        let d_out = self.bias.len();
+        let bias: [f32; BLOCK_OUTPUTS] = self.bias[o..o + BLOCK_OUTPUTS].try_into().unwrap();
+        let mut acc = [bias; BLOCK_ROWS];
+        for i in 0..d_in {
+            let start = i * d_out + o;
+            let w: &[f32; BLOCK_OUTPUTS] = self.weight[start..start + BLOCK_OUTPUTS]
+                .try_into()
+                .unwrap();
+            for (k, sums) in acc.iter_mut().enumerate() {
+                let xi = x[(r + k) * d_in + i];
+                for (a, &wj) in sums.iter_mut().zip(w) {
+                    *a += xi * wj;
+                }
+            }
+        }
+        for (k, sums) in acc.iter().enumerate() {
+            let start = (r + k) * d_out + o;
+            out[start..start + BLOCK_OUTPUTS].copy_from_slice(sums);
+        }
+    }
 }
+
+/// Rows and outputs of a block of [`HostLinear::forward`]: 32 sums, eight SSE registers.
+const BLOCK_ROWS: usize = 4;
+const BLOCK_OUTPUTS: usize = 8;
 
 /// A float tensor's values, row-major, on the host.
 pub fn to_host<const D: usize>(t: Tensor<D>) -> Vec<f32> {
@@ -587,6 +626,37 @@ mod tests {
             if let (Some(host), Some(burn)) = (host_sigmas, sigmas) {
                 assert_close(&host, &burn, 1e-6, 1e-5, "sigma(s)");
             }
+        }
+    }
+
+    /// The blocks change where the sums are kept, not their order: every shape, blocked or in
+    /// the leftover rows and outputs, gives the plain row-by-row sum bit for bit.
+    #[test]
+    fn a_blocked_layer_sums_every_output_as_the_plain_loop_does() {
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        for (d_in, d_out, rows) in [(4, 64, 16), (64, 2, 5), (7, 19, 9), (64, 64, 1), (3, 8, 4)] {
+            let mut values =
+                |n: usize| -> Vec<f32> { (0..n).map(|_| rng.random_range(-2.0..2.0)).collect() };
+            let layer = HostLinear {
+                weight: values(d_in * d_out),
+                bias: values(d_out),
+            };
+            let x = values(rows * d_in);
+            let plain: Vec<f32> = x
+                .chunks_exact(d_in)
+                .flat_map(|row| {
+                    let mut acc = layer.bias.clone();
+                    for (&xi, w) in row.iter().zip(layer.weight.chunks_exact(d_out)) {
+                        for (a, &wi) in acc.iter_mut().zip(w) {
+                            *a += xi * wi;
+                        }
+                    }
+                    acc
+                })
+                .collect();
+            let blocked = layer.forward(&x, rows);
+            let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&blocked), bits(&plain), "{d_in}x{d_out}, {rows} rows");
         }
     }
 

@@ -32,6 +32,9 @@ pub struct CertifiedRun {
     /// Env steps the certification played (continuations included) and its wall time.
     pub env_steps: u64,
     pub seconds: f64,
+    /// Of `seconds`, the time inside the env's resets and steps (thread-seconds).
+    #[serde(default)]
+    pub env_seconds: f64,
     /// At each of [`super::plan::CERTIFIED_ALPHAS`], with sigma(s) (1 for PPO).
     pub levels: Vec<CertifiedLevel>,
     /// The same episodes scored with sigma = 1: the constant-width interval of the same
@@ -49,6 +52,7 @@ impl CertifiedRun {
         CertifiedRun {
             env_steps: certification.env_steps,
             seconds: certification.seconds,
+            env_seconds: certification.env_seconds,
             levels: levels(certification),
             constant_width: certification
                 .uncertainty_head
