@@ -22,7 +22,6 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
-use burn::tensor::{Device, Tensor, TensorData};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -30,7 +29,7 @@ use statrs::distribution::{Beta, ContinuousCDF};
 
 use super::config::TrainConfig;
 use super::conformal::{self, conformal_rank, floored_sigma};
-use super::model::{ActorCritic, HostActor, PolicyKind, env_action, sample_action};
+use super::model::{HostActor, HostCritic, PolicyKind, env_action, sample_action};
 use super::stop::StopSignal;
 use super::trainer::{Checkpoint, TrainError, device_for};
 use crate::env::{Action, EnvBatch, EnvError, EnvOptions, LaneStep};
@@ -49,7 +48,7 @@ pub const DEFAULT_EPISODES: usize = 1000;
 /// Most episodes of one certification, calibration and test each.
 pub const MAX_EPISODES: usize = 100_000;
 
-/// States scored by the critic in one batched forward.
+/// States the critic scores in one pass.
 const CRITIC_BATCH: usize = 4096;
 
 /// How many episodes to run, and from which seed.
@@ -128,7 +127,7 @@ pub struct DrawnState {
 }
 
 impl DrawnState {
-    /// Eq. 4's score |G - V| / max(sigma, 1e-6); a NaN anywhere (a diverged network) never
+    /// eq. 4's score |G - V| / max(sigma, 1e-6); a NaN anywhere (a diverged network) never
     /// conforms (`f64::max` would floor a NaN sigma to 1e-6).
     pub fn score(&self) -> f64 {
         conformal::score(self.value, self.target, self.sigma)
@@ -321,14 +320,15 @@ pub enum CertifyError {
 
 /// The frozen policy and critic of a checkpoint, and how to play its env.
 pub struct FrozenPolicy {
-    model: ActorCritic,
     actor: HostActor,
+    /// The critic as `/predict` runs it, so that a served V(s) and sigma(s) are the certified
+    /// ones bit for bit.
+    critic: HostCritic,
     policy: PolicyKind,
     env: String,
     env_options: EnvOptions,
     gamma: f64,
     uncertainty_head: bool,
-    device: Device,
 }
 
 impl FrozenPolicy {
@@ -338,13 +338,12 @@ impl FrozenPolicy {
         let (model, spec) = checkpoint.load_model(&device)?;
         Ok(FrozenPolicy {
             actor: model.host_actor(),
-            model,
+            critic: model.host_critic(),
             policy: spec.policy,
             env: config.env.clone(),
             env_options: config.env_options.clone(),
             gamma: config.gamma,
             uncertainty_head: spec.uncertainty_head,
-            device,
         })
     }
 
@@ -516,16 +515,13 @@ impl FrozenPolicy {
         }
     }
 
-    /// V and sigma of the drawn states, in batched critic passes.
+    /// V and sigma of the drawn states, a chunk at a time (a chunk's hidden activations are
+    /// what the pass holds).
     fn score(&self, draws: Vec<Draw>) -> Vec<DrawnState> {
         let mut states = Vec::with_capacity(draws.len());
         for chunk in draws.chunks(CRITIC_BATCH) {
-            let dim = chunk[0].state.len();
             let rows: Vec<f32> = chunk.iter().flat_map(|d| d.state.iter().copied()).collect();
-            let (values, sigmas) = self.model.critic_host(Tensor::from_data(
-                TensorData::new(rows, [chunk.len(), dim]),
-                &self.device,
-            ));
+            let (values, sigmas) = self.critic.values(&rows, chunk.len());
             states.extend(chunk.iter().enumerate().map(|(i, d)| DrawnState {
                 value: values[i] as f64,
                 sigma: sigmas.as_ref().map_or(1.0, |s| s[i] as f64),

@@ -203,21 +203,23 @@ config_fields! {
     // --- certified calibration of the final checkpoint (agent::certify) ---
     /// Calibration episodes M_cal run with the frozen final checkpoint before a service job
     /// succeeds; 0 skips the certification (then `/predict` serves the training window's q-hat).
+    /// The preset's: 1000, or 500 on CartPole-v1, 200 on LunarLander-v3 and 300 on
+    /// BipedalWalker-v3.
     @config #[serde(default = "default_certify_episodes")]
     certify_episodes: usize,
-    /// Held-out episodes M_test that measure the certified coverage.
+    /// Held-out episodes M_test that measure the certified coverage. The preset's: 500, or
+    /// 250 on CartPole-v1, 100 on LunarLander-v3 and 150 on BipedalWalker-v3.
     @config #[serde(default = "default_certify_test_episodes")]
     certify_test_episodes: usize,
 }
 
-/// M_cal = 1000: the coverage conditional on the calibration draw then has a standard deviation
-/// of about 0.01 at alpha = 0.1, and the upper bound 1 - alpha + 1/(n + 1) is within 0.001.
+/// What a config stored before the certification existed reads as.
 fn default_certify_episodes() -> usize {
-    1000
+    CERTIFY_EPISODES.0
 }
 
 fn default_certify_test_episodes() -> usize {
-    500
+    CERTIFY_EPISODES.1
 }
 
 /// A miss at alpha = 0.1 raises q by 1 - e^0.09 = 9%, so a tenfold jump of the scores is caught
@@ -262,7 +264,27 @@ struct Table2Row {
     total_steps: u64,
     /// lambda of eq. 6.
     exploration_lambda: f64,
+    /// The certification of the final checkpoint: (M_cal, M_test) episodes (see
+    /// [`CERTIFY_EPISODES`]).
+    certify: (usize, usize),
 }
+
+/// M_cal = 1000, M_test = 500 where they cost the training little (Pendulum-v1, Acrobot-v1: at
+/// most 6% of their presets' training time, `cp-ppo reproduce certified`): the coverage
+/// conditional on the calibration draw then has a standard deviation of about 0.01 at
+/// alpha = 0.1 (Beta(901, 100)), the upper bound 1 - alpha + 1/(n + 1) is within 0.001, and the
+/// measured test coverage's 95% interval is about +-0.027 wide.
+const CERTIFY_EPISODES: (usize, usize) = (1000, 500);
+
+/// Fewer where 1000 + 500 episodes cost more than a quarter of the training (0.29-0.42 on
+/// CartPole, whose balancing policies play 1,417 steps an episode against a 200,000-step
+/// training; 0.6-0.7 on BipedalWalker; 1.2-2 on LunarLander, whose continuation is 9,206 steps
+/// at gamma 0.999). At M_cal = 500 the conditional coverage's standard deviation is 0.013 at
+/// alpha = 0.1 (Beta(451, 50)) and the upper bound 1 - alpha + 0.002; at 300, 0.017 and
+/// + 0.0033; at 200, 0.021 and + 0.005 (docs/RESULTS.md measures them).
+const CART_POLE_CERTIFY: (usize, usize) = (500, 250);
+const LUNAR_LANDER_CERTIFY: (usize, usize) = (200, 100);
+const BIPEDAL_WALKER_CERTIFY: (usize, usize) = (300, 150);
 
 const TABLE_2: [Table2Row; 5] = [
     Table2Row {
@@ -277,6 +299,7 @@ const TABLE_2: [Table2Row; 5] = [
         n_steps: 2048,
         total_steps: 200_000,
         exploration_lambda: 0.05,
+        certify: CART_POLE_CERTIFY,
     },
     Table2Row {
         env: "Pendulum-v1",
@@ -290,6 +313,7 @@ const TABLE_2: [Table2Row; 5] = [
         n_steps: 1024,
         total_steps: 100_000,
         exploration_lambda: 0.1,
+        certify: CERTIFY_EPISODES,
     },
     Table2Row {
         env: "Acrobot-v1",
@@ -303,6 +327,7 @@ const TABLE_2: [Table2Row; 5] = [
         n_steps: 2048,
         total_steps: 200_000,
         exploration_lambda: 0.1,
+        certify: CERTIFY_EPISODES,
     },
     Table2Row {
         env: "LunarLander-v3",
@@ -316,6 +341,7 @@ const TABLE_2: [Table2Row; 5] = [
         n_steps: 128,
         total_steps: 1_000_000,
         exploration_lambda: 0.05,
+        certify: LUNAR_LANDER_CERTIFY,
     },
     Table2Row {
         env: "BipedalWalker-v3",
@@ -329,6 +355,7 @@ const TABLE_2: [Table2Row; 5] = [
         n_steps: 2048,
         total_steps: 1_000_000,
         exploration_lambda: 0.1,
+        certify: BIPEDAL_WALKER_CERTIFY,
     },
 ];
 
@@ -348,6 +375,7 @@ const REMOTE_DEFAULTS: Table2Row = Table2Row {
     n_steps: 256,
     total_steps: 200_000,
     exploration_lambda: 0.1,
+    certify: CERTIFY_EPISODES,
 };
 
 /// The environments that have a Table 2 preset, in the paper's order.
@@ -421,8 +449,8 @@ impl TrainConfig {
             n_evaluations: 20,
             eval_episodes: 10,
             backend: BackendKind::default(),
-            certify_episodes: default_certify_episodes(),
-            certify_test_episodes: default_certify_test_episodes(),
+            certify_episodes: row.certify.0,
+            certify_test_episodes: row.certify.1,
         }
     }
 

@@ -13,7 +13,7 @@ use std::collections::VecDeque;
 
 use serde::{Deserialize, Serialize};
 
-/// Eq. 4's epsilon: the floor on sigma(s), so a near-zero uncertainty cannot blow a score up to infinity.
+/// eq. 4's epsilon: the floor on sigma(s), so a near-zero uncertainty cannot blow a score up to infinity.
 const SIGMA_FLOOR: f64 = 1e-6;
 
 /// Relative slack taken off `(1 - alpha)(n + 1)` before the ceiling: products such as
@@ -38,7 +38,7 @@ pub struct CalibrationTuple {
     pub sigma: f32,
 }
 
-/// Eq. 4: `|V - G| / max(sigma, 1e-6)`.
+/// eq. 4: `|V - G| / max(sigma, 1e-6)`.
 ///
 /// A NaN (a diverged network) scores `f64::INFINITY`: it is never covered by a finite q and it
 /// sorts as the least conforming tuple, so q-hat is never NaN.
@@ -46,7 +46,7 @@ pub fn conformity_score(t: &CalibrationTuple) -> f64 {
     score(t.value.into(), t.target.into(), t.sigma.into())
 }
 
-/// Eq. 4 on plain numbers, for a training tuple and a certified state alike. A NaN sigma is
+/// eq. 4 on plain numbers, for a training tuple and a certified state alike. A NaN sigma is
 /// checked on its own, since `f64::max` would floor it to 1e-6.
 pub(super) fn score(value: f64, target: f64, sigma: f64) -> f64 {
     let score = (value - target).abs() / floored_sigma(sigma);
@@ -93,7 +93,7 @@ pub(super) fn floored_sigma(sigma: f64) -> f64 {
     sigma.max(SIGMA_FLOOR)
 }
 
-/// Eq. 5: `(V - q * sigma, V + q * sigma)`, with sigma floored at eq. 4's 1e-6 so the interval is
+/// eq. 5: `(V - q * sigma, V + q * sigma)`, with sigma floored at eq. 4's 1e-6 so the interval is
 /// exactly the set of targets whose score is `<= q` (and `inf * 0` cannot produce NaN bounds).
 pub fn interval(value: f64, sigma: f64, q: f64) -> (f64, f64) {
     let half = q * floored_sigma(sigma);
@@ -513,7 +513,7 @@ impl Calibrator {
         self.q_hat
     }
 
-    /// Eq. 5 at the q-hat in force: see [`interval`].
+    /// eq. 5 at the q-hat in force: see [`interval`].
     pub fn interval(&self, value: f64, sigma: f64) -> (f64, f64) {
         interval(value, sigma, self.q_hat)
     }

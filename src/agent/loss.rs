@@ -60,7 +60,7 @@ pub struct UpdateStats {
     /// -L_CLIP.
     pub policy_loss: f64,
     pub value_loss: f64,
-    /// Eq. 3; None without an uncertainty head.
+    /// eq. 3; None without an uncertainty head.
     pub uncertainty_loss: Option<f64>,
     /// Mean policy entropy H(pi(.|s)).
     pub entropy: f64,
@@ -133,7 +133,7 @@ pub fn loss_gradient(
         let (log_prob, entropy) = log_prob_and_entropy(kind, row, action, &out.log_std);
         let advantage = batch.advantages[i] as f64;
 
-        // Eq. 1, per sample: -min(r A, clip(r) A). Its gradient flows through r where the
+        // eq. 1, per sample: -min(r A, clip(r) A). Its gradient flows through r where the
         // unclipped branch is the minimum or r is inside the clip range (there both are r A).
         let ratio = (log_prob - batch.old_log_probs[i] as f64).exp();
         let surrogate = ratio * advantage;
@@ -231,7 +231,7 @@ fn log_prob_and_entropy(
     }
 }
 
-/// Eq. 3 from the head's pre-softplus outputs z.
+/// eq. 3 from the head's pre-softplus outputs z.
 struct UncertaintyTerms {
     /// sigma(s) = softplus(z).
     sigma: Vec<f32>,
@@ -262,7 +262,7 @@ impl UncertaintyTerms {
     }
 }
 
-/// Eq. 6: beta(s) = lambda * (w - w_min) / (w_max - w_min + 1e-6) over the minibatch, with
+/// eq. 6: beta(s) = lambda * (w - w_min) / (w_max - w_min + 1e-6) over the minibatch, with
 /// w(s) = 2 q sigma(s). Note that q cancels up to the 1e-6: beta is, in effect,
 /// lambda * minmax(sigma). An infinite q (k > n) is taken in that limit.
 fn adaptive_entropy_beta(sigma: &[f32], q_hat: f64, lambda: f64) -> Vec<f64> {

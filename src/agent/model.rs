@@ -374,38 +374,43 @@ impl HostLinear {
     /// `x W + b` for `rows` rows of `x`. Every output is summed in one order whatever the
     /// blocking: the bias, then `x_i w_i` for i = 0, 1, ... (so a row's outputs do not depend
     /// on the other rows of its batch, and the blocked and the plain loops agree bit for bit).
-    /// Blocks of [`BLOCK_ROWS`] rows x [`BLOCK_OUTPUTS`] outputs keep their sums in registers
-    /// over the whole input, so each weight is loaded once per block instead of once per row.
+    /// Blocks of [`BLOCK_ROWS`] rows (or the one row left) x [`BLOCK_OUTPUTS`] outputs keep
+    /// their sums in registers over the whole input, so each weight is loaded once per block
+    /// and no sum goes back to memory before it is done.
     fn forward(&self, x: &[f32], rows: usize) -> Vec<f32> {
         let d_out = self.bias.len();
         let d_in = self.weight.len() / d_out;
         let mut out = vec![0.0; rows * d_out];
         let blocked_rows = rows - rows % BLOCK_ROWS;
         let blocked_outputs = d_out - d_out % BLOCK_OUTPUTS;
-        for r in (0..blocked_rows).step_by(BLOCK_ROWS) {
-            for o in (0..blocked_outputs).step_by(BLOCK_OUTPUTS) {
-                self.block(x, &mut out, r, o, d_in);
+        for o in (0..blocked_outputs).step_by(BLOCK_OUTPUTS) {
+            for r in (0..blocked_rows).step_by(BLOCK_ROWS) {
+                self.block::<BLOCK_ROWS>(x, &mut out, r, o, d_in);
+            }
+            for r in blocked_rows..rows {
+                self.block::<1>(x, &mut out, r, o, d_in);
             }
         }
-        // What the blocks leave: the last rows, and the outputs past the last whole block.
+        // The outputs past the last whole block (a policy's or a value's head), row by row.
         for r in 0..rows {
-            let first = if r < blocked_rows { blocked_outputs } else { 0 };
             let row = &x[r * d_in..(r + 1) * d_in];
-            for o in first..d_out {
-                out[r * d_out + o] = row.iter().enumerate().fold(self.bias[o], |acc, (i, &xi)| {
-                    acc + xi * self.weight[i * d_out + o]
-                });
+            let acc = &mut out[r * d_out + blocked_outputs..(r + 1) * d_out];
+            acc.copy_from_slice(&self.bias[blocked_outputs..]);
+            for (&xi, w) in row.iter().zip(self.weight.chunks_exact(d_out)) {
+                for (a, &wi) in acc.iter_mut().zip(&w[blocked_outputs..]) {
+                    *a += xi * wi;
+                }
             }
         }
         out
     }
 
-    /// Outputs `o..o + BLOCK_OUTPUTS` of rows `r..r + BLOCK_ROWS`.
+    /// Outputs `o..o + BLOCK_OUTPUTS` of rows `r..r + R`.
     #[inline(always)]
-    fn block(&self, x: &[f32], out: &mut [f32], r: usize, o: usize, d_in: usize) {
+    fn block<const R: usize>(&self, x: &[f32], out: &mut [f32], r: usize, o: usize, d_in: usize) {
         let d_out = self.bias.len();
         let bias: [f32; BLOCK_OUTPUTS] = self.bias[o..o + BLOCK_OUTPUTS].try_into().unwrap();
-        let mut acc = [bias; BLOCK_ROWS];
+        let mut acc = [bias; R];
         for i in 0..d_in {
             let start = i * d_out + o;
             let w: &[f32; BLOCK_OUTPUTS] = self.weight[start..start + BLOCK_OUTPUTS]

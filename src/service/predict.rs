@@ -1,9 +1,10 @@
 //! `POST /predict`: calibrated value intervals `[V(s) - q sigma(s), V(s) + q sigma(s)]` and the
 //! policy's action for posted states, from a job's checkpoint (the latest by default).
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
+use std::future::Future;
 use std::sync::{Arc, Mutex};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use axum::extract::State;
 use serde::{Deserialize, Serialize};
@@ -18,7 +19,7 @@ use super::jobs::find_job;
 use crate::agent::Checkpoint;
 use crate::agent::certify::{Certification, CertifiedLevel, CertifiedQuantiles};
 use crate::agent::inference::{Prediction, Predictor};
-use crate::store::JobId;
+use crate::store::{JobId, StoreError};
 
 pub fn router() -> OpenApiRouter<AppState> {
     OpenApiRouter::new().routes(routes!(predict))
@@ -110,7 +111,7 @@ impl Certified {
     }
 
     fn levels(&self) -> std::sync::MutexGuard<'_, HashMap<u64, CertifiedLevel>> {
-        self.levels.lock().unwrap_or_else(|e| e.into_inner())
+        lock(&self.levels)
     }
 }
 
@@ -119,19 +120,100 @@ impl Certified {
 /// - decoded checkpoints by (job, checkpoint), as many as fit in a byte budget (a 4096-wide
 ///   model holds hundreds of MB, a preset's tens of KB), evicted by quick_cache's
 ///   S3-FIFO-like policy;
-/// - which checkpoint is a job's latest, and which certification a checkpoint has, each
-///   believed for [`LATEST_TTL`] (a running job takes a new checkpoint at each evaluation,
-///   seconds apart; a certification takes seconds); only what was found is kept, so that a
-///   first checkpoint or a certification serves from the moment it is stored;
+/// - which checkpoint is a job's latest, and which certification a checkpoint has, read again
+///   in the background every [`LATEST_TTL`] (a running job takes a new checkpoint at each
+///   evaluation, seconds apart; a certification takes seconds); only what was found is kept,
+///   so that a first checkpoint or a certification serves from the moment it is stored;
 /// - certifications by id, each parsed and sorted once.
 ///
-/// Concurrent misses of one key share one load (quick_cache's and moka's single flight): the
-/// requests in flight when an entry expires wait for one store read, not one each.
+/// Concurrent misses of one key share one load (quick_cache's and moka's single flight), and
+/// a known key is refreshed by one task while requests go on with what it held.
 pub struct PredictorCache {
     predictors: quick_cache::sync::Cache<(JobId, i64), Arc<Predictor>, PredictorBytes>,
-    latest: moka::future::Cache<JobId, i64>,
-    certified_id: moka::future::Cache<(JobId, i64), i64>,
+    latest: Refreshed<JobId, i64>,
+    certified_id: Refreshed<(JobId, i64), i64>,
     certifications: moka::future::Cache<i64, Arc<Certified>>,
+}
+
+/// Store lookups that go stale: each value is served as it is for [`LATEST_TTL`], then still
+/// served while one background task per key reads it again, so that no request waits for the
+/// store once a key is known (only the first requests of a key wait, sharing one read). A
+/// value the store no longer has is dropped by its refresh; a failed refresh keeps the old one
+/// and is tried again by the next request.
+struct Refreshed<K, V> {
+    entries: moka::future::Cache<K, Timed<V>>,
+    refreshing: Arc<Mutex<HashSet<K>>>,
+}
+
+#[derive(Clone)]
+struct Timed<V> {
+    value: V,
+    read: Instant,
+}
+
+/// Keys not asked for this long leave a [`Refreshed`] (a finished job's checkpoint stops
+/// being refreshed).
+const IDLE: Duration = Duration::from_secs(300);
+
+impl<K, V> Refreshed<K, V>
+where
+    K: std::hash::Hash + Eq + Clone + Send + Sync + 'static,
+    V: Clone + Send + Sync + 'static,
+{
+    fn new(capacity: u64) -> Refreshed<K, V> {
+        Refreshed {
+            entries: moka::future::Cache::builder()
+                .max_capacity(capacity)
+                .time_to_idle(IDLE)
+                .build(),
+            refreshing: Arc::default(),
+        }
+    }
+
+    /// `key`'s value, read with `load` when it is not held (None when the store has none).
+    async fn get<L, F>(&self, key: K, load: L) -> Result<Option<V>, ApiError>
+    where
+        L: FnOnce() -> F,
+        F: Future<Output = Result<Option<V>, StoreError>> + Send + 'static,
+    {
+        if let Some(held) = self.entries.get(&key).await {
+            if held.read.elapsed() >= LATEST_TTL && self.start_refresh(&key) {
+                let (entries, refreshing, read) =
+                    (self.entries.clone(), self.refreshing.clone(), load());
+                tokio::spawn(async move {
+                    match read.await {
+                        Ok(Some(value)) => {
+                            let read = Instant::now();
+                            entries.insert(key.clone(), Timed { value, read }).await
+                        }
+                        Ok(None) => entries.invalidate(&key).await,
+                        Err(e) => tracing::warn!("refreshing a /predict lookup: {e}"),
+                    }
+                    lock(&refreshing).remove(&key);
+                });
+            }
+            return Ok(Some(held.value));
+        }
+        let read = load();
+        let timed = found(&self.entries, key, async move {
+            let value = read.await?;
+            Ok(value.map(|value| Timed {
+                value,
+                read: Instant::now(),
+            }))
+        })
+        .await?;
+        Ok(timed.map(|t| t.value))
+    }
+
+    /// Whether this caller is the one to refresh `key` (none is in flight).
+    fn start_refresh(&self, key: &K) -> bool {
+        lock(&self.refreshing).insert(key.clone())
+    }
+}
+
+fn lock<T>(mutex: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    mutex.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 /// A predictor's weight in the cache: its bytes.
@@ -148,7 +230,7 @@ impl quick_cache::Weighter<(JobId, i64), Arc<Predictor>> for PredictorBytes {
 const INLINE_WORK: u64 = 1 << 20;
 
 /// How long "the latest checkpoint of job j is n" and "checkpoint n has certification c" are
-/// believed without asking the store.
+/// served before they are read again (in the background: see [`Refreshed`]).
 const LATEST_TTL: Duration = Duration::from_millis(250);
 
 impl PredictorCache {
@@ -162,14 +244,8 @@ impl PredictorCache {
                 max_bytes,
                 PredictorBytes,
             ),
-            latest: moka::future::Cache::builder()
-                .max_capacity(keys)
-                .time_to_live(LATEST_TTL)
-                .build(),
-            certified_id: moka::future::Cache::builder()
-                .max_capacity(keys)
-                .time_to_live(LATEST_TTL)
-                .build(),
+            latest: Refreshed::new(keys),
+            certified_id: Refreshed::new(keys),
             certifications: moka::future::Cache::new(capacity as u64),
         }
     }
@@ -198,7 +274,7 @@ fn shared(e: Arc<ApiError>) -> ApiError {
 async fn found<K, V>(
     cache: &moka::future::Cache<K, V>,
     key: K,
-    load: impl std::future::Future<Output = Result<Option<V>, crate::store::StoreError>>,
+    load: impl Future<Output = Result<Option<V>, StoreError>>,
 ) -> Result<Option<V>, ApiError>
 where
     K: std::hash::Hash + Eq + Send + Sync + 'static,
@@ -228,13 +304,10 @@ where
 
 /// The latest checkpoint of a job, if it has one.
 async fn latest_checkpoint(state: &AppState, job_id: JobId) -> Result<Option<i64>, ApiError> {
-    let store = &state.store;
-    found(
-        &state.predictors.latest,
-        job_id,
-        store.latest_checkpoint_n(job_id),
-    )
-    .await
+    let store = state.store.clone();
+    (state.predictors.latest)
+        .get(job_id, || async move { store.latest_checkpoint_n(job_id).await })
+        .await
 }
 
 /// The newest certified calibration of checkpoint `n` of a job, if any.
@@ -244,12 +317,12 @@ async fn certified(
     n: i64,
 ) -> Result<Option<Arc<Certified>>, ApiError> {
     let cache = &state.predictors;
-    let id = found(
-        &cache.certified_id,
-        (job_id, n),
-        state.store.certified_calibration_id(job_id, n),
-    )
-    .await?;
+    let store = state.store.clone();
+    let id = (cache.certified_id)
+        .get((job_id, n), || async move {
+            store.certified_calibration_id(job_id, n).await
+        })
+        .await?;
     let Some(id) = id else {
         return Ok(None);
     };
@@ -453,6 +526,49 @@ mod tests {
         .unwrap();
         let checkpoint = Trainer::new(config).unwrap().checkpoint().unwrap();
         Arc::new(Predictor::from_checkpoint(&checkpoint).unwrap())
+    }
+
+    /// A stale value is served at once while one read refreshes it, however many requests
+    /// see it stale; a value the store lost is dropped by its refresh.
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_stale_lookup_is_served_while_one_read_refreshes_it() {
+        use std::sync::atomic::{AtomicU64, Ordering};
+        let cache: Refreshed<u8, u64> = Refreshed::new(16);
+        let reads = Arc::new(AtomicU64::new(0));
+        let gone = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let get = || {
+            let (reads, gone) = (reads.clone(), gone.clone());
+            cache.get(1, move || async move {
+                let n = reads.fetch_add(1, Ordering::SeqCst) + 1;
+                // A slow store: every request in the window sees the old value.
+                tokio::time::sleep(Duration::from_millis(100)).await;
+                Ok((!gone.load(Ordering::SeqCst)).then_some(n))
+            })
+        };
+        assert_eq!(get().await.unwrap(), Some(1));
+        tokio::time::sleep(LATEST_TTL).await;
+        let started = Instant::now();
+        for _ in 0..20 {
+            assert_eq!(get().await.unwrap(), Some(1), "the held value, not a wait");
+        }
+        assert!(started.elapsed() < Duration::from_millis(100), "no request waited");
+        wait_until(|| reads.load(Ordering::SeqCst) == 2).await;
+        wait_until(|| lock(&cache.refreshing).is_empty()).await;
+        assert_eq!(get().await.unwrap(), Some(2), "refreshed once, for everybody");
+        gone.store(true, Ordering::SeqCst);
+        tokio::time::sleep(LATEST_TTL).await;
+        assert_eq!(get().await.unwrap(), Some(2));
+        wait_until(|| lock(&cache.refreshing).is_empty()).await;
+        assert_eq!(get().await.unwrap(), None, "dropped, then read again: the store has none");
+        assert_eq!(reads.load(Ordering::SeqCst), 4);
+    }
+
+    async fn wait_until(condition: impl Fn() -> bool) {
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while !condition() {
+            assert!(Instant::now() < deadline, "never happened");
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
     }
 
     #[test]

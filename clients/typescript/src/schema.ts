@@ -567,9 +567,14 @@ export interface components {
             /**
              * @description Calibration episodes M_cal run with the frozen final checkpoint before a service job
              *     succeeds; 0 skips the certification (then `/predict` serves the training window's q-hat).
+             *     The preset's: 1000, or 500 on CartPole-v1, 200 on LunarLander-v3 and 300 on
+             *     BipedalWalker-v3.
              */
             certify_episodes?: number | null;
-            /** @description Held-out episodes M_test that measure the certified coverage. */
+            /**
+             * @description Held-out episodes M_test that measure the certified coverage. The preset's: 500, or
+             *     250 on CartPole-v1, 100 on LunarLander-v3 and 150 on BipedalWalker-v3.
+             */
             certify_test_episodes?: number | null;
         };
         EnvInfo: {
@@ -1083,9 +1088,14 @@ export interface components {
             /**
              * @description Calibration episodes M_cal run with the frozen final checkpoint before a service job
              *     succeeds; 0 skips the certification (then `/predict` serves the training window's q-hat).
+             *     The preset's: 1000, or 500 on CartPole-v1, 200 on LunarLander-v3 and 300 on
+             *     BipedalWalker-v3.
              */
             certify_episodes?: number;
-            /** @description Held-out episodes M_test that measure the certified coverage. */
+            /**
+             * @description Held-out episodes M_test that measure the certified coverage. The preset's: 500, or
+             *     250 on CartPole-v1, 100 on LunarLander-v3 and 150 on BipedalWalker-v3.
+             */
             certify_test_episodes?: number;
         };
         /** @description The summary of a finished run (the last line of `cp-ppo train --json`). */

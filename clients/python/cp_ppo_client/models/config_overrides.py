@@ -74,7 +74,11 @@ class ConfigOverrides:
             certify_episodes (int | None | Unset): Calibration episodes M_cal run with the frozen final checkpoint before a
                 service job
                 succeeds; 0 skips the certification (then `/predict` serves the training window's q-hat).
-            certify_test_episodes (int | None | Unset): Held-out episodes M_test that measure the certified coverage.
+                The preset's: 1000, or 500 on CartPole-v1, 200 on LunarLander-v3 and 300 on
+                BipedalWalker-v3.
+            certify_test_episodes (int | None | Unset): Held-out episodes M_test that measure the certified coverage. The
+                preset's: 500, or
+                250 on CartPole-v1, 100 on LunarLander-v3 and 150 on BipedalWalker-v3.
     """
 
     env: None | str | Unset = UNSET
