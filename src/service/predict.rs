@@ -306,7 +306,10 @@ where
 async fn latest_checkpoint(state: &AppState, job_id: JobId) -> Result<Option<i64>, ApiError> {
     let store = state.store.clone();
     (state.predictors.latest)
-        .get(job_id, || async move { store.latest_checkpoint_n(job_id).await })
+        .get(
+            job_id,
+            || async move { store.latest_checkpoint_n(job_id).await },
+        )
         .await
 }
 
@@ -551,15 +554,26 @@ mod tests {
         for _ in 0..20 {
             assert_eq!(get().await.unwrap(), Some(1), "the held value, not a wait");
         }
-        assert!(started.elapsed() < Duration::from_millis(100), "no request waited");
+        assert!(
+            started.elapsed() < Duration::from_millis(100),
+            "no request waited"
+        );
         wait_until(|| reads.load(Ordering::SeqCst) == 2).await;
         wait_until(|| lock(&cache.refreshing).is_empty()).await;
-        assert_eq!(get().await.unwrap(), Some(2), "refreshed once, for everybody");
+        assert_eq!(
+            get().await.unwrap(),
+            Some(2),
+            "refreshed once, for everybody"
+        );
         gone.store(true, Ordering::SeqCst);
         tokio::time::sleep(LATEST_TTL).await;
         assert_eq!(get().await.unwrap(), Some(2));
         wait_until(|| lock(&cache.refreshing).is_empty()).await;
-        assert_eq!(get().await.unwrap(), None, "dropped, then read again: the store has none");
+        assert_eq!(
+            get().await.unwrap(),
+            None,
+            "dropped, then read again: the store has none"
+        );
         assert_eq!(reads.load(Ordering::SeqCst), 4);
     }
 
