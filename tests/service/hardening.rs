@@ -52,12 +52,13 @@ async fn a_cancel_stops_a_job_within_a_second_inside_a_long_update() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_cancel_stops_a_job_within_a_second_inside_a_long_evaluation() {
     let t = spawn(1, ServiceConfig::default()).await;
-    // The first evaluation, after one short rollout and update, plays 5000 Pendulum episodes
-    // of 200 steps: seconds.
+    // The first evaluation, after one short rollout and update, plays 10,000 LunarLander
+    // episodes (Box2D steps, tens of microseconds each): many seconds. (5,000 Pendulum episodes
+    // once took seconds; the host layers' faster forward plays them in under one.)
     let id = t
         .create(
-            &json!({"env": "Pendulum-v1", "total_steps": 2048, "n_steps": 64,
-                         "n_epochs": 1, "n_evaluations": 8, "eval_episodes": 5000,
+            &json!({"env": "LunarLander-v3", "total_steps": 4096, "n_steps": 64,
+                         "n_epochs": 1, "n_evaluations": 8, "eval_episodes": 10_000,
                          "certify_episodes": 0}),
         )
         .await;
