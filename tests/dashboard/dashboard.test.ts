@@ -201,9 +201,10 @@ test("a job launched from the form draws live charts, and a late viewer sees its
   assert.match(await page.locator("#job-head").innerText(), /per rollout [\d.]+ \[[\d.]+, [\d.]+\]/);
   assert.equal(await page.locator("[data-chart=coverage] [data-ref='target 0.9']").count(), 1);
   assert.match(await page.locator(`tbody tr[data-job='${jobId}']`).innerText(), /succeeded/);
-  // The job certified its final checkpoint before it succeeded: the head says what was found.
+  // The job certified its final checkpoint before it succeeded: the head says what was found
+  // (CartPole's preset certifies with 250 test episodes).
   await page.waitForFunction(() => /test coverage/.test(document.getElementById("certification")?.textContent ?? ""));
-  assert.match(await page.locator("#certification").innerText(), /q̂ \S+ at α 0\.1 · test coverage [\d.]+ \[[\d.]+, [\d.]+\] over 500 episodes/);
+  assert.match(await page.locator("#certification").innerText(), /q̂ \S+ at α 0\.1 · test coverage [\d.]+ \[[\d.]+, [\d.]+\] over 250 episodes/);
 
   const counts = await page.evaluate(() => (window as unknown as { qHatCounts: number[] }).qHatCounts);
   const distinct = [...new Set(counts)];
