@@ -25,6 +25,7 @@ RUN mkdir -p src benches \
     && touch src/lib.rs \
     && echo 'fn main() {}' > benches/training.rs \
     && echo 'fn main() {}' > benches/envs.rs \
+    && echo 'fn main() {}' > benches/certification.rs \
     && cargo build --release --locked \
     && rm -rf src benches
 

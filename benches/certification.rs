@@ -22,8 +22,9 @@
 use std::time::Instant;
 
 use cp_ppo::agent::certify::{Certification, CertifyOptions, FrozenPolicy};
-use cp_ppo::agent::trainer::NoObserver;
-use cp_ppo::agent::{Algorithm, Outcome, StopSignal, TrainConfig, Trainer};
+use cp_ppo::agent::config::{Algorithm, TrainConfig};
+use cp_ppo::agent::stop::StopSignal;
+use cp_ppo::agent::trainer::{NoObserver, Outcome, Trainer};
 use cp_ppo::env::{self, OwnedAction, Space};
 
 /// The constant action of `space`: index 0, or the box's centre.

@@ -11,8 +11,9 @@ use std::time::Instant;
 
 use burn::tensor::{Device, Tensor, TensorData};
 
-use cp_ppo::agent::trainer::NoObserver;
-use cp_ppo::agent::{Algorithm, Outcome, StopSignal, TrainConfig, Trainer};
+use cp_ppo::agent::config::{Algorithm, TrainConfig};
+use cp_ppo::agent::stop::StopSignal;
+use cp_ppo::agent::trainer::{NoObserver, Outcome, Trainer};
 
 fn steps_per_second(env: &str, algorithm: Algorithm, steps: u64, seed: u64) -> f64 {
     let config = TrainConfig {

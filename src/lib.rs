@@ -1,11 +1,12 @@
 //! Conformalized PPO (CP-PPO): Gymnasium-faithful environments, a fair PPO with
 //! Stable-Baselines3 semantics, and CP-PPO's calibrated value intervals, on burn.
 //!
-//! Data flows down: `env` (pure Rust) <- `agent` (burn) <- `store` (SQL) <- `worker` <- `service`
-//! (HTTP).
+//! Data flows down: `env` (pure Rust) <- `agent` (burn) <- `store` (SQL) <- `events` (the
+//! stream's messages and their notifier) <- `worker` <- `service` (HTTP).
 
 pub mod agent;
 pub mod env;
+pub mod events;
 pub mod experiments;
 pub mod service;
 pub mod store;

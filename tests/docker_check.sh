@@ -40,6 +40,18 @@ if command -v cargo > /dev/null; then
     fi
 fi
 
+# The dependency layer builds against stub sources: every bench Cargo.toml declares needs one,
+# or cargo refuses the manifest.
+missing=""
+for bench in $(sed -n '/^\[\[bench\]\]/,/^name/ s/^name *= *"\(.*\)"/\1/p' "$repo/Cargo.toml"); do
+    grep -q "> benches/$bench.rs" "$dockerfile" || missing="$missing $bench"
+done
+if [ -z "$missing" ]; then
+    ok "the dependency layer stubs every bench of Cargo.toml"
+else
+    fail "the dependency layer has no stub for the benches:$missing"
+fi
+
 # --- Base images: the toolchain of Cargo.toml's rust-version, one Debian release for both. ---
 rust_version="$(sed -n 's/^rust-version *= *"\(.*\)"/\1/p' "$repo/Cargo.toml")"
 builder="$(instructions FROM | sed -n 1p | cut -d' ' -f1)"

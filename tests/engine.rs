@@ -3,12 +3,13 @@
 
 use std::sync::Arc;
 
-use cp_ppo::agent::config::{Calibration, CalibrationSet};
+use cp_ppo::agent::checkpoint::Checkpoint;
+use cp_ppo::agent::config::{Algorithm, BackendKind, Calibration, ConfigOverrides, TrainConfig};
+use cp_ppo::agent::conformal::CalibrationSet;
+use cp_ppo::agent::error::TrainError;
 use cp_ppo::agent::eval::Evaluation;
-use cp_ppo::agent::{
-    Algorithm, BackendKind, Checkpoint, ConfigOverrides, MetricPoint, Observer, Outcome,
-    StopSignal, TrainConfig, Trainer,
-};
+use cp_ppo::agent::stop::StopSignal;
+use cp_ppo::agent::trainer::{MetricPoint, Observer, Outcome, Trainer};
 
 /// A short CartPole or Pendulum run: small rollouts so that a test takes about a second.
 fn short_config(env: &str, algorithm: Algorithm, seed: u64, backend: BackendKind) -> TrainConfig {
@@ -284,7 +285,10 @@ fn a_paused_run_resumes_exactly_where_it_stopped() {
 
 #[test]
 fn checkpoint_rejects_garbage_and_loads_the_trained_model() {
-    assert!(Checkpoint::from_bytes(b"not a checkpoint").is_err());
+    assert!(matches!(
+        Checkpoint::from_bytes(b"not a checkpoint"),
+        Err(TrainError::Checkpoint(_))
+    ));
     let (rec, _) = run(short_config(
         "CartPole-v1",
         Algorithm::CpPpo,
@@ -294,12 +298,15 @@ fn checkpoint_rejects_garbage_and_loads_the_trained_model() {
     let checkpoint = rec.checkpoints.last().unwrap();
     let bytes = checkpoint.to_bytes();
     assert!(
-        Checkpoint::from_bytes(&bytes[..bytes.len() - 10]).is_err(),
+        matches!(
+            Checkpoint::from_bytes(&bytes[..bytes.len() - 10]),
+            Err(TrainError::Checkpoint(_))
+        ),
         "truncated"
     );
     let back = Checkpoint::from_bytes(&bytes).unwrap();
     assert_eq!(&back, checkpoint);
-    let device = cp_ppo::agent::trainer::device_for(BackendKind::Flex).unwrap();
+    let device = cp_ppo::agent::device::device_for(BackendKind::Flex).unwrap();
     let (_model, spec) = back.load_model(&device).unwrap();
     assert!(spec.uncertainty_head);
     let calibrator = back.calibration().unwrap().unwrap();

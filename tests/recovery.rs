@@ -4,11 +4,12 @@
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use cp_ppo::agent::{MetricPoint, Observer, StopSignal, TrainConfig, Trainer};
+use cp_ppo::agent::config::TrainConfig;
+use cp_ppo::agent::stop::StopSignal;
+use cp_ppo::agent::trainer::{MetricPoint, Observer, Trainer};
 use serde_json::{Value, json};
 
-#[path = "common/database.rs"]
-mod database;
+use test_database as database;
 // The service tests' env server; this binary needs no faults of it.
 #[allow(dead_code)]
 #[path = "common/env_server.rs"]
@@ -379,6 +380,8 @@ fn sigterm_inside_a_long_update_exits_within_the_grace_and_the_job_runs_again() 
         Duration::from_secs(30),
         |j| j["status"] == "running",
     );
+    // Nothing marks the inside of an update from outside: its rollout takes milliseconds, so a
+    // second running is well inside the first update.
     std::thread::sleep(Duration::from_secs(1));
     let asked = Instant::now();
     first.signal("-TERM");
@@ -576,5 +579,191 @@ fn worker_processes_train_a_remote_env_registered_through_the_api_and_resume_it_
     assert!(done["certification"]["certification"]["test_coverage"].is_number());
     second.kill().unwrap();
     second.wait().unwrap();
+    api.kill();
+}
+
+/// A TCP proxy the test controls, between a worker process and PostgreSQL: it forwards every
+/// connection until [`Proxy::cut`], which drops the open ones and closes each new one at once,
+/// until [`Proxy::heal`]. It counts what it forwards towards the database after a heal.
+struct Proxy {
+    port: u16,
+    state: std::sync::Arc<ProxyState>,
+}
+
+#[derive(Default)]
+struct ProxyState {
+    cut: std::sync::atomic::AtomicBool,
+    open: std::sync::Mutex<Vec<std::net::TcpStream>>,
+    bytes_since_heal: std::sync::atomic::AtomicU64,
+}
+
+impl Proxy {
+    fn to(target: u16) -> Proxy {
+        use std::sync::atomic::Ordering;
+        let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let port = listener.local_addr().unwrap().port();
+        let state = std::sync::Arc::new(ProxyState::default());
+        let shared = state.clone();
+        std::thread::spawn(move || {
+            for client in listener.incoming().flatten() {
+                if shared.cut.load(Ordering::SeqCst) {
+                    continue;
+                }
+                let Ok(server) = std::net::TcpStream::connect(("127.0.0.1", target)) else {
+                    continue;
+                };
+                let mut open = shared.open.lock().unwrap();
+                open.extend([client.try_clone().unwrap(), server.try_clone().unwrap()]);
+                drop(open);
+                let pipe = |mut from: std::net::TcpStream, mut to: std::net::TcpStream, up| {
+                    let shared = shared.clone();
+                    std::thread::spawn(move || {
+                        let mut buffer = [0u8; 16 * 1024];
+                        while let Ok(n @ 1..) = std::io::Read::read(&mut from, &mut buffer) {
+                            if up {
+                                shared
+                                    .bytes_since_heal
+                                    .fetch_add(n as u64, Ordering::SeqCst);
+                            }
+                            if std::io::Write::write_all(&mut to, &buffer[..n]).is_err() {
+                                break;
+                            }
+                        }
+                        let _ = to.shutdown(std::net::Shutdown::Both);
+                    });
+                };
+                pipe(
+                    client.try_clone().unwrap(),
+                    server.try_clone().unwrap(),
+                    true,
+                );
+                pipe(server, client, false);
+            }
+        });
+        Proxy { port, state }
+    }
+
+    fn cut(&self) {
+        self.state
+            .cut
+            .store(true, std::sync::atomic::Ordering::SeqCst);
+        for stream in self.state.open.lock().unwrap().drain(..) {
+            let _ = stream.shutdown(std::net::Shutdown::Both);
+        }
+    }
+
+    fn heal(&self) {
+        use std::sync::atomic::Ordering;
+        self.state.bytes_since_heal.store(0, Ordering::SeqCst);
+        self.state.cut.store(false, Ordering::SeqCst);
+    }
+
+    fn bytes_since_heal(&self) -> u64 {
+        self.state
+            .bytes_since_heal
+            .load(std::sync::atomic::Ordering::SeqCst)
+    }
+}
+
+#[test]
+fn a_worker_cut_off_from_postgres_past_its_lease_loses_the_job_and_writes_nothing_after() {
+    if !database::on_postgres() {
+        // SQLite's processes share one file on one machine: no network to lose.
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let db = database::url(dir.path());
+    let port: u16 = db
+        .rsplit_once(':')
+        .and_then(|(_, rest)| rest.split('/').next()?.parse().ok())
+        .expect("a postgres://user@host:port/name URL");
+    let proxy = Proxy::to(port);
+    let proxied = db.replacen(&format!(":{port}/"), &format!(":{}/", proxy.port), 1);
+    let api = serve(&db, free_port(), "0", &[]);
+    let log = dir.path().join("cut-off-worker.log");
+    let mut cut_off = Command::new(env!("CARGO_BIN_EXE_cp-ppo"))
+        .args(["worker", "--database", &proxied, "--workers", "1"])
+        .args(LEASE)
+        .env("RUST_LOG", "warn")
+        // The log goes to stdout.
+        .stdout(std::fs::File::create(&log).unwrap())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Three updates of several seconds each (80 epochs of 512 two-state minibatches), a
+    // checkpoint after each: the worker is cut off inside the second, where it writes nothing
+    // for seconds, as in a long stall or a partition.
+    let created = api.create(&json!({"env": "CartPole-v1", "total_steps": 3072,
+        "n_steps": 1024, "batch_size": 2, "n_epochs": 80, "n_evaluations": 3,
+        "eval_episodes": 2, "certify_episodes": 0}));
+    let id = created["id"].as_i64().unwrap();
+    let config: TrainConfig = serde_json::from_value(created["config"].clone()).unwrap();
+    let url = format!("{}/jobs/{id}", api.base);
+    let checkpoints = format!("{url}/checkpoints");
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while get(&checkpoints).as_array().unwrap().is_empty() {
+        assert!(Instant::now() < deadline, "no first checkpoint");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let first = get(&url);
+    assert!(
+        first["worker"]
+            .as_str()
+            .unwrap()
+            .contains(&format!(":{}/", cut_off.id())),
+        "trained through the proxy: {first}"
+    );
+
+    proxy.cut();
+    // Past its lease, another worker's reaper requeues the job, and that worker takes it.
+    let mut other = start_worker(&db);
+    wait_for(&url, Duration::from_secs(60), |j| j["attempts"] == 2);
+    // The connection heals while the cut-off worker is still inside its update: its next
+    // write (the heartbeat's renewal, or the update's flush) is refused by its lost lease.
+    let logged_before_heal = std::fs::read_to_string(&log).unwrap_or_default().len();
+    proxy.heal();
+    let done = wait_for(&url, Duration::from_secs(120), |j| {
+        j["status"] == "succeeded" || j["status"] == "failed"
+    });
+    assert_eq!(done["status"], "succeeded", "{done}");
+    assert_eq!(done["attempts"], 2, "taken over once: {done}");
+    assert!(
+        done["worker"]
+            .as_str()
+            .unwrap()
+            .contains(&format!(":{}/", other.id())),
+        "{done}"
+    );
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        let since_heal = &text[logged_before_heal.min(text.len())..];
+        if proxy.bytes_since_heal() > 0
+            && (since_heal.contains("is no longer held")
+                || since_heal.contains("its lease ended before its end was stored"))
+        {
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the cut-off worker did not find its lease lost after the heal; its log:\n{text}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert_eq!(cut_off.try_wait().unwrap(), None, "it carries on, idle");
+    // Nothing of it is stored: the history is the uninterrupted run's, each checkpoint once.
+    assert_history_is_the_uninterrupted_run(&api.base, id, config);
+    let steps: Vec<u64> = get(&checkpoints)
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["step"].as_u64().unwrap())
+        .collect();
+    assert_eq!(steps, [1024, 2048, 3072], "one checkpoint per evaluation");
+    assert_eq!(get(&url)["updated_at"], done["updated_at"]);
+    cut_off.kill().unwrap();
+    cut_off.wait().unwrap();
+    other.kill().unwrap();
+    other.wait().unwrap();
     api.kill();
 }

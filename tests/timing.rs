@@ -3,8 +3,7 @@
 //! other service tests, and one at a time, so that no other test's training shares the two
 //! cores while one is measured.
 
-#[path = "common/database.rs"]
-mod database;
+use test_database as database;
 // The service tests' helpers; this binary needs only some of them.
 #[allow(dead_code)]
 #[path = "service/support.rs"]

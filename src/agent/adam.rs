@@ -326,7 +326,10 @@ mod tests {
         adam.step(start, &grads, 1e-3, 0.5);
         let bytes = adam.to_bytes();
         assert_eq!(Adam::from_bytes(&bytes).expect("round trip"), adam);
-        assert!(Adam::from_bytes(&bytes[..bytes.len() - 1]).is_err());
+        assert_eq!(
+            Adam::from_bytes(&bytes[..bytes.len() - 1]),
+            Err("truncated Adam state".to_string())
+        );
         assert!(
             Adam::from_bytes(b"burn record")
                 .unwrap_err()

@@ -4,7 +4,7 @@
 //! that never ends.
 
 use super::certify;
-use super::config::{ConfigError, TrainConfig};
+use super::config::{ConfigError, TrainConfig, horizon};
 use super::model::ModelSpec;
 use crate::env;
 
@@ -63,7 +63,7 @@ pub fn demands(config: &TrainConfig) -> Result<Demands, ConfigError> {
     let width = spec.policy.action_width() as u64;
     let updates = config.total_steps.div_ceil(rollout.max(1));
     let limit = env.max_episode_steps as u64;
-    let horizon = certify::horizon(config.gamma).map_or(0, |k| k as u64);
+    let horizon = horizon(config.gamma).map_or(0, |k| k as u64);
     // A run with certify_episodes = 0 certifies nothing, its test episodes included.
     let certified = match config.certify_episodes {
         0 => 0,
@@ -211,7 +211,7 @@ fn gib(bytes: u64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::agent::{Algorithm, ConfigOverrides};
+    use crate::agent::config::{Algorithm, ConfigOverrides};
 
     fn config(json: serde_json::Value) -> TrainConfig {
         serde_json::from_value::<ConfigOverrides>(json)

@@ -27,26 +27,17 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use statrs::distribution::{Beta, ContinuousCDF};
 
-use super::config::TrainConfig;
+use super::checkpoint::Checkpoint;
+use super::config::{MAX_EPISODES, TrainConfig, horizon};
 use super::conformal::{self, conformal_rank, floored_sigma};
+use super::device::device_for;
+use super::error::TrainError;
 use super::model::{HostActor, HostCritic, PolicyKind, env_action, sample_action};
 use super::stop::StopSignal;
-use super::trainer::{Checkpoint, TrainError, device_for};
 use crate::env::{Action, EnvBatch, EnvError, EnvOptions, LaneStep};
-
-/// The continuation stops once gamma^k falls below this: the rewards left out weigh at most
-/// 1e-4 / (1 - gamma) times the largest reward.
-pub const RETURN_TOLERANCE: f64 = 1e-4;
-
-/// The largest discount a checkpoint can be certified at: its continuation is 92,099 steps,
-/// and at gamma = 1 a never-ending env (Pendulum) would never stop.
-pub const MAX_GAMMA: f64 = 0.9999;
 
 /// Calibration episodes of an on-demand certification of a run that skipped its own.
 pub const DEFAULT_EPISODES: usize = 1000;
-
-/// Most episodes of one certification, calibration and test each.
-pub const MAX_EPISODES: usize = 100_000;
 
 /// States the critic scores in one pass.
 const CRITIC_BATCH: usize = 4096;
@@ -294,17 +285,6 @@ pub fn clopper_pearson(successes: usize, n: usize, level: f64) -> Option<(f64, f
         quantile(x + 1.0, n - x, 1.0 - level / 2.0)
     };
     low.zip(high)
-}
-
-/// Steps of continuation from a state: the first k with gamma^k < [`RETURN_TOLERANCE`].
-pub fn horizon(gamma: f64) -> Result<usize, String> {
-    if !(gamma > 0.0 && gamma <= MAX_GAMMA) {
-        return Err(format!(
-            "gamma {gamma} cannot be certified: the return-to-go is continued until gamma^k < \
-             {RETURN_TOLERANCE}, which needs gamma in (0, {MAX_GAMMA}]"
-        ));
-    }
-    Ok((RETURN_TOLERANCE.ln() / gamma.ln()).floor() as usize + 1)
 }
 
 /// Why a certification did not finish.
@@ -643,13 +623,13 @@ mod tests {
 
     /// The frozen, untrained policy of a fresh run on `env`.
     fn untrained(env: &str) -> FrozenPolicy {
-        let config = crate::agent::ConfigOverrides {
+        let config = crate::agent::config::ConfigOverrides {
             env: Some(env.into()),
             ..Default::default()
         }
         .resolve()
         .unwrap();
-        let checkpoint = crate::agent::Trainer::new(config)
+        let checkpoint = crate::agent::trainer::Trainer::new(config)
             .unwrap()
             .checkpoint()
             .unwrap();
@@ -811,17 +791,6 @@ mod tests {
             .unwrap()
             .unwrap();
         assert_ne!(other_seed.calibration, one.calibration);
-    }
-
-    #[test]
-    fn horizon_is_the_first_k_with_gamma_to_the_k_below_the_tolerance() {
-        for gamma in [0.9, 0.99, 0.999] {
-            let k = horizon(gamma).unwrap();
-            assert!(gamma.powi(k as i32) < RETURN_TOLERANCE, "{gamma}");
-            assert!(gamma.powi(k as i32 - 1) >= RETURN_TOLERANCE, "{gamma}");
-        }
-        assert_eq!(horizon(0.99), Ok(917));
-        assert!(horizon(1.0).unwrap_err().contains("(0, 0.9999]"));
     }
 
     #[test]

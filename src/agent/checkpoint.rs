@@ -2,18 +2,55 @@
 //! JSON (with its envs' snapshot), the networks as a burn record, and Adam's state. A
 //! checkpoint taken at a rollout boundary resumes a run bit-identically.
 
+use std::collections::VecDeque;
+
 use burn::module::Module;
 use burn::store::ModuleRecord;
 use burn::tensor::{Bytes, Device};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use super::config::TrainConfig;
 use super::conformal::Calibrator;
+use super::error::TrainError;
+use super::eval::Evaluation;
 use super::model::{ActorCritic, ModelSpec};
-use super::trainer::{RunState, TrainError};
 use crate::env;
+
+/// Counters that place a run in time.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Progress {
+    pub steps: u64,
+    pub updates: u64,
+    pub episodes: u64,
+    pub evaluations: u64,
+    /// Training wall time so far (rollouts and updates, evaluation excluded).
+    pub train_seconds: f64,
+    /// Wall time so far, evaluation included.
+    pub wall_seconds: f64,
+}
+
+/// Everything of a run but its networks, optimizer and envs: what the loop reads and advances,
+/// and, with the envs' snapshot, the JSON section of a checkpoint.
+#[derive(Clone, Serialize, Deserialize)]
+pub struct RunState {
+    pub config: TrainConfig,
+    pub progress: Progress,
+    /// The run's one stream: network init, then action sampling and minibatch order.
+    pub rng: ChaCha8Rng,
+    /// The calibration window and q-hat (eq. 4-5); None for a run without intervals.
+    pub calibrator: Option<Calibrator>,
+    /// With `compare_calibrations`: every other method and set, fed the same tuples.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub compared: Vec<Calibrator>,
+    /// The envs' current observations, and which of them start an episode.
+    pub obs: Vec<f32>,
+    pub starts: Vec<bool>,
+    /// Returns of the last finished training episodes (for `train_reward`).
+    pub recent_returns: VecDeque<f64>,
+    pub last_evaluation: Option<Evaluation>,
+}
 
 /// A checkpoint's JSON section, read: the run's state and its envs' snapshot (their RNGs and
 /// physics).

@@ -8,9 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::certify;
-pub use super::conformal::CalibrationSet;
-use super::conformal::{CalibrationMode, CalibratorConfig};
+use super::conformal::{CalibrationMode, CalibrationSet, CalibratorConfig};
 use crate::env::{self, EnvError, EnvOptions};
 
 /// How q-hat follows the stream during training (agent::conformal has each one's guarantee).
@@ -233,6 +231,30 @@ fn default_tracking_lr() -> f64 {
 /// alpha = 0.1: the deployable coverage 0.900 / 0.893-0.896 at 2, 0.900 / 0.878 at 0.5.
 fn default_tracked_window_eta() -> f64 {
     2.0
+}
+
+// Limits of a certification (`agent::certify`), checked here with the rest of a config.
+
+/// The continuation stops once gamma^k falls below this: the rewards left out weigh at most
+/// 1e-4 / (1 - gamma) times the largest reward.
+pub const RETURN_TOLERANCE: f64 = 1e-4;
+
+/// The largest discount a checkpoint can be certified at: its continuation is 92,099 steps,
+/// and at gamma = 1 a never-ending env (Pendulum) would never stop.
+pub const MAX_GAMMA: f64 = 0.9999;
+
+/// Most episodes of one certification, calibration and test each.
+pub const MAX_EPISODES: usize = 100_000;
+
+/// Steps of continuation from a state: the first k with gamma^k < [`RETURN_TOLERANCE`].
+pub fn horizon(gamma: f64) -> Result<usize, String> {
+    if !(gamma > 0.0 && gamma <= MAX_GAMMA) {
+        return Err(format!(
+            "gamma {gamma} cannot be certified: the return-to-go is continued until gamma^k < \
+             {RETURN_TOLERANCE}, which needs gamma in (0, {MAX_GAMMA}]"
+        ));
+    }
+    Ok((RETURN_TOLERANCE.ln() / gamma.ln()).floor() as usize + 1)
 }
 
 /// A configuration that cannot run, with the field and the allowed values.
@@ -558,13 +580,13 @@ impl TrainConfig {
                 "certify_episodes",
                 self.certify_episodes as u64,
                 0,
-                certify::MAX_EPISODES as u64,
+                MAX_EPISODES as u64,
             ),
             (
                 "certify_test_episodes",
                 self.certify_test_episodes as u64,
                 0,
-                certify::MAX_EPISODES as u64,
+                MAX_EPISODES as u64,
             ),
         ];
         for (field, value, min, max) in counts {
@@ -585,7 +607,7 @@ impl TrainConfig {
             });
         }
         if self.certify_episodes > 0 {
-            certify::horizon(self.gamma).map_err(|message| ConfigError::Invalid {
+            horizon(self.gamma).map_err(|message| ConfigError::Invalid {
                 field: "gamma",
                 message: format!("{message} (or set certify_episodes = 0)"),
             })?;
@@ -683,6 +705,17 @@ impl ConfigOverrides {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn horizon_is_the_first_k_with_gamma_to_the_k_below_the_tolerance() {
+        for gamma in [0.9, 0.99, 0.999] {
+            let k = horizon(gamma).unwrap();
+            assert!(gamma.powi(k as i32) < RETURN_TOLERANCE, "{gamma}");
+            assert!(gamma.powi(k as i32 - 1) >= RETURN_TOLERANCE, "{gamma}");
+        }
+        assert_eq!(horizon(0.99), Ok(917));
+        assert!(horizon(1.0).unwrap_err().contains("(0, 0.9999]"));
+    }
 
     #[test]
     fn presets_follow_table_2() {

@@ -3,12 +3,14 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::checkpoint::Checkpoint;
 use super::config::BackendKind;
 use super::conformal::interval;
+use super::device::device_for;
+use super::error::TrainError;
 use super::model::{
     HostActor, HostCritic, ModelSpec, PolicyKind, argmax, clip_action, log_normalizer,
 };
-use super::trainer::{Checkpoint, TrainError, device_for};
 use crate::env::remote::wire::WireSpace;
 
 /// The prediction for one state.
@@ -244,7 +246,8 @@ impl Predictor {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::agent::{ConfigOverrides, Trainer};
+    use crate::agent::config::ConfigOverrides;
+    use crate::agent::trainer::Trainer;
 
     #[test]
     fn a_states_prediction_does_not_depend_on_the_others_in_the_request() {

@@ -11,11 +11,12 @@ use rand_chacha::ChaCha8Rng;
 use super::adam::Adam;
 use super::checkpoint::{Checkpoint, load_record, model_spec};
 use super::config::TrainConfig;
+use super::device::device_for;
+use super::error::TrainError;
 use super::loss::{LossWeights, MinibatchData, Outputs, UpdateStats, loss_gradient};
 use super::model::{ActorCritic, ModelSpec, to_host};
 use super::rollout::{RolloutBuffer, normalize_advantages};
 use super::stop::StopSignal;
-use super::trainer::{TrainError, device_for};
 
 /// SB3's PPO: torch's Adam with eps 1e-5.
 const ADAM_EPSILON: f32 = 1e-5;

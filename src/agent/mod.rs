@@ -7,6 +7,8 @@ pub mod certify;
 pub mod checkpoint;
 pub mod config;
 pub mod conformal;
+pub mod device;
+pub mod error;
 pub mod eval;
 pub mod inference;
 pub mod learner;
@@ -17,10 +19,6 @@ pub mod stop;
 pub mod tanh;
 pub mod trainer;
 
-pub use config::{Algorithm, BackendKind, Calibration, ConfigError, ConfigOverrides, TrainConfig};
-pub use stop::StopSignal;
-pub use trainer::{Checkpoint, MetricPoint, Observer, Outcome, TrainError, TrainResult, Trainer};
-
 /// What the unit tests of the agent share.
 #[cfg(test)]
 pub(crate) mod test_support {
@@ -28,7 +26,7 @@ pub(crate) mod test_support {
 
     /// burn-flex with autodiff, the device the tests train on.
     pub fn autodiff_device() -> Device {
-        super::trainer::device_for(super::BackendKind::Flex)
+        super::device::device_for(super::config::BackendKind::Flex)
             .expect("flex is a default feature")
             .autodiff()
     }

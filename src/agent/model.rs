@@ -750,8 +750,8 @@ mod tests {
     /// The host actor is the graph's actor: same weights, same function, to float rounding.
     #[test]
     fn host_actor_matches_the_graph_forward() {
-        let device =
-            crate::agent::trainer::device_for(crate::agent::BackendKind::Flex).expect("flex");
+        let device = crate::agent::device::device_for(crate::agent::config::BackendKind::Flex)
+            .expect("flex");
         let mut rng = ChaCha8Rng::seed_from_u64(4);
         for policy in [
             PolicyKind::Categorical { n: 3 },

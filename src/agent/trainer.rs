@@ -10,14 +10,17 @@
 use std::collections::VecDeque;
 use std::time::Instant;
 
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Tensor, TensorData};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-pub use super::checkpoint::Checkpoint;
-use super::config::{BackendKind, Calibration, CalibrationSet, TrainConfig};
-use super::conformal::{CalibrationTuple, Calibrator, OnlineRecord, RolloutCalibration};
+use super::checkpoint::{Checkpoint, Progress, RunState};
+use super::config::{Calibration, TrainConfig};
+use super::conformal::{
+    CalibrationSet, CalibrationTuple, Calibrator, OnlineRecord, RolloutCalibration,
+};
+use super::error::TrainError;
 use super::eval::{EvalProtocol, Evaluation, IntervalSpec, evaluate};
 use super::learner::Learner;
 use super::loss::UpdateStats;
@@ -25,44 +28,6 @@ use super::model::{ActorCritic, env_action, sample_action};
 use super::rollout::RolloutBuffer;
 use super::stop::StopSignal;
 use crate::env::{self, Action, Env, EnvError, VecEnv};
-
-/// Errors of a training run.
-#[derive(Debug, thiserror::Error)]
-pub enum TrainError {
-    #[error(transparent)]
-    Config(#[from] super::config::ConfigError),
-    #[error(transparent)]
-    Env(#[from] EnvError),
-    #[error("backend '{0:?}' is not compiled into this binary (build with --features {feature})", feature = backend_feature(*.0))]
-    BackendUnavailable(BackendKind),
-    #[error("invalid checkpoint: {0}")]
-    Checkpoint(String),
-    #[error(
-        "diverged at step {step}: the {what} is not a finite number after an update (a smaller \
-         learning_rate or max_grad_norm may help); the metrics and checkpoints before it are kept"
-    )]
-    Diverged { step: u64, what: &'static str },
-}
-
-fn backend_feature(kind: BackendKind) -> &'static str {
-    match kind {
-        BackendKind::Flex => "flex",
-        BackendKind::Ndarray => "ndarray",
-    }
-}
-
-/// The plain (inference) device of a backend; `.autodiff()` of it trains.
-pub fn device_for(kind: BackendKind) -> Result<Device, TrainError> {
-    match kind {
-        #[cfg(feature = "flex")]
-        BackendKind::Flex => Ok(Device::flex()),
-        #[cfg(feature = "ndarray")]
-        #[allow(deprecated)]
-        BackendKind::Ndarray => Ok(Device::ndarray()),
-        #[allow(unreachable_patterns)]
-        other => Err(TrainError::BackendUnavailable(other)),
-    }
-}
 
 /// One metric point, emitted after every update. Field names are the same in the CLI's
 /// `--json`, the service's API and stream, and the store. Coverage fields are None for a run
@@ -123,7 +88,7 @@ pub struct MetricPoint {
 }
 
 /// The summary of a finished run (the last line of `cp-ppo train --json`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct TrainResult {
     pub env: String,
     pub algorithm: String,
@@ -192,19 +157,6 @@ pub trait Observer {
 pub struct NoObserver;
 impl Observer for NoObserver {}
 
-/// Counters that place a run in time.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct Progress {
-    pub steps: u64,
-    pub updates: u64,
-    pub episodes: u64,
-    pub evaluations: u64,
-    /// Training wall time so far (rollouts and updates, evaluation excluded).
-    pub train_seconds: f64,
-    /// Wall time so far, evaluation included.
-    pub wall_seconds: f64,
-}
-
 /// An env's refusal of a non-finite action means the policy diverged (finite weights can still
 /// overflow to an infinite mean); any other env error stays one.
 fn diverged_or(error: EnvError, step: u64) -> TrainError {
@@ -215,27 +167,6 @@ fn diverged_or(error: EnvError, step: u64) -> TrainError {
         },
         other => TrainError::Env(other),
     }
-}
-
-/// Everything of a run but its networks, optimizer and envs: what the loop reads and advances,
-/// and, with the envs' snapshot, the JSON section of a checkpoint.
-#[derive(Clone, Serialize, Deserialize)]
-pub struct RunState {
-    pub config: TrainConfig,
-    pub progress: Progress,
-    /// The run's one stream: network init, then action sampling and minibatch order.
-    pub rng: ChaCha8Rng,
-    /// The calibration window and q-hat (eq. 4-5); None for a run without intervals.
-    pub calibrator: Option<Calibrator>,
-    /// With `compare_calibrations`: every other method and set, fed the same tuples.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub compared: Vec<Calibrator>,
-    /// The envs' current observations, and which of them start an episode.
-    pub obs: Vec<f32>,
-    pub starts: Vec<bool>,
-    /// Returns of the last finished training episodes (for `train_reward`).
-    pub recent_returns: VecDeque<f64>,
-    pub last_evaluation: Option<Evaluation>,
 }
 
 /// A CP-PPO (or PPO) training run.

@@ -62,8 +62,16 @@ mod tests {
     #[test]
     fn wrong_length_and_non_numbers_are_errors() {
         let short = r#"{"pair": ["1"], "list": []}"#;
-        assert!(serde_json::from_str::<Holder>(short).is_err());
+        let error = serde_json::from_str::<Holder>(short).unwrap_err();
+        assert!(
+            error.to_string().contains("wrong number of floats: 1"),
+            "{error}"
+        );
         let word = r#"{"pair": ["1", "one"], "list": []}"#;
-        assert!(serde_json::from_str::<Holder>(word).is_err());
+        let error = serde_json::from_str::<Holder>(word).unwrap_err();
+        assert!(
+            error.is_data() && error.to_string().contains("one"),
+            "{error}"
+        );
     }
 }

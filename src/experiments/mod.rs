@@ -20,7 +20,7 @@ pub use plan::{EXPERIMENTS, Experiment, RunSpec, Variant};
 pub use records::{CurvePoint, RunRecord};
 pub use runner::RunReport;
 
-use crate::agent::ConfigError;
+use crate::agent::config::ConfigError;
 
 /// Errors of an experiment. A failing run is not one: it is reported and the others go on.
 #[derive(Debug, thiserror::Error)]

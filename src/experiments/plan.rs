@@ -4,8 +4,10 @@
 //! and a `cp-ppo train` / `POST /jobs` with the same fields are the same run. Ablations are
 //! configuration switches, never forks (docs/ARCHITECTURE.md).
 
-use crate::agent::config::{Calibration, CalibrationSet, PRESET_ENVS};
-use crate::agent::{Algorithm, ConfigError, ConfigOverrides, TrainConfig};
+use crate::agent::config::{
+    Algorithm, Calibration, ConfigError, ConfigOverrides, PRESET_ENVS, TrainConfig,
+};
+use crate::agent::conformal::CalibrationSet;
 
 /// One of the paper's experiments.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -10,7 +10,8 @@ use serde::{Deserialize, Serialize};
 
 use super::ExperimentError;
 use crate::agent::certify::{Certification, CertifiedLevel};
-use crate::agent::{MetricPoint, TrainConfig, TrainResult};
+use crate::agent::config::TrainConfig;
+use crate::agent::trainer::{MetricPoint, TrainResult};
 
 /// One finished run: the line of `runs.jsonl`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -14,7 +14,9 @@ use super::records::{
     runs_path, write_curve,
 };
 use crate::agent::certify::{CertifyOptions, FrozenPolicy};
-use crate::agent::{MetricPoint, Observer, Outcome, StopSignal, TrainConfig, Trainer};
+use crate::agent::config::TrainConfig;
+use crate::agent::stop::StopSignal;
+use crate::agent::trainer::{MetricPoint, Observer, Outcome, Trainer};
 
 /// What a call to [`run_plan`] did.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -205,7 +207,7 @@ impl Observer for CurveObserver<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::agent::{Algorithm, ConfigOverrides};
+    use crate::agent::config::{Algorithm, ConfigOverrides};
 
     /// One 64-step rollout and one evaluation episode: well under a second.
     fn tiny(seed: u64, env: &str) -> RunSpec {

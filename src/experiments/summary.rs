@@ -7,10 +7,9 @@ use super::inference::{Difference, Estimate, iqm_stratified, paired, welch};
 use super::plan::CERTIFIED_ALPHAS;
 use super::records::{CertifiedRun, RunRecord};
 use super::{Experiment, ExperimentError, Group, Results, paper};
-use crate::agent::TrainConfig;
 use crate::agent::certify::CertifiedLevel;
-use crate::agent::config::{Calibration, CalibrationSet, PRESET_ENVS};
-use crate::agent::conformal::OnlineRecord;
+use crate::agent::config::{Calibration, PRESET_ENVS, TrainConfig};
+use crate::agent::conformal::{CalibrationSet, OnlineRecord};
 use crate::agent::trainer::CalibrationReport;
 
 /// Writes `<dir>/summary.md` and returns its path.

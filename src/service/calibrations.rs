@@ -13,10 +13,10 @@ use utoipa_axum::routes;
 use super::AppState;
 use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem, responses};
 use super::jobs::find_job;
-use crate::agent::TrainConfig;
-use crate::agent::certify::{self, CertifiedLevel, CertifyOptions};
-use crate::store::JobId;
+use crate::agent::certify::{CertifiedLevel, CertifyOptions};
+use crate::agent::config::TrainConfig;
 use crate::store::calibrations::{CalibrationRecord, RequestedCalibration};
+use crate::store::jobs::JobId;
 
 pub fn router() -> OpenApiRouter<AppState> {
     OpenApiRouter::new().routes(routes!(request_calibration, list_calibrations))
@@ -77,7 +77,7 @@ pub async fn request_calibration(
         request.seed,
     );
     options.validate().map_err(ApiError::Unprocessable)?;
-    certify::horizon(config.gamma).map_err(ApiError::Unprocessable)?;
+    crate::agent::config::horizon(config.gamma).map_err(ApiError::Unprocessable)?;
     let asked = TrainConfig {
         certify_episodes: options.episodes,
         certify_test_episodes: options.test_episodes,

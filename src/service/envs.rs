@@ -13,7 +13,7 @@ use utoipa_axum::routes;
 
 use super::AppState;
 use super::error::{ApiError, ApiJson, ApiPath, Problem, responses};
-use crate::agent::{Algorithm, TrainConfig};
+use crate::agent::config::{Algorithm, TrainConfig};
 use crate::env::remote::{self, Registration};
 use crate::env::{self, EnvOptions, Space};
 use crate::store::remote_envs::{EnvDeletion, EnvLookup, StoredEnv};

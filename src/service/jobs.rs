@@ -10,14 +10,14 @@ use utoipa_axum::routes;
 
 use super::AppState;
 use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem, responses};
-use crate::agent::{ConfigOverrides, MetricPoint, TrainConfig, TrainResult};
+use crate::agent::config::{ConfigOverrides, TrainConfig};
+use crate::agent::trainer::{MetricPoint, TrainResult};
 use crate::env;
+use crate::events::StreamMessage;
 use crate::store::calibrations::CalibrationRecord;
-use crate::store::notify::StreamMessage;
-use crate::store::{
-    CancelOutcome, CheckpointInfo, CreatedJob, DeleteOutcome, JobFilter, JobId, JobRecord,
-    JobStatus, Page,
-};
+use crate::store::jobs::{CancelOutcome, CreatedJob, DeleteOutcome, JobFilter, JobId, JobRecord};
+use crate::store::metrics::CheckpointInfo;
+use crate::store::{JobStatus, Page};
 
 pub fn router() -> OpenApiRouter<AppState> {
     OpenApiRouter::new()
@@ -54,8 +54,8 @@ pub struct Job {
     /// has no snapshot: the attempt starts new episodes, seeded from the job's seed and the
     /// step it resumes at).
     pub episode_resume: EpisodeResume,
-    /// The worker that claimed the job last, as `host:pid/n` (its process and its number
-    /// there); None before any did.
+    /// The worker that claimed the job's training last, as `host:pid/n` (its process and its
+    /// number there; its own certification may run on another); None before any did.
     pub worker: Option<String>,
     /// The certified calibration `/predict` serves for the job's latest checkpoint: the
     /// newest succeeded one of that checkpoint (None while there is none).

@@ -24,7 +24,7 @@ use utoipa_swagger_ui::SwaggerUi;
 
 use crate::agent::budget::Limits;
 use crate::env::remote::AddressPolicy;
-use crate::store::notify::{LocalNotifier, Notifier};
+use crate::events::{LocalNotifier, Notifier};
 use crate::store::{Store, StoreOptions};
 use crate::worker::{JobControl, WorkerContext, WorkerPool};
 use auth::BearerScheme;
@@ -128,7 +128,7 @@ pub struct Shared {
         description = "Training as a service for Conformalized PPO: post training jobs, watch reward, \
                        coverage and q-hat live, and get calibrated value intervals for states."
     ),
-    components(schemas(error::Problem, crate::store::notify::StreamMessage)),
+    components(schemas(error::Problem, crate::events::StreamMessage)),
     modifiers(&BearerScheme),
     // Either: a server runs with a token (--api-token, or generated on a non-loopback
     // address) or without one (loopback, --insecure-no-token), and the document serves both.

@@ -110,12 +110,24 @@ mod tests {
         let from =
             |origin: &str| headers(&[(header::HOST, "127.0.0.1:8080"), (header::ORIGIN, origin)]);
         assert!(check(&config, &Method::POST, &from("http://127.0.0.1:8080")).is_ok());
-        assert!(check(&config, &Method::POST, &from("https://evil.example")).is_err());
-        assert!(check(&config, &Method::POST, &from("null")).is_err());
+        let refused_origin = |result: Result<(), ApiError>, origin: &str| {
+            assert!(
+                matches!(&result, Err(ApiError::Forbidden(m)) if m.contains(origin)),
+                "{origin}: {result:?}"
+            )
+        };
+        refused_origin(
+            check(&config, &Method::POST, &from("https://evil.example")),
+            "https://evil.example",
+        );
+        refused_origin(check(&config, &Method::POST, &from("null")), "null");
         assert!(check(&config, &Method::GET, &from("https://evil.example")).is_ok());
         let mut stream = from("https://evil.example");
         stream.insert(header::UPGRADE, HeaderValue::from_static("websocket"));
-        assert!(check(&config, &Method::GET, &stream).is_err());
+        refused_origin(
+            check(&config, &Method::GET, &stream),
+            "https://evil.example",
+        );
         // curl and the SDK clients send no Origin.
         assert!(
             check(

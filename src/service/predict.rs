@@ -16,10 +16,12 @@ use super::AppState;
 use super::calibrations::check_alpha;
 use super::error::{ApiError, ApiJson, Problem, responses};
 use super::jobs::find_job;
-use crate::agent::Checkpoint;
 use crate::agent::certify::{Certification, CertifiedLevel, CertifiedQuantiles};
+use crate::agent::checkpoint::Checkpoint;
 use crate::agent::inference::{Prediction, Predictor};
-use crate::store::{JobId, StoreError};
+use crate::store::StoreError;
+use crate::store::calibrations::CalibrationId;
+use crate::store::jobs::JobId;
 
 pub fn router() -> OpenApiRouter<AppState> {
     OpenApiRouter::new().routes(routes!(predict))
@@ -77,7 +79,8 @@ pub struct CalibrationUsed {
     /// Calibration points: certified episodes, or the training window's tuples.
     pub n: Option<usize>,
     /// The certified calibration (`GET /jobs/{id}/calibrations`).
-    pub calibration_id: Option<i64>,
+    #[schema(value_type = Option<i64>)]
+    pub calibration_id: Option<CalibrationId>,
     /// Coverage measured on the certification's held-out test episodes, with its 95%
     /// Clopper-Pearson interval (certified only).
     pub test_coverage: Option<f64>,
@@ -88,7 +91,7 @@ pub struct CalibrationUsed {
 /// A certified calibration ready to serve any alpha: its scores sorted once, and each level
 /// (q-hat, test coverage, Clopper-Pearson interval, median width) computed once per alpha.
 struct Certified {
-    id: i64,
+    id: CalibrationId,
     quantiles: CertifiedQuantiles,
     levels: Mutex<HashMap<u64, CertifiedLevel>>,
 }
@@ -131,8 +134,8 @@ impl Certified {
 pub struct PredictorCache {
     predictors: quick_cache::sync::Cache<(JobId, i64), Arc<Predictor>, PredictorBytes>,
     latest: Refreshed<JobId, i64>,
-    certified_id: Refreshed<(JobId, i64), i64>,
-    certifications: moka::future::Cache<i64, Arc<Certified>>,
+    certified_id: Refreshed<(JobId, i64), CalibrationId>,
+    certifications: moka::future::Cache<CalibrationId, Arc<Certified>>,
 }
 
 /// Store lookups that go stale: each value is served as it is for [`LATEST_TTL`], then still
@@ -517,7 +520,8 @@ pub async fn predict(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::agent::{ConfigOverrides, Trainer};
+    use crate::agent::config::ConfigOverrides;
+    use crate::agent::trainer::Trainer;
 
     fn predictor(hidden_dim: usize) -> Arc<Predictor> {
         let config = ConfigOverrides {

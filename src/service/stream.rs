@@ -21,8 +21,9 @@ use utoipa_axum::routes;
 use super::AppState;
 use super::error::{ApiError, ApiPath, Problem, responses};
 use super::jobs::find_job;
-use crate::store::notify::StreamMessage;
-use crate::store::{JobId, JobStatus, Page};
+use crate::events::StreamMessage;
+use crate::store::jobs::JobId;
+use crate::store::{JobStatus, Page};
 
 /// The limits of the streams of one process.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -3,8 +3,10 @@
 
 use std::time::Duration;
 
-use cp_ppo::agent::trainer::NoObserver;
-use cp_ppo::agent::{Checkpoint, ConfigOverrides, Observer, Outcome, StopSignal, Trainer};
+use cp_ppo::agent::checkpoint::Checkpoint;
+use cp_ppo::agent::config::ConfigOverrides;
+use cp_ppo::agent::stop::StopSignal;
+use cp_ppo::agent::trainer::{NoObserver, Observer, Outcome, Trainer};
 use cp_ppo::env::remote::{self, AddressPolicy, Registration};
 use cp_ppo::service::ServiceConfig;
 use reqwest::StatusCode;
@@ -273,7 +275,7 @@ struct PauseAtSecond<'a> {
 }
 
 impl Observer for PauseAtSecond<'_> {
-    fn metric(&mut self, _point: &cp_ppo::agent::MetricPoint) {
+    fn metric(&mut self, _point: &cp_ppo::agent::trainer::MetricPoint) {
         self.points += 1;
         if self.points == 2 {
             self.stop.pause();

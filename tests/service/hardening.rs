@@ -273,7 +273,7 @@ async fn streams_are_capped_per_job_and_a_silent_client_is_dropped() {
         ),
     }
     // Not reading means not answering pings: dropped after the idle timeout, long before the
-    // job ends.
+    // job ends. (The test's own silence, not a wait for the server: nothing is read for 3 s.)
     tokio::time::sleep(Duration::from_secs(3)).await;
     let mut ended = false;
     while let Ok(Some(message)) = tokio::time::timeout(Duration::from_secs(5), silent.next()).await
@@ -295,10 +295,16 @@ async fn streams_are_capped_per_job_and_a_silent_client_is_dropped() {
         }
     }
     assert!(ended, "the silent client was not dropped");
-    // Its place is free again.
+    // Its place is free again, once the server has seen it go.
     drop(silent);
-    tokio::time::sleep(Duration::from_millis(200)).await;
-    assert!(tokio_tungstenite::connect_async(url).await.is_ok());
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while tokio_tungstenite::connect_async(&url).await.is_err() {
+        assert!(
+            Instant::now() < deadline,
+            "the silent client's place stayed taken"
+        );
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
     t.post(&format!("/jobs/{id}/cancel"), &json!({})).await;
     t.server.stop().await;
 }

@@ -193,8 +193,11 @@ async fn cancel_stops_a_running_job_quickly_and_a_queued_one_never_starts() {
         .unwrap();
     assert!(!checkpoints.is_empty(), "checkpoints are kept");
 
-    // The queued job never ran.
-    tokio::time::sleep(Duration::from_millis(700)).await;
+    // The queued job never runs: a job queued after it runs and ends on the one worker, which
+    // takes the queue in order.
+    let later = t.create(&short_job()).await;
+    t.wait_for(later, Duration::from_secs(60), status_is("succeeded"))
+        .await;
     let never: Value = t
         .get(&format!("/jobs/{queued}"))
         .await
@@ -250,21 +253,21 @@ async fn a_job_whose_trainer_fails_ends_failed_with_the_message_and_the_server_c
     // A job whose stored checkpoint is corrupt: resuming it must fail, not crash the worker.
     {
         let store = cp_ppo::store::Store::connect(&db).await.unwrap();
-        let config = cp_ppo::agent::ConfigOverrides {
+        let config = cp_ppo::agent::config::ConfigOverrides {
             env: Some("CartPole-v1".into()),
             ..Default::default()
         }
         .resolve()
         .unwrap();
         let job = store.create_job(&config, None, 10).await.unwrap().job;
-        let claimed = store.claim_job("test").await.unwrap().unwrap();
+        let claimed = store.claim("test").await.unwrap().unwrap();
+        assert_eq!(claimed.job_id, job.id);
         store
             .record_progress(
-                job.id,
                 claimed.lease,
                 &[],
                 0.0,
-                Some(cp_ppo::store::NewCheckpoint {
+                Some(cp_ppo::store::metrics::NewCheckpoint {
                     step: 2048,
                     eval_reward: None,
                     data: b"garbage",
@@ -272,7 +275,7 @@ async fn a_job_whose_trainer_fails_ends_failed_with_the_message_and_the_server_c
             )
             .await
             .unwrap();
-        store.requeue(job.id, claimed.lease).await.unwrap();
+        store.requeue(claimed.lease).await.unwrap();
     }
     let server = Server::start(
         "127.0.0.1:0".parse().unwrap(),

@@ -5,8 +5,7 @@
 
 mod api;
 mod calibrations;
-#[path = "../common/database.rs"]
-mod database;
+use test_database as database;
 #[path = "../common/env_server.rs"]
 mod env_server;
 mod envs;

@@ -642,8 +642,8 @@ export interface components {
              */
             episode_resume: components["schemas"]["EpisodeResume"];
             /**
-             * @description The worker that claimed the job last, as `host:pid/n` (its process and its number
-             *     there); None before any did.
+             * @description The worker that claimed the job's training last, as `host:pid/n` (its process and its
+             *     number there; its own certification may run on another); None before any did.
              */
             worker?: string | null;
             certification?: components["schemas"]["CalibrationRecord"] | null;

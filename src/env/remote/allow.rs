@@ -105,8 +105,10 @@ mod tests {
         assert!(policy.resolve("[::1]:7000").is_ok());
         let refused = policy.resolve("10.1.2.3:7000").unwrap_err();
         assert!(refused.contains("10.1.2.3") && refused.contains("--allow-env-hosts"));
-        assert!(policy.resolve("[::ffff:10.1.2.3]:7000").is_err());
-        assert!(policy.resolve("no-port").is_err());
+        let mapped = policy.resolve("[::ffff:10.1.2.3]:7000").unwrap_err();
+        assert!(mapped.contains("--allow-env-hosts"), "{mapped}");
+        let no_port = policy.resolve("no-port").unwrap_err();
+        assert!(no_port.contains("is not host:port"), "{no_port}");
     }
 
     #[test]
@@ -114,15 +116,23 @@ mod tests {
         let policy = AddressPolicy::parse("10.0.0.0/8, 192.168.1.20").unwrap();
         assert!(policy.resolve("10.200.0.1:1").is_ok());
         assert!(policy.resolve("192.168.1.20:1").is_ok());
-        assert!(policy.resolve("192.168.1.21:1").is_err());
-        assert!(policy.resolve("127.0.0.1:1").is_err());
+        for outside in ["192.168.1.21:1", "127.0.0.1:1"] {
+            let refused = policy.resolve(outside).unwrap_err();
+            assert!(refused.contains("--allow-env-hosts"), "{refused}");
+        }
         assert!(
             AddressPolicy::parse("any")
                 .unwrap()
                 .resolve("8.8.8.8:53")
                 .is_ok()
         );
-        assert!(AddressPolicy::parse("example.com").is_err());
-        assert!(AddressPolicy::parse(" , ").is_err());
+        assert_eq!(
+            AddressPolicy::parse("example.com").unwrap_err(),
+            "'example.com' is not a network (10.0.0.0/8), an address, 'loopback' or 'any'"
+        );
+        assert_eq!(
+            AddressPolicy::parse(" , ").unwrap_err(),
+            "the list of env hosts is empty"
+        );
     }
 }

@@ -770,8 +770,10 @@ mod tests {
             "remote env toy: the server answered with an error (env_error): env_error: \
              ValueError: the pole fell off"
         );
-        // The connection is broken for good: no second request goes out.
-        assert!(envs.reset(&[(0, None)]).is_err());
+        // The connection is broken for good: no second request goes out, the first failure
+        // answers again.
+        let again = envs.reset(&[(0, None)]).unwrap_err();
+        assert_eq!(again.to_string(), e.to_string());
     }
 
     #[test]

@@ -40,8 +40,9 @@ class Job:
         latest_metrics (MetricPoint | None | Unset):
         result (None | TrainResult | Unset):
         error (None | str | Unset): Why a failed job failed.
-        worker (None | str | Unset): The worker that claimed the job last, as `host:pid/n` (its process and its number
-            there); None before any did.
+        worker (None | str | Unset): The worker that claimed the job's training last, as `host:pid/n` (its process and
+            its
+            number there; its own certification may run on another); None before any did.
         certification (CalibrationRecord | None | Unset):
         started_at (None | str | Unset):
         finished_at (None | str | Unset):

@@ -11,10 +11,11 @@ use std::sync::{Arc, Mutex};
 use serde::{Deserialize, Serialize};
 use tokio::sync::broadcast;
 
-use super::calibrations::CalibrationRecord;
-use super::{CheckpointInfo, JobRecord, JobStatus};
-use crate::agent::{MetricPoint, TrainResult};
-use crate::store::JobId;
+use crate::agent::trainer::{MetricPoint, TrainResult};
+use crate::store::JobStatus;
+use crate::store::calibrations::CalibrationRecord;
+use crate::store::jobs::{JobId, JobRecord};
+use crate::store::metrics::CheckpointInfo;
 
 /// One WebSocket message of `GET /jobs/{id}/stream`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]

@@ -3,7 +3,7 @@
 //! tests so), a fresh database in a throwaway PostgreSQL cluster that this test process starts:
 //! `initdb` and `postgres` on a temporary directory and a free port, as the unprivileged
 //! `postgres` user when the tests run as root (PostgreSQL refuses root), stopped when the test
-//! process exits. Shared by the library's store tests and the integration tests (`#[path]`).
+//! process exits. Shared by the library's store tests and the integration tests.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};

@@ -1,10 +1,11 @@
 //! The loss of one minibatch and its gradient with respect to the networks' outputs, on the host.
 //!
-//! Minimised (the paper's eq. 7 with the sign made consistent):
+//! Minimised (the paper's eq. 7 with the sign made consistent; eq. 2 without the head):
 //!   L = -L_CLIP + c1 L_VF + c1 L_UNC - mean((c2 + beta(s)) H(pi(.|s)))
 //! with L_CLIP the clipped surrogate (eq. 1), L_VF = mean((G - V)^2) (SB3, no value clipping),
 //! L_UNC = mean((sigma - |V - G|)^2) with V and G detached (eq. 3), and beta(s) the adaptive
-//! entropy of eq. 6. Vanilla PPO is the case without head and without beta.
+//! entropy of eq. 6. Vanilla PPO is the case without head and without beta. The loss as the
+//! paper writes it, term by term, is [`reference::reference_loss`].
 //!
 //! L reaches the parameters only through the networks' outputs: the policy head (logits or
 //! means), V, the uncertainty head's pre-softplus z, and the log-std. So L and dL/d(output) are
@@ -12,7 +13,9 @@
 //! which has exactly L's gradient with respect to every parameter. Why: written as tensor ops the
 //! loss was ~30 ops per minibatch on [64, 1]-sized tensors, each paying the framework's fixed
 //! cost twice (forward and backward); here it is two or four copies each way. The tests check the
-//! gradient against burn's autodiff of the same loss written as tensor ops.
+//! gradient against burn's autodiff of the reference form.
+
+pub mod reference;
 
 use super::model::{HALF_LN_2PI, PolicyKind, log_normalizer, sigmoid, softplus};
 
@@ -301,11 +304,8 @@ impl UpdateStats {
 
 #[cfg(test)]
 mod tests {
+    use super::reference::reference_loss;
     use super::*;
-    use burn::tensor::activation::{log_softmax, softplus};
-    use burn::tensor::{Int, Tensor, TensorData};
-
-    use crate::agent::model::to_host;
     use crate::agent::test_support::{assert_close, autodiff_device};
 
     const N: usize = 8;
@@ -316,99 +316,6 @@ mod tests {
             vf_coef: 0.5,
             ent_coef: 0.01,
             exploration_lambda: adaptive.then_some(0.1),
-        }
-    }
-
-    /// The loss as burn tensor ops on leaf outputs, differentiated by burn: the oracle.
-    struct GraphLoss {
-        total: f32,
-        policy_loss: f32,
-        value_loss: f32,
-        entropy: f32,
-        policy: Vec<f32>,
-        value: Vec<f32>,
-        sigma_logit: Vec<f32>,
-        log_std: Option<Vec<f32>>,
-    }
-
-    fn graph_loss(
-        kind: &PolicyKind,
-        out: &Outputs,
-        batch: &MinibatchData,
-        q_hat: f64,
-        w: &LossWeights,
-    ) -> GraphLoss {
-        let device = autodiff_device();
-        let column =
-            |v: &[f32]| Tensor::<2>::from_data(TensorData::new(v.to_vec(), [N, 1]), &device);
-        let head_dim = kind.head_dim();
-        let policy =
-            Tensor::<2>::from_data(TensorData::new(out.policy.clone(), [N, head_dim]), &device)
-                .require_grad();
-        let value = column(&out.value).require_grad();
-        let z = column(out.sigma_logit.as_ref().expect("the oracle has a head")).require_grad();
-        let log_std = (!out.log_std.is_empty()).then(|| {
-            Tensor::<1>::from_data(TensorData::new(out.log_std.clone(), [head_dim]), &device)
-                .require_grad()
-        });
-        let (log_prob, entropy) = match kind {
-            PolicyKind::Categorical { .. } => {
-                let taken: Vec<i64> = batch.actions.iter().map(|&a| a as i64).collect();
-                let taken = Tensor::<2, Int>::from_data(TensorData::new(taken, [N, 1]), &device);
-                let log_p = log_softmax(policy.clone(), 1);
-                let entropy = log_p.clone().exp().mul(log_p.clone()).sum_dim(1).neg();
-                (log_p.gather(1, taken), entropy)
-            }
-            PolicyKind::Gaussian { .. } => {
-                let ls = log_std.clone().expect("Gaussian").unsqueeze::<2>();
-                let actions = Tensor::<2>::from_data(
-                    TensorData::new(batch.actions.clone(), [N, head_dim]),
-                    &device,
-                );
-                let z = actions.sub(policy.clone()).div(ls.clone().exp());
-                let log_p = z
-                    .square()
-                    .mul_scalar(-0.5)
-                    .sub(ls.clone())
-                    .sub_scalar(HALF_LN_2PI)
-                    .sum_dim(1);
-                let entropy = ls.add_scalar(0.5 + HALF_LN_2PI).sum_dim(1).expand([N, 1]);
-                (log_p, entropy)
-            }
-        };
-        let ratio = log_prob.sub(column(&batch.old_log_probs)).exp();
-        let advantages = column(&batch.advantages);
-        let surrogate = ratio.clone().mul(advantages.clone());
-        let clipped = ratio
-            .clamp(1.0 - w.clip_range, 1.0 + w.clip_range)
-            .mul(advantages);
-        let policy_loss = surrogate.min_pair(clipped).mean().neg();
-        let returns = column(&batch.returns);
-        let value_loss = returns.clone().sub(value.clone()).square().mean();
-        let error = value.clone().detach().sub(returns).abs();
-        let sigma = softplus(z.clone(), 1.0);
-        let uncertainty_loss = sigma.clone().sub(error).square().mean();
-        let beta = w
-            .exploration_lambda
-            .map(|lambda| adaptive_entropy_beta(&to_host(sigma), q_hat, lambda));
-        let entropy_weights: Vec<f32> = (0..N)
-            .map(|i| (w.ent_coef + beta.as_ref().map_or(0.0, |b| b[i])) as f32)
-            .collect();
-        let total = policy_loss
-            .clone()
-            .add(value_loss.clone().mul_scalar(w.vf_coef))
-            .add(uncertainty_loss.mul_scalar(w.vf_coef))
-            .sub(column(&entropy_weights).mul(entropy.clone()).mean());
-        let grads = total.backward();
-        GraphLoss {
-            total: total.into_scalar::<f32>(),
-            policy_loss: policy_loss.into_scalar::<f32>(),
-            value_loss: value_loss.into_scalar::<f32>(),
-            entropy: entropy.mean().into_scalar::<f32>(),
-            policy: to_host(policy.grad(&grads).expect("leaf")),
-            value: to_host(value.grad(&grads).expect("leaf")),
-            sigma_logit: to_host(z.grad(&grads).expect("leaf")),
-            log_std: log_std.map(|ls| to_host(ls.grad(&grads).expect("leaf"))),
         }
     }
 
@@ -449,12 +356,12 @@ mod tests {
         for adaptive in [false, true] {
             let w = weights(adaptive);
             let ours = loss_gradient(&kind, &out, &batch, 1.7, &w);
-            let oracle = graph_loss(&kind, &out, &batch, 1.7, &w);
+            let oracle = reference_loss(&kind, &out, &batch, 1.7, &w, &autodiff_device());
             close(&ours.policy, &oracle.policy, "dL/d policy head");
             close(&ours.value, &oracle.value, "dL/dV");
             close(
                 ours.sigma_logit.as_ref().unwrap(),
-                &oracle.sigma_logit,
+                oracle.sigma_logit.as_ref().unwrap(),
                 "dL/dz",
             );
             match (&ours.log_std, &oracle.log_std) {
@@ -471,6 +378,11 @@ mod tests {
                 "policy loss",
             );
             close(&[s.value_loss as f32], &[oracle.value_loss], "value loss");
+            close(
+                &[s.uncertainty_loss.unwrap() as f32],
+                &[oracle.uncertainty_loss.unwrap()],
+                "uncertainty loss",
+            );
             close(&[s.entropy as f32], &[oracle.entropy], "entropy");
             // With beta the bonus is mean(beta H), not a product of means.
             if !adaptive {
