@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::certify::CertifiedLevel;
 use super::checkpoint::Checkpoint;
 use super::config::BackendKind;
 use super::conformal::interval;
@@ -70,6 +71,29 @@ pub enum StateError {
     NotDiscrete { index: usize, n: usize, env: String },
 }
 
+/// Where the intervals of a prediction come from: the serving policy of [`Predictor::interval_source`].
+#[derive(Debug, Clone, PartialEq)]
+pub enum IntervalSource {
+    /// The checkpoint's certified calibration, read at the alpha asked for (the run's when none
+    /// was): P(G(s) in interval) >= 1 - alpha over the states its policy visits.
+    Certified(CertifiedLevel),
+    /// The training window's q-hat at the run's alpha (None: no finite interval, or a run
+    /// without intervals): a diagnostic of training, with no guarantee for the checkpoint.
+    Online {
+        alpha: f64,
+        q_hat: Option<f64>,
+        n: Option<usize>,
+    },
+}
+
+/// An alpha asked of a checkpoint that has no certified calibration: the training window's
+/// q-hat exists at the run's own alpha only.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "alpha {0} can be served only from a certified calibration, and this checkpoint has none yet"
+)]
+pub struct UncertifiedAlpha(pub f64);
+
 /// A checkpoint loaded for inference, its networks on the host: a request's few rows cost
 /// microseconds there, where burn's fixed cost per tensor op would be most of the request; and
 /// a state's prediction is the same whatever else the request holds (each row is computed
@@ -92,6 +116,26 @@ pub struct Predictor {
 }
 
 impl Predictor {
+    /// The serving policy: the certified calibration first, at any alpha (`certified` reads
+    /// it at one); without one, the training window's q-hat, at the run's own alpha only.
+    pub fn interval_source(
+        &self,
+        certified: Option<impl FnOnce(f64) -> CertifiedLevel>,
+        alpha: Option<f64>,
+    ) -> Result<IntervalSource, UncertifiedAlpha> {
+        match (certified, alpha) {
+            (Some(level), alpha) => Ok(IntervalSource::Certified(level(
+                alpha.unwrap_or(self.alpha),
+            ))),
+            (None, Some(alpha)) => Err(UncertifiedAlpha(alpha)),
+            (None, None) => Ok(IntervalSource::Online {
+                alpha: self.alpha,
+                q_hat: self.online_q_hat,
+                n: self.online_n,
+            }),
+        }
+    }
+
     pub fn from_checkpoint(checkpoint: &Checkpoint) -> Result<Predictor, TrainError> {
         let config = checkpoint.config();
         // Inference is one small forward per request: the single-threaded backend serves best.
@@ -272,5 +316,52 @@ mod tests {
                 .unwrap();
             assert_eq!(&alone[0], batched, "bit for bit");
         }
+    }
+
+    #[test]
+    fn a_certified_calibration_serves_any_alpha_and_without_one_only_the_runs_own() {
+        let config = ConfigOverrides {
+            env: Some("CartPole-v1".into()),
+            alpha: Some(0.1),
+            ..Default::default()
+        }
+        .resolve()
+        .unwrap();
+        let checkpoint = Trainer::new(config).unwrap().checkpoint().unwrap();
+        let predictor = Predictor::from_checkpoint(&checkpoint).unwrap();
+        let level = |alpha: f64| CertifiedLevel {
+            alpha,
+            q_hat: Some(2.0),
+            n: 500,
+            test_n: 250,
+            test_coverage: None,
+            test_coverage_low: None,
+            test_coverage_high: None,
+            median_width: None,
+        };
+        let certified = |alpha| {
+            predictor
+                .interval_source(Some(|a| level(a)), alpha)
+                .unwrap()
+        };
+        assert_eq!(
+            certified(Some(0.05)),
+            IntervalSource::Certified(level(0.05))
+        );
+        assert_eq!(
+            certified(None),
+            IntervalSource::Certified(level(0.1)),
+            "the run's alpha"
+        );
+        let uncertified = predictor.interval_source(None::<fn(f64) -> CertifiedLevel>, Some(0.05));
+        assert_eq!(uncertified, Err(UncertifiedAlpha(0.05)));
+        assert_eq!(
+            predictor.interval_source(None::<fn(f64) -> CertifiedLevel>, None),
+            Ok(IntervalSource::Online {
+                alpha: 0.1,
+                q_hat: predictor.online_q_hat,
+                n: predictor.online_n,
+            })
+        );
     }
 }

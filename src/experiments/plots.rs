@@ -285,18 +285,19 @@ fn method_panels(results: &Results, envs: &[&str], view: MethodView) -> Vec<Pane
     envs.iter()
         .map(|env| {
             let groups: Vec<_> = results.groups.iter().filter(|g| g.env == *env).collect();
-            let mut series: Vec<Series> = super::summary::methods()
+            let mut series: Vec<Series> = super::summary::calibration::methods()
                 .into_iter()
                 .enumerate()
                 .map(|(i, method)| Series {
-                    label: super::summary::method_name(method),
+                    label: super::summary::calibration::method_name(method),
                     color: COLORS[i % COLORS.len()],
                     look: Look::Sweep,
                     points: groups
                         .iter()
                         .filter_map(|g| {
                             let target = 1.0 - g.records.first()?.config.alpha;
-                            let reports = super::summary::method_reports(&g.records, method);
+                            let reports =
+                                super::summary::calibration::method_reports(&g.records, method);
                             let mean = |f: fn(&OnlineRecord) -> Option<f64>| {
                                 stats(reports.iter().filter_map(|r| f(&r.online)))
                             };

@@ -12,7 +12,7 @@ use utoipa_axum::routes;
 
 use super::AppState;
 use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem, responses};
-use super::jobs::find_job;
+use super::lookup::{check_alpha, find_job};
 use crate::agent::certify::{CertifiedLevel, CertifyOptions};
 use crate::agent::config::TrainConfig;
 use crate::store::calibrations::{CalibrationRecord, RequestedCalibration};
@@ -182,15 +182,4 @@ pub async fn list_calibrations(
         job_id: id,
         calibrations,
     }))
-}
-
-/// A miscoverage rate a client asked for: in (0, 1).
-pub(super) fn check_alpha(alpha: f64) -> Result<(), ApiError> {
-    if alpha.is_finite() && alpha > 0.0 && alpha < 1.0 {
-        Ok(())
-    } else {
-        Err(ApiError::Unprocessable(format!(
-            "alpha {alpha} is outside the allowed range (0, 1)"
-        )))
-    }
 }

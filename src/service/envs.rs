@@ -16,7 +16,7 @@ use super::error::{ApiError, ApiJson, ApiPath, Problem, responses};
 use crate::agent::config::{Algorithm, TrainConfig};
 use crate::env::remote::{self, Registration};
 use crate::env::{self, EnvOptions, Space};
-use crate::store::remote_envs::{EnvDeletion, EnvLookup, StoredEnv};
+use crate::store::remote_envs::{EnvDeletion, StoredEnv};
 
 pub fn router() -> OpenApiRouter<AppState> {
     OpenApiRouter::new()
@@ -304,21 +304,6 @@ pub async fn delete_env(
         EnvDeletion::InUse { jobs } => Err(ApiError::Conflict(format!(
             "{jobs} job(s) name {name}: delete them first (DELETE /jobs/{{id}}); their \
              checkpoints need the env's spaces"
-        ))),
-    }
-}
-
-/// Makes sure this process knows the env a request names (it may have been registered
-/// through another API process): 422 when its address is not one this process may reach.
-pub async fn ensure_env_known(state: &AppState, name: &str) -> Result<(), ApiError> {
-    match state
-        .store
-        .catalog_env(name, &state.config.env_hosts)
-        .await?
-    {
-        EnvLookup::Known | EnvLookup::Unknown => Ok(()),
-        EnvLookup::Refused(message) => Err(ApiError::Unprocessable(format!(
-            "remote env {name}: {message}"
         ))),
     }
 }

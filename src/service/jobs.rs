@@ -10,6 +10,7 @@ use utoipa_axum::routes;
 
 use super::AppState;
 use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem, responses};
+use super::lookup::{ensure_env_known, find_job};
 use crate::agent::config::{ConfigOverrides, TrainConfig};
 use crate::agent::trainer::{MetricPoint, TrainResult};
 use crate::env;
@@ -156,7 +157,7 @@ pub async fn create_job(
     ApiJson(spec): ApiJson<ConfigOverrides>,
 ) -> Result<Response, ApiError> {
     if let Some(env) = &spec.env {
-        super::envs::ensure_env_known(&state, env).await?;
+        ensure_env_known(&state, env).await?;
     }
     let config = spec
         .resolve()
@@ -296,14 +297,6 @@ async fn with_certifications(state: &AppState, jobs: Vec<JobRecord>) -> Result<V
             Job::new(job, found.map(|i| certifications.swap_remove(i)))
         })
         .collect())
-}
-
-pub(super) async fn find_job(state: &AppState, id: JobId) -> Result<JobRecord, ApiError> {
-    state
-        .store
-        .job(id)
-        .await?
-        .ok_or_else(|| ApiError::NotFound(format!("job {id} does not exist")))
 }
 
 /// Get one job: status, progress with ETA, latest metrics, result or error.

@@ -6,8 +6,10 @@ pub mod dashboard;
 pub mod envs;
 pub mod error;
 pub mod jobs;
+mod lookup;
 pub mod origin;
 pub mod predict;
+pub mod predictor_cache;
 pub mod stream;
 
 use std::net::SocketAddr;
@@ -116,7 +118,7 @@ pub struct Shared {
     pub store: Store,
     pub notifier: Arc<dyn Notifier>,
     pub control: Arc<JobControl>,
-    pub predictors: Arc<predict::PredictorCache>,
+    pub predictors: Arc<predictor_cache::PredictorCache>,
     pub streams: Arc<stream::StreamSlots>,
     pub config: Arc<ServiceConfig>,
 }
@@ -279,7 +281,7 @@ impl Server {
             store,
             notifier,
             control: control.clone(),
-            predictors: Arc::new(predict::PredictorCache::new(
+            predictors: Arc::new(predictor_cache::PredictorCache::new(
                 config.predictor_cache_bytes,
                 16,
             )),

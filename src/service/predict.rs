@@ -1,11 +1,6 @@
 //! `POST /predict`: calibrated value intervals `[V(s) - q sigma(s), V(s) + q sigma(s)]` and the
 //! policy's action for posted states, from a job's checkpoint (the latest by default).
 
-use std::collections::{HashMap, HashSet};
-use std::future::Future;
-use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
-
 use axum::extract::State;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
@@ -13,13 +8,10 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
 use super::AppState;
-use super::calibrations::check_alpha;
 use super::error::{ApiError, ApiJson, Problem, responses};
-use super::jobs::find_job;
-use crate::agent::certify::{Certification, CertifiedLevel, CertifiedQuantiles};
-use crate::agent::checkpoint::Checkpoint;
-use crate::agent::inference::{Prediction, Predictor};
-use crate::store::StoreError;
+use super::lookup::{check_alpha, find_job};
+use super::predictor_cache::{certified, latest_checkpoint, predictor};
+use crate::agent::inference::{IntervalSource, Prediction};
 use crate::store::calibrations::CalibrationId;
 use crate::store::jobs::JobId;
 
@@ -88,349 +80,41 @@ pub struct CalibrationUsed {
     pub test_coverage_high: Option<f64>,
 }
 
-/// A certified calibration ready to serve any alpha: its scores sorted once, and each level
-/// (q-hat, test coverage, Clopper-Pearson interval, median width) computed once per alpha.
-struct Certified {
-    id: CalibrationId,
-    quantiles: CertifiedQuantiles,
-    levels: Mutex<HashMap<u64, CertifiedLevel>>,
-}
-
-/// Alphas whose levels a certification keeps; a client sweeping more is served, uncached.
-const LEVELS_KEPT: usize = 256;
-
-impl Certified {
-    fn level(&self, alpha: f64) -> CertifiedLevel {
-        let key = alpha.to_bits();
-        if let Some(level) = self.levels().get(&key) {
-            return level.clone();
+impl CalibrationUsed {
+    /// What a response says of its intervals' source (`calibration_id`: the certified
+    /// calibration's, when that is the source).
+    fn new(source: IntervalSource, calibration_id: Option<CalibrationId>) -> CalibrationUsed {
+        match source {
+            IntervalSource::Certified(level) => CalibrationUsed {
+                kind: CalibrationKind::Certified,
+                alpha: level.alpha,
+                q_hat: level.q_hat,
+                n: Some(level.n),
+                calibration_id,
+                test_coverage: level.test_coverage,
+                test_coverage_low: level.test_coverage_low,
+                test_coverage_high: level.test_coverage_high,
+            },
+            IntervalSource::Online { alpha, q_hat, n } => CalibrationUsed {
+                kind: if q_hat.is_some() {
+                    CalibrationKind::Online
+                } else {
+                    CalibrationKind::None
+                },
+                alpha,
+                q_hat,
+                n,
+                calibration_id: None,
+                test_coverage: None,
+                test_coverage_low: None,
+                test_coverage_high: None,
+            },
         }
-        let level = self.quantiles.level(alpha);
-        let mut levels = self.levels();
-        if levels.len() < LEVELS_KEPT {
-            levels.insert(key, level.clone());
-        }
-        level
-    }
-
-    fn levels(&self) -> std::sync::MutexGuard<'_, HashMap<u64, CertifiedLevel>> {
-        lock(&self.levels)
-    }
-}
-
-/// What /predict keeps between requests, so that one asks the store only when something may
-/// have changed, and never once per request in flight:
-/// - decoded checkpoints by (job, checkpoint), as many as fit in a byte budget (a 4096-wide
-///   model holds hundreds of MB, a preset's tens of KB), evicted by quick_cache's
-///   S3-FIFO-like policy;
-/// - which checkpoint is a job's latest, and which certification a checkpoint has, read again
-///   in the background every [`LATEST_TTL`] (a running job takes a new checkpoint at each
-///   evaluation, seconds apart; a certification takes seconds); only what was found is kept,
-///   so that a first checkpoint or a certification serves from the moment it is stored;
-/// - certifications by id, each parsed and sorted once.
-///
-/// Concurrent misses of one key share one load (quick_cache's and moka's single flight), and
-/// a known key is refreshed by one task while requests go on with what it held.
-pub struct PredictorCache {
-    predictors: quick_cache::sync::Cache<(JobId, i64), Arc<Predictor>, PredictorBytes>,
-    latest: Refreshed<JobId, i64>,
-    certified_id: Refreshed<(JobId, i64), CalibrationId>,
-    certifications: moka::future::Cache<CalibrationId, Arc<Certified>>,
-}
-
-/// Store lookups that go stale: each value is served as it is for [`LATEST_TTL`], then still
-/// served while one background task per key reads it again, so that no request waits for the
-/// store once a key is known (only the first requests of a key wait, sharing one read). A
-/// value the store no longer has is dropped by its refresh; a failed refresh keeps the old one
-/// and is tried again by the next request.
-struct Refreshed<K, V> {
-    entries: moka::future::Cache<K, Timed<V>>,
-    refreshing: Arc<Mutex<HashSet<K>>>,
-}
-
-#[derive(Clone)]
-struct Timed<V> {
-    value: V,
-    read: Instant,
-}
-
-/// Keys not asked for this long leave a [`Refreshed`] (a finished job's checkpoint stops
-/// being refreshed).
-const IDLE: Duration = Duration::from_secs(300);
-
-impl<K, V> Refreshed<K, V>
-where
-    K: std::hash::Hash + Eq + Clone + Send + Sync + 'static,
-    V: Clone + Send + Sync + 'static,
-{
-    fn new(capacity: u64) -> Refreshed<K, V> {
-        Refreshed {
-            entries: moka::future::Cache::builder()
-                .max_capacity(capacity)
-                .time_to_idle(IDLE)
-                .build(),
-            refreshing: Arc::default(),
-        }
-    }
-
-    /// `key`'s value, read with `load` when it is not held (None when the store has none).
-    async fn get<L, F>(&self, key: K, load: L) -> Result<Option<V>, ApiError>
-    where
-        L: FnOnce() -> F,
-        F: Future<Output = Result<Option<V>, StoreError>> + Send + 'static,
-    {
-        if let Some(held) = self.entries.get(&key).await {
-            if held.read.elapsed() >= LATEST_TTL && self.start_refresh(&key) {
-                let (entries, refreshing, read) =
-                    (self.entries.clone(), self.refreshing.clone(), load());
-                tokio::spawn(async move {
-                    match read.await {
-                        Ok(Some(value)) => {
-                            let read = Instant::now();
-                            entries.insert(key.clone(), Timed { value, read }).await
-                        }
-                        Ok(None) => entries.invalidate(&key).await,
-                        Err(e) => tracing::warn!("refreshing a /predict lookup: {e}"),
-                    }
-                    lock(&refreshing).remove(&key);
-                });
-            }
-            return Ok(Some(held.value));
-        }
-        let read = load();
-        let timed = found(&self.entries, key, async move {
-            let value = read.await?;
-            Ok(value.map(|value| Timed {
-                value,
-                read: Instant::now(),
-            }))
-        })
-        .await?;
-        Ok(timed.map(|t| t.value))
-    }
-
-    /// Whether this caller is the one to refresh `key` (none is in flight).
-    fn start_refresh(&self, key: &K) -> bool {
-        lock(&self.refreshing).insert(key.clone())
-    }
-}
-
-fn lock<T>(mutex: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
-    mutex.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-/// A predictor's weight in the cache: its bytes.
-#[derive(Clone)]
-struct PredictorBytes;
-
-impl quick_cache::Weighter<(JobId, i64), Arc<Predictor>> for PredictorBytes {
-    fn weight(&self, _key: &(JobId, i64), predictor: &Arc<Predictor>) -> u64 {
-        predictor.memory_bytes().max(1)
     }
 }
 
 /// Multiply-adds a request may take on its async thread (about a millisecond).
 const INLINE_WORK: u64 = 1 << 20;
-
-/// How long "the latest checkpoint of job j is n" and "checkpoint n has certification c" are
-/// served before they are read again (in the background: see [`Refreshed`]).
-const LATEST_TTL: Duration = Duration::from_millis(250);
-
-impl PredictorCache {
-    /// A cache of at most `max_bytes` of predictors, and `capacity` certifications (each holds
-    /// every drawn state of its certification).
-    pub fn new(max_bytes: u64, capacity: usize) -> PredictorCache {
-        let keys = capacity as u64 * 64;
-        PredictorCache {
-            predictors: quick_cache::sync::Cache::with_weighter(
-                capacity,
-                max_bytes,
-                PredictorBytes,
-            ),
-            latest: Refreshed::new(keys),
-            certified_id: Refreshed::new(keys),
-            certifications: moka::future::Cache::new(capacity as u64),
-        }
-    }
-
-    /// Bytes of the predictors held now.
-    pub fn bytes(&self) -> u64 {
-        self.predictors.weight()
-    }
-}
-
-/// Why a shared load put nothing in its cache.
-#[derive(Debug)]
-enum NotKept {
-    /// The store has none (yet): asked again next time.
-    Absent,
-    Failed(ApiError),
-}
-
-/// A load shared by concurrent requests failed: each of them gets the same error.
-fn shared(e: Arc<ApiError>) -> ApiError {
-    Arc::try_unwrap(e).unwrap_or_else(|e| ApiError::Internal(e.to_string()))
-}
-
-/// `key`'s value from `cache`, or from `load` (one load for all the requests that miss it at
-/// once); a value the store does not have is not kept.
-async fn found<K, V>(
-    cache: &moka::future::Cache<K, V>,
-    key: K,
-    load: impl Future<Output = Result<Option<V>, StoreError>>,
-) -> Result<Option<V>, ApiError>
-where
-    K: std::hash::Hash + Eq + Send + Sync + 'static,
-    V: Clone + Send + Sync + 'static,
-{
-    let loaded = cache
-        .try_get_with(key, async {
-            match load.await {
-                Ok(Some(value)) => Ok(value),
-                Ok(None) => Err(NotKept::Absent),
-                Err(e) => Err(NotKept::Failed(e.into())),
-            }
-        })
-        .await;
-    match loaded {
-        Ok(value) => Ok(Some(value)),
-        Err(e) => match Arc::try_unwrap(e) {
-            Ok(NotKept::Absent) => Ok(None),
-            Ok(NotKept::Failed(e)) => Err(e),
-            Err(e) => match &*e {
-                NotKept::Absent => Ok(None),
-                NotKept::Failed(e) => Err(ApiError::Internal(e.to_string())),
-            },
-        },
-    }
-}
-
-/// The latest checkpoint of a job, if it has one.
-async fn latest_checkpoint(state: &AppState, job_id: JobId) -> Result<Option<i64>, ApiError> {
-    let store = state.store.clone();
-    (state.predictors.latest)
-        .get(
-            job_id,
-            || async move { store.latest_checkpoint_n(job_id).await },
-        )
-        .await
-}
-
-/// The newest certified calibration of checkpoint `n` of a job, if any.
-async fn certified(
-    state: &AppState,
-    job_id: JobId,
-    n: i64,
-) -> Result<Option<Arc<Certified>>, ApiError> {
-    let cache = &state.predictors;
-    let store = state.store.clone();
-    let id = (cache.certified_id)
-        .get((job_id, n), || async move {
-            store.certified_calibration_id(job_id, n).await
-        })
-        .await?;
-    let Some(id) = id else {
-        return Ok(None);
-    };
-    let certified = cache
-        .certifications
-        .try_get_with(id, async {
-            let text = state
-                .store
-                .certification_json(id)
-                .await?
-                .ok_or_else(|| ApiError::Internal(format!("calibration {id} vanished")))?;
-            // Up to 200,000 drawn states to parse and sort: off the async threads.
-            let quantiles = tokio::task::spawn_blocking(move || {
-                serde_json::from_str::<Certification>(&text).map(|c| c.quantiles())
-            })
-            .await
-            .map_err(|e| ApiError::Internal(e.to_string()))?
-            .map_err(|e| ApiError::Internal(format!("calibration {id}: {e}")))?;
-            Ok::<_, ApiError>(Arc::new(Certified {
-                id,
-                quantiles,
-                levels: Mutex::default(),
-            }))
-        })
-        .await
-        .map_err(shared)?;
-    Ok(Some(certified))
-}
-
-/// The predictor of checkpoint `n` of a job, decoded once whatever the requests in flight.
-async fn predictor(state: &AppState, id: JobId, n: i64) -> Result<Arc<Predictor>, ApiError> {
-    state
-        .predictors
-        .predictors
-        .get_or_insert_async(&(id, n), async {
-            let Some(bytes) = state.store.checkpoint_data(id, n).await? else {
-                find_job(state, id).await?;
-                return Err(ApiError::NotFound(format!(
-                    "job {id} has no checkpoint {n}"
-                )));
-            };
-            let unreadable =
-                move |e| ApiError::Internal(format!("checkpoint {n} of job {id}: {e}"));
-            let checkpoint = tokio::task::spawn_blocking(move || Checkpoint::from_bytes(&bytes))
-                .await
-                .map_err(|e| ApiError::Internal(e.to_string()))?
-                .map_err(unreadable)?;
-            // A remote env's spaces shape the networks: this process may not know it yet.
-            super::envs::ensure_env_known(state, &checkpoint.config().env).await?;
-            let predictor =
-                tokio::task::spawn_blocking(move || Predictor::from_checkpoint(&checkpoint))
-                    .await
-                    .map_err(|e| ApiError::Internal(e.to_string()))?
-                    .map_err(unreadable)?;
-            // A predictor heavier than the whole budget is served but not kept.
-            Ok(Arc::new(predictor))
-        })
-        .await
-}
-
-/// The calibration a request is served with: the certified one when the checkpoint has one,
-/// else the training window's q-hat (at the job's alpha only).
-fn calibration_used(
-    predictor: &Predictor,
-    certified: Option<&Certified>,
-    alpha: Option<f64>,
-) -> Result<CalibrationUsed, ApiError> {
-    if let Some(certified) = certified {
-        let level = certified.level(alpha.unwrap_or(predictor.alpha));
-        return Ok(CalibrationUsed {
-            kind: CalibrationKind::Certified,
-            alpha: level.alpha,
-            q_hat: level.q_hat,
-            n: Some(level.n),
-            calibration_id: Some(certified.id),
-            test_coverage: level.test_coverage,
-            test_coverage_low: level.test_coverage_low,
-            test_coverage_high: level.test_coverage_high,
-        });
-    }
-    if let Some(alpha) = alpha {
-        return Err(ApiError::Unprocessable(format!(
-            "alpha {alpha} can be served only from a certified calibration, and this checkpoint \
-             has none yet; certify it with POST /jobs/{{id}}/calibrations"
-        )));
-    }
-    let q_hat = predictor.online_q_hat;
-    Ok(CalibrationUsed {
-        kind: if q_hat.is_some() {
-            CalibrationKind::Online
-        } else {
-            CalibrationKind::None
-        },
-        alpha: predictor.alpha,
-        q_hat,
-        n: predictor.online_n,
-        calibration_id: None,
-        test_coverage: None,
-        test_coverage_low: None,
-        test_coverage_high: None,
-    })
-}
 
 /// Value intervals and actions for states.
 ///
@@ -496,7 +180,17 @@ pub async fn predict(
         )));
     }
     let certified = certified(&state, id, n).await?;
-    let calibration = calibration_used(&predictor, certified.as_deref(), request.alpha)?;
+    let source = predictor
+        .interval_source(
+            certified.as_deref().map(|c| |alpha| c.level(alpha)),
+            request.alpha,
+        )
+        .map_err(|e| {
+            ApiError::Unprocessable(format!(
+                "{e}; certify it with POST /jobs/{{id}}/calibrations"
+            ))
+        })?;
+    let calibration = CalibrationUsed::new(source, certified.map(|c| c.id));
     let q = calibration.q_hat;
     // A small forward (the presets' models: tens of microseconds) is cheaper inline than a
     // thread hop; a large one would stall every request on this async thread, /health too.
@@ -515,95 +209,4 @@ pub async fn predict(
         calibration,
         predictions,
     }))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::agent::config::ConfigOverrides;
-    use crate::agent::trainer::Trainer;
-
-    fn predictor(hidden_dim: usize) -> Arc<Predictor> {
-        let config = ConfigOverrides {
-            env: Some("CartPole-v1".into()),
-            hidden_dim: Some(hidden_dim),
-            ..Default::default()
-        }
-        .resolve()
-        .unwrap();
-        let checkpoint = Trainer::new(config).unwrap().checkpoint().unwrap();
-        Arc::new(Predictor::from_checkpoint(&checkpoint).unwrap())
-    }
-
-    /// A stale value is served at once while one read refreshes it, however many requests
-    /// see it stale; a value the store lost is dropped by its refresh.
-    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-    async fn a_stale_lookup_is_served_while_one_read_refreshes_it() {
-        use std::sync::atomic::{AtomicU64, Ordering};
-        let cache: Refreshed<u8, u64> = Refreshed::new(16);
-        let reads = Arc::new(AtomicU64::new(0));
-        let gone = Arc::new(std::sync::atomic::AtomicBool::new(false));
-        let get = || {
-            let (reads, gone) = (reads.clone(), gone.clone());
-            cache.get(1, move || async move {
-                let n = reads.fetch_add(1, Ordering::SeqCst) + 1;
-                // A slow store: every request in the window sees the old value.
-                tokio::time::sleep(Duration::from_millis(100)).await;
-                Ok((!gone.load(Ordering::SeqCst)).then_some(n))
-            })
-        };
-        assert_eq!(get().await.unwrap(), Some(1));
-        tokio::time::sleep(LATEST_TTL).await;
-        let started = Instant::now();
-        for _ in 0..20 {
-            assert_eq!(get().await.unwrap(), Some(1), "the held value, not a wait");
-        }
-        assert!(
-            started.elapsed() < Duration::from_millis(100),
-            "no request waited"
-        );
-        wait_until(|| reads.load(Ordering::SeqCst) == 2).await;
-        wait_until(|| lock(&cache.refreshing).is_empty()).await;
-        assert_eq!(
-            get().await.unwrap(),
-            Some(2),
-            "refreshed once, for everybody"
-        );
-        gone.store(true, Ordering::SeqCst);
-        tokio::time::sleep(LATEST_TTL).await;
-        assert_eq!(get().await.unwrap(), Some(2));
-        wait_until(|| lock(&cache.refreshing).is_empty()).await;
-        assert_eq!(
-            get().await.unwrap(),
-            None,
-            "dropped, then read again: the store has none"
-        );
-        assert_eq!(reads.load(Ordering::SeqCst), 4);
-    }
-
-    async fn wait_until(condition: impl Fn() -> bool) {
-        let deadline = Instant::now() + Duration::from_secs(10);
-        while !condition() {
-            assert!(Instant::now() < deadline, "never happened");
-            tokio::time::sleep(Duration::from_millis(5)).await;
-        }
-    }
-
-    #[test]
-    fn the_cache_holds_predictors_up_to_its_bytes() {
-        let small = predictor(64);
-        let big = predictor(512);
-        let budget = 3 * small.memory_bytes();
-        assert!(big.memory_bytes() > budget);
-        let cache = PredictorCache::new(budget, 16);
-        for n in 0..10 {
-            cache.predictors.insert((JobId(1), n), small.clone());
-            assert!(cache.bytes() <= budget, "{} > {budget}", cache.bytes());
-        }
-        assert!(cache.predictors.len() <= 3);
-        // One heavier than the whole budget is not kept.
-        cache.predictors.insert((JobId(2), 1), big);
-        assert!(cache.predictors.get(&(JobId(2), 1)).is_none());
-        assert!(cache.bytes() <= budget);
-    }
 }

@@ -20,7 +20,7 @@ use utoipa_axum::routes;
 
 use super::AppState;
 use super::error::{ApiError, ApiPath, Problem, responses};
-use super::jobs::find_job;
+use super::lookup::find_job;
 use crate::events::StreamMessage;
 use crate::store::jobs::JobId;
 use crate::store::{JobStatus, Page};

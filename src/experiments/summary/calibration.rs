@@ -1,0 +1,266 @@
+//! The calibration comparison: every method and set, online on the same training streams.
+
+use super::{markdown, reward, serde_name};
+use crate::agent::config::{Calibration, PRESET_ENVS};
+use crate::agent::conformal::{CalibrationSet, OnlineRecord};
+use crate::agent::trainer::CalibrationReport;
+use crate::experiments::aggregate::{Stats, format_stats, stats};
+use crate::experiments::records::RunRecord;
+use crate::experiments::{Group, Results};
+
+/// How close online coverage must come to its target, and how rare infinite intervals must be,
+/// for a method to meet the calibration experiment's goal in a cell (env, alpha).
+const COVERAGE_GOAL: f64 = 0.02;
+const INFINITE_GOAL: f64 = 0.01;
+
+/// One method and set of the calibration comparison.
+pub(in crate::experiments) type Method = (Calibration, CalibrationSet);
+
+pub(in crate::experiments) fn methods() -> Vec<Method> {
+    Calibration::ALL
+        .into_iter()
+        .flat_map(|c| CalibrationSet::ALL.map(|s| (c, s)))
+        .collect()
+}
+
+/// The method as the config names it, e.g. "quantile_tracking, fifo".
+pub(in crate::experiments) fn method_name((calibration, set): Method) -> String {
+    format!("{}, {}", serde_name(&calibration), serde_name(&set))
+}
+
+/// A method's online record in each run of a group.
+pub(in crate::experiments) fn method_reports(
+    records: &[RunRecord],
+    method: Method,
+) -> Vec<&CalibrationReport> {
+    records
+        .iter()
+        .filter_map(|r| {
+            r.result
+                .calibrations
+                .iter()
+                .find(|c| (c.calibration, c.calibration_set) == method)
+        })
+        .collect()
+}
+
+/// Whether one run's record meets the goal at `target`, on the coverage a deployment sees.
+fn meets_goal(report: &CalibrationReport, target: f64) -> bool {
+    report
+        .online
+        .coverage_delayed
+        .is_some_and(|c| (c - target).abs() <= COVERAGE_GOAL)
+        && report.online.infinite_share.unwrap_or(1.0) <= INFINITE_GOAL
+}
+
+/// How one method did over a cell's runs.
+struct CellRecord<'a> {
+    reports: Vec<&'a CalibrationReport>,
+    target: f64,
+}
+
+impl CellRecord<'_> {
+    fn stats(&self, field: fn(&OnlineRecord) -> Option<f64>) -> Option<Stats> {
+        stats(self.reports.iter().filter_map(|r| field(&r.online)))
+    }
+
+    fn mean(&self, field: fn(&OnlineRecord) -> Option<f64>, decimals: usize) -> String {
+        self.stats(field)
+            .map_or("-".into(), |s| format!("{:.decimals$}", s.mean))
+    }
+
+    /// |mean deployable coverage - target|, infinite without data.
+    fn gap(&self) -> f64 {
+        self.stats(|o| o.coverage_delayed)
+            .map_or(f64::INFINITY, |c| (c.mean - self.target).abs())
+    }
+
+    fn infinite_share(&self) -> f64 {
+        self.stats(|o| o.infinite_share).map_or(1.0, |s| s.mean)
+    }
+
+    fn meets_goal(&self) -> bool {
+        self.gap() <= COVERAGE_GOAL && self.infinite_share() <= INFINITE_GOAL
+    }
+
+    fn median_width(&self) -> String {
+        let mut widths: Vec<f64> = self
+            .reports
+            .iter()
+            .map(|r| r.online.width_median.unwrap_or(f64::INFINITY))
+            .collect();
+        widths.sort_by(f64::total_cmp);
+        match crate::agent::conformal::percentile(&widths, 0.5) {
+            None => "-".into(),
+            Some(w) if w.is_finite() => format!("{w:.3}"),
+            Some(_) => "inf".into(),
+        }
+    }
+}
+
+/// The calibration comparison: first how far each method gets towards the goal over every
+/// (env, alpha), then each cell in full, then the training runs' rewards.
+pub(super) fn calibration(results: &Results) -> String {
+    let cells: Vec<&Group> = results
+        .groups
+        .iter()
+        .filter(|g| !g.records.is_empty())
+        .collect();
+    let mut goal_rows = Vec::new();
+    let mut detail_rows = Vec::new();
+    for method in methods() {
+        let records: Vec<CellRecord> = cells
+            .iter()
+            .map(|g| CellRecord {
+                reports: method_reports(&g.records, method),
+                target: 1.0 - g.records[0].config.alpha,
+            })
+            .collect();
+        let runs: Vec<(&CalibrationReport, f64)> = records
+            .iter()
+            .flat_map(|c| c.reports.iter().map(|r| (*r, c.target)))
+            .collect();
+        // Of any single run: how far a rerun at another seed may land.
+        let worst_run = |field: fn(&OnlineRecord) -> Option<f64>| {
+            runs.iter()
+                .map(|(r, target)| field(&r.online).map_or(f64::INFINITY, |c| (c - target).abs()))
+                .fold(0.0, f64::max)
+        };
+        let worst_gap = records.iter().map(CellRecord::gap).fold(0.0, f64::max);
+        let worst_infinite = records
+            .iter()
+            .map(CellRecord::infinite_share)
+            .fold(0.0, f64::max);
+        goal_rows.push(vec![
+            method_name(method),
+            format!(
+                "{}/{}",
+                records.iter().filter(|c| c.meets_goal()).count(),
+                records.len()
+            ),
+            format!(
+                "{}/{}",
+                runs.iter().filter(|(r, t)| meets_goal(r, *t)).count(),
+                runs.len()
+            ),
+            format!("{:.1}", 100.0 * worst_gap),
+            format!("{:.1}", 100.0 * worst_run(|o| o.coverage_delayed)),
+            format!("{:.1}", 100.0 * worst_run(|o| o.coverage)),
+            format!("{:.2}", 100.0 * worst_infinite),
+        ]);
+        for (g, c) in cells.iter().zip(&records) {
+            detail_rows.push(vec![
+                g.env.clone(),
+                format!("{:.2}", c.target),
+                method_name(method),
+                format_stats(c.stats(|o| o.coverage_delayed), 3),
+                format_stats(c.stats(|o| o.coverage), 3),
+                c.mean(|o| o.coverage_median, 3),
+                format!(
+                    "{} – {}",
+                    c.mean(|o| o.coverage_q25, 3),
+                    c.mean(|o| o.coverage_q75, 3)
+                ),
+                c.stats(|o| o.infinite_share)
+                    .map_or("-".into(), |i| format!("{:.2}", 100.0 * i.mean)),
+                c.median_width(),
+                c.mean(|o| Some(o.rollouts as f64), 0),
+                format!(
+                    "{}/{}",
+                    c.reports.iter().filter(|r| meets_goal(r, c.target)).count(),
+                    c.reports.len()
+                ),
+            ]);
+        }
+    }
+    // Cells env-major, as the runs were planned; the loop above went method-major.
+    detail_rows.sort_by_key(|row| {
+        let env = PRESET_ENVS
+            .iter()
+            .position(|e| *e == row[0])
+            .unwrap_or(usize::MAX);
+        (env, row[1].clone())
+    });
+    let rewards: Vec<Vec<String>> = cells
+        .iter()
+        .map(|g| {
+            vec![
+                g.env.clone(),
+                format!("{}", g.records[0].config.alpha),
+                format_stats(reward(&g.records), 1),
+                g.records.len().to_string(),
+            ]
+        })
+        .collect();
+    format!(
+        "## How far each method gets\n\nGoal in a cell (env, alpha): mean deployable coverage \
+         over seeds within ±{:.0} points of 1 - alpha, and at most {:.0}% of intervals infinite. \
+         Deployable: every tuple against the q in force when its rollout began, since a \
+         lambda-return is known only at its rollout's end. The per-tuple methods (aci, \
+         quantile_tracking) also have a sequential coverage, each tuple against the q that the \
+         targets before it left; those targets overlap its own, so it meets 1 - alpha by \
+         construction (agent::conformal::CalibrationMode) and is shown, not ranked.\n\n{}\n\
+         ## Every cell\n\nThe per-rollout median and IQR, and the infinite share, are of the \
+         sequential intervals (the same as the deployable ones for the window and the tracked \
+         window).\n\n{}\n## The training runs\n\n{}",
+        100.0 * COVERAGE_GOAL,
+        100.0 * INFINITE_GOAL,
+        markdown(
+            &[
+                "method, set",
+                "cells meeting the goal",
+                "runs meeting it",
+                "worst cell's gap (points)",
+                "worst run's gap (points)",
+                "worst run's sequential gap (points)",
+                "worst cell's infinite share (%)",
+            ],
+            &goal_rows
+        ),
+        markdown(
+            &[
+                "env",
+                "target",
+                "method, set",
+                "coverage, deployable",
+                "coverage, sequential",
+                "per-rollout median",
+                "per-rollout IQR",
+                "infinite (%)",
+                "median width",
+                "rollouts counted",
+                "seeds meeting the goal",
+            ],
+            &detail_rows
+        ),
+        markdown(&["env", "alpha", "Reward", "seeds"], &rewards),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_goal_is_met_on_the_deployable_coverage_with_few_infinite_intervals() {
+        let report = |sequential: f64, delayed: f64, infinite: f64| CalibrationReport {
+            calibration: Calibration::Aci,
+            calibration_set: CalibrationSet::Fifo,
+            online: OnlineRecord {
+                coverage: Some(sequential),
+                coverage_delayed: Some(delayed),
+                infinite_share: Some(infinite),
+                ..OnlineRecord::default()
+            },
+        };
+        assert!(meets_goal(&report(0.90, 0.885, 0.0), 0.9));
+        assert!(
+            !meets_goal(&report(0.90, 0.85, 0.0), 0.9),
+            "the sequential number does not count"
+        );
+        assert!(
+            !meets_goal(&report(0.90, 0.90, 0.02), 0.9),
+            "too many infinite intervals"
+        );
+    }
+}
