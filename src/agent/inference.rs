@@ -339,11 +339,7 @@ mod tests {
             test_coverage_high: None,
             median_width: None,
         };
-        let certified = |alpha| {
-            predictor
-                .interval_source(Some(|a| level(a)), alpha)
-                .unwrap()
-        };
+        let certified = |alpha| predictor.interval_source(Some(&level), alpha).unwrap();
         assert_eq!(
             certified(Some(0.05)),
             IntervalSource::Certified(level(0.05))
