@@ -538,58 +538,10 @@ impl TrainConfig {
                 message,
             });
         }
-        let reals = [
-            ("learning_rate", self.learning_rate, Real::above(0.0, 1.0)),
-            ("gamma", self.gamma, Real::above(0.0, 1.0)),
-            ("gae_lambda", self.gae_lambda, Real::within(0.0, 1.0)),
-            ("clip_range", self.clip_range, Real::between(0.0, 1.0)),
-            ("alpha", self.alpha, Real::between(0.0, 1.0)),
-            ("vf_coef", self.vf_coef, Real::within(0.0, 100.0)),
-            ("ent_coef", self.ent_coef, Real::within(0.0, 10.0)),
-            ("lambda", self.exploration_lambda, Real::within(0.0, 10.0)),
-            (
-                "max_grad_norm",
-                self.max_grad_norm,
-                Real::between(0.0, f64::INFINITY),
-            ),
-            ("aci_eta", self.aci_eta, Real::above(0.0, 1.0)),
-            ("tracking_lr", self.tracking_lr, Real::above(0.0, 10.0)),
-            (
-                "tracked_window_eta",
-                self.tracked_window_eta,
-                Real::above(0.0, 100.0),
-            ),
-        ];
-        for (field, value, range) in reals {
+        for (field, value, range) in self.real_fields() {
             range.check(field, value)?;
         }
-        let rollout = self.rollout_size() as u64;
-        let counts = [
-            ("total_steps", self.total_steps, 1, MAX_TOTAL_STEPS),
-            ("n_epochs", self.n_epochs as u64, 1, 100),
-            ("hidden_dim", self.hidden_dim as u64, 1, 4096),
-            ("n_envs", self.n_envs as u64, 1, 256),
-            ("n_steps", self.n_steps as u64, 1, 1_000_000),
-            // SB3 warns below 2 (advantage normalisation of one sample is undefined).
-            ("batch_size", self.batch_size as u64, 2, rollout.max(2)),
-            ("n_cal", self.n_cal as u64, 1, 1_000_000),
-            ("n_update", self.n_update as u64, 1, 1_000_000),
-            ("n_evaluations", self.n_evaluations as u64, 1, 10_000),
-            ("eval_episodes", self.eval_episodes as u64, 1, 10_000),
-            (
-                "certify_episodes",
-                self.certify_episodes as u64,
-                0,
-                MAX_EPISODES as u64,
-            ),
-            (
-                "certify_test_episodes",
-                self.certify_test_episodes as u64,
-                0,
-                MAX_EPISODES as u64,
-            ),
-        ];
-        for (field, value, min, max) in counts {
+        for (field, value, min, max) in self.count_fields() {
             if !(min..=max).contains(&value) {
                 return Err(ConfigError::Invalid {
                     field,
@@ -621,6 +573,110 @@ impl TrainConfig {
         }
         Ok(())
     }
+}
+
+impl TrainConfig {
+    /// The real fields, each with its value and allowed range.
+    fn real_fields(&self) -> [(&'static str, f64, Real); 12] {
+        [
+            ("learning_rate", self.learning_rate, Real::above(0.0, 1.0)),
+            ("gamma", self.gamma, Real::above(0.0, 1.0)),
+            ("gae_lambda", self.gae_lambda, Real::within(0.0, 1.0)),
+            ("clip_range", self.clip_range, Real::between(0.0, 1.0)),
+            ("alpha", self.alpha, Real::between(0.0, 1.0)),
+            ("vf_coef", self.vf_coef, Real::within(0.0, 100.0)),
+            ("ent_coef", self.ent_coef, Real::within(0.0, 10.0)),
+            ("lambda", self.exploration_lambda, Real::within(0.0, 10.0)),
+            (
+                "max_grad_norm",
+                self.max_grad_norm,
+                Real::between(0.0, f64::INFINITY),
+            ),
+            ("aci_eta", self.aci_eta, Real::above(0.0, 1.0)),
+            ("tracking_lr", self.tracking_lr, Real::above(0.0, 10.0)),
+            (
+                "tracked_window_eta",
+                self.tracked_window_eta,
+                Real::above(0.0, 100.0),
+            ),
+        ]
+    }
+
+    /// The integer fields, each with its value and allowed range [min, max].
+    fn count_fields(&self) -> [(&'static str, u64, u64, u64); 12] {
+        [
+            ("total_steps", self.total_steps, 1, MAX_TOTAL_STEPS),
+            ("n_epochs", self.n_epochs as u64, 1, 100),
+            ("hidden_dim", self.hidden_dim as u64, 1, 4096),
+            ("n_envs", self.n_envs as u64, 1, 256),
+            ("n_steps", self.n_steps as u64, 1, 1_000_000),
+            // SB3 warns below 2 (advantage normalisation of one sample is undefined).
+            (
+                "batch_size",
+                self.batch_size as u64,
+                2,
+                (self.rollout_size() as u64).max(2),
+            ),
+            ("n_cal", self.n_cal as u64, 1, 1_000_000),
+            ("n_update", self.n_update as u64, 1, 1_000_000),
+            ("n_evaluations", self.n_evaluations as u64, 1, 10_000),
+            ("eval_episodes", self.eval_episodes as u64, 1, 10_000),
+            (
+                "certify_episodes",
+                self.certify_episodes as u64,
+                0,
+                MAX_EPISODES as u64,
+            ),
+            (
+                "certify_test_episodes",
+                self.certify_test_episodes as u64,
+                0,
+                MAX_EPISODES as u64,
+            ),
+        ]
+    }
+}
+
+/// The range of a numeric field that does not depend on the rest of the config, as the OpenAPI
+/// schema states it (so that generated clients check it): what [`TrainConfig::validate`]
+/// enforces, read from the same tables.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FieldRange {
+    pub field: &'static str,
+    pub low: f64,
+    /// Whether `low` itself is allowed.
+    pub low_in: bool,
+    /// None: bounded by another field only (batch_size by the rollout, n_min by n_cal).
+    pub high: Option<f64>,
+    pub high_in: bool,
+}
+
+/// Every numeric field's fixed range.
+pub fn field_ranges() -> Vec<FieldRange> {
+    // The fixed bounds are the same in every config; a preset has the fields to read them from.
+    let any = TrainConfig::preset("CartPole-v1", Algorithm::CpPpo).expect("a preset");
+    let reals = any.real_fields().map(|(field, _, r)| FieldRange {
+        field,
+        low: r.low,
+        low_in: r.low_in,
+        high: r.high.is_finite().then_some(r.high),
+        high_in: r.high_in,
+    });
+    let counts = any.count_fields().map(|(field, _, min, max)| FieldRange {
+        field,
+        low: min as f64,
+        low_in: true,
+        high: (field != "batch_size").then_some(max as f64),
+        high_in: true,
+    });
+    let n_min = FieldRange {
+        field: "n_min",
+        low: 1.0,
+        low_in: true,
+        high: None,
+        high_in: true,
+    };
+    reals.into_iter().chain(counts).chain([n_min]).collect()
 }
 
 /// The allowed range of a real field: finite, between `low` and `high`, each end in or out.
@@ -705,6 +761,56 @@ impl ConfigOverrides {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// What the OpenAPI schema states of each field is what validation does at both ends.
+    #[test]
+    fn every_stated_range_is_the_one_validation_enforces() {
+        let counts: Vec<&str> = TrainConfig::preset("CartPole-v1", Algorithm::CpPpo)
+            .unwrap()
+            .count_fields()
+            .iter()
+            .map(|(field, ..)| *field)
+            .chain(["n_min"])
+            .collect();
+        let accepts = |field: &str, value: f64| {
+            // A base in which each field alone decides: n_min and batch_size at their least, no
+            // certification (which bounds gamma further).
+            let mut body = serde_json::json!({"env": "CartPole-v1", "n_min": 1,
+                "batch_size": 2, "certify_episodes": 0});
+            body[field] = if counts.contains(&field) {
+                serde_json::json!(value as i64)
+            } else {
+                serde_json::json!(value)
+            };
+            serde_json::from_value::<ConfigOverrides>(body)
+                .ok()
+                .is_some_and(|o| o.resolve().is_ok())
+        };
+        for range in field_ranges() {
+            let field = range.field;
+            let step = |x: f64| {
+                if counts.contains(&field) {
+                    1.0
+                } else {
+                    x.abs().max(1.0) * 1e-9
+                }
+            };
+            let low = range.low;
+            assert_eq!(accepts(field, low), range.low_in, "{field} at {low}");
+            assert!(!accepts(field, low - step(low)), "{field} below {low}");
+            assert!(accepts(field, low + step(low)), "{field} above {low}");
+            if let Some(high) = range.high {
+                assert_eq!(accepts(field, high), range.high_in, "{field} at {high}");
+                assert!(!accepts(field, high + step(high)), "{field} above {high}");
+                assert!(accepts(field, high - step(high)), "{field} below {high}");
+            }
+        }
+        assert_eq!(
+            field_ranges().len(),
+            25,
+            "every numeric field with a fixed bound"
+        );
+    }
 
     #[test]
     fn horizon_is_the_first_k_with_gamma_to_the_k_below_the_tolerance() {

@@ -27,11 +27,14 @@ pub fn router() -> OpenApiRouter<AppState> {
 #[serde(deny_unknown_fields)]
 pub struct CalibrationRequest {
     /// Checkpoint number; the job's latest when omitted.
+    #[schema(minimum = 1)]
     pub checkpoint: Option<i64>,
     /// Calibration episodes M_cal, 1 to 100000 (default: the job's `certify_episodes`, or
     /// 1000 when the job skipped its own certification).
+    #[schema(minimum = 1, maximum = 100000)]
     pub episodes: Option<usize>,
     /// Test episodes M_test, 0 to 100000 (default: the job's `certify_test_episodes`).
+    #[schema(minimum = 0, maximum = 100000)]
     pub test_episodes: Option<usize>,
     /// Seed of the episodes (default: the job's seed).
     pub seed: Option<u64>,
@@ -125,6 +128,7 @@ pub async fn request_calibration(
 pub struct CalibrationsQuery {
     /// Read every succeeded certification at this miscoverage rate too, in (0, 1)
     /// (`certification` is always at the job's alpha).
+    #[param(exclusive_minimum = 0.0, exclusive_maximum = 1.0)]
     pub alpha: Option<f64>,
 }
 

@@ -156,7 +156,56 @@ fn routes() -> (Router<AppState>, Router<AppState>, utoipa::openapi::OpenApi) {
         .split_for_parts();
     let (stream, stream_doc) = stream::router().split_for_parts();
     openapi.merge(stream_doc);
+    state_config_ranges(&mut openapi);
     (timed, stream, openapi)
+}
+
+/// Writes every numeric config field's allowed range (`agent::config::field_ranges`, what
+/// validation enforces) into the schemas of the config a job is posted with and shows, so
+/// that generated clients and schema-driven testers know what the API accepts.
+fn state_config_ranges(openapi: &mut utoipa::openapi::OpenApi) {
+    use utoipa::Number;
+    use utoipa::openapi::schema::{SchemaType, Type};
+    use utoipa::openapi::{RefOr, Schema};
+    let Some(components) = openapi.components.as_mut() else {
+        return;
+    };
+    // Integer fields' bounds as integers, real fields' as reals.
+    let number = |value: f64, integer: bool| {
+        if integer {
+            Number::UInt(value as usize)
+        } else {
+            Number::Float(value)
+        }
+    };
+    for name in ["ConfigOverrides", "TrainConfig"] {
+        let Some(RefOr::T(Schema::Object(config))) = components.schemas.get_mut(name) else {
+            continue;
+        };
+        for range in crate::agent::config::field_ranges() {
+            let Some(RefOr::T(Schema::Object(field))) = config.properties.get_mut(range.field)
+            else {
+                continue;
+            };
+            let integer = match &field.schema_type {
+                SchemaType::Type(t) => *t == Type::Integer,
+                SchemaType::Array(types) => types.contains(&Type::Integer),
+                SchemaType::AnyValue => false,
+            };
+            let low = number(range.low, integer);
+            (field.minimum, field.exclusive_minimum) = if range.low_in {
+                (Some(low), None)
+            } else {
+                (None, Some(low))
+            };
+            let high = range.high.map(|high| number(high, integer));
+            (field.maximum, field.exclusive_maximum) = if range.high_in {
+                (high, None)
+            } else {
+                (None, high)
+            };
+        }
+    }
 }
 
 /// The OpenAPI document of the service (what `cp-ppo openapi` prints).

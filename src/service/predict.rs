@@ -25,11 +25,14 @@ pub struct PredictRequest {
     #[schema(value_type = i64)]
     pub job_id: JobId,
     /// Checkpoint number; the latest when omitted (so a running job serves its newest model).
+    #[schema(minimum = 1)]
     pub checkpoint: Option<i64>,
     /// Observations, each as long as the env's observation space.
+    #[schema(min_items = 1)]
     pub states: Vec<Vec<f64>>,
     /// Miscoverage rate in (0, 1) of the intervals, served exactly from the checkpoint's
     /// certified calibration (a 422 when it has none); the job's alpha when omitted.
+    #[schema(exclusive_minimum = 0.0, exclusive_maximum = 1.0)]
     pub alpha: Option<f64>,
 }
 
