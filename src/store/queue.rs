@@ -846,8 +846,8 @@ mod tests {
         assert_eq!((job.status, job.attempts), (JobStatus::Succeeded, 1));
     }
 
-    /// A store that an older version left with work in its two queues moves that work to the
-    /// tasks, leases and all, when it migrates.
+    /// A store that an older version left with work in its job and calibration queues moves
+    /// that work to the tasks, leases and all, when it migrates.
     #[tokio::test]
     async fn the_work_of_the_older_queues_moves_to_the_tasks() {
         let dir = tempfile::tempdir().unwrap();
