@@ -143,6 +143,8 @@ config_fields! {
     @overrides #[schema(value_type = Option<Object>)]
     env_options: EnvOptions,
     algorithm: Algorithm,
+    // Every u64: not int64's range, which utoipa's format would state.
+    #[schema(format = "uint64", minimum = 0, maximum = 18446744073709551615_u64)]
     seed: u64,
     total_steps: u64,
     // --- PPO (Table 2, upper half) ---

@@ -37,6 +37,8 @@ pub struct CalibrationRequest {
     #[schema(minimum = 0, maximum = 100000)]
     pub test_episodes: Option<usize>,
     /// Seed of the episodes (default: the job's seed).
+    // Every u64: not int64's range, which utoipa's format would state.
+    #[schema(format = "uint64", minimum = 0, maximum = 18446744073709551615_u64)]
     pub seed: Option<u64>,
 }
 

@@ -444,13 +444,7 @@ mod tests {
     use super::*;
     use crate::agent::trainer::TrainResult;
     use crate::store::StoreOptions;
-    use crate::store::testing::{checkpoint, store_with_a_running_job};
-
-    const OPTIONS: CertifyOptions = CertifyOptions {
-        episodes: 10,
-        test_episodes: 5,
-        seed: 0,
-    };
+    use crate::store::testing::{CERTIFY, checkpoint, store_with_a_running_job};
 
     #[tokio::test]
     async fn the_same_certification_is_queued_once_and_the_queue_is_bounded() {
@@ -463,11 +457,11 @@ mod tests {
             .end_training(lease, &TrainResult::default(), None)
             .await
             .unwrap();
-        let first = store.request_calibration(id, 1, &OPTIONS, 1).await.unwrap();
+        let first = store.request_calibration(id, 1, &CERTIFY, 1).await.unwrap();
         assert!(first.created && !first.record.at_job_end);
-        let again = store.request_calibration(id, 1, &OPTIONS, 1).await.unwrap();
+        let again = store.request_calibration(id, 1, &CERTIFY, 1).await.unwrap();
         assert_eq!((again.created, again.record.id), (false, first.record.id));
-        let other = CertifyOptions { seed: 1, ..OPTIONS };
+        let other = CertifyOptions { seed: 1, ..CERTIFY };
         assert!(matches!(
             store.request_calibration(id, 1, &other, 1).await,
             Err(StoreError::QueueFull {
@@ -476,7 +470,7 @@ mod tests {
             })
         ));
         assert!(matches!(
-            store.request_calibration(id, 2, &OPTIONS, 10).await,
+            store.request_calibration(id, 2, &CERTIFY, 10).await,
             Err(StoreError::NoCheckpoint(job, 2)) if job == id
         ));
     }

@@ -466,7 +466,7 @@ mod tests {
     use super::*;
     use crate::agent::config::Algorithm;
     use crate::store::StoreOptions;
-    use crate::store::testing::{checkpoint, store_with_a_running_job};
+    use crate::store::testing::{CERTIFY, checkpoint, store_with_a_running_job};
 
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
     async fn concurrent_posts_with_one_idempotency_key_make_one_job() {
@@ -510,13 +510,8 @@ mod tests {
             .end_task(lease, JobStatus::Failed, Some("x"))
             .await
             .unwrap();
-        let options = CertifyOptions {
-            episodes: 10,
-            test_episodes: 0,
-            seed: 0,
-        };
         store
-            .request_calibration(id, 1, &options, 10)
+            .request_calibration(id, 1, &CERTIFY, 10)
             .await
             .unwrap();
         assert_eq!(

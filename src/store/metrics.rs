@@ -213,9 +213,8 @@ impl Store {
 
 #[cfg(test)]
 mod tests {
-    use crate::agent::certify::CertifyOptions;
     use crate::store::StoreOptions;
-    use crate::store::testing::{checkpoint, store_with_a_running_job};
+    use crate::store::testing::{CERTIFY, checkpoint, store_with_a_running_job};
 
     #[tokio::test]
     async fn retention_keeps_the_newest_and_those_a_calibration_refers_to() {
@@ -234,13 +233,8 @@ mod tests {
             |list: Vec<super::CheckpointInfo>| list.iter().map(|c| c.n).collect::<Vec<_>>();
         assert_eq!(numbers(store.checkpoints(id).await.unwrap()), [2, 3]);
         // A calibration of checkpoint 2 keeps it past its turn.
-        let options = CertifyOptions {
-            episodes: 10,
-            test_episodes: 0,
-            seed: 0,
-        };
         store
-            .request_calibration(id, 2, &options, 10)
+            .request_calibration(id, 2, &CERTIFY, 10)
             .await
             .unwrap();
         for step in 4..=6 {

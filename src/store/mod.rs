@@ -509,6 +509,7 @@ pub(crate) mod testing {
     use super::metrics::NewCheckpoint;
     use super::queue::Lease;
     use super::{Store, StoreOptions};
+    use crate::agent::certify::CertifyOptions;
     use crate::agent::config::{Algorithm, TrainConfig};
 
     /// One CP-PPO CartPole job, claimed by worker "a": running.
@@ -533,6 +534,13 @@ pub(crate) mod testing {
             ..StoreOptions::default()
         }
     }
+
+    /// A small certification: 10 calibration and 5 test episodes.
+    pub(crate) const CERTIFY: CertifyOptions = CertifyOptions {
+        episodes: 10,
+        test_episodes: 5,
+        seed: 0,
+    };
 
     pub(crate) fn checkpoint(step: u64) -> NewCheckpoint<'static> {
         NewCheckpoint {

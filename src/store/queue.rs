@@ -517,18 +517,11 @@ pub(super) async fn cancel_queued_stages(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::agent::certify::CertifyOptions;
     use crate::agent::config::{Algorithm, TrainConfig};
     use crate::agent::trainer::{MetricPoint, TrainResult};
     use crate::store::jobs::{CancelOutcome, TrainingEnd};
-    use crate::store::testing::{checkpoint, ending_leases, store_with_a_running_job};
+    use crate::store::testing::{CERTIFY, checkpoint, ending_leases, store_with_a_running_job};
     use crate::store::{Dialect, StoreOptions};
-
-    const OPTIONS: CertifyOptions = CertifyOptions {
-        episodes: 10,
-        test_episodes: 5,
-        seed: 0,
-    };
 
     fn point(step: u64) -> MetricPoint {
         MetricPoint {
@@ -545,7 +538,7 @@ mod tests {
             .await
             .unwrap();
         match store
-            .end_training(lease, &TrainResult::default(), Some(&OPTIONS))
+            .end_training(lease, &TrainResult::default(), Some(&CERTIFY))
             .await
             .unwrap()
         {
@@ -798,7 +791,7 @@ mod tests {
         assert!(store.claim("a").await.unwrap().is_none());
         // Asking for the same certification again queues a new one, not the dead row.
         let asked = store
-            .request_calibration(id, 1, &OPTIONS, 10)
+            .request_calibration(id, 1, &CERTIFY, 10)
             .await
             .unwrap();
         assert!(asked.created && asked.record.id != calibration);
@@ -817,7 +810,7 @@ mod tests {
             .await
             .unwrap();
         let asked = store
-            .request_calibration(id, 1, &OPTIONS, 10)
+            .request_calibration(id, 1, &CERTIFY, 10)
             .await
             .unwrap();
         let old = store.claim("a").await.unwrap().unwrap();

@@ -330,7 +330,7 @@ fn worker_loop(ctx: &WorkerContext, worker: &str) {
 
 /// Why a task failed, typed until its record turns it into the sentence a user reads.
 #[derive(Debug, thiserror::Error)]
-pub enum TaskError {
+enum TaskError {
     #[error("the env {0} is neither built in nor registered (was its registration deleted?)")]
     EnvUnknown(String),
     #[error("remote env {env}: {message}")]
@@ -362,7 +362,7 @@ impl TaskError {
 }
 
 /// How a task's run ended, as far as the worker is concerned (a failure is a [`TaskError`]).
-pub(crate) enum TaskEnd {
+enum TaskEnd {
     Trained {
         result: Box<TrainResult>,
         /// The job's own certification of its final checkpoint, when it has one.

@@ -366,7 +366,7 @@ export interface components {
             /** @description Test episodes M_test, 0 to 100000 (default: the job's `certify_test_episodes`). */
             test_episodes?: number | null;
             /**
-             * Format: int64
+             * Format: uint64
              * @description Seed of the episodes (default: the job's seed).
              */
             seed?: number | null;
@@ -494,7 +494,7 @@ export interface components {
              */
             env_options?: Record<string, never> | null;
             algorithm?: components["schemas"]["Algorithm"] | null;
-            /** Format: int64 */
+            /** Format: uint64 */
             seed?: number | null;
             /** Format: int64 */
             total_steps?: number | null;
@@ -1014,7 +1014,7 @@ export interface components {
              */
             env_options?: Record<string, never>;
             algorithm: components["schemas"]["Algorithm"];
-            /** Format: int64 */
+            /** Format: uint64 */
             seed: number;
             /** Format: int64 */
             total_steps: number;
