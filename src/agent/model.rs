@@ -374,9 +374,11 @@ impl HostLinear {
     /// `x W + b` for `rows` rows of `x`. Every output is summed in one order whatever the
     /// blocking: the bias, then `x_i w_i` for i = 0, 1, ... (so a row's outputs do not depend
     /// on the other rows of its batch, and the blocked and the plain loops agree bit for bit).
-    /// Blocks of [`BLOCK_ROWS`] rows (or the one row left) x [`BLOCK_OUTPUTS`] outputs keep
-    /// their sums in registers over the whole input, so each weight is loaded once per block
-    /// and no sum goes back to memory before it is done.
+    /// Blocks of [`BLOCK_ROWS`] rows x [`BLOCK_OUTPUTS`] outputs keep their sums in registers
+    /// over the whole input, so each weight is loaded once per block and no sum goes back to
+    /// memory before it is done. A row left over (a single state's forward, /predict's) takes
+    /// [`WIDE_OUTPUTS`] outputs at once: its sums are independent chains, so the adds do not
+    /// wait on each other's latency.
     fn forward(&self, x: &[f32], rows: usize) -> Vec<f32> {
         let d_out = self.bias.len();
         let d_in = self.weight.len() / d_out;
@@ -385,10 +387,16 @@ impl HostLinear {
         let blocked_outputs = d_out - d_out % BLOCK_OUTPUTS;
         for o in (0..blocked_outputs).step_by(BLOCK_OUTPUTS) {
             for r in (0..blocked_rows).step_by(BLOCK_ROWS) {
-                self.block::<BLOCK_ROWS>(x, &mut out, r, o, d_in);
+                self.block::<BLOCK_ROWS, BLOCK_OUTPUTS>(x, &mut out, r, o, d_in);
             }
-            for r in blocked_rows..rows {
-                self.block::<1>(x, &mut out, r, o, d_in);
+        }
+        let wide_outputs = d_out - d_out % WIDE_OUTPUTS;
+        for r in blocked_rows..rows {
+            for o in (0..wide_outputs).step_by(WIDE_OUTPUTS) {
+                self.block::<1, WIDE_OUTPUTS>(x, &mut out, r, o, d_in);
+            }
+            for o in (wide_outputs..blocked_outputs).step_by(BLOCK_OUTPUTS) {
+                self.block::<1, BLOCK_OUTPUTS>(x, &mut out, r, o, d_in);
             }
         }
         // The outputs past the last whole block (a policy's or a value's head), row by row.
@@ -405,17 +413,22 @@ impl HostLinear {
         out
     }
 
-    /// Outputs `o..o + BLOCK_OUTPUTS` of rows `r..r + R`.
+    /// Outputs `o..o + O` of rows `r..r + R`.
     #[inline(always)]
-    fn block<const R: usize>(&self, x: &[f32], out: &mut [f32], r: usize, o: usize, d_in: usize) {
+    fn block<const R: usize, const O: usize>(
+        &self,
+        x: &[f32],
+        out: &mut [f32],
+        r: usize,
+        o: usize,
+        d_in: usize,
+    ) {
         let d_out = self.bias.len();
-        let bias: [f32; BLOCK_OUTPUTS] = self.bias[o..o + BLOCK_OUTPUTS].try_into().unwrap();
+        let bias: [f32; O] = self.bias[o..o + O].try_into().unwrap();
         let mut acc = [bias; R];
         for i in 0..d_in {
             let start = i * d_out + o;
-            let w: &[f32; BLOCK_OUTPUTS] = self.weight[start..start + BLOCK_OUTPUTS]
-                .try_into()
-                .unwrap();
+            let w: &[f32; O] = self.weight[start..start + O].try_into().unwrap();
             for (k, sums) in acc.iter_mut().enumerate() {
                 let xi = x[(r + k) * d_in + i];
                 for (a, &wj) in sums.iter_mut().zip(w) {
@@ -425,7 +438,7 @@ impl HostLinear {
         }
         for (k, sums) in acc.iter().enumerate() {
             let start = (r + k) * d_out + o;
-            out[start..start + BLOCK_OUTPUTS].copy_from_slice(sums);
+            out[start..start + O].copy_from_slice(sums);
         }
     }
 }
@@ -433,6 +446,8 @@ impl HostLinear {
 /// Rows and outputs of a block of [`HostLinear::forward`]: 32 sums, eight SSE registers.
 const BLOCK_ROWS: usize = 4;
 const BLOCK_OUTPUTS: usize = 8;
+/// Outputs of a single row's block: 32 sums again, as eight independent chains.
+const WIDE_OUTPUTS: usize = 32;
 
 /// A float tensor's values, row-major, on the host.
 pub fn to_host<const D: usize>(t: Tensor<D>) -> Vec<f32> {
@@ -639,7 +654,15 @@ mod tests {
     #[test]
     fn a_blocked_layer_sums_every_output_as_the_plain_loop_does() {
         let mut rng = ChaCha8Rng::seed_from_u64(6);
-        for (d_in, d_out, rows) in [(4, 64, 16), (64, 2, 5), (7, 19, 9), (64, 64, 1), (3, 8, 4)] {
+        for (d_in, d_out, rows) in [
+            (4, 64, 16),
+            (64, 2, 5),
+            (7, 19, 9),
+            (64, 64, 1),
+            (3, 8, 4),
+            (5, 45, 7),
+            (64, 256, 1),
+        ] {
             let mut values =
                 |n: usize| -> Vec<f32> { (0..n).map(|_| rng.random_range(-2.0..2.0)).collect() };
             let layer = HostLinear {
