@@ -442,21 +442,12 @@ impl TryFrom<CalibrationRow> for CalibrationRecord {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::agent::trainer::TrainResult;
     use crate::store::StoreOptions;
-    use crate::store::testing::{CERTIFY, checkpoint, store_with_a_running_job};
+    use crate::store::testing::{CERTIFY, store_with_a_finished_job};
 
     #[tokio::test]
     async fn the_same_certification_is_queued_once_and_the_queue_is_bounded() {
-        let (store, id, lease, _dir) = store_with_a_running_job(StoreOptions::default()).await;
-        store
-            .record_progress(lease, &[], 0.0, Some(checkpoint(64)))
-            .await
-            .unwrap();
-        store
-            .end_training(lease, &TrainResult::default(), None)
-            .await
-            .unwrap();
+        let (store, id, _dir) = store_with_a_finished_job(StoreOptions::default()).await;
         let first = store.request_calibration(id, 1, &CERTIFY, 1).await.unwrap();
         assert!(first.created && !first.record.at_job_end);
         let again = store.request_calibration(id, 1, &CERTIFY, 1).await.unwrap();

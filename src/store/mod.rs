@@ -511,6 +511,7 @@ pub(crate) mod testing {
     use super::{Store, StoreOptions};
     use crate::agent::certify::CertifyOptions;
     use crate::agent::config::{Algorithm, TrainConfig};
+    use crate::agent::trainer::TrainResult;
 
     /// One CP-PPO CartPole job, claimed by worker "a": running.
     pub(crate) async fn store_with_a_running_job(
@@ -525,6 +526,22 @@ pub(crate) mod testing {
         let claimed = store.claim("a").await.unwrap().unwrap();
         assert_eq!(claimed.job_id, job.id);
         (store, job.id, claimed.lease, dir)
+    }
+
+    /// One job trained to its end with checkpoint 1 (at step 64) and nothing certified.
+    pub(crate) async fn store_with_a_finished_job(
+        options: StoreOptions,
+    ) -> (Store, JobId, tempfile::TempDir) {
+        let (store, id, lease, dir) = store_with_a_running_job(options).await;
+        store
+            .record_progress(lease, &[], 0.0, Some(checkpoint(64)))
+            .await
+            .unwrap();
+        store
+            .end_training(lease, &TrainResult::default(), None)
+            .await
+            .unwrap();
+        (store, id, dir)
     }
 
     /// Leases that end at once: a claimed task is as if its worker had died.

@@ -520,7 +520,9 @@ mod tests {
     use crate::agent::config::{Algorithm, TrainConfig};
     use crate::agent::trainer::{MetricPoint, TrainResult};
     use crate::store::jobs::{CancelOutcome, TrainingEnd};
-    use crate::store::testing::{CERTIFY, checkpoint, ending_leases, store_with_a_running_job};
+    use crate::store::testing::{
+        CERTIFY, checkpoint, ending_leases, store_with_a_finished_job, store_with_a_running_job,
+    };
     use crate::store::{Dialect, StoreOptions};
 
     fn point(step: u64) -> MetricPoint {
@@ -800,15 +802,7 @@ mod tests {
 
     #[tokio::test]
     async fn a_certification_whose_lease_ended_is_requeued_and_its_old_worker_refused() {
-        let (store, id, lease, _dir) = store_with_a_running_job(ending_leases()).await;
-        store
-            .record_progress(lease, &[], 0.0, Some(checkpoint(64)))
-            .await
-            .unwrap();
-        store
-            .end_training(lease, &TrainResult::default(), None)
-            .await
-            .unwrap();
+        let (store, id, _dir) = store_with_a_finished_job(ending_leases()).await;
         let asked = store
             .request_calibration(id, 1, &CERTIFY, 10)
             .await
