@@ -68,6 +68,24 @@ pub fn paired(baseline: &[(u64, f64)], treatment: &[(u64, f64)]) -> Option<Diffe
     t_test(n, base, mean, (var / n as f64).sqrt(), (n - 1) as f64)
 }
 
+/// Holm's step-down adjustment of the p-values of several comparisons made at once: the
+/// i-th smallest is multiplied by (m - i + 1), the results made non-decreasing in that order
+/// and capped at 1. It keeps the chance of any false rejection at the level, whatever the
+/// dependence between the tests. A NaN (a test that could not be made) stays NaN and does not
+/// count among the m.
+pub fn holm(p: &[f64]) -> Vec<f64> {
+    let mut order: Vec<usize> = (0..p.len()).filter(|&i| !p[i].is_nan()).collect();
+    order.sort_by(|&a, &b| p[a].total_cmp(&p[b]));
+    let m = order.len();
+    let mut adjusted = vec![f64::NAN; p.len()];
+    let mut running = 0.0f64;
+    for (rank, &i) in order.iter().enumerate() {
+        running = running.max(((m - rank) as f64 * p[i]).min(1.0));
+        adjusted[i] = running;
+    }
+    adjusted
+}
+
 /// Welch's t-test of `mean(treatment) - mean(baseline)` for unpaired samples (different
 /// implementations share no seeds). None unless both have two values.
 pub fn welch(baseline: &[f64], treatment: &[f64]) -> Option<Difference> {
@@ -154,6 +172,22 @@ pub fn iqm_stratified(strata: &[Vec<f64>]) -> Option<Estimate> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn holm_multiplies_the_smallest_by_m_and_keeps_the_order() {
+        // m = 4 (the NaN apart): 0.01 x 4, 0.03 x 3, 0.04 x 2 = 0.08 raised to 0.09 (the order
+        // is kept), 0.9 x 1.
+        let adjusted = holm(&[0.04, 0.01, f64::NAN, 0.03, 0.9]);
+        let want = [0.09, 0.04, f64::NAN, 0.09, 0.9];
+        for (got, want) in adjusted.iter().zip(want) {
+            assert!(
+                (got.is_nan() && want.is_nan()) || (got - want).abs() < 1e-12,
+                "{adjusted:?}"
+            );
+        }
+        assert_eq!(holm(&[0.5, 0.6]), [1.0, 1.0]);
+        assert!(holm(&[]).is_empty());
+    }
 
     #[test]
     fn a_paired_test_matches_the_textbook_values() {

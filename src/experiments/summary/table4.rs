@@ -4,7 +4,7 @@ use super::{
     INTERVAL_HEADER, interval_columns, markdown, paper_stats, records, reward, tick, variant_config,
 };
 use crate::experiments::aggregate::{delta_percent, format_delta, format_stats};
-use crate::experiments::inference::paired;
+use crate::experiments::inference::{Difference, holm, paired};
 use crate::experiments::{Results, paper};
 
 pub(super) fn table4(results: &Results) -> String {
@@ -15,13 +15,41 @@ pub(super) fn table4(results: &Results) -> String {
         "adaptive",
         "c2",
         "Reward",
-        "Delta vs (1) (%)",
+        "vs (1), paired by seed [95% CI]",
+        "p",
+        "p (Holm)",
         "paper Reward",
         "paper Delta vs (1) (%)",
     ];
     header.extend(INTERVAL_HEADER);
     header.push("seeds");
-    let baseline = results.groups.first().and_then(|g| reward(&g.records));
+    let by_seed = |key: &str| -> Vec<(u64, f64)> {
+        records(results, "Pendulum-v1", key)
+            .iter()
+            .map(|r| (r.config.seed, r.result.final_reward))
+            .collect()
+    };
+    // Every variant runs on the same seeds: each against (1), paired by seed, and the p-values
+    // adjusted for the comparisons made at once.
+    let against_first: Vec<Option<Difference>> = match results.groups.first() {
+        Some(first) => results
+            .groups
+            .iter()
+            .enumerate()
+            .map(|(i, g)| {
+                (i > 0)
+                    .then(|| paired(&by_seed(&first.variant.key), &by_seed(&g.variant.key)))
+                    .flatten()
+            })
+            .collect(),
+        None => Vec::new(),
+    };
+    let adjusted = holm(
+        &against_first
+            .iter()
+            .map(|d| d.as_ref().map_or(f64::NAN, |d| d.p))
+            .collect::<Vec<_>>(),
+    );
     let paper_baseline = results
         .groups
         .first()
@@ -29,10 +57,12 @@ pub(super) fn table4(results: &Results) -> String {
     let rows = results
         .groups
         .iter()
-        .map(|g| {
+        .enumerate()
+        .map(|(i, g)| {
             let config = variant_config(g);
             let r = reward(&g.records);
             let p = paper::table4(&g.variant.key);
+            let difference = against_first.get(i).and_then(Option::as_ref);
             let mut row = vec![
                 g.variant.label.clone(),
                 tick(config.as_ref().is_some_and(|c| c.uncertainty_head)),
@@ -42,11 +72,14 @@ pub(super) fn table4(results: &Results) -> String {
                     .as_ref()
                     .map_or("-".into(), |c| format!("{}", c.ent_coef)),
                 format_stats(r, 1),
-                format_delta(
-                    baseline
-                        .zip(r)
-                        .and_then(|(b, r)| delta_percent(b.mean, r.mean)),
-                ),
+                difference.map_or("-".into(), |d| {
+                    format!("{:+.1} [{:+.1}, {:+.1}]", d.mean, d.low, d.high)
+                }),
+                difference.map_or("-".into(), |d| format!("{:.3}", d.p)),
+                adjusted
+                    .get(i)
+                    .filter(|p| !p.is_nan())
+                    .map_or("-".into(), |p| format!("{p:.3}")),
                 p.map_or("-".into(), paper_stats),
                 format_delta(
                     paper_baseline
@@ -59,12 +92,6 @@ pub(super) fn table4(results: &Results) -> String {
             row
         })
         .collect::<Vec<_>>();
-    let by_seed = |key: &str| -> Vec<(u64, f64)> {
-        records(results, "Pendulum-v1", key)
-            .iter()
-            .map(|r| (r.config.seed, r.result.final_reward))
-            .collect()
-    };
     let detached = paired(&by_seed("v5-full"), &by_seed("v6-detached")).map_or(
         "not enough paired seeds".to_string(),
         |d| {
