@@ -12,7 +12,6 @@
 //! Lock order, on PostgreSQL: a task's row before its job's, everywhere, so that two
 //! transactions never wait on each other.
 
-use serde::{Deserialize, Serialize};
 use sqlx::{Any, AnyConnection};
 
 use super::calibrations::{CalibrationId, CalibrationRecord};
@@ -25,8 +24,7 @@ typed_id! {
 }
 
 /// What a task does.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TaskKind {
     /// Trains a job, from its latest checkpoint when it ran before.
     Train,
@@ -81,10 +79,18 @@ pub struct ClaimedTask {
     pub lease: Lease,
     /// The job it works for.
     pub job_id: JobId,
+    pub work: Work,
+}
+
+impl ClaimedTask {
     /// A stage of its job (its training, its own certification): a cancel of the job stops it,
     /// and its end is the job's.
-    pub job_stage: bool,
-    pub work: Work,
+    pub fn job_stage(&self) -> bool {
+        match &self.work {
+            Work::Train { .. } => true,
+            Work::Certify { record, .. } => record.at_job_end,
+        }
+    }
 }
 
 /// What a claimed task does, with what it needs.
@@ -232,7 +238,6 @@ impl Store {
         Ok(Some(ClaimedTask {
             lease: Lease { task: id, attempt },
             job_id,
-            job_stage: task.job_stage,
             work,
         }))
     }
@@ -338,7 +343,12 @@ impl Store {
                     .await?;
             }
             mark(&mut tx, &task, status, error.as_deref(), None).await?;
-            self.announce(&mut *tx, StoreEvent::Queued(job_id)).await?;
+            let event = if status.is_terminal() {
+                StoreEvent::Changed(job_id)
+            } else {
+                StoreEvent::Queued(job_id)
+            };
+            self.announce(&mut *tx, event).await?;
         }
         tx.commit().await?;
         Ok(recovery)
@@ -725,7 +735,7 @@ mod tests {
         assert_eq!(job.status, JobStatus::Running, "until it is certified");
         assert!(job.result.is_some());
         let next = store.claim("a").await.unwrap().unwrap();
-        assert!(next.job_stage);
+        assert!(next.job_stage());
         let Work::Certify { record, checkpoint } = next.work else {
             panic!("the certification comes first");
         };
@@ -808,7 +818,7 @@ mod tests {
             .await
             .unwrap();
         let old = store.claim("a").await.unwrap().unwrap();
-        assert!(!old.job_stage, "asked for over the API");
+        assert!(!old.job_stage(), "asked for over the API");
         store.requeue_expired(3).await.unwrap();
         let new = store.claim("b").await.unwrap().unwrap();
         let Work::Certify { record, .. } = &new.work else {

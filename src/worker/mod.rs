@@ -380,10 +380,10 @@ enum TaskEnd {
 
 /// Runs a claimed task to its end, whatever its kind, and stores and announces the end.
 fn run_task(ctx: &WorkerContext, task: ClaimedTask) {
+    let job_stage = task.job_stage();
     let ClaimedTask {
         lease,
         job_id,
-        job_stage,
         work,
     } = task;
     let stop = ctx.control.register(lease, job_stage.then_some(job_id));
