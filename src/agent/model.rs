@@ -380,70 +380,83 @@ impl HostLinear {
     /// [`WIDE_OUTPUTS`] outputs at once: its sums are independent chains, so the adds do not
     /// wait on each other's latency.
     fn forward(&self, x: &[f32], rows: usize) -> Vec<f32> {
-        let d_out = self.bias.len();
-        let d_in = self.weight.len() / d_out;
-        let mut out = vec![0.0; rows * d_out];
-        let blocked_rows = rows - rows % BLOCK_ROWS;
-        let blocked_outputs = d_out - d_out % BLOCK_OUTPUTS;
-        for o in (0..blocked_outputs).step_by(BLOCK_OUTPUTS) {
-            for r in (0..blocked_rows).step_by(BLOCK_ROWS) {
-                self.block::<BLOCK_ROWS, BLOCK_OUTPUTS>(x, &mut out, r, o, d_in);
-            }
-        }
-        let wide_outputs = d_out - d_out % WIDE_OUTPUTS;
-        for r in blocked_rows..rows {
-            for o in (0..wide_outputs).step_by(WIDE_OUTPUTS) {
-                self.block::<1, WIDE_OUTPUTS>(x, &mut out, r, o, d_in);
-            }
-            for o in (wide_outputs..blocked_outputs).step_by(BLOCK_OUTPUTS) {
-                self.block::<1, BLOCK_OUTPUTS>(x, &mut out, r, o, d_in);
-            }
-        }
-        // The outputs past the last whole block (a policy's or a value's head), row by row.
-        for r in 0..rows {
-            let row = &x[r * d_in..(r + 1) * d_in];
-            let acc = &mut out[r * d_out + blocked_outputs..(r + 1) * d_out];
-            acc.copy_from_slice(&self.bias[blocked_outputs..]);
-            for (&xi, w) in row.iter().zip(self.weight.chunks_exact(d_out)) {
-                for (a, &wi) in acc.iter_mut().zip(&w[blocked_outputs..]) {
-                    *a += xi * wi;
-                }
-            }
-        }
-        out
-    }
-
-    /// Outputs `o..o + O` of rows `r..r + R`.
-    #[inline(always)]
-    fn block<const R: usize, const O: usize>(
-        &self,
-        x: &[f32],
-        out: &mut [f32],
-        r: usize,
-        o: usize,
-        d_in: usize,
-    ) {
-        let d_out = self.bias.len();
-        let bias: [f32; O] = self.bias[o..o + O].try_into().unwrap();
-        let mut acc = [bias; R];
-        for i in 0..d_in {
-            let start = i * d_out + o;
-            let w: &[f32; O] = self.weight[start..start + O].try_into().unwrap();
-            for (k, sums) in acc.iter_mut().enumerate() {
-                let xi = x[(r + k) * d_in + i];
-                for (a, &wj) in sums.iter_mut().zip(w) {
-                    *a += xi * wj;
-                }
-            }
-        }
-        for (k, sums) in acc.iter().enumerate() {
-            let start = (r + k) * d_out + o;
-            out[start..start + O].copy_from_slice(sums);
-        }
+        affine(&self.weight, &self.bias, x, rows)
     }
 }
 
-/// Rows and outputs of a block of [`HostLinear::forward`]: 32 sums, eight SSE registers.
+/// [`HostLinear::forward`]'s sums, compiled a second time for AVX2 and chosen at run time
+/// where the CPU has it: the same adds and multiplies in the same order, eight lanes at once
+/// instead of four (no fused multiply-add, so the outputs are bit-identical either way).
+#[multiversion::multiversion(targets("x86_64+avx2"))]
+fn affine(weight: &[f32], bias: &[f32], x: &[f32], rows: usize) -> Vec<f32> {
+    let d_out = bias.len();
+    let mut out = vec![0.0; rows * d_out];
+    let blocked_rows = rows - rows % BLOCK_ROWS;
+    let blocked_outputs = d_out - d_out % BLOCK_OUTPUTS;
+    for o in (0..blocked_outputs).step_by(BLOCK_OUTPUTS) {
+        for r in (0..blocked_rows).step_by(BLOCK_ROWS) {
+            block::<BLOCK_ROWS, BLOCK_OUTPUTS>(weight, bias, x, &mut out, r, o);
+        }
+    }
+    let wide_outputs = d_out - d_out % WIDE_OUTPUTS;
+    for r in blocked_rows..rows {
+        for o in (0..wide_outputs).step_by(WIDE_OUTPUTS) {
+            block::<1, WIDE_OUTPUTS>(weight, bias, x, &mut out, r, o);
+        }
+        for o in (wide_outputs..blocked_outputs).step_by(BLOCK_OUTPUTS) {
+            block::<1, BLOCK_OUTPUTS>(weight, bias, x, &mut out, r, o);
+        }
+    }
+    // The outputs past the last whole block (a policy's or a value's head: 1 to 7 of them),
+    // row by row, with their sums in registers too: summed in memory, each add waited on the
+    // store before it, and these few hundred multiply-adds took a quarter of a forward.
+    for r in 0..rows {
+        match d_out - blocked_outputs {
+            0 => {}
+            1 => block::<1, 1>(weight, bias, x, &mut out, r, blocked_outputs),
+            2 => block::<1, 2>(weight, bias, x, &mut out, r, blocked_outputs),
+            3 => block::<1, 3>(weight, bias, x, &mut out, r, blocked_outputs),
+            4 => block::<1, 4>(weight, bias, x, &mut out, r, blocked_outputs),
+            5 => block::<1, 5>(weight, bias, x, &mut out, r, blocked_outputs),
+            6 => block::<1, 6>(weight, bias, x, &mut out, r, blocked_outputs),
+            7 => block::<1, 7>(weight, bias, x, &mut out, r, blocked_outputs),
+            _ => unreachable!("fewer outputs than a block's are left"),
+        }
+    }
+    out
+}
+
+/// Outputs `o..o + O` of rows `r..r + R` of [`affine`].
+#[inline(always)]
+fn block<const R: usize, const O: usize>(
+    weight: &[f32],
+    bias: &[f32],
+    x: &[f32],
+    out: &mut [f32],
+    r: usize,
+    o: usize,
+) {
+    let d_out = bias.len();
+    let d_in = weight.len() / d_out;
+    let bias: [f32; O] = bias[o..o + O].try_into().unwrap();
+    let mut acc = [bias; R];
+    for i in 0..d_in {
+        let start = i * d_out + o;
+        let w: &[f32; O] = weight[start..start + O].try_into().unwrap();
+        for (k, sums) in acc.iter_mut().enumerate() {
+            let xi = x[(r + k) * d_in + i];
+            for (a, &wj) in sums.iter_mut().zip(w) {
+                *a += xi * wj;
+            }
+        }
+    }
+    for (k, sums) in acc.iter().enumerate() {
+        let start = (r + k) * d_out + o;
+        out[start..start + O].copy_from_slice(sums);
+    }
+}
+
+/// Rows and outputs of a block of [`affine`]: 32 sums, eight SSE registers (four AVX ones).
 const BLOCK_ROWS: usize = 4;
 const BLOCK_OUTPUTS: usize = 8;
 /// Outputs of a single row's block: 32 sums again, as eight independent chains.
@@ -650,7 +663,9 @@ mod tests {
     }
 
     /// The blocks change where the sums are kept, not their order: every shape, blocked or in
-    /// the leftover rows and outputs, gives the plain row-by-row sum bit for bit.
+    /// the leftover rows and outputs (1 to 7 of them), gives the plain row-by-row sum bit for
+    /// bit; on a CPU with AVX2 this also checks that build of the layer against the plain loop
+    /// of the default one.
     #[test]
     fn a_blocked_layer_sums_every_output_as_the_plain_loop_does() {
         let mut rng = ChaCha8Rng::seed_from_u64(6);
@@ -662,6 +677,9 @@ mod tests {
             (3, 8, 4),
             (5, 45, 7),
             (64, 256, 1),
+            (9, 1, 6),
+            (6, 14, 2),
+            (3, 15, 5),
         ] {
             let mut values =
                 |n: usize| -> Vec<f32> { (0..n).map(|_| rng.random_range(-2.0..2.0)).collect() };

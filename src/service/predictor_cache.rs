@@ -3,7 +3,7 @@
 //! the latest checkpoint of each job, the certification of each checkpoint, and each
 //! certification's quantiles.
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashSet;
 use std::future::Future;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -23,28 +23,27 @@ use crate::store::jobs::JobId;
 pub(super) struct Certified {
     pub(super) id: CalibrationId,
     quantiles: CertifiedQuantiles,
-    levels: Mutex<HashMap<u64, CertifiedLevel>>,
+    levels: quick_cache::sync::Cache<u64, CertifiedLevel>,
 }
 
-/// Alphas whose levels a certification keeps; a client sweeping more is served, uncached.
+/// Alphas whose levels a certification keeps; a client sweeping more is served, and the
+/// levels asked least recently are computed again when asked.
 const LEVELS_KEPT: usize = 256;
 
 impl Certified {
-    pub(super) fn level(&self, alpha: f64) -> CertifiedLevel {
-        let key = alpha.to_bits();
-        if let Some(level) = self.levels().get(&key) {
-            return level.clone();
+    fn new(id: CalibrationId, quantiles: CertifiedQuantiles) -> Certified {
+        Certified {
+            id,
+            quantiles,
+            levels: quick_cache::sync::Cache::new(LEVELS_KEPT),
         }
-        let level = self.quantiles.level(alpha);
-        let mut levels = self.levels();
-        if levels.len() < LEVELS_KEPT {
-            levels.insert(key, level.clone());
-        }
-        level
     }
 
-    fn levels(&self) -> std::sync::MutexGuard<'_, HashMap<u64, CertifiedLevel>> {
-        lock(&self.levels)
+    pub(super) fn level(&self, alpha: f64) -> CertifiedLevel {
+        let Ok(level) = self.levels.get_or_insert_with(&alpha.to_bits(), || {
+            Ok::<_, std::convert::Infallible>(self.quantiles.level(alpha))
+        });
+        level
     }
 }
 
@@ -59,22 +58,25 @@ impl Certified {
 ///   so that a first checkpoint or a certification serves from the moment it is stored;
 /// - certifications by id, each parsed and sorted once.
 ///
-/// Concurrent misses of one key share one load (quick_cache's and moka's single flight), and
-/// a known key is refreshed by one task while requests go on with what it held.
+/// A request that finds what it needs takes no lock beyond a shard's read lock and awaits
+/// nothing (quick_cache's `get`). Concurrent misses of one key wait for one load (quick_cache's
+/// placeholder: when that load finds nothing or fails, the next waiter loads, one at a time),
+/// and a known key is refreshed by one task while requests go on with what it held.
 pub struct PredictorCache {
     predictors: quick_cache::sync::Cache<(JobId, i64), Arc<Predictor>, PredictorBytes>,
     latest: Refreshed<JobId, i64>,
     certified_id: Refreshed<(JobId, i64), CalibrationId>,
-    certifications: moka::future::Cache<CalibrationId, Arc<Certified>>,
+    certifications: quick_cache::sync::Cache<CalibrationId, Arc<Certified>>,
 }
 
 /// Store lookups that go stale: each value is served as it is for [`LATEST_TTL`], then still
 /// served while one background task per key reads it again, so that no request waits for the
-/// store once a key is known (only the first requests of a key wait, sharing one read). A
-/// value the store no longer has is dropped by its refresh; a failed refresh keeps the old one
-/// and is tried again by the next request.
+/// store once a key is known (only the first requests of a key wait, for one read at a time).
+/// A value the store no longer has is dropped by its refresh; a failed refresh keeps the old
+/// one and is tried again by the next request. Keys asked least recently leave first once the
+/// capacity is reached (a finished job's checkpoint is refreshed only while it is asked for).
 struct Refreshed<K, V> {
-    entries: moka::future::Cache<K, Timed<V>>,
+    entries: Arc<quick_cache::sync::Cache<K, Timed<V>>>,
     refreshing: Arc<Mutex<HashSet<K>>>,
 }
 
@@ -84,21 +86,14 @@ struct Timed<V> {
     read: Instant,
 }
 
-/// Keys not asked for this long leave a [`Refreshed`] (a finished job's checkpoint stops
-/// being refreshed).
-const IDLE: Duration = Duration::from_secs(300);
-
 impl<K, V> Refreshed<K, V>
 where
     K: std::hash::Hash + Eq + Clone + Send + Sync + 'static,
     V: Clone + Send + Sync + 'static,
 {
-    fn new(capacity: u64) -> Refreshed<K, V> {
+    fn new(capacity: usize) -> Refreshed<K, V> {
         Refreshed {
-            entries: moka::future::Cache::builder()
-                .max_capacity(capacity)
-                .time_to_idle(IDLE)
-                .build(),
+            entries: Arc::new(quick_cache::sync::Cache::new(capacity)),
             refreshing: Arc::default(),
         }
     }
@@ -109,7 +104,7 @@ where
         L: FnOnce() -> F,
         F: Future<Output = Result<Option<V>, StoreError>> + Send + 'static,
     {
-        if let Some(held) = self.entries.get(&key).await {
+        if let Some(held) = self.entries.get(&key) {
             if held.read.elapsed() >= LATEST_TTL && self.start_refresh(&key) {
                 let (entries, refreshing, read) =
                     (self.entries.clone(), self.refreshing.clone(), load());
@@ -117,9 +112,11 @@ where
                     match read.await {
                         Ok(Some(value)) => {
                             let read = Instant::now();
-                            entries.insert(key.clone(), Timed { value, read }).await
+                            entries.insert(key.clone(), Timed { value, read })
                         }
-                        Ok(None) => entries.invalidate(&key).await,
+                        Ok(None) => {
+                            entries.remove(&key);
+                        }
                         Err(e) => tracing::warn!("refreshing a /predict lookup: {e}"),
                     }
                     lock(&refreshing).remove(&key);
@@ -128,7 +125,7 @@ where
             return Ok(Some(held.value));
         }
         let read = load();
-        let timed = found(&self.entries, key, async move {
+        let timed = found(&self.entries, &key, async move {
             let value = read.await?;
             Ok(value.map(|value| Timed {
                 value,
@@ -167,7 +164,7 @@ impl PredictorCache {
     /// A cache of at most `max_bytes` of predictors, and `capacity` certifications (each holds
     /// every drawn state of its certification).
     pub fn new(max_bytes: u64, capacity: usize) -> PredictorCache {
-        let keys = capacity as u64 * 64;
+        let keys = capacity * 64;
         PredictorCache {
             predictors: quick_cache::sync::Cache::with_weighter(
                 capacity,
@@ -176,7 +173,7 @@ impl PredictorCache {
             ),
             latest: Refreshed::new(keys),
             certified_id: Refreshed::new(keys),
-            certifications: moka::future::Cache::new(capacity as u64),
+            certifications: quick_cache::sync::Cache::new(capacity),
         }
     }
 
@@ -186,49 +183,37 @@ impl PredictorCache {
     }
 }
 
-/// Why a shared load put nothing in its cache.
-#[derive(Debug)]
+/// Why a load put nothing in its cache.
 enum NotKept {
     /// The store has none (yet): asked again next time.
     Absent,
-    Failed(ApiError),
+    Failed(StoreError),
 }
 
-/// A load shared by concurrent requests failed: each of them gets the same error.
-fn shared(e: Arc<ApiError>) -> ApiError {
-    Arc::try_unwrap(e).unwrap_or_else(|e| ApiError::Internal(e.to_string()))
-}
-
-/// `key`'s value from `cache`, or from `load` (one load for all the requests that miss it at
-/// once); a value the store does not have is not kept.
+/// `key`'s value from `cache`, or from `load` (one load at a time for the requests that miss
+/// it at once); a value the store does not have is not kept.
 async fn found<K, V>(
-    cache: &moka::future::Cache<K, V>,
-    key: K,
+    cache: &quick_cache::sync::Cache<K, V>,
+    key: &K,
     load: impl Future<Output = Result<Option<V>, StoreError>>,
 ) -> Result<Option<V>, ApiError>
 where
-    K: std::hash::Hash + Eq + Send + Sync + 'static,
-    V: Clone + Send + Sync + 'static,
+    K: std::hash::Hash + Eq + Clone,
+    V: Clone,
 {
     let loaded = cache
-        .try_get_with(key, async {
+        .get_or_insert_async(key, async {
             match load.await {
                 Ok(Some(value)) => Ok(value),
                 Ok(None) => Err(NotKept::Absent),
-                Err(e) => Err(NotKept::Failed(e.into())),
+                Err(e) => Err(NotKept::Failed(e)),
             }
         })
         .await;
     match loaded {
         Ok(value) => Ok(Some(value)),
-        Err(e) => match Arc::try_unwrap(e) {
-            Ok(NotKept::Absent) => Ok(None),
-            Ok(NotKept::Failed(e)) => Err(e),
-            Err(e) => match &*e {
-                NotKept::Absent => Ok(None),
-                NotKept::Failed(e) => Err(ApiError::Internal(e.to_string())),
-            },
-        },
+        Err(NotKept::Absent) => Ok(None),
+        Err(NotKept::Failed(e)) => Err(e.into()),
     }
 }
 
@@ -264,7 +249,7 @@ pub(super) async fn certified(
     };
     let certified = cache
         .certifications
-        .try_get_with(id, async {
+        .get_or_insert_async(&id, async {
             let text = state
                 .store
                 .certification_json(id)
@@ -277,14 +262,9 @@ pub(super) async fn certified(
             .await
             .map_err(|e| ApiError::Internal(e.to_string()))?
             .map_err(|e| ApiError::Internal(format!("calibration {id}: {e}")))?;
-            Ok::<_, ApiError>(Arc::new(Certified {
-                id,
-                quantiles,
-                levels: Mutex::default(),
-            }))
+            Ok::<_, ApiError>(Arc::new(Certified::new(id, quantiles)))
         })
-        .await
-        .map_err(shared)?;
+        .await?;
     Ok(Some(certified))
 }
 
