@@ -9,20 +9,21 @@
 #   - /predict with an alpha that is not the job's (served from the certified scores).
 #
 #   benches/predict_load.sh [SECONDS] [CONNECTIONS] [ENGINES] [ROUNDS]
-#       defaults: 5 s per wrk run, 32 connections, "sqlite postgres", 3 rounds
+#       defaults: 4 s per wrk run, 32 connections, "sqlite postgres", 7 rounds
 #
-# wrk and the server share the machine's cores, so one run's numbers move by tens of percent:
-# each engine alternates the floor and /predict ROUNDS times and reports the medians (the
-# ratios of the medians).
+# wrk and the server share the machine's cores, and on a shared host one run's numbers move by
+# tens of percent over tens of seconds: each engine alternates the floor and /predict ROUNDS
+# times, and the ratios are taken within each round (the floor and /predict measured back to
+# back) and reported as their median and range, with the medians of the rounds' numbers.
 #
 # Needs a release build (`cargo build --release`), wrk (`apt-get install wrk`) and, for
 # PostgreSQL, its server (initdb, pg_ctl; as root they run as the `postgres` user).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-secs="${1:-5}"
+secs="${1:-4}"
 conns="${2:-32}"
 engines="${3:-sqlite postgres}"
-rounds="${4:-3}"
+rounds="${4:-7}"
 bin="$(realpath "${CP_PPO_BIN:-${CARGO_TARGET_DIR:-target}/release/cp-ppo}")"
 [ -x "$bin" ] || { echo "$bin is missing: cargo build --release" >&2; exit 1; }
 command -v wrk > /dev/null || { echo "wrk is missing: apt-get install wrk" >&2; exit 1; }
@@ -106,7 +107,10 @@ for engine in $engines; do
         -d "{\"job_id\": $id, \"states\": [$state], \"alpha\": 0.05}" > /dev/null
     : > "$dir/rounds-$engine.txt"
     for round in $(seq "$rounds"); do
-        for what in floor one alpha; do
+        # Either of the pair goes first, in turn: neither always gets the host's quieter half.
+        order="floor one alpha"
+        [ $((round % 2)) = 0 ] && order="one floor alpha"
+        for what in $order; do
             url="$base/predict"
             [ "$what" = floor ] && url="$base/no-such-route"
             read -r rps p99 codes < <(measure "$engine-$what-$round" "$url" "$dir/$what.lua")
@@ -119,24 +123,30 @@ for engine in $engines; do
     done
     read -r many_rps many_p99 many_codes < <(measure "$engine-many" "$base/predict" "$dir/many.lua")
     [ "$many_codes" = 0 ] || { echo "non-2xx /predict answers: $many_codes" >&2; exit 1; }
-    median() { grep "^$1 " "$dir/rounds-$engine.txt" | awk -v c="$2" '{print $c}' | sort -g | awk '{v[NR]=$1} END {print v[int((NR+1)/2)]}'; }
-    floor_rps=$(median floor 2); floor_p99=$(median floor 3)
-    one_rps=$(median one 2); one_p99=$(median one 3)
-    alpha_rps=$(median alpha 2); alpha_p99=$(median alpha 3)
     echo "rounds (what req/s p99_ms): $(tr '\n' ';' < "$dir/rounds-$engine.txt")"
-    python3 - "$engine" "$conns" "$floor_rps" "$floor_p99" "$one_rps" "$one_p99" "$alpha_rps" \
-        "$alpha_p99" "$many_rps" "$many_p99" << 'PY'
-import sys
-engine, conns = sys.argv[1], sys.argv[2]
-floor_rps, floor_p99, one_rps, one_p99, alpha_rps, alpha_p99, many_rps, many_p99 = map(float, sys.argv[3:])
-print(f"== {engine}, {conns} connections, medians of the rounds")
-print(f"unknown route (404), the floor : {floor_rps:9.0f} req/s  p99 {floor_p99:6.2f} ms")
-print(f"/predict, 1 state              : {one_rps:9.0f} req/s  p99 {one_p99:6.2f} ms")
-print(f"/predict, 1 state, alpha 0.05  : {alpha_rps:9.0f} req/s  p99 {alpha_p99:6.2f} ms")
+    python3 - "$engine" "$conns" "$dir/rounds-$engine.txt" "$many_rps" "$many_p99" << 'PY'
+import statistics, sys
+engine, conns, rounds_file = sys.argv[1:4]
+many_rps, many_p99 = map(float, sys.argv[4:6])
+rows = [line.split() for line in open(rounds_file)]
+runs = {what: [(float(rps), float(p99)) for w, rps, p99 in rows if w == what] for what in ("floor", "one", "alpha")}
+median = lambda xs: statistics.median(xs)
+def show(label, what):
+    rps, p99 = zip(*runs[what])
+    print(f"{label}: {median(rps):9.0f} req/s  p99 {median(p99):6.2f} ms")
+print(f"== {engine}, {conns} connections, medians of {len(runs['floor'])} rounds")
+show("unknown route (404), the floor ", "floor")
+show("/predict, 1 state              ", "one")
+show("/predict, 1 state, alpha 0.05  ", "alpha")
 print(f"/predict, 1000 states          : {many_rps:9.0f} req/s  p99 {many_p99:6.2f} ms  ({many_rps * 1000:.0f} states/s)")
+# Within a round the floor and /predict ran back to back, under the same load of the host.
+throughput = [one[0] / floor[0] for one, floor in zip(runs["one"], runs["floor"])]
+tail = [one[1] / floor[1] for one, floor in zip(runs["one"], runs["floor"])]
 ok = lambda good: "ok" if good else "MISSED"
-print(f"throughput / floor: {one_rps / floor_rps:.2f} (goal >= 0.80: {ok(one_rps / floor_rps >= 0.8)});"
-      f" p99 / floor: {one_p99 / floor_p99:.2f} (goal <= 2: {ok(one_p99 / floor_p99 <= 2)})")
+t, p = median(throughput), median(tail)
+print(f"throughput / floor: {t:.2f} [{min(throughput):.2f}, {max(throughput):.2f}] (goal >= 0.80: {ok(t >= 0.8)});"
+      f" p99 / floor: {p:.2f} [{min(tail):.2f}, {max(tail):.2f}] (goal <= 2: {ok(p <= 2)})"
+      "  (median of the rounds' ratios [range])")
 PY
     kill "${pids[-1]}" 2> /dev/null || true
     wait "${pids[-1]}" 2> /dev/null || true

@@ -251,11 +251,12 @@ pub fn app(state: AppState) -> Router {
     let (timed, stream, openapi) = routes();
     let timeout =
         axum::middleware::from_fn_with_state(state.config.request_timeout, error::time_limit);
+    // An unknown route's 404 passes the time limit too: /predict's bench takes it as the
+    // floor of a request through the same middleware.
     Router::new()
-        .merge(timed.layer(timeout))
+        .merge(timed.fallback(error::no_route).layer(timeout))
         .merge(stream)
         .merge(SwaggerUi::new("/docs").url("/openapi.json", openapi))
-        .fallback(error::no_route)
         .method_not_allowed_fallback(error::wrong_method)
         // Outermost first: every request is logged, then sized, then its origin and its token
         // are checked.
