@@ -651,6 +651,8 @@ pub struct FieldRange {
     /// None: bounded by another field only (batch_size by the rollout, n_min by n_cal).
     pub high: Option<f64>,
     pub high_in: bool,
+    /// A count: its values are integers.
+    pub integer: bool,
 }
 
 /// Every numeric field's fixed range.
@@ -663,6 +665,7 @@ pub fn field_ranges() -> Vec<FieldRange> {
         low_in: r.low_in,
         high: r.high.is_finite().then_some(r.high),
         high_in: r.high_in,
+        integer: false,
     });
     let counts = any.count_fields().map(|(field, _, min, max)| FieldRange {
         field,
@@ -670,6 +673,7 @@ pub fn field_ranges() -> Vec<FieldRange> {
         low_in: true,
         high: (field != "batch_size").then_some(max as f64),
         high_in: true,
+        integer: true,
     });
     let n_min = FieldRange {
         field: "n_min",
@@ -677,6 +681,7 @@ pub fn field_ranges() -> Vec<FieldRange> {
         low_in: true,
         high: None,
         high_in: true,
+        integer: true,
     };
     reals.into_iter().chain(counts).chain([n_min]).collect()
 }

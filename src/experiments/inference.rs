@@ -135,8 +135,8 @@ pub struct Estimate {
     pub high: f64,
 }
 
-/// Bootstrap resamples; rliable's default is 2000 as well.
-const RESAMPLES: usize = 2000;
+/// Bootstrap resamples: rliable's default (`get_interval_estimates(reps=50000)`).
+const RESAMPLES: usize = 50_000;
 
 /// IQM of the pooled runs of several strata (envs), with a 95% interval from the stratified
 /// bootstrap: each resample draws every stratum's runs with replacement from that stratum
@@ -164,6 +164,59 @@ pub fn iqm_stratified(strata: &[Vec<f64>]) -> Option<Estimate> {
     let at = |p: f64| crate::agent::conformal::percentile(&estimates, p);
     Some(Estimate {
         value,
+        low: at(0.025)?,
+        high: at(0.975)?,
+    })
+}
+
+/// The probability of improvement of `x` over `y` (Agarwal et al. 2021): the chance that a
+/// run drawn from `x` beats one drawn from `y`, ties counting half (the Mann-Whitney U over
+/// n m), with a 95% percentile-bootstrap interval that resamples each side's runs. None
+/// unless both have a finite value.
+pub fn probability_of_improvement(x: &[f64], y: &[f64]) -> Option<Estimate> {
+    let finite = |v: &[f64]| {
+        v.iter()
+            .copied()
+            .filter(|v| v.is_finite())
+            .collect::<Vec<_>>()
+    };
+    let (x, y) = (finite(x), finite(y));
+    if x.is_empty() || y.is_empty() {
+        return None;
+    }
+    let beats = |x: &[f64], y: &[f64]| {
+        let wins: f64 = x
+            .iter()
+            .flat_map(|a| {
+                y.iter().map(move |b| {
+                    if a > b {
+                        1.0
+                    } else if a == b {
+                        0.5
+                    } else {
+                        0.0
+                    }
+                })
+            })
+            .sum();
+        wins / (x.len() * y.len()) as f64
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(2021);
+    let mut draw = |v: &[f64]| -> Vec<f64> {
+        (0..v.len())
+            .map(|_| v[rng.random_range(0..v.len())])
+            .collect()
+    };
+    let mut estimates: Vec<f64> = (0..RESAMPLES)
+        .map(|_| {
+            let (rx, ry) = (draw(&x), draw(&y));
+            beats(&rx, &ry)
+        })
+        .collect();
+    estimates.sort_by(f64::total_cmp);
+    let at = |p: f64| crate::agent::conformal::percentile(&estimates, p);
+    Some(Estimate {
+        value: beats(&x, &y),
         low: at(0.025)?,
         high: at(0.975)?,
     })
@@ -215,6 +268,21 @@ mod tests {
         assert!((d.mean - 3.5).abs() < 1e-12);
         assert!((d.t - 2.251_436).abs() < 1e-5, "{}", d.t);
         assert!((d.p - 0.069_134).abs() < 1e-5, "{}", d.p);
+    }
+
+    #[test]
+    fn the_probability_of_improvement_counts_wins_and_half_ties() {
+        // 3 beats 1 and 2, ties 3 (half), loses to 4: (1 + 1 + 0.5 + 0) / 4 for x = [3], and
+        // x = [5] beats all four: (2.5 + 4) / 8.
+        let p = probability_of_improvement(&[3.0, 5.0], &[1.0, 2.0, 3.0, 4.0]).unwrap();
+        assert!((p.value - 6.5 / 8.0).abs() < 1e-12, "{p:?}");
+        assert!(
+            p.low <= p.value && p.value <= p.high && p.high <= 1.0,
+            "{p:?}"
+        );
+        let sure = probability_of_improvement(&[10.0, 11.0], &[1.0, 2.0]).unwrap();
+        assert_eq!((sure.value, sure.low, sure.high), (1.0, 1.0, 1.0));
+        assert_eq!(probability_of_improvement(&[], &[1.0]), None);
     }
 
     #[test]

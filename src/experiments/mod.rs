@@ -13,6 +13,7 @@ pub mod plots;
 pub mod records;
 pub mod runner;
 pub mod summary;
+pub mod sweep;
 
 use std::path::{Path, PathBuf};
 

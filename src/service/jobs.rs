@@ -18,6 +18,7 @@ use crate::events::StreamMessage;
 use crate::store::calibrations::CalibrationRecord;
 use crate::store::jobs::{CancelOutcome, CreatedJob, DeleteOutcome, JobFilter, JobId, JobRecord};
 use crate::store::metrics::CheckpointInfo;
+use crate::store::sweeps::SweepId;
 use crate::store::{JobStatus, Page};
 
 pub fn router() -> OpenApiRouter<AppState> {
@@ -61,6 +62,9 @@ pub struct Job {
     /// The certified calibration `/predict` serves for the job's latest checkpoint: the
     /// newest succeeded one of that checkpoint (None while there is none).
     pub certification: Option<CalibrationRecord>,
+    /// The sweep the job is a run of (`GET /sweeps/{id}`).
+    #[schema(value_type = Option<i64>)]
+    pub sweep_id: Option<SweepId>,
     pub created_at: String,
     pub started_at: Option<String>,
     pub finished_at: Option<String>,
@@ -120,6 +124,7 @@ impl Job {
             episode_resume,
             worker: j.worker,
             certification,
+            sweep_id: j.sweep_id,
             created_at: j.created_at,
             started_at: j.started_at,
             finished_at: j.finished_at,

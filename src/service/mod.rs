@@ -11,6 +11,7 @@ pub mod origin;
 pub mod predict;
 pub mod predictor_cache;
 pub mod stream;
+pub mod sweeps;
 
 use std::net::SocketAddr;
 use std::sync::Arc;
@@ -139,6 +140,7 @@ pub struct Shared {
         (name = "jobs", description = "Training jobs, their metrics and checkpoints"),
         (name = "predict", description = "Calibrated value intervals from a trained job"),
         (name = "envs", description = "Built-in environments and the remote ones users register"),
+        (name = "sweeps", description = "Configurations x seeds of one job body, their aggregates over seeds and paired comparisons"),
         (name = "meta", description = "Health"),
     )
 )]
@@ -152,6 +154,7 @@ fn routes() -> (Router<AppState>, Router<AppState>, utoipa::openapi::OpenApi) {
         .merge(calibrations::router())
         .merge(predict::router())
         .merge(envs::router())
+        .merge(sweeps::router())
         .merge(dashboard::router())
         .split_for_parts();
     let (stream, stream_doc) = stream::router().split_for_parts();

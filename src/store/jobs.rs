@@ -5,6 +5,7 @@ use sqlx::{Any, Row};
 
 use super::calibrations::CalibrationId;
 use super::queue::{self, Lease, TaskKind, Work};
+use super::sweeps::SweepId;
 use super::{JobStatus, Page, Store, StoreError, StoreEvent, parse_json, to_json};
 use crate::agent::certify::CertifyOptions;
 use crate::agent::config::TrainConfig;
@@ -13,7 +14,7 @@ use crate::agent::trainer::{MetricPoint, TrainResult};
 macro_rules! job_columns {
     () => {
         "id, status, config, steps_done, train_seconds, cancel_requested, latest_metrics, result, \
-         error, attempts, worker_id, created_at, started_at, finished_at, updated_at"
+         error, attempts, worker_id, created_at, started_at, finished_at, updated_at, sweep_id"
     };
 }
 
@@ -52,6 +53,8 @@ pub struct JobRecord {
     pub started_at: Option<String>,
     pub finished_at: Option<String>,
     pub updated_at: String,
+    /// The sweep the job is a run of.
+    pub sweep_id: Option<SweepId>,
 }
 
 /// What `create_job` did: the job, and whether this call made it (false: an idempotency key
@@ -144,29 +147,8 @@ impl Store {
                 }));
             }
         }
-        let queued: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE status = 'queued'")
-            .fetch_one(&mut *tx)
-            .await?;
-        if queued >= max_queued {
-            return Err(StoreError::QueueFull {
-                queued,
-                what: "jobs",
-            });
-        }
-        // A remote env's registration is still there, and stays while this job commits (a
-        // delete of it waits for the lock, then counts this job).
-        if !crate::env::is_builtin(&config.env) && !self.hold_env(&mut tx, &config.env).await? {
-            return Err(StoreError::EnvGone(config.env.clone()));
-        }
-        let config_json = to_json(config)?;
-        let id: JobId = sqlx::query_scalar(concat!("INSERT INTO jobs (status, env, algorithm, config, total_steps, created_at, updated_at) \
-             VALUES ('queued', $1, $2, $3, $4, ", now!(), ", ", now!(), ") RETURNING id"))
-        .bind(&config.env)
-        .bind(config.algorithm.name())
-        .bind(config_json)
-        .bind(config.total_steps as i64)
-        .fetch_one(&mut *tx)
-        .await?;
+        self.make_room(&mut tx, 1, max_queued).await?;
+        let id = self.insert_job(&mut tx, config, None).await?;
         if let Some((key, hash)) = idempotency {
             let stored = sqlx::query(concat!(
                 "INSERT INTO idempotency_keys (key, request_hash, job_id, created_at) \
@@ -185,14 +167,64 @@ impl Store {
                 return Ok(None);
             }
         }
-        queue::enqueue(&mut tx, TaskKind::Train, id, None, true).await?;
-        self.announce(&mut *tx, StoreEvent::Queued(id)).await?;
         tx.commit().await?;
         let job = self
             .job(id)
             .await?
             .ok_or_else(|| StoreError::Corrupt(format!("job {id} missing")))?;
         Ok(Some(CreatedJob { job, created: true }))
+    }
+
+    /// Whether `jobs` more queued jobs fit under `max_queued` (the 429 of `POST /jobs`).
+    pub(super) async fn make_room(
+        &self,
+        tx: &mut sqlx::Transaction<'static, Any>,
+        jobs: i64,
+        max_queued: i64,
+    ) -> Result<(), StoreError> {
+        let queued: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE status = 'queued'")
+            .fetch_one(&mut **tx)
+            .await?;
+        if queued + jobs > max_queued {
+            return Err(StoreError::QueueFull {
+                queued,
+                what: "jobs",
+            });
+        }
+        Ok(())
+    }
+
+    /// Inserts a queued job (of a sweep's configuration, for a sweep's) with its training
+    /// task. A remote env's registration is checked to be there, and stays while the job
+    /// commits (a delete of it waits for the lock, then counts this job).
+    pub(super) async fn insert_job(
+        &self,
+        tx: &mut sqlx::Transaction<'static, Any>,
+        config: &TrainConfig,
+        sweep: Option<(SweepId, i64)>,
+    ) -> Result<JobId, StoreError> {
+        if !crate::env::is_builtin(&config.env) && !self.hold_env(tx, &config.env).await? {
+            return Err(StoreError::EnvGone(config.env.clone()));
+        }
+        let id: JobId = sqlx::query_scalar(concat!(
+            "INSERT INTO jobs (status, env, algorithm, config, total_steps, sweep_id, \
+             sweep_config, created_at, updated_at) VALUES ('queued', $1, $2, $3, $4, $5, $6, ",
+            now!(),
+            ", ",
+            now!(),
+            ") RETURNING id"
+        ))
+        .bind(&config.env)
+        .bind(config.algorithm.name())
+        .bind(to_json(config)?)
+        .bind(config.total_steps as i64)
+        .bind(sweep.map(|(id, _)| id))
+        .bind(sweep.map(|(_, config)| config))
+        .fetch_one(&mut **tx)
+        .await?;
+        queue::enqueue(tx, TaskKind::Train, id, None, true).await?;
+        self.announce(&mut **tx, StoreEvent::Queued(id)).await?;
+        Ok(id)
     }
 
     pub async fn job(&self, id: JobId) -> Result<Option<JobRecord>, StoreError> {
@@ -428,6 +460,7 @@ struct JobRow {
     started_at: Option<String>,
     finished_at: Option<String>,
     updated_at: String,
+    sweep_id: Option<SweepId>,
 }
 
 impl TryFrom<JobRow> for JobRecord {
@@ -457,6 +490,7 @@ impl TryFrom<JobRow> for JobRecord {
             started_at: row.started_at,
             finished_at: row.finished_at,
             updated_at: row.updated_at,
+            sweep_id: row.sweep_id,
         })
     }
 }

@@ -41,6 +41,34 @@ macro_rules! lease_ended {
     };
 }
 
+/// The claim's rule for a sweep's trainings, on the candidate row of `tasks`: none of a
+/// cancelled sweep starts, nor one of a sweep with `max_concurrency` jobs under way (the
+/// claim counts again after it took one: `sweeps::over_limit`). A job is under way from its
+/// training's claim to the end of its own certification, queued or running, so a job that
+/// certifies keeps its place; a certification is never held back.
+macro_rules! sweep_allows {
+    () => {
+        concat!(
+            "NOT EXISTS (SELECT 1 FROM jobs j JOIN sweeps s ON s.id = j.sweep_id \
+             WHERE j.id = tasks.job_id AND tasks.kind = 'train' AND (s.cancel_requested = 1 OR \
+             (s.max_concurrency IS NOT NULL AND (",
+            sweep_jobs_under_way!("s.id"),
+            ") >= s.max_concurrency)))"
+        )
+    };
+}
+
+/// How many jobs of the sweep `$sweep` (SQL) are under way: see [`sweep_allows`].
+macro_rules! sweep_jobs_under_way {
+    ($sweep:literal) => {
+        concat!(
+            "SELECT COUNT(*) FROM tasks r JOIN jobs rj ON rj.id = r.job_id WHERE rj.sweep_id = ",
+            $sweep,
+            " AND r.job_stage = 1 AND (r.status = 'running' OR r.kind = 'certify')"
+        )
+    };
+}
+
 /// A newtype over a table's integer key, so that one kind of id cannot be passed where another
 /// (or a checkpoint's number, or a step) is meant. Serialised and stored as the bare integer.
 macro_rules! typed_id {
@@ -68,6 +96,7 @@ pub mod jobs;
 pub mod metrics;
 pub mod queue;
 pub mod remote_envs;
+pub mod sweeps;
 
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {

@@ -200,7 +200,9 @@ impl Store {
                      lease_expires_at = ",
                     lease_end!(2),
                     " WHERE status = 'queued' AND id = (SELECT id FROM tasks \
-                     WHERE status = 'queued' ORDER BY priority, id LIMIT 1",
+                     WHERE status = 'queued' AND ",
+                    sweep_allows!(),
+                    " ORDER BY priority, id LIMIT 1",
                     $lock,
                     ") RETURNING ",
                     task_columns!(),
@@ -223,6 +225,13 @@ impl Store {
             return Ok(None);
         };
         let task = Task::try_from((id, kind, job_id, calibration_id, job_stage))?;
+        if task.kind == TaskKind::Train
+            && super::sweeps::over_limit(&mut tx, job_id, self.dialect == Dialect::Postgres).await?
+        {
+            // Another worker took the sweep's last slot at the same time: this one waits.
+            tx.rollback().await?;
+            return Ok(None);
+        }
         mark(&mut tx, &task, JobStatus::Running, None, Some(worker)).await?;
         let work = match task.kind {
             TaskKind::Train => super::jobs::training_work(&mut tx, job_id).await?,

@@ -14,3 +14,4 @@ mod jobs;
 mod predict;
 mod stream;
 mod support;
+mod sweeps;

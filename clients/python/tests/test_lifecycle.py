@@ -4,6 +4,7 @@ its final status, its metrics, a prediction, and errors as typed problems."""
 from __future__ import annotations
 
 import math
+import time
 
 import pytest
 
@@ -101,3 +102,47 @@ def test_with_a_token_the_client_and_the_stream_authenticate(start_server) -> No
     job = create_job.sync(client=client, body=ConfigOverrides(**SHORT_JOB))
     final = list(stream(client, job.id))[-1]
     assert isinstance(final, StatusEvent) and final.status == JobStatus.SUCCEEDED
+
+
+def test_a_sweep_runs_on_shared_seeds_and_compares_its_configs(client: Client) -> None:
+    from cp_ppo_client.api.sweeps import compare_configs, create_sweep, get_sweep, sweep_summary
+    from cp_ppo_client.models import Comparison, SweepDetail, SweepSpec, SweepStatus, SweepSummary
+
+    spec = SweepSpec.from_dict(
+        {
+            "name": "ppo vs cp-ppo",
+            "base": {**SHORT_JOB, "certify_episodes": 40, "certify_test_episodes": 20},
+            "parameters": {"algorithm": {"values": ["ppo", "cp-ppo"]}},
+            "seeds": [0, 1, 2],
+        }
+    )
+    created = create_sweep.sync_detailed(client=client, body=spec)
+    assert created.status_code == 201
+    sweep_id = created.parsed.id
+    deadline = time.monotonic() + 120
+    while True:
+        detail = get_sweep.sync(sweep_id, client=client)
+        assert isinstance(detail, SweepDetail)
+        if detail.status == SweepStatus.SUCCEEDED:
+            break
+        assert time.monotonic() < deadline, detail.to_dict()
+        time.sleep(0.2)
+    assert [c.parameters.to_dict() for c in detail.configs] == [
+        {"algorithm": "ppo"},
+        {"algorithm": "cp-ppo"},
+    ]
+    assert all([r.seed for r in c.jobs] == [0, 1, 2] for c in detail.configs)
+
+    summary = sweep_summary.sync(sweep_id, client=client)
+    assert isinstance(summary, SweepSummary)
+    for config in summary.configs:
+        assert config.n == 3
+        assert config.iqm.low <= config.iqm.value <= config.iqm.high
+
+    compared = compare_configs.sync(sweep_id, client=client, a=0, b=1)
+    assert isinstance(compared, Comparison) and compared.pairs == 3
+    rewards = [[r.final_reward for r in c.jobs] for c in detail.configs]
+    mean = sum(b - a for a, b in zip(*rewards)) / 3
+    assert math.isclose(compared.difference.value, mean, rel_tol=1e-9, abs_tol=1e-9)
+    assert compared.difference.low <= mean <= compared.difference.high
+    assert 0.0 <= compared.probability_of_improvement.value <= 1.0

@@ -280,6 +280,111 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/sweeps": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** List sweeps, newest first. */
+        get: operations["list_sweeps"];
+        put?: never;
+        /**
+         * Start a sweep: every configuration of `parameters` (a grid, or `configs` random draws)
+         *     on every seed, each run an ordinary job (`GET /jobs/{id}`) queued at once.
+         * @description `base` is a job body (`POST /jobs`) without `seed`; each parameter is a field of it, with
+         *     `values` (a grid takes each) or a `min`/`max` range on a `linear` or `log` scale (random
+         *     only). `max_concurrency` caps how many of its jobs train at once.
+         */
+        post: operations["create_sweep"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/sweeps/{id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Get a sweep: its status, progress, and each configuration with its jobs. */
+        get: operations["get_sweep"];
+        put?: never;
+        post?: never;
+        /** Delete an ended sweep with all its jobs and everything stored of them. */
+        delete: operations["delete_sweep"];
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/sweeps/{id}/cancel": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Cancel a sweep: none of its queued jobs starts, and its running ones stop as a cancelled
+         *     job does (each keeps what it stored).
+         */
+        post: operations["cancel_sweep"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/sweeps/{id}/compare": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Configuration `b` against configuration `a` of a sweep, on the seeds both finished: the
+         *     mean difference b - a with its 95% t-interval and the paired t-test, and the probability
+         *     that a run of b beats a run of a (Agarwal et al. 2021) with its bootstrap interval.
+         */
+        get: operations["compare_configs"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/sweeps/{id}/summary": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * A sweep's summary: per configuration, over the seeds it finished, the final reward's
+         *     n, mean, std, median and IQM with its 95% stratified-bootstrap interval (50,000
+         *     resamples), the mean of the last 3 evaluations, the online and certified coverage and the
+         *     certified interval width. Works while the sweep runs (on what has finished).
+         */
+        get: operations["sweep_summary"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
 }
 export type webhooks = Record<string, never>;
 export interface components {
@@ -482,6 +587,21 @@ export interface components {
             /** Format: int64 */
             size_bytes: number;
         };
+        /** @description Configuration `b` against configuration `a`, on the seeds both finished. */
+        Comparison: {
+            metric: components["schemas"]["Metric"];
+            /** @description Seeds both configurations finished. */
+            pairs: number;
+            difference?: components["schemas"]["Interval"] | null;
+            /**
+             * Format: double
+             * @description The paired t-test of mean(b - a) = 0: t and its two-sided p.
+             */
+            t?: number | null;
+            /** Format: double */
+            p?: number | null;
+            probability_of_improvement?: components["schemas"]["Interval"] | null;
+        };
         /**
          * @description Every field of [`TrainConfig`] as optional: what a user posts or types. A field not
          *     given takes the preset of the env and algorithm.
@@ -577,6 +697,42 @@ export interface components {
              */
             certify_test_episodes?: number | null;
         };
+        /** @description A configuration's finished runs over seeds. */
+        ConfigSummary: {
+            /** @description Runs that finished (succeeded). */
+            n: number;
+            /**
+             * Format: double
+             * @description Of the final reward, over seeds.
+             */
+            mean?: number | null;
+            /**
+             * Format: double
+             * @description Sample standard deviation (None below two runs).
+             */
+            std?: number | null;
+            /** Format: double */
+            median?: number | null;
+            iqm?: components["schemas"]["Interval"] | null;
+            /**
+             * Format: double
+             * @description The mean over seeds of each run's last three evaluations.
+             */
+            last3_mean?: number | null;
+            /**
+             * Format: double
+             * @description Means over seeds.
+             */
+            coverage_online?: number | null;
+            /** Format: double */
+            coverage_certified?: number | null;
+            /** Format: double */
+            interval_width?: number | null;
+        };
+        ConfigSummaryEntry: components["schemas"]["ConfigSummary"] & {
+            index: number;
+            parameters: Record<string, never>;
+        };
         EnvInfo: {
             /** @description The name a job's `env` gives. */
             id: string;
@@ -614,6 +770,15 @@ export interface components {
             status: string;
             version: string;
         };
+        /** @description A value with its 95% interval. */
+        Interval: {
+            /** Format: double */
+            value: number;
+            /** Format: double */
+            low: number;
+            /** Format: double */
+            high: number;
+        };
         /** @description A job: its resolved configuration, state, progress and results. */
         Job: {
             /** Format: int64 */
@@ -647,6 +812,11 @@ export interface components {
              */
             worker?: string | null;
             certification?: components["schemas"]["CalibrationRecord"] | null;
+            /**
+             * Format: int64
+             * @description The sweep the job is a run of (`GET /sweeps/{id}`).
+             */
+            sweep_id?: number | null;
             created_at: string;
             started_at?: string | null;
             finished_at?: string | null;
@@ -686,6 +856,13 @@ export interface components {
             /** @description Pass as `cursor` for the next page; None on the last page. */
             next_cursor?: string | null;
         };
+        /** @enum {string} */
+        Method: "grid" | "random";
+        /**
+         * @description Which number of a run a comparison is about.
+         * @enum {string}
+         */
+        Metric: "final_reward" | "last3";
         MetricHistory: {
             /** Format: int64 */
             job_id: number;
@@ -850,6 +1027,16 @@ export interface components {
              */
             rollouts: number;
         };
+        /** @description How a parameter varies. */
+        Parameter: {
+            values: unknown[];
+        } | {
+            /** Format: double */
+            min: number;
+            /** Format: double */
+            max: number;
+            scale?: components["schemas"]["Scale"];
+        };
         /** @description The action distribution of the policy at a state. */
         PolicyDistribution: {
             probabilities: number[];
@@ -973,6 +1160,8 @@ export interface components {
              */
             timeout_seconds: number;
         };
+        /** @enum {string} */
+        Scale: "linear" | "log";
         StatusEvent: {
             status: components["schemas"]["JobStatus"];
             /** Format: int64 */
@@ -1004,6 +1193,107 @@ export interface components {
             missed: number;
             /** @enum {string} */
             type: "lagged";
+        };
+        /** @description A sweep: its spec, status and progress. */
+        Sweep: {
+            /** Format: int64 */
+            id: number;
+            name: string;
+            status: components["schemas"]["SweepStatus"];
+            spec: components["schemas"]["SweepSpec"];
+            progress: components["schemas"]["SweepProgress"];
+            cancel_requested: boolean;
+            created_at: string;
+        };
+        /** @description One configuration of a sweep: the parameters' values it takes and its jobs, one per seed. */
+        SweepConfig: {
+            /** @description Its index, as `compare` takes it. */
+            index: number;
+            /** @description The values of the spec's parameters in this configuration. */
+            parameters: Record<string, never>;
+            jobs: components["schemas"]["SweepRun"][];
+        };
+        /** @description A sweep with its configurations and their jobs. */
+        SweepDetail: components["schemas"]["Sweep"] & {
+            configs: components["schemas"]["SweepConfig"][];
+        };
+        SweepList: {
+            sweeps: components["schemas"]["Sweep"][];
+            /** @description Pass as `cursor` for the next page; None on the last page. */
+            next_cursor?: string | null;
+        };
+        /** @description A sweep's jobs by status. */
+        SweepProgress: {
+            /** Format: int64 */
+            configs: number;
+            /** Format: int64 */
+            jobs: number;
+            /** Format: int64 */
+            queued: number;
+            /** Format: int64 */
+            running: number;
+            /** Format: int64 */
+            succeeded: number;
+            /** Format: int64 */
+            failed: number;
+            /** Format: int64 */
+            cancelled: number;
+            /**
+             * Format: double
+             * @description Ended jobs over all, in [0, 1].
+             */
+            fraction: number;
+        };
+        /** @description One job of a sweep. */
+        SweepRun: {
+            /** Format: int64 */
+            job_id: number;
+            /** Format: uint64 */
+            seed: number;
+            status: components["schemas"]["JobStatus"];
+            /**
+             * Format: double
+             * @description The last evaluation's mean return, once it has finished.
+             */
+            final_reward?: number | null;
+        };
+        /** @description A sweep as it is posted. */
+        SweepSpec: {
+            /** @description A name for people; not unique. */
+            name: string;
+            /** @description A job body (`POST /jobs`): what every configuration shares. It may not set `seed`. */
+            base: components["schemas"]["ConfigOverrides"];
+            /**
+             * @description The fields to vary, each by a list of values or a range, by name of the job body's
+             *     fields (`algorithm`, `learning_rate`, `n_cal`...).
+             */
+            parameters?: {
+                [key: string]: components["schemas"]["Parameter"];
+            };
+            method?: components["schemas"]["Method"];
+            /** @description How many configurations a random sweep draws (random only). */
+            configs?: number | null;
+            /** @description The seeds every configuration runs on, so that configurations pair by seed. */
+            seeds: number[];
+            /** @description Most of the sweep's jobs training at once; all of them when left out. */
+            max_concurrency?: number | null;
+            /**
+             * Format: int64
+             * @description Seeds a random sweep's draws (random only).
+             */
+            sampler_seed?: number;
+        };
+        /**
+         * @description Where a sweep is: `queued` until one of its jobs starts, `running` until all have ended,
+         *     then `succeeded` (every job did), `failed` (one failed) or `cancelled`.
+         * @enum {string}
+         */
+        SweepStatus: "queued" | "running" | "succeeded" | "failed" | "cancelled";
+        /** @description Each configuration's aggregate over the seeds it finished. */
+        SweepSummary: {
+            /** Format: int64 */
+            sweep_id: number;
+            configs: components["schemas"]["ConfigSummaryEntry"][];
         };
         /** @description A complete, validated training configuration. Names follow Stable-Baselines3. */
         TrainConfig: {
@@ -2255,6 +2545,447 @@ export interface operations {
             };
             /** @description A state of the wrong length or with a non-finite value, too many states (by count or by the model's size), or an alpha out of (0, 1) or without a certified calibration */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    list_sweeps: {
+        parameters: {
+            query?: {
+                /** @description `next_cursor` of the previous page. */
+                cursor?: string;
+                /** @description Page size, 1 to 200 (default 50). */
+                limit?: number;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description One page of sweeps */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["SweepList"];
+                };
+            };
+            /** @description A bad cursor or limit */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Missing or wrong bearer token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    create_sweep: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["SweepSpec"];
+            };
+        };
+        responses: {
+            /** @description The sweep's jobs are queued */
+            201: {
+                headers: {
+                    /** @description URL of the new sweep */
+                    Location?: string;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Sweep"];
+                };
+            };
+            /** @description Malformed JSON */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Missing or wrong bearer token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description From a foreign web origin (Origin), or to a name that is not this loopback server's (Host) */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Body too large */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description The body is not JSON */
+            415: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description An unknown field, an empty grid, a bad range or seed list, more than 1000 jobs, or a job that would be refused by POST /jobs (its ranges, the server's limits) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Its jobs do not fit in the queue */
+            429: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description The database is full */
+            507: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    get_sweep: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description Sweep id */
+                id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description The sweep */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["SweepDetail"];
+                };
+            };
+            /** @description A malformed id in the path */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Missing or wrong bearer token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description No such sweep */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    delete_sweep: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description Sweep id */
+                id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description The sweep and its jobs are deleted */
+            204: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description A malformed id in the path */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Missing or wrong bearer token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description From a foreign web origin (Origin), or to a name that is not this loopback server's (Host) */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description No such sweep */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Some of its jobs have not ended, or a calibration of one is pending */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    cancel_sweep: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description Sweep id */
+                id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description The sweep is being stopped */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Sweep"];
+                };
+            };
+            /** @description A malformed id in the path */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Missing or wrong bearer token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description From a foreign web origin (Origin), or to a name that is not this loopback server's (Host) */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description No such sweep */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description The sweep has already ended */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    compare_configs: {
+        parameters: {
+            query: {
+                /** @description The baseline configuration's index. */
+                a: number;
+                /** @description The configuration compared with it. */
+                b: number;
+                /** @description `final_reward` (default) or `last3`. */
+                metric?: components["schemas"]["Metric"];
+            };
+            header?: never;
+            path: {
+                /** @description Sweep id */
+                id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description The comparison */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Comparison"];
+                };
+            };
+            /** @description A bad query, or a malformed id in the path */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Missing or wrong bearer token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description No such sweep */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description a or b is not a configuration of the sweep */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    sweep_summary: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description Sweep id */
+                id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description The summary */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["SweepSummary"];
+                };
+            };
+            /** @description A malformed id in the path */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Missing or wrong bearer token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description No such sweep */
+            404: {
                 headers: {
                     [name: string]: unknown;
                 };

@@ -15,8 +15,12 @@ from .certification_summary import CertificationSummary
 from .certified_level import CertifiedLevel
 from .certify_options import CertifyOptions
 from .checkpoint_info import CheckpointInfo
+from .comparison import Comparison
 from .config_overrides import ConfigOverrides
 from .config_overrides_env_options_type_0 import ConfigOverridesEnvOptionsType0
+from .config_summary import ConfigSummary
+from .config_summary_entry import ConfigSummaryEntry
+from .config_summary_entry_parameters import ConfigSummaryEntryParameters
 from .env_info import EnvInfo
 from .env_info_action_space import EnvInfoActionSpace
 from .env_info_observation_space import EnvInfoObservationSpace
@@ -24,14 +28,19 @@ from .env_info_options import EnvInfoOptions
 from .env_kind import EnvKind
 from .episode_resume import EpisodeResume
 from .health import Health
+from .interval import Interval
 from .job import Job
 from .job_list import JobList
 from .job_progress import JobProgress
 from .job_status import JobStatus
 from .list_meta import ListMeta
+from .method import Method
+from .metric import Metric
 from .metric_history import MetricHistory
 from .metric_point import MetricPoint
 from .online_record import OnlineRecord
+from .parameter_type_0 import ParameterType0
+from .parameter_type_1 import ParameterType1
 from .policy_distribution_type_0 import PolicyDistributionType0
 from .policy_distribution_type_1 import PolicyDistributionType1
 from .predict_request import PredictRequest
@@ -40,7 +49,19 @@ from .prediction import Prediction
 from .problem import Problem
 from .register_env import RegisterEnv
 from .registration import Registration
+from .scale import Scale
 from .status_event import StatusEvent
+from .sweep import Sweep
+from .sweep_config import SweepConfig
+from .sweep_config_parameters import SweepConfigParameters
+from .sweep_detail import SweepDetail
+from .sweep_list import SweepList
+from .sweep_progress import SweepProgress
+from .sweep_run import SweepRun
+from .sweep_spec import SweepSpec
+from .sweep_spec_parameters import SweepSpecParameters
+from .sweep_status import SweepStatus
+from .sweep_summary import SweepSummary
 from .train_config import TrainConfig
 from .train_config_env_options import TrainConfigEnvOptions
 from .train_result import TrainResult
@@ -67,8 +88,12 @@ __all__ = (
     "CertifiedLevel",
     "CertifyOptions",
     "CheckpointInfo",
+    "Comparison",
     "ConfigOverrides",
     "ConfigOverridesEnvOptionsType0",
+    "ConfigSummary",
+    "ConfigSummaryEntry",
+    "ConfigSummaryEntryParameters",
     "EnvInfo",
     "EnvInfoActionSpace",
     "EnvInfoObservationSpace",
@@ -76,14 +101,19 @@ __all__ = (
     "EnvKind",
     "EpisodeResume",
     "Health",
+    "Interval",
     "Job",
     "JobList",
     "JobProgress",
     "JobStatus",
     "ListMeta",
+    "Method",
+    "Metric",
     "MetricHistory",
     "MetricPoint",
     "OnlineRecord",
+    "ParameterType0",
+    "ParameterType1",
     "PolicyDistributionType0",
     "PolicyDistributionType1",
     "PredictRequest",
@@ -92,7 +122,19 @@ __all__ = (
     "Problem",
     "RegisterEnv",
     "Registration",
+    "Scale",
     "StatusEvent",
+    "Sweep",
+    "SweepConfig",
+    "SweepConfigParameters",
+    "SweepDetail",
+    "SweepList",
+    "SweepProgress",
+    "SweepRun",
+    "SweepSpec",
+    "SweepSpecParameters",
+    "SweepStatus",
+    "SweepSummary",
     "TrainConfig",
     "TrainConfigEnvOptions",
     "TrainResult",

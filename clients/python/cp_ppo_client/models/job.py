@@ -44,6 +44,7 @@ class Job:
             its
             number there; its own certification may run on another); None before any did.
         certification (CalibrationRecord | None | Unset):
+        sweep_id (int | None | Unset): The sweep the job is a run of (`GET /sweeps/{id}`).
         started_at (None | str | Unset):
         finished_at (None | str | Unset):
     """
@@ -64,6 +65,7 @@ class Job:
     error: None | str | Unset = UNSET
     worker: None | str | Unset = UNSET
     certification: CalibrationRecord | None | Unset = UNSET
+    sweep_id: int | None | Unset = UNSET
     started_at: None | str | Unset = UNSET
     finished_at: None | str | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
@@ -131,6 +133,12 @@ class Job:
         else:
             certification = self.certification
 
+        sweep_id: int | None | Unset
+        if isinstance(self.sweep_id, Unset):
+            sweep_id = UNSET
+        else:
+            sweep_id = self.sweep_id
+
         started_at: None | str | Unset
         if isinstance(self.started_at, Unset):
             started_at = UNSET
@@ -170,6 +178,8 @@ class Job:
             field_dict["worker"] = worker
         if certification is not UNSET:
             field_dict["certification"] = certification
+        if sweep_id is not UNSET:
+            field_dict["sweep_id"] = sweep_id
         if started_at is not UNSET:
             field_dict["started_at"] = started_at
         if finished_at is not UNSET:
@@ -277,6 +287,15 @@ class Job:
 
         certification = _parse_certification(d.pop("certification", UNSET))
 
+        def _parse_sweep_id(data: object) -> int | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(int | None | Unset, data)
+
+        sweep_id = _parse_sweep_id(d.pop("sweep_id", UNSET))
+
         def _parse_started_at(data: object) -> None | str | Unset:
             if data is None:
                 return data
@@ -312,6 +331,7 @@ class Job:
             error=error,
             worker=worker,
             certification=certification,
+            sweep_id=sweep_id,
             started_at=started_at,
             finished_at=finished_at,
         )

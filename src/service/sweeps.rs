@@ -1,0 +1,577 @@
+//! `/sweeps`: one job body run over a grid or random draws of parameters and a list of seeds,
+//! every configuration on the same seeds; its progress, each configuration's aggregate over
+//! seeds with its interval, and two configurations compared seed by seed.
+
+use axum::extract::State;
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use serde::{Deserialize, Serialize};
+use utoipa::{IntoParams, ToSchema};
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
+
+use super::AppState;
+use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem, responses};
+use super::lookup::ensure_env_known;
+use crate::experiments::sweep::{
+    Comparison, ConfigSummary, Metric, RunOutcome, SweepSpec, compare, summarize,
+};
+use crate::store::jobs::JobId;
+use crate::store::sweeps::{SweepDelete, SweepId, SweepJob, SweepRecord};
+use crate::store::{JobStatus, Page};
+
+pub fn router() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new()
+        .routes(routes!(create_sweep, list_sweeps))
+        .routes(routes!(get_sweep, delete_sweep))
+        .routes(routes!(cancel_sweep))
+        .routes(routes!(sweep_summary))
+        .routes(routes!(compare_configs))
+}
+
+/// Where a sweep is: `queued` until one of its jobs starts, `running` until all have ended,
+/// then `succeeded` (every job did), `failed` (one failed) or `cancelled`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum SweepStatus {
+    Queued,
+    Running,
+    Succeeded,
+    Failed,
+    Cancelled,
+}
+
+/// A sweep: its spec, status and progress.
+#[derive(Debug, Serialize, Deserialize, ToSchema)]
+pub struct Sweep {
+    #[schema(value_type = i64)]
+    pub id: SweepId,
+    pub name: String,
+    pub status: SweepStatus,
+    pub spec: SweepSpec,
+    pub progress: SweepProgress,
+    pub cancel_requested: bool,
+    pub created_at: String,
+}
+
+/// A sweep's jobs by status.
+#[derive(Debug, Serialize, Deserialize, ToSchema)]
+pub struct SweepProgress {
+    pub configs: i64,
+    pub jobs: i64,
+    pub queued: i64,
+    pub running: i64,
+    pub succeeded: i64,
+    pub failed: i64,
+    pub cancelled: i64,
+    /// Ended jobs over all, in [0, 1].
+    pub fraction: f64,
+}
+
+impl Sweep {
+    fn new(record: SweepRecord) -> Result<Sweep, ApiError> {
+        let spec = serde_json::from_str(&record.spec)
+            .map_err(|e| ApiError::Internal(format!("sweep {}: its spec: {e}", record.id)))?;
+        let jobs = record.jobs;
+        let status = if jobs.ended() < jobs.total() {
+            if jobs.queued == jobs.total() && !record.cancel_requested {
+                SweepStatus::Queued
+            } else {
+                SweepStatus::Running
+            }
+        } else if jobs.failed > 0 {
+            SweepStatus::Failed
+        } else if jobs.cancelled > 0 {
+            SweepStatus::Cancelled
+        } else {
+            SweepStatus::Succeeded
+        };
+        Ok(Sweep {
+            id: record.id,
+            name: record.name,
+            status,
+            spec,
+            progress: SweepProgress {
+                configs: record.configs,
+                jobs: jobs.total(),
+                queued: jobs.queued,
+                running: jobs.running,
+                succeeded: jobs.succeeded,
+                failed: jobs.failed,
+                cancelled: jobs.cancelled,
+                fraction: jobs.ended() as f64 / jobs.total().max(1) as f64,
+            },
+            cancel_requested: record.cancel_requested,
+            created_at: record.created_at,
+        })
+    }
+}
+
+/// A sweep with its configurations and their jobs.
+#[derive(Debug, Serialize, Deserialize, ToSchema)]
+pub struct SweepDetail {
+    #[serde(flatten)]
+    pub sweep: Sweep,
+    pub configs: Vec<SweepConfig>,
+}
+
+/// One configuration of a sweep: the parameters' values it takes and its jobs, one per seed.
+#[derive(Debug, Serialize, Deserialize, ToSchema)]
+pub struct SweepConfig {
+    /// Its index, as `compare` takes it.
+    pub index: usize,
+    /// The values of the spec's parameters in this configuration.
+    #[schema(value_type = Object)]
+    pub parameters: serde_json::Map<String, serde_json::Value>,
+    pub jobs: Vec<SweepRun>,
+}
+
+/// One job of a sweep.
+#[derive(Debug, Serialize, Deserialize, ToSchema)]
+pub struct SweepRun {
+    #[schema(value_type = i64)]
+    pub job_id: JobId,
+    #[schema(format = "uint64")]
+    pub seed: u64,
+    pub status: JobStatus,
+    /// The last evaluation's mean return, once it has finished.
+    pub final_reward: Option<f64>,
+}
+
+/// Start a sweep: every configuration of `parameters` (a grid, or `configs` random draws)
+/// on every seed, each run an ordinary job (`GET /jobs/{id}`) queued at once.
+///
+/// `base` is a job body (`POST /jobs`) without `seed`; each parameter is a field of it, with
+/// `values` (a grid takes each) or a `min`/`max` range on a `linear` or `log` scale (random
+/// only). `max_concurrency` caps how many of its jobs train at once.
+#[utoipa::path(
+    post, path = "/sweeps", tag = "sweeps", operation_id = "create_sweep",
+    request_body = SweepSpec,
+    responses(
+        (status = 201, description = "The sweep's jobs are queued", body = Sweep,
+         headers(("Location" = String, description = "URL of the new sweep"))),
+        responses::MalformedJson,
+        responses::Unauthorized,
+        responses::ForeignOrigin,
+        responses::BodyTooLarge,
+        responses::NotJson,
+        (status = 422, description = "An unknown field, an empty grid, a bad range or seed list, more than 1000 jobs, or a job that would be refused by POST /jobs (its ranges, the server's limits)", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "Its jobs do not fit in the queue", body = Problem, content_type = "application/problem+json"),
+        (status = 507, description = "The database is full", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn create_sweep(
+    State(state): State<AppState>,
+    ApiJson(spec): ApiJson<SweepSpec>,
+) -> Result<Response, ApiError> {
+    let planned = spec
+        .expand()
+        .map_err(|e| ApiError::Unprocessable(e.to_string()))?;
+    let mut configs = Vec::with_capacity(planned.len());
+    for (index, config) in planned.iter().enumerate() {
+        let mut runs = Vec::with_capacity(config.jobs.len());
+        for (seed, body) in &config.jobs {
+            let refused = |e: String| {
+                ApiError::Unprocessable(format!(
+                    "configuration {index} ({:?}), seed {seed}: {e}",
+                    config.parameters
+                ))
+            };
+            if let Some(env) = &body.env {
+                ensure_env_known(&state, env).await?;
+            }
+            let resolved = body.resolve().map_err(|e| refused(e.to_string()))?;
+            state
+                .config
+                .limits
+                .check(&resolved)
+                .map_err(|e| refused(e.to_string()))?;
+            runs.push(resolved);
+        }
+        configs.push(runs);
+    }
+    let text = serde_json::to_string(&spec).map_err(|e| ApiError::Internal(e.to_string()))?;
+    let id = state
+        .store
+        .create_sweep(
+            &spec.name,
+            &text,
+            &configs,
+            spec.max_concurrency,
+            state.config.max_queued,
+        )
+        .await?;
+    state.control.ring();
+    let sweep = find_sweep(&state, id).await?;
+    let mut response = (StatusCode::CREATED, axum::Json(sweep)).into_response();
+    if let Ok(location) = HeaderValue::from_str(&format!("/sweeps/{id}")) {
+        response.headers_mut().insert(header::LOCATION, location);
+    }
+    Ok(response)
+}
+
+async fn find_sweep(state: &AppState, id: SweepId) -> Result<Sweep, ApiError> {
+    let record = state
+        .store
+        .sweep(id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("sweep {id} does not exist")))?;
+    Sweep::new(record)
+}
+
+#[derive(Debug, Deserialize, IntoParams)]
+#[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
+pub struct SweepListQuery {
+    /// `next_cursor` of the previous page.
+    pub cursor: Option<String>,
+    /// Page size, 1 to 200 (default 50).
+    #[param(minimum = 1, maximum = 200)]
+    pub limit: Option<i64>,
+}
+
+#[derive(Debug, Serialize, Deserialize, ToSchema)]
+pub struct SweepList {
+    pub sweeps: Vec<Sweep>,
+    /// Pass as `cursor` for the next page; None on the last page.
+    pub next_cursor: Option<String>,
+}
+
+/// List sweeps, newest first.
+#[utoipa::path(
+    get, path = "/sweeps", tag = "sweeps", operation_id = "list_sweeps",
+    params(SweepListQuery),
+    responses(
+        (status = 200, description = "One page of sweeps", body = SweepList),
+        (status = 400, description = "A bad cursor or limit", body = Problem, content_type = "application/problem+json"),
+        responses::Unauthorized,
+    )
+)]
+pub async fn list_sweeps(
+    State(state): State<AppState>,
+    ApiQuery(query): ApiQuery<SweepListQuery>,
+) -> Result<axum::Json<SweepList>, ApiError> {
+    let limit = query.limit.unwrap_or(50);
+    if !(1..=200).contains(&limit) {
+        return Err(ApiError::BadRequest(format!(
+            "limit {limit} is outside the allowed range [1, 200]"
+        )));
+    }
+    let before = query
+        .cursor
+        .as_deref()
+        .map(|c| {
+            c.parse::<i64>().map(SweepId).map_err(|_| {
+                ApiError::BadRequest(format!("cursor '{c}' is not one this API issued"))
+            })
+        })
+        .transpose()?;
+    let Page { items, more } = state.store.list_sweeps(before, limit).await?;
+    let next_cursor = more
+        .then(|| items.last().map(|s| s.id.to_string()))
+        .flatten();
+    Ok(axum::Json(SweepList {
+        sweeps: items
+            .into_iter()
+            .map(Sweep::new)
+            .collect::<Result<_, _>>()?,
+        next_cursor,
+    }))
+}
+
+/// The configurations of a sweep as its spec expands them, with their stored jobs.
+async fn configs_of(state: &AppState, sweep: &Sweep) -> Result<Vec<SweepConfig>, ApiError> {
+    let planned = sweep
+        .spec
+        .expand()
+        .map_err(|e| ApiError::Internal(format!("sweep {}: {e}", sweep.id)))?;
+    let jobs = state.store.sweep_jobs(sweep.id).await?;
+    Ok(planned
+        .into_iter()
+        .enumerate()
+        .map(|(index, config)| SweepConfig {
+            index,
+            parameters: config.parameters,
+            jobs: jobs
+                .iter()
+                .filter(|j| j.config == index as i64)
+                .map(|SweepJob { job, .. }| SweepRun {
+                    job_id: job.id,
+                    seed: job.config.seed,
+                    status: job.status,
+                    final_reward: job.result.as_ref().map(|r| r.final_reward),
+                })
+                .collect(),
+        })
+        .collect())
+}
+
+/// Get a sweep: its status, progress, and each configuration with its jobs.
+#[utoipa::path(
+    get, path = "/sweeps/{id}", tag = "sweeps", operation_id = "get_sweep",
+    params(("id" = i64, Path, description = "Sweep id")),
+    responses(
+        (status = 200, description = "The sweep", body = SweepDetail),
+        responses::BadPathId,
+        responses::Unauthorized,
+        (status = 404, description = "No such sweep", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn get_sweep(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<SweepId>,
+) -> Result<axum::Json<SweepDetail>, ApiError> {
+    let sweep = find_sweep(&state, id).await?;
+    let configs = configs_of(&state, &sweep).await?;
+    Ok(axum::Json(SweepDetail { sweep, configs }))
+}
+
+/// Cancel a sweep: none of its queued jobs starts, and its running ones stop as a cancelled
+/// job does (each keeps what it stored).
+#[utoipa::path(
+    post, path = "/sweeps/{id}/cancel", tag = "sweeps", operation_id = "cancel_sweep",
+    params(("id" = i64, Path, description = "Sweep id")),
+    responses(
+        (status = 202, description = "The sweep is being stopped", body = Sweep),
+        responses::BadPathId,
+        responses::Unauthorized,
+        responses::ForeignOrigin,
+        (status = 404, description = "No such sweep", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "The sweep has already ended", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn cancel_sweep(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<SweepId>,
+) -> Result<Response, ApiError> {
+    let sweep = find_sweep(&state, id).await?;
+    if sweep.progress.queued + sweep.progress.running == 0 {
+        return Err(ApiError::Conflict(format!(
+            "sweep {id} has already ended ({})",
+            serde_json::to_value(sweep.status)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap_or_default()
+        )));
+    }
+    state
+        .store
+        .cancel_sweep(id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("sweep {id} does not exist")))?;
+    for job in state.store.sweep_jobs(id).await? {
+        if job.job.status == JobStatus::Running {
+            state.control.cancel(job.job.id);
+        }
+    }
+    Ok((
+        StatusCode::ACCEPTED,
+        axum::Json(find_sweep(&state, id).await?),
+    )
+        .into_response())
+}
+
+/// Delete an ended sweep with all its jobs and everything stored of them.
+#[utoipa::path(
+    delete, path = "/sweeps/{id}", tag = "sweeps", operation_id = "delete_sweep",
+    params(("id" = i64, Path, description = "Sweep id")),
+    responses(
+        (status = 204, description = "The sweep and its jobs are deleted"),
+        responses::BadPathId,
+        responses::Unauthorized,
+        responses::ForeignOrigin,
+        (status = 404, description = "No such sweep", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "Some of its jobs have not ended, or a calibration of one is pending", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn delete_sweep(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<SweepId>,
+) -> Result<StatusCode, ApiError> {
+    let jobs = state.store.sweep_jobs(id).await?;
+    match state.store.delete_sweep(id).await? {
+        None => Err(ApiError::NotFound(format!("sweep {id} does not exist"))),
+        Some(SweepDelete::NotEnded) => Err(ApiError::Conflict(format!(
+            "sweep {id} has jobs queued or running: cancel it (POST /sweeps/{id}/cancel) and \
+             delete it once they have ended"
+        ))),
+        Some(SweepDelete::CalibrationPending) => Err(ApiError::Conflict(format!(
+            "a calibration of a job of sweep {id} is queued or running: delete the sweep once \
+             it has ended"
+        ))),
+        Some(SweepDelete::Deleted) => {
+            for job in jobs {
+                state.notifier.close(job.job.id);
+            }
+            Ok(StatusCode::NO_CONTENT)
+        }
+    }
+}
+
+/// The statistics' view of a finished job: its final reward, its last three evaluations, its
+/// coverages and its interval width.
+async fn outcome(state: &AppState, job: &SweepJob) -> Result<Option<RunOutcome>, ApiError> {
+    let record = &job.job;
+    let Some(result) = record
+        .result
+        .as_ref()
+        .filter(|_| record.status == JobStatus::Succeeded)
+    else {
+        return Ok(None);
+    };
+    let mut evaluations = Vec::new();
+    let mut since = 0;
+    loop {
+        let Page { items, more } = state.store.metrics_page(record.id, since, 10_000).await?;
+        since = items.last().map_or(since, |p| p.step);
+        evaluations.extend(items.iter().filter_map(|p| p.eval_reward_mean));
+        if !more {
+            break;
+        }
+    }
+    let last = &evaluations[evaluations.len().saturating_sub(3)..];
+    let last3 = if last.is_empty() {
+        result.final_reward
+    } else {
+        last.iter().sum::<f64>() / last.len() as f64
+    };
+    let certified = state
+        .store
+        .latest_certifications(&[record.id])
+        .await?
+        .into_iter()
+        .next()
+        .and_then(|c| c.certification);
+    Ok(Some(RunOutcome {
+        seed: record.config.seed,
+        final_reward: result.final_reward,
+        last3,
+        coverage_online: result.coverage_online,
+        coverage_certified: certified.as_ref().and_then(|c| c.level.test_coverage),
+        interval_width: certified.as_ref().and_then(|c| c.level.median_width),
+    }))
+}
+
+/// The finished runs of each configuration.
+async fn outcomes(state: &AppState, id: SweepId) -> Result<Vec<Vec<RunOutcome>>, ApiError> {
+    let sweep = find_sweep(state, id).await?;
+    let configs = sweep.progress.configs as usize;
+    let mut runs = vec![Vec::new(); configs];
+    for job in state.store.sweep_jobs(id).await? {
+        if let Some(outcome) = outcome(state, &job).await?
+            && let Some(config) = runs.get_mut(job.config as usize)
+        {
+            config.push(outcome);
+        }
+    }
+    Ok(runs)
+}
+
+/// Each configuration's aggregate over the seeds it finished.
+#[derive(Debug, Serialize, Deserialize, ToSchema)]
+pub struct SweepSummary {
+    #[schema(value_type = i64)]
+    pub sweep_id: SweepId,
+    pub configs: Vec<ConfigSummaryEntry>,
+}
+
+#[derive(Debug, Serialize, Deserialize, ToSchema)]
+pub struct ConfigSummaryEntry {
+    pub index: usize,
+    #[schema(value_type = Object)]
+    pub parameters: serde_json::Map<String, serde_json::Value>,
+    #[serde(flatten)]
+    pub summary: ConfigSummary,
+}
+
+/// A sweep's summary: per configuration, over the seeds it finished, the final reward's
+/// n, mean, std, median and IQM with its 95% stratified-bootstrap interval (50,000
+/// resamples), the mean of the last 3 evaluations, the online and certified coverage and the
+/// certified interval width. Works while the sweep runs (on what has finished).
+#[utoipa::path(
+    get, path = "/sweeps/{id}/summary", tag = "sweeps", operation_id = "sweep_summary",
+    params(("id" = i64, Path, description = "Sweep id")),
+    responses(
+        (status = 200, description = "The summary", body = SweepSummary),
+        responses::BadPathId,
+        responses::Unauthorized,
+        (status = 404, description = "No such sweep", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn sweep_summary(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<SweepId>,
+) -> Result<axum::Json<SweepSummary>, ApiError> {
+    let sweep = find_sweep(&state, id).await?;
+    let planned = sweep
+        .spec
+        .expand()
+        .map_err(|e| ApiError::Internal(format!("sweep {id}: {e}")))?;
+    let runs = outcomes(&state, id).await?;
+    // 50,000 resamples per configuration: off the async threads.
+    let summaries =
+        tokio::task::spawn_blocking(move || runs.iter().map(|r| summarize(r)).collect::<Vec<_>>())
+            .await
+            .map_err(|e| ApiError::Internal(e.to_string()))?;
+    Ok(axum::Json(SweepSummary {
+        sweep_id: id,
+        configs: planned
+            .into_iter()
+            .zip(summaries)
+            .enumerate()
+            .map(|(index, (config, summary))| ConfigSummaryEntry {
+                index,
+                parameters: config.parameters,
+                summary,
+            })
+            .collect(),
+    }))
+}
+
+#[derive(Debug, Deserialize, IntoParams)]
+#[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
+pub struct CompareQuery {
+    /// The baseline configuration's index.
+    pub a: usize,
+    /// The configuration compared with it.
+    pub b: usize,
+    /// `final_reward` (default) or `last3`.
+    pub metric: Option<Metric>,
+}
+
+/// Configuration `b` against configuration `a` of a sweep, on the seeds both finished: the
+/// mean difference b - a with its 95% t-interval and the paired t-test, and the probability
+/// that a run of b beats a run of a (Agarwal et al. 2021) with its bootstrap interval.
+#[utoipa::path(
+    get, path = "/sweeps/{id}/compare", tag = "sweeps", operation_id = "compare_configs",
+    params(("id" = i64, Path, description = "Sweep id"), CompareQuery),
+    responses(
+        (status = 200, description = "The comparison", body = Comparison),
+        (status = 400, description = "A bad query, or a malformed id in the path", body = Problem, content_type = "application/problem+json"),
+        responses::Unauthorized,
+        (status = 404, description = "No such sweep", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "a or b is not a configuration of the sweep", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn compare_configs(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<SweepId>,
+    ApiQuery(query): ApiQuery<CompareQuery>,
+) -> Result<axum::Json<Comparison>, ApiError> {
+    let runs = outcomes(&state, id).await?;
+    for index in [query.a, query.b] {
+        if index >= runs.len() {
+            return Err(ApiError::Unprocessable(format!(
+                "configuration {index} is not one of sweep {id}'s (0 to {})",
+                runs.len().saturating_sub(1)
+            )));
+        }
+    }
+    let metric = query.metric.unwrap_or_default();
+    let comparison =
+        tokio::task::spawn_blocking(move || compare(&runs[query.a], &runs[query.b], metric))
+            .await
+            .map_err(|e| ApiError::Internal(e.to_string()))?;
+    Ok(axum::Json(comparison))
+}

@@ -1,0 +1,435 @@
+//! Sweeps: rows that group ordinary jobs (a configuration index and a seed each) under a
+//! spec, a concurrency limit that the queue's claim honours, and a cancel. What a sweep has
+//! done is read from its jobs; it stores no status of its own that could disagree with theirs.
+
+use sqlx::{Any, Row};
+
+use super::jobs::{CancelOutcome, JobId, JobRecord};
+use super::{JobStatus, Page, Store, StoreError};
+use crate::agent::config::TrainConfig;
+
+macro_rules! sweep_columns {
+    () => {
+        "id, name, spec, configs, max_concurrency, cancel_requested, created_at"
+    };
+}
+
+typed_id! {
+    /// A sweep's id, the `sweeps` table's key.
+    SweepId
+}
+
+/// A sweep as stored, with how many of its jobs are in each status.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepRecord {
+    pub id: SweepId,
+    pub name: String,
+    /// The spec as posted (JSON).
+    pub spec: String,
+    pub configs: i64,
+    pub max_concurrency: Option<i64>,
+    pub cancel_requested: bool,
+    pub created_at: String,
+    pub jobs: StatusCounts,
+}
+
+/// Jobs of a sweep by status.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct StatusCounts {
+    pub queued: i64,
+    pub running: i64,
+    pub succeeded: i64,
+    pub failed: i64,
+    pub cancelled: i64,
+}
+
+impl StatusCounts {
+    pub fn total(&self) -> i64 {
+        self.queued + self.running + self.succeeded + self.failed + self.cancelled
+    }
+
+    /// Jobs that have ended.
+    pub fn ended(&self) -> i64 {
+        self.succeeded + self.failed + self.cancelled
+    }
+
+    fn add(&mut self, status: JobStatus, n: i64) {
+        match status {
+            JobStatus::Queued => self.queued += n,
+            JobStatus::Running => self.running += n,
+            JobStatus::Succeeded => self.succeeded += n,
+            JobStatus::Failed => self.failed += n,
+            JobStatus::Cancelled => self.cancelled += n,
+        }
+    }
+}
+
+/// A job of a sweep, with the index of its configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepJob {
+    pub config: i64,
+    pub job: JobRecord,
+}
+
+/// What a sweep's delete did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SweepDelete {
+    Deleted,
+    /// Some of its jobs are queued or running: cancel it first.
+    NotEnded,
+    /// A calibration of one of its jobs is queued or running.
+    CalibrationPending,
+}
+
+impl Store {
+    /// Stores a sweep and all its jobs, queued, in one transaction: `configs[i]` holds the
+    /// resolved configs of configuration i, one per seed. Refused whole when they do not fit
+    /// under `max_queued`.
+    pub async fn create_sweep(
+        &self,
+        name: &str,
+        spec: &str,
+        configs: &[Vec<TrainConfig>],
+        max_concurrency: Option<usize>,
+        max_queued: i64,
+    ) -> Result<SweepId, StoreError> {
+        let mut tx = self.write_transaction().await?;
+        let jobs: usize = configs.iter().map(Vec::len).sum();
+        self.make_room(&mut tx, jobs as i64, max_queued).await?;
+        let id: SweepId = sqlx::query_scalar(concat!(
+            "INSERT INTO sweeps (name, spec, configs, max_concurrency, created_at) \
+             VALUES ($1, $2, $3, $4, ",
+            now!(),
+            ") RETURNING id"
+        ))
+        .bind(name)
+        .bind(spec)
+        .bind(configs.len() as i64)
+        .bind(max_concurrency.map(|n| n as i64))
+        .fetch_one(&mut *tx)
+        .await?;
+        // Seed by seed across the configurations, so that a limited sweep's first jobs to run
+        // give every configuration its first seeds (the queue takes the oldest first).
+        let seeds = configs.iter().map(Vec::len).max().unwrap_or(0);
+        for seed in 0..seeds {
+            for (index, runs) in configs.iter().enumerate() {
+                if let Some(config) = runs.get(seed) {
+                    self.insert_job(&mut tx, config, Some((id, index as i64)))
+                        .await?;
+                }
+            }
+        }
+        tx.commit().await?;
+        Ok(id)
+    }
+
+    pub async fn sweep(&self, id: SweepId) -> Result<Option<SweepRecord>, StoreError> {
+        let row = sqlx::query_as::<_, SweepRow>(concat!(
+            "SELECT ",
+            sweep_columns!(),
+            " FROM sweeps WHERE id = $1"
+        ))
+        .bind(id)
+        .fetch_optional(&self.pool)
+        .await?;
+        match row {
+            Some(row) => Ok(Some(self.with_counts(row).await?)),
+            None => Ok(None),
+        }
+    }
+
+    /// Newest first, one page of `limit` with ids below `before_id` (plus whether more follow).
+    pub async fn list_sweeps(
+        &self,
+        before_id: Option<SweepId>,
+        limit: i64,
+    ) -> Result<Page<SweepRecord>, StoreError> {
+        let rows = sqlx::query_as::<_, SweepRow>(concat!(
+            "SELECT ",
+            sweep_columns!(),
+            " FROM sweeps WHERE ($1 IS NULL OR id < $1) ORDER BY id DESC LIMIT $2"
+        ))
+        .bind(before_id)
+        .bind(limit + 1)
+        .fetch_all(&self.pool)
+        .await?;
+        let more = rows.len() as i64 > limit;
+        let mut sweeps = Vec::with_capacity(rows.len());
+        for row in rows.into_iter().take(limit as usize) {
+            sweeps.push(self.with_counts(row).await?);
+        }
+        Ok(Page {
+            items: sweeps,
+            more,
+        })
+    }
+
+    async fn with_counts(&self, row: SweepRow) -> Result<SweepRecord, StoreError> {
+        let counted: Vec<(JobStatus, i64)> =
+            sqlx::query_as("SELECT status, COUNT(*) FROM jobs WHERE sweep_id = $1 GROUP BY status")
+                .bind(row.id)
+                .fetch_all(&self.pool)
+                .await?;
+        let mut jobs = StatusCounts::default();
+        for (status, n) in counted {
+            jobs.add(status, n);
+        }
+        Ok(SweepRecord {
+            id: row.id,
+            name: row.name,
+            spec: row.spec,
+            configs: row.configs,
+            max_concurrency: row.max_concurrency,
+            cancel_requested: row.cancel_requested != 0,
+            created_at: row.created_at,
+            jobs,
+        })
+    }
+
+    /// The sweep's jobs, by configuration and then in the order they were stored (the seeds').
+    pub async fn sweep_jobs(&self, id: SweepId) -> Result<Vec<SweepJob>, StoreError> {
+        let rows = sqlx::query(
+            "SELECT sweep_config, id FROM jobs WHERE sweep_id = $1 ORDER BY sweep_config, id",
+        )
+        .bind(id)
+        .fetch_all(&self.pool)
+        .await?;
+        let mut jobs = Vec::with_capacity(rows.len());
+        for row in rows {
+            let job_id: JobId = row.get(1);
+            // A job deleted on its own since the list was read is left out.
+            if let Some(job) = self.job(job_id).await? {
+                jobs.push(SweepJob {
+                    config: row.get(0),
+                    job,
+                });
+            }
+        }
+        Ok(jobs)
+    }
+
+    /// Stops the sweep: no more of its jobs start (the claim skips a cancelled sweep's), the
+    /// queued ones are cancelled and the running ones stop as a job's cancel stops them. None
+    /// when there is no such sweep.
+    pub async fn cancel_sweep(&self, id: SweepId) -> Result<Option<()>, StoreError> {
+        let flagged = sqlx::query("UPDATE sweeps SET cancel_requested = 1 WHERE id = $1")
+            .bind(id)
+            .execute(&self.pool)
+            .await?
+            .rows_affected();
+        if flagged == 0 {
+            return Ok(None);
+        }
+        let live: Vec<JobId> = sqlx::query_scalar(
+            "SELECT id FROM jobs WHERE sweep_id = $1 AND status IN ('queued', 'running') \
+             ORDER BY id",
+        )
+        .bind(id)
+        .fetch_all(&self.pool)
+        .await?;
+        for job in live {
+            // Each job as `POST /jobs/{id}/cancel` does; one that ended meanwhile stays ended.
+            let _: Option<CancelOutcome> = self.request_cancel(job).await?;
+        }
+        Ok(Some(()))
+    }
+
+    /// Deletes an ended sweep with all its jobs (and theirs: metrics, checkpoints,
+    /// calibrations). None when there is no such sweep.
+    pub async fn delete_sweep(&self, id: SweepId) -> Result<Option<SweepDelete>, StoreError> {
+        let mut tx = self.write_transaction().await?;
+        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = $1")
+            .bind(id)
+            .fetch_optional(&mut *tx)
+            .await?;
+        if exists.is_none() {
+            return Ok(None);
+        }
+        let live: i64 = sqlx::query_scalar(
+            "SELECT COUNT(*) FROM jobs WHERE sweep_id = $1 AND status IN ('queued', 'running')",
+        )
+        .bind(id)
+        .fetch_one(&mut *tx)
+        .await?;
+        if live > 0 {
+            return Ok(Some(SweepDelete::NotEnded));
+        }
+        let pending: i64 = sqlx::query_scalar(
+            "SELECT COUNT(*) FROM calibrations WHERE status IN ('queued', 'running') \
+             AND job_id IN (SELECT id FROM jobs WHERE sweep_id = $1)",
+        )
+        .bind(id)
+        .fetch_one(&mut *tx)
+        .await?;
+        if pending > 0 {
+            return Ok(Some(SweepDelete::CalibrationPending));
+        }
+        // As a job's delete: calibrations go with their checkpoints, the rest with the job.
+        for statement in [
+            "DELETE FROM checkpoints WHERE job_id IN (SELECT id FROM jobs WHERE sweep_id = $1)",
+            "DELETE FROM jobs WHERE sweep_id = $1",
+            "DELETE FROM sweeps WHERE id = $1",
+        ] {
+            sqlx::query(statement).bind(id).execute(&mut *tx).await?;
+        }
+        tx.commit().await?;
+        Ok(Some(SweepDelete::Deleted))
+    }
+}
+
+#[derive(sqlx::FromRow)]
+struct SweepRow {
+    id: SweepId,
+    name: String,
+    spec: String,
+    configs: i64,
+    max_concurrency: Option<i64>,
+    cancel_requested: i64,
+    created_at: String,
+}
+
+/// After a claim took a training of a sweep with a concurrency limit: whether the sweep now
+/// has more jobs under way than its limit. The sweep's row is locked first (PostgreSQL), so that of two
+/// claims made at once the second counts the first's, and rolls back.
+pub(super) async fn over_limit(
+    tx: &mut sqlx::Transaction<'static, Any>,
+    job_id: JobId,
+    postgres: bool,
+) -> Result<bool, StoreError> {
+    let lock = if postgres {
+        "SELECT s.id, s.max_concurrency FROM sweeps s JOIN jobs j ON j.sweep_id = s.id \
+         WHERE j.id = $1 FOR UPDATE OF s"
+    } else {
+        "SELECT s.id, s.max_concurrency FROM sweeps s JOIN jobs j ON j.sweep_id = s.id \
+         WHERE j.id = $1"
+    };
+    let sweep: Option<(SweepId, Option<i64>)> = sqlx::query_as(lock)
+        .bind(job_id)
+        .fetch_optional(&mut **tx)
+        .await?;
+    let Some((sweep, Some(limit))) = sweep else {
+        return Ok(false);
+    };
+    let under_way: i64 = sqlx::query_scalar(sweep_jobs_under_way!("$1"))
+        .bind(sweep)
+        .fetch_one(&mut **tx)
+        .await?;
+    Ok(under_way > limit)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agent::config::Algorithm;
+    use crate::agent::trainer::TrainResult;
+    use crate::store::StoreOptions;
+
+    async fn store() -> (Store, tempfile::TempDir) {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::connect_with(&test_database::url(dir.path()), StoreOptions::default())
+            .await
+            .unwrap();
+        (store, dir)
+    }
+
+    /// `configs` configurations of `seeds` CartPole PPO runs each.
+    fn runs(configs: usize, seeds: u64) -> Vec<Vec<TrainConfig>> {
+        let config = TrainConfig::preset("CartPole-v1", Algorithm::Ppo).unwrap();
+        (0..configs)
+            .map(|_| {
+                (0..seeds)
+                    .map(|seed| TrainConfig {
+                        seed,
+                        ..config.clone()
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn concurrent_claims_never_start_more_of_a_sweep_than_its_limit() {
+        let (store, _dir) = store().await;
+        let sweep = store
+            .create_sweep("s", "{}", &runs(2, 4), Some(2), 100)
+            .await
+            .unwrap();
+        // A job outside the sweep is not held back by it.
+        let config = TrainConfig::preset("CartPole-v1", Algorithm::Ppo).unwrap();
+        let outside = store.create_job(&config, None, 100).await.unwrap().job.id;
+        let claimers = (0..6).map(|w| {
+            let store = store.clone();
+            tokio::spawn(async move {
+                let mut taken = Vec::new();
+                while let Some(task) = store.claim(&format!("w{w}")).await.unwrap() {
+                    taken.push((task.job_id, task.lease));
+                }
+                taken
+            })
+        });
+        let mut taken = Vec::new();
+        for claimer in claimers {
+            taken.extend(claimer.await.unwrap());
+        }
+        let of_sweep: Vec<_> = taken.iter().filter(|(job, _)| *job != outside).collect();
+        assert_eq!(of_sweep.len(), 2, "{taken:?}");
+        assert!(taken.iter().any(|(job, _)| *job == outside));
+        // The oldest first: configuration 0 and 1 of the first seed.
+        let jobs = store.sweep_jobs(sweep).await.unwrap();
+        let first: Vec<JobId> = jobs
+            .iter()
+            .filter(|j| j.job.config.seed == 0)
+            .map(|j| j.job.id)
+            .collect();
+        assert!(of_sweep.iter().all(|(job, _)| first.contains(job)));
+        // A job that ends frees its place for the next.
+        let (_, lease) = of_sweep[0];
+        store
+            .end_training(*lease, &TrainResult::default(), None)
+            .await
+            .unwrap();
+        let next = store.claim("w9").await.unwrap().unwrap();
+        assert!(jobs.iter().any(|j| j.job.id == next.job_id));
+        assert!(store.claim("w9").await.unwrap().is_none());
+        let counts = store.sweep(sweep).await.unwrap().unwrap().jobs;
+        assert_eq!((counts.running, counts.queued, counts.succeeded), (2, 5, 1));
+    }
+
+    #[tokio::test]
+    async fn a_cancelled_sweep_starts_nothing_more_and_goes_whole_once_ended() {
+        let (store, _dir) = store().await;
+        let sweep = store
+            .create_sweep("s", "{}", &runs(2, 2), None, 100)
+            .await
+            .unwrap();
+        let running = store.claim("w").await.unwrap().unwrap();
+        assert_eq!(
+            store.delete_sweep(sweep).await.unwrap(),
+            Some(SweepDelete::NotEnded)
+        );
+        store.cancel_sweep(sweep).await.unwrap().unwrap();
+        assert!(store.claim("w").await.unwrap().is_none(), "nothing starts");
+        let record = store.sweep(sweep).await.unwrap().unwrap();
+        assert!(record.cancel_requested);
+        assert_eq!((record.jobs.cancelled, record.jobs.running), (3, 1));
+        // The running one stops as a cancelled job does.
+        assert!(store.cancel_requested(running.job_id).await.unwrap());
+        store
+            .end_training(running.lease, &TrainResult::default(), None)
+            .await
+            .unwrap();
+        assert_eq!(
+            store.delete_sweep(sweep).await.unwrap(),
+            Some(SweepDelete::Deleted)
+        );
+        assert_eq!(store.sweep(sweep).await.unwrap(), None);
+        assert_eq!(store.job(running.job_id).await.unwrap(), None);
+        assert_eq!(store.delete_sweep(sweep).await.unwrap(), None);
+        // Too many for the queue: refused whole.
+        assert!(matches!(
+            store.create_sweep("big", "{}", &runs(3, 4), None, 10).await,
+            Err(StoreError::QueueFull { .. })
+        ));
+        assert_eq!(store.list_sweeps(None, 10).await.unwrap().items, vec![]);
+    }
+}

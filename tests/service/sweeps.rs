@@ -1,0 +1,216 @@
+//! `/sweeps`: a grid of configurations on shared seeds runs as ordinary jobs, within its
+//! concurrency limit, and reports each configuration's aggregate and paired comparisons.
+
+use std::time::Duration;
+
+use cp_ppo::service::ServiceConfig;
+use reqwest::StatusCode;
+use serde_json::{Value, json};
+
+use crate::support::{assert_problem, short_job, spawn};
+
+/// 2 algorithms x `seeds`, each run a short CartPole job that certifies a little.
+fn two_algorithms(seeds: &[u64], max_concurrency: Option<usize>) -> Value {
+    let mut base = short_job();
+    let base = base.as_object_mut().unwrap();
+    base.remove("seed");
+    base.insert("certify_episodes".into(), json!(40));
+    base.insert("certify_test_episodes".into(), json!(20));
+    json!({
+        "name": "ppo vs cp-ppo",
+        "base": base,
+        "parameters": {"algorithm": {"values": ["ppo", "cp-ppo"]}},
+        "seeds": seeds,
+        "max_concurrency": max_concurrency,
+    })
+}
+
+#[tokio::test]
+async fn a_sweep_runs_every_config_on_every_seed_and_reports_paired_statistics() {
+    let t = spawn(2, ServiceConfig::default()).await;
+    let r = t.post("/sweeps", &two_algorithms(&[0, 1, 2], None)).await;
+    assert_eq!(r.status(), StatusCode::CREATED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let sweep: Value = r.json().await.unwrap();
+    assert_eq!(location, format!("/sweeps/{}", sweep["id"]));
+    assert_eq!(sweep["progress"]["jobs"], 6);
+    let done = t
+        .poll(&location, Duration::from_secs(180), |s| {
+            s["status"] == "succeeded"
+        })
+        .await;
+    let configs = done["configs"].as_array().unwrap();
+    assert_eq!(configs.len(), 2);
+    for (config, algorithm) in configs.iter().zip(["ppo", "cp-ppo"]) {
+        assert_eq!(config["parameters"]["algorithm"], algorithm);
+        let seeds: Vec<u64> = config["jobs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|j| j["seed"].as_u64().unwrap())
+            .collect();
+        assert_eq!(seeds, [0, 1, 2]);
+        for run in config["jobs"].as_array().unwrap() {
+            // Each run is an ordinary job that names its sweep.
+            let job: Value = t
+                .get(&format!("/jobs/{}", run["job_id"]))
+                .await
+                .json()
+                .await
+                .unwrap();
+            assert_eq!(job["sweep_id"], done["id"]);
+            assert_eq!(job["algorithm"], algorithm);
+            assert_eq!(job["config"]["seed"], run["seed"]);
+            assert_eq!(job["result"]["final_reward"], run["final_reward"]);
+        }
+    }
+    let summary: Value = t
+        .get(&format!("{location}/summary"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    for config in summary["configs"].as_array().unwrap() {
+        assert_eq!(config["n"], 3, "{config}");
+        let iqm = &config["iqm"];
+        let (low, value, high) = (
+            iqm["low"].as_f64().unwrap(),
+            iqm["value"].as_f64().unwrap(),
+            iqm["high"].as_f64().unwrap(),
+        );
+        assert!(low <= value && value <= high, "{config}");
+        let coverage = config["coverage_certified"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&coverage), "{config}");
+    }
+    assert!(
+        summary["configs"][0]["coverage_online"].is_null(),
+        "PPO has no online interval"
+    );
+    let compared: Value = t
+        .get(&format!("{location}/compare?a=0&b=1"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(compared["pairs"], 3);
+    // The paired difference is the mean of the per-seed differences of the final rewards.
+    let reward = |config: usize, seed: usize| {
+        configs[config]["jobs"][seed]["final_reward"]
+            .as_f64()
+            .unwrap()
+    };
+    let mean = (0..3).map(|s| reward(1, s) - reward(0, s)).sum::<f64>() / 3.0;
+    let difference = &compared["difference"];
+    assert!((difference["value"].as_f64().unwrap() - mean).abs() < 1e-9);
+    assert!(difference["low"].as_f64().unwrap() <= mean);
+    assert!(difference["high"].as_f64().unwrap() >= mean);
+    let poi = compared["probability_of_improvement"]["value"]
+        .as_f64()
+        .unwrap();
+    assert!((0.0..=1.0).contains(&poi));
+    assert_problem(
+        t.get(&format!("{location}/compare?a=0&b=2")).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "configuration 2 is not one of",
+    )
+    .await;
+    // An ended sweep goes with all its jobs.
+    let r = t.client.delete(t.url(&location)).send().await.unwrap();
+    assert_eq!(r.status(), StatusCode::NO_CONTENT);
+    assert_eq!(t.get(&location).await.status(), StatusCode::NOT_FOUND);
+    let job = configs[0]["jobs"][0]["job_id"].as_i64().unwrap();
+    assert_eq!(
+        t.get(&format!("/jobs/{job}")).await.status(),
+        StatusCode::NOT_FOUND
+    );
+}
+
+#[tokio::test]
+async fn a_sweep_never_trains_more_jobs_at_once_than_its_limit_and_a_cancel_stops_it() {
+    let t = spawn(3, ServiceConfig::default()).await;
+    let mut spec = two_algorithms(&[0, 1, 2], Some(1));
+    spec["base"]["total_steps"] = json!(65536);
+    let sweep: Value = t.post("/sweeps", &spec).await.json().await.unwrap();
+    let location = format!("/sweeps/{}", sweep["id"]);
+    // Three idle workers, one slot: the sweep's jobs train one at a time, until the first ends.
+    let started = std::time::Instant::now();
+    let mut seen_running = false;
+    loop {
+        let now: Value = t.get(&location).await.json().await.unwrap();
+        let running = now["progress"]["running"].as_i64().unwrap();
+        assert!(running <= 1, "{running} running past the limit of 1");
+        seen_running |= running == 1;
+        if now["progress"]["succeeded"].as_i64().unwrap() >= 1 && seen_running {
+            break;
+        }
+        assert!(started.elapsed() < Duration::from_secs(120), "{now}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    let r = t.post(&format!("{location}/cancel"), &json!({})).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let ended = t
+        .poll(&location, Duration::from_secs(60), |s| {
+            s["status"] == "cancelled" || s["status"] == "succeeded"
+        })
+        .await;
+    assert_eq!(ended["status"], "cancelled", "{ended}");
+    // Stopped early: at most the job that ran and the one running at the cancel finished.
+    assert!(
+        ended["progress"]["cancelled"].as_i64().unwrap() >= 4,
+        "{ended}"
+    );
+    assert_problem(
+        t.post(&format!("{location}/cancel"), &json!({})).await,
+        StatusCode::CONFLICT,
+        "has already ended",
+    )
+    .await;
+}
+
+#[tokio::test]
+async fn a_bad_sweep_is_a_problem_document_and_stores_nothing() {
+    let t = spawn(0, ServiceConfig::default()).await;
+    let mut unknown = two_algorithms(&[0, 1], None);
+    unknown["parameters"]["learning_rat"] = json!({"values": [0.001]});
+    assert_problem(
+        t.post("/sweeps", &unknown).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "learning_rat is not a field of a job",
+    )
+    .await;
+    let mut empty = two_algorithms(&[0, 1], None);
+    empty["parameters"]["algorithm"] = json!({"values": []});
+    assert_problem(
+        t.post("/sweeps", &empty).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "the grid is empty",
+    )
+    .await;
+    // A configuration POST /jobs would refuse is refused whole.
+    let mut out_of_range = two_algorithms(&[0, 1], None);
+    out_of_range["parameters"]["gamma"] = json!({"values": [0.99, 1.5]});
+    assert_problem(
+        t.post("/sweeps", &out_of_range).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "gamma",
+    )
+    .await;
+    let mut too_big = two_algorithms(&(0..501).collect::<Vec<u64>>(), None);
+    too_big["name"] = json!("big");
+    assert_problem(
+        t.post("/sweeps", &too_big).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "at most 1000",
+    )
+    .await;
+    let listed: Value = t.get("/sweeps").await.json().await.unwrap();
+    assert_eq!(listed["sweeps"], json!([]));
+    let jobs: Value = t.get("/jobs").await.json().await.unwrap();
+    assert_eq!(jobs["meta"]["total"], 0);
+    assert_problem(
+        t.get("/sweeps/7").await,
+        StatusCode::NOT_FOUND,
+        "sweep 7 does not exist",
+    )
+    .await;
+}
