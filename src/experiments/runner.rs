@@ -37,6 +37,22 @@ fn run_steps(config: &TrainConfig) -> u64 {
     config.total_steps.div_ceil(rollout) * rollout
 }
 
+/// Whether a finished run with `recorded` is the run `spec` asks for: the same config, where
+/// the certification's episode counts matter only to a run that certifies (the presets'
+/// counts changed after Table 3's runs, which certify nothing).
+fn same_run(recorded: &TrainConfig, spec: &RunSpec) -> bool {
+    let training = |c: &TrainConfig| TrainConfig {
+        certify_episodes: 0,
+        certify_test_episodes: 0,
+        ..c.clone()
+    };
+    if spec.certify {
+        *recorded == spec.config
+    } else {
+        training(recorded) == training(&spec.config)
+    }
+}
+
 /// What of `plan` is finished in `dir` and what is still to train (returned); trains nothing.
 pub fn survey<'p>(
     dir: &Path,
@@ -51,7 +67,7 @@ pub fn survey<'p>(
     let mut pending = Vec::new();
     for spec in plan {
         if let Some(record) = done.iter().find(|r| r.id == spec.id) {
-            if record.config != spec.config {
+            if !same_run(&record.config, spec) {
                 return Err(ExperimentError::Mismatch {
                     id: spec.id.clone(),
                     path: runs_path(dir),
@@ -269,6 +285,14 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let mut plan = vec![tiny(0, "CartPole-v1")];
         run_plan(dir.path(), &plan, 1, false).unwrap();
+        // The certification's counts are no part of a run that does not certify ...
+        plan[0].config.certify_episodes += 7;
+        assert_eq!(run_plan(dir.path(), &plan, 1, false).unwrap().skipped, 1);
+        // ... but of one that does, and the training's fields of every run.
+        plan[0].certify = true;
+        let err = run_plan(dir.path(), &plan, 1, false).unwrap_err();
+        assert!(matches!(err, ExperimentError::Mismatch { .. }), "{err}");
+        plan[0].certify = false;
         plan[0].config.total_steps = 128;
         let err = run_plan(dir.path(), &plan, 1, false).unwrap_err();
         assert!(matches!(err, ExperimentError::Mismatch { .. }), "{err}");

@@ -63,7 +63,8 @@ const NOTES: &str = "
 Notes:
 - mean ± std over seeds, std the sample standard deviation (n - 1); a single seed shows its value.
 - Reward: the last evaluation (10 deterministic episodes), paper section 5.1.
-- Delta (%) = 100 (treatment - baseline) / |baseline|, as in the paper's Table 3.
+- Differences are absolute (a reward's zero is arbitrary); Delta (%) = 100 (treatment -
+  baseline) / |baseline| is the paper's, quoted as its claim.
 - coverage online: each tuple's lambda-return against the q in force for it, before it entered
   the calibration set (out of sample), over every rollout after the first calibration on data
   (the burn-in, scored with the initial q = 1, is left out). The per-tuple methods (aci,

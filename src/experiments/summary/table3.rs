@@ -6,7 +6,7 @@ use super::{
 };
 use crate::agent::config::TrainConfig;
 use crate::experiments::aggregate::{delta_percent, format_delta, format_stats, stats};
-use crate::experiments::inference::{Difference, Estimate, iqm_stratified, paired, welch};
+use crate::experiments::inference::{Difference, Estimate, holm, iqm_stratified, paired, welch};
 use crate::experiments::{ExperimentError, Results, paper};
 
 pub(super) fn table3(results: &Results) -> Result<String, ExperimentError> {
@@ -14,7 +14,6 @@ pub(super) fn table3(results: &Results) -> Result<String, ExperimentError> {
         "Environment",
         "PPO",
         "CP-PPO",
-        "Delta (%)",
         "paper PPO",
         "paper CP-PPO",
         "paper Delta (%)",
@@ -37,11 +36,6 @@ pub(super) fn table3(results: &Results) -> Result<String, ExperimentError> {
         let (r_ppo, r_cp) = (reward(ppo), reward(cp));
         row.push(format_stats(r_ppo, 1));
         row.push(format_stats(r_cp, 1));
-        row.push(format_delta(
-            r_ppo
-                .zip(r_cp)
-                .and_then(|(a, b)| delta_percent(a.mean, b.mean)),
-        ));
         row.extend(paper_cols);
         row.extend(interval_columns(cp));
         row.push(format!("{}/{}", ppo.len(), cp.len()));
@@ -109,10 +103,9 @@ fn values(by_seed: &[(u64, f64)]) -> Vec<f64> {
 
 fn format_difference(d: Option<Difference>) -> Vec<String> {
     match d {
-        None => vec!["-".into(); 4],
+        None => vec!["-".into(); 3],
         Some(d) => vec![
             format!("{:+.1} [{:+.1}, {:+.1}]", d.mean, d.low, d.high),
-            format_delta(delta_percent(d.baseline, d.baseline + d.mean)),
             if d.t.is_finite() {
                 format!("{:.2}", d.t)
             } else {
@@ -189,6 +182,7 @@ fn table3_controls(results: &Results) -> Result<String, ExperimentError> {
     }
 
     let mut paired_rows = Vec::new();
+    let mut tests = Vec::new();
     for (env, row) in envs.iter().zip(&by_env) {
         for (base, treat, question) in TABLE3_PAIRS {
             for (measure, pick) in [
@@ -204,7 +198,21 @@ fn table3_controls(results: &Results) -> Result<String, ExperimentError> {
                 cells.extend(format_difference(d));
                 cells.push(d.map_or("0".into(), |d| d.n.to_string()));
                 paired_rows.push(cells);
+                tests.push((measure, d.map_or(f64::NAN, |d| d.p)));
             }
+        }
+    }
+    // The table's comparisons of one measure are one family: Holm over its envs and pairs.
+    for measure in ["last evaluation", "mean of last 3"] {
+        let rows: Vec<usize> = (0..tests.len()).filter(|&i| tests[i].0 == measure).collect();
+        let p: Vec<f64> = rows.iter().map(|&i| tests[i].1).collect();
+        for (&i, adjusted) in rows.iter().zip(holm(&p)) {
+            let cell = if adjusted.is_finite() {
+                format!("{adjusted:.3}")
+            } else {
+                "-".into()
+            };
+            paired_rows[i].insert(6, cell);
         }
     }
 
@@ -249,11 +257,13 @@ fn table3_controls(results: &Results) -> Result<String, ExperimentError> {
          entropy effect, this control has it too.\n\n{}\n\
          ## Paired by seed\n\nRuns of one seed share the env seeds and the initial actor and \
          critic, so differences are taken seed by seed: mean difference (absolute reward) with \
-         its 95% t-interval, Delta (%) of the paired means, the paired t statistic and its two-sided p. \
+         its 95% t-interval, the paired t statistic, its two-sided p, and p adjusted by Holm's \
+         method over the table's comparisons of the same measure (five envs, two comparisons). \
+         Relative differences (Delta %) are left out: rewards have an arbitrary zero. \
          \"CP-PPO - matched-entropy PPO\" asks whether CP-PPO is more than an entropy \
          schedule.\n\n{}\n## Interquartile mean (IQM)\n\nIQM of the final reward over seeds \
          with 95% \
-         percentile-bootstrap intervals (2000 resamples; across envs, stratified by env), as \
+         percentile-bootstrap intervals (50,000 resamples, as rliable; across envs, stratified by env), as \
          Agarwal et al. (2021) recommend for few seeds.\n\n{}\n{}",
         markdown(&header, &reward_rows),
         markdown(
@@ -262,9 +272,9 @@ fn table3_controls(results: &Results) -> Result<String, ExperimentError> {
                 "comparison",
                 "measure",
                 "difference [95% CI]",
-                "Delta (%)",
                 "t",
                 "p",
+                "p (Holm)",
                 "pairs",
             ],
             &paired_rows
