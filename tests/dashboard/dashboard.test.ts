@@ -211,9 +211,9 @@ test("a job launched from the form draws live charts, and a late viewer sees its
   assert.ok(distinct.length >= 3, `the curve grew while training: redraws saw ${distinct.join(", ")} points`);
   assert.deepEqual(counts, [...counts].sort((a, b) => a - b), "points are never lost");
 
-  // q-hat and the widths on a log axis, the others linear.
+  // The job's charts: q-hat and the widths on a log axis, the others linear.
   const scales = await page.evaluate(() =>
-    Object.fromEntries([...document.querySelectorAll<SVGElement>("svg.chart")].map((svg) => [svg.dataset.chart, svg.dataset.scale])),
+    Object.fromEntries([...document.querySelectorAll<SVGElement>("#detail svg.chart")].map((svg) => [svg.dataset.chart, svg.dataset.scale])),
   );
   assert.deepEqual(scales, { reward: "linear", q_hat: "log", coverage: "linear", interval_width: "log" });
   assert.equal(await page.locator("#chart-qhat text", { hasText: "log scale" }).count(), 1);
@@ -325,4 +325,46 @@ test("an env registered from an env server is offered in its own group, and a jo
   await page.screenshot({ path: join(artifacts, "remote-env.png"), fullPage: true });
   assert.deepEqual(errors, []);
   await envServer.stop();
+});
+
+test("a sweep's page draws each config's mean and band over seeds, its summary, and a paired comparison", async () => {
+  const server = await startServer();
+  running.push(server);
+  const dashboard = await dashboardFor(server);
+  running.push(dashboard);
+  const seeds = [0, 1, 2];
+  const created = await fetch(`${server.baseUrl}/sweeps`, {
+    method: "POST",
+    headers: { "content-type": "application/json" },
+    body: JSON.stringify({
+      name: "ppo vs cp-ppo",
+      base: { env: "CartPole-v1", total_steps: 4096, ...JOB_FIELDS, certify_episodes: 40, certify_test_episodes: 20 },
+      parameters: { algorithm: { values: ["ppo", "cp-ppo"] } },
+      seeds,
+    }),
+  });
+  assert.equal(created.status, 201);
+  const sweep = (await created.json()) as { id: number };
+  const { page, errors } = await open(`${dashboard.origin}/#sweep=${sweep.id}`);
+  await page.waitForSelector(`#sweeps tr[data-sweep="${sweep.id}"]`);
+  // Each config's curve is the mean of its seeds at every evaluation, with a band of as many points.
+  await page.waitForFunction(
+    (n) => [0, 1].every((c) => Number(document.querySelector(`path[data-series="config ${c}"]`)?.getAttribute("data-points")) === n)
+      && document.querySelectorAll("#sweep-summary tbody tr").length === 2
+      && [...document.querySelectorAll("#sweep-summary tbody tr")].every((row) => row.children[2]?.textContent === "3"),
+    JOB_FIELDS.n_evaluations,
+    { timeout: 120_000 },
+  );
+  const bands = await page.evaluate(() =>
+    [...document.querySelectorAll("#chart-sweep polygon[data-band]")].map((b) => Number(b.getAttribute("data-points"))));
+  assert.deepEqual(bands, [JOB_FIELDS.n_evaluations, JOB_FIELDS.n_evaluations]);
+  const iqm = await page.locator("#sweep-summary tbody tr").first().locator("td").nth(5).innerText();
+  assert.match(iqm, /^-?[\d.]+ \[-?[\d.]+, -?[\d.]+\]$/);
+  await page.click("#compare-run");
+  await page.waitForFunction(() => /probability of improvement/.test(document.getElementById("compare-result")?.textContent ?? ""));
+  const compared = await page.locator("#compare-result").innerText();
+  assert.match(compared, /config 1 − config 0 over 3 seeds: -?[\d.]+ \[-?[\d.]+, -?[\d.]+\], paired t = /);
+  mkdirSync(artifacts, { recursive: true });
+  await page.screenshot({ path: join(artifacts, "sweep.png"), fullPage: true });
+  assert.deepEqual(errors, []);
 });
