@@ -29,11 +29,25 @@ pub(super) struct ReproduceArgs {
     /// Train nothing: rewrite the summary and plots from the runs finished so far.
     #[arg(long)]
     no_train: bool,
+    /// Train nothing: print the experiment's sweep specs (specs/<experiment>.json, with
+    /// --seeds and --total-steps applied), one JSON per line, each a body for POST /sweeps.
+    #[arg(long, conflicts_with_all = ["no_train", "jobs", "out"])]
+    spec: bool,
 }
 
 pub(super) fn reproduce(args: ReproduceArgs) -> CliResult {
     if args.jobs == 0 || args.seeds == Some(0) {
         return Err("--jobs and --seeds must be at least 1".into());
+    }
+    if args.spec {
+        let seeds = args.seeds.unwrap_or(args.experiment.default_seeds());
+        for spec in experiments::plan::sized(args.experiment, seeds, args.total_steps) {
+            println!(
+                "{}",
+                serde_json::to_string(&spec).map_err(|e| e.to_string())?
+            );
+        }
+        return Ok(());
     }
     let options = ReproduceOptions {
         experiment: args.experiment,

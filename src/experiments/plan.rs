@@ -1,13 +1,13 @@
 //! What each experiment runs: the grid of (environment, variant, seed) as complete configs.
 //!
-//! Every variant is a [`ConfigOverrides`] on top of the Table 2 preset, so an experiment's run
-//! and a `cp-ppo train` / `POST /jobs` with the same fields are the same run. Ablations are
-//! configuration switches, never forks (docs/ARCHITECTURE.md).
+//! An experiment is a list of sweep specs kept in the repository (`specs/<experiment>.json`,
+//! one per env), the very specs `POST /sweeps` takes: each variant is a set of job fields on
+//! top of the Table 2 preset, so an experiment's run and a `cp-ppo train` / `POST /jobs` /
+//! `POST /sweeps` with the same fields are the same run. Ablations are configuration switches,
+//! never forks (docs/ARCHITECTURE.md).
 
-use crate::agent::config::{
-    Algorithm, Calibration, ConfigError, ConfigOverrides, PRESET_ENVS, TrainConfig,
-};
-use crate::agent::conformal::CalibrationSet;
+use super::sweep::SweepSpec;
+use crate::agent::config::{ConfigError, ConfigOverrides, PRESET_ENVS, TrainConfig};
 
 /// One of the paper's experiments.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -57,17 +57,25 @@ impl Experiment {
         }
     }
 
-    /// Seeds per configuration when none are asked for: the paper's 10 (section 5.1) for
-    /// Table 3 and 5 for Table 4 and the calibration comparison; the paper does not say for the
-    /// sweeps, we take 3; the overhead takes 3 interleaved pairs.
+    /// Seeds per configuration when none are asked for: its specs' seeds (the paper's 10,
+    /// section 5.1, for Table 3; 5 for Table 4 and the calibration comparison; the paper does
+    /// not say for the sweeps, we take 3; the overhead takes 3 interleaved pairs).
     pub fn default_seeds(self) -> usize {
-        match self {
-            Experiment::Table3 => 10,
-            Experiment::Table4 | Experiment::Calibration => 5,
-            Experiment::Alpha | Experiment::Ncal | Experiment::Overhead | Experiment::Certified => {
-                3
-            }
-        }
+        self.specs()[0].seeds.len()
+    }
+
+    /// Its sweep specs, one per env in [`Experiment::envs`]' order: `specs/<name>.json`.
+    pub fn specs(self) -> Vec<SweepSpec> {
+        let text = match self {
+            Experiment::Table3 => include_str!("../../specs/table3.json"),
+            Experiment::Table4 => include_str!("../../specs/table4.json"),
+            Experiment::Alpha => include_str!("../../specs/alpha.json"),
+            Experiment::Ncal => include_str!("../../specs/ncal.json"),
+            Experiment::Overhead => include_str!("../../specs/overhead.json"),
+            Experiment::Calibration => include_str!("../../specs/calibration.json"),
+            Experiment::Certified => include_str!("../../specs/certified.json"),
+        };
+        serde_json::from_str(text).expect("the committed specs parse (a test reads them all)")
     }
 
     /// The environments it runs on, in the paper's order.
@@ -81,112 +89,27 @@ impl Experiment {
         }
     }
 
-    /// The configurations compared, in table order.
+    /// The configurations compared, in table order: the variants of its specs (the same names
+    /// and labels on every env; their fields may differ by env, as the matched-entropy
+    /// control's `ent_coef`).
     pub fn variants(self) -> Vec<Variant> {
-        let algo = |algorithm| ConfigOverrides {
-            algorithm: Some(algorithm),
-            ..Default::default()
-        };
-        let cp = || algo(Algorithm::CpPpo);
-        match self {
-            Experiment::Table3 => vec![
-                Variant::new("ppo", "PPO", algo(Algorithm::Ppo)),
-                Variant::new("cp-ppo", "CP-PPO", cp()),
-                Variant {
-                    matched_entropy: true,
-                    ..Variant::new(
-                        "ppo-matched-entropy",
-                        "PPO, c2 + CP-PPO's mean beta",
-                        algo(Algorithm::Ppo),
-                    )
-                },
-            ],
-            Experiment::Overhead | Experiment::Certified => vec![
-                Variant::new("ppo", "PPO", algo(Algorithm::Ppo)),
-                Variant::new("cp-ppo", "CP-PPO", cp()),
-            ],
-            Experiment::Table4 => vec![
-                Variant::new("v1-vanilla", "(1) Vanilla PPO", algo(Algorithm::Ppo)),
-                Variant::new(
-                    "v2-high-entropy",
-                    "(2) PPO + high entropy (c2 = 0.05)",
-                    ConfigOverrides {
-                        ent_coef: Some(0.05),
-                        ..algo(Algorithm::Ppo)
-                    },
-                ),
-                Variant::new(
-                    "v3-uncertainty-only",
-                    "(3) Uncertainty head + adaptive entropy, no conformal (q = 1)",
-                    ConfigOverrides {
-                        conformal: Some(false),
-                        ..cp()
-                    },
-                ),
-                Variant::new(
-                    "v4-no-adaptive",
-                    "(4) CP-PPO without adaptive entropy",
-                    ConfigOverrides {
-                        adaptive_entropy: Some(false),
-                        ..cp()
-                    },
-                ),
-                Variant::new("v5-full", "(5) CP-PPO full", cp()),
-                Variant::new(
-                    "v6-detached",
-                    "(6) CP-PPO, sigma head on detached critic features",
-                    ConfigOverrides {
-                        detach_uncertainty: Some(true),
-                        ..cp()
-                    },
-                ),
-            ],
-            Experiment::Alpha => per_alpha(ALPHAS, cp()),
-            Experiment::Ncal => N_CALS
-                .iter()
-                .map(|&n_cal| {
-                    Variant::new(
-                        &format!("ncal-{n_cal}"),
-                        &format!("N_cal = {n_cal}"),
-                        ConfigOverrides {
-                            n_cal: Some(n_cal),
-                            ..cp()
-                        },
-                    )
-                })
-                .collect(),
-            // Trained with the tracked window on the spread set, so each run's own
-            // `coverage_online` is what `cp-ppo train --calibration tracked_window
-            // --calibration-set spread` reports; every other method and set is scored on the
-            // same stream.
-            Experiment::Calibration => per_alpha(
-                CALIBRATION_ALPHAS,
-                ConfigOverrides {
-                    calibration: Some(Calibration::TrackedWindow),
-                    calibration_set: Some(CalibrationSet::Spread),
-                    compare_calibrations: Some(true),
-                    ..cp()
-                },
-            ),
-        }
+        let specs = self.specs();
+        specs[0]
+            .variants
+            .iter()
+            .map(|v| Variant {
+                key: v.name.clone(),
+                label: v.label.clone().unwrap_or_else(|| v.name.clone()),
+                fields: specs
+                    .iter()
+                    .filter_map(|spec| {
+                        let fields = &spec.variants.iter().find(|w| w.name == v.name)?.fields;
+                        Some((spec.base.env.clone()?, fields.clone()))
+                    })
+                    .collect(),
+            })
+            .collect()
     }
-}
-
-/// One variant per alpha on top of `base`, keyed `alpha-<alpha>`.
-fn per_alpha(alphas: &[f64], base: ConfigOverrides) -> Vec<Variant> {
-    alphas
-        .iter()
-        .map(|&alpha| {
-            Variant::new(
-                &format!("alpha-{alpha}"),
-                &format!("alpha = {alpha}"),
-                ConfigOverrides {
-                    alpha: Some(alpha),
-                    ..base.clone()
-                },
-            )
-        })
-        .collect()
 }
 
 impl std::fmt::Display for Experiment {
@@ -235,36 +158,23 @@ pub struct Variant {
     pub key: String,
     /// What the tables print.
     pub label: String,
-    overrides: ConfigOverrides,
-    /// `ent_coef` is the preset's c2 plus the env's [`MEAN_BETA`].
-    matched_entropy: bool,
+    /// Its job fields on each env.
+    fields: Vec<(String, serde_json::Map<String, serde_json::Value>)>,
 }
 
 impl Variant {
-    fn new(key: &str, label: &str, overrides: ConfigOverrides) -> Variant {
-        Variant {
-            key: key.to_string(),
-            label: label.to_string(),
-            overrides,
-            matched_entropy: false,
-        }
-    }
-
     /// The variant's fields on `env`.
     pub fn overrides_for(&self, env: &str) -> Result<ConfigOverrides, ConfigError> {
-        let mut overrides = ConfigOverrides {
-            env: Some(env.to_string()),
-            ..self.overrides.clone()
-        };
-        if self.matched_entropy {
-            let c2 = TrainConfig::preset(env, Algorithm::Ppo)?.ent_coef;
-            let beta = MEAN_BETA
-                .iter()
-                .find(|(e, _)| *e == env)
-                .map(|(_, b)| *b)
-                .ok_or_else(|| ConfigError::UnknownEnv(env.to_string()))?;
-            overrides.ent_coef = Some(c2 + beta);
-        }
+        let fields = self
+            .fields
+            .iter()
+            .find(|(e, _)| e == env)
+            .map(|(_, fields)| fields.clone())
+            .ok_or_else(|| ConfigError::UnknownEnv(env.to_string()))?;
+        let mut overrides: ConfigOverrides =
+            serde_json::from_value(serde_json::Value::Object(fields))
+                .expect("the committed specs' fields are job fields (a test expands them)");
+        overrides.env = Some(env.to_string());
         Ok(overrides)
     }
 }
@@ -289,21 +199,25 @@ pub fn plan(
     seeds: usize,
     total_steps: Option<u64>,
 ) -> Result<Vec<RunSpec>, ConfigError> {
-    let variants = experiment.variants();
+    let specs = sized(experiment, seeds, total_steps);
+    let mut planned = Vec::new();
+    for spec in &specs {
+        let configs = spec.expand().map_err(|e| ConfigError::Invalid {
+            field: "specs",
+            message: format!("{}: {e}", spec.name),
+        })?;
+        planned.push((spec.base.env.clone().unwrap_or_default(), configs));
+    }
     let mut runs = Vec::new();
-    for seed in 0..seeds as u64 {
-        for env in experiment.envs() {
-            for variant in &variants {
-                let config = ConfigOverrides {
-                    seed: Some(seed),
-                    total_steps,
-                    ..variant.overrides_for(env)?
-                }
-                .resolve()?;
+    for seed in 0..seeds {
+        for (env, configs) in &planned {
+            for config in configs {
+                let variant = config.variant.as_ref().map_or("base", |v| &v.name);
+                let (seed, body) = &config.jobs[seed];
                 runs.push(RunSpec {
-                    id: format!("{env}.{}.s{seed}", variant.key),
-                    variant: variant.key.clone(),
-                    config,
+                    id: format!("{env}.{variant}.s{seed}"),
+                    variant: variant.to_string(),
+                    config: body.resolve()?,
                     certify: experiment == Experiment::Certified,
                 });
             }
@@ -312,9 +226,23 @@ pub fn plan(
     Ok(runs)
 }
 
+/// The experiment's specs on seeds 0..seeds, with `total_steps` over every run when given:
+/// what `cp-ppo reproduce --spec` prints for `POST /sweeps`.
+pub fn sized(experiment: Experiment, seeds: usize, total_steps: Option<u64>) -> Vec<SweepSpec> {
+    let mut specs = experiment.specs();
+    for spec in &mut specs {
+        spec.seeds = (0..seeds as u64).collect();
+        if total_steps.is_some() {
+            spec.base.total_steps = total_steps;
+        }
+    }
+    specs
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::agent::config::Algorithm;
 
     #[test]
     fn table4_variants_are_the_papers_switches() {
@@ -413,6 +341,46 @@ mod tests {
                 "{env}: {measured} vs {beta}"
             );
         }
+    }
+
+    /// The specs are the experiments: every one parses, names its envs in [`Experiment::envs`]'
+    /// order, holds the same variants (names and labels) on each env, and expands.
+    #[test]
+    fn every_committed_spec_is_a_sweep_of_the_experiments_envs() {
+        for e in EXPERIMENTS {
+            let specs = e.specs();
+            let envs: Vec<_> = specs.iter().map(|s| s.base.env.clone().unwrap()).collect();
+            assert_eq!(envs, e.envs(), "{e}");
+            let names = |s: &SweepSpec| {
+                s.variants
+                    .iter()
+                    .map(|v| (v.name.clone(), v.label.clone()))
+                    .collect::<Vec<_>>()
+            };
+            for spec in &specs {
+                assert_eq!(names(spec), names(&specs[0]), "{e}");
+                assert_eq!(spec.expand().unwrap().len(), specs[0].variants.len());
+            }
+        }
+        assert_eq!(Experiment::Table3.default_seeds(), 10);
+        assert_eq!(Experiment::Table4.default_seeds(), 5);
+        // The grids the plots draw on are the specs'.
+        let values = |e: Experiment, field: &str| -> Vec<f64> {
+            plan(e, 1, None)
+                .unwrap()
+                .iter()
+                .filter(|r| r.config.env == e.envs()[0])
+                .map(|r| {
+                    serde_json::to_value(&r.config).unwrap()[field]
+                        .as_f64()
+                        .unwrap()
+                })
+                .collect()
+        };
+        assert_eq!(values(Experiment::Alpha, "alpha"), ALPHAS);
+        assert_eq!(values(Experiment::Calibration, "alpha"), CALIBRATION_ALPHAS);
+        let n_cals: Vec<f64> = N_CALS.iter().map(|&n| n as f64).collect();
+        assert_eq!(values(Experiment::Ncal, "n_cal"), n_cals);
     }
 
     #[test]

@@ -25,7 +25,12 @@ pub struct SweepSpec {
     #[schema(min_length = 1, max_length = 200)]
     pub name: String,
     /// A job body (`POST /jobs`): what every configuration shares. It may not set `seed`.
+    #[serde(serialize_with = "given_fields")]
     pub base: ConfigOverrides,
+    /// Named sets of fields, each a configuration of its own (an ablation's variants, which
+    /// no grid of single fields gives); the grid of `parameters` is taken within each.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub variants: Vec<SweepVariant>,
     /// The fields to vary, each by a list of values or a range, by name of the job body's
     /// fields (`algorithm`, `learning_rate`, `n_cal`...).
     #[serde(default)]
@@ -44,6 +49,30 @@ pub struct SweepSpec {
     /// Seeds a random sweep's draws (random only).
     #[serde(default)]
     pub sampler_seed: u64,
+}
+
+/// A job body as it was given: the fields it sets, without the ones it leaves to the preset.
+fn given_fields<S: serde::Serializer>(body: &ConfigOverrides, to: S) -> Result<S::Ok, S::Error> {
+    let mut fields = serde_json::to_value(body).map_err(serde::ser::Error::custom)?;
+    if let Value::Object(fields) = &mut fields {
+        fields.retain(|_, value| !value.is_null());
+    }
+    fields.serialize(to)
+}
+
+/// A named configuration: fields of a job body over the sweep's base.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SweepVariant {
+    /// Unique in its sweep; a configuration's `parameters` name it as `variant`.
+    #[schema(min_length = 1, max_length = 100)]
+    pub name: String,
+    /// What tables and plots print (the name when left out).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
+    /// Fields of a job body (`POST /jobs`), over the base.
+    #[schema(value_type = Object)]
+    pub fields: serde_json::Map<String, Value>,
 }
 
 /// How a parameter varies.
@@ -88,7 +117,9 @@ pub struct SpecError(pub String);
 /// One configuration of a sweep: its parameters' values and the job body of each seed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlannedConfig {
+    /// Its variant's name (as `variant`, first) and its grid point's values.
     pub parameters: serde_json::Map<String, Value>,
+    pub variant: Option<SweepVariant>,
     /// (seed, job body), in the order of the spec's seeds.
     pub jobs: Vec<(u64, ConfigOverrides)>,
 }
@@ -120,6 +151,25 @@ impl SweepSpec {
             Ok(Value::Object(base)) => base,
             _ => return fail("base must be a job body".into()),
         };
+        for (i, variant) in self.variants.iter().enumerate() {
+            let name = &variant.name;
+            if name.trim().is_empty() || name.len() > 100 {
+                return fail(format!("variants[{i}]: name must be 1 to 100 characters"));
+            }
+            if self.variants[..i].iter().any(|v| v.name == *name) {
+                return fail(format!("variants: {name} is named twice"));
+            }
+            if variant.fields.contains_key("seed") {
+                return fail(format!("variants: {name}: seed is set by seeds"));
+            }
+            let mut probe = base.clone();
+            probe.extend(variant.fields.clone());
+            serde_json::from_value::<ConfigOverrides>(Value::Object(probe))
+                .map_err(|e| SpecError(format!("variants: {name}: {e}")))?;
+        }
+        if self.parameters.contains_key("variant") {
+            return fail("variant is the name of a variant, not a parameter".into());
+        }
         for (field, parameter) in &self.parameters {
             // A field the job body does not have is the first thing a typo gives.
             let mut probe = base.clone();
@@ -166,23 +216,40 @@ impl SweepSpec {
             }
             (Method::Random, Some(n)) => self.draws(n),
         };
-        let jobs = points.len().saturating_mul(self.seeds.len());
+        let variants: Vec<Option<&SweepVariant>> = if self.variants.is_empty() {
+            vec![None]
+        } else {
+            self.variants.iter().map(Some).collect()
+        };
+        let configs = variants.len().saturating_mul(points.len());
+        let jobs = configs.saturating_mul(self.seeds.len());
         if jobs > MAX_SWEEP_JOBS {
             return fail(format!(
-                "{} configurations x {} seeds are {jobs} jobs; a sweep holds at most {MAX_SWEEP_JOBS}",
-                points.len(),
+                "{configs} configurations x {} seeds are {jobs} jobs; a sweep holds at most {MAX_SWEEP_JOBS}",
                 self.seeds.len()
             ));
         }
-        points
-            .into_iter()
-            .map(|parameters| {
+        let configs = variants.into_iter().flat_map(|variant| {
+            points.iter().map(move |point| {
+                let mut parameters = serde_json::Map::new();
+                if let Some(variant) = variant {
+                    parameters.insert("variant".into(), variant.name.clone().into());
+                }
+                parameters.extend(point.clone());
+                (variant, point.clone(), parameters)
+            })
+        });
+        configs
+            .map(|(variant, point, parameters)| {
                 let jobs = self
                     .seeds
                     .iter()
                     .map(|&seed| {
                         let mut body = base.clone();
-                        body.extend(parameters.clone());
+                        if let Some(variant) = variant {
+                            body.extend(variant.fields.clone());
+                        }
+                        body.extend(point.clone());
                         body.insert("seed".into(), seed.into());
                         let body = serde_json::from_value(Value::Object(body)).map_err(|e| {
                             SpecError(format!("the configuration {parameters:?}: {e}"))
@@ -190,7 +257,11 @@ impl SweepSpec {
                         Ok((seed, body))
                     })
                     .collect::<Result<_, SpecError>>()?;
-                Ok(PlannedConfig { parameters, jobs })
+                Ok(PlannedConfig {
+                    parameters,
+                    variant: variant.cloned(),
+                    jobs,
+                })
             })
             .collect()
     }
@@ -472,6 +543,36 @@ mod tests {
     }
 
     #[test]
+    fn variants_are_configurations_of_their_own_with_the_grid_inside_each() {
+        let plan = spec(serde_json::json!({
+            "name": "ablation",
+            "base": {"env": "Pendulum-v1", "total_steps": 4096},
+            "variants": [
+                {"name": "ppo", "fields": {"algorithm": "ppo", "ent_coef": 0.05}},
+                {"name": "no-conformal", "label": "CP-PPO, q = 1",
+                 "fields": {"algorithm": "cp-ppo", "conformal": false}},
+            ],
+            "parameters": {"alpha": {"values": [0.1, 0.2]}},
+            "seeds": [0, 1],
+        }))
+        .expand()
+        .unwrap();
+        assert_eq!(plan.len(), 4);
+        assert_eq!(plan[1].parameters["variant"], "ppo");
+        assert_eq!(plan[1].parameters["alpha"], 0.2);
+        assert_eq!(plan[2].parameters["variant"], "no-conformal");
+        let (_, body) = &plan[2].jobs[1];
+        assert_eq!(
+            (body.conformal, body.alpha, body.seed, body.ent_coef),
+            (Some(false), Some(0.1), Some(1), None)
+        );
+        assert_eq!(
+            plan[3].variant.as_ref().unwrap().label.as_deref(),
+            Some("CP-PPO, q = 1")
+        );
+    }
+
+    #[test]
     fn a_bad_spec_says_what_is_wrong() {
         let refused = |patch: serde_json::Value, says: &str| {
             let mut body = serde_json::json!({
@@ -493,6 +594,14 @@ mod tests {
             "the grid is empty",
         );
         refused(serde_json::json!({"seeds": []}), "at least one seed");
+        refused(
+            serde_json::json!({"variants": [{"name": "a", "fields": {}}, {"name": "a", "fields": {}}]}),
+            "a is named twice",
+        );
+        refused(
+            serde_json::json!({"variants": [{"name": "a", "fields": {"gama": 0.9}}]}),
+            "variants: a: unknown field `gama`",
+        );
         refused(serde_json::json!({"seeds": [4, 4]}), "holds 4 twice");
         refused(
             serde_json::json!({"base": {"env": "CartPole-v1", "seed": 3}}),

@@ -214,3 +214,44 @@ async fn a_bad_sweep_is_a_problem_document_and_stores_nothing() {
     )
     .await;
 }
+
+/// `cp-ppo reproduce` and `POST /sweeps` run the same specs: Table 4's, at one seed and 2048
+/// steps, give the same final reward per variant both ways.
+#[tokio::test]
+async fn a_paper_table_reproduced_offline_and_through_the_service_gives_the_same_runs() {
+    use cp_ppo::experiments::plan::{plan, sized};
+    use cp_ppo::experiments::{Experiment, records, runner};
+    let (seeds, steps) = (1, Some(2048));
+    let offline = tempfile::tempdir().unwrap();
+    let runs = plan(Experiment::Table4, seeds, steps).unwrap();
+    let report = runner::run_plan(offline.path(), &runs, 2, false).unwrap();
+    assert_eq!(report.ran, 6);
+    let records = records::load_records(offline.path()).unwrap();
+
+    let t = spawn(2, ServiceConfig::default()).await;
+    let mut spec = serde_json::to_value(&sized(Experiment::Table4, seeds, steps)[0]).unwrap();
+    // The service's jobs certify their final checkpoint; a small certification keeps it short.
+    spec["base"]["certify_episodes"] = json!(20);
+    spec["base"]["certify_test_episodes"] = json!(10);
+    let r = t.post("/sweeps", &spec).await;
+    assert_eq!(r.status(), StatusCode::CREATED);
+    let sweep: Value = r.json().await.unwrap();
+    let done = t
+        .poll(
+            &format!("/sweeps/{}", sweep["id"]),
+            Duration::from_secs(300),
+            |s| s["status"] == "succeeded",
+        )
+        .await;
+    let configs = done["configs"].as_array().unwrap();
+    assert_eq!(configs.len(), 6);
+    for config in configs {
+        let variant = config["parameters"]["variant"].as_str().unwrap();
+        let record = records
+            .iter()
+            .find(|r| r.variant == variant)
+            .unwrap_or_else(|| panic!("{variant} was not reproduced"));
+        let served = config["jobs"][0]["final_reward"].as_f64().unwrap();
+        assert_eq!(served, record.result.final_reward, "{variant}");
+    }
+}

@@ -1264,6 +1264,11 @@ export interface components {
             /** @description A job body (`POST /jobs`): what every configuration shares. It may not set `seed`. */
             base: components["schemas"]["ConfigOverrides"];
             /**
+             * @description Named sets of fields, each a configuration of its own (an ablation's variants, which
+             *     no grid of single fields gives); the grid of `parameters` is taken within each.
+             */
+            variants?: components["schemas"]["SweepVariant"][];
+            /**
              * @description The fields to vary, each by a list of values or a range, by name of the job body's
              *     fields (`algorithm`, `learning_rate`, `n_cal`...).
              */
@@ -1294,6 +1299,15 @@ export interface components {
             /** Format: int64 */
             sweep_id: number;
             configs: components["schemas"]["ConfigSummaryEntry"][];
+        };
+        /** @description A named configuration: fields of a job body over the sweep's base. */
+        SweepVariant: {
+            /** @description Unique in its sweep; a configuration's `parameters` name it as `variant`. */
+            name: string;
+            /** @description What tables and plots print (the name when left out). */
+            label?: string | null;
+            /** @description Fields of a job body (`POST /jobs`), over the base. */
+            fields: Record<string, never>;
         };
         /** @description A complete, validated training configuration. Names follow Stable-Baselines3. */
         TrainConfig: {

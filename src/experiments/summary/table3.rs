@@ -204,7 +204,9 @@ fn table3_controls(results: &Results) -> Result<String, ExperimentError> {
     }
     // The table's comparisons of one measure are one family: Holm over its envs and pairs.
     for measure in ["last evaluation", "mean of last 3"] {
-        let rows: Vec<usize> = (0..tests.len()).filter(|&i| tests[i].0 == measure).collect();
+        let rows: Vec<usize> = (0..tests.len())
+            .filter(|&i| tests[i].0 == measure)
+            .collect();
         let p: Vec<f64> = rows.iter().map(|&i| tests[i].1).collect();
         for (&i, adjusted) in rows.iter().zip(holm(&p)) {
             let cell = if adjusted.is_finite() {

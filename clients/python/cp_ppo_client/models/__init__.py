@@ -62,6 +62,8 @@ from .sweep_spec import SweepSpec
 from .sweep_spec_parameters import SweepSpecParameters
 from .sweep_status import SweepStatus
 from .sweep_summary import SweepSummary
+from .sweep_variant import SweepVariant
+from .sweep_variant_fields import SweepVariantFields
 from .train_config import TrainConfig
 from .train_config_env_options import TrainConfigEnvOptions
 from .train_result import TrainResult
@@ -135,6 +137,8 @@ __all__ = (
     "SweepSpecParameters",
     "SweepStatus",
     "SweepSummary",
+    "SweepVariant",
+    "SweepVariantFields",
     "TrainConfig",
     "TrainConfigEnvOptions",
     "TrainResult",

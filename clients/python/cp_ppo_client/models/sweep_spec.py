@@ -11,6 +11,7 @@ from ..types import UNSET, Unset
 if TYPE_CHECKING:
     from ..models.config_overrides import ConfigOverrides
     from ..models.sweep_spec_parameters import SweepSpecParameters
+    from ..models.sweep_variant import SweepVariant
 
 
 T = TypeVar("T", bound="SweepSpec")
@@ -25,6 +26,9 @@ class SweepSpec:
         base (ConfigOverrides): Every field of [`TrainConfig`] as optional: what a user posts or types. A field not
             given takes the preset of the env and algorithm.
         seeds (list[int]): The seeds every configuration runs on, so that configurations pair by seed.
+        variants (list[SweepVariant] | Unset): Named sets of fields, each a configuration of its own (an ablation's
+            variants, which
+            no grid of single fields gives); the grid of `parameters` is taken within each.
         parameters (SweepSpecParameters | Unset): The fields to vary, each by a list of values or a range, by name of
             the job body's
             fields (`algorithm`, `learning_rate`, `n_cal`...).
@@ -37,6 +41,7 @@ class SweepSpec:
     name: str
     base: ConfigOverrides
     seeds: list[int]
+    variants: list[SweepVariant] | Unset = UNSET
     parameters: SweepSpecParameters | Unset = UNSET
     method: Method | Unset = UNSET
     configs: int | None | Unset = UNSET
@@ -49,6 +54,13 @@ class SweepSpec:
         base = self.base.to_dict()
 
         seeds = self.seeds
+
+        variants: list[dict[str, Any]] | Unset = UNSET
+        if not isinstance(self.variants, Unset):
+            variants = []
+            for variants_item_data in self.variants:
+                variants_item = variants_item_data.to_dict()
+                variants.append(variants_item)
 
         parameters: dict[str, Any] | Unset = UNSET
         if not isinstance(self.parameters, Unset):
@@ -81,6 +93,8 @@ class SweepSpec:
                 "seeds": seeds,
             }
         )
+        if variants is not UNSET:
+            field_dict["variants"] = variants
         if parameters is not UNSET:
             field_dict["parameters"] = parameters
         if method is not UNSET:
@@ -98,6 +112,7 @@ class SweepSpec:
     def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
         from ..models.config_overrides import ConfigOverrides
         from ..models.sweep_spec_parameters import SweepSpecParameters
+        from ..models.sweep_variant import SweepVariant
 
         d = dict(src_dict)
         name = d.pop("name")
@@ -105,6 +120,15 @@ class SweepSpec:
         base = ConfigOverrides.from_dict(d.pop("base"))
 
         seeds = cast(list[int], d.pop("seeds"))
+
+        _variants = d.pop("variants", UNSET)
+        variants: list[SweepVariant] | Unset = UNSET
+        if _variants is not UNSET:
+            variants = []
+            for variants_item_data in _variants:
+                variants_item = SweepVariant.from_dict(variants_item_data)
+
+                variants.append(variants_item)
 
         _parameters = d.pop("parameters", UNSET)
         parameters: SweepSpecParameters | Unset
@@ -144,6 +168,7 @@ class SweepSpec:
             name=name,
             base=base,
             seeds=seeds,
+            variants=variants,
             parameters=parameters,
             method=method,
             configs=configs,
