@@ -11,6 +11,7 @@ pub mod paper;
 pub mod plan;
 pub mod plots;
 pub mod records;
+pub mod reference;
 pub mod runner;
 pub mod summary;
 pub mod sweep;

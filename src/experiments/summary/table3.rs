@@ -7,7 +7,7 @@ use super::{
 use crate::agent::config::TrainConfig;
 use crate::experiments::aggregate::{delta_percent, format_delta, format_stats, stats};
 use crate::experiments::inference::{Difference, Estimate, holm, iqm_stratified, paired, welch};
-use crate::experiments::{ExperimentError, Results, paper};
+use crate::experiments::{ExperimentError, Results, paper, reference};
 
 pub(super) fn table3(results: &Results) -> Result<String, ExperimentError> {
     let mut header = vec![
@@ -218,8 +218,9 @@ fn table3_controls(results: &Results) -> Result<String, ExperimentError> {
         }
     }
 
-    // IQM per env over seeds, then over all envs on scores min-max normalised per env across
-    // every run of the table (no env's reward scale dominates), stratified by env.
+    // IQM per env over seeds, then over all envs on scores normalised by the env's fixed
+    // reference scores (random 0, solved 1: no env's reward scale dominates, and the scale
+    // does not move with the runs compared), stratified by env.
     let mut iqm_rows = Vec::new();
     let mut normalised: Vec<Vec<Vec<f64>>> = vec![Vec::new(); TABLE3_VARIANTS.len()];
     for (env, row) in envs.iter().zip(&by_env) {
@@ -229,22 +230,16 @@ fn table3_controls(results: &Results) -> Result<String, ExperimentError> {
                 .map(|o| format_estimate(iqm_stratified(&[values(&o.last)]), 1)),
         );
         iqm_rows.push(cells);
-        let all: Vec<f64> = row.iter().flat_map(|o| values(&o.last)).collect();
-        let (lo, hi) = all
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                (a.min(*v), b.max(*v))
-            });
         for (k, o) in row.iter().enumerate() {
             normalised[k].push(
                 values(&o.last)
                     .iter()
-                    .map(|v| if hi > lo { (v - lo) / (hi - lo) } else { 0.5 })
+                    .filter_map(|&v| reference::normalised(env, v))
                     .collect(),
             );
         }
     }
-    let mut aggregate = vec!["all envs, min-max normalised".to_string()];
+    let mut aggregate = vec!["all envs, normalised (random 0, solved 1)".to_string()];
     aggregate.extend(
         normalised
             .iter()
@@ -266,7 +261,9 @@ fn table3_controls(results: &Results) -> Result<String, ExperimentError> {
          schedule.\n\n{}\n## Interquartile mean (IQM)\n\nIQM of the final reward over seeds \
          with 95% \
          percentile-bootstrap intervals (50,000 resamples, as rliable; across envs, stratified by env), as \
-         Agarwal et al. (2021) recommend for few seeds.\n\n{}\n{}",
+         Agarwal et al. (2021) recommend for few seeds. Across envs the scores are normalised by \
+         fixed reference scores (experiments::reference: a uniformly random policy's mean return \
+         is 0, Gymnasium's reward threshold 1; Pendulum, which has none, takes -150).\n\n{}\n{}",
         markdown(&header, &reward_rows),
         markdown(
             &[
