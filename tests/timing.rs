@@ -12,7 +12,7 @@ mod support;
 use std::time::{Duration, Instant};
 
 use cp_ppo::service::ServiceConfig;
-use cp_ppo::service::stream::StreamLimits;
+use cp_ppo::service::socket::StreamLimits;
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 use support::*;

@@ -10,6 +10,7 @@ mod lookup;
 pub mod origin;
 pub mod predict;
 pub mod predictor_cache;
+pub mod socket;
 pub mod stream;
 pub mod sweeps;
 
@@ -61,7 +62,7 @@ pub struct ServiceConfig {
     /// the address it binds.
     pub loopback_only: bool,
     /// Caps and timeouts of the WebSocket streams.
-    pub stream_limits: stream::StreamLimits,
+    pub stream_limits: socket::StreamLimits,
     /// Bytes of decoded checkpoints `/predict` keeps loaded.
     pub predictor_cache_bytes: u64,
     /// Checkpoint retention and the database's size limit.
@@ -90,7 +91,7 @@ impl Default for ServiceConfig {
             allowed_origins: Vec::new(),
             allowed_hosts: Vec::new(),
             loopback_only: false,
-            stream_limits: stream::StreamLimits::default(),
+            stream_limits: socket::StreamLimits::default(),
             predictor_cache_bytes: 512 << 20,
             store: StoreOptions::default(),
             // Docker's stop waits 10 s before SIGKILL: checkpoint well inside it.
@@ -120,7 +121,7 @@ pub struct Shared {
     pub notifier: Arc<dyn Notifier>,
     pub control: Arc<JobControl>,
     pub predictors: Arc<predictor_cache::PredictorCache>,
-    pub streams: Arc<stream::StreamSlots>,
+    pub streams: Arc<socket::StreamSlots>,
     pub config: Arc<ServiceConfig>,
 }
 
@@ -157,7 +158,9 @@ fn routes() -> (Router<AppState>, Router<AppState>, utoipa::openapi::OpenApi) {
         .merge(sweeps::router())
         .merge(dashboard::router())
         .split_for_parts();
-    let (stream, stream_doc) = stream::router().split_for_parts();
+    let (stream, stream_doc) = stream::router()
+        .merge(sweeps::stream_router())
+        .split_for_parts();
     openapi.merge(stream_doc);
     state_config_ranges(&mut openapi);
     (timed, stream, openapi)

@@ -1,19 +1,13 @@
 //! `GET /jobs/{id}/stream`: a WebSocket with the stored history first (so a late dashboard
 //! draws the whole curve), then every new event live, closed by a final `status` message.
-//!
-//! Bounded like any resource a stranger can open: connections are capped in all and per job,
-//! a client's own messages are small, a silent client is pinged and dropped when it stays
-//! silent, and one that does not read is dropped when a send stalls. The history is read and
-//! sent a page at a time.
+//! Bounded as every stream is ([`super::socket`]); the history is read and sent a page at a
+//! time.
 
-use std::collections::HashMap;
-use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use axum::extract::State;
-use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
+use axum::extract::ws::WebSocketUpgrade;
 use axum::response::Response;
-use futures_util::SinkExt;
 use tokio::sync::broadcast::error::RecvError;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
@@ -21,93 +15,10 @@ use utoipa_axum::routes;
 use super::AppState;
 use super::error::{ApiError, ApiPath, Problem, responses};
 use super::lookup::find_job;
+use super::socket::{Followed, Heard, Stream, capped};
 use crate::events::StreamMessage;
 use crate::store::jobs::JobId;
 use crate::store::{JobStatus, Page};
-
-/// The limits of the streams of one process.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct StreamLimits {
-    pub max_connections: usize,
-    pub max_per_job: usize,
-    /// A ping goes out after this long without a message from the client ...
-    pub ping_interval: Duration,
-    /// ... and the client is dropped after this long without one (a pong counts).
-    pub idle_timeout: Duration,
-    /// A send that cannot complete in this time drops the client.
-    pub send_timeout: Duration,
-    /// Largest message a client may send (it has nothing to say but pongs and close).
-    pub max_client_message: usize,
-}
-
-impl Default for StreamLimits {
-    fn default() -> Self {
-        StreamLimits {
-            max_connections: 256,
-            max_per_job: 32,
-            ping_interval: Duration::from_secs(20),
-            idle_timeout: Duration::from_secs(60),
-            send_timeout: Duration::from_secs(10),
-            max_client_message: 4096,
-        }
-    }
-}
-
-/// The open streams, counted in all and per job.
-#[derive(Debug, Default)]
-pub struct StreamSlots {
-    open: Arc<Mutex<OpenStreams>>,
-}
-
-#[derive(Debug, Default)]
-struct OpenStreams {
-    total: usize,
-    per_job: HashMap<JobId, usize>,
-}
-
-/// One open stream's place; dropping it frees the place.
-pub struct StreamSlot {
-    open: Arc<Mutex<OpenStreams>>,
-    job_id: JobId,
-}
-
-impl StreamSlots {
-    /// A place for one more stream of `job_id`, or the problem that says which cap is full.
-    fn take(&self, job_id: JobId, limits: &StreamLimits) -> Result<StreamSlot, ApiError> {
-        let mut open = self.open.lock().unwrap_or_else(|e| e.into_inner());
-        if open.total >= limits.max_connections {
-            return Err(ApiError::TooManyRequests(format!(
-                "this server has {} streams open, its limit",
-                open.total
-            )));
-        }
-        let of_job = open.per_job.entry(job_id).or_default();
-        if *of_job >= limits.max_per_job {
-            return Err(ApiError::TooManyRequests(format!(
-                "job {job_id} has {of_job} streams open, the limit per job"
-            )));
-        }
-        *of_job += 1;
-        open.total += 1;
-        Ok(StreamSlot {
-            open: self.open.clone(),
-            job_id,
-        })
-    }
-}
-
-impl Drop for StreamSlot {
-    fn drop(&mut self) {
-        let mut open = self.open.lock().unwrap_or_else(|e| e.into_inner());
-        open.total -= 1;
-        if let Some(n) = open.per_job.get_mut(&self.job_id) {
-            *n -= 1;
-            if *n == 0 {
-                open.per_job.remove(&self.job_id);
-            }
-        }
-    }
-}
 
 /// History rows read and sent per page.
 const HISTORY_PAGE: u32 = 1000;
@@ -154,57 +65,16 @@ pub async fn stream_job(
         .map_err(|e| ApiError::BadRequest(format!("{e}: connect with a WebSocket client")))?;
     find_job(&state, id).await?;
     let limits = state.config.stream_limits;
-    let slot = state.streams.take(id, &limits)?;
-    Ok(upgrade
-        .max_message_size(limits.max_client_message)
-        .max_frame_size(limits.max_client_message)
-        .on_upgrade(move |socket| async move {
-            let mut stream = Stream {
-                socket,
-                limits,
-                last_heard: Instant::now(),
-            };
+    let slot = state.streams.take(Followed::Job(id), &limits)?;
+    Ok(
+        capped(upgrade, &limits).on_upgrade(move |socket| async move {
+            let mut stream = Stream::new(socket, limits);
             if let Err(e) = follow(&state, id, &mut stream).await {
                 tracing::debug!("stream of job {id} ended: {e}");
             }
             drop(slot);
-        }))
-}
-
-/// A client's socket with the limits it is held to.
-struct Stream {
-    socket: WebSocket,
-    limits: StreamLimits,
-    /// When the client last sent anything (a pong, most likely).
-    last_heard: Instant,
-}
-
-impl Stream {
-    async fn send(&mut self, message: &StreamMessage) -> Result<(), String> {
-        let text = serde_json::to_string(message).map_err(|e| e.to_string())?;
-        self.send_frame(Message::Text(text.into())).await
-    }
-
-    async fn send_frame(&mut self, frame: Message) -> Result<(), String> {
-        let timeout = self.limits.send_timeout;
-        within(timeout, self.socket.send(frame)).await
-    }
-
-    async fn close(&mut self) -> Result<(), String> {
-        let timeout = self.limits.send_timeout;
-        within(timeout, self.socket.close()).await
-    }
-}
-
-/// A write to the client, dropped with it when the client stops reading for `timeout`.
-async fn within(
-    timeout: Duration,
-    write: impl std::future::Future<Output = Result<(), axum::Error>>,
-) -> Result<(), String> {
-    match tokio::time::timeout(timeout, write).await {
-        Ok(written) => written.map_err(|e| e.to_string()),
-        Err(_) => Err("the client stopped reading: dropped".into()),
-    }
+        }),
+    )
 }
 
 /// Sends the metric points after `*last_step` from the store, a page at a time, and advances
@@ -326,27 +196,19 @@ async fn follow(state: &AppState, id: JobId, stream: &mut Stream) -> Result<(), 
         }
         return stream.close().await;
     }
-    let mut ping = tokio::time::interval(stream.limits.ping_interval);
-    ping.reset();
+    let mut ping = stream.pings();
     let mut store_poll = tokio::time::interval(STORE_POLL);
     store_poll.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     let mut changes = state.control.changes();
     loop {
         let event = tokio::select! {
             event = events.recv() => event,
-            incoming = stream.socket.recv() => match incoming {
-                // The client closed, went away, or sent more than it may.
-                None | Some(Err(_)) | Some(Ok(Message::Close(_))) => return Ok(()),
-                Some(Ok(_)) => {
-                    stream.last_heard = Instant::now();
-                    continue;
-                }
+            incoming = stream.socket.recv() => match stream.heard(incoming) {
+                Heard::Gone => return Ok(()),
+                Heard::Alive => continue,
             },
             _ = ping.tick() => {
-                if stream.last_heard.elapsed() >= stream.limits.idle_timeout {
-                    return Err("the client stayed silent past the idle timeout: dropped".into());
-                }
-                stream.send_frame(Message::Ping(Default::default())).await?;
+                stream.ping().await?;
                 continue;
             }
             _ = store_poll.tick() => {

@@ -2,7 +2,10 @@
 //! every configuration on the same seeds; its progress, each configuration's aggregate over
 //! seeds with its interval, and two configurations compared seed by seed.
 
+use std::time::Duration;
+
 use axum::extract::State;
+use axum::extract::ws::WebSocketUpgrade;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
@@ -13,6 +16,7 @@ use utoipa_axum::routes;
 use super::AppState;
 use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem, responses};
 use super::lookup::ensure_env_known;
+use super::socket::{Followed, Heard, Stream, capped};
 use crate::experiments::sweep::{
     Comparison, ConfigSummary, Metric, RunOutcome, SweepSpec, compare, summarize,
 };
@@ -27,6 +31,11 @@ pub fn router() -> OpenApiRouter<AppState> {
         .routes(routes!(cancel_sweep))
         .routes(routes!(sweep_summary))
         .routes(routes!(compare_configs))
+}
+
+/// The long-lived route, outside the request time limit.
+pub fn stream_router() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new().routes(routes!(stream_sweep))
 }
 
 /// Where a sweep is: `queued` until one of its jobs starts, `running` until all have ended,
@@ -574,4 +583,80 @@ pub async fn compare_configs(
             .await
             .map_err(|e| ApiError::Internal(e.to_string()))?;
     Ok(axum::Json(comparison))
+}
+
+/// How often a sweep's stream reads its progress.
+const SWEEP_POLL: Duration = Duration::from_secs(1);
+
+/// Follow a sweep's progress over a WebSocket.
+///
+/// Each message is the sweep as `GET /sweeps/{id}` shows it without its configurations
+/// (schema `Sweep`: status and progress), sent on connect and whenever it changes (read every
+/// second); the stream closes after the message that shows the sweep ended. With an API token,
+/// send it as the `Authorization` header or as `?token=`. Bounded as the job stream is (pings,
+/// idle and send timeouts, 256 streams in all and 32 per sweep).
+#[utoipa::path(
+    get, path = "/sweeps/{id}/stream", tag = "sweeps", operation_id = "stream_sweep",
+    params(
+        ("id" = i64, Path, description = "Sweep id"),
+        ("token" = Option<String>, Query, description = "The API token, for clients that cannot set headers"),
+    ),
+    responses(
+        (status = 101, description = "Switching to the WebSocket protocol; messages follow the Sweep schema"),
+        (status = 400, description = "Not a WebSocket upgrade request, or a malformed id in the path", body = Problem, content_type = "application/problem+json"),
+        responses::Unauthorized,
+        responses::ForeignOrigin,
+        (status = 404, description = "No such sweep", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "Too many streams open, in all or of this sweep", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn stream_sweep(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<SweepId>,
+    upgrade: Result<WebSocketUpgrade, axum::extract::ws::rejection::WebSocketUpgradeRejection>,
+) -> Result<Response, ApiError> {
+    let upgrade = upgrade
+        .map_err(|e| ApiError::BadRequest(format!("{e}: connect with a WebSocket client")))?;
+    find_sweep(&state, id).await?;
+    let limits = state.config.stream_limits;
+    let slot = state.streams.take(Followed::Sweep(id), &limits)?;
+    Ok(
+        capped(upgrade, &limits).on_upgrade(move |socket| async move {
+            let mut stream = Stream::new(socket, limits);
+            if let Err(e) = follow_sweep(&state, id, &mut stream).await {
+                tracing::debug!("stream of sweep {id} ended: {e}");
+            }
+            drop(slot);
+        }),
+    )
+}
+
+/// Sends the sweep whenever it changed, until it has ended.
+async fn follow_sweep(state: &AppState, id: SweepId, stream: &mut Stream) -> Result<(), String> {
+    let mut sent: Option<String> = None;
+    let mut ping = stream.pings();
+    let mut poll = tokio::time::interval(SWEEP_POLL);
+    poll.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    loop {
+        tokio::select! {
+            incoming = stream.socket.recv() => match stream.heard(incoming) {
+                Heard::Gone => return Ok(()),
+                Heard::Alive => {}
+            },
+            _ = ping.tick() => stream.ping().await?,
+            _ = poll.tick() => {
+                let sweep = find_sweep(state, id).await.map_err(|e| e.to_string())?;
+                let text = serde_json::to_string(&sweep).map_err(|e| e.to_string())?;
+                if sent.as_ref() != Some(&text) {
+                    stream
+                        .send_frame(axum::extract::ws::Message::Text(text.clone().into()))
+                        .await?;
+                    sent = Some(text);
+                }
+                if sweep.progress.queued + sweep.progress.running == 0 {
+                    return stream.close().await;
+                }
+            }
+        }
+    }
 }

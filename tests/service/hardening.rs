@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 
 use super::support::*;
 use cp_ppo::service::ServiceConfig;
-use cp_ppo::service::stream::StreamLimits;
+use cp_ppo::service::socket::StreamLimits;
 use cp_ppo::store::StoreOptions;
 use futures_util::StreamExt;
 use reqwest::StatusCode;

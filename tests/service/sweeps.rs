@@ -255,3 +255,38 @@ async fn a_paper_table_reproduced_offline_and_through_the_service_gives_the_same
         assert_eq!(served, record.result.final_reward, "{variant}");
     }
 }
+
+#[tokio::test]
+async fn a_sweeps_stream_sends_its_progress_until_it_ends() {
+    let t = spawn(2, ServiceConfig::default()).await;
+    let sweep: Value = t
+        .post("/sweeps", &two_algorithms(&[0, 1], None))
+        .await
+        .json()
+        .await
+        .unwrap();
+    let url = format!(
+        "{}/sweeps/{}/stream",
+        t.base.replace("http://", "ws://"),
+        sweep["id"]
+    );
+    let messages = crate::support::read_stream(url).await;
+    let last = messages.last().unwrap();
+    assert_eq!(last["status"], "succeeded", "{messages:?}");
+    assert_eq!(last["progress"]["succeeded"], 4);
+    // One message per change: never the same progress twice in a row.
+    for pair in messages.windows(2) {
+        assert_ne!(pair[0], pair[1]);
+    }
+    let fractions: Vec<f64> = messages
+        .iter()
+        .map(|m| m["progress"]["fraction"].as_f64().unwrap())
+        .collect();
+    assert!(fractions.windows(2).all(|w| w[0] <= w[1]), "{fractions:?}");
+    assert_problem(
+        t.get("/sweeps/99/stream").await,
+        StatusCode::BAD_REQUEST,
+        "WebSocket",
+    )
+    .await;
+}

@@ -363,6 +363,30 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/sweeps/{id}/stream": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Follow a sweep's progress over a WebSocket.
+         * @description Each message is the sweep as `GET /sweeps/{id}` shows it without its configurations
+         *     (schema `Sweep`: status and progress), sent on connect and whenever it changes (read every
+         *     second); the stream closes after the message that shows the sweep ended. With an API token,
+         *     send it as the `Authorization` header or as `?token=`. Bounded as the job stream is (pings,
+         *     idle and send timeouts, 256 streams in all and 32 per sweep).
+         */
+        get: operations["stream_sweep"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/sweeps/{id}/summary": {
         parameters: {
             query?: never;
@@ -2950,6 +2974,75 @@ export interface operations {
             };
             /** @description a or b is not a configuration of the sweep */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    stream_sweep: {
+        parameters: {
+            query?: {
+                /** @description The API token, for clients that cannot set headers */
+                token?: string;
+            };
+            header?: never;
+            path: {
+                /** @description Sweep id */
+                id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Switching to the WebSocket protocol; messages follow the Sweep schema */
+            101: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Not a WebSocket upgrade request, or a malformed id in the path */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Missing or wrong bearer token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description From a foreign web origin (Origin), or to a name that is not this loopback server's (Host) */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description No such sweep */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Too many streams open, in all or of this sweep */
+            429: {
                 headers: {
                     [name: string]: unknown;
                 };
