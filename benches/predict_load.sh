@@ -5,6 +5,8 @@
 # middleware (request log, body limit, origin and token checks). Per engine it prints:
 #   - single-state /predict requests/s and p99, the floor's, and the two ratios
 #     (goals: throughput >= 0.80 of the floor's, p99 <= 2x the floor's);
+#   - the server's CPU time per request (user + system, from /proc) of each: where wrk and the
+#     server share the cores, the part of the cost that is the server's own;
 #   - a 1,000-state /predict: requests/s and states/s;
 #   - /predict with an alpha that is not the job's (served from the certified scores).
 #
@@ -69,19 +71,27 @@ wrk.body = '$2'
 LUA
 }
 
-# measure NAME URL SCRIPT: one wrk run; prints "requests/s p99_ms"
+# The server's CPU ticks so far (user + system, /proc/PID/stat fields 14 and 15).
+cpu_ticks() { awk '{print $14 + $15}' "/proc/$1/stat"; }
+
+# measure NAME URL SCRIPT: one wrk run against the server SERVER_PID; prints
+# "requests/s p99_ms non_2xx server_cpu_us_per_request"
 measure() {
-    local out
+    local out before after
+    before=$(cpu_ticks "$server_pid")
     out=$(wrk -t2 -c"$conns" -d"${secs}s" --latency -s "$3" "$2")
+    after=$(cpu_ticks "$server_pid")
     echo "$out" > "$dir/wrk-$1.txt"
-    python3 - "$dir/wrk-$1.txt" << 'PY'
+    python3 - "$dir/wrk-$1.txt" "$((after - before))" "$(getconf CLK_TCK)" << 'PY'
 import re, sys
 text = open(sys.argv[1]).read()
+ticks, hz = int(sys.argv[2]), int(sys.argv[3])
 rps = float(re.search(r"Requests/sec:\s+([\d.]+)", text).group(1))
+requests = int(re.search(r"(\d+) requests in", text).group(1))
 value, unit = re.search(r"99%\s+([\d.]+)(us|ms|s)", text).groups()
 p99 = float(value) * {"us": 1e-3, "ms": 1.0, "s": 1e3}[unit]
 codes = re.search(r"Non-2xx or 3xx responses: (\d+)", text)
-print(f"{rps} {p99} {codes.group(1) if codes else 0}")
+print(f"{rps} {p99} {codes.group(1) if codes else 0} {ticks / hz * 1e6 / max(requests, 1):.2f}")
 PY
 }
 
@@ -91,7 +101,8 @@ for engine in $engines; do
     base="http://127.0.0.1:$port"
     # The default log level, as a user runs it: every request is logged.
     "$bin" serve --addr "127.0.0.1:$port" --database "$db" --workers 1 > "$dir/serve-$engine.log" 2>&1 &
-    pids+=($!)
+    server_pid=$!
+    pids+=("$server_pid")
     until curl -sf "$base/health" > /dev/null; do sleep 0.1; done
     id=$(curl -sf -X POST "$base/jobs" -H 'content-type: application/json' \
         -d '{"env": "CartPole-v1", "total_steps": 4096, "n_evaluations": 1, "certify_episodes": 300, "certify_test_episodes": 200}' \
@@ -113,27 +124,27 @@ for engine in $engines; do
         for what in $order; do
             url="$base/predict"
             [ "$what" = floor ] && url="$base/no-such-route"
-            read -r rps p99 codes < <(measure "$engine-$what-$round" "$url" "$dir/$what.lua")
+            read -r rps p99 codes cpu < <(measure "$engine-$what-$round" "$url" "$dir/$what.lua")
             if [ "$what" != floor ] && [ "$codes" != 0 ]; then
                 echo "non-2xx /predict answers: $codes" >&2
                 exit 1
             fi
-            echo "$what $rps $p99" >> "$dir/rounds-$engine.txt"
+            echo "$what $rps $p99 $cpu" >> "$dir/rounds-$engine.txt"
         done
     done
-    read -r many_rps many_p99 many_codes < <(measure "$engine-many" "$base/predict" "$dir/many.lua")
+    read -r many_rps many_p99 many_codes _ < <(measure "$engine-many" "$base/predict" "$dir/many.lua")
     [ "$many_codes" = 0 ] || { echo "non-2xx /predict answers: $many_codes" >&2; exit 1; }
-    echo "rounds (what req/s p99_ms): $(tr '\n' ';' < "$dir/rounds-$engine.txt")"
+    echo "rounds (what req/s p99_ms server_cpu_us): $(tr '\n' ';' < "$dir/rounds-$engine.txt")"
     python3 - "$engine" "$conns" "$dir/rounds-$engine.txt" "$many_rps" "$many_p99" << 'PY'
 import statistics, sys
 engine, conns, rounds_file = sys.argv[1:4]
 many_rps, many_p99 = map(float, sys.argv[4:6])
 rows = [line.split() for line in open(rounds_file)]
-runs = {what: [(float(rps), float(p99)) for w, rps, p99 in rows if w == what] for what in ("floor", "one", "alpha")}
+runs = {what: [(float(rps), float(p99), float(cpu)) for w, rps, p99, cpu in rows if w == what] for what in ("floor", "one", "alpha")}
 median = lambda xs: statistics.median(xs)
 def show(label, what):
-    rps, p99 = zip(*runs[what])
-    print(f"{label}: {median(rps):9.0f} req/s  p99 {median(p99):6.2f} ms")
+    rps, p99, cpu = zip(*runs[what])
+    print(f"{label}: {median(rps):9.0f} req/s  p99 {median(p99):6.2f} ms  server CPU {median(cpu):5.1f} us/request")
 print(f"== {engine}, {conns} connections, medians of {len(runs['floor'])} rounds")
 show("unknown route (404), the floor ", "floor")
 show("/predict, 1 state              ", "one")
@@ -147,6 +158,8 @@ t, p = median(throughput), median(tail)
 print(f"throughput / floor: {t:.2f} [{min(throughput):.2f}, {max(throughput):.2f}] (goal >= 0.80: {ok(t >= 0.8)});"
       f" p99 / floor: {p:.2f} [{min(tail):.2f}, {max(tail):.2f}] (goal <= 2: {ok(p <= 2)})"
       "  (median of the rounds' ratios [range])")
+cpu = [one[2] / floor[2] for one, floor in zip(runs["one"], runs["floor"])]
+print(f"server CPU per request / floor's: {median(cpu):.2f} [{min(cpu):.2f}, {max(cpu):.2f}]")
 PY
     kill "${pids[-1]}" 2> /dev/null || true
     wait "${pids[-1]}" 2> /dev/null || true
