@@ -30,6 +30,41 @@ pub struct Prediction {
     pub action: PredictedAction,
     /// The policy the interval is about: sample from it to run the served policy.
     pub distribution: PolicyDistribution,
+    /// The intervals at each of the levels asked for at once (`alphas`), in their order.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub intervals: Option<Vec<LevelInterval>>,
+}
+
+/// A state's interval at one of several levels.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct LevelInterval {
+    pub alpha: f64,
+    /// True when the interval is the whole line: the calibration has too few episodes for
+    /// this alpha (alpha < 1/(n + 1), so q-hat is infinite); lower and upper are then None.
+    pub unbounded: bool,
+    pub lower: Option<f64>,
+    pub upper: Option<f64>,
+}
+
+impl Prediction {
+    /// Adds the intervals of `levels`: (alpha, its q-hat, None for an infinite one).
+    pub fn add_levels(&mut self, levels: &[(f64, Option<f64>)]) {
+        let sigma = self.sigma.unwrap_or(1.0);
+        self.intervals = Some(
+            levels
+                .iter()
+                .map(|&(alpha, q)| {
+                    let bounds = q.map(|q| interval(self.value, sigma, q));
+                    LevelInterval {
+                        alpha,
+                        unbounded: bounds.is_none(),
+                        lower: bounds.map(|b| b.0),
+                        upper: bounds.map(|b| b.1),
+                    }
+                })
+                .collect(),
+        );
+    }
 }
 
 /// The policy's deterministic action: argmax for a discrete env, the mean clipped to the action
@@ -281,6 +316,7 @@ impl Predictor {
                     upper: bounds.map(|b| b.1),
                     action,
                     distribution,
+                    intervals: None,
                 }
             })
             .collect())

@@ -34,6 +34,12 @@ pub struct PredictRequest {
     /// certified calibration (a 422 when it has none); the job's alpha when omitted.
     #[schema(exclusive_minimum = 0.0, exclusive_maximum = 1.0)]
     pub alpha: Option<f64>,
+    /// Several miscoverage rates at once (1 to 16, each in (0, 1)): every prediction then
+    /// also has `intervals`, one per rate in this order, each served exactly from the
+    /// certified calibration (a 422 without one). A rate below 1/(n + 1) gives an unbounded
+    /// interval, said so, not an error.
+    #[schema(min_items = 1, max_items = 16)]
+    pub alphas: Option<Vec<f64>>,
 }
 
 #[derive(Debug, Deserialize, Serialize, ToSchema)]
@@ -46,6 +52,10 @@ pub struct PredictResponse {
     pub calibration: CalibrationUsed,
     /// One prediction per posted state, in order.
     pub predictions: Vec<Prediction>,
+    /// With `alphas`: the certified level of each (its q-hat, None when unbounded, and its
+    /// test coverage), in their order.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub levels: Option<Vec<CalibrationUsed>>,
 }
 
 /// Which calibration built the intervals of a response.
@@ -116,6 +126,9 @@ impl CalibrationUsed {
     }
 }
 
+/// Most levels one request may ask for at once.
+const MAX_LEVELS: usize = 16;
+
 /// Multiply-adds a request may take on its async thread (about a millisecond).
 const INLINE_WORK: u64 = 1 << 20;
 
@@ -157,6 +170,17 @@ pub async fn predict(
     if let Some(alpha) = request.alpha {
         check_alpha(alpha)?;
     }
+    if let Some(alphas) = &request.alphas {
+        if !(1..=MAX_LEVELS).contains(&alphas.len()) {
+            return Err(ApiError::Unprocessable(format!(
+                "alphas holds {} rates; allowed: 1 to {MAX_LEVELS}",
+                alphas.len()
+            )));
+        }
+        for &alpha in alphas {
+            check_alpha(alpha)?;
+        }
+    }
     let id = request.job_id;
     let n = match request.checkpoint {
         Some(n) => n,
@@ -193,6 +217,24 @@ pub async fn predict(
                 "{e}; certify it with POST /jobs/{{id}}/calibrations"
             ))
         })?;
+    // Every asked level from the same certification (the one of the intervals above).
+    let levels = match (&request.alphas, &certified) {
+        (None, _) => None,
+        (Some(alphas), Some(c)) => Some(
+            alphas
+                .iter()
+                .map(|&alpha| {
+                    CalibrationUsed::new(IntervalSource::Certified(c.level(alpha)), Some(c.id))
+                })
+                .collect::<Vec<_>>(),
+        ),
+        (Some(alphas), None) => {
+            return Err(ApiError::Unprocessable(format!(
+                "{}; certify it with POST /jobs/{{id}}/calibrations",
+                crate::agent::inference::UncertifiedAlpha(alphas[0])
+            )));
+        }
+    };
     let calibration = CalibrationUsed::new(source, certified.map(|c| c.id));
     let q = calibration.q_hat;
     // A small forward (the presets' models: tens of microseconds) is cheaper inline than a
@@ -206,10 +248,18 @@ pub async fn predict(
             .map_err(|e| ApiError::Internal(e.to_string()))?
     }
     .map_err(|e| ApiError::Unprocessable(e.to_string()))?;
+    let mut predictions = predictions;
+    if let Some(levels) = &levels {
+        let qs: Vec<(f64, Option<f64>)> = levels.iter().map(|l| (l.alpha, l.q_hat)).collect();
+        for prediction in &mut predictions {
+            prediction.add_levels(&qs);
+        }
+    }
     Ok(axum::Json(PredictResponse {
         job_id: id,
         checkpoint: n,
         calibration,
         predictions,
+        levels,
     }))
 }

@@ -170,3 +170,96 @@ async fn predict_batches_are_bounded_by_their_work() {
     assert_problem(r, StatusCode::UNPROCESSABLE_ENTITY, "send fewer states").await;
     small.server.stop().await;
 }
+
+/// `alphas` asks for several levels at once: each is the interval `alpha` alone would serve,
+/// and a rate below 1/(n + 1) is an unbounded interval, not an error.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn several_levels_at_once_are_each_the_level_alone_and_a_tiny_alpha_is_unbounded() {
+    let t = spawn(1, ServiceConfig::default()).await;
+    let mut job = short_job();
+    job["certify_episodes"] = json!(40);
+    job["certify_test_episodes"] = json!(20);
+    let id = t.create(&job).await;
+    t.wait_for(id, Duration::from_secs(60), status_is("succeeded"))
+        .await;
+    let states = json!([[0.0, 0.1, 0.02, -0.1], [0.5, 0.0, -0.1, 0.3]]);
+    // 1 / (40 + 1) is about 0.024: at 0.01 the calibration cannot bound the interval.
+    let alphas = [0.05, 0.2, 0.01];
+    let r = t
+        .post(
+            "/predict",
+            &json!({"job_id": id, "states": states, "alphas": alphas}),
+        )
+        .await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let body: Value = r.json().await.unwrap();
+    let levels = body["levels"].as_array().unwrap();
+    assert_eq!(levels.len(), 3);
+    assert!(levels[0]["q_hat"].as_f64().unwrap() >= levels[1]["q_hat"].as_f64().unwrap());
+    assert!(levels[2]["q_hat"].is_null(), "{}", levels[2]);
+    assert_eq!(
+        body["calibration"]["alpha"], 0.1,
+        "the primary interval is the job's"
+    );
+    for (i, &alpha) in alphas.iter().enumerate() {
+        assert_eq!(levels[i]["alpha"], alpha);
+        let alone: Value = t
+            .post(
+                "/predict",
+                &json!({"job_id": id, "states": states, "alpha": alpha}),
+            )
+            .await
+            .json()
+            .await
+            .unwrap();
+        for (p, single) in body["predictions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(alone["predictions"].as_array().unwrap())
+        {
+            let interval = &p["intervals"][i];
+            assert_eq!(interval["alpha"], alpha);
+            assert_eq!(interval["lower"], single["lower"], "{alpha}");
+            assert_eq!(interval["upper"], single["upper"], "{alpha}");
+            assert_eq!(interval["unbounded"], single["lower"].is_null());
+        }
+    }
+    assert_eq!(body["predictions"][0]["intervals"][2]["unbounded"], true);
+    assert_problem(
+        t.post(
+            "/predict",
+            &json!({"job_id": id, "states": states, "alphas": [0.1, 1.5]}),
+        )
+        .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "alpha 1.5 is outside",
+    )
+    .await;
+    assert_problem(
+        t.post(
+            "/predict",
+            &json!({"job_id": id, "states": states, "alphas": []}),
+        )
+        .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "alphas holds 0 rates",
+    )
+    .await;
+    // Without a certification there is nothing to serve other levels from.
+    let mut uncertified = short_job();
+    uncertified["certify_episodes"] = json!(0);
+    let other = t.create(&uncertified).await;
+    t.wait_for(other, Duration::from_secs(60), status_is("succeeded"))
+        .await;
+    assert_problem(
+        t.post(
+            "/predict",
+            &json!({"job_id": other, "states": states, "alphas": [0.1]}),
+        )
+        .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "certify it with POST /jobs/{id}/calibrations",
+    )
+    .await;
+}

@@ -871,6 +871,20 @@ export interface components {
          * @enum {string}
          */
         JobStatus: "queued" | "running" | "succeeded" | "failed" | "cancelled";
+        /** @description A state's interval at one of several levels. */
+        LevelInterval: {
+            /** Format: double */
+            alpha: number;
+            /**
+             * @description True when the interval is the whole line: the calibration has too few episodes for
+             *     this alpha (alpha < 1/(n + 1), so q-hat is infinite); lower and upper are then None.
+             */
+            unbounded: boolean;
+            /** Format: double */
+            lower?: number | null;
+            /** Format: double */
+            upper?: number | null;
+        };
         ListMeta: {
             /**
              * Format: int64
@@ -1084,6 +1098,13 @@ export interface components {
              *     certified calibration (a 422 when it has none); the job's alpha when omitted.
              */
             alpha?: number | null;
+            /**
+             * @description Several miscoverage rates at once (1 to 16, each in (0, 1)): every prediction then
+             *     also has `intervals`, one per rate in this order, each served exactly from the
+             *     certified calibration (a 422 without one). A rate below 1/(n + 1) gives an unbounded
+             *     interval, said so, not an error.
+             */
+            alphas?: number[] | null;
         };
         PredictResponse: {
             /** Format: int64 */
@@ -1097,6 +1118,11 @@ export interface components {
             calibration: components["schemas"]["CalibrationUsed"];
             /** @description One prediction per posted state, in order. */
             predictions: components["schemas"]["Prediction"][];
+            /**
+             * @description With `alphas`: the certified level of each (its q-hat, None when unbounded, and its
+             *     test coverage), in their order.
+             */
+            levels?: components["schemas"]["CalibrationUsed"][] | null;
         };
         /**
          * @description The policy's deterministic action: argmax for a discrete env, the mean clipped to the action
@@ -1130,6 +1156,8 @@ export interface components {
             action: components["schemas"]["PredictedAction"];
             /** @description The policy the interval is about: sample from it to run the served policy. */
             distribution: components["schemas"]["PolicyDistribution"];
+            /** @description The intervals at each of the levels asked for at once (`alphas`), in their order. */
+            intervals?: components["schemas"]["LevelInterval"][] | null;
         };
         /** @description An RFC 7807 problem document. */
         Problem: {

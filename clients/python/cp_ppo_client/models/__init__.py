@@ -33,6 +33,7 @@ from .job import Job
 from .job_list import JobList
 from .job_progress import JobProgress
 from .job_status import JobStatus
+from .level_interval import LevelInterval
 from .list_meta import ListMeta
 from .method import Method
 from .metric import Metric
@@ -108,6 +109,7 @@ __all__ = (
     "JobList",
     "JobProgress",
     "JobStatus",
+    "LevelInterval",
     "ListMeta",
     "Method",
     "Metric",

@@ -20,12 +20,18 @@ class PredictRequest:
             model).
         alpha (float | None | Unset): Miscoverage rate in (0, 1) of the intervals, served exactly from the checkpoint's
             certified calibration (a 422 when it has none); the job's alpha when omitted.
+        alphas (list[float] | None | Unset): Several miscoverage rates at once (1 to 16, each in (0, 1)): every
+            prediction then
+            also has `intervals`, one per rate in this order, each served exactly from the
+            certified calibration (a 422 without one). A rate below 1/(n + 1) gives an unbounded
+            interval, said so, not an error.
     """
 
     job_id: int
     states: list[list[float]]
     checkpoint: int | None | Unset = UNSET
     alpha: float | None | Unset = UNSET
+    alphas: list[float] | None | Unset = UNSET
 
     def to_dict(self) -> dict[str, Any]:
         job_id = self.job_id
@@ -48,6 +54,15 @@ class PredictRequest:
         else:
             alpha = self.alpha
 
+        alphas: list[float] | None | Unset
+        if isinstance(self.alphas, Unset):
+            alphas = UNSET
+        elif isinstance(self.alphas, list):
+            alphas = self.alphas
+
+        else:
+            alphas = self.alphas
+
         field_dict: dict[str, Any] = {}
 
         field_dict.update(
@@ -60,6 +75,8 @@ class PredictRequest:
             field_dict["checkpoint"] = checkpoint
         if alpha is not UNSET:
             field_dict["alpha"] = alpha
+        if alphas is not UNSET:
+            field_dict["alphas"] = alphas
 
         return field_dict
 
@@ -93,11 +110,29 @@ class PredictRequest:
 
         alpha = _parse_alpha(d.pop("alpha", UNSET))
 
+        def _parse_alphas(data: object) -> list[float] | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            try:
+                if not isinstance(data, list):
+                    raise TypeError()
+                alphas_type_0 = cast(list[float], data)
+
+                return alphas_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            return cast(list[float] | None | Unset, data)
+
+        alphas = _parse_alphas(d.pop("alphas", UNSET))
+
         predict_request = cls(
             job_id=job_id,
             states=states,
             checkpoint=checkpoint,
             alpha=alpha,
+            alphas=alphas,
         )
 
         return predict_request

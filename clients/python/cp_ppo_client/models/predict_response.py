@@ -1,10 +1,12 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any, Self, TypeVar
+from typing import TYPE_CHECKING, Any, Self, TypeVar, cast
 
 from attrs import define as _attrs_define
 from attrs import field as _attrs_field
+
+from ..types import UNSET, Unset
 
 if TYPE_CHECKING:
     from ..models.calibration_used import CalibrationUsed
@@ -22,12 +24,16 @@ class PredictResponse:
         checkpoint (int): The checkpoint that answered.
         calibration (CalibrationUsed): The calibration behind a response's intervals.
         predictions (list[Prediction]): One prediction per posted state, in order.
+        levels (list[CalibrationUsed] | None | Unset): With `alphas`: the certified level of each (its q-hat, None when
+            unbounded, and its
+            test coverage), in their order.
     """
 
     job_id: int
     checkpoint: int
     calibration: CalibrationUsed
     predictions: list[Prediction]
+    levels: list[CalibrationUsed] | None | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -42,6 +48,18 @@ class PredictResponse:
             predictions_item = predictions_item_data.to_dict()
             predictions.append(predictions_item)
 
+        levels: list[dict[str, Any]] | None | Unset
+        if isinstance(self.levels, Unset):
+            levels = UNSET
+        elif isinstance(self.levels, list):
+            levels = []
+            for levels_type_0_item_data in self.levels:
+                levels_type_0_item = levels_type_0_item_data.to_dict()
+                levels.append(levels_type_0_item)
+
+        else:
+            levels = self.levels
+
         field_dict: dict[str, Any] = {}
         field_dict.update(self.additional_properties)
         field_dict.update(
@@ -52,6 +70,8 @@ class PredictResponse:
                 "predictions": predictions,
             }
         )
+        if levels is not UNSET:
+            field_dict["levels"] = levels
 
         return field_dict
 
@@ -74,11 +94,36 @@ class PredictResponse:
 
             predictions.append(predictions_item)
 
+        def _parse_levels(data: object) -> list[CalibrationUsed] | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            try:
+                if not isinstance(data, list):
+                    raise TypeError()
+                levels_type_0 = []
+                _levels_type_0 = data
+                for levels_type_0_item_data in _levels_type_0:
+                    levels_type_0_item = CalibrationUsed.from_dict(
+                        levels_type_0_item_data
+                    )
+
+                    levels_type_0.append(levels_type_0_item)
+
+                return levels_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            return cast(list[CalibrationUsed] | None | Unset, data)
+
+        levels = _parse_levels(d.pop("levels", UNSET))
+
         predict_response = cls(
             job_id=job_id,
             checkpoint=checkpoint,
             calibration=calibration,
             predictions=predictions,
+            levels=levels,
         )
 
         predict_response.additional_properties = d

@@ -9,6 +9,7 @@ from attrs import field as _attrs_field
 from ..types import UNSET, Unset
 
 if TYPE_CHECKING:
+    from ..models.level_interval import LevelInterval
     from ..models.policy_distribution_type_0 import PolicyDistributionType0
     from ..models.policy_distribution_type_1 import PolicyDistributionType1
 
@@ -32,6 +33,8 @@ class Prediction:
         lower (float | None | Unset): V(s) - q * sigma(s) (eq. 5), the interval's lower end for G(s), the discounted
             return-to-go under the policy in `distribution`; None without a (finite) q-hat.
         upper (float | None | Unset): V(s) + q * sigma(s).
+        intervals (list[LevelInterval] | None | Unset): The intervals at each of the levels asked for at once
+            (`alphas`), in their order.
     """
 
     value: float
@@ -40,6 +43,7 @@ class Prediction:
     sigma: float | None | Unset = UNSET
     lower: float | None | Unset = UNSET
     upper: float | None | Unset = UNSET
+    intervals: list[LevelInterval] | None | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -78,6 +82,18 @@ class Prediction:
         else:
             upper = self.upper
 
+        intervals: list[dict[str, Any]] | None | Unset
+        if isinstance(self.intervals, Unset):
+            intervals = UNSET
+        elif isinstance(self.intervals, list):
+            intervals = []
+            for intervals_type_0_item_data in self.intervals:
+                intervals_type_0_item = intervals_type_0_item_data.to_dict()
+                intervals.append(intervals_type_0_item)
+
+        else:
+            intervals = self.intervals
+
         field_dict: dict[str, Any] = {}
         field_dict.update(self.additional_properties)
         field_dict.update(
@@ -93,11 +109,14 @@ class Prediction:
             field_dict["lower"] = lower
         if upper is not UNSET:
             field_dict["upper"] = upper
+        if intervals is not UNSET:
+            field_dict["intervals"] = intervals
 
         return field_dict
 
     @classmethod
     def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
+        from ..models.level_interval import LevelInterval
         from ..models.policy_distribution_type_0 import PolicyDistributionType0
         from ..models.policy_distribution_type_1 import PolicyDistributionType1
 
@@ -167,6 +186,30 @@ class Prediction:
 
         upper = _parse_upper(d.pop("upper", UNSET))
 
+        def _parse_intervals(data: object) -> list[LevelInterval] | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            try:
+                if not isinstance(data, list):
+                    raise TypeError()
+                intervals_type_0 = []
+                _intervals_type_0 = data
+                for intervals_type_0_item_data in _intervals_type_0:
+                    intervals_type_0_item = LevelInterval.from_dict(
+                        intervals_type_0_item_data
+                    )
+
+                    intervals_type_0.append(intervals_type_0_item)
+
+                return intervals_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            return cast(list[LevelInterval] | None | Unset, data)
+
+        intervals = _parse_intervals(d.pop("intervals", UNSET))
+
         prediction = cls(
             value=value,
             action=action,
@@ -174,6 +217,7 @@ class Prediction:
             sigma=sigma,
             lower=lower,
             upper=upper,
+            intervals=intervals,
         )
 
         prediction.additional_properties = d
