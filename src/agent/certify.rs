@@ -165,6 +165,12 @@ pub struct CertifiedLevel {
     pub test_coverage_high: Option<f64>,
     /// Median interval width 2 q sigma(s) over the test states.
     pub median_width: Option<f64>,
+    /// The guarantee given this calibration, not only on average over calibrations: with
+    /// probability 0.95 over the draw of the n calibration episodes, the coverage of this
+    /// interval is at least this (the 5% quantile of Beta(k, n + 1 - k), which the coverage
+    /// given the calibration follows); None when q-hat is infinite (the coverage is 1).
+    #[serde(default)]
+    pub coverage_at_95_confidence: Option<f64>,
 }
 
 /// The calibration scores sorted once, so that any alpha is a lookup.
@@ -250,8 +256,23 @@ impl CertifiedQuantiles {
             test_coverage_low: low,
             test_coverage_high: high,
             median_width,
+            coverage_at_95_confidence: q_hat
+                .and_then(|_| coverage_given_calibration(self.n(), alpha, 0.05)),
         }
     }
+}
+
+/// The coverage that a split-conformal interval from `n` calibration scores at `alpha` reaches
+/// with probability `1 - delta` over the calibration draw: the `delta` quantile of
+/// Beta(k, n + 1 - k), k = ceil((1 - alpha)(n + 1)), the coverage's law given the calibration
+/// for exchangeable continuous scores (Vovk 2012; Angelopoulos and Bates 2021, section 3.2).
+/// None when k > n (no finite interval).
+pub fn coverage_given_calibration(n: usize, alpha: f64, delta: f64) -> Option<f64> {
+    let k = super::conformal::conformal_rank(n, alpha);
+    (1..=n).contains(&k).then_some(())?;
+    Beta::new(k as f64, (n + 1 - k) as f64)
+        .ok()
+        .map(|beta| beta.inverse_cdf(delta))
 }
 
 fn median(xs: &mut [f64]) -> Option<f64> {
@@ -848,6 +869,25 @@ mod tests {
             f64::INFINITY,
             "NaN sigma"
         );
+    }
+
+    #[test]
+    fn the_coverage_given_a_calibration_is_the_beta_quantile() {
+        // n = 9, alpha = 0.1: k = 9, Beta(9, 1) has cdf x^9, so its 5% quantile is 0.05^(1/9).
+        let c = coverage_given_calibration(9, 0.1, 0.05).unwrap();
+        assert!((c - 0.05f64.powf(1.0 / 9.0)).abs() < 1e-9, "{c}");
+        // More calibration episodes: the bound closes in on 1 - alpha from below.
+        let bounds: Vec<f64> = [100, 1000, 10_000]
+            .iter()
+            .map(|&n| coverage_given_calibration(n, 0.1, 0.05).unwrap())
+            .collect();
+        assert!(
+            bounds.windows(2).all(|w| w[0] < w[1]) && bounds[2] < 0.9,
+            "{bounds:?}"
+        );
+        assert!(bounds[2] > 0.895, "{bounds:?}");
+        // Too few episodes for the level: no finite interval, no bound.
+        assert_eq!(coverage_given_calibration(5, 0.1, 0.05), None);
     }
 
     #[test]

@@ -374,6 +374,7 @@ mod tests {
             test_coverage_low: None,
             test_coverage_high: None,
             median_width: None,
+            coverage_at_95_confidence: None,
         };
         let certified = |alpha| predictor.interval_source(Some(&level), alpha).unwrap();
         assert_eq!(

@@ -91,6 +91,9 @@ pub struct CalibrationUsed {
     pub test_coverage: Option<f64>,
     pub test_coverage_low: Option<f64>,
     pub test_coverage_high: Option<f64>,
+    /// With probability 0.95 over the draw of the calibration episodes, the interval's
+    /// coverage is at least this (certified only; see `CertifiedLevel`).
+    pub coverage_at_95_confidence: Option<f64>,
 }
 
 impl CalibrationUsed {
@@ -107,6 +110,7 @@ impl CalibrationUsed {
                 test_coverage: level.test_coverage,
                 test_coverage_low: level.test_coverage_low,
                 test_coverage_high: level.test_coverage_high,
+                coverage_at_95_confidence: level.coverage_at_95_confidence,
             },
             IntervalSource::Online { alpha, q_hat, n } => CalibrationUsed {
                 kind: if q_hat.is_some() {
@@ -121,6 +125,7 @@ impl CalibrationUsed {
                 test_coverage: None,
                 test_coverage_low: None,
                 test_coverage_high: None,
+                coverage_at_95_confidence: None,
             },
         }
     }

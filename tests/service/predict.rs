@@ -197,6 +197,10 @@ async fn several_levels_at_once_are_each_the_level_alone_and_a_tiny_alpha_is_unb
     assert_eq!(levels.len(), 3);
     assert!(levels[0]["q_hat"].as_f64().unwrap() >= levels[1]["q_hat"].as_f64().unwrap());
     assert!(levels[2]["q_hat"].is_null(), "{}", levels[2]);
+    // Given this calibration of 40 episodes, the 95%-confidence coverage sits below 1 - alpha.
+    let conditional = levels[0]["coverage_at_95_confidence"].as_f64().unwrap();
+    assert!(conditional > 0.8 && conditional < 0.95, "{}", levels[0]);
+    assert!(levels[2]["coverage_at_95_confidence"].is_null());
     assert_eq!(
         body["calibration"]["alpha"], 0.1,
         "the primary interval is the job's"

@@ -535,6 +535,12 @@ export interface components {
             test_coverage_low?: number | null;
             /** Format: double */
             test_coverage_high?: number | null;
+            /**
+             * Format: double
+             * @description With probability 0.95 over the draw of the calibration episodes, the interval's
+             *     coverage is at least this (certified only; see `CertifiedLevel`).
+             */
+            coverage_at_95_confidence?: number | null;
         };
         /** @description A calibration, with its certification read at the asked alpha when one was asked. */
         CalibrationView: components["schemas"]["CalibrationRecord"] & {
@@ -583,6 +589,14 @@ export interface components {
              * @description Median interval width 2 q sigma(s) over the test states.
              */
             median_width?: number | null;
+            /**
+             * Format: double
+             * @description The guarantee given this calibration, not only on average over calibrations: with
+             *     probability 0.95 over the draw of the n calibration episodes, the coverage of this
+             *     interval is at least this (the 5% quantile of Beta(k, n + 1 - k), which the coverage
+             *     given the calibration follows); None when q-hat is infinite (the coverage is 1).
+             */
+            coverage_at_95_confidence?: number | null;
         };
         /** @description How many episodes to run, and from which seed. */
         CertifyOptions: {

@@ -27,6 +27,9 @@ class CalibrationUsed:
             Clopper-Pearson interval (certified only).
         test_coverage_low (float | None | Unset):
         test_coverage_high (float | None | Unset):
+        coverage_at_95_confidence (float | None | Unset): With probability 0.95 over the draw of the calibration
+            episodes, the interval's
+            coverage is at least this (certified only; see `CertifiedLevel`).
     """
 
     kind: CalibrationKind
@@ -37,6 +40,7 @@ class CalibrationUsed:
     test_coverage: float | None | Unset = UNSET
     test_coverage_low: float | None | Unset = UNSET
     test_coverage_high: float | None | Unset = UNSET
+    coverage_at_95_confidence: float | None | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -80,6 +84,12 @@ class CalibrationUsed:
         else:
             test_coverage_high = self.test_coverage_high
 
+        coverage_at_95_confidence: float | None | Unset
+        if isinstance(self.coverage_at_95_confidence, Unset):
+            coverage_at_95_confidence = UNSET
+        else:
+            coverage_at_95_confidence = self.coverage_at_95_confidence
+
         field_dict: dict[str, Any] = {}
         field_dict.update(self.additional_properties)
         field_dict.update(
@@ -100,6 +110,8 @@ class CalibrationUsed:
             field_dict["test_coverage_low"] = test_coverage_low
         if test_coverage_high is not UNSET:
             field_dict["test_coverage_high"] = test_coverage_high
+        if coverage_at_95_confidence is not UNSET:
+            field_dict["coverage_at_95_confidence"] = coverage_at_95_confidence
 
         return field_dict
 
@@ -166,6 +178,17 @@ class CalibrationUsed:
             d.pop("test_coverage_high", UNSET)
         )
 
+        def _parse_coverage_at_95_confidence(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        coverage_at_95_confidence = _parse_coverage_at_95_confidence(
+            d.pop("coverage_at_95_confidence", UNSET)
+        )
+
         calibration_used = cls(
             kind=kind,
             alpha=alpha,
@@ -175,6 +198,7 @@ class CalibrationUsed:
             test_coverage=test_coverage,
             test_coverage_low=test_coverage_low,
             test_coverage_high=test_coverage_high,
+            coverage_at_95_confidence=coverage_at_95_confidence,
         )
 
         calibration_used.additional_properties = d

@@ -30,6 +30,11 @@ class CertificationSummary:
         test_coverage_low (float | None | Unset): 95% Clopper-Pearson interval of the test coverage.
         test_coverage_high (float | None | Unset):
         median_width (float | None | Unset): Median interval width 2 q sigma(s) over the test states.
+        coverage_at_95_confidence (float | None | Unset): The guarantee given this calibration, not only on average over
+            calibrations: with
+            probability 0.95 over the draw of the n calibration episodes, the coverage of this
+            interval is at least this (the 5% quantile of Beta(k, n + 1 - k), which the coverage
+            given the calibration follows); None when q-hat is infinite (the coverage is 1).
     """
 
     alpha: float
@@ -43,6 +48,7 @@ class CertificationSummary:
     test_coverage_low: float | None | Unset = UNSET
     test_coverage_high: float | None | Unset = UNSET
     median_width: float | None | Unset = UNSET
+    coverage_at_95_confidence: float | None | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -88,6 +94,12 @@ class CertificationSummary:
         else:
             median_width = self.median_width
 
+        coverage_at_95_confidence: float | None | Unset
+        if isinstance(self.coverage_at_95_confidence, Unset):
+            coverage_at_95_confidence = UNSET
+        else:
+            coverage_at_95_confidence = self.coverage_at_95_confidence
+
         field_dict: dict[str, Any] = {}
         field_dict.update(self.additional_properties)
         field_dict.update(
@@ -110,6 +122,8 @@ class CertificationSummary:
             field_dict["test_coverage_high"] = test_coverage_high
         if median_width is not UNSET:
             field_dict["median_width"] = median_width
+        if coverage_at_95_confidence is not UNSET:
+            field_dict["coverage_at_95_confidence"] = coverage_at_95_confidence
 
         return field_dict
 
@@ -175,6 +189,17 @@ class CertificationSummary:
 
         median_width = _parse_median_width(d.pop("median_width", UNSET))
 
+        def _parse_coverage_at_95_confidence(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        coverage_at_95_confidence = _parse_coverage_at_95_confidence(
+            d.pop("coverage_at_95_confidence", UNSET)
+        )
+
         certification_summary = cls(
             alpha=alpha,
             n=n,
@@ -187,6 +212,7 @@ class CertificationSummary:
             test_coverage_low=test_coverage_low,
             test_coverage_high=test_coverage_high,
             median_width=median_width,
+            coverage_at_95_confidence=coverage_at_95_confidence,
         )
 
         certification_summary.additional_properties = d

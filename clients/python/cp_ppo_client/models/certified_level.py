@@ -27,6 +27,11 @@ class CertifiedLevel:
         test_coverage_low (float | None | Unset): 95% Clopper-Pearson interval of the test coverage.
         test_coverage_high (float | None | Unset):
         median_width (float | None | Unset): Median interval width 2 q sigma(s) over the test states.
+        coverage_at_95_confidence (float | None | Unset): The guarantee given this calibration, not only on average over
+            calibrations: with
+            probability 0.95 over the draw of the n calibration episodes, the coverage of this
+            interval is at least this (the 5% quantile of Beta(k, n + 1 - k), which the coverage
+            given the calibration follows); None when q-hat is infinite (the coverage is 1).
     """
 
     alpha: float
@@ -37,6 +42,7 @@ class CertifiedLevel:
     test_coverage_low: float | None | Unset = UNSET
     test_coverage_high: float | None | Unset = UNSET
     median_width: float | None | Unset = UNSET
+    coverage_at_95_confidence: float | None | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -76,6 +82,12 @@ class CertifiedLevel:
         else:
             median_width = self.median_width
 
+        coverage_at_95_confidence: float | None | Unset
+        if isinstance(self.coverage_at_95_confidence, Unset):
+            coverage_at_95_confidence = UNSET
+        else:
+            coverage_at_95_confidence = self.coverage_at_95_confidence
+
         field_dict: dict[str, Any] = {}
         field_dict.update(self.additional_properties)
         field_dict.update(
@@ -95,6 +107,8 @@ class CertifiedLevel:
             field_dict["test_coverage_high"] = test_coverage_high
         if median_width is not UNSET:
             field_dict["median_width"] = median_width
+        if coverage_at_95_confidence is not UNSET:
+            field_dict["coverage_at_95_confidence"] = coverage_at_95_confidence
 
         return field_dict
 
@@ -154,6 +168,17 @@ class CertifiedLevel:
 
         median_width = _parse_median_width(d.pop("median_width", UNSET))
 
+        def _parse_coverage_at_95_confidence(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        coverage_at_95_confidence = _parse_coverage_at_95_confidence(
+            d.pop("coverage_at_95_confidence", UNSET)
+        )
+
         certified_level = cls(
             alpha=alpha,
             n=n,
@@ -163,6 +188,7 @@ class CertifiedLevel:
             test_coverage_low=test_coverage_low,
             test_coverage_high=test_coverage_high,
             median_width=median_width,
+            coverage_at_95_confidence=coverage_at_95_confidence,
         )
 
         certified_level.additional_properties = d
