@@ -248,6 +248,15 @@ pub mod responses {
     )]
     pub struct JobNotFound(Problem);
 
+    /// A route of one sweep.
+    #[derive(utoipa::IntoResponses)]
+    #[response(
+        status = 404,
+        description = "No such sweep",
+        content_type = "application/problem+json"
+    )]
+    pub struct SweepNotFound(Problem);
+
     /// A route of one checkpoint of a job.
     #[derive(utoipa::IntoResponses)]
     #[response(

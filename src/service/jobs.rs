@@ -10,7 +10,7 @@ use utoipa_axum::routes;
 
 use super::AppState;
 use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem, responses};
-use super::lookup::{ensure_env_known, find_job};
+use super::lookup::{ensure_env_known, find_job, page};
 use crate::agent::config::{ConfigOverrides, TrainConfig};
 use crate::agent::trainer::{MetricPoint, TrainResult};
 use crate::env;
@@ -259,25 +259,11 @@ pub async fn list_jobs(
     State(state): State<AppState>,
     ApiQuery(query): ApiQuery<ListQuery>,
 ) -> Result<axum::Json<JobList>, ApiError> {
-    let limit = query.limit.unwrap_or(50);
-    if !(1..=200).contains(&limit) {
-        return Err(ApiError::BadRequest(format!(
-            "limit {limit} is outside the allowed range [1, 200]"
-        )));
-    }
-    let before_id = query
-        .cursor
-        .as_deref()
-        .map(|c| {
-            c.parse::<i64>().map(JobId).map_err(|_| {
-                ApiError::BadRequest(format!("cursor '{c}' is not one this API issued"))
-            })
-        })
-        .transpose()?;
+    let (limit, before_id) = page(query.limit, query.cursor.as_deref())?;
     let filter = JobFilter {
         status: query.status,
         env: query.env,
-        before_id,
+        before_id: before_id.map(JobId),
         limit,
     };
     let Page { items: jobs, more } = state.store.list_jobs(&filter).await?;

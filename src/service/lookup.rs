@@ -1,5 +1,5 @@
-//! What several handlers look up or check the same way: a job by id, an alpha, an env's
-//! registration. (Handlers import this, never each other.)
+//! What several handlers look up or check the same way: a job by id, a list's page, an alpha,
+//! an env's registration. (Handlers import this, never each other.)
 
 use super::AppState;
 use super::error::ApiError;
@@ -13,6 +13,28 @@ pub(super) async fn find_job(state: &AppState, id: JobId) -> Result<JobRecord, A
         .job(id)
         .await?
         .ok_or_else(|| ApiError::NotFound(format!("job {id} does not exist")))
+}
+
+/// A list's page as a client asked for it: its size (1 to 200, 50 when left out) and the id
+/// its cursor (the previous page's `next_cursor`) names.
+pub(super) fn page(
+    limit: Option<i64>,
+    cursor: Option<&str>,
+) -> Result<(i64, Option<i64>), ApiError> {
+    let limit = limit.unwrap_or(50);
+    if !(1..=200).contains(&limit) {
+        return Err(ApiError::BadRequest(format!(
+            "limit {limit} is outside the allowed range [1, 200]"
+        )));
+    }
+    let before = cursor
+        .map(|c| {
+            c.parse::<i64>().map_err(|_| {
+                ApiError::BadRequest(format!("cursor '{c}' is not one this API issued"))
+            })
+        })
+        .transpose()?;
+    Ok((limit, before))
 }
 
 /// A miscoverage rate a client asked for: in (0, 1).

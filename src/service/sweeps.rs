@@ -15,7 +15,7 @@ use utoipa_axum::routes;
 
 use super::AppState;
 use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem, responses};
-use super::lookup::ensure_env_known;
+use super::lookup::{ensure_env_known, page};
 use super::socket::{Followed, Heard, Stream, capped};
 use crate::experiments::sweep::{
     Comparison, ConfigSummary, Metric, RunOutcome, SweepSpec, compare, summarize,
@@ -260,22 +260,8 @@ pub async fn list_sweeps(
     State(state): State<AppState>,
     ApiQuery(query): ApiQuery<SweepListQuery>,
 ) -> Result<axum::Json<SweepList>, ApiError> {
-    let limit = query.limit.unwrap_or(50);
-    if !(1..=200).contains(&limit) {
-        return Err(ApiError::BadRequest(format!(
-            "limit {limit} is outside the allowed range [1, 200]"
-        )));
-    }
-    let before = query
-        .cursor
-        .as_deref()
-        .map(|c| {
-            c.parse::<i64>().map(SweepId).map_err(|_| {
-                ApiError::BadRequest(format!("cursor '{c}' is not one this API issued"))
-            })
-        })
-        .transpose()?;
-    let Page { items, more } = state.store.list_sweeps(before, limit).await?;
+    let (limit, before) = page(query.limit, query.cursor.as_deref())?;
+    let Page { items, more } = state.store.list_sweeps(before.map(SweepId), limit).await?;
     let next_cursor = more
         .then(|| items.last().map(|s| s.id.to_string()))
         .flatten();
@@ -323,7 +309,7 @@ async fn configs_of(state: &AppState, sweep: &Sweep) -> Result<Vec<SweepConfig>,
         (status = 200, description = "The sweep", body = SweepDetail),
         responses::BadPathId,
         responses::Unauthorized,
-        (status = 404, description = "No such sweep", body = Problem, content_type = "application/problem+json"),
+        responses::SweepNotFound,
     )
 )]
 pub async fn get_sweep(
@@ -345,7 +331,7 @@ pub async fn get_sweep(
         responses::BadPathId,
         responses::Unauthorized,
         responses::ForeignOrigin,
-        (status = 404, description = "No such sweep", body = Problem, content_type = "application/problem+json"),
+        responses::SweepNotFound,
         (status = 409, description = "The sweep has already ended", body = Problem, content_type = "application/problem+json"),
     )
 )]
@@ -389,7 +375,7 @@ pub async fn cancel_sweep(
         responses::BadPathId,
         responses::Unauthorized,
         responses::ForeignOrigin,
-        (status = 404, description = "No such sweep", body = Problem, content_type = "application/problem+json"),
+        responses::SweepNotFound,
         (status = 409, description = "Some of its jobs have not ended, or a calibration of one is pending", body = Problem, content_type = "application/problem+json"),
     )
 )]
@@ -504,7 +490,7 @@ pub struct ConfigSummaryEntry {
         (status = 200, description = "The summary", body = SweepSummary),
         responses::BadPathId,
         responses::Unauthorized,
-        (status = 404, description = "No such sweep", body = Problem, content_type = "application/problem+json"),
+        responses::SweepNotFound,
     )
 )]
 pub async fn sweep_summary(
@@ -559,7 +545,7 @@ pub struct CompareQuery {
         (status = 200, description = "The comparison", body = Comparison),
         (status = 400, description = "A bad query, or a malformed id in the path", body = Problem, content_type = "application/problem+json"),
         responses::Unauthorized,
-        (status = 404, description = "No such sweep", body = Problem, content_type = "application/problem+json"),
+        responses::SweepNotFound,
         (status = 422, description = "a or b is not a configuration of the sweep", body = Problem, content_type = "application/problem+json"),
     )
 )]
@@ -606,7 +592,7 @@ const SWEEP_POLL: Duration = Duration::from_secs(1);
         (status = 400, description = "Not a WebSocket upgrade request, or a malformed id in the path", body = Problem, content_type = "application/problem+json"),
         responses::Unauthorized,
         responses::ForeignOrigin,
-        (status = 404, description = "No such sweep", body = Problem, content_type = "application/problem+json"),
+        responses::SweepNotFound,
         (status = 429, description = "Too many streams open, in all or of this sweep", body = Problem, content_type = "application/problem+json"),
     )
 )]
