@@ -29,9 +29,11 @@ RUN mkdir -p src benches \
     && cargo build --release --locked \
     && rm -rf src benches
 
-# Read at compile time: the migrations by sqlx::migrate!, the dashboard by include_str!.
+# Read at compile time: the migrations by sqlx::migrate!, the dashboard and the experiments'
+# sweep specs by include_str!.
 COPY migrations migrations
 COPY dashboard dashboard
+COPY specs specs
 COPY benches benches
 COPY src src
 # COPY keeps the build context's mtimes, older than the stub build: touch, so cargo rebuilds.

@@ -52,6 +52,34 @@ else
     fail "the dependency layer has no stub for the benches:$missing"
 fi
 
+# --- What the crate reads at compile time (include_str!, include_bytes!, sqlx::migrate!) is
+# copied into the build stage and let through by .dockerignore. ---
+unshipped="$(python3 - "$repo" "$dockerfile" <<'PY'
+import os, re, sys
+repo, dockerfile = sys.argv[1], sys.argv[2]
+text = re.sub(r"\\\n", " ", open(dockerfile).read())
+copied = {l.split()[1].rstrip("/") for l in text.splitlines() if l.strip().upper().startswith("COPY ") and "--from" not in l}
+kept = {l.strip()[1:].rstrip("/") for l in open(os.path.join(repo, ".dockerignore")) if l.strip().startswith("!")}
+needed = set()
+for root, _, files in os.walk(os.path.join(repo, "src")):
+    for name in files:
+        if not name.endswith(".rs"):
+            continue
+        path = os.path.join(root, name)
+        source = open(path).read()
+        for rel in re.findall(r'include_(?:str|bytes)!\(\s*"([^"]+)"', source):
+            needed.add(os.path.relpath(os.path.normpath(os.path.join(root, rel)), repo).split(os.sep)[0])
+        for rel in re.findall(r'migrate!\(\s*"([^"]+)"', source):
+            needed.add(os.path.normpath(rel).split(os.sep)[0])
+print(" ".join(sorted(d for d in needed if d not in copied or d not in kept)))
+PY
+)"
+if [ -z "$unshipped" ]; then
+    ok "every folder the crate reads at compile time is copied into the build and not ignored"
+else
+    fail "read at compile time but not in the image's build (COPY and !.dockerignore): $unshipped"
+fi
+
 # --- Base images: the toolchain of Cargo.toml's rust-version, one Debian release for both. ---
 rust_version="$(sed -n 's/^rust-version *= *"\(.*\)"/\1/p' "$repo/Cargo.toml")"
 builder="$(instructions FROM | sed -n 1p | cut -d' ' -f1)"
