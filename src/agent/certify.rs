@@ -173,6 +173,37 @@ pub struct CertifiedLevel {
     pub coverage_at_95_confidence: Option<f64>,
 }
 
+/// The test coverage within one bin of the test states.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct CoverageBin {
+    /// The binned quantity's smallest and largest value in the bin.
+    pub low: f64,
+    pub high: f64,
+    /// Test states in the bin.
+    pub n: usize,
+    pub coverage: f64,
+    /// 95% Clopper-Pearson interval of the bin's coverage.
+    pub coverage_low: f64,
+    pub coverage_high: f64,
+}
+
+/// Where the marginal guarantee may hide a weak spot: the test coverage by decile of sigma(s)
+/// and by decile of the state's step in its episode (equal-count bins), and the worst bin.
+/// Only the marginal coverage is guaranteed; a bin's coverage is a measurement, with its
+/// interval.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct ConditionalCoverage {
+    pub alpha: f64,
+    pub by_sigma: Vec<CoverageBin>,
+    pub by_step: Vec<CoverageBin>,
+    /// The bin of lowest coverage, of either binning (`by`: "sigma" or "step").
+    pub worst_by: String,
+    pub worst: CoverageBin,
+}
+
+/// Bins of the conditional coverage.
+const CONDITIONAL_BINS: usize = 10;
+
 /// The calibration scores sorted once, so that any alpha is a lookup.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CertifiedQuantiles {
@@ -194,6 +225,47 @@ impl Certification {
     /// q-hat and test coverage at `alpha`.
     pub fn level(&self, alpha: f64) -> CertifiedLevel {
         self.quantiles().level(alpha)
+    }
+
+    /// The test coverage at `alpha` by decile of sigma(s) and of the step (None without test
+    /// states).
+    pub fn conditional(&self, alpha: f64) -> Option<ConditionalCoverage> {
+        let q = self.quantiles().q_hat(alpha);
+        let covered = |s: &DrawnState| q.is_none_or(|q| s.score() <= q);
+        let bins = |key: fn(&DrawnState) -> f64| -> Vec<CoverageBin> {
+            let mut states: Vec<&DrawnState> = self.test.iter().collect();
+            states.sort_by(|a, b| key(a).total_cmp(&key(b)));
+            let count = CONDITIONAL_BINS.min(states.len());
+            (0..count)
+                .filter_map(|i| {
+                    let bin = &states[i * states.len() / count..(i + 1) * states.len() / count];
+                    let hits = bin.iter().filter(|s| covered(s)).count();
+                    let (low, high) = clopper_pearson(hits, bin.len(), 0.05)?;
+                    Some(CoverageBin {
+                        low: key(bin.first()?),
+                        high: key(bin.last()?),
+                        n: bin.len(),
+                        coverage: hits as f64 / bin.len() as f64,
+                        coverage_low: low,
+                        coverage_high: high,
+                    })
+                })
+                .collect()
+        };
+        let by_sigma = bins(|s| s.sigma);
+        let by_step = bins(|s| s.step as f64);
+        let (worst_by, worst) = by_sigma
+            .iter()
+            .map(|b| ("sigma", b))
+            .chain(by_step.iter().map(|b| ("step", b)))
+            .min_by(|a, b| a.1.coverage.total_cmp(&b.1.coverage))?;
+        Some(ConditionalCoverage {
+            alpha,
+            worst_by: worst_by.to_string(),
+            worst: worst.clone(),
+            by_sigma,
+            by_step,
+        })
     }
 
     /// The same episodes scored with sigma = 1: the constant-width interval of plain split
@@ -869,6 +941,60 @@ mod tests {
             f64::INFINITY,
             "NaN sigma"
         );
+    }
+
+    #[test]
+    fn the_conditional_coverage_finds_the_bin_the_marginal_one_hides() {
+        // 100 test states; those of the largest sigma miss (their G is far from V), the rest
+        // are covered; calibration scores of 0.5 give q = 0.5.
+        let state = |sigma: f64, miss: bool, step: usize| DrawnState {
+            value: 0.0,
+            sigma,
+            target: if miss { 10.0 * sigma } else { 0.1 * sigma },
+            step,
+        };
+        let certification = Certification {
+            options: CertifyOptions {
+                episodes: 50,
+                test_episodes: 100,
+                seed: 0,
+            },
+            gamma: 0.99,
+            uncertainty_head: true,
+            calibration: (0..50)
+                .map(|i| state(1.0, false, i))
+                .map(|s| DrawnState { target: 0.5, ..s })
+                .collect(),
+            test: (0..100)
+                .map(|i| state(1.0 + i as f64, i >= 90, (i * 37) % 100))
+                .collect(),
+            env_steps: 0,
+            seconds: 0.0,
+            env_seconds: 0.0,
+        };
+        let c = certification.conditional(0.1).unwrap();
+        assert_eq!(c.by_sigma.len(), 10);
+        assert!(c.by_sigma.iter().all(|b| b.n == 10));
+        assert_eq!(
+            c.by_sigma[..9]
+                .iter()
+                .map(|b| b.coverage)
+                .collect::<Vec<_>>(),
+            [1.0; 9]
+        );
+        assert_eq!(c.by_sigma[9].coverage, 0.0);
+        assert_eq!(
+            (c.worst_by.as_str(), c.worst.low, c.worst.high),
+            ("sigma", 91.0, 100.0)
+        );
+        // The misses spread over the steps: no step bin is as bad.
+        assert!(
+            c.by_step.iter().all(|b| b.coverage >= 0.5),
+            "{:?}",
+            c.by_step
+        );
+        let total: usize = c.by_step.iter().map(|b| b.n).sum();
+        assert_eq!(total, 100);
     }
 
     #[test]

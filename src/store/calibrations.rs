@@ -7,7 +7,7 @@ use sqlx::{Any, Row};
 use super::jobs::JobId;
 use super::queue::{self, Lease, TaskKind, Work};
 use super::{JobStatus, Store, StoreError, StoreEvent, parse_json, to_json};
-use crate::agent::certify::{Certification, CertifiedLevel, CertifyOptions};
+use crate::agent::certify::{Certification, CertifiedLevel, CertifyOptions, ConditionalCoverage};
 
 typed_id! {
     /// A calibration's id, the `calibrations` table's key.
@@ -54,6 +54,10 @@ pub struct CertificationSummary {
     /// Env steps played, the continuations past the time limit included.
     pub env_steps: u64,
     pub seconds: f64,
+    /// The test coverage by decile of sigma(s) and of the step, and the worst bin (absent in
+    /// certifications stored before it was kept).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub conditional: Option<ConditionalCoverage>,
 }
 
 impl CertificationSummary {
@@ -63,6 +67,7 @@ impl CertificationSummary {
             uncertainty_head: certification.uncertainty_head,
             env_steps: certification.env_steps,
             seconds: certification.seconds,
+            conditional: certification.conditional(alpha),
         }
     }
 }

@@ -230,6 +230,16 @@ async fn several_levels_at_once_are_each_the_level_alone_and_a_tiny_alpha_is_unb
         }
     }
     assert_eq!(body["predictions"][0]["intervals"][2]["unbounded"], true);
+    // The job's certification shows its coverage by bins of sigma and of the step.
+    let job: Value = t.get(&format!("/jobs/{id}")).await.json().await.unwrap();
+    let conditional = &job["certification"]["certification"]["conditional"];
+    for by in ["by_sigma", "by_step"] {
+        let bins = conditional[by].as_array().unwrap();
+        assert_eq!(bins.len(), 10, "{conditional}");
+        let n: u64 = bins.iter().map(|b| b["n"].as_u64().unwrap()).sum();
+        assert_eq!(n, 20, "every test state in one bin");
+    }
+    assert!(conditional["worst"]["coverage"].as_f64().unwrap() <= 1.0);
     assert_problem(
         t.post(
             "/predict",

@@ -557,6 +557,7 @@ export interface components {
             env_steps: number;
             /** Format: double */
             seconds: number;
+            conditional?: components["schemas"]["ConditionalCoverage"] | null;
         };
         /** @description A certification read at one miscoverage rate: q-hat and the measured test coverage. */
         CertifiedLevel: {
@@ -639,6 +640,21 @@ export interface components {
             /** Format: double */
             p?: number | null;
             probability_of_improvement?: components["schemas"]["Interval"] | null;
+        };
+        /**
+         * @description Where the marginal guarantee may hide a weak spot: the test coverage by decile of sigma(s)
+         *     and by decile of the state's step in its episode (equal-count bins), and the worst bin.
+         *     Only the marginal coverage is guaranteed; a bin's coverage is a measurement, with its
+         *     interval.
+         */
+        ConditionalCoverage: {
+            /** Format: double */
+            alpha: number;
+            by_sigma: components["schemas"]["CoverageBin"][];
+            by_step: components["schemas"]["CoverageBin"][];
+            /** @description The bin of lowest coverage, of either binning (`by`: "sigma" or "step"). */
+            worst_by: string;
+            worst: components["schemas"]["CoverageBin"];
         };
         /**
          * @description Every field of [`TrainConfig`] as optional: what a user posts or types. A field not
@@ -770,6 +786,27 @@ export interface components {
         ConfigSummaryEntry: components["schemas"]["ConfigSummary"] & {
             index: number;
             parameters: Record<string, never>;
+        };
+        /** @description The test coverage within one bin of the test states. */
+        CoverageBin: {
+            /**
+             * Format: double
+             * @description The binned quantity's smallest and largest value in the bin.
+             */
+            low: number;
+            /** Format: double */
+            high: number;
+            /** @description Test states in the bin. */
+            n: number;
+            /** Format: double */
+            coverage: number;
+            /**
+             * Format: double
+             * @description 95% Clopper-Pearson interval of the bin's coverage.
+             */
+            coverage_low: number;
+            /** Format: double */
+            coverage_high: number;
         };
         EnvInfo: {
             /** @description The name a job's `env` gives. */

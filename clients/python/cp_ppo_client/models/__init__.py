@@ -16,11 +16,13 @@ from .certified_level import CertifiedLevel
 from .certify_options import CertifyOptions
 from .checkpoint_info import CheckpointInfo
 from .comparison import Comparison
+from .conditional_coverage import ConditionalCoverage
 from .config_overrides import ConfigOverrides
 from .config_overrides_env_options_type_0 import ConfigOverridesEnvOptionsType0
 from .config_summary import ConfigSummary
 from .config_summary_entry import ConfigSummaryEntry
 from .config_summary_entry_parameters import ConfigSummaryEntryParameters
+from .coverage_bin import CoverageBin
 from .env_info import EnvInfo
 from .env_info_action_space import EnvInfoActionSpace
 from .env_info_observation_space import EnvInfoObservationSpace
@@ -92,11 +94,13 @@ __all__ = (
     "CertifyOptions",
     "CheckpointInfo",
     "Comparison",
+    "ConditionalCoverage",
     "ConfigOverrides",
     "ConfigOverridesEnvOptionsType0",
     "ConfigSummary",
     "ConfigSummaryEntry",
     "ConfigSummaryEntryParameters",
+    "CoverageBin",
     "EnvInfo",
     "EnvInfoActionSpace",
     "EnvInfoObservationSpace",

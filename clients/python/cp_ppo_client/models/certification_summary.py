@@ -1,12 +1,16 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any, Self, TypeVar, cast
+from typing import TYPE_CHECKING, Any, Self, TypeVar, cast
 
 from attrs import define as _attrs_define
 from attrs import field as _attrs_field
 
 from ..types import UNSET, Unset
+
+if TYPE_CHECKING:
+    from ..models.conditional_coverage import ConditionalCoverage
+
 
 T = TypeVar("T", bound="CertificationSummary")
 
@@ -35,6 +39,7 @@ class CertificationSummary:
             probability 0.95 over the draw of the n calibration episodes, the coverage of this
             interval is at least this (the 5% quantile of Beta(k, n + 1 - k), which the coverage
             given the calibration follows); None when q-hat is infinite (the coverage is 1).
+        conditional (ConditionalCoverage | None | Unset):
     """
 
     alpha: float
@@ -49,9 +54,12 @@ class CertificationSummary:
     test_coverage_high: float | None | Unset = UNSET
     median_width: float | None | Unset = UNSET
     coverage_at_95_confidence: float | None | Unset = UNSET
+    conditional: ConditionalCoverage | None | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
+        from ..models.conditional_coverage import ConditionalCoverage
+
         alpha = self.alpha
 
         n = self.n
@@ -100,6 +108,14 @@ class CertificationSummary:
         else:
             coverage_at_95_confidence = self.coverage_at_95_confidence
 
+        conditional: dict[str, Any] | None | Unset
+        if isinstance(self.conditional, Unset):
+            conditional = UNSET
+        elif isinstance(self.conditional, ConditionalCoverage):
+            conditional = self.conditional.to_dict()
+        else:
+            conditional = self.conditional
+
         field_dict: dict[str, Any] = {}
         field_dict.update(self.additional_properties)
         field_dict.update(
@@ -124,11 +140,15 @@ class CertificationSummary:
             field_dict["median_width"] = median_width
         if coverage_at_95_confidence is not UNSET:
             field_dict["coverage_at_95_confidence"] = coverage_at_95_confidence
+        if conditional is not UNSET:
+            field_dict["conditional"] = conditional
 
         return field_dict
 
     @classmethod
     def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
+        from ..models.conditional_coverage import ConditionalCoverage
+
         d = dict(src_dict)
         alpha = d.pop("alpha")
 
@@ -200,6 +220,23 @@ class CertificationSummary:
             d.pop("coverage_at_95_confidence", UNSET)
         )
 
+        def _parse_conditional(data: object) -> ConditionalCoverage | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            try:
+                if not isinstance(data, dict):
+                    raise TypeError()
+                conditional_type_0 = ConditionalCoverage.from_dict(data)
+
+                return conditional_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            return cast(ConditionalCoverage | None | Unset, data)
+
+        conditional = _parse_conditional(d.pop("conditional", UNSET))
+
         certification_summary = cls(
             alpha=alpha,
             n=n,
@@ -213,6 +250,7 @@ class CertificationSummary:
             test_coverage_high=test_coverage_high,
             median_width=median_width,
             coverage_at_95_confidence=coverage_at_95_confidence,
+            conditional=conditional,
         )
 
         certification_summary.additional_properties = d
