@@ -472,6 +472,43 @@ pub fn compare(a: &[RunOutcome], b: &[RunOutcome], metric: Metric) -> Comparison
     }
 }
 
+/// One configuration against the baseline, among several compared at once.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct FamilyComparison {
+    /// The configuration compared with the baseline.
+    pub config: usize,
+    #[serde(flatten)]
+    pub comparison: Comparison,
+    /// `p` adjusted by Holm's method over the family (every configuration against the
+    /// baseline), which keeps the chance of any false rejection at the level.
+    pub p_holm: Option<f64>,
+}
+
+/// Every configuration but `baseline` against it on `metric`, with Holm-adjusted p-values.
+pub fn compare_with(
+    configs: &[Vec<RunOutcome>],
+    baseline: usize,
+    metric: Metric,
+) -> Vec<FamilyComparison> {
+    let compared: Vec<(usize, Comparison)> = (0..configs.len())
+        .filter(|&c| c != baseline)
+        .map(|c| (c, compare(&configs[baseline], &configs[c], metric)))
+        .collect();
+    let p: Vec<f64> = compared
+        .iter()
+        .map(|(_, c)| c.p.unwrap_or(f64::NAN))
+        .collect();
+    compared
+        .into_iter()
+        .zip(inference::holm(&p))
+        .map(|((config, comparison), adjusted)| FamilyComparison {
+            config,
+            comparison,
+            p_holm: adjusted.is_finite().then_some(adjusted),
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -689,5 +726,18 @@ mod tests {
         assert!(poi.value > 0.4 && poi.value < 0.7, "{poi:?}");
         assert!(poi.low <= poi.value && poi.value <= poi.high);
         assert_eq!(compare(&a[..1], &b, Metric::Last3).difference, None);
+        // Against a, with another configuration too: Holm multiplies the smaller p by 2.
+        let c: Vec<RunOutcome> = (0..5)
+            .map(|s| run(s, 10.0 * s as f64 + [3.0, -1.0][s as usize % 2]))
+            .collect();
+        let family = compare_with(&[a.clone(), b.clone(), c], 0, Metric::FinalReward);
+        assert_eq!(family.iter().map(|f| f.config).collect::<Vec<_>>(), [1, 2]);
+        let (p1, p2) = (
+            family[0].comparison.p.unwrap(),
+            family[1].comparison.p.unwrap(),
+        );
+        assert!(p1 < p2);
+        assert!((family[0].p_holm.unwrap() - 2.0 * p1).abs() < 1e-12);
+        assert!((family[1].p_holm.unwrap() - p2.max(2.0 * p1)).abs() < 1e-12);
     }
 }

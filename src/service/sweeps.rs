@@ -18,7 +18,8 @@ use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem, responses};
 use super::lookup::{ensure_env_known, page};
 use super::socket::{Followed, Heard, Stream, capped};
 use crate::experiments::sweep::{
-    Comparison, ConfigSummary, Metric, RunOutcome, SweepSpec, compare, summarize,
+    Comparison, ConfigSummary, FamilyComparison, Metric, RunOutcome, SweepSpec, compare,
+    compare_with, summarize,
 };
 use crate::store::jobs::JobId;
 use crate::store::sweeps::{SweepDelete, SweepId, SweepJob, SweepRecord};
@@ -31,6 +32,7 @@ pub fn router() -> OpenApiRouter<AppState> {
         .routes(routes!(cancel_sweep))
         .routes(routes!(sweep_summary))
         .routes(routes!(compare_configs))
+        .routes(routes!(compare_with_baseline))
 }
 
 /// The long-lived route, outside the request time limit.
@@ -556,12 +558,7 @@ pub async fn compare_configs(
 ) -> Result<axum::Json<Comparison>, ApiError> {
     let runs = outcomes(&state, id).await?;
     for index in [query.a, query.b] {
-        if index >= runs.len() {
-            return Err(ApiError::Unprocessable(format!(
-                "configuration {index} is not one of sweep {id}'s (0 to {})",
-                runs.len().saturating_sub(1)
-            )));
-        }
+        known_config(&runs, id, index)?;
     }
     let metric = query.metric.unwrap_or_default();
     let comparison =
@@ -569,6 +566,66 @@ pub async fn compare_configs(
             .await
             .map_err(|e| ApiError::Internal(e.to_string()))?;
     Ok(axum::Json(comparison))
+}
+
+#[derive(Debug, Deserialize, IntoParams)]
+#[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
+pub struct BaselineQuery {
+    /// The configuration every other one is compared with.
+    pub baseline: usize,
+    /// `final_reward` (default) or `last3`.
+    pub metric: Option<Metric>,
+}
+
+/// Every other configuration against a baseline, paired by seed.
+#[derive(Debug, Serialize, Deserialize, ToSchema)]
+pub struct BaselineComparisons {
+    pub baseline: usize,
+    pub comparisons: Vec<FamilyComparison>,
+}
+
+/// Every configuration of a sweep against one baseline at once: each as `compare` gives it,
+/// with its p-value also adjusted by Holm's method over the family, since several comparisons
+/// made at once would otherwise find a difference by chance more often than each p says.
+#[utoipa::path(
+    get, path = "/sweeps/{id}/comparisons", tag = "sweeps", operation_id = "compare_with_baseline",
+    params(("id" = i64, Path, description = "Sweep id"), BaselineQuery),
+    responses(
+        (status = 200, description = "The comparisons", body = BaselineComparisons),
+        (status = 400, description = "A bad query, or a malformed id in the path", body = Problem, content_type = "application/problem+json"),
+        responses::Unauthorized,
+        responses::SweepNotFound,
+        (status = 422, description = "baseline is not a configuration of the sweep", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn compare_with_baseline(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<SweepId>,
+    ApiQuery(query): ApiQuery<BaselineQuery>,
+) -> Result<axum::Json<BaselineComparisons>, ApiError> {
+    let runs = outcomes(&state, id).await?;
+    let baseline = query.baseline;
+    known_config(&runs, id, baseline)?;
+    let metric = query.metric.unwrap_or_default();
+    let comparisons = tokio::task::spawn_blocking(move || compare_with(&runs, baseline, metric))
+        .await
+        .map_err(|e| ApiError::Internal(e.to_string()))?;
+    Ok(axum::Json(BaselineComparisons {
+        baseline,
+        comparisons,
+    }))
+}
+
+/// A configuration index the client named, or the 422 that says which exist.
+fn known_config(runs: &[Vec<RunOutcome>], id: SweepId, index: usize) -> Result<(), ApiError> {
+    if index < runs.len() {
+        return Ok(());
+    }
+    Err(ApiError::Unprocessable(format!(
+        "configuration {index} is not one of sweep {id}'s (0 to {})",
+        runs.len().saturating_sub(1)
+    )))
 }
 
 /// How often a sweep's stream reads its progress.

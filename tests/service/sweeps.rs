@@ -108,6 +108,21 @@ async fn a_sweep_runs_every_config_on_every_seed_and_reports_paired_statistics()
         .as_f64()
         .unwrap();
     assert!((0.0..=1.0).contains(&poi));
+    // Every configuration against the first at once: the same comparison, with Holm's p (one
+    // comparison: the same p).
+    let family: Value = t
+        .get(&format!("{location}/comparisons?baseline=0"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(family["comparisons"].as_array().unwrap().len(), 1);
+    assert_eq!(family["comparisons"][0]["config"], 1);
+    assert_eq!(
+        family["comparisons"][0]["difference"],
+        compared["difference"]
+    );
+    assert_eq!(family["comparisons"][0]["p_holm"], compared["p"]);
     assert_problem(
         t.get(&format!("{location}/compare?a=0&b=2")).await,
         StatusCode::UNPROCESSABLE_ENTITY,

@@ -363,6 +363,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/sweeps/{id}/comparisons": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Every configuration of a sweep against one baseline at once: each as `compare` gives it,
+         *     with its p-value also adjusted by Holm's method over the family, since several comparisons
+         *     made at once would otherwise find a difference by chance more often than each p says.
+         */
+        get: operations["compare_with_baseline"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/sweeps/{id}/stream": {
         parameters: {
             query?: never;
@@ -424,6 +445,11 @@ export interface components {
          * @enum {string}
          */
         BackendKind: "flex" | "ndarray";
+        /** @description Every other configuration against a baseline, paired by seed. */
+        BaselineComparisons: {
+            baseline: number;
+            comparisons: components["schemas"]["FamilyComparison"][];
+        };
         /**
          * @description How q-hat follows the stream during training (agent::conformal has each one's guarantee).
          * @enum {string}
@@ -840,6 +866,17 @@ export interface components {
          * @enum {string}
          */
         EpisodeResume: "exact" | "fresh";
+        /** @description One configuration against the baseline, among several compared at once. */
+        FamilyComparison: components["schemas"]["Comparison"] & {
+            /** @description The configuration compared with the baseline. */
+            config: number;
+            /**
+             * Format: double
+             * @description `p` adjusted by Holm's method over the family (every configuration against the
+             *     baseline), which keeps the chance of any false rejection at the level.
+             */
+            p_holm?: number | null;
+        };
         Health: {
             /** @description "ok" when the database answers. */
             status: string;
@@ -3052,6 +3089,70 @@ export interface operations {
                 };
             };
             /** @description a or b is not a configuration of the sweep */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    compare_with_baseline: {
+        parameters: {
+            query: {
+                /** @description The configuration every other one is compared with. */
+                baseline: number;
+                /** @description `final_reward` (default) or `last3`. */
+                metric?: components["schemas"]["Metric"];
+            };
+            header?: never;
+            path: {
+                /** @description Sweep id */
+                id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description The comparisons */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["BaselineComparisons"];
+                };
+            };
+            /** @description A bad query, or a malformed id in the path */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Missing or wrong bearer token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description No such sweep */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description baseline is not a configuration of the sweep */
             422: {
                 headers: {
                     [name: string]: unknown;

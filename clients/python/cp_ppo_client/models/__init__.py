@@ -2,6 +2,7 @@
 
 from .algorithm import Algorithm
 from .backend_kind import BackendKind
+from .baseline_comparisons import BaselineComparisons
 from .calibration import Calibration
 from .calibration_kind import CalibrationKind
 from .calibration_list import CalibrationList
@@ -29,6 +30,7 @@ from .env_info_observation_space import EnvInfoObservationSpace
 from .env_info_options import EnvInfoOptions
 from .env_kind import EnvKind
 from .episode_resume import EpisodeResume
+from .family_comparison import FamilyComparison
 from .health import Health
 from .interval import Interval
 from .job import Job
@@ -80,6 +82,7 @@ from .wire_space_type_2_type import WireSpaceType2Type
 __all__ = (
     "Algorithm",
     "BackendKind",
+    "BaselineComparisons",
     "Calibration",
     "CalibrationKind",
     "CalibrationList",
@@ -107,6 +110,7 @@ __all__ = (
     "EnvInfoOptions",
     "EnvKind",
     "EpisodeResume",
+    "FamilyComparison",
     "Health",
     "Interval",
     "Job",
