@@ -244,7 +244,7 @@ pub async fn predict(
     let q = calibration.q_hat;
     // A small forward (the presets' models: tens of microseconds) is cheaper inline than a
     // thread hop; a large one would stall every request on this async thread, /health too.
-    let predictions = if work <= INLINE_WORK {
+    let mut predictions = if work <= INLINE_WORK {
         predictor.predict(&request.states, q)
     } else {
         let states = request.states;
@@ -253,7 +253,6 @@ pub async fn predict(
             .map_err(|e| ApiError::Internal(e.to_string()))?
     }
     .map_err(|e| ApiError::Unprocessable(e.to_string()))?;
-    let mut predictions = predictions;
     if let Some(levels) = &levels {
         let qs: Vec<(f64, Option<f64>)> = levels.iter().map(|l| (l.alpha, l.q_hat)).collect();
         for prediction in &mut predictions {

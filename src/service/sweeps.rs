@@ -21,8 +21,10 @@ use crate::experiments::sweep::{
     Comparison, ConfigSummary, FamilyComparison, Metric, RunOutcome, SweepSpec, compare,
     compare_with, summarize,
 };
+use crate::store::calibrations::CertificationSummary;
 use crate::store::jobs::JobId;
-use crate::store::sweeps::{SweepDelete, SweepId, SweepJob, SweepRecord};
+use crate::store::jobs::JobRecord;
+use crate::store::sweeps::{SweepDelete, SweepId, SweepRecord};
 use crate::store::{JobStatus, Page};
 
 pub fn router() -> OpenApiRouter<AppState> {
@@ -291,8 +293,8 @@ async fn configs_of(state: &AppState, sweep: &Sweep) -> Result<Vec<SweepConfig>,
             parameters: config.parameters,
             jobs: jobs
                 .iter()
-                .filter(|j| j.config == index as i64)
-                .map(|SweepJob { job, .. }| SweepRun {
+                .filter(|job| job.sweep_config == Some(index as i64))
+                .map(|job| SweepRun {
                     job_id: job.id,
                     seed: job.config.seed,
                     status: job.status,
@@ -351,15 +353,13 @@ pub async fn cancel_sweep(
                 .unwrap_or_default()
         )));
     }
-    state
+    let running = state
         .store
         .cancel_sweep(id)
         .await?
         .ok_or_else(|| ApiError::NotFound(format!("sweep {id} does not exist")))?;
-    for job in state.store.sweep_jobs(id).await? {
-        if job.job.status == JobStatus::Running {
-            state.control.cancel(job.job.id);
-        }
+    for job in running {
+        state.control.cancel(job);
     }
     Ok((
         StatusCode::ACCEPTED,
@@ -385,7 +385,6 @@ pub async fn delete_sweep(
     State(state): State<AppState>,
     ApiPath(id): ApiPath<SweepId>,
 ) -> Result<StatusCode, ApiError> {
-    let jobs = state.store.sweep_jobs(id).await?;
     match state.store.delete_sweep(id).await? {
         None => Err(ApiError::NotFound(format!("sweep {id} does not exist"))),
         Some(SweepDelete::NotEnded) => Err(ApiError::Conflict(format!(
@@ -396,9 +395,9 @@ pub async fn delete_sweep(
             "a calibration of a job of sweep {id} is queued or running: delete the sweep once \
              it has ended"
         ))),
-        Some(SweepDelete::Deleted) => {
+        Some(SweepDelete::Deleted(jobs)) => {
             for job in jobs {
-                state.notifier.close(job.job.id);
+                state.notifier.close(job);
             }
             Ok(StatusCode::NO_CONTENT)
         }
@@ -406,20 +405,23 @@ pub async fn delete_sweep(
 }
 
 /// The statistics' view of a finished job: its final reward, its last three evaluations, its
-/// coverages and its interval width.
-async fn outcome(state: &AppState, job: &SweepJob) -> Result<Option<RunOutcome>, ApiError> {
-    let record = &job.job;
-    let Some(result) = record
+/// coverages and its certified interval width (from `certified`, its certification).
+async fn outcome(
+    state: &AppState,
+    job: &JobRecord,
+    certified: Option<&CertificationSummary>,
+) -> Result<Option<RunOutcome>, ApiError> {
+    let Some(result) = job
         .result
         .as_ref()
-        .filter(|_| record.status == JobStatus::Succeeded)
+        .filter(|_| job.status == JobStatus::Succeeded)
     else {
         return Ok(None);
     };
     let mut evaluations = Vec::new();
     let mut since = 0;
     loop {
-        let Page { items, more } = state.store.metrics_page(record.id, since, 10_000).await?;
+        let Page { items, more } = state.store.metrics_page(job.id, since, 10_000).await?;
         since = items.last().map_or(since, |p| p.step);
         evaluations.extend(items.iter().filter_map(|p| p.eval_reward_mean));
         if !more {
@@ -432,31 +434,29 @@ async fn outcome(state: &AppState, job: &SweepJob) -> Result<Option<RunOutcome>,
     } else {
         last.iter().sum::<f64>() / last.len() as f64
     };
-    let certified = state
-        .store
-        .latest_certifications(&[record.id])
-        .await?
-        .into_iter()
-        .next()
-        .and_then(|c| c.certification);
     Ok(Some(RunOutcome {
-        seed: record.config.seed,
+        seed: job.config.seed,
         final_reward: result.final_reward,
         last3,
         coverage_online: result.coverage_online,
-        coverage_certified: certified.as_ref().and_then(|c| c.level.test_coverage),
-        interval_width: certified.as_ref().and_then(|c| c.level.median_width),
+        coverage_certified: certified.and_then(|c| c.level.test_coverage),
+        interval_width: certified.and_then(|c| c.level.median_width),
     }))
 }
 
-/// The finished runs of each configuration.
-async fn outcomes(state: &AppState, id: SweepId) -> Result<Vec<Vec<RunOutcome>>, ApiError> {
-    let sweep = find_sweep(state, id).await?;
-    let configs = sweep.progress.configs as usize;
-    let mut runs = vec![Vec::new(); configs];
-    for job in state.store.sweep_jobs(id).await? {
-        if let Some(outcome) = outcome(state, &job).await?
-            && let Some(config) = runs.get_mut(job.config as usize)
+/// The finished runs of each configuration of `sweep`.
+async fn outcomes(state: &AppState, sweep: &Sweep) -> Result<Vec<Vec<RunOutcome>>, ApiError> {
+    let jobs = state.store.sweep_jobs(sweep.id).await?;
+    let ids: Vec<JobId> = jobs.iter().map(|j| j.id).collect();
+    let certifications = state.store.latest_certifications(&ids).await?;
+    let mut runs = vec![Vec::new(); sweep.progress.configs as usize];
+    for job in &jobs {
+        let certified = certifications
+            .iter()
+            .find(|c| c.job_id == job.id)
+            .and_then(|c| c.certification.as_ref());
+        if let Some(outcome) = outcome(state, job, certified).await?
+            && let Some(config) = job.sweep_config.and_then(|c| runs.get_mut(c as usize))
         {
             config.push(outcome);
         }
@@ -504,7 +504,7 @@ pub async fn sweep_summary(
         .spec
         .expand()
         .map_err(|e| ApiError::Internal(format!("sweep {id}: {e}")))?;
-    let runs = outcomes(&state, id).await?;
+    let runs = outcomes(&state, &sweep).await?;
     // 50,000 resamples per configuration: off the async threads.
     let summaries =
         tokio::task::spawn_blocking(move || runs.iter().map(|r| summarize(r)).collect::<Vec<_>>())
@@ -556,7 +556,7 @@ pub async fn compare_configs(
     ApiPath(id): ApiPath<SweepId>,
     ApiQuery(query): ApiQuery<CompareQuery>,
 ) -> Result<axum::Json<Comparison>, ApiError> {
-    let runs = outcomes(&state, id).await?;
+    let runs = outcomes(&state, &find_sweep(&state, id).await?).await?;
     for index in [query.a, query.b] {
         known_config(&runs, id, index)?;
     }
@@ -604,7 +604,7 @@ pub async fn compare_with_baseline(
     ApiPath(id): ApiPath<SweepId>,
     ApiQuery(query): ApiQuery<BaselineQuery>,
 ) -> Result<axum::Json<BaselineComparisons>, ApiError> {
-    let runs = outcomes(&state, id).await?;
+    let runs = outcomes(&state, &find_sweep(&state, id).await?).await?;
     let baseline = query.baseline;
     known_config(&runs, id, baseline)?;
     let metric = query.metric.unwrap_or_default();

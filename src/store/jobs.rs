@@ -14,7 +14,8 @@ use crate::agent::trainer::{MetricPoint, TrainResult};
 macro_rules! job_columns {
     () => {
         "id, status, config, steps_done, train_seconds, cancel_requested, latest_metrics, result, \
-         error, attempts, worker_id, created_at, started_at, finished_at, updated_at, sweep_id"
+         error, attempts, worker_id, created_at, started_at, finished_at, updated_at, sweep_id, \
+         sweep_config"
     };
 }
 
@@ -53,8 +54,9 @@ pub struct JobRecord {
     pub started_at: Option<String>,
     pub finished_at: Option<String>,
     pub updated_at: String,
-    /// The sweep the job is a run of.
+    /// The sweep the job is a run of, and its configuration's index there.
     pub sweep_id: Option<SweepId>,
+    pub sweep_config: Option<i64>,
 }
 
 /// What `create_job` did: the job, and whether this call made it (false: an idempotency key
@@ -237,6 +239,22 @@ impl Store {
         .fetch_optional(&self.pool)
         .await?;
         row.map(JobRecord::try_from).transpose()
+    }
+
+    /// The jobs of a sweep, by configuration and then in the order they were stored (the
+    /// seeds').
+    pub async fn sweep_jobs(&self, sweep: SweepId) -> Result<Vec<JobRecord>, StoreError> {
+        sqlx::query_as::<_, JobRow>(concat!(
+            "SELECT ",
+            job_columns!(),
+            " FROM jobs WHERE sweep_id = $1 ORDER BY sweep_config, id"
+        ))
+        .bind(sweep)
+        .fetch_all(&self.pool)
+        .await?
+        .into_iter()
+        .map(JobRecord::try_from)
+        .collect()
     }
 
     /// Newest first, filtered, one page of `limit` (plus whether more follow).
@@ -461,6 +479,7 @@ struct JobRow {
     finished_at: Option<String>,
     updated_at: String,
     sweep_id: Option<SweepId>,
+    sweep_config: Option<i64>,
 }
 
 impl TryFrom<JobRow> for JobRecord {
@@ -491,6 +510,7 @@ impl TryFrom<JobRow> for JobRecord {
             finished_at: row.finished_at,
             updated_at: row.updated_at,
             sweep_id: row.sweep_id,
+            sweep_config: row.sweep_config,
         })
     }
 }

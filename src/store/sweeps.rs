@@ -2,9 +2,9 @@
 //! spec, a concurrency limit that the queue's claim honours, and a cancel. What a sweep has
 //! done is read from its jobs; it stores no status of its own that could disagree with theirs.
 
-use sqlx::{Any, Row};
+use sqlx::Any;
 
-use super::jobs::{CancelOutcome, JobId, JobRecord};
+use super::jobs::{CancelOutcome, JobId};
 use super::{JobStatus, Page, Store, StoreError};
 use crate::agent::config::TrainConfig;
 
@@ -64,17 +64,11 @@ impl StatusCounts {
     }
 }
 
-/// A job of a sweep, with the index of its configuration.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SweepJob {
-    pub config: i64,
-    pub job: JobRecord,
-}
-
 /// What a sweep's delete did.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub enum SweepDelete {
-    Deleted,
+    /// It and these jobs of it are gone.
+    Deleted(Vec<JobId>),
     /// Some of its jobs are queued or running: cancel it first.
     NotEnded,
     /// A calibration of one of its jobs is queued or running.
@@ -132,10 +126,7 @@ impl Store {
         .bind(id)
         .fetch_optional(&self.pool)
         .await?;
-        match row {
-            Some(row) => Ok(Some(self.with_counts(row).await?)),
-            None => Ok(None),
-        }
+        Ok(self.with_counts(row.into_iter().collect()).await?.pop())
     }
 
     /// Newest first, one page of `limit` with ids below `before_id` (plus whether more follow).
@@ -144,7 +135,7 @@ impl Store {
         before_id: Option<SweepId>,
         limit: i64,
     ) -> Result<Page<SweepRecord>, StoreError> {
-        let rows = sqlx::query_as::<_, SweepRow>(concat!(
+        let mut rows = sqlx::query_as::<_, SweepRow>(concat!(
             "SELECT ",
             sweep_columns!(),
             " FROM sweeps WHERE ($1 IS NULL OR id < $1) ORDER BY id DESC LIMIT $2"
@@ -154,64 +145,56 @@ impl Store {
         .fetch_all(&self.pool)
         .await?;
         let more = rows.len() as i64 > limit;
-        let mut sweeps = Vec::with_capacity(rows.len());
-        for row in rows.into_iter().take(limit as usize) {
-            sweeps.push(self.with_counts(row).await?);
-        }
+        rows.truncate(limit as usize);
         Ok(Page {
-            items: sweeps,
+            items: self.with_counts(rows).await?,
             more,
         })
     }
 
-    async fn with_counts(&self, row: SweepRow) -> Result<SweepRecord, StoreError> {
-        let counted: Vec<(JobStatus, i64)> =
-            sqlx::query_as("SELECT status, COUNT(*) FROM jobs WHERE sweep_id = $1 GROUP BY status")
-                .bind(row.id)
-                .fetch_all(&self.pool)
-                .await?;
-        let mut jobs = StatusCounts::default();
-        for (status, n) in counted {
-            jobs.add(status, n);
-        }
-        Ok(SweepRecord {
-            id: row.id,
-            name: row.name,
-            spec: row.spec,
-            configs: row.configs,
-            max_concurrency: row.max_concurrency,
-            cancel_requested: row.cancel_requested != 0,
-            created_at: row.created_at,
-            jobs,
-        })
-    }
-
-    /// The sweep's jobs, by configuration and then in the order they were stored (the seeds').
-    pub async fn sweep_jobs(&self, id: SweepId) -> Result<Vec<SweepJob>, StoreError> {
-        let rows = sqlx::query(
-            "SELECT sweep_config, id FROM jobs WHERE sweep_id = $1 ORDER BY sweep_config, id",
+    /// The sweeps of `rows` with their jobs counted by status, in one query: a page holds
+    /// every sweep between its smallest and its largest id.
+    async fn with_counts(&self, rows: Vec<SweepRow>) -> Result<Vec<SweepRecord>, StoreError> {
+        let (Some(low), Some(high)) = (
+            rows.iter().map(|r| r.id).min(),
+            rows.iter().map(|r| r.id).max(),
+        ) else {
+            return Ok(Vec::new());
+        };
+        let counted: Vec<(SweepId, JobStatus, i64)> = sqlx::query_as(
+            "SELECT sweep_id, status, COUNT(*) FROM jobs WHERE sweep_id BETWEEN $1 AND $2 \
+             GROUP BY sweep_id, status",
         )
-        .bind(id)
+        .bind(low)
+        .bind(high)
         .fetch_all(&self.pool)
         .await?;
-        let mut jobs = Vec::with_capacity(rows.len());
-        for row in rows {
-            let job_id: JobId = row.get(1);
-            // A job deleted on its own since the list was read is left out.
-            if let Some(job) = self.job(job_id).await? {
-                jobs.push(SweepJob {
-                    config: row.get(0),
-                    job,
-                });
-            }
-        }
-        Ok(jobs)
+        Ok(rows
+            .into_iter()
+            .map(|row| {
+                let mut jobs = StatusCounts::default();
+                for (_, status, n) in counted.iter().filter(|(id, _, _)| *id == row.id) {
+                    jobs.add(*status, *n);
+                }
+                SweepRecord {
+                    id: row.id,
+                    name: row.name,
+                    spec: row.spec,
+                    configs: row.configs,
+                    max_concurrency: row.max_concurrency,
+                    cancel_requested: row.cancel_requested != 0,
+                    created_at: row.created_at,
+                    jobs,
+                }
+            })
+            .collect())
     }
 
     /// Stops the sweep: no more of its jobs start (the claim skips a cancelled sweep's), the
-    /// queued ones are cancelled and the running ones stop as a job's cancel stops them. None
-    /// when there is no such sweep.
-    pub async fn cancel_sweep(&self, id: SweepId) -> Result<Option<()>, StoreError> {
+    /// queued ones are cancelled and the running ones are flagged as a job's cancel flags them.
+    /// Returns the running jobs flagged (their workers stop them), None when there is no such
+    /// sweep.
+    pub async fn cancel_sweep(&self, id: SweepId) -> Result<Option<Vec<JobId>>, StoreError> {
         let flagged = sqlx::query("UPDATE sweeps SET cancel_requested = 1 WHERE id = $1")
             .bind(id)
             .execute(&self.pool)
@@ -227,11 +210,14 @@ impl Store {
         .bind(id)
         .fetch_all(&self.pool)
         .await?;
+        let mut running = Vec::new();
         for job in live {
             // Each job as `POST /jobs/{id}/cancel` does; one that ended meanwhile stays ended.
-            let _: Option<CancelOutcome> = self.request_cancel(job).await?;
+            if self.request_cancel(job).await? == Some(CancelOutcome::Requested) {
+                running.push(job);
+            }
         }
-        Ok(Some(()))
+        Ok(Some(running))
     }
 
     /// Deletes an ended sweep with all its jobs (and theirs: metrics, checkpoints,
@@ -264,6 +250,10 @@ impl Store {
         if pending > 0 {
             return Ok(Some(SweepDelete::CalibrationPending));
         }
+        let jobs: Vec<JobId> = sqlx::query_scalar("SELECT id FROM jobs WHERE sweep_id = $1")
+            .bind(id)
+            .fetch_all(&mut *tx)
+            .await?;
         // As a job's delete: calibrations go with their checkpoints, the rest with the job.
         for statement in [
             "DELETE FROM checkpoints WHERE job_id IN (SELECT id FROM jobs WHERE sweep_id = $1)",
@@ -273,7 +263,7 @@ impl Store {
             sqlx::query(statement).bind(id).execute(&mut *tx).await?;
         }
         tx.commit().await?;
-        Ok(Some(SweepDelete::Deleted))
+        Ok(Some(SweepDelete::Deleted(jobs)))
     }
 }
 
@@ -378,8 +368,8 @@ mod tests {
         let jobs = store.sweep_jobs(sweep).await.unwrap();
         let first: Vec<JobId> = jobs
             .iter()
-            .filter(|j| j.job.config.seed == 0)
-            .map(|j| j.job.id)
+            .filter(|j| j.config.seed == 0)
+            .map(|j| j.id)
             .collect();
         assert!(of_sweep.iter().all(|(job, _)| first.contains(job)));
         // A job that ends frees its place for the next.
@@ -389,7 +379,14 @@ mod tests {
             .await
             .unwrap();
         let next = store.claim("w9").await.unwrap().unwrap();
-        assert!(jobs.iter().any(|j| j.job.id == next.job_id));
+        assert!(jobs.iter().any(|j| j.id == next.job_id));
+        assert!(jobs.iter().all(|j| j.sweep_id == Some(sweep)));
+        assert_eq!(
+            jobs.iter()
+                .map(|j| j.sweep_config.unwrap())
+                .collect::<Vec<_>>(),
+            [0, 0, 0, 0, 1, 1, 1, 1]
+        );
         assert!(store.claim("w9").await.unwrap().is_none());
         let counts = store.sweep(sweep).await.unwrap().unwrap().jobs;
         assert_eq!((counts.running, counts.queued, counts.succeeded), (2, 5, 1));
@@ -407,7 +404,8 @@ mod tests {
             store.delete_sweep(sweep).await.unwrap(),
             Some(SweepDelete::NotEnded)
         );
-        store.cancel_sweep(sweep).await.unwrap().unwrap();
+        let flagged = store.cancel_sweep(sweep).await.unwrap().unwrap();
+        assert_eq!(flagged, [running.job_id], "the running job, for its worker");
         assert!(store.claim("w").await.unwrap().is_none(), "nothing starts");
         let record = store.sweep(sweep).await.unwrap().unwrap();
         assert!(record.cancel_requested);
@@ -418,9 +416,10 @@ mod tests {
             .end_training(running.lease, &TrainResult::default(), None)
             .await
             .unwrap();
-        assert_eq!(
-            store.delete_sweep(sweep).await.unwrap(),
-            Some(SweepDelete::Deleted)
+        let deleted = store.delete_sweep(sweep).await.unwrap();
+        assert!(
+            matches!(&deleted, Some(SweepDelete::Deleted(jobs)) if jobs.len() == 4),
+            "{deleted:?}"
         );
         assert_eq!(store.sweep(sweep).await.unwrap(), None);
         assert_eq!(store.job(running.job_id).await.unwrap(), None);
