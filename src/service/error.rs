@@ -257,6 +257,15 @@ pub mod responses {
     )]
     pub struct SweepNotFound(Problem);
 
+    /// A route of one model.
+    #[derive(utoipa::IntoResponses)]
+    #[response(
+        status = 404,
+        description = "No such model",
+        content_type = "application/problem+json"
+    )]
+    pub struct ModelNotFound(Problem);
+
     /// A route of one checkpoint of a job.
     #[derive(utoipa::IntoResponses)]
     #[response(

@@ -324,7 +324,7 @@ pub async fn get_job(
         responses::Unauthorized,
         responses::ForeignOrigin,
         responses::JobNotFound,
-        (status = 409, description = "The job has not ended, or a calibration of it is pending", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "The job has not ended, a calibration of it is pending, or a model version holds its checkpoints", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn delete_job(
@@ -339,6 +339,10 @@ pub async fn delete_job(
         ))),
         Some(DeleteOutcome::CalibrationPending) => Err(ApiError::Conflict(format!(
             "a calibration of job {id} is queued or running: delete the job once it has ended"
+        ))),
+        Some(DeleteOutcome::HeldByModels(held)) => Err(ApiError::Conflict(format!(
+            "job {id} serves {}: delete those versions (DELETE /models/{{name}}/versions/{{version}}) first",
+            super::models::held_versions(&held)
         ))),
         Some(DeleteOutcome::Deleted) => {
             state.notifier.close(id);

@@ -21,12 +21,7 @@ pub(super) fn page(
     limit: Option<i64>,
     cursor: Option<&str>,
 ) -> Result<(i64, Option<i64>), ApiError> {
-    let limit = limit.unwrap_or(50);
-    if !(1..=200).contains(&limit) {
-        return Err(ApiError::BadRequest(format!(
-            "limit {limit} is outside the allowed range [1, 200]"
-        )));
-    }
+    let limit = page_limit(limit)?;
     let before = cursor
         .map(|c| {
             c.parse::<i64>().map_err(|_| {
@@ -35,6 +30,18 @@ pub(super) fn page(
         })
         .transpose()?;
     Ok((limit, before))
+}
+
+/// A list's page size as a client asked for it: 1 to 200, 50 when left out.
+pub(super) fn page_limit(limit: Option<i64>) -> Result<i64, ApiError> {
+    let limit = limit.unwrap_or(50);
+    if (1..=200).contains(&limit) {
+        Ok(limit)
+    } else {
+        Err(ApiError::BadRequest(format!(
+            "limit {limit} is outside the allowed range [1, 200]"
+        )))
+    }
 }
 
 /// A miscoverage rate a client asked for: in (0, 1).

@@ -7,6 +7,7 @@ pub mod envs;
 pub mod error;
 pub mod jobs;
 mod lookup;
+pub mod models;
 pub mod origin;
 pub mod predict;
 pub mod predictor_cache;
@@ -139,7 +140,8 @@ pub struct Shared {
     security((), ("bearer" = [])),
     tags(
         (name = "jobs", description = "Training jobs, their metrics and checkpoints"),
-        (name = "predict", description = "Calibrated value intervals from a trained job"),
+        (name = "predict", description = "Calibrated value intervals from a trained job or a named model"),
+        (name = "models", description = "Named models: versions that pin a job's checkpoint, and aliases that point at a version"),
         (name = "envs", description = "Built-in environments and the remote ones users register"),
         (name = "sweeps", description = "Configurations x seeds of one job body, their aggregates over seeds and paired comparisons"),
         (name = "meta", description = "Health"),
@@ -156,6 +158,7 @@ fn routes() -> (Router<AppState>, Router<AppState>, utoipa::openapi::OpenApi) {
         .merge(predict::router())
         .merge(envs::router())
         .merge(sweeps::router())
+        .merge(models::router())
         .merge(dashboard::router())
         .split_for_parts();
     let (stream, stream_doc) = stream::router()

@@ -2,6 +2,7 @@
 //! policy's action for posted states, from a job's checkpoint (the latest by default).
 
 use axum::extract::State;
+use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 use utoipa_axum::router::OpenApiRouter;
@@ -10,10 +11,12 @@ use utoipa_axum::routes;
 use super::AppState;
 use super::error::{ApiError, ApiJson, Problem, responses};
 use super::lookup::{check_alpha, find_job};
-use super::predictor_cache::{certified, latest_checkpoint, predictor};
+use super::models::{describe_reference, parse_reference};
+use super::predictor_cache::{certified, latest_checkpoint, model_version, predictor};
 use crate::agent::inference::{IntervalSource, Prediction};
 use crate::store::calibrations::CalibrationId;
 use crate::store::jobs::JobId;
+use crate::store::models::VersionSelector;
 
 pub fn router() -> OpenApiRouter<AppState> {
     OpenApiRouter::new().routes(routes!(predict))
@@ -22,9 +25,14 @@ pub fn router() -> OpenApiRouter<AppState> {
 #[derive(Debug, Deserialize, Serialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PredictRequest {
-    #[schema(value_type = i64)]
-    pub job_id: JobId,
-    /// Checkpoint number; the latest when omitted (so a running job serves its newest model).
+    /// The job whose checkpoint answers; or `model`, not both.
+    #[schema(value_type = Option<i64>)]
+    pub job_id: Option<JobId>,
+    /// A named model (`POST /models`): `name` (its newest version), `name@alias` (e.g.
+    /// `cartpole@champion`) or `name/3` (version 3); or `job_id`, not both.
+    pub model: Option<String>,
+    /// With `job_id`: the checkpoint number; the latest when omitted (so a running job serves
+    /// its newest model). A model's version names its checkpoint itself.
     #[schema(minimum = 1)]
     pub checkpoint: Option<i64>,
     /// Observations, each as long as the env's observation space.
@@ -44,6 +52,10 @@ pub struct PredictRequest {
 
 #[derive(Debug, Deserialize, Serialize, ToSchema)]
 pub struct PredictResponse {
+    /// The model version that answered, when the request named a model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<ModelServed>,
+    /// The job whose checkpoint answered.
     #[schema(value_type = i64)]
     pub job_id: JobId,
     /// The checkpoint that answered.
@@ -57,6 +69,21 @@ pub struct PredictResponse {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub levels: Option<Vec<CalibrationUsed>>,
 }
+
+/// The model version a reference resolved to.
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+pub struct ModelServed {
+    pub name: String,
+    pub version: i64,
+    /// The alias the request named, if it named one.
+    pub alias: Option<String>,
+}
+
+/// The response header that names what answered, as an RFC 8941 dictionary:
+/// `model="cartpole", version=3, job=12, checkpoint=5, calibration=7` (model and version when
+/// a model was asked, calibration when the intervals are certified), for a log or a proxy that
+/// does not read bodies.
+pub const SERVED_BY: &str = "served-by";
 
 /// Which calibration built the intervals of a response.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
@@ -139,6 +166,10 @@ const INLINE_WORK: u64 = 1 << 20;
 
 /// Value intervals and actions for states.
 ///
+/// From a job's checkpoint (`job_id`, `checkpoint`) or a named model's version (`model`:
+/// `name`, `name@alias`, `name/3`); the response and its `Served-By` header name the model,
+/// version, job, checkpoint and calibration that answered.
+///
 /// For each state: `value` V(s), `sigma` sigma(s), the interval `lower`/`upper`, the
 /// deterministic `action` and the policy's `distribution`. The interval is for G(s), the
 /// discounted return-to-go of an episode continued from s with actions sampled from
@@ -154,17 +185,17 @@ const INLINE_WORK: u64 = 1 << 20;
         responses::MalformedJson,
         responses::Unauthorized,
         responses::ForeignOrigin,
-        responses::JobOrCheckpointNotFound,
+        (status = 404, description = "No such job, checkpoint, model or model version", body = Problem, content_type = "application/problem+json"),
         responses::NoCheckpointYet,
         responses::BodyTooLarge,
         responses::NotJson,
-        (status = 422, description = "A state of the wrong length or with a non-finite value, too many states (by count or by the model's size), or an alpha out of (0, 1) or without a certified calibration", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Neither or both of job_id and model, a malformed model reference, a state of the wrong length or with a non-finite value, too many states (by count or by the model's size), or an alpha out of (0, 1) or without a certified calibration", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn predict(
     State(state): State<AppState>,
     ApiJson(request): ApiJson<PredictRequest>,
-) -> Result<axum::Json<PredictResponse>, ApiError> {
+) -> Result<Response, ApiError> {
     let max = state.config.max_predict_states;
     if request.states.is_empty() || request.states.len() > max {
         return Err(ApiError::Unprocessable(format!(
@@ -186,20 +217,7 @@ pub async fn predict(
             check_alpha(alpha)?;
         }
     }
-    let id = request.job_id;
-    let n = match request.checkpoint {
-        Some(n) => n,
-        None => match latest_checkpoint(&state, id).await? {
-            Some(n) => n,
-            None => {
-                // The job is looked up only to tell a missing job from one without checkpoints.
-                find_job(&state, id).await?;
-                return Err(ApiError::Conflict(format!(
-                    "job {id} has no checkpoint yet; the first one is taken at its first evaluation"
-                )));
-            }
-        },
-    };
+    let Answering { id, n, model } = answering(&state, &request).await?;
     let predictor = predictor(&state, id, n).await?;
     let work = predictor.work(request.states.len());
     let max_work = state.config.max_predict_work;
@@ -259,11 +277,100 @@ pub async fn predict(
             prediction.add_levels(&qs);
         }
     }
-    Ok(axum::Json(PredictResponse {
+    let served_by = served_by(model.as_ref(), id, n, calibration.calibration_id);
+    let response = PredictResponse {
+        model,
         job_id: id,
         checkpoint: n,
         calibration,
         predictions,
         levels,
-    }))
+    };
+    Ok(([(SERVED_BY, served_by)], axum::Json(response)).into_response())
+}
+
+/// The checkpoint a request is answered from, and the model version it was asked by.
+struct Answering {
+    id: JobId,
+    n: i64,
+    model: Option<ModelServed>,
+}
+
+async fn answering(state: &AppState, request: &PredictRequest) -> Result<Answering, ApiError> {
+    match (request.job_id, &request.model) {
+        (Some(id), None) => {
+            let n = match request.checkpoint {
+                Some(n) => n,
+                None => match latest_checkpoint(state, id).await? {
+                    Some(n) => n,
+                    None => {
+                        // Looked up only to tell a missing job from one without checkpoints.
+                        find_job(state, id).await?;
+                        return Err(ApiError::Conflict(format!(
+                            "job {id} has no checkpoint yet; the first one is taken at its \
+                             first evaluation"
+                        )));
+                    }
+                },
+            };
+            Ok(Answering { id, n, model: None })
+        }
+        (None, Some(reference)) => {
+            if request.checkpoint.is_some() {
+                return Err(ApiError::Unprocessable(
+                    "checkpoint goes with job_id: a model's version names its checkpoint".into(),
+                ));
+            }
+            let (name, selector) = parse_reference(reference)?;
+            let alias = match &selector {
+                VersionSelector::Alias(alias) => Some(alias.clone()),
+                _ => None,
+            };
+            let Some(version) = model_version(state, name.clone(), selector.clone()).await? else {
+                return Err(ApiError::NotFound(format!(
+                    "{} does not exist (GET /models/{name} lists its versions and aliases)",
+                    describe_reference(&name, &selector)
+                )));
+            };
+            Ok(Answering {
+                id: version.job_id,
+                n: version.checkpoint_n,
+                model: Some(ModelServed {
+                    name,
+                    version: version.version,
+                    alias,
+                }),
+            })
+        }
+        (Some(_), Some(_)) => Err(ApiError::Unprocessable(
+            "give job_id or model, not both".into(),
+        )),
+        (None, None) => Err(ApiError::Unprocessable(
+            "give job_id (a job's checkpoint) or model (a named model's version)".into(),
+        )),
+    }
+}
+
+/// The `Served-By` header's value ([`SERVED_BY`]). A model name is letters, digits, `.`, `_`
+/// and `-`: a valid quoted string as it is.
+fn served_by(
+    model: Option<&ModelServed>,
+    job: JobId,
+    checkpoint: i64,
+    calibration: Option<CalibrationId>,
+) -> String {
+    use std::fmt::Write;
+    let mut value = String::new();
+    if let Some(model) = model {
+        let _ = write!(
+            value,
+            "model=\"{}\", version={}, ",
+            model.name, model.version
+        );
+    }
+    let _ = write!(value, "job={job}, checkpoint={checkpoint}");
+    if let Some(calibration) = calibration {
+        let _ = write!(value, ", calibration={calibration}");
+    }
+    value
 }

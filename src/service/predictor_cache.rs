@@ -17,6 +17,7 @@ use crate::agent::inference::Predictor;
 use crate::store::StoreError;
 use crate::store::calibrations::CalibrationId;
 use crate::store::jobs::JobId;
+use crate::store::models::{ResolvedVersion, VersionSelector};
 
 /// A certified calibration ready to serve any alpha: its scores sorted once, and each level
 /// (q-hat, test coverage, Clopper-Pearson interval, median width) computed once per alpha.
@@ -56,7 +57,9 @@ impl Certified {
 ///   in the background every [`LATEST_TTL`] (a running job takes a new checkpoint at each
 ///   evaluation, seconds apart; a certification takes seconds); only what was found is kept,
 ///   so that a first checkpoint or a certification serves from the moment it is stored;
-/// - certifications by id, each parsed and sorted once.
+/// - certifications by id, each parsed and sorted once;
+/// - which version a model reference (`name`, `name@alias`, `name/3`) names, read again like
+///   the latest checkpoint, so that a moved alias serves its new version within [`LATEST_TTL`].
 ///
 /// A request that finds what it needs takes no lock beyond a shard's read lock and awaits
 /// nothing (quick_cache's `get`). Concurrent misses of one key wait for one load (quick_cache's
@@ -67,6 +70,7 @@ pub struct PredictorCache {
     latest: Refreshed<JobId, i64>,
     certified_id: Refreshed<(JobId, i64), CalibrationId>,
     certifications: quick_cache::sync::Cache<CalibrationId, Arc<Certified>>,
+    models: Refreshed<(String, VersionSelector), ResolvedVersion>,
 }
 
 /// Store lookups that go stale: each value is served as it is for [`LATEST_TTL`], then still
@@ -174,6 +178,7 @@ impl PredictorCache {
             latest: Refreshed::new(keys),
             certified_id: Refreshed::new(keys),
             certifications: quick_cache::sync::Cache::new(capacity),
+            models: Refreshed::new(keys),
         }
     }
 
@@ -228,6 +233,21 @@ pub(super) async fn latest_checkpoint(
             job_id,
             || async move { store.latest_checkpoint_n(job_id).await },
         )
+        .await
+}
+
+/// The version that a model reference names, if the model and the version exist.
+pub(super) async fn model_version(
+    state: &AppState,
+    name: String,
+    selector: VersionSelector,
+) -> Result<Option<ResolvedVersion>, ApiError> {
+    let store = state.store.clone();
+    let key = (name.clone(), selector.clone());
+    (state.predictors.models)
+        .get(key, || async move {
+            store.resolve_version(&name, &selector).await
+        })
         .await
 }
 

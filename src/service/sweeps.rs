@@ -395,6 +395,11 @@ pub async fn delete_sweep(
             "a calibration of a job of sweep {id} is queued or running: delete the sweep once \
              it has ended"
         ))),
+        Some(SweepDelete::HeldByModels(held)) => Err(ApiError::Conflict(format!(
+            "jobs of sweep {id} serve {}: delete those versions \
+             (DELETE /models/{{name}}/versions/{{version}}) first",
+            super::models::held_versions(&held)
+        ))),
         Some(SweepDelete::Deleted(jobs)) => {
             for job in jobs {
                 state.notifier.close(job);

@@ -4,6 +4,7 @@
 use sqlx::{Any, Row};
 
 use super::calibrations::CalibrationId;
+use super::models::JobsHeld;
 use super::queue::{self, Lease, TaskKind, Work};
 use super::sweeps::SweepId;
 use super::{JobStatus, Page, Store, StoreError, StoreEvent, parse_json, to_json};
@@ -20,13 +21,15 @@ macro_rules! job_columns {
 }
 
 /// What a delete request did.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub enum DeleteOutcome {
     Deleted,
     /// Queued or running: cancel it first.
     NotEnded(JobStatus),
     /// A calibration of it is queued or running.
     CalibrationPending,
+    /// These model versions (name, version) hold its checkpoints.
+    HeldByModels(Vec<(String, i64)>),
 }
 
 typed_id! {
@@ -313,6 +316,10 @@ impl Store {
         .await?;
         if pending > 0 {
             return Ok(Some(DeleteOutcome::CalibrationPending));
+        }
+        let held = super::models::versions_holding(&mut tx, JobsHeld::Job, id.0).await?;
+        if !held.is_empty() {
+            return Ok(Some(DeleteOutcome::HeldByModels(held)));
         }
         // Calibrations go with their checkpoints, the rest with the job (ON DELETE CASCADE).
         sqlx::query("DELETE FROM checkpoints WHERE job_id = $1")

@@ -97,10 +97,12 @@ impl Store {
                 .fetch_one(&mut *tx)
                 .await?;
                 let n: i64 = row.get(0);
-                // The newest K, and any a calibration refers to (it serves /predict).
+                // The newest K, any a calibration refers to (it serves /predict) and any a
+                // model version holds.
                 sqlx::query(
                     "DELETE FROM checkpoints WHERE job_id = $1 AND n <= $2 - $3 \
-                     AND n NOT IN (SELECT checkpoint_n FROM calibrations WHERE job_id = $1)",
+                     AND n NOT IN (SELECT checkpoint_n FROM calibrations WHERE job_id = $1) \
+                     AND n NOT IN (SELECT checkpoint_n FROM model_versions WHERE job_id = $1)",
                 )
                 .bind(job_id)
                 .bind(n)

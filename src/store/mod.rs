@@ -94,6 +94,7 @@ macro_rules! typed_id {
 pub mod calibrations;
 pub mod jobs;
 pub mod metrics;
+pub mod models;
 pub mod queue;
 pub mod remote_envs;
 pub mod sweeps;

@@ -5,6 +5,7 @@
 use sqlx::Any;
 
 use super::jobs::{CancelOutcome, JobId};
+use super::models::JobsHeld;
 use super::{JobStatus, Page, Store, StoreError};
 use crate::agent::config::TrainConfig;
 
@@ -73,6 +74,8 @@ pub enum SweepDelete {
     NotEnded,
     /// A calibration of one of its jobs is queued or running.
     CalibrationPending,
+    /// These model versions (name, version) hold checkpoints of its jobs.
+    HeldByModels(Vec<(String, i64)>),
 }
 
 impl Store {
@@ -249,6 +252,10 @@ impl Store {
         .await?;
         if pending > 0 {
             return Ok(Some(SweepDelete::CalibrationPending));
+        }
+        let held = super::models::versions_holding(&mut tx, JobsHeld::OfSweep, id.0).await?;
+        if !held.is_empty() {
+            return Ok(Some(SweepDelete::HeldByModels(held)));
         }
         let jobs: Vec<JobId> = sqlx::query_scalar("SELECT id FROM jobs WHERE sweep_id = $1")
             .bind(id)

@@ -11,6 +11,7 @@ mod env_server;
 mod envs;
 mod hardening;
 mod jobs;
+mod models;
 mod predict;
 mod stream;
 mod support;

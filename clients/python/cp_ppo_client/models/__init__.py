@@ -1,6 +1,8 @@
 """Contains all the data models used in inputs/outputs"""
 
 from .algorithm import Algorithm
+from .alias_moved import AliasMoved
+from .alias_target import AliasTarget
 from .backend_kind import BackendKind
 from .baseline_comparisons import BaselineComparisons
 from .calibration import Calibration
@@ -43,6 +45,13 @@ from .method import Method
 from .metric import Metric
 from .metric_history import MetricHistory
 from .metric_point import MetricPoint
+from .model import Model
+from .model_alias import ModelAlias
+from .model_list import ModelList
+from .model_served import ModelServed
+from .model_version import ModelVersion
+from .new_model import NewModel
+from .new_version import NewVersion
 from .online_record import OnlineRecord
 from .parameter_type_0 import ParameterType0
 from .parameter_type_1 import ParameterType1
@@ -81,6 +90,8 @@ from .wire_space_type_2_type import WireSpaceType2Type
 
 __all__ = (
     "Algorithm",
+    "AliasMoved",
+    "AliasTarget",
     "BackendKind",
     "BaselineComparisons",
     "Calibration",
@@ -123,6 +134,13 @@ __all__ = (
     "Metric",
     "MetricHistory",
     "MetricPoint",
+    "Model",
+    "ModelAlias",
+    "ModelList",
+    "ModelServed",
+    "ModelVersion",
+    "NewModel",
+    "NewVersion",
     "OnlineRecord",
     "ParameterType0",
     "ParameterType1",

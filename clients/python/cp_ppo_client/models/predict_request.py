@@ -14,10 +14,13 @@ T = TypeVar("T", bound="PredictRequest")
 class PredictRequest:
     """
     Attributes:
-        job_id (int):
         states (list[list[float]]): Observations, each as long as the env's observation space.
-        checkpoint (int | None | Unset): Checkpoint number; the latest when omitted (so a running job serves its newest
-            model).
+        job_id (int | None | Unset): The job whose checkpoint answers; or `model`, not both.
+        model (None | str | Unset): A named model (`POST /models`): `name` (its newest version), `name@alias` (e.g.
+            `cartpole@champion`) or `name/3` (version 3); or `job_id`, not both.
+        checkpoint (int | None | Unset): With `job_id`: the checkpoint number; the latest when omitted (so a running job
+            serves
+            its newest model). A model's version names its checkpoint itself.
         alpha (float | None | Unset): Miscoverage rate in (0, 1) of the intervals, served exactly from the checkpoint's
             certified calibration (a 422 when it has none); the job's alpha when omitted.
         alphas (list[float] | None | Unset): Several miscoverage rates at once (1 to 16, each in (0, 1)): every
@@ -27,20 +30,31 @@ class PredictRequest:
             interval, said so, not an error.
     """
 
-    job_id: int
     states: list[list[float]]
+    job_id: int | None | Unset = UNSET
+    model: None | str | Unset = UNSET
     checkpoint: int | None | Unset = UNSET
     alpha: float | None | Unset = UNSET
     alphas: list[float] | None | Unset = UNSET
 
     def to_dict(self) -> dict[str, Any]:
-        job_id = self.job_id
-
         states = []
         for states_item_data in self.states:
             states_item = states_item_data
 
             states.append(states_item)
+
+        job_id: int | None | Unset
+        if isinstance(self.job_id, Unset):
+            job_id = UNSET
+        else:
+            job_id = self.job_id
+
+        model: None | str | Unset
+        if isinstance(self.model, Unset):
+            model = UNSET
+        else:
+            model = self.model
 
         checkpoint: int | None | Unset
         if isinstance(self.checkpoint, Unset):
@@ -67,10 +81,13 @@ class PredictRequest:
 
         field_dict.update(
             {
-                "job_id": job_id,
                 "states": states,
             }
         )
+        if job_id is not UNSET:
+            field_dict["job_id"] = job_id
+        if model is not UNSET:
+            field_dict["model"] = model
         if checkpoint is not UNSET:
             field_dict["checkpoint"] = checkpoint
         if alpha is not UNSET:
@@ -83,14 +100,30 @@ class PredictRequest:
     @classmethod
     def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
         d = dict(src_dict)
-        job_id = d.pop("job_id")
-
         states = []
         _states = d.pop("states")
         for states_item_data in _states:
             states_item = cast(list[float], states_item_data)
 
             states.append(states_item)
+
+        def _parse_job_id(data: object) -> int | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(int | None | Unset, data)
+
+        job_id = _parse_job_id(d.pop("job_id", UNSET))
+
+        def _parse_model(data: object) -> None | str | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(None | str | Unset, data)
+
+        model = _parse_model(d.pop("model", UNSET))
 
         def _parse_checkpoint(data: object) -> int | None | Unset:
             if data is None:
@@ -128,8 +161,9 @@ class PredictRequest:
         alphas = _parse_alphas(d.pop("alphas", UNSET))
 
         predict_request = cls(
-            job_id=job_id,
             states=states,
+            job_id=job_id,
+            model=model,
             checkpoint=checkpoint,
             alpha=alpha,
             alphas=alphas,

@@ -10,6 +10,7 @@ from ..types import UNSET, Unset
 
 if TYPE_CHECKING:
     from ..models.calibration_used import CalibrationUsed
+    from ..models.model_served import ModelServed
     from ..models.prediction import Prediction
 
 
@@ -20,10 +21,11 @@ T = TypeVar("T", bound="PredictResponse")
 class PredictResponse:
     """
     Attributes:
-        job_id (int):
+        job_id (int): The job whose checkpoint answered.
         checkpoint (int): The checkpoint that answered.
         calibration (CalibrationUsed): The calibration behind a response's intervals.
         predictions (list[Prediction]): One prediction per posted state, in order.
+        model (ModelServed | None | Unset):
         levels (list[CalibrationUsed] | None | Unset): With `alphas`: the certified level of each (its q-hat, None when
             unbounded, and its
             test coverage), in their order.
@@ -33,10 +35,13 @@ class PredictResponse:
     checkpoint: int
     calibration: CalibrationUsed
     predictions: list[Prediction]
+    model: ModelServed | None | Unset = UNSET
     levels: list[CalibrationUsed] | None | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
+        from ..models.model_served import ModelServed
+
         job_id = self.job_id
 
         checkpoint = self.checkpoint
@@ -47,6 +52,14 @@ class PredictResponse:
         for predictions_item_data in self.predictions:
             predictions_item = predictions_item_data.to_dict()
             predictions.append(predictions_item)
+
+        model: dict[str, Any] | None | Unset
+        if isinstance(self.model, Unset):
+            model = UNSET
+        elif isinstance(self.model, ModelServed):
+            model = self.model.to_dict()
+        else:
+            model = self.model
 
         levels: list[dict[str, Any]] | None | Unset
         if isinstance(self.levels, Unset):
@@ -70,6 +83,8 @@ class PredictResponse:
                 "predictions": predictions,
             }
         )
+        if model is not UNSET:
+            field_dict["model"] = model
         if levels is not UNSET:
             field_dict["levels"] = levels
 
@@ -78,6 +93,7 @@ class PredictResponse:
     @classmethod
     def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
         from ..models.calibration_used import CalibrationUsed
+        from ..models.model_served import ModelServed
         from ..models.prediction import Prediction
 
         d = dict(src_dict)
@@ -93,6 +109,23 @@ class PredictResponse:
             predictions_item = Prediction.from_dict(predictions_item_data)
 
             predictions.append(predictions_item)
+
+        def _parse_model(data: object) -> ModelServed | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            try:
+                if not isinstance(data, dict):
+                    raise TypeError()
+                model_type_0 = ModelServed.from_dict(data)
+
+                return model_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            return cast(ModelServed | None | Unset, data)
+
+        model = _parse_model(d.pop("model", UNSET))
 
         def _parse_levels(data: object) -> list[CalibrationUsed] | None | Unset:
             if data is None:
@@ -123,6 +156,7 @@ class PredictResponse:
             checkpoint=checkpoint,
             calibration=calibration,
             predictions=predictions,
+            model=model,
             levels=levels,
         )
 

@@ -102,7 +102,11 @@ def sync_detailed(
 ) -> Response[PredictResponse | Problem]:
     """Value intervals and actions for states.
 
-     For each state: `value` V(s), `sigma` sigma(s), the interval `lower`/`upper`, the
+     From a job's checkpoint (`job_id`, `checkpoint`) or a named model's version (`model`:
+    `name`, `name@alias`, `name/3`); the response and its `Served-By` header name the model,
+    version, job, checkpoint and calibration that answered.
+
+    For each state: `value` V(s), `sigma` sigma(s), the interval `lower`/`upper`, the
     deterministic `action` and the policy's `distribution`. The interval is for G(s), the
     discounted return-to-go of an episode continued from s with actions sampled from
     `distribution` (Gaussian samples clipped to the action bounds), not cut by the time limit.
@@ -139,7 +143,11 @@ def sync(
 ) -> PredictResponse | Problem | None:
     """Value intervals and actions for states.
 
-     For each state: `value` V(s), `sigma` sigma(s), the interval `lower`/`upper`, the
+     From a job's checkpoint (`job_id`, `checkpoint`) or a named model's version (`model`:
+    `name`, `name@alias`, `name/3`); the response and its `Served-By` header name the model,
+    version, job, checkpoint and calibration that answered.
+
+    For each state: `value` V(s), `sigma` sigma(s), the interval `lower`/`upper`, the
     deterministic `action` and the policy's `distribution`. The interval is for G(s), the
     discounted return-to-go of an episode continued from s with actions sampled from
     `distribution` (Gaussian samples clipped to the action bounds), not cut by the time limit.
@@ -171,7 +179,11 @@ async def asyncio_detailed(
 ) -> Response[PredictResponse | Problem]:
     """Value intervals and actions for states.
 
-     For each state: `value` V(s), `sigma` sigma(s), the interval `lower`/`upper`, the
+     From a job's checkpoint (`job_id`, `checkpoint`) or a named model's version (`model`:
+    `name`, `name@alias`, `name/3`); the response and its `Served-By` header name the model,
+    version, job, checkpoint and calibration that answered.
+
+    For each state: `value` V(s), `sigma` sigma(s), the interval `lower`/`upper`, the
     deterministic `action` and the policy's `distribution`. The interval is for G(s), the
     discounted return-to-go of an episode continued from s with actions sampled from
     `distribution` (Gaussian samples clipped to the action bounds), not cut by the time limit.
@@ -206,7 +218,11 @@ async def asyncio(
 ) -> PredictResponse | Problem | None:
     """Value intervals and actions for states.
 
-     For each state: `value` V(s), `sigma` sigma(s), the interval `lower`/`upper`, the
+     From a job's checkpoint (`job_id`, `checkpoint`) or a named model's version (`model`:
+    `name`, `name@alias`, `name/3`); the response and its `Served-By` header name the model,
+    version, job, checkpoint and calibration that answered.
+
+    For each state: `value` V(s), `sigma` sigma(s), the interval `lower`/`upper`, the
     deterministic `action` and the policy's `distribution`. The interval is for G(s), the
     discounted return-to-go of an episode continued from s with actions sampled from
     `distribution` (Gaussian samples clipped to the action bounds), not cut by the time limit.
