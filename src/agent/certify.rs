@@ -287,6 +287,11 @@ impl Certification {
 }
 
 impl CertifiedQuantiles {
+    /// The calibration scores, ascending.
+    pub fn sorted_scores(&self) -> &[f64] {
+        &self.sorted
+    }
+
     /// q-hat at `alpha` (None when k > n, i.e. infinite).
     pub fn q_hat(&self, alpha: f64) -> Option<f64> {
         let k = conformal_rank(self.sorted.len(), alpha);
@@ -489,6 +494,36 @@ impl FrozenPolicy {
             seconds: started.elapsed().as_secs_f64(),
             env_seconds,
         }))
+    }
+
+    /// What a deployment that feeds back realized returns sees, drawn as a certification
+    /// draws: `episodes` episodes from `seed`, one state drawn uniformly per episode, with its
+    /// realized discounted return-to-go G. On the env made with `env_options` (the
+    /// checkpoint's own when None), so that a drifted world (another gravity, wind) can be
+    /// played against the certified one. One thread.
+    pub fn realized_returns(
+        &self,
+        env_options: Option<&EnvOptions>,
+        episodes: usize,
+        seed: u64,
+    ) -> Result<Vec<(Vec<f32>, f64)>, CertifyError> {
+        let horizon = horizon(self.gamma).map_err(CertifyError::Invalid)?;
+        let options = env_options.unwrap_or(&self.env_options);
+        let mut batch = EnvBatch::new(&self.env, options, LANES.min(episodes).max(1))?;
+        let mut next = 0..episodes;
+        let (mut draws, _) = self.play(
+            &mut batch,
+            horizon,
+            seed,
+            || next.next(),
+            &StopSignal::default(),
+            || {},
+        )?;
+        draws.sort_by_key(|(episode, _)| *episode);
+        Ok(draws
+            .into_iter()
+            .map(|(_, d)| (d.state, d.target))
+            .collect())
     }
 
     /// Plays the episodes `episodes` hands out, in the batch's lanes in lock step, until it

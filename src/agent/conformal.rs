@@ -48,7 +48,7 @@ pub fn conformity_score(t: &CalibrationTuple) -> f64 {
 
 /// eq. 4 on plain numbers, for a training tuple and a certified state alike. A NaN sigma is
 /// checked on its own, since `f64::max` would floor it to 1e-6.
-pub(super) fn score(value: f64, target: f64, sigma: f64) -> f64 {
+pub fn score(value: f64, target: f64, sigma: f64) -> f64 {
     let score = (value - target).abs() / floored_sigma(sigma);
     if score.is_nan() || sigma.is_nan() {
         f64::INFINITY

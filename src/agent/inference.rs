@@ -33,6 +33,10 @@ pub struct Prediction {
     /// The intervals at each of the levels asked for at once (`alphas`), in their order.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub intervals: Option<Vec<LevelInterval>>,
+    /// With a certified interval: the id to post the realized return G(s) under
+    /// (`POST /predictions/feedback`), which monitors the certification in use.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prediction_id: Option<String>,
 }
 
 /// A state's interval at one of several levels.
@@ -317,6 +321,7 @@ impl Predictor {
                     action,
                     distribution,
                     intervals: None,
+                    prediction_id: None,
                 }
             })
             .collect())

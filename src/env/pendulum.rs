@@ -7,17 +7,14 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::numpy::{remainder, square, square_f32};
-use super::time_limit::{Dynamics, NoOptions};
+use super::time_limit::Dynamics;
 use super::{Action, EnvError, Space, Step, continuous_action, exact_f64};
 
 const MAX_SPEED: f64 = 8.0;
 const MAX_TORQUE: f32 = 2.0;
 const DT: f64 = 0.05;
-const G: f64 = 10.0;
 const M: f64 = 1.0;
 const L: f64 = 1.0;
-/// `3 * g / (2 * l)`, evaluated in Gymnasium's order.
-const GRAVITY_GAIN: f64 = 3.0 * G / (2.0 * L);
 /// `3.0 / (m * l**2)`: a Python float that NumPy 2 (NEP 50) casts to float32 when it multiplies
 /// the float32 torque. `l * l` equals `l ** 2` bit for bit for l = 1.
 const TORQUE_GAIN: f32 = (3.0 / (M * (L * L))) as f32;
@@ -25,11 +22,33 @@ const TORQUE_GAIN: f32 = (3.0 / (M * (L * L))) as f32;
 const TORQUE_COST: f32 = 0.001;
 const RESET_THETA_DOT: f64 = 1.0;
 
+/// `gymnasium.make("Pendulum-v1", g=)`: the gravity, 10.0 by default.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub(super) struct PendulumOptions {
+    g: f64,
+}
+
+impl Default for PendulumOptions {
+    fn default() -> Self {
+        PendulumOptions { g: DEFAULT_G }
+    }
+}
+
+const DEFAULT_G: f64 = 10.0;
+
+fn default_g() -> f64 {
+    DEFAULT_G
+}
+
 /// The swinging pendulum; state [theta, theta_dot] in float64.
-#[derive(Debug, Default, Serialize, Deserialize)]
+#[derive(Debug, Serialize, Deserialize)]
 pub(super) struct Pendulum {
     #[serde(with = "exact_f64")]
     state: [f64; 2],
+    /// A snapshot from before the option was taken has the default.
+    #[serde(default = "default_g")]
+    g: f64,
 }
 
 impl Pendulum {
@@ -49,10 +68,20 @@ impl Dynamics for Pendulum {
     const MAX_EPISODE_STEPS: usize = 200;
     const STATE: &'static [&'static str] = &["theta", "theta_dot"];
 
-    type Options = NoOptions;
+    type Options = PendulumOptions;
 
-    fn new(_: NoOptions) -> Result<Self, EnvError> {
-        Ok(Self::default())
+    /// Gymnasium takes any g; a non-finite one is refused, as it would make every state NaN.
+    fn new(options: PendulumOptions) -> Result<Self, EnvError> {
+        if !options.g.is_finite() {
+            return Err(EnvError::BadOptions {
+                env: Self::ID,
+                message: format!("g must be finite; got {}", options.g),
+            });
+        }
+        Ok(Pendulum {
+            state: [0.0; 2],
+            g: options.g,
+        })
     }
 
     fn observation_space(&self) -> Space {
@@ -86,8 +115,10 @@ impl Dynamics for Pendulum {
         let cost = square(angle_normalize(theta))
             + 0.1 * square(theta_dot)
             + f64::from(TORQUE_COST * square_f32(u));
+        // `3 * g / (2 * l)` in Gymnasium's order: 15.0 exactly at the default g.
+        let gravity_gain = 3.0 * self.g / (2.0 * L);
         let new_theta_dot = (theta_dot
-            + (GRAVITY_GAIN * theta.sin() + f64::from(TORQUE_GAIN * u)) * DT)
+            + (gravity_gain * theta.sin() + f64::from(TORQUE_GAIN * u)) * DT)
             .clamp(-MAX_SPEED, MAX_SPEED);
         self.state = [theta + new_theta_dot * DT, new_theta_dot];
         Ok(Step {
@@ -127,6 +158,31 @@ mod tests {
             }
         );
         assert_eq!(env.max_episode_steps(), 200);
+    }
+
+    /// `g` is Gymnasium's option: its default is the env without options, bit for bit, and a
+    /// weaker gravity swings the pendulum less in a step.
+    #[test]
+    fn gravity_is_an_option_whose_default_changes_nothing() {
+        use super::super::make_with;
+        let step = |options: serde_json::Value| {
+            let options = options.as_object().unwrap().clone();
+            let mut env = make_with("Pendulum-v1", &options).expect("valid options");
+            env.reset(Some(0)).unwrap();
+            env.set_state(&[1.0, 0.5]).expect("valid state");
+            env.step(Action::Continuous(&[0.3])).expect("valid action")
+        };
+        let plain = step(serde_json::json!({}));
+        assert_eq!(step(serde_json::json!({"g": 10.0})), plain);
+        let weak = step(serde_json::json!({"g": 2.0}));
+        assert!(weak.obs[2].abs() < plain.obs[2].abs(), "{weak:?} {plain:?}");
+        assert!(matches!(
+            make_with(
+                "Pendulum-v1",
+                serde_json::json!({"g": "x"}).as_object().unwrap()
+            ),
+            Err(EnvError::BadOptions { .. })
+        ));
     }
 
     #[test]

@@ -74,7 +74,32 @@ pub async fn request_calibration(
     ApiJson(request): ApiJson<CalibrationRequest>,
 ) -> Result<Response, ApiError> {
     let job = find_job(&state, id).await?;
-    let config = &job.config;
+    let options = certify_options(&state, &job.config, &request)?;
+    // The latest checkpoint exists by definition; an asked-for one is looked up.
+    let n = match request.checkpoint {
+        Some(n) => {
+            if !state.store.has_checkpoint(id, n).await? {
+                return Err(ApiError::NotFound(format!(
+                    "job {id} has no checkpoint {n}"
+                )));
+            }
+            n
+        }
+        None => state.store.latest_checkpoint_n(id).await?.ok_or_else(|| {
+            ApiError::Conflict(format!(
+                "job {id} has no checkpoint yet; the first one is taken at its first evaluation"
+            ))
+        })?,
+    };
+    queue_calibration(&state, id, n, &options).await
+}
+
+/// The certification a request asks of a job, checked against the server's limits.
+pub(super) fn certify_options(
+    state: &AppState,
+    config: &TrainConfig,
+    request: &CalibrationRequest,
+) -> Result<CertifyOptions, ApiError> {
     let options = CertifyOptions::asked(
         config,
         request.episodes,
@@ -93,25 +118,20 @@ pub async fn request_calibration(
         .limits
         .check(&asked)
         .map_err(|e| ApiError::Unprocessable(e.to_string()))?;
-    // The latest checkpoint exists by definition; an asked-for one is looked up.
-    let n = match request.checkpoint {
-        Some(n) => {
-            if !state.store.has_checkpoint(id, n).await? {
-                return Err(ApiError::NotFound(format!(
-                    "job {id} has no checkpoint {n}"
-                )));
-            }
-            n
-        }
-        None => state.store.latest_checkpoint_n(id).await?.ok_or_else(|| {
-            ApiError::Conflict(format!(
-                "job {id} has no checkpoint yet; the first one is taken at its first evaluation"
-            ))
-        })?,
-    };
+    Ok(options)
+}
+
+/// Queues a certification of checkpoint `n` of job `id`: 202 with the new calibration, or 200
+/// with the one of the same options asked before.
+pub(super) async fn queue_calibration(
+    state: &AppState,
+    id: JobId,
+    n: i64,
+    options: &CertifyOptions,
+) -> Result<Response, ApiError> {
     let RequestedCalibration { record, created } = state
         .store
-        .request_calibration(id, n, &options, state.config.max_queued)
+        .request_calibration(id, n, options, state.config.max_queued)
         .await?;
     if created {
         state.control.ring();

@@ -5,6 +5,7 @@ pub mod calibrations;
 pub mod dashboard;
 pub mod envs;
 pub mod error;
+pub mod feedback;
 pub mod jobs;
 mod lookup;
 pub mod models;
@@ -156,6 +157,7 @@ fn routes() -> (Router<AppState>, Router<AppState>, utoipa::openapi::OpenApi) {
         .merge(jobs::router())
         .merge(calibrations::router())
         .merge(predict::router())
+        .merge(feedback::router())
         .merge(envs::router())
         .merge(sweeps::router())
         .merge(models::router())

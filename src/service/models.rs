@@ -12,8 +12,11 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
 use super::AppState;
+use super::calibrations::{CalibrationRequest, certify_options, queue_calibration};
 use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem, responses};
+use super::feedback::{Monitoring, monitoring};
 use super::lookup::page_limit;
+use super::predictor_cache::certification;
 use crate::store::Page;
 use crate::store::calibrations::CalibrationId;
 use crate::store::jobs::JobId;
@@ -28,6 +31,7 @@ pub fn router() -> OpenApiRouter<AppState> {
         .routes(routes!(create_version))
         .routes(routes!(delete_version))
         .routes(routes!(set_alias, delete_alias))
+        .routes(routes!(recalibrate))
 }
 
 /// Longest model name and alias.
@@ -139,6 +143,9 @@ pub struct ModelVersion {
     /// checkpoint); None while it has none. Given by `GET /models/{name}` only.
     #[schema(value_type = Option<i64>)]
     pub calibration_id: Option<CalibrationId>,
+    /// How that calibration holds in use, from the realized returns fed back
+    /// (`POST /predictions/feedback`). Given by `GET /models/{name}` only.
+    pub monitoring: Option<Monitoring>,
 }
 
 #[derive(Debug, Deserialize, Serialize, ToSchema)]
@@ -186,6 +193,7 @@ impl ModelVersion {
                 .map(|a| a.alias.clone())
                 .collect(),
             calibration_id: None,
+            monitoring: None,
         }
     }
 }
@@ -280,7 +288,8 @@ pub async fn list_models(
 
 /// A model, its versions and its aliases.
 ///
-/// Each version says which certified calibration its intervals are served from.
+/// Each version says which certified calibration its intervals are served from, and how that
+/// calibration holds in use (`monitoring`: live coverage, test martingale, alarm).
 #[utoipa::path(
     get, path = "/models/{name}", tag = "models", operation_id = "get_model",
     params(("name" = String, Path, description = "Model name")),
@@ -296,10 +305,18 @@ pub async fn get_model(
 ) -> Result<axum::Json<Model>, ApiError> {
     let mut model = Model::new(find_model(&state, &name).await?);
     for version in &mut model.versions {
-        version.calibration_id = state
+        let id = state
             .store
             .certified_calibration_id(version.job_id, version.checkpoint)
             .await?;
+        version.calibration_id = id;
+        let Some(id) = id else { continue };
+        let Some(certified) = certification(&state, id).await? else {
+            continue;
+        };
+        let alpha = state.store.calibration_alpha(id).await?;
+        let monitor = state.store.monitor(id).await?;
+        version.monitoring = Some(monitoring(&state, &certified, alpha, monitor).await?);
     }
     Ok(axum::Json(model))
 }
@@ -519,6 +536,86 @@ pub async fn delete_alias(
             "model {name} has no alias {alias}"
         )))
     }
+}
+
+/// What to certify again; every field is optional.
+#[derive(Debug, Default, Deserialize, Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Recalibration {
+    /// The version to certify again: a number, or an alias; the newest version when omitted.
+    pub version: Option<VersionOrAlias>,
+    /// Calibration episodes, 1 to 100000 (default: the job's `certify_episodes`).
+    #[schema(minimum = 1, maximum = 100000)]
+    pub episodes: Option<usize>,
+    /// Test episodes, 0 to 100000 (default: the job's `certify_test_episodes`).
+    #[schema(minimum = 0, maximum = 100000)]
+    pub test_episodes: Option<usize>,
+    /// Seed of the episodes; a fresh random one when omitted, so that the episodes are new
+    /// draws (the seed is in the answer's record).
+    #[schema(format = "uint64", minimum = 0, maximum = 18446744073709551615_u64)]
+    pub seed: Option<u64>,
+}
+
+/// A version by number (`3`) or by alias (`"champion"`).
+#[derive(Debug, Clone, Deserialize, Serialize, ToSchema)]
+#[serde(untagged)]
+pub enum VersionOrAlias {
+    Number(i64),
+    Alias(String),
+}
+
+/// Certify a model's version again.
+///
+/// Queues a new certification of the version's checkpoint, on fresh episodes of the env as it
+/// is now (a remote env's server as it runs now): once it succeeds, `/predict` serves its
+/// intervals and the monitoring starts again from it. What to do when the monitoring's alarm
+/// is raised. Answers the queued calibration (`GET /jobs/{id}/calibrations` follows it).
+#[utoipa::path(
+    post, path = "/models/{name}/recalibrate", tag = "models", operation_id = "recalibrate_model",
+    params(("name" = String, Path, description = "Model name")),
+    request_body = Recalibration,
+    responses(
+        (status = 202, description = "The certification was queued", body = crate::store::calibrations::CalibrationRecord),
+        (status = 200, description = "The same certification was asked for before", body = crate::store::calibrations::CalibrationRecord),
+        responses::MalformedJson,
+        responses::Unauthorized,
+        responses::ForeignOrigin,
+        (status = 404, description = "No such model, version or alias", body = Problem, content_type = "application/problem+json"),
+        responses::BodyTooLarge,
+        responses::NotJson,
+        (status = 429, description = "Too many calibrations queued", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Episodes out of range or beyond the server's --max-job-steps", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn recalibrate(
+    State(state): State<AppState>,
+    ApiPath(name): ApiPath<String>,
+    ApiJson(request): ApiJson<Recalibration>,
+) -> Result<Response, ApiError> {
+    let selector = match &request.version {
+        None => VersionSelector::Latest,
+        Some(VersionOrAlias::Number(n)) => VersionSelector::Number(*n),
+        Some(VersionOrAlias::Alias(alias)) => VersionSelector::Alias(alias.clone()),
+    };
+    let version = state
+        .store
+        .resolve_version(&name, &selector)
+        .await?
+        .ok_or_else(|| {
+            ApiError::NotFound(format!(
+                "{} does not exist",
+                describe_reference(&name, &selector)
+            ))
+        })?;
+    let job = super::lookup::find_job(&state, version.job_id).await?;
+    let asked = CalibrationRequest {
+        checkpoint: Some(version.checkpoint_n),
+        episodes: request.episodes,
+        test_episodes: request.test_episodes,
+        seed: Some(request.seed.unwrap_or_else(rand::random)),
+    };
+    let options = certify_options(&state, &job.config, &asked)?;
+    queue_calibration(&state, version.job_id, version.checkpoint_n, &options).await
 }
 
 #[cfg(test)]

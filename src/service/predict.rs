@@ -10,6 +10,7 @@ use utoipa_axum::routes;
 
 use super::AppState;
 use super::error::{ApiError, ApiJson, Problem, responses};
+use super::feedback::PredictionToken;
 use super::lookup::{check_alpha, find_job};
 use super::models::{describe_reference, parse_reference};
 use super::predictor_cache::{certified, latest_checkpoint, model_version, predictor};
@@ -275,6 +276,21 @@ pub async fn predict(
         let qs: Vec<(f64, Option<f64>)> = levels.iter().map(|l| (l.alpha, l.q_hat)).collect();
         for prediction in &mut predictions {
             prediction.add_levels(&qs);
+        }
+    }
+    if let (CalibrationKind::Certified, Some(calibration)) =
+        (calibration.kind, calibration.calibration_id)
+    {
+        for prediction in &mut predictions {
+            prediction.prediction_id = Some(
+                PredictionToken {
+                    calibration,
+                    value: prediction.value,
+                    sigma: prediction.sigma.unwrap_or(1.0),
+                    nonce: rand::random(),
+                }
+                .encode(),
+            );
         }
     }
     let served_by = served_by(model.as_ref(), id, n, calibration.calibration_id);

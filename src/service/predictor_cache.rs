@@ -40,6 +40,11 @@ impl Certified {
         }
     }
 
+    /// The calibration scores, ascending.
+    pub(super) fn scores(&self) -> &[f64] {
+        self.quantiles.sorted_scores()
+    }
+
     pub(super) fn level(&self, alpha: f64) -> CertifiedLevel {
         let Ok(level) = self.levels.get_or_insert_with(&alpha.to_bits(), || {
             Ok::<_, std::convert::Infallible>(self.quantiles.level(alpha))
@@ -267,25 +272,32 @@ pub(super) async fn certified(
     let Some(id) = id else {
         return Ok(None);
     };
-    let certified = cache
-        .certifications
-        .get_or_insert_async(&id, async {
-            let text = state
-                .store
-                .certification_json(id)
-                .await?
-                .ok_or_else(|| ApiError::Internal(format!("calibration {id} vanished")))?;
-            // Up to 200,000 drawn states to parse and sort: off the async threads.
-            let quantiles = tokio::task::spawn_blocking(move || {
-                serde_json::from_str::<Certification>(&text).map(|c| c.quantiles())
-            })
-            .await
-            .map_err(|e| ApiError::Internal(e.to_string()))?
-            .map_err(|e| ApiError::Internal(format!("calibration {id}: {e}")))?;
-            Ok::<_, ApiError>(Arc::new(Certified::new(id, quantiles)))
+    certification(state, id)
+        .await?
+        .map(Some)
+        .ok_or_else(|| ApiError::Internal(format!("calibration {id} vanished")))
+}
+
+/// The certified calibration `id`, parsed and sorted once; None when the store has no
+/// succeeded calibration of that id (any more).
+pub(super) async fn certification(
+    state: &AppState,
+    id: CalibrationId,
+) -> Result<Option<Arc<Certified>>, ApiError> {
+    found(&state.predictors.certifications, &id, async {
+        let Some(text) = state.store.certification_json(id).await? else {
+            return Ok(None);
+        };
+        // Up to 200,000 drawn states to parse and sort: off the async threads.
+        let quantiles = tokio::task::spawn_blocking(move || {
+            serde_json::from_str::<Certification>(&text).map(|c| c.quantiles())
         })
-        .await?;
-    Ok(Some(certified))
+        .await
+        .map_err(|e| StoreError::Corrupt(e.to_string()))?
+        .map_err(|e| StoreError::Corrupt(format!("calibration {id}: {e}")))?;
+        Ok(Some(Arc::new(Certified::new(id, quantiles))))
+    })
+    .await
 }
 
 /// The predictor of checkpoint `n` of a job, decoded once whatever the requests in flight.

@@ -95,6 +95,7 @@ pub mod calibrations;
 pub mod jobs;
 pub mod metrics;
 pub mod models;
+pub mod monitoring;
 pub mod queue;
 pub mod remote_envs;
 pub mod sweeps;

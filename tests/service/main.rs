@@ -12,6 +12,7 @@ mod envs;
 mod hardening;
 mod jobs;
 mod models;
+mod monitoring;
 mod predict;
 mod stream;
 mod support;

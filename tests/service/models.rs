@@ -141,9 +141,20 @@ async fn a_model_serves_its_versions_by_number_alias_and_newest() {
         .json()
         .await
         .unwrap();
+    let without_id = |answer: &Value| {
+        let mut prediction = answer["predictions"][0].clone();
+        assert!(prediction["prediction_id"].is_string(), "{prediction}");
+        prediction.as_object_mut().unwrap().remove("prediction_id");
+        prediction
+    };
     assert_eq!(
-        by_job["predictions"], newest["predictions"],
+        without_id(&by_job),
+        without_id(&newest),
         "the same checkpoint's answer"
+    );
+    assert_ne!(
+        by_job["predictions"][0]["prediction_id"], newest["predictions"][0]["prediction_id"],
+        "every prediction has an id of its own"
     );
     assert!(by_job.get("model").is_none());
     let (numbered, _) = served(&t, "cartpole/1").await;

@@ -284,7 +284,8 @@ export interface paths {
         };
         /**
          * A model, its versions and its aliases.
-         * @description Each version says which certified calibration its intervals are served from.
+         * @description Each version says which certified calibration its intervals are served from, and how that
+         *     calibration holds in use (`monitoring`: live coverage, test martingale, alarm).
          */
         get: operations["get_model"];
         put?: never;
@@ -316,6 +317,29 @@ export interface paths {
         post?: never;
         /** Delete an alias. */
         delete: operations["delete_model_alias"];
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/models/{name}/recalibrate": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Certify a model's version again.
+         * @description Queues a new certification of the version's checkpoint, on fresh episodes of the env as it
+         *     is now (a remote env's server as it runs now): once it succeeds, `/predict` serves its
+         *     intervals and the monitoring starts again from it. What to do when the monitoring's alarm
+         *     is raised. Answers the queued calibration (`GET /jobs/{id}/calibrations` follows it).
+         */
+        post: operations["recalibrate_model"];
+        delete?: never;
         options?: never;
         head?: never;
         patch?: never;
@@ -388,6 +412,32 @@ export interface paths {
          *     (the training window's q-hat: no guarantee) or `none`. Works on running and finished jobs.
          */
         post: operations["predict"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/predictions/feedback": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Feed back realized returns.
+         * @description For predictions with certified intervals (those with a `prediction_id`): each realized
+         *     return G(s) is scored |G - V| / max(sigma, 1e-6) as the certification scores, and the
+         *     certification's monitor takes it: the live coverage, and a conformal test martingale whose
+         *     alarm says the world no longer looks like the certified one. The certification drew one
+         *     state uniformly per episode: feedback for every state of each trajectory weighs long
+         *     episodes more, which is itself a difference the martingale may see. A batch is taken whole
+         *     or not at all; a prediction's feedback posted again counts once.
+         */
+        post: operations["post_feedback"];
         delete?: never;
         options?: never;
         head?: never;
@@ -1005,6 +1055,28 @@ export interface components {
              */
             p_holm?: number | null;
         };
+        FeedbackAnswer: {
+            /** @description Feedback taken. */
+            accepted: number;
+            /** @description Feedback for predictions that had it already: not counted twice. */
+            duplicates: number;
+            /** @description The monitor of each calibration the feedback was for, after it. */
+            monitors: components["schemas"]["Monitoring"][];
+        };
+        FeedbackItem: {
+            /** @description A prediction's `prediction_id` (given with certified intervals). */
+            prediction_id: string;
+            /**
+             * Format: double
+             * @description The discounted return-to-go G(s) realized from the predicted state, under the policy the
+             *     interval is for, as the certification measures it (continued past the time limit).
+             */
+            realized_return: number;
+        };
+        FeedbackRequest: {
+            /** @description 1 to 1000 realized returns. */
+            feedback: components["schemas"]["FeedbackItem"][];
+        };
         Health: {
             /** @description "ok" when the database answers. */
             status: string;
@@ -1282,6 +1354,56 @@ export interface components {
              *     checkpoint); None while it has none. Given by `GET /models/{name}` only.
              */
             calibration_id?: number | null;
+            monitoring?: components["schemas"]["Monitoring"] | null;
+        };
+        /**
+         * @description How a certified calibration holds in use: the coverage of the realized returns that were
+         *     fed back, and the conformal test martingale over their scores.
+         */
+        Monitoring: {
+            /** Format: int64 */
+            calibration_id: number;
+            /**
+             * Format: int64
+             * @description Realized returns taken.
+             */
+            n: number;
+            /**
+             * Format: double
+             * @description The level the coverage is read at (the job's alpha).
+             */
+            alpha: number;
+            /**
+             * Format: double
+             * @description The share of realized returns inside the interval at `alpha`, with its 95%
+             *     Clopper-Pearson interval; None before the first feedback.
+             */
+            coverage?: number | null;
+            /** Format: double */
+            coverage_low?: number | null;
+            /** Format: double */
+            coverage_high?: number | null;
+            /**
+             * Format: double
+             * @description The test martingale's value: 1 at the start, of mean 1 while the realized returns are
+             *     exchangeable with the certification's. It reaches `alarm_level` with probability at
+             *     most 1 / alarm_level, however long it runs.
+             */
+            martingale: number;
+            /** Format: double */
+            alarm_level: number;
+            /**
+             * @description The martingale has reached `alarm_level`: exchangeability with the certification is
+             *     rejected at level 1 / alarm_level, and the guarantee no longer stands. Certify again
+             *     (`POST /models/{name}/recalibrate`) on the world as it is now.
+             */
+            alarm: boolean;
+            /**
+             * Format: int64
+             * @description The feedback count at which the alarm was raised.
+             */
+            alarm_at?: number | null;
+            updated_at?: string | null;
         };
         NewModel: {
             /** @description 1 to 100 letters, digits, `.`, `_` or `-`, starting with a letter or digit. */
@@ -1446,6 +1568,11 @@ export interface components {
             distribution: components["schemas"]["PolicyDistribution"];
             /** @description The intervals at each of the levels asked for at once (`alphas`), in their order. */
             intervals?: components["schemas"]["LevelInterval"][] | null;
+            /**
+             * @description With a certified interval: the id to post the realized return G(s) under
+             *     (`POST /predictions/feedback`), which monitors the certification in use.
+             */
+            prediction_id?: string | null;
         };
         /** @description An RFC 7807 problem document. */
         Problem: {
@@ -1456,6 +1583,20 @@ export interface components {
             status: number;
             /** @description What exactly is wrong, and what is allowed. */
             detail: string;
+        };
+        /** @description What to certify again; every field is optional. */
+        Recalibration: {
+            version?: components["schemas"]["VersionOrAlias"] | null;
+            /** @description Calibration episodes, 1 to 100000 (default: the job's `certify_episodes`). */
+            episodes?: number | null;
+            /** @description Test episodes, 0 to 100000 (default: the job's `certify_test_episodes`). */
+            test_episodes?: number | null;
+            /**
+             * Format: uint64
+             * @description Seed of the episodes; a fresh random one when omitted, so that the episodes are new
+             *     draws (the seed is in the answer's record).
+             */
+            seed?: number | null;
         };
         /** @description A remote env to register. */
         RegisterEnv: {
@@ -1799,6 +1940,8 @@ export interface components {
              */
             calibrations?: components["schemas"]["CalibrationReport"][];
         };
+        /** @description A version by number (`3`) or by alias (`"champion"`). */
+        VersionOrAlias: number | string;
         /** @description A space as the env server describes it. */
         WireSpace: {
             /** Format: int64 */
@@ -3173,6 +3316,114 @@ export interface operations {
             };
         };
     };
+    recalibrate_model: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description Model name */
+                name: string;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["Recalibration"];
+            };
+        };
+        responses: {
+            /** @description The same certification was asked for before */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["CalibrationRecord"];
+                };
+            };
+            /** @description The certification was queued */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["CalibrationRecord"];
+                };
+            };
+            /** @description Malformed JSON */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Missing or wrong bearer token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description From a foreign web origin (Origin), or to a name that is not this loopback server's (Host) */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description No such model, version or alias */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Body too large */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description The body is not JSON */
+            415: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Episodes out of range or beyond the server's --max-job-steps */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Too many calibrations queued */
+            429: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
     create_model_version: {
         parameters: {
             query?: never;
@@ -3417,6 +3668,93 @@ export interface operations {
                 };
             };
             /** @description Neither or both of job_id and model, a malformed model reference, a state of the wrong length or with a non-finite value, too many states (by count or by the model's size), or an alpha out of (0, 1) or without a certified calibration */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    post_feedback: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["FeedbackRequest"];
+            };
+        };
+        responses: {
+            /** @description The feedback was taken */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["FeedbackAnswer"];
+                };
+            };
+            /** @description Malformed JSON */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Missing or wrong bearer token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description From a foreign web origin (Origin), or to a name that is not this loopback server's (Host) */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description A prediction's calibration no longer exists (its job or checkpoint was deleted) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Body too large */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description The body is not JSON */
+            415: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description No or too many items, a malformed prediction id, or a non-finite return */
             422: {
                 headers: {
                     [name: string]: unknown;

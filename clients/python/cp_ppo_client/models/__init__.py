@@ -33,6 +33,9 @@ from .env_info_options import EnvInfoOptions
 from .env_kind import EnvKind
 from .episode_resume import EpisodeResume
 from .family_comparison import FamilyComparison
+from .feedback_answer import FeedbackAnswer
+from .feedback_item import FeedbackItem
+from .feedback_request import FeedbackRequest
 from .health import Health
 from .interval import Interval
 from .job import Job
@@ -50,6 +53,7 @@ from .model_alias import ModelAlias
 from .model_list import ModelList
 from .model_served import ModelServed
 from .model_version import ModelVersion
+from .monitoring import Monitoring
 from .new_model import NewModel
 from .new_version import NewVersion
 from .online_record import OnlineRecord
@@ -61,6 +65,7 @@ from .predict_request import PredictRequest
 from .predict_response import PredictResponse
 from .prediction import Prediction
 from .problem import Problem
+from .recalibration import Recalibration
 from .register_env import RegisterEnv
 from .registration import Registration
 from .scale import Scale
@@ -122,6 +127,9 @@ __all__ = (
     "EnvKind",
     "EpisodeResume",
     "FamilyComparison",
+    "FeedbackAnswer",
+    "FeedbackItem",
+    "FeedbackRequest",
     "Health",
     "Interval",
     "Job",
@@ -139,6 +147,7 @@ __all__ = (
     "ModelList",
     "ModelServed",
     "ModelVersion",
+    "Monitoring",
     "NewModel",
     "NewVersion",
     "OnlineRecord",
@@ -150,6 +159,7 @@ __all__ = (
     "PredictResponse",
     "Prediction",
     "Problem",
+    "Recalibration",
     "RegisterEnv",
     "Registration",
     "Scale",

@@ -35,6 +35,8 @@ class Prediction:
         upper (float | None | Unset): V(s) + q * sigma(s).
         intervals (list[LevelInterval] | None | Unset): The intervals at each of the levels asked for at once
             (`alphas`), in their order.
+        prediction_id (None | str | Unset): With a certified interval: the id to post the realized return G(s) under
+            (`POST /predictions/feedback`), which monitors the certification in use.
     """
 
     value: float
@@ -44,6 +46,7 @@ class Prediction:
     lower: float | None | Unset = UNSET
     upper: float | None | Unset = UNSET
     intervals: list[LevelInterval] | None | Unset = UNSET
+    prediction_id: None | str | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -94,6 +97,12 @@ class Prediction:
         else:
             intervals = self.intervals
 
+        prediction_id: None | str | Unset
+        if isinstance(self.prediction_id, Unset):
+            prediction_id = UNSET
+        else:
+            prediction_id = self.prediction_id
+
         field_dict: dict[str, Any] = {}
         field_dict.update(self.additional_properties)
         field_dict.update(
@@ -111,6 +120,8 @@ class Prediction:
             field_dict["upper"] = upper
         if intervals is not UNSET:
             field_dict["intervals"] = intervals
+        if prediction_id is not UNSET:
+            field_dict["prediction_id"] = prediction_id
 
         return field_dict
 
@@ -210,6 +221,15 @@ class Prediction:
 
         intervals = _parse_intervals(d.pop("intervals", UNSET))
 
+        def _parse_prediction_id(data: object) -> None | str | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(None | str | Unset, data)
+
+        prediction_id = _parse_prediction_id(d.pop("prediction_id", UNSET))
+
         prediction = cls(
             value=value,
             action=action,
@@ -218,6 +238,7 @@ class Prediction:
             lower=lower,
             upper=upper,
             intervals=intervals,
+            prediction_id=prediction_id,
         )
 
         prediction.additional_properties = d

@@ -1,0 +1,116 @@
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, Self, TypeVar, cast
+
+from attrs import define as _attrs_define
+
+from ..types import UNSET, Unset
+
+T = TypeVar("T", bound="Recalibration")
+
+
+@_attrs_define
+class Recalibration:
+    """What to certify again; every field is optional.
+
+    Attributes:
+        version (int | None | str | Unset):
+        episodes (int | None | Unset): Calibration episodes, 1 to 100000 (default: the job's `certify_episodes`).
+        test_episodes (int | None | Unset): Test episodes, 0 to 100000 (default: the job's `certify_test_episodes`).
+        seed (int | None | Unset): Seed of the episodes; a fresh random one when omitted, so that the episodes are new
+            draws (the seed is in the answer's record).
+    """
+
+    version: int | None | str | Unset = UNSET
+    episodes: int | None | Unset = UNSET
+    test_episodes: int | None | Unset = UNSET
+    seed: int | None | Unset = UNSET
+
+    def to_dict(self) -> dict[str, Any]:
+        version: int | None | str | Unset
+        if isinstance(self.version, Unset):
+            version = UNSET
+        else:
+            version = self.version
+
+        episodes: int | None | Unset
+        if isinstance(self.episodes, Unset):
+            episodes = UNSET
+        else:
+            episodes = self.episodes
+
+        test_episodes: int | None | Unset
+        if isinstance(self.test_episodes, Unset):
+            test_episodes = UNSET
+        else:
+            test_episodes = self.test_episodes
+
+        seed: int | None | Unset
+        if isinstance(self.seed, Unset):
+            seed = UNSET
+        else:
+            seed = self.seed
+
+        field_dict: dict[str, Any] = {}
+
+        field_dict.update({})
+        if version is not UNSET:
+            field_dict["version"] = version
+        if episodes is not UNSET:
+            field_dict["episodes"] = episodes
+        if test_episodes is not UNSET:
+            field_dict["test_episodes"] = test_episodes
+        if seed is not UNSET:
+            field_dict["seed"] = seed
+
+        return field_dict
+
+    @classmethod
+    def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
+        d = dict(src_dict)
+
+        def _parse_version(data: object) -> int | None | str | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(int | None | str | Unset, data)
+
+        version = _parse_version(d.pop("version", UNSET))
+
+        def _parse_episodes(data: object) -> int | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(int | None | Unset, data)
+
+        episodes = _parse_episodes(d.pop("episodes", UNSET))
+
+        def _parse_test_episodes(data: object) -> int | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(int | None | Unset, data)
+
+        test_episodes = _parse_test_episodes(d.pop("test_episodes", UNSET))
+
+        def _parse_seed(data: object) -> int | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(int | None | Unset, data)
+
+        seed = _parse_seed(d.pop("seed", UNSET))
+
+        recalibration = cls(
+            version=version,
+            episodes=episodes,
+            test_episodes=test_episodes,
+            seed=seed,
+        )
+
+        return recalibration
