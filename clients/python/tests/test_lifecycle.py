@@ -146,3 +146,44 @@ def test_a_sweep_runs_on_shared_seeds_and_compares_its_configs(client: Client) -
     assert math.isclose(compared.difference.value, mean, rel_tol=1e-9, abs_tol=1e-9)
     assert compared.difference.low <= mean <= compared.difference.high
     assert 0.0 <= compared.probability_of_improvement.value <= 1.0
+
+
+def test_a_named_model_answers_by_alias_and_takes_feedback(client: Client) -> None:
+    from cp_ppo_client.api.models import create_model, create_model_version, get_model, set_model_alias
+    from cp_ppo_client.api.predict import post_feedback
+    from cp_ppo_client.models import (
+        AliasTarget,
+        FeedbackItem,
+        FeedbackRequest,
+        NewModel,
+        NewVersion,
+    )
+
+    job = create_job.sync(client=client, body=ConfigOverrides(**SHORT_JOB))
+    final = list(stream(client, job.id))[-1]
+    assert final.status == JobStatus.SUCCEEDED
+    assert create_model.sync_detailed(client=client, body=NewModel(name="py-cartpole")).status_code == 201
+    version = create_model_version.sync("py-cartpole", client=client, body=NewVersion(job_id=job.id))
+    assert version.version == 1 and version.calibration_id is not None
+    moved = set_model_alias.sync("py-cartpole", "champion", client=client, body=AliasTarget(version=1))
+    assert moved.previous is None
+
+    response = predict.sync_detailed(
+        client=client,
+        body=PredictRequest(model="py-cartpole@champion", states=[[0.0, 0.0, 0.0, 0.0]], alphas=[0.05, 0.2]),
+    )
+    answer = response.parsed
+    assert answer.model.name == "py-cartpole" and answer.model.version == 1 and answer.model.alias == "champion"
+    assert response.headers["served-by"].startswith('model="py-cartpole", version=1, ')
+    prediction = answer.predictions[0]
+    wide, narrow = prediction.intervals
+    assert wide.lower <= narrow.lower <= narrow.upper <= wide.upper
+
+    taken = post_feedback.sync(
+        client=client,
+        body=FeedbackRequest(feedback=[FeedbackItem(prediction_id=prediction.prediction_id, realized_return=prediction.value)]),
+    )
+    assert taken.accepted == 1 and taken.monitors[0].n == 1 and taken.monitors[0].coverage == 1.0
+    model = get_model.sync("py-cartpole", client=client)
+    assert model.versions[0].aliases == ["champion"] and model.versions[0].monitoring.n == 1
+    assert model.versions[0].monitoring.alarm is False
