@@ -42,7 +42,7 @@ pub const DEFAULT_EPISODES: usize = 1000;
 /// States the critic scores in one pass.
 const CRITIC_BATCH: usize = 4096;
 
-/// How many episodes to run, and from which seed.
+/// How many episodes to run, from which seed, and under which policy.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct CertifyOptions {
     /// Calibration episodes M_cal (one state each).
@@ -51,6 +51,42 @@ pub struct CertifyOptions {
     pub test_episodes: usize,
     /// Seeds every episode's env reset and action draws; any seed, independent of training's.
     pub seed: u64,
+    /// The policy the episodes are played with, and so the policy the intervals are for.
+    /// Certifications stored before it was kept are `sampled`.
+    #[serde(default)]
+    pub policy: CertifiedPolicy,
+}
+
+/// Which policy a certification plays, and so what its interval is for: G(s) when the episode
+/// continues from s under that policy.
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum CertifiedPolicy {
+    /// Actions sampled from the policy's distribution (Gaussian samples clipped to the
+    /// action bounds), as in training.
+    #[default]
+    Sampled,
+    /// The deterministic action `/predict` returns: the most probable one (discrete) or the
+    /// mean clipped to the bounds (continuous), as a deployment that acts greedily runs it.
+    Greedy,
+}
+
+impl CertifiedPolicy {
+    /// As stored and as the API spells it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            CertifiedPolicy::Sampled => "sampled",
+            CertifiedPolicy::Greedy => "greedy",
+        }
+    }
+
+    pub fn parse(text: &str) -> Option<CertifiedPolicy> {
+        [CertifiedPolicy::Sampled, CertifiedPolicy::Greedy]
+            .into_iter()
+            .find(|p| p.as_str() == text)
+    }
 }
 
 impl CertifyOptions {
@@ -62,17 +98,19 @@ impl CertifyOptions {
             episodes: config.certify_episodes,
             test_episodes: config.certify_test_episodes,
             seed: config.seed,
+            policy: CertifiedPolicy::Sampled,
         })
     }
 
     /// An on-demand certification of a checkpoint of `config`'s run: the run's own options,
-    /// or [`DEFAULT_EPISODES`] calibration episodes for a run that skipped its own; each field
-    /// given overrides.
+    /// or [`DEFAULT_EPISODES`] calibration episodes for a run that skipped its own, of the
+    /// sampled policy; each field given overrides.
     pub fn asked(
         config: &TrainConfig,
         episodes: Option<usize>,
         test_episodes: Option<usize>,
         seed: Option<u64>,
+        policy: Option<CertifiedPolicy>,
     ) -> CertifyOptions {
         CertifyOptions {
             episodes: episodes.unwrap_or(match config.certify_episodes {
@@ -81,6 +119,7 @@ impl CertifyOptions {
             }),
             test_episodes: test_episodes.unwrap_or(config.certify_test_episodes),
             seed: seed.unwrap_or(config.seed),
+            policy: policy.unwrap_or_default(),
         }
     }
 
@@ -466,7 +505,7 @@ impl FrozenPolicy {
             let finished = || {
                 progress(done.fetch_add(1, Ordering::Relaxed) + 1);
             };
-            Ok(self.play(&mut batch, horizon, options.seed, episodes, stop, finished)?)
+            Ok(self.play(&mut batch, horizon, options, episodes, stop, finished)?)
         };
         let played = std::thread::scope(|scope| {
             let handles: Vec<_> = (0..threads).map(|_| scope.spawn(play)).collect();
@@ -506,15 +545,22 @@ impl FrozenPolicy {
         env_options: Option<&EnvOptions>,
         episodes: usize,
         seed: u64,
+        policy: CertifiedPolicy,
     ) -> Result<Vec<(Vec<f32>, f64)>, CertifyError> {
         let horizon = horizon(self.gamma).map_err(CertifyError::Invalid)?;
-        let options = env_options.unwrap_or(&self.env_options);
-        let mut batch = EnvBatch::new(&self.env, options, LANES.min(episodes).max(1))?;
+        let env_options = env_options.unwrap_or(&self.env_options);
+        let mut batch = EnvBatch::new(&self.env, env_options, LANES.min(episodes).max(1))?;
         let mut next = 0..episodes;
+        let options = CertifyOptions {
+            episodes,
+            test_episodes: 0,
+            seed,
+            policy,
+        };
         let (mut draws, _) = self.play(
             &mut batch,
             horizon,
-            seed,
+            &options,
             || next.next(),
             &StopSignal::default(),
             || {},
@@ -535,7 +581,7 @@ impl FrozenPolicy {
         &self,
         batch: &mut EnvBatch,
         horizon: usize,
-        seed: u64,
+        options: &CertifyOptions,
         mut episodes: impl FnMut() -> Option<usize>,
         stop: &StopSignal,
         mut finished: impl FnMut(),
@@ -554,7 +600,7 @@ impl FrozenPolicy {
                 }
                 match episodes() {
                     Some(episode) => {
-                        let mut rng = episode_rng(seed, episode);
+                        let mut rng = episode_rng(options.seed, episode);
                         resets.push((index, rng.random()));
                         *lane = Some(Lane::new(episode, rng, limit));
                     }
@@ -598,7 +644,7 @@ impl FrozenPolicy {
                         &self.policy,
                         head,
                         &self.actor.log_std,
-                        false,
+                        options.policy == CertifiedPolicy::Greedy,
                         &mut lane.rng,
                     )
                     .env_action
@@ -749,6 +795,57 @@ mod tests {
         }
     }
 
+    /// A greedy certification plays the action `/predict` returns, bit for bit, so that its
+    /// interval is the served action's; its episodes are its own (not the sampled ones) and
+    /// the same on every run.
+    #[test]
+    fn the_greedy_policy_plays_the_predicted_action() {
+        use crate::agent::inference::{PredictedAction, Predictor};
+        for env in ["CartPole-v1", "Pendulum-v1"] {
+            let config = crate::agent::config::ConfigOverrides {
+                env: Some(env.into()),
+                ..Default::default()
+            }
+            .resolve()
+            .unwrap();
+            let checkpoint = crate::agent::trainer::Trainer::new(config)
+                .unwrap()
+                .checkpoint()
+                .unwrap();
+            let frozen = FrozenPolicy::from_checkpoint(&checkpoint).unwrap();
+            let predictor = Predictor::from_checkpoint(&checkpoint).unwrap();
+            let greedy = frozen
+                .realized_returns(None, 8, 5, CertifiedPolicy::Greedy)
+                .unwrap();
+            let sampled = frozen
+                .realized_returns(None, 8, 5, CertifiedPolicy::Sampled)
+                .unwrap();
+            assert_eq!(
+                greedy,
+                frozen
+                    .realized_returns(None, 8, 5, CertifiedPolicy::Greedy)
+                    .unwrap()
+            );
+            assert_ne!(greedy, sampled, "{env}");
+            let mut rng = ChaCha8Rng::seed_from_u64(0);
+            for (state, _) in &greedy {
+                let head = frozen.actor.policy(state, 1);
+                let played =
+                    sample_action(&frozen.policy, &head, &frozen.actor.log_std, true, &mut rng)
+                        .env_action;
+                let asked: Vec<f64> = state.iter().map(|&x| f64::from(x)).collect();
+                let predicted = predictor.predict(&[asked], None).unwrap().remove(0).action;
+                let predicted: Vec<f32> = match predicted {
+                    PredictedAction::Discrete(index) => vec![index as f32],
+                    PredictedAction::Continuous(values) => {
+                        values.iter().map(|&v| v as f32).collect()
+                    }
+                };
+                assert_eq!(played, predicted, "{env} at {state:?}");
+            }
+        }
+    }
+
     /// The frozen, untrained policy of a fresh run on `env`.
     fn untrained(env: &str) -> FrozenPolicy {
         let config = crate::agent::config::ConfigOverrides {
@@ -769,11 +866,17 @@ mod tests {
         let mut batch = EnvBatch::new(&policy.env, &policy.env_options, lanes).unwrap();
         let k = horizon(policy.gamma).unwrap();
         let mut next = 0..episodes;
+        let options = CertifyOptions {
+            episodes,
+            test_episodes: 0,
+            seed: 3,
+            policy: CertifiedPolicy::Sampled,
+        };
         let (mut draws, _) = policy
             .play(
                 &mut batch,
                 k,
-                3,
+                &options,
                 || next.next(),
                 &StopSignal::default(),
                 || {},
@@ -884,6 +987,7 @@ mod tests {
             episodes: 40,
             test_episodes: 20,
             seed: 11,
+            policy: CertifiedPolicy::Sampled,
         };
         let run = |threads| {
             policy
@@ -929,6 +1033,7 @@ mod tests {
                 episodes: 9,
                 test_episodes: 0,
                 seed: 0,
+                policy: CertifiedPolicy::Sampled,
             },
             gamma: 0.99,
             uncertainty_head: true,
@@ -993,6 +1098,7 @@ mod tests {
                 episodes: 50,
                 test_episodes: 100,
                 seed: 0,
+                policy: CertifiedPolicy::Sampled,
             },
             gamma: 0.99,
             uncertainty_head: true,
@@ -1090,6 +1196,7 @@ mod tests {
                         episodes: n,
                         test_episodes: test_n,
                         seed: 0,
+                        policy: CertifiedPolicy::Sampled,
                     },
                     gamma: 0.99,
                     uncertainty_head: true,

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::certify::CertifiedLevel;
+use super::certify::{CertifiedLevel, CertifiedPolicy};
 use super::checkpoint::Checkpoint;
 use super::config::BackendKind;
 use super::conformal::interval;
@@ -125,12 +125,9 @@ pub enum IntervalSource {
     },
 }
 
-/// An alpha asked of a checkpoint that has no certified calibration: the training window's
-/// q-hat exists at the run's own alpha only.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error(
-    "alpha {0} can be served only from a certified calibration, and this checkpoint has none yet"
-)]
+/// An alpha asked of a checkpoint that has no certified calibration of the policy: the
+/// training window's q-hat exists at the run's own alpha only, for the sampled policy.
+#[derive(Debug, Clone, PartialEq)]
 pub struct UncertifiedAlpha(pub f64);
 
 /// A checkpoint loaded for inference, its networks on the host: a request's few rows cost
@@ -156,11 +153,13 @@ pub struct Predictor {
 
 impl Predictor {
     /// The serving policy: the certified calibration first, at any alpha (`certified` reads
-    /// it at one); without one, the training window's q-hat, at the run's own alpha only.
+    /// it at one); without one, the training window's q-hat, at the run's own alpha only, and
+    /// only for the sampled policy it was measured on (the greedy one then has no interval).
     pub fn interval_source(
         &self,
         certified: Option<impl FnOnce(f64) -> CertifiedLevel>,
         alpha: Option<f64>,
+        policy: CertifiedPolicy,
     ) -> Result<IntervalSource, UncertifiedAlpha> {
         match (certified, alpha) {
             (Some(level), alpha) => Ok(IntervalSource::Certified(level(
@@ -169,8 +168,10 @@ impl Predictor {
             (None, Some(alpha)) => Err(UncertifiedAlpha(alpha)),
             (None, None) => Ok(IntervalSource::Online {
                 alpha: self.alpha,
-                q_hat: self.online_q_hat,
-                n: self.online_n,
+                q_hat: self
+                    .online_q_hat
+                    .filter(|_| policy == CertifiedPolicy::Sampled),
+                n: self.online_n.filter(|_| policy == CertifiedPolicy::Sampled),
             }),
         }
     }
@@ -381,7 +382,12 @@ mod tests {
             median_width: None,
             coverage_at_95_confidence: None,
         };
-        let certified = |alpha| predictor.interval_source(Some(&level), alpha).unwrap();
+        let sampled = CertifiedPolicy::Sampled;
+        let certified = |alpha| {
+            predictor
+                .interval_source(Some(&level), alpha, sampled)
+                .unwrap()
+        };
         assert_eq!(
             certified(Some(0.05)),
             IntervalSource::Certified(level(0.05))
@@ -391,14 +397,28 @@ mod tests {
             IntervalSource::Certified(level(0.1)),
             "the run's alpha"
         );
-        let uncertified = predictor.interval_source(None::<fn(f64) -> CertifiedLevel>, Some(0.05));
+        let uncertified =
+            predictor.interval_source(None::<fn(f64) -> CertifiedLevel>, Some(0.05), sampled);
         assert_eq!(uncertified, Err(UncertifiedAlpha(0.05)));
         assert_eq!(
-            predictor.interval_source(None::<fn(f64) -> CertifiedLevel>, None),
+            predictor.interval_source(None::<fn(f64) -> CertifiedLevel>, None, sampled),
             Ok(IntervalSource::Online {
                 alpha: 0.1,
                 q_hat: predictor.online_q_hat,
                 n: predictor.online_n,
+            })
+        );
+        // The training window measured the sampled policy: the greedy one has no interval.
+        assert_eq!(
+            predictor.interval_source(
+                None::<fn(f64) -> CertifiedLevel>,
+                None,
+                CertifiedPolicy::Greedy
+            ),
+            Ok(IntervalSource::Online {
+                alpha: 0.1,
+                q_hat: None,
+                n: None,
             })
         );
     }

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use cp_ppo::agent::certify::{CertifyOptions, FrozenPolicy};
+use cp_ppo::agent::certify::{CertifiedPolicy, CertifyOptions, FrozenPolicy};
 use cp_ppo::agent::checkpoint::Checkpoint;
 use cp_ppo::agent::stop::StopSignal;
 
@@ -25,6 +25,10 @@ pub(super) struct CalibrateArgs {
     /// Seed of the episodes [default: the run's seed].
     #[arg(long)]
     seed: Option<u64>,
+    /// The policy to certify: `sampled` (as trained) or `greedy` (the deterministic action)
+    /// [default: sampled].
+    #[arg(long, value_parser = parse_policy)]
+    policy: Option<CertifiedPolicy>,
     /// Miscoverage rate to read the certification at [default: the run's alpha].
     #[arg(long)]
     alpha: Option<f64>,
@@ -45,7 +49,13 @@ pub(super) fn calibrate(args: CalibrateArgs) -> CliResult {
     let checkpoint =
         Checkpoint::from_bytes(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
     let config = checkpoint.config();
-    let options = CertifyOptions::asked(config, args.episodes, args.test_episodes, args.seed);
+    let options = CertifyOptions::asked(
+        config,
+        args.episodes,
+        args.test_episodes,
+        args.seed,
+        args.policy,
+    );
     let alpha = args.alpha.unwrap_or(config.alpha);
     if !(alpha > 0.0 && alpha < 1.0) {
         return Err(format!(
@@ -104,4 +114,8 @@ pub(super) fn calibrate(args: CalibrateArgs) -> CliResult {
         );
     }
     Ok(())
+}
+
+fn parse_policy(text: &str) -> Result<CertifiedPolicy, String> {
+    CertifiedPolicy::parse(text).ok_or_else(|| format!("'{text}' is not sampled or greedy"))
 }

@@ -13,7 +13,7 @@ use utoipa_axum::routes;
 use super::AppState;
 use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem, responses};
 use super::lookup::{check_alpha, find_job};
-use crate::agent::certify::{CertifiedLevel, CertifyOptions};
+use crate::agent::certify::{CertifiedLevel, CertifiedPolicy, CertifyOptions};
 use crate::agent::config::TrainConfig;
 use crate::store::calibrations::{CalibrationRecord, RequestedCalibration};
 use crate::store::jobs::JobId;
@@ -40,6 +40,9 @@ pub struct CalibrationRequest {
     // Every u64: not int64's range, which utoipa's format would state.
     #[schema(format = "uint64", minimum = 0, maximum = 18446744073709551615_u64)]
     pub seed: Option<u64>,
+    /// The policy to certify (default `sampled`): `greedy` certifies the interval of the
+    /// deterministic action `/predict` returns.
+    pub policy: Option<CertifiedPolicy>,
 }
 
 /// Certify a checkpoint of a job.
@@ -105,6 +108,7 @@ pub(super) fn certify_options(
         request.episodes,
         request.test_episodes,
         request.seed,
+        request.policy,
     );
     options.validate().map_err(ApiError::Unprocessable)?;
     crate::agent::config::horizon(config.gamma).map_err(ApiError::Unprocessable)?;

@@ -17,6 +17,7 @@ use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem, responses};
 use super::feedback::{Monitoring, monitoring};
 use super::lookup::page_limit;
 use super::predictor_cache::certification;
+use crate::agent::certify::CertifiedPolicy;
 use crate::store::Page;
 use crate::store::calibrations::CalibrationId;
 use crate::store::jobs::JobId;
@@ -139,13 +140,20 @@ pub struct ModelVersion {
     pub created_at: String,
     /// The aliases that point at it.
     pub aliases: Vec<String>,
-    /// The certified calibration its intervals are served from (the newest of its
-    /// checkpoint); None while it has none. Given by `GET /models/{name}` only.
-    #[schema(value_type = Option<i64>)]
-    pub calibration_id: Option<CalibrationId>,
-    /// How that calibration holds in use, from the realized returns fed back
-    /// (`POST /predictions/feedback`). Given by `GET /models/{name}` only.
-    pub monitoring: Option<Monitoring>,
+    /// The certified calibrations its intervals are served from, one per certified policy
+    /// (the newest of its checkpoint for each), with how each holds in use. Empty while it
+    /// has none; given by `GET /models/{name}` and by the registration only.
+    pub certified: Vec<VersionCalibration>,
+}
+
+/// The calibration that serves a version's intervals for one policy.
+#[derive(Debug, Deserialize, Serialize, ToSchema)]
+pub struct VersionCalibration {
+    pub policy: CertifiedPolicy,
+    #[schema(value_type = i64)]
+    pub calibration_id: CalibrationId,
+    /// How it holds in use, from the realized returns fed back (`POST /predictions/feedback`).
+    pub monitoring: Monitoring,
 }
 
 #[derive(Debug, Deserialize, Serialize, ToSchema)]
@@ -192,10 +200,34 @@ impl ModelVersion {
                 .filter(|a| a.version == version.version)
                 .map(|a| a.alias.clone())
                 .collect(),
-            calibration_id: None,
-            monitoring: None,
+            certified: Vec::new(),
         }
     }
+}
+
+/// The calibrations that serve a checkpoint, one per certified policy, with their monitoring.
+async fn version_calibrations(
+    state: &AppState,
+    job: JobId,
+    n: i64,
+) -> Result<Vec<VersionCalibration>, ApiError> {
+    let mut found = Vec::new();
+    for policy in [CertifiedPolicy::Sampled, CertifiedPolicy::Greedy] {
+        let Some(id) = state.store.certified_calibration_id(job, n, policy).await? else {
+            continue;
+        };
+        let Some(certified) = certification(state, id).await? else {
+            continue;
+        };
+        let alpha = state.store.calibration_alpha(id).await?;
+        let monitor = state.store.monitor(id).await?;
+        found.push(VersionCalibration {
+            policy,
+            calibration_id: id,
+            monitoring: monitoring(state, &certified, alpha, monitor).await?,
+        });
+    }
+    Ok(found)
 }
 
 async fn find_model(state: &AppState, name: &str) -> Result<ModelRecord, ApiError> {
@@ -305,18 +337,8 @@ pub async fn get_model(
 ) -> Result<axum::Json<Model>, ApiError> {
     let mut model = Model::new(find_model(&state, &name).await?);
     for version in &mut model.versions {
-        let id = state
-            .store
-            .certified_calibration_id(version.job_id, version.checkpoint)
-            .await?;
-        version.calibration_id = id;
-        let Some(id) = id else { continue };
-        let Some(certified) = certification(&state, id).await? else {
-            continue;
-        };
-        let alpha = state.store.calibration_alpha(id).await?;
-        let monitor = state.store.monitor(id).await?;
-        version.monitoring = Some(monitoring(&state, &certified, alpha, monitor).await?);
+        version.certified =
+            version_calibrations(&state, version.job_id, version.checkpoint).await?;
     }
     Ok(axum::Json(model))
 }
@@ -403,10 +425,7 @@ pub async fn create_version(
         }
     };
     let mut view = ModelVersion::new(&version, &[]);
-    view.calibration_id = state
-        .store
-        .certified_calibration_id(job, version.checkpoint_n)
-        .await?;
+    view.certified = version_calibrations(&state, job, version.checkpoint_n).await?;
     let location = format!("/models/{name}/versions/{}", version.version);
     Ok((
         StatusCode::CREATED,
@@ -554,6 +573,8 @@ pub struct Recalibration {
     /// draws (the seed is in the answer's record).
     #[schema(format = "uint64", minimum = 0, maximum = 18446744073709551615_u64)]
     pub seed: Option<u64>,
+    /// The policy to certify (default `sampled`).
+    pub policy: Option<CertifiedPolicy>,
 }
 
 /// A version by number (`3`) or by alias (`"champion"`).
@@ -613,6 +634,7 @@ pub async fn recalibrate(
         episodes: request.episodes,
         test_episodes: request.test_episodes,
         seed: Some(request.seed.unwrap_or_else(rand::random)),
+        policy: request.policy,
     };
     let options = certify_options(&state, &job.config, &asked)?;
     queue_calibration(&state, version.job_id, version.checkpoint_n, &options).await

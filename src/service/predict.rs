@@ -14,6 +14,7 @@ use super::feedback::PredictionToken;
 use super::lookup::{check_alpha, find_job};
 use super::models::{describe_reference, parse_reference};
 use super::predictor_cache::{certified, latest_checkpoint, model_version, predictor};
+use crate::agent::certify::CertifiedPolicy;
 use crate::agent::inference::{IntervalSource, Prediction};
 use crate::store::calibrations::CalibrationId;
 use crate::store::jobs::JobId;
@@ -49,6 +50,10 @@ pub struct PredictRequest {
     /// interval, said so, not an error.
     #[schema(min_items = 1, max_items = 16)]
     pub alphas: Option<Vec<f64>>,
+    /// The policy the intervals are for (default `sampled`): `greedy` serves the checkpoint's
+    /// certification of the deterministic `action` (`POST /jobs/{id}/calibrations` with
+    /// `policy: greedy`); without one there is no interval (`calibration.kind: none`).
+    pub policy: Option<CertifiedPolicy>,
 }
 
 #[derive(Debug, Deserialize, Serialize, ToSchema)]
@@ -59,6 +64,8 @@ pub struct PredictResponse {
     /// The job whose checkpoint answered.
     #[schema(value_type = i64)]
     pub job_id: JobId,
+    /// The policy the intervals are for.
+    pub policy: CertifiedPolicy,
     /// The checkpoint that answered.
     pub checkpoint: i64,
     /// How the intervals were calibrated.
@@ -81,9 +88,9 @@ pub struct ModelServed {
 }
 
 /// The response header that names what answered, as an RFC 8941 dictionary:
-/// `model="cartpole", version=3, job=12, checkpoint=5, calibration=7` (model and version when
-/// a model was asked, calibration when the intervals are certified), for a log or a proxy that
-/// does not read bodies.
+/// `model="cartpole", version=3, job=12, checkpoint=5, calibration=7, policy=sampled` (model and
+/// version when a model was asked, calibration when the intervals are certified), for a log or
+/// a proxy that does not read bodies.
 pub const SERVED_BY: &str = "served-by";
 
 /// Which calibration built the intervals of a response.
@@ -230,17 +237,15 @@ pub async fn predict(
             predictor.work(1)
         )));
     }
-    let certified = certified(&state, id, n).await?;
+    let policy = request.policy.unwrap_or_default();
+    let certified = certified(&state, id, n, policy).await?;
     let source = predictor
         .interval_source(
             certified.as_deref().map(|c| |alpha| c.level(alpha)),
             request.alpha,
+            policy,
         )
-        .map_err(|e| {
-            ApiError::Unprocessable(format!(
-                "{e}; certify it with POST /jobs/{{id}}/calibrations"
-            ))
-        })?;
+        .map_err(|e| uncertified(e.0, policy))?;
     // Every asked level from the same certification (the one of the intervals above).
     let levels = match (&request.alphas, &certified) {
         (None, _) => None,
@@ -252,12 +257,7 @@ pub async fn predict(
                 })
                 .collect::<Vec<_>>(),
         ),
-        (Some(alphas), None) => {
-            return Err(ApiError::Unprocessable(format!(
-                "{}; certify it with POST /jobs/{{id}}/calibrations",
-                crate::agent::inference::UncertifiedAlpha(alphas[0])
-            )));
-        }
+        (Some(alphas), None) => return Err(uncertified(alphas[0], policy)),
     };
     let calibration = CalibrationUsed::new(source, certified.map(|c| c.id));
     let q = calibration.q_hat;
@@ -293,16 +293,26 @@ pub async fn predict(
             );
         }
     }
-    let served_by = served_by(model.as_ref(), id, n, calibration.calibration_id);
+    let served_by = served_by(model.as_ref(), id, n, calibration.calibration_id, policy);
     let response = PredictResponse {
         model,
         job_id: id,
+        policy,
         checkpoint: n,
         calibration,
         predictions,
         levels,
     };
     Ok(([(SERVED_BY, served_by)], axum::Json(response)).into_response())
+}
+
+/// An alpha asked of a checkpoint without a certification of the policy.
+fn uncertified(alpha: f64, policy: CertifiedPolicy) -> ApiError {
+    ApiError::Unprocessable(format!(
+        "alpha {alpha} can be served only from a certified calibration, and this checkpoint has \
+         none of the {} policy yet; certify it with POST /jobs/{{id}}/calibrations",
+        policy.as_str()
+    ))
 }
 
 /// The checkpoint a request is answered from, and the model version it was asked by.
@@ -374,6 +384,7 @@ fn served_by(
     job: JobId,
     checkpoint: i64,
     calibration: Option<CalibrationId>,
+    policy: CertifiedPolicy,
 ) -> String {
     use std::fmt::Write;
     let mut value = String::new();
@@ -388,5 +399,6 @@ fn served_by(
     if let Some(calibration) = calibration {
         let _ = write!(value, ", calibration={calibration}");
     }
+    let _ = write!(value, ", policy={}", policy.as_str());
     value
 }

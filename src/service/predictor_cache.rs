@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use super::AppState;
 use super::error::ApiError;
 use super::lookup::{ensure_env_known, find_job};
-use crate::agent::certify::{Certification, CertifiedLevel, CertifiedQuantiles};
+use crate::agent::certify::{Certification, CertifiedLevel, CertifiedPolicy, CertifiedQuantiles};
 use crate::agent::checkpoint::Checkpoint;
 use crate::agent::inference::Predictor;
 use crate::store::StoreError;
@@ -73,7 +73,7 @@ impl Certified {
 pub struct PredictorCache {
     predictors: quick_cache::sync::Cache<(JobId, i64), Arc<Predictor>, PredictorBytes>,
     latest: Refreshed<JobId, i64>,
-    certified_id: Refreshed<(JobId, i64), CalibrationId>,
+    certified_id: Refreshed<(JobId, i64, CertifiedPolicy), CalibrationId>,
     certifications: quick_cache::sync::Cache<CalibrationId, Arc<Certified>>,
     models: Refreshed<(String, VersionSelector), ResolvedVersion>,
 }
@@ -256,17 +256,18 @@ pub(super) async fn model_version(
         .await
 }
 
-/// The newest certified calibration of checkpoint `n` of a job, if any.
+/// The newest certified calibration of checkpoint `n` of a job for `policy`, if any.
 pub(super) async fn certified(
     state: &AppState,
     job_id: JobId,
     n: i64,
+    policy: CertifiedPolicy,
 ) -> Result<Option<Arc<Certified>>, ApiError> {
     let cache = &state.predictors;
     let store = state.store.clone();
     let id = (cache.certified_id)
-        .get((job_id, n), || async move {
-            store.certified_calibration_id(job_id, n).await
+        .get((job_id, n, policy), || async move {
+            store.certified_calibration_id(job_id, n, policy).await
         })
         .await?;
     let Some(id) = id else {

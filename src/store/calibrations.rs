@@ -7,7 +7,9 @@ use sqlx::{Any, Row};
 use super::jobs::JobId;
 use super::queue::{self, Lease, TaskKind, Work};
 use super::{JobStatus, Store, StoreError, StoreEvent, parse_json, to_json};
-use crate::agent::certify::{Certification, CertifiedLevel, CertifyOptions, ConditionalCoverage};
+use crate::agent::certify::{
+    Certification, CertifiedLevel, CertifiedPolicy, CertifyOptions, ConditionalCoverage,
+};
 
 typed_id! {
     /// A calibration's id, the `calibrations` table's key.
@@ -75,7 +77,8 @@ impl CertificationSummary {
 macro_rules! calibration_columns {
     () => {
         "id, job_id, checkpoint_n, status, at_job_end, episodes, test_episodes, seed, \
-         episodes_done, error, attempts, created_at, started_at, finished_at, updated_at, summary"
+         episodes_done, error, attempts, created_at, started_at, finished_at, updated_at, summary, \
+         policy"
     };
 }
 
@@ -113,14 +116,15 @@ impl Store {
         }
         let existing: Option<CalibrationId> = sqlx::query_scalar(
             "SELECT id FROM calibrations WHERE job_id = $1 AND checkpoint_n = $2 AND episodes = $3 \
-             AND test_episodes = $4 AND seed = $5 AND status IN ('queued', 'running', 'succeeded') \
-             ORDER BY id DESC LIMIT 1",
+             AND test_episodes = $4 AND seed = $5 AND policy = $6 \
+             AND status IN ('queued', 'running', 'succeeded') ORDER BY id DESC LIMIT 1",
         )
         .bind(job_id)
         .bind(n)
         .bind(options.episodes as i64)
         .bind(options.test_episodes as i64)
         .bind(options.seed as i64)
+        .bind(options.policy.as_str())
         .fetch_optional(&mut *tx)
         .await?;
         let (id, created) = match existing {
@@ -249,24 +253,26 @@ impl Store {
         rows.into_iter().map(CalibrationRecord::try_from).collect()
     }
 
-    /// The id of the newest succeeded calibration of checkpoint `n` of a job: the one `/predict`
-    /// serves.
+    /// The id of the newest succeeded calibration of checkpoint `n` of a job for `policy`: the
+    /// one `/predict` serves.
     pub async fn certified_calibration_id(
         &self,
         job_id: JobId,
         n: i64,
+        policy: CertifiedPolicy,
     ) -> Result<Option<CalibrationId>, StoreError> {
         Ok(sqlx::query_scalar(
             "SELECT MAX(id) FROM calibrations WHERE job_id = $1 AND checkpoint_n = $2 \
-             AND status = 'succeeded'",
+             AND status = 'succeeded' AND policy = $3",
         )
         .bind(job_id)
         .bind(n)
+        .bind(policy.as_str())
         .fetch_one(&self.pool)
         .await?)
     }
 
-    /// The newest succeeded calibration of a job's latest checkpoint (what `GET /jobs/{id}`
+    /// The newest succeeded calibration of the sampled policy of a job's latest checkpoint (what `GET /jobs/{id}`
     /// shows), for many jobs in one query.
     pub async fn latest_certifications(
         &self,
@@ -285,7 +291,8 @@ impl Store {
                 "SELECT ",
                 calibration_columns!(),
                 " FROM calibrations WHERE id IN (SELECT MAX(c.id) FROM calibrations c \
-                 WHERE c.job_id IN ({}) AND c.status = 'succeeded' AND c.checkpoint_n = \
+                 WHERE c.job_id IN ({}) AND c.status = 'succeeded' AND c.policy = 'sampled' \
+                 AND c.checkpoint_n = \
                  (SELECT MAX(n) FROM checkpoints k WHERE k.job_id = c.job_id) GROUP BY c.job_id)"
             ),
             placeholders
@@ -341,13 +348,15 @@ pub(super) async fn own_certification(
     let existing = sqlx::query(
         "SELECT id, status FROM calibrations WHERE job_id = $1 AND checkpoint_n = $2 \
          AND at_job_end = 1 AND episodes = $3 AND test_episodes = $4 AND seed = $5 \
-         AND status IN ('queued', 'running', 'succeeded') ORDER BY id DESC LIMIT 1",
+         AND policy = $6 AND status IN ('queued', 'running', 'succeeded') \
+         ORDER BY id DESC LIMIT 1",
     )
     .bind(job_id)
     .bind(n)
     .bind(options.episodes as i64)
     .bind(options.test_episodes as i64)
     .bind(options.seed as i64)
+    .bind(options.policy.as_str())
     .fetch_optional(&mut **tx)
     .await?;
     match existing {
@@ -375,7 +384,8 @@ async fn insert_calibration(
 ) -> Result<CalibrationId, StoreError> {
     Ok(sqlx::query_scalar(concat!(
         "INSERT INTO calibrations (job_id, checkpoint_n, status, at_job_end, episodes, \
-         test_episodes, seed, created_at, updated_at) VALUES ($1, $2, 'queued', $3, $4, $5, $6, ",
+         test_episodes, seed, policy, created_at, updated_at) \
+         VALUES ($1, $2, 'queued', $3, $4, $5, $6, $7, ",
         now!(),
         ", ",
         now!(),
@@ -387,6 +397,7 @@ async fn insert_calibration(
     .bind(options.episodes as i64)
     .bind(options.test_episodes as i64)
     .bind(options.seed as i64)
+    .bind(options.policy.as_str())
     .fetch_one(&mut **tx)
     .await?)
 }
@@ -412,6 +423,7 @@ struct CalibrationRow {
     finished_at: Option<String>,
     updated_at: String,
     summary: Option<String>,
+    policy: String,
 }
 
 impl TryFrom<CalibrationRow> for CalibrationRecord {
@@ -428,6 +440,9 @@ impl TryFrom<CalibrationRow> for CalibrationRecord {
                 episodes: row.episodes as usize,
                 test_episodes: row.test_episodes as usize,
                 seed: row.seed as u64,
+                policy: CertifiedPolicy::parse(&row.policy).ok_or_else(|| {
+                    StoreError::Corrupt(format!("calibration {}: policy {}", row.id, row.policy))
+                })?,
             },
             episodes_done: row.episodes_done as u64,
             error: row.error,
@@ -469,5 +484,21 @@ mod tests {
             store.request_calibration(id, 2, &CERTIFY, 10).await,
             Err(StoreError::NoCheckpoint(job, 2)) if job == id
         ));
+        // The same episodes under the other policy are another certification, and each
+        // policy's is looked up apart.
+        let greedy = CertifyOptions {
+            policy: CertifiedPolicy::Greedy,
+            ..CERTIFY
+        };
+        let asked = store.request_calibration(id, 1, &greedy, 10).await.unwrap();
+        assert!(asked.created && asked.record.id != first.record.id);
+        assert_eq!(asked.record.options.policy, CertifiedPolicy::Greedy);
+        for policy in [CertifiedPolicy::Sampled, CertifiedPolicy::Greedy] {
+            assert_eq!(
+                store.certified_calibration_id(id, 1, policy).await.unwrap(),
+                None,
+                "none has succeeded"
+            );
+        }
     }
 }

@@ -588,6 +588,7 @@ pub(crate) mod testing {
         episodes: 10,
         test_episodes: 5,
         seed: 0,
+        policy: crate::agent::certify::CertifiedPolicy::Sampled,
     };
 
     pub(crate) fn checkpoint(step: u64) -> NewCheckpoint<'static> {

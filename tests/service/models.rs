@@ -71,10 +71,11 @@ async fn a_model_serves_its_versions_by_number_alias_and_newest() {
         (v2["version"].as_i64(), v2["checkpoint"].as_i64()),
         (Some(2), Some(4))
     );
-    assert!(
-        v2["calibration_id"].is_i64(),
-        "the job certified its final checkpoint"
+    assert_eq!(
+        v2["certified"][0]["policy"], "sampled",
+        "the job certified its final checkpoint: {v2}"
     );
+    assert!(v2["certified"][0]["calibration_id"].is_i64());
     assert_problem(
         t.post(
             "/models/cartpole/versions",
@@ -132,7 +133,8 @@ async fn a_model_serves_its_versions_by_number_alias_and_newest() {
     assert_eq!(
         header,
         format!(
-            "model=\"cartpole\", version=2, job={job}, checkpoint=4, calibration={calibration}"
+            "model=\"cartpole\", version=2, job={job}, checkpoint=4, calibration={calibration}, \
+             policy=sampled"
         )
     );
     let by_job: Value = t
@@ -168,7 +170,7 @@ async fn a_model_serves_its_versions_by_number_alias_and_newest() {
     );
     assert_eq!(
         header,
-        format!("model=\"cartpole\", version=1, job={job}, checkpoint=1")
+        format!("model=\"cartpole\", version=1, job={job}, checkpoint=1, policy=sampled")
     );
 
     // A moved alias serves its new version within a quarter of a second.
@@ -232,8 +234,74 @@ async fn a_model_serves_its_versions_by_number_alias_and_newest() {
     assert_eq!(model["aliases"][0]["alias"], "champion");
     assert_eq!(model["aliases"][0]["version"], 2);
     assert_eq!(model["versions"][1]["aliases"], json!(["champion"]));
-    assert_eq!(model["versions"][1]["calibration_id"], calibration);
-    assert!(model["versions"][0]["calibration_id"].is_null());
+    assert_eq!(
+        model["versions"][1]["certified"][0]["calibration_id"],
+        calibration
+    );
+    assert_eq!(model["versions"][0]["certified"], json!([]));
+
+    // The greedy policy: no interval until it is certified, then its own, at several levels.
+    let greedy = json!({"model": "cartpole@champion", "policy": "greedy", "states": [STATE]});
+    let answer: Value = t.post("/predict", &greedy).await.json().await.unwrap();
+    assert_eq!(answer["policy"], "greedy");
+    assert_eq!(answer["calibration"]["kind"], "none", "{answer}");
+    assert!(answer["predictions"][0]["lower"].is_null());
+    assert_problem(
+        t.post(
+            "/predict",
+            &json!({"model": "cartpole", "policy": "greedy", "alpha": 0.2, "states": [STATE]}),
+        )
+        .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "none of the greedy policy",
+    )
+    .await;
+    let r = t
+        .post(
+            "/models/cartpole/recalibrate",
+            &json!({"version": "champion", "policy": "greedy", "episodes": 200, "test_episodes": 100}),
+        )
+        .await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let record: Value = r.json().await.unwrap();
+    assert_eq!(record["policy"], "greedy");
+    let model = t
+        .poll("/models/cartpole", Duration::from_secs(60), |m| {
+            m["versions"][1]["certified"].as_array().unwrap().len() == 2
+        })
+        .await;
+    let greedy_calibration = &model["versions"][1]["certified"][1];
+    assert_eq!(greedy_calibration["policy"], "greedy");
+    assert_eq!(greedy_calibration["calibration_id"], record["id"]);
+    let start = std::time::Instant::now();
+    let answer = loop {
+        let body = json!({"model": "cartpole@champion", "policy": "greedy", "states": [STATE],
+                          "alphas": [0.05, 0.2]});
+        let answer: Value = t.post("/predict", &body).await.json().await.unwrap();
+        if answer["calibration"]["kind"] == "certified" {
+            break answer;
+        }
+        assert!(start.elapsed() < Duration::from_secs(5), "{answer}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    assert_eq!(answer["calibration"]["calibration_id"], record["id"]);
+    assert_eq!(answer["levels"][0]["calibration_id"], record["id"]);
+    let intervals = &answer["predictions"][0]["intervals"];
+    assert!(intervals[0]["lower"].as_f64() <= intervals[1]["lower"].as_f64());
+    assert!(intervals[1]["upper"].as_f64() <= intervals[0]["upper"].as_f64());
+    let sampled: Value = t
+        .post(
+            "/predict",
+            &json!({"model": "cartpole@champion", "states": [STATE]}),
+        )
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(
+        sampled["calibration"]["calibration_id"], calibration,
+        "each policy its own"
+    );
     let list: Value = t.get("/models").await.json().await.unwrap();
     assert_eq!(list["models"][0]["name"], "cartpole");
 

@@ -3,7 +3,7 @@
 //! raise no alarm; returns drawn under another gravity raise it, and a recalibration starts the
 //! monitoring again. Fixed seeds: the same run every time on one machine.
 
-use cp_ppo::agent::certify::FrozenPolicy;
+use cp_ppo::agent::certify::{CertifiedPolicy, FrozenPolicy};
 use cp_ppo::agent::checkpoint::Checkpoint;
 use cp_ppo::service::ServiceConfig;
 use reqwest::StatusCode;
@@ -85,7 +85,7 @@ async fn feedback_from_a_drifted_world_raises_the_alarm_and_the_certified_world_
         .json()
         .await
         .unwrap();
-    let first_calibration = version["calibration_id"].as_i64().unwrap();
+    let first_calibration = version["certified"][0]["calibration_id"].as_i64().unwrap();
     let bytes = t
         .get(&format!(
             "/jobs/{job}/checkpoints/{}",
@@ -98,7 +98,9 @@ async fn feedback_from_a_drifted_world_raises_the_alarm_and_the_certified_world_
     let policy = FrozenPolicy::from_checkpoint(&Checkpoint::from_bytes(&bytes).unwrap()).unwrap();
 
     // The certified world, on episodes the certification did not play (its seed is the job's).
-    let same = policy.realized_returns(None, 300, 1_000_003).unwrap();
+    let same = policy
+        .realized_returns(None, 300, 1_000_003, CertifiedPolicy::Sampled)
+        .unwrap();
     let monitor = feed_back(&t, &same).await;
     assert_eq!(monitor["calibration_id"], first_calibration);
     assert_eq!(monitor["n"], 300);
@@ -166,7 +168,7 @@ async fn feedback_from_a_drifted_world_raises_the_alarm_and_the_certified_world_
         .await;
     }
     let model: Value = t.get("/models/pendulum").await.json().await.unwrap();
-    assert_eq!(model["versions"][0]["monitoring"]["n"], 301);
+    assert_eq!(model["versions"][0]["certified"][0]["monitoring"]["n"], 301);
 
     // Recalibrated, the version serves a new certification, and its monitoring starts again.
     let r = t
@@ -178,16 +180,19 @@ async fn feedback_from_a_drifted_world_raises_the_alarm_and_the_certified_world_
     assert_ne!(second_calibration, first_calibration);
     let model = t
         .poll("/models/pendulum", Duration::from_secs(120), |m| {
-            m["versions"][0]["calibration_id"] == second_calibration
+            m["versions"][0]["certified"][0]["calibration_id"] == second_calibration
         })
         .await;
-    assert_eq!(model["versions"][0]["monitoring"]["n"], 0);
-    assert_eq!(model["versions"][0]["monitoring"]["martingale"], 1.0);
+    assert_eq!(model["versions"][0]["certified"][0]["monitoring"]["n"], 0);
+    assert_eq!(
+        model["versions"][0]["certified"][0]["monitoring"]["martingale"],
+        1.0
+    );
 
     // Half the gravity: the returns are not the certified world's.
     let weaker = json!({"g": 5.0});
     let drifted = policy
-        .realized_returns(weaker.as_object(), 300, 2_000_003)
+        .realized_returns(weaker.as_object(), 300, 2_000_003, CertifiedPolicy::Sampled)
         .unwrap();
     // The certification /predict serves moves to the new one within a quarter of a second.
     t.poll_predict_until_calibration(second_calibration).await;
@@ -200,6 +205,9 @@ async fn feedback_from_a_drifted_world_raises_the_alarm_and_the_certified_world_
         "{monitor}"
     );
     let model: Value = t.get("/models/pendulum").await.json().await.unwrap();
-    assert_eq!(model["versions"][0]["monitoring"]["alarm"], true);
+    assert_eq!(
+        model["versions"][0]["certified"][0]["monitoring"]["alarm"],
+        true
+    );
     t.server.stop().await;
 }

@@ -153,6 +153,7 @@ def test_a_named_model_answers_by_alias_and_takes_feedback(client: Client) -> No
     from cp_ppo_client.api.predict import post_feedback
     from cp_ppo_client.models import (
         AliasTarget,
+        CertifiedPolicy,
         FeedbackItem,
         FeedbackRequest,
         NewModel,
@@ -164,7 +165,7 @@ def test_a_named_model_answers_by_alias_and_takes_feedback(client: Client) -> No
     assert final.status == JobStatus.SUCCEEDED
     assert create_model.sync_detailed(client=client, body=NewModel(name="py-cartpole")).status_code == 201
     version = create_model_version.sync("py-cartpole", client=client, body=NewVersion(job_id=job.id))
-    assert version.version == 1 and version.calibration_id is not None
+    assert version.version == 1 and version.certified[0].policy == CertifiedPolicy.SAMPLED
     moved = set_model_alias.sync("py-cartpole", "champion", client=client, body=AliasTarget(version=1))
     assert moved.previous is None
 
@@ -185,5 +186,5 @@ def test_a_named_model_answers_by_alias_and_takes_feedback(client: Client) -> No
     )
     assert taken.accepted == 1 and taken.monitors[0].n == 1 and taken.monitors[0].coverage == 1.0
     model = get_model.sync("py-cartpole", client=client)
-    assert model.versions[0].aliases == ["champion"] and model.versions[0].monitoring.n == 1
-    assert model.versions[0].monitoring.alarm is False
+    monitoring = model.versions[0].certified[0].monitoring
+    assert model.versions[0].aliases == ["champion"] and monitoring.n == 1 and monitoring.alarm is False

@@ -703,6 +703,7 @@ export interface components {
              * @description Seed of the episodes (default: the job's seed).
              */
             seed?: number | null;
+            policy?: components["schemas"]["CertifiedPolicy"] | null;
         };
         /**
          * @description Which tuples of the stream form the calibration set.
@@ -803,7 +804,13 @@ export interface components {
              */
             coverage_at_95_confidence?: number | null;
         };
-        /** @description How many episodes to run, and from which seed. */
+        /**
+         * @description Which policy a certification plays, and so what its interval is for: G(s) when the episode
+         *     continues from s under that policy.
+         * @enum {string}
+         */
+        CertifiedPolicy: "sampled" | "greedy";
+        /** @description How many episodes to run, from which seed, and under which policy. */
         CertifyOptions: {
             /** @description Calibration episodes M_cal (one state each). */
             episodes: number;
@@ -814,6 +821,11 @@ export interface components {
              * @description Seeds every episode's env reset and action draws; any seed, independent of training's.
              */
             seed: number;
+            /**
+             * @description The policy the episodes are played with, and so the policy the intervals are for.
+             *     Certifications stored before it was kept are `sampled`.
+             */
+            policy?: components["schemas"]["CertifiedPolicy"];
         };
         /** @description A checkpoint's metadata (the blob is fetched separately). */
         CheckpointInfo: {
@@ -1349,12 +1361,11 @@ export interface components {
             /** @description The aliases that point at it. */
             aliases: string[];
             /**
-             * Format: int64
-             * @description The certified calibration its intervals are served from (the newest of its
-             *     checkpoint); None while it has none. Given by `GET /models/{name}` only.
+             * @description The certified calibrations its intervals are served from, one per certified policy
+             *     (the newest of its checkpoint for each), with how each holds in use. Empty while it
+             *     has none; given by `GET /models/{name}` and by the registration only.
              */
-            calibration_id?: number | null;
-            monitoring?: components["schemas"]["Monitoring"] | null;
+            certified: components["schemas"]["VersionCalibration"][];
         };
         /**
          * @description How a certified calibration holds in use: the coverage of the realized returns that were
@@ -1511,6 +1522,7 @@ export interface components {
              *     interval, said so, not an error.
              */
             alphas?: number[] | null;
+            policy?: components["schemas"]["CertifiedPolicy"] | null;
         };
         PredictResponse: {
             model?: components["schemas"]["ModelServed"] | null;
@@ -1519,6 +1531,8 @@ export interface components {
              * @description The job whose checkpoint answered.
              */
             job_id: number;
+            /** @description The policy the intervals are for. */
+            policy: components["schemas"]["CertifiedPolicy"];
             /**
              * Format: int64
              * @description The checkpoint that answered.
@@ -1597,6 +1611,7 @@ export interface components {
              *     draws (the seed is in the answer's record).
              */
             seed?: number | null;
+            policy?: components["schemas"]["CertifiedPolicy"] | null;
         };
         /** @description A remote env to register. */
         RegisterEnv: {
@@ -1939,6 +1954,14 @@ export interface components {
              *     stream, the run's own first.
              */
             calibrations?: components["schemas"]["CalibrationReport"][];
+        };
+        /** @description The calibration that serves a version's intervals for one policy. */
+        VersionCalibration: {
+            policy: components["schemas"]["CertifiedPolicy"];
+            /** Format: int64 */
+            calibration_id: number;
+            /** @description How it holds in use, from the realized returns fed back (`POST /predictions/feedback`). */
+            monitoring: components["schemas"]["Monitoring"];
         };
         /** @description A version by number (`3`) or by alias (`"champion"`). */
         VersionOrAlias: number | string;

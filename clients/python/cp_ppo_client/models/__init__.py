@@ -16,6 +16,7 @@ from .calibration_used import CalibrationUsed
 from .calibration_view import CalibrationView
 from .certification_summary import CertificationSummary
 from .certified_level import CertifiedLevel
+from .certified_policy import CertifiedPolicy
 from .certify_options import CertifyOptions
 from .checkpoint_info import CheckpointInfo
 from .comparison import Comparison
@@ -86,6 +87,7 @@ from .sweep_variant_fields import SweepVariantFields
 from .train_config import TrainConfig
 from .train_config_env_options import TrainConfigEnvOptions
 from .train_result import TrainResult
+from .version_calibration import VersionCalibration
 from .wire_space_type_0 import WireSpaceType0
 from .wire_space_type_0_type import WireSpaceType0Type
 from .wire_space_type_1 import WireSpaceType1
@@ -110,6 +112,7 @@ __all__ = (
     "CalibrationView",
     "CertificationSummary",
     "CertifiedLevel",
+    "CertifiedPolicy",
     "CertifyOptions",
     "CheckpointInfo",
     "Comparison",
@@ -180,6 +183,7 @@ __all__ = (
     "TrainConfig",
     "TrainConfigEnvOptions",
     "TrainResult",
+    "VersionCalibration",
     "WireSpaceType0",
     "WireSpaceType0Type",
     "WireSpaceType1",

@@ -6,6 +6,7 @@ from typing import TYPE_CHECKING, Any, Self, TypeVar, cast
 from attrs import define as _attrs_define
 from attrs import field as _attrs_field
 
+from ..models.certified_policy import CertifiedPolicy
 from ..models.job_status import JobStatus
 from ..types import UNSET, Unset
 
@@ -35,6 +36,9 @@ class CalibrationRecord:
             attempts (int):
             created_at (str):
             updated_at (str):
+            policy (CertifiedPolicy | Unset): Which policy a certification plays, and so what its interval is for: G(s) when
+                the episode
+                continues from s under that policy.
             error (None | str | Unset):
             started_at (None | str | Unset):
             finished_at (None | str | Unset):
@@ -53,6 +57,7 @@ class CalibrationRecord:
     attempts: int
     created_at: str
     updated_at: str
+    policy: CertifiedPolicy | Unset = UNSET
     error: None | str | Unset = UNSET
     started_at: None | str | Unset = UNSET
     finished_at: None | str | Unset = UNSET
@@ -85,6 +90,10 @@ class CalibrationRecord:
         created_at = self.created_at
 
         updated_at = self.updated_at
+
+        policy: str | Unset = UNSET
+        if not isinstance(self.policy, Unset):
+            policy = self.policy.value
 
         error: None | str | Unset
         if isinstance(self.error, Unset):
@@ -130,6 +139,8 @@ class CalibrationRecord:
                 "updated_at": updated_at,
             }
         )
+        if policy is not UNSET:
+            field_dict["policy"] = policy
         if error is not UNSET:
             field_dict["error"] = error
         if started_at is not UNSET:
@@ -169,6 +180,13 @@ class CalibrationRecord:
         created_at = d.pop("created_at")
 
         updated_at = d.pop("updated_at")
+
+        _policy = d.pop("policy", UNSET)
+        policy: CertifiedPolicy | Unset
+        if isinstance(_policy, Unset):
+            policy = UNSET
+        else:
+            policy = CertifiedPolicy(_policy)
 
         def _parse_error(data: object) -> None | str | Unset:
             if data is None:
@@ -227,6 +245,7 @@ class CalibrationRecord:
             attempts=attempts,
             created_at=created_at,
             updated_at=updated_at,
+            policy=policy,
             error=error,
             started_at=started_at,
             finished_at=finished_at,

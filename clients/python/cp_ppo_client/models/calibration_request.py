@@ -5,6 +5,7 @@ from typing import Any, Self, TypeVar, cast
 
 from attrs import define as _attrs_define
 
+from ..models.certified_policy import CertifiedPolicy
 from ..types import UNSET, Unset
 
 T = TypeVar("T", bound="CalibrationRequest")
@@ -22,12 +23,14 @@ class CalibrationRequest:
         test_episodes (int | None | Unset): Test episodes M_test, 0 to 100000 (default: the job's
             `certify_test_episodes`).
         seed (int | None | Unset): Seed of the episodes (default: the job's seed).
+        policy (CertifiedPolicy | None | Unset):
     """
 
     checkpoint: int | None | Unset = UNSET
     episodes: int | None | Unset = UNSET
     test_episodes: int | None | Unset = UNSET
     seed: int | None | Unset = UNSET
+    policy: CertifiedPolicy | None | Unset = UNSET
 
     def to_dict(self) -> dict[str, Any]:
         checkpoint: int | None | Unset
@@ -54,6 +57,14 @@ class CalibrationRequest:
         else:
             seed = self.seed
 
+        policy: None | str | Unset
+        if isinstance(self.policy, Unset):
+            policy = UNSET
+        elif isinstance(self.policy, CertifiedPolicy):
+            policy = self.policy.value
+        else:
+            policy = self.policy
+
         field_dict: dict[str, Any] = {}
 
         field_dict.update({})
@@ -65,6 +76,8 @@ class CalibrationRequest:
             field_dict["test_episodes"] = test_episodes
         if seed is not UNSET:
             field_dict["seed"] = seed
+        if policy is not UNSET:
+            field_dict["policy"] = policy
 
         return field_dict
 
@@ -108,11 +121,29 @@ class CalibrationRequest:
 
         seed = _parse_seed(d.pop("seed", UNSET))
 
+        def _parse_policy(data: object) -> CertifiedPolicy | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            try:
+                if not isinstance(data, str):
+                    raise TypeError()
+                policy_type_0 = CertifiedPolicy(data)
+
+                return policy_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            return cast(CertifiedPolicy | None | Unset, data)
+
+        policy = _parse_policy(d.pop("policy", UNSET))
+
         calibration_request = cls(
             checkpoint=checkpoint,
             episodes=episodes,
             test_episodes=test_episodes,
             seed=seed,
+            policy=policy,
         )
 
         return calibration_request

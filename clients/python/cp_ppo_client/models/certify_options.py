@@ -6,22 +6,29 @@ from typing import Any, Self, TypeVar
 from attrs import define as _attrs_define
 from attrs import field as _attrs_field
 
+from ..models.certified_policy import CertifiedPolicy
+from ..types import UNSET, Unset
+
 T = TypeVar("T", bound="CertifyOptions")
 
 
 @_attrs_define
 class CertifyOptions:
-    """How many episodes to run, and from which seed.
+    """How many episodes to run, from which seed, and under which policy.
 
     Attributes:
         episodes (int): Calibration episodes M_cal (one state each).
         test_episodes (int): Held-out test episodes M_test that measure the coverage.
         seed (int): Seeds every episode's env reset and action draws; any seed, independent of training's.
+        policy (CertifiedPolicy | Unset): Which policy a certification plays, and so what its interval is for: G(s) when
+            the episode
+            continues from s under that policy.
     """
 
     episodes: int
     test_episodes: int
     seed: int
+    policy: CertifiedPolicy | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -30,6 +37,10 @@ class CertifyOptions:
         test_episodes = self.test_episodes
 
         seed = self.seed
+
+        policy: str | Unset = UNSET
+        if not isinstance(self.policy, Unset):
+            policy = self.policy.value
 
         field_dict: dict[str, Any] = {}
         field_dict.update(self.additional_properties)
@@ -40,6 +51,8 @@ class CertifyOptions:
                 "seed": seed,
             }
         )
+        if policy is not UNSET:
+            field_dict["policy"] = policy
 
         return field_dict
 
@@ -52,10 +65,18 @@ class CertifyOptions:
 
         seed = d.pop("seed")
 
+        _policy = d.pop("policy", UNSET)
+        policy: CertifiedPolicy | Unset
+        if isinstance(_policy, Unset):
+            policy = UNSET
+        else:
+            policy = CertifiedPolicy(_policy)
+
         certify_options = cls(
             episodes=episodes,
             test_episodes=test_episodes,
             seed=seed,
+            policy=policy,
         )
 
         certify_options.additional_properties = d

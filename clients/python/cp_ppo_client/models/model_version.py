@@ -6,10 +6,8 @@ from typing import TYPE_CHECKING, Any, Self, TypeVar, cast
 from attrs import define as _attrs_define
 from attrs import field as _attrs_field
 
-from ..types import UNSET, Unset
-
 if TYPE_CHECKING:
-    from ..models.monitoring import Monitoring
+    from ..models.version_calibration import VersionCalibration
 
 
 T = TypeVar("T", bound="ModelVersion")
@@ -24,9 +22,10 @@ class ModelVersion:
         checkpoint (int):
         created_at (str):
         aliases (list[str]): The aliases that point at it.
-        calibration_id (int | None | Unset): The certified calibration its intervals are served from (the newest of its
-            checkpoint); None while it has none. Given by `GET /models/{name}` only.
-        monitoring (Monitoring | None | Unset):
+        certified (list[VersionCalibration]): The certified calibrations its intervals are served from, one per
+            certified policy
+            (the newest of its checkpoint for each), with how each holds in use. Empty while it
+            has none; given by `GET /models/{name}` and by the registration only.
     """
 
     version: int
@@ -34,13 +33,10 @@ class ModelVersion:
     checkpoint: int
     created_at: str
     aliases: list[str]
-    calibration_id: int | None | Unset = UNSET
-    monitoring: Monitoring | None | Unset = UNSET
+    certified: list[VersionCalibration]
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        from ..models.monitoring import Monitoring
-
         version = self.version
 
         job_id = self.job_id
@@ -51,19 +47,10 @@ class ModelVersion:
 
         aliases = self.aliases
 
-        calibration_id: int | None | Unset
-        if isinstance(self.calibration_id, Unset):
-            calibration_id = UNSET
-        else:
-            calibration_id = self.calibration_id
-
-        monitoring: dict[str, Any] | None | Unset
-        if isinstance(self.monitoring, Unset):
-            monitoring = UNSET
-        elif isinstance(self.monitoring, Monitoring):
-            monitoring = self.monitoring.to_dict()
-        else:
-            monitoring = self.monitoring
+        certified = []
+        for certified_item_data in self.certified:
+            certified_item = certified_item_data.to_dict()
+            certified.append(certified_item)
 
         field_dict: dict[str, Any] = {}
         field_dict.update(self.additional_properties)
@@ -74,18 +61,15 @@ class ModelVersion:
                 "checkpoint": checkpoint,
                 "created_at": created_at,
                 "aliases": aliases,
+                "certified": certified,
             }
         )
-        if calibration_id is not UNSET:
-            field_dict["calibration_id"] = calibration_id
-        if monitoring is not UNSET:
-            field_dict["monitoring"] = monitoring
 
         return field_dict
 
     @classmethod
     def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
-        from ..models.monitoring import Monitoring
+        from ..models.version_calibration import VersionCalibration
 
         d = dict(src_dict)
         version = d.pop("version")
@@ -98,31 +82,12 @@ class ModelVersion:
 
         aliases = cast(list[str], d.pop("aliases"))
 
-        def _parse_calibration_id(data: object) -> int | None | Unset:
-            if data is None:
-                return data
-            if isinstance(data, Unset):
-                return data
-            return cast(int | None | Unset, data)
+        certified = []
+        _certified = d.pop("certified")
+        for certified_item_data in _certified:
+            certified_item = VersionCalibration.from_dict(certified_item_data)
 
-        calibration_id = _parse_calibration_id(d.pop("calibration_id", UNSET))
-
-        def _parse_monitoring(data: object) -> Monitoring | None | Unset:
-            if data is None:
-                return data
-            if isinstance(data, Unset):
-                return data
-            try:
-                if not isinstance(data, dict):
-                    raise TypeError()
-                monitoring_type_0 = Monitoring.from_dict(data)
-
-                return monitoring_type_0
-            except (TypeError, ValueError, AttributeError, KeyError):
-                pass
-            return cast(Monitoring | None | Unset, data)
-
-        monitoring = _parse_monitoring(d.pop("monitoring", UNSET))
+            certified.append(certified_item)
 
         model_version = cls(
             version=version,
@@ -130,8 +95,7 @@ class ModelVersion:
             checkpoint=checkpoint,
             created_at=created_at,
             aliases=aliases,
-            calibration_id=calibration_id,
-            monitoring=monitoring,
+            certified=certified,
         )
 
         model_version.additional_properties = d

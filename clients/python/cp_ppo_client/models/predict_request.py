@@ -5,6 +5,7 @@ from typing import Any, Self, TypeVar, cast
 
 from attrs import define as _attrs_define
 
+from ..models.certified_policy import CertifiedPolicy
 from ..types import UNSET, Unset
 
 T = TypeVar("T", bound="PredictRequest")
@@ -28,6 +29,7 @@ class PredictRequest:
             also has `intervals`, one per rate in this order, each served exactly from the
             certified calibration (a 422 without one). A rate below 1/(n + 1) gives an unbounded
             interval, said so, not an error.
+        policy (CertifiedPolicy | None | Unset):
     """
 
     states: list[list[float]]
@@ -36,6 +38,7 @@ class PredictRequest:
     checkpoint: int | None | Unset = UNSET
     alpha: float | None | Unset = UNSET
     alphas: list[float] | None | Unset = UNSET
+    policy: CertifiedPolicy | None | Unset = UNSET
 
     def to_dict(self) -> dict[str, Any]:
         states = []
@@ -77,6 +80,14 @@ class PredictRequest:
         else:
             alphas = self.alphas
 
+        policy: None | str | Unset
+        if isinstance(self.policy, Unset):
+            policy = UNSET
+        elif isinstance(self.policy, CertifiedPolicy):
+            policy = self.policy.value
+        else:
+            policy = self.policy
+
         field_dict: dict[str, Any] = {}
 
         field_dict.update(
@@ -94,6 +105,8 @@ class PredictRequest:
             field_dict["alpha"] = alpha
         if alphas is not UNSET:
             field_dict["alphas"] = alphas
+        if policy is not UNSET:
+            field_dict["policy"] = policy
 
         return field_dict
 
@@ -160,6 +173,23 @@ class PredictRequest:
 
         alphas = _parse_alphas(d.pop("alphas", UNSET))
 
+        def _parse_policy(data: object) -> CertifiedPolicy | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            try:
+                if not isinstance(data, str):
+                    raise TypeError()
+                policy_type_0 = CertifiedPolicy(data)
+
+                return policy_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            return cast(CertifiedPolicy | None | Unset, data)
+
+        policy = _parse_policy(d.pop("policy", UNSET))
+
         predict_request = cls(
             states=states,
             job_id=job_id,
@@ -167,6 +197,7 @@ class PredictRequest:
             checkpoint=checkpoint,
             alpha=alpha,
             alphas=alphas,
+            policy=policy,
         )
 
         return predict_request

@@ -6,6 +6,7 @@ from typing import TYPE_CHECKING, Any, Self, TypeVar, cast
 from attrs import define as _attrs_define
 from attrs import field as _attrs_field
 
+from ..models.certified_policy import CertifiedPolicy
 from ..types import UNSET, Unset
 
 if TYPE_CHECKING:
@@ -22,6 +23,9 @@ class PredictResponse:
     """
     Attributes:
         job_id (int): The job whose checkpoint answered.
+        policy (CertifiedPolicy): Which policy a certification plays, and so what its interval is for: G(s) when the
+            episode
+            continues from s under that policy.
         checkpoint (int): The checkpoint that answered.
         calibration (CalibrationUsed): The calibration behind a response's intervals.
         predictions (list[Prediction]): One prediction per posted state, in order.
@@ -32,6 +36,7 @@ class PredictResponse:
     """
 
     job_id: int
+    policy: CertifiedPolicy
     checkpoint: int
     calibration: CalibrationUsed
     predictions: list[Prediction]
@@ -43,6 +48,8 @@ class PredictResponse:
         from ..models.model_served import ModelServed
 
         job_id = self.job_id
+
+        policy = self.policy.value
 
         checkpoint = self.checkpoint
 
@@ -78,6 +85,7 @@ class PredictResponse:
         field_dict.update(
             {
                 "job_id": job_id,
+                "policy": policy,
                 "checkpoint": checkpoint,
                 "calibration": calibration,
                 "predictions": predictions,
@@ -98,6 +106,8 @@ class PredictResponse:
 
         d = dict(src_dict)
         job_id = d.pop("job_id")
+
+        policy = CertifiedPolicy(d.pop("policy"))
 
         checkpoint = d.pop("checkpoint")
 
@@ -153,6 +163,7 @@ class PredictResponse:
 
         predict_response = cls(
             job_id=job_id,
+            policy=policy,
             checkpoint=checkpoint,
             calibration=calibration,
             predictions=predictions,

@@ -5,6 +5,7 @@ from typing import Any, Self, TypeVar, cast
 
 from attrs import define as _attrs_define
 
+from ..models.certified_policy import CertifiedPolicy
 from ..types import UNSET, Unset
 
 T = TypeVar("T", bound="Recalibration")
@@ -20,12 +21,14 @@ class Recalibration:
         test_episodes (int | None | Unset): Test episodes, 0 to 100000 (default: the job's `certify_test_episodes`).
         seed (int | None | Unset): Seed of the episodes; a fresh random one when omitted, so that the episodes are new
             draws (the seed is in the answer's record).
+        policy (CertifiedPolicy | None | Unset):
     """
 
     version: int | None | str | Unset = UNSET
     episodes: int | None | Unset = UNSET
     test_episodes: int | None | Unset = UNSET
     seed: int | None | Unset = UNSET
+    policy: CertifiedPolicy | None | Unset = UNSET
 
     def to_dict(self) -> dict[str, Any]:
         version: int | None | str | Unset
@@ -52,6 +55,14 @@ class Recalibration:
         else:
             seed = self.seed
 
+        policy: None | str | Unset
+        if isinstance(self.policy, Unset):
+            policy = UNSET
+        elif isinstance(self.policy, CertifiedPolicy):
+            policy = self.policy.value
+        else:
+            policy = self.policy
+
         field_dict: dict[str, Any] = {}
 
         field_dict.update({})
@@ -63,6 +74,8 @@ class Recalibration:
             field_dict["test_episodes"] = test_episodes
         if seed is not UNSET:
             field_dict["seed"] = seed
+        if policy is not UNSET:
+            field_dict["policy"] = policy
 
         return field_dict
 
@@ -106,11 +119,29 @@ class Recalibration:
 
         seed = _parse_seed(d.pop("seed", UNSET))
 
+        def _parse_policy(data: object) -> CertifiedPolicy | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            try:
+                if not isinstance(data, str):
+                    raise TypeError()
+                policy_type_0 = CertifiedPolicy(data)
+
+                return policy_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            return cast(CertifiedPolicy | None | Unset, data)
+
+        policy = _parse_policy(d.pop("policy", UNSET))
+
         recalibration = cls(
             version=version,
             episodes=episodes,
             test_episodes=test_episodes,
             seed=seed,
+            policy=policy,
         )
 
         return recalibration

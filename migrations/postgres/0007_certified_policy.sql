@@ -1,0 +1,3 @@
+-- As migrations/sqlite/0010_certified_policy.sql.
+ALTER TABLE calibrations ADD COLUMN policy TEXT NOT NULL DEFAULT 'sampled'
+    CHECK (policy IN ('sampled', 'greedy'));
