@@ -184,6 +184,10 @@ pub struct Certification {
     /// `seconds` that is the env's own speed (0 in certifications stored before it was kept).
     #[serde(default)]
     pub env_seconds: f64,
+    /// The largest reward magnitude of every step played, continuations included (None in
+    /// certifications stored before it was kept).
+    #[serde(default)]
+    pub max_abs_reward: Option<f64>,
 }
 
 /// A certification read at one miscoverage rate: q-hat and the measured test coverage.
@@ -210,6 +214,13 @@ pub struct CertifiedLevel {
     /// given the calibration follows); None when q-hat is infinite (the coverage is 1).
     #[serde(default)]
     pub coverage_at_95_confidence: Option<f64>,
+    /// What the targets leave out: each G is the return-to-go continued for the horizon H at
+    /// which gamma^H first falls below 1e-4, so the rewards after it are cut, and they add at
+    /// most gamma^H max|r| / (1 - gamma), max|r| the largest reward magnitude the
+    /// certification saw. When it is not small beside the interval's width, the cut matters.
+    /// None for certifications stored before the rewards' magnitude was kept.
+    #[serde(default)]
+    pub continuation_tail: Option<f64>,
 }
 
 /// The test coverage within one bin of the test states.
@@ -248,6 +259,7 @@ const CONDITIONAL_BINS: usize = 10;
 pub struct CertifiedQuantiles {
     sorted: Vec<f64>,
     test: Vec<DrawnState>,
+    continuation_tail: Option<f64>,
 }
 
 impl Certification {
@@ -258,12 +270,20 @@ impl Certification {
         CertifiedQuantiles {
             sorted,
             test: self.test.clone(),
+            continuation_tail: self.continuation_tail(),
         }
     }
 
     /// q-hat and test coverage at `alpha`.
     pub fn level(&self, alpha: f64) -> CertifiedLevel {
         self.quantiles().level(alpha)
+    }
+
+    /// gamma^H max|r| / (1 - gamma): see [`CertifiedLevel::continuation_tail`].
+    pub fn continuation_tail(&self) -> Option<f64> {
+        let horizon = horizon(self.gamma).ok()?;
+        let max_abs_reward = self.max_abs_reward?;
+        Some(self.gamma.powi(horizon as i32) * max_abs_reward / (1.0 - self.gamma))
     }
 
     /// The test coverage at `alpha` by decile of sigma(s) and of the step (None without test
@@ -374,6 +394,7 @@ impl CertifiedQuantiles {
             median_width,
             coverage_at_95_confidence: q_hat
                 .and_then(|_| coverage_given_calibration(self.n(), alpha, 0.05)),
+            continuation_tail: self.continuation_tail,
         }
     }
 }
@@ -521,6 +542,10 @@ impl FrozenPolicy {
         }
         draws.sort_by_key(|(episode, _)| *episode);
         let env_steps = draws.iter().map(|(_, d)| d.steps).sum();
+        let max_abs_reward = draws
+            .iter()
+            .map(|(_, d)| d.max_abs_reward)
+            .fold(0.0, f64::max);
         let mut states = self.score(draws.into_iter().map(|(_, d)| d).collect());
         let test = states.split_off(options.episodes);
         Ok(Some(Certification {
@@ -532,6 +557,7 @@ impl FrozenPolicy {
             env_steps,
             seconds: started.elapsed().as_secs_f64(),
             env_seconds,
+            max_abs_reward: Some(max_abs_reward),
         }))
     }
 
@@ -710,6 +736,8 @@ struct Draw {
     target: f64,
     /// Steps the episode was played for, continuation included.
     steps: u64,
+    /// The largest |reward| of those steps.
+    max_abs_reward: f64,
 }
 
 /// Certification episodes a thread plays in lock step.
@@ -769,6 +797,7 @@ impl Lane {
             index: t,
             target,
             steps: played as u64,
+            max_abs_reward: self.rewards.iter().fold(0.0, |m, r| m.max(r.abs())),
         })
     }
 }
@@ -924,6 +953,7 @@ mod tests {
                 .rev()
                 .fold(0.0, |g, r| r + policy.gamma * g),
             steps: rewards.len() as u64,
+            max_abs_reward: rewards.iter().fold(0.0, |m, r| m.max(r.abs())),
         }
     }
 
@@ -998,6 +1028,15 @@ mod tests {
         let (one, two) = (run(1), run(2));
         assert_eq!(one.calibration, two.calibration);
         assert_eq!(one.test, two.test);
+        // CartPole's rewards are all 1: the cut tail is gamma^H / (1 - gamma), H the first k
+        // with gamma^k below the tolerance.
+        assert_eq!(one.max_abs_reward, Some(1.0));
+        let gamma = one.gamma;
+        let tail = one.level(0.1).continuation_tail.unwrap();
+        let k = horizon(gamma).unwrap();
+        let tolerance = crate::agent::config::RETURN_TOLERANCE;
+        assert!(gamma.powi(k as i32) < tolerance && gamma.powi(k as i32 - 1) >= tolerance);
+        assert_eq!(tail, gamma.powi(k as i32) / (1.0 - gamma));
         let one_lane = policy
             .certify_in_lanes(&options, 2, 1, &StopSignal::default(), &|_| {})
             .unwrap()
@@ -1045,6 +1084,7 @@ mod tests {
             env_steps: 0,
             seconds: 0.0,
             env_seconds: 0.0,
+            max_abs_reward: None,
         };
         let q = cert.quantiles();
         assert_eq!(q.q_hat(0.1), Some(9.0));
@@ -1112,6 +1152,7 @@ mod tests {
             env_steps: 0,
             seconds: 0.0,
             env_seconds: 0.0,
+            max_abs_reward: None,
         };
         let c = certification.conditional(0.1).unwrap();
         assert_eq!(c.by_sigma.len(), 10);
@@ -1205,6 +1246,7 @@ mod tests {
                     env_steps: 0,
                     seconds: 0.0,
                     env_seconds: 0.0,
+                    max_abs_reward: None,
                 };
                 let level = cert.level(alpha);
                 covered += (level.test_coverage.unwrap() * test_n as f64).round() as usize;

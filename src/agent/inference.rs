@@ -381,6 +381,7 @@ mod tests {
             test_coverage_high: None,
             median_width: None,
             coverage_at_95_confidence: None,
+            continuation_tail: None,
         };
         let sampled = CertifiedPolicy::Sampled;
         let certified = |alpha| {

@@ -129,6 +129,9 @@ pub struct CalibrationUsed {
     /// With probability 0.95 over the draw of the calibration episodes, the interval's
     /// coverage is at least this (certified only; see `CertifiedLevel`).
     pub coverage_at_95_confidence: Option<f64>,
+    /// At most what the certification's targets left out past their horizon (certified only;
+    /// see `CertifiedLevel`): beside the interval's width, whether the cut matters.
+    pub continuation_tail: Option<f64>,
 }
 
 impl CalibrationUsed {
@@ -146,6 +149,7 @@ impl CalibrationUsed {
                 test_coverage_low: level.test_coverage_low,
                 test_coverage_high: level.test_coverage_high,
                 coverage_at_95_confidence: level.coverage_at_95_confidence,
+                continuation_tail: level.continuation_tail,
             },
             IntervalSource::Online { alpha, q_hat, n } => CalibrationUsed {
                 kind: if q_hat.is_some() {
@@ -161,6 +165,7 @@ impl CalibrationUsed {
                 test_coverage_low: None,
                 test_coverage_high: None,
                 coverage_at_95_confidence: None,
+                continuation_tail: None,
             },
         }
     }

@@ -368,3 +368,52 @@ test("a sweep's page draws each config's mean and band over seeds, its summary, 
   await page.screenshot({ path: join(artifacts, "sweep.png"), fullPage: true });
   assert.deepEqual(errors, []);
 });
+
+test("a model's page shows its versions, aliases and monitoring, and the alarm once feedback drifts", async () => {
+  const server = await startServer();
+  running.push(server);
+  const dashboard = await dashboardFor(server);
+  running.push(dashboard);
+  const post = async (path: string, body: object) => {
+    const response = await fetch(`${server.baseUrl}${path}`, {
+      method: "POST",
+      headers: { "content-type": "application/json" },
+      body: JSON.stringify(body),
+    });
+    const text = await response.text();
+    assert.ok(response.ok, `${path}: ${response.status} ${text}`);
+    return JSON.parse(text);
+  };
+  const job = await post("/jobs", { env: "CartPole-v1", total_steps: 2048, ...JOB_FIELDS, certify_episodes: 100, certify_test_episodes: 50 });
+  for (let status = ""; status !== "succeeded";) {
+    await new Promise((resolve) => setTimeout(resolve, 200));
+    status = (await (await fetch(`${server.baseUrl}/jobs/${job.id}`)).json()).status;
+  }
+  await post("/models", { name: "cartpole", description: "balances a pole" });
+  await post("/models/cartpole/versions", { job_id: job.id });
+  await fetch(`${server.baseUrl}/models/cartpole/aliases/champion`, {
+    method: "PUT",
+    headers: { "content-type": "application/json" },
+    body: JSON.stringify({ version: 1 }),
+  });
+  const { page, errors } = await open(`${dashboard.origin}/#model=cartpole`);
+  await page.waitForSelector(`#models tr[data-model="cartpole"]`);
+  await page.waitForFunction(() => /no feedback/.test(document.getElementById("model-versions")?.textContent ?? ""));
+  assert.match(await page.locator("#model-head").innerText(), /champion → 1/);
+  // Returns far from every interval: the scores are beyond the certification's, and the
+  // martingale crosses its alarm level within a few dozen.
+  const states = Array.from({ length: 40 }, (_, i) => [0.01 * i, 0, 0.001 * i, 0]);
+  const answer = await post("/predict", { model: "cartpole@champion", states });
+  const feedback = answer.predictions.map((p: { prediction_id: string; value: number }) =>
+    ({ prediction_id: p.prediction_id, realized_return: p.value + 1000 }));
+  const taken = await post("/predictions/feedback", { feedback });
+  assert.equal(taken.monitors[0].alarm, true);
+  await page.waitForFunction(() => document.querySelector("#model-versions .badge.alarm") !== null, undefined, { timeout: 10_000 });
+  const row = await page.locator("#model-versions tbody tr").first().innerText();
+  assert.match(row, /sampled/);
+  assert.match(row, /0 \[0, 0\.0\d+\] at α = 0\.1/);
+  await page.waitForSelector(`#models tr.alarmed[data-model="cartpole"]`);
+  mkdirSync(artifacts, { recursive: true });
+  await page.screenshot({ path: join(artifacts, "model.png"), fullPage: true });
+  assert.deepEqual(errors, []);
+});

@@ -746,6 +746,12 @@ export interface components {
              *     coverage is at least this (certified only; see `CertifiedLevel`).
              */
             coverage_at_95_confidence?: number | null;
+            /**
+             * Format: double
+             * @description At most what the certification's targets left out past their horizon (certified only;
+             *     see `CertifiedLevel`): beside the interval's width, whether the cut matters.
+             */
+            continuation_tail?: number | null;
         };
         /** @description A calibration, with its certification read at the asked alpha when one was asked. */
         CalibrationView: components["schemas"]["CalibrationRecord"] & {
@@ -803,6 +809,15 @@ export interface components {
              *     given the calibration follows); None when q-hat is infinite (the coverage is 1).
              */
             coverage_at_95_confidence?: number | null;
+            /**
+             * Format: double
+             * @description What the targets leave out: each G is the return-to-go continued for the horizon H at
+             *     which gamma^H first falls below 1e-4, so the rewards after it are cut, and they add at
+             *     most gamma^H max|r| / (1 - gamma), max|r| the largest reward magnitude the
+             *     certification saw. When it is not small beside the interval's width, the cut matters.
+             *     None for certifications stored before the rewards' magnitude was kept.
+             */
+            continuation_tail?: number | null;
         };
         /**
          * @description Which policy a certification plays, and so what its interval is for: G(s) when the episode

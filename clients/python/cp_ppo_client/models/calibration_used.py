@@ -30,6 +30,9 @@ class CalibrationUsed:
         coverage_at_95_confidence (float | None | Unset): With probability 0.95 over the draw of the calibration
             episodes, the interval's
             coverage is at least this (certified only; see `CertifiedLevel`).
+        continuation_tail (float | None | Unset): At most what the certification's targets left out past their horizon
+            (certified only;
+            see `CertifiedLevel`): beside the interval's width, whether the cut matters.
     """
 
     kind: CalibrationKind
@@ -41,6 +44,7 @@ class CalibrationUsed:
     test_coverage_low: float | None | Unset = UNSET
     test_coverage_high: float | None | Unset = UNSET
     coverage_at_95_confidence: float | None | Unset = UNSET
+    continuation_tail: float | None | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -90,6 +94,12 @@ class CalibrationUsed:
         else:
             coverage_at_95_confidence = self.coverage_at_95_confidence
 
+        continuation_tail: float | None | Unset
+        if isinstance(self.continuation_tail, Unset):
+            continuation_tail = UNSET
+        else:
+            continuation_tail = self.continuation_tail
+
         field_dict: dict[str, Any] = {}
         field_dict.update(self.additional_properties)
         field_dict.update(
@@ -112,6 +122,8 @@ class CalibrationUsed:
             field_dict["test_coverage_high"] = test_coverage_high
         if coverage_at_95_confidence is not UNSET:
             field_dict["coverage_at_95_confidence"] = coverage_at_95_confidence
+        if continuation_tail is not UNSET:
+            field_dict["continuation_tail"] = continuation_tail
 
         return field_dict
 
@@ -189,6 +201,15 @@ class CalibrationUsed:
             d.pop("coverage_at_95_confidence", UNSET)
         )
 
+        def _parse_continuation_tail(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        continuation_tail = _parse_continuation_tail(d.pop("continuation_tail", UNSET))
+
         calibration_used = cls(
             kind=kind,
             alpha=alpha,
@@ -199,6 +220,7 @@ class CalibrationUsed:
             test_coverage_low=test_coverage_low,
             test_coverage_high=test_coverage_high,
             coverage_at_95_confidence=coverage_at_95_confidence,
+            continuation_tail=continuation_tail,
         )
 
         calibration_used.additional_properties = d

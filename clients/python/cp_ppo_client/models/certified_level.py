@@ -32,6 +32,12 @@ class CertifiedLevel:
             probability 0.95 over the draw of the n calibration episodes, the coverage of this
             interval is at least this (the 5% quantile of Beta(k, n + 1 - k), which the coverage
             given the calibration follows); None when q-hat is infinite (the coverage is 1).
+        continuation_tail (float | None | Unset): What the targets leave out: each G is the return-to-go continued for
+            the horizon H at
+            which gamma^H first falls below 1e-4, so the rewards after it are cut, and they add at
+            most gamma^H max|r| / (1 - gamma), max|r| the largest reward magnitude the
+            certification saw. When it is not small beside the interval's width, the cut matters.
+            None for certifications stored before the rewards' magnitude was kept.
     """
 
     alpha: float
@@ -43,6 +49,7 @@ class CertifiedLevel:
     test_coverage_high: float | None | Unset = UNSET
     median_width: float | None | Unset = UNSET
     coverage_at_95_confidence: float | None | Unset = UNSET
+    continuation_tail: float | None | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -88,6 +95,12 @@ class CertifiedLevel:
         else:
             coverage_at_95_confidence = self.coverage_at_95_confidence
 
+        continuation_tail: float | None | Unset
+        if isinstance(self.continuation_tail, Unset):
+            continuation_tail = UNSET
+        else:
+            continuation_tail = self.continuation_tail
+
         field_dict: dict[str, Any] = {}
         field_dict.update(self.additional_properties)
         field_dict.update(
@@ -109,6 +122,8 @@ class CertifiedLevel:
             field_dict["median_width"] = median_width
         if coverage_at_95_confidence is not UNSET:
             field_dict["coverage_at_95_confidence"] = coverage_at_95_confidence
+        if continuation_tail is not UNSET:
+            field_dict["continuation_tail"] = continuation_tail
 
         return field_dict
 
@@ -179,6 +194,15 @@ class CertifiedLevel:
             d.pop("coverage_at_95_confidence", UNSET)
         )
 
+        def _parse_continuation_tail(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        continuation_tail = _parse_continuation_tail(d.pop("continuation_tail", UNSET))
+
         certified_level = cls(
             alpha=alpha,
             n=n,
@@ -189,6 +213,7 @@ class CertifiedLevel:
             test_coverage_high=test_coverage_high,
             median_width=median_width,
             coverage_at_95_confidence=coverage_at_95_confidence,
+            continuation_tail=continuation_tail,
         )
 
         certified_level.additional_properties = d
