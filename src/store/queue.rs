@@ -94,6 +94,9 @@ impl ClaimedTask {
 }
 
 /// What a claimed task does, with what it needs.
+// One per claimed task, moved once: its size costs nothing, and a box would be a needless
+// allocation per claim.
+#[allow(clippy::large_enum_variant)]
 pub enum Work {
     Train {
         config: TrainConfig,
