@@ -65,9 +65,10 @@ pub fn demands(config: &TrainConfig) -> Result<Demands, ConfigError> {
     let limit = env.max_episode_steps as u64;
     let horizon = horizon(config.gamma).map_or(0, |k| k as u64);
     // A run with certify_episodes = 0 certifies nothing, its test episodes included.
+    // The greedy policy's certification, when asked, plays as many episodes again.
     let certified = match config.certify_episodes {
         0 => 0,
-        n => (n + config.certify_test_episodes) as u64,
+        n => (n + config.certify_test_episodes) as u64 * (1 + u64::from(config.certify_greedy)),
     };
     let episode = |lanes: u64, continued: u64| lanes * (limit * obs * 4 + (limit + continued) * 8);
     let episode_bytes = if certified > 0 {

@@ -211,6 +211,12 @@ config_fields! {
     /// 250 on CartPole-v1, 100 on LunarLander-v3 and 150 on BipedalWalker-v3.
     @config #[serde(default = "default_certify_test_episodes")]
     certify_test_episodes: usize,
+    /// Also certify the greedy policy (the deterministic action `/predict` returns) after the
+    /// sampled one, with the same episode counts, before the job succeeds: twice the
+    /// certification's time, so off by default (`POST /jobs/{id}/calibrations` with
+    /// `policy: greedy` certifies it later).
+    @config #[serde(default)]
+    certify_greedy: bool,
 }
 
 /// What a config stored before the certification existed reads as.
@@ -475,6 +481,7 @@ impl TrainConfig {
             backend: BackendKind::default(),
             certify_episodes: row.certify.0,
             certify_test_episodes: row.certify.1,
+            certify_greedy: false,
         }
     }
 
@@ -1008,6 +1015,7 @@ mod tests {
             "tracked_window_eta",
             "compare_calibrations",
             "detach_uncertainty",
+            "certify_greedy",
         ] {
             assert!(object.remove(field).is_some(), "{field}");
         }

@@ -194,7 +194,40 @@ impl Store {
         .bind(task.calibration_id)
         .execute(&mut *tx)
         .await?;
-        queue::mark(&mut tx, &task, JobStatus::Succeeded, None, None).await?;
+        // A job's own sampled certification is followed by its greedy one when it asks for
+        // both: the job succeeds when the last ends.
+        let greedy = certification.options.policy == CertifiedPolicy::Sampled
+            && task.job_stage
+            && wants_greedy(&mut tx, task.job_id).await?;
+        let next = if greedy {
+            let options = CertifyOptions {
+                policy: CertifiedPolicy::Greedy,
+                ..certification.options
+            };
+            own_certification(&mut tx, task.job_id, &options).await?
+        } else {
+            None
+        };
+        match next {
+            Some(calibration) => {
+                let this_only = queue::Task {
+                    job_stage: false,
+                    ..task
+                };
+                queue::mark(&mut tx, &this_only, JobStatus::Succeeded, None, None).await?;
+                queue::enqueue(
+                    &mut tx,
+                    TaskKind::Certify,
+                    task.job_id,
+                    Some(calibration),
+                    true,
+                )
+                .await?;
+                self.announce(&mut *tx, StoreEvent::Queued(task.job_id))
+                    .await?;
+            }
+            None => queue::mark(&mut tx, &task, JobStatus::Succeeded, None, None).await?,
+        }
         self.announce(&mut *tx, StoreEvent::Changed(task.job_id))
             .await?;
         tx.commit().await?;
@@ -304,6 +337,18 @@ impl Store {
         let rows = query.fetch_all(&self.pool).await?;
         rows.into_iter().map(CalibrationRecord::try_from).collect()
     }
+}
+
+/// Whether a job's config asks for its greedy policy to be certified too.
+async fn wants_greedy(
+    tx: &mut sqlx::Transaction<'static, Any>,
+    job_id: JobId,
+) -> Result<bool, StoreError> {
+    let config: String = sqlx::query_scalar("SELECT config FROM jobs WHERE id = $1")
+        .bind(job_id)
+        .fetch_one(&mut **tx)
+        .await?;
+    Ok(parse_json::<crate::agent::config::TrainConfig>(&config, "config")?.certify_greedy)
 }
 
 /// What a claimed certification needs: its calibration, started afresh, and the checkpoint.

@@ -286,3 +286,46 @@ async fn a_job_is_cancelled_while_it_certifies_and_its_calibration_says_so() {
     assert_eq!(list["calibrations"][0]["status"], "cancelled");
     t.server.stop().await;
 }
+
+/// `certify_greedy`: the job certifies its sampled policy, then its greedy one, and succeeds
+/// after both; `/predict` serves each policy its own.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_that_asks_certifies_both_policies_before_it_succeeds() {
+    let t = spawn(1, ServiceConfig::default()).await;
+    let mut body = short_job();
+    body["certify_episodes"] = json!(100);
+    body["certify_test_episodes"] = json!(50);
+    body["certify_greedy"] = json!(true);
+    let id = t.create(&body).await;
+    t.wait_for(id, Duration::from_secs(60), status_is("succeeded"))
+        .await;
+    let list: Value = t
+        .get(&format!("/jobs/{id}/calibrations"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    let calibrations = list["calibrations"].as_array().unwrap();
+    assert_eq!(calibrations.len(), 2, "{list}");
+    // Newest first: the greedy one ran last.
+    for (calibration, policy) in calibrations.iter().zip(["greedy", "sampled"]) {
+        assert_eq!(calibration["policy"], policy);
+        assert_eq!(calibration["status"], "succeeded");
+        assert_eq!(calibration["at_job_end"], true);
+        assert_eq!(calibration["checkpoint"], 4);
+    }
+    let state = json!([[0.0, 0.1, 0.02, -0.1]]);
+    for (policy, calibration) in [("greedy", &calibrations[0]), ("sampled", &calibrations[1])] {
+        let answer: Value = t
+            .post(
+                "/predict",
+                &json!({"job_id": id, "policy": policy, "states": state}),
+            )
+            .await
+            .json()
+            .await
+            .unwrap();
+        assert_eq!(answer["calibration"]["kind"], "certified");
+        assert_eq!(answer["calibration"]["calibration_id"], calibration["id"]);
+    }
+}

@@ -981,6 +981,13 @@ export interface components {
              *     250 on CartPole-v1, 100 on LunarLander-v3 and 150 on BipedalWalker-v3.
              */
             certify_test_episodes?: number | null;
+            /**
+             * @description Also certify the greedy policy (the deterministic action `/predict` returns) after the
+             *     sampled one, with the same episode counts, before the job succeeds: twice the
+             *     certification's time, so off by default (`POST /jobs/{id}/calibrations` with
+             *     `policy: greedy` certifies it later).
+             */
+            certify_greedy?: boolean | null;
         };
         /** @description A configuration's finished runs over seeds. */
         ConfigSummary: {
@@ -1912,6 +1919,13 @@ export interface components {
              *     250 on CartPole-v1, 100 on LunarLander-v3 and 150 on BipedalWalker-v3.
              */
             certify_test_episodes?: number;
+            /**
+             * @description Also certify the greedy policy (the deterministic action `/predict` returns) after the
+             *     sampled one, with the same episode counts, before the job succeeds: twice the
+             *     certification's time, so off by default (`POST /jobs/{id}/calibrations` with
+             *     `policy: greedy` certifies it later).
+             */
+            certify_greedy?: boolean;
         };
         /** @description The summary of a finished run (the last line of `cp-ppo train --json`). */
         TrainResult: {

@@ -79,6 +79,11 @@ class ConfigOverrides:
             certify_test_episodes (int | None | Unset): Held-out episodes M_test that measure the certified coverage. The
                 preset's: 500, or
                 250 on CartPole-v1, 100 on LunarLander-v3 and 150 on BipedalWalker-v3.
+            certify_greedy (bool | None | Unset): Also certify the greedy policy (the deterministic action `/predict`
+                returns) after the
+                sampled one, with the same episode counts, before the job succeeds: twice the
+                certification's time, so off by default (`POST /jobs/{id}/calibrations` with
+                `policy: greedy` certifies it later).
     """
 
     env: None | str | Unset = UNSET
@@ -119,6 +124,7 @@ class ConfigOverrides:
     backend: BackendKind | None | Unset = UNSET
     certify_episodes: int | None | Unset = UNSET
     certify_test_episodes: int | None | Unset = UNSET
+    certify_greedy: bool | None | Unset = UNSET
 
     def to_dict(self) -> dict[str, Any]:
         from ..models.config_overrides_env_options_type_0 import (
@@ -363,6 +369,12 @@ class ConfigOverrides:
         else:
             certify_test_episodes = self.certify_test_episodes
 
+        certify_greedy: bool | None | Unset
+        if isinstance(self.certify_greedy, Unset):
+            certify_greedy = UNSET
+        else:
+            certify_greedy = self.certify_greedy
+
         field_dict: dict[str, Any] = {}
 
         field_dict.update({})
@@ -442,6 +454,8 @@ class ConfigOverrides:
             field_dict["certify_episodes"] = certify_episodes
         if certify_test_episodes is not UNSET:
             field_dict["certify_test_episodes"] = certify_test_episodes
+        if certify_greedy is not UNSET:
+            field_dict["certify_greedy"] = certify_greedy
 
         return field_dict
 
@@ -847,6 +861,15 @@ class ConfigOverrides:
             d.pop("certify_test_episodes", UNSET)
         )
 
+        def _parse_certify_greedy(data: object) -> bool | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(bool | None | Unset, data)
+
+        certify_greedy = _parse_certify_greedy(d.pop("certify_greedy", UNSET))
+
         config_overrides = cls(
             env=env,
             env_options=env_options,
@@ -886,6 +909,7 @@ class ConfigOverrides:
             backend=backend,
             certify_episodes=certify_episodes,
             certify_test_episodes=certify_test_episodes,
+            certify_greedy=certify_greedy,
         )
 
         return config_overrides

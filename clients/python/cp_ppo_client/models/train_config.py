@@ -77,6 +77,11 @@ class TrainConfig:
         certify_test_episodes (int | Unset): Held-out episodes M_test that measure the certified coverage. The preset's:
             500, or
             250 on CartPole-v1, 100 on LunarLander-v3 and 150 on BipedalWalker-v3.
+        certify_greedy (bool | Unset): Also certify the greedy policy (the deterministic action `/predict` returns)
+            after the
+            sampled one, with the same episode counts, before the job succeeds: twice the
+            certification's time, so off by default (`POST /jobs/{id}/calibrations` with
+            `policy: greedy` certifies it later).
     """
 
     env: str
@@ -117,6 +122,7 @@ class TrainConfig:
     detach_uncertainty: bool | Unset = UNSET
     certify_episodes: int | Unset = UNSET
     certify_test_episodes: int | Unset = UNSET
+    certify_greedy: bool | Unset = UNSET
 
     def to_dict(self) -> dict[str, Any]:
         env = self.env
@@ -199,6 +205,8 @@ class TrainConfig:
 
         certify_test_episodes = self.certify_test_episodes
 
+        certify_greedy = self.certify_greedy
+
         field_dict: dict[str, Any] = {}
 
         field_dict.update(
@@ -251,6 +259,8 @@ class TrainConfig:
             field_dict["certify_episodes"] = certify_episodes
         if certify_test_episodes is not UNSET:
             field_dict["certify_test_episodes"] = certify_test_episodes
+        if certify_greedy is not UNSET:
+            field_dict["certify_greedy"] = certify_greedy
 
         return field_dict
 
@@ -345,6 +355,8 @@ class TrainConfig:
 
         certify_test_episodes = d.pop("certify_test_episodes", UNSET)
 
+        certify_greedy = d.pop("certify_greedy", UNSET)
+
         train_config = cls(
             env=env,
             algorithm=algorithm,
@@ -384,6 +396,7 @@ class TrainConfig:
             detach_uncertainty=detach_uncertainty,
             certify_episodes=certify_episodes,
             certify_test_episodes=certify_test_episodes,
+            certify_greedy=certify_greedy,
         )
 
         return train_config
