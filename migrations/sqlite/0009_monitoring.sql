@@ -9,14 +9,17 @@ CREATE TABLE feedback (
     realized_return REAL    NOT NULL,
     score           REAL    NOT NULL,
     p_value         REAL    NOT NULL,
+    -- Inside the interval at the job's alpha (its group's, in a Mondrian certification).
+    covered         INTEGER NOT NULL,
     created_at      TEXT    NOT NULL
 );
--- The rank of a new score among the earlier ones, and the coverage at any q-hat.
+-- The rank of a new score among the earlier ones.
 CREATE INDEX feedback_by_score ON feedback (calibration_id, score);
 
 CREATE TABLE monitors (
     calibration_id INTEGER PRIMARY KEY REFERENCES calibrations (id) ON DELETE CASCADE,
     n              INTEGER NOT NULL,
+    covered        INTEGER NOT NULL,
     -- agent::monitor::Martingale as JSON: the log-wealth of each bet.
     martingale     TEXT    NOT NULL,
     -- The feedback count at which the martingale first crossed the alarm level; NULL: never.

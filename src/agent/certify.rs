@@ -33,6 +33,7 @@ use super::conformal::{self, conformal_rank, floored_sigma};
 use super::device::device_for;
 use super::error::TrainError;
 use super::model::{HostActor, HostCritic, PolicyKind, env_action, sample_action};
+use super::mondrian::Groups;
 use super::stop::StopSignal;
 use crate::env::{Action, EnvBatch, EnvError, EnvOptions, LaneStep};
 
@@ -55,6 +56,10 @@ pub struct CertifyOptions {
     /// Certifications stored before it was kept are `sampled`.
     #[serde(default)]
     pub policy: CertifiedPolicy,
+    /// A Mondrian certification: each group of states gets its own q-hat and its own
+    /// guarantee (agent::mondrian). The episodes are the same; only their reading differs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub groups: Option<Groups>,
 }
 
 /// Which policy a certification plays, and so what its interval is for: G(s) when the episode
@@ -99,6 +104,7 @@ impl CertifyOptions {
             test_episodes: config.certify_test_episodes,
             seed: config.seed,
             policy: CertifiedPolicy::Sampled,
+            groups: None,
         })
     }
 
@@ -120,6 +126,7 @@ impl CertifyOptions {
             test_episodes: test_episodes.unwrap_or(config.certify_test_episodes),
             seed: seed.unwrap_or(config.seed),
             policy: policy.unwrap_or_default(),
+            groups: None,
         }
     }
 
@@ -135,7 +142,10 @@ impl CertifyOptions {
                 ));
             }
         }
-        Ok(())
+        match &self.groups {
+            Some(groups) => groups.validate(self.episodes),
+            None => Ok(()),
+        }
     }
 }
 
@@ -582,6 +592,7 @@ impl FrozenPolicy {
             test_episodes: 0,
             seed,
             policy,
+            groups: None,
         };
         let (mut draws, _) = self.play(
             &mut batch,
@@ -900,6 +911,7 @@ mod tests {
             test_episodes: 0,
             seed: 3,
             policy: CertifiedPolicy::Sampled,
+            groups: None,
         };
         let (mut draws, _) = policy
             .play(
@@ -1018,6 +1030,7 @@ mod tests {
             test_episodes: 20,
             seed: 11,
             policy: CertifiedPolicy::Sampled,
+            groups: None,
         };
         let run = |threads| {
             policy
@@ -1073,6 +1086,7 @@ mod tests {
                 test_episodes: 0,
                 seed: 0,
                 policy: CertifiedPolicy::Sampled,
+                groups: None,
             },
             gamma: 0.99,
             uncertainty_head: true,
@@ -1139,6 +1153,7 @@ mod tests {
                 test_episodes: 100,
                 seed: 0,
                 policy: CertifiedPolicy::Sampled,
+                groups: None,
             },
             gamma: 0.99,
             uncertainty_head: true,
@@ -1238,6 +1253,7 @@ mod tests {
                         test_episodes: test_n,
                         seed: 0,
                         policy: CertifiedPolicy::Sampled,
+                        groups: None,
                     },
                     gamma: 0.99,
                     uncertainty_head: true,

@@ -37,6 +37,10 @@ pub struct Prediction {
     /// (`POST /predictions/feedback`), which monitors the certification in use.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub prediction_id: Option<String>,
+    /// With a Mondrian certification: the state's group, whose own q-hat built its
+    /// intervals (`calibration.groups`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub group: Option<usize>,
 }
 
 /// A state's interval at one of several levels.
@@ -51,9 +55,21 @@ pub struct LevelInterval {
 }
 
 impl Prediction {
+    /// The sigma its interval is scaled by: 1 without an uncertainty head.
+    pub fn interval_sigma(&self) -> f64 {
+        self.sigma.unwrap_or(1.0)
+    }
+
+    /// Sets the interval of q-hat `q` (None: no finite interval).
+    pub fn set_interval(&mut self, q: Option<f64>) {
+        let bounds = q.map(|q| interval(self.value, self.interval_sigma(), q));
+        self.lower = bounds.map(|b| b.0);
+        self.upper = bounds.map(|b| b.1);
+    }
+
     /// Adds the intervals of `levels`: (alpha, its q-hat, None for an infinite one).
     pub fn add_levels(&mut self, levels: &[(f64, Option<f64>)]) {
-        let sigma = self.sigma.unwrap_or(1.0);
+        let sigma = self.interval_sigma();
         self.intervals = Some(
             levels
                 .iter()
@@ -323,6 +339,7 @@ impl Predictor {
                     distribution,
                     intervals: None,
                     prediction_id: None,
+                    group: None,
                 }
             })
             .collect())

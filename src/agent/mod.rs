@@ -14,6 +14,7 @@ pub mod inference;
 pub mod learner;
 pub mod loss;
 pub mod model;
+pub mod mondrian;
 pub mod monitor;
 pub mod rollout;
 pub mod stop;

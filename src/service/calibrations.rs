@@ -15,6 +15,7 @@ use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem, responses};
 use super::lookup::{check_alpha, find_job};
 use crate::agent::certify::{CertifiedLevel, CertifiedPolicy, CertifyOptions};
 use crate::agent::config::TrainConfig;
+use crate::agent::mondrian::Groups;
 use crate::store::calibrations::{CalibrationRecord, RequestedCalibration};
 use crate::store::jobs::JobId;
 
@@ -43,6 +44,11 @@ pub struct CalibrationRequest {
     /// The policy to certify (default `sampled`): `greedy` certifies the interval of the
     /// deterministic action `/predict` returns.
     pub policy: Option<CertifiedPolicy>,
+    /// A Mondrian certification: `{"by": "sigma", "bins": K}` gives each of K equal-count
+    /// bins of sigma(s) its own q-hat, so that the coverage holds within each bin (not only
+    /// on average over them); `/predict` then names each state's group. The bin edges come
+    /// from the first fifth of the calibration episodes, the q-hats from the rest.
+    pub groups: Option<Groups>,
 }
 
 /// Certify a checkpoint of a job.
@@ -103,13 +109,16 @@ pub(super) fn certify_options(
     config: &TrainConfig,
     request: &CalibrationRequest,
 ) -> Result<CertifyOptions, ApiError> {
-    let options = CertifyOptions::asked(
-        config,
-        request.episodes,
-        request.test_episodes,
-        request.seed,
-        request.policy,
-    );
+    let options = CertifyOptions {
+        groups: request.groups,
+        ..CertifyOptions::asked(
+            config,
+            request.episodes,
+            request.test_episodes,
+            request.seed,
+            request.policy,
+        )
+    };
     options.validate().map_err(ApiError::Unprocessable)?;
     crate::agent::config::horizon(config.gamma).map_err(ApiError::Unprocessable)?;
     let asked = TrainConfig {

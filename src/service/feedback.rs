@@ -19,7 +19,7 @@ use utoipa_axum::routes;
 
 use super::AppState;
 use super::error::{ApiError, ApiJson, Problem, responses};
-use super::predictor_cache::{Certified, certification};
+use super::predictor_cache::certification;
 use crate::agent::certify::clopper_pearson;
 use crate::agent::conformal;
 use crate::agent::monitor::{ALARM_LEVEL, uniform_from};
@@ -152,27 +152,16 @@ pub struct Monitoring {
     pub updated_at: Option<String>,
 }
 
-/// The monitoring of a calibration read at `alpha` (None: before its first feedback).
-pub(super) async fn monitoring(
-    state: &AppState,
-    certified: &Certified,
-    alpha: f64,
-    monitor: Option<Monitor>,
-) -> Result<Monitoring, ApiError> {
-    let level = certified.level(alpha);
+/// The monitoring of a calibration whose coverage is counted at `alpha` (None: before its
+/// first feedback).
+pub(super) fn monitoring(id: CalibrationId, alpha: f64, monitor: Option<Monitor>) -> Monitoring {
     let (n, within) = match &monitor {
-        Some(m) if m.n > 0 => {
-            let within = match level.q_hat {
-                Some(q) => state.store.feedback_within(certified.id, q).await?,
-                None => m.n,
-            };
-            (m.n, Some(within))
-        }
+        Some(m) if m.n > 0 => (m.n, Some(m.covered)),
         _ => (0, None),
     };
     let bounds = within.and_then(|k| clopper_pearson(k as usize, n as usize, 0.05));
-    Ok(Monitoring {
-        calibration_id: certified.id,
+    Monitoring {
+        calibration_id: id,
         n,
         alpha,
         coverage: within.map(|k| k as f64 / n as f64),
@@ -183,7 +172,7 @@ pub(super) async fn monitoring(
         alarm: monitor.as_ref().is_some_and(|m| m.alarm_at.is_some()),
         alarm_at: monitor.as_ref().and_then(|m| m.alarm_at),
         updated_at: monitor.map(|m| m.updated_at),
-    })
+    }
 }
 
 /// Feed back realized returns.
@@ -220,7 +209,8 @@ pub async fn post_feedback(
         )));
     }
     // By calibration, each in the order posted.
-    let mut by_calibration: BTreeMap<CalibrationId, Vec<Feedback>> = BTreeMap::new();
+    let mut by_calibration: BTreeMap<CalibrationId, Vec<(PredictionToken, FeedbackItem)>> =
+        BTreeMap::new();
     for (i, item) in request.feedback.into_iter().enumerate() {
         let token = PredictionToken::decode(&item.prediction_id).ok_or_else(|| {
             ApiError::Unprocessable(format!(
@@ -236,12 +226,7 @@ pub async fn post_feedback(
         by_calibration
             .entry(token.calibration)
             .or_default()
-            .push(Feedback {
-                score: conformal::score(token.value, item.realized_return, token.sigma),
-                tie_break: token.tie_break(item.realized_return),
-                prediction_id: item.prediction_id,
-                realized_return: item.realized_return,
-            });
+            .push((token, item));
     }
     let mut certified = Vec::with_capacity(by_calibration.len());
     for &id in by_calibration.keys() {
@@ -254,14 +239,31 @@ pub async fn post_feedback(
         certified.push((found, alpha));
     }
     let (mut accepted, mut duplicates, mut monitors) = (0, 0, Vec::new());
-    for ((id, feedback), (certified, alpha)) in by_calibration.into_iter().zip(certified) {
+    for ((id, items), (certified, alpha)) in by_calibration.into_iter().zip(certified) {
+        let feedback: Vec<Feedback> = items
+            .into_iter()
+            .map(|(token, item)| {
+                let score = conformal::score(token.value, item.realized_return, token.sigma);
+                Feedback {
+                    score,
+                    tie_break: token.tie_break(item.realized_return),
+                    covered: certified
+                        .q_for(token.sigma, alpha)
+                        .is_none_or(|q| score <= q),
+                    prediction_id: item.prediction_id,
+                    realized_return: item.realized_return,
+                }
+            })
+            .collect();
+        // Every calibration state ranks a feedback score, whatever its group: all are
+        // exchangeable with a new state.
         let taken = state
             .store
             .record_feedback(id, certified.scores(), &feedback)
             .await?;
         accepted += taken.accepted;
         duplicates += taken.duplicates;
-        monitors.push(monitoring(&state, &certified, alpha, Some(taken.monitor)).await?);
+        monitors.push(monitoring(id, alpha, Some(taken.monitor)));
     }
     Ok(axum::Json(FeedbackAnswer {
         accepted,

@@ -16,7 +16,6 @@ use super::calibrations::{CalibrationRequest, certify_options, queue_calibration
 use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem, responses};
 use super::feedback::{Monitoring, monitoring};
 use super::lookup::page_limit;
-use super::predictor_cache::certification;
 use crate::agent::certify::CertifiedPolicy;
 use crate::store::Page;
 use crate::store::calibrations::CalibrationId;
@@ -216,15 +215,12 @@ async fn version_calibrations(
         let Some(id) = state.store.certified_calibration_id(job, n, policy).await? else {
             continue;
         };
-        let Some(certified) = certification(state, id).await? else {
-            continue;
-        };
         let alpha = state.store.calibration_alpha(id).await?;
         let monitor = state.store.monitor(id).await?;
         found.push(VersionCalibration {
             policy,
             calibration_id: id,
-            monitoring: monitoring(state, &certified, alpha, monitor).await?,
+            monitoring: monitoring(id, alpha, monitor),
         });
     }
     Ok(found)
@@ -575,6 +571,8 @@ pub struct Recalibration {
     pub seed: Option<u64>,
     /// The policy to certify (default `sampled`).
     pub policy: Option<CertifiedPolicy>,
+    /// A Mondrian certification (see `POST /jobs/{id}/calibrations`).
+    pub groups: Option<crate::agent::mondrian::Groups>,
 }
 
 /// A version by number (`3`) or by alias (`"champion"`).
@@ -635,6 +633,7 @@ pub async fn recalibrate(
         test_episodes: request.test_episodes,
         seed: Some(request.seed.unwrap_or_else(rand::random)),
         policy: request.policy,
+        groups: request.groups,
     };
     let options = certify_options(&state, &job.config, &asked)?;
     queue_calibration(&state, version.job_id, version.checkpoint_n, &options).await

@@ -13,9 +13,10 @@ use super::error::{ApiError, ApiJson, Problem, responses};
 use super::feedback::PredictionToken;
 use super::lookup::{check_alpha, find_job};
 use super::models::{describe_reference, parse_reference};
-use super::predictor_cache::{certified, latest_checkpoint, model_version, predictor};
+use super::predictor_cache::{Certified, certified, latest_checkpoint, model_version, predictor};
 use crate::agent::certify::CertifiedPolicy;
 use crate::agent::inference::{IntervalSource, Prediction};
+use crate::agent::mondrian::{GroupLevel, MondrianQuantiles};
 use crate::store::calibrations::CalibrationId;
 use crate::store::jobs::JobId;
 use crate::store::models::VersionSelector;
@@ -129,12 +130,26 @@ pub struct CalibrationUsed {
     /// With probability 0.95 over the draw of the calibration episodes, the interval's
     /// coverage is at least this (certified only; see `CertifiedLevel`).
     pub coverage_at_95_confidence: Option<f64>,
+    /// A Mondrian certification's groups at this alpha, each with its own q-hat, n and test
+    /// coverage; a prediction's `group` names its own. `q_hat` is then None: no one q-hat
+    /// builds every interval.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub groups: Option<Vec<GroupLevel>>,
     /// At most what the certification's targets left out past their horizon (certified only;
     /// see `CertifiedLevel`): beside the interval's width, whether the cut matters.
     pub continuation_tail: Option<f64>,
 }
 
 impl CalibrationUsed {
+    /// With a Mondrian certification: its groups at this alpha, in place of one q-hat.
+    fn grouped(mut self, mondrian: Option<&MondrianQuantiles>) -> CalibrationUsed {
+        if let Some(mondrian) = mondrian {
+            self.groups = Some(mondrian.levels(self.alpha));
+            self.q_hat = None;
+        }
+        self
+    }
+
     /// What a response says of its intervals' source (`calibration_id`: the certified
     /// calibration's, when that is the source).
     fn new(source: IntervalSource, calibration_id: Option<CalibrationId>) -> CalibrationUsed {
@@ -150,6 +165,7 @@ impl CalibrationUsed {
                 test_coverage_high: level.test_coverage_high,
                 coverage_at_95_confidence: level.coverage_at_95_confidence,
                 continuation_tail: level.continuation_tail,
+                groups: None,
             },
             IntervalSource::Online { alpha, q_hat, n } => CalibrationUsed {
                 kind: if q_hat.is_some() {
@@ -166,6 +182,7 @@ impl CalibrationUsed {
                 test_coverage_high: None,
                 coverage_at_95_confidence: None,
                 continuation_tail: None,
+                groups: None,
             },
         }
     }
@@ -251,6 +268,7 @@ pub async fn predict(
             policy,
         )
         .map_err(|e| uncertified(e.0, policy))?;
+    let mondrian = certified.as_deref().and_then(Certified::mondrian);
     // Every asked level from the same certification (the one of the intervals above).
     let levels = match (&request.alphas, &certified) {
         (None, _) => None,
@@ -259,12 +277,14 @@ pub async fn predict(
                 .iter()
                 .map(|&alpha| {
                     CalibrationUsed::new(IntervalSource::Certified(c.level(alpha)), Some(c.id))
+                        .grouped(mondrian)
                 })
                 .collect::<Vec<_>>(),
         ),
         (Some(alphas), None) => return Err(uncertified(alphas[0], policy)),
     };
-    let calibration = CalibrationUsed::new(source, certified.map(|c| c.id));
+    let calibration =
+        CalibrationUsed::new(source, certified.as_ref().map(|c| c.id)).grouped(mondrian);
     let q = calibration.q_hat;
     // A small forward (the presets' models: tens of microseconds) is cheaper inline than a
     // thread hop; a large one would stall every request on this async thread, /health too.
@@ -277,7 +297,21 @@ pub async fn predict(
             .map_err(|e| ApiError::Internal(e.to_string()))?
     }
     .map_err(|e| ApiError::Unprocessable(e.to_string()))?;
-    if let Some(levels) = &levels {
+    if let Some(mondrian) = mondrian {
+        // Each state's intervals are its group's.
+        for prediction in &mut predictions {
+            let group = mondrian.group_of(prediction.interval_sigma());
+            prediction.group = Some(group);
+            prediction.set_interval(mondrian.q_hat(group, calibration.alpha));
+            if let Some(levels) = &levels {
+                let qs: Vec<(f64, Option<f64>)> = levels
+                    .iter()
+                    .map(|l| (l.alpha, mondrian.q_hat(group, l.alpha)))
+                    .collect();
+                prediction.add_levels(&qs);
+            }
+        }
+    } else if let Some(levels) = &levels {
         let qs: Vec<(f64, Option<f64>)> = levels.iter().map(|l| (l.alpha, l.q_hat)).collect();
         for prediction in &mut predictions {
             prediction.add_levels(&qs);
@@ -291,7 +325,7 @@ pub async fn predict(
                 PredictionToken {
                     calibration,
                     value: prediction.value,
-                    sigma: prediction.sigma.unwrap_or(1.0),
+                    sigma: prediction.interval_sigma(),
                     nonce: rand::random(),
                 }
                 .encode(),

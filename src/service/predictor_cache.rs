@@ -14,6 +14,7 @@ use super::lookup::{ensure_env_known, find_job};
 use crate::agent::certify::{Certification, CertifiedLevel, CertifiedPolicy, CertifiedQuantiles};
 use crate::agent::checkpoint::Checkpoint;
 use crate::agent::inference::Predictor;
+use crate::agent::mondrian::MondrianQuantiles;
 use crate::store::StoreError;
 use crate::store::calibrations::CalibrationId;
 use crate::store::jobs::JobId;
@@ -25,6 +26,8 @@ pub(super) struct Certified {
     pub(super) id: CalibrationId,
     quantiles: CertifiedQuantiles,
     levels: quick_cache::sync::Cache<u64, CertifiedLevel>,
+    /// A Mondrian certification's groups, each with its own scores.
+    mondrian: Option<MondrianQuantiles>,
 }
 
 /// Alphas whose levels a certification keeps; a client sweeping more is served, and the
@@ -32,11 +35,29 @@ pub(super) struct Certified {
 const LEVELS_KEPT: usize = 256;
 
 impl Certified {
-    fn new(id: CalibrationId, quantiles: CertifiedQuantiles) -> Certified {
+    fn new(
+        id: CalibrationId,
+        quantiles: CertifiedQuantiles,
+        mondrian: Option<MondrianQuantiles>,
+    ) -> Certified {
         Certified {
             id,
             quantiles,
             levels: quick_cache::sync::Cache::new(LEVELS_KEPT),
+            mondrian,
+        }
+    }
+
+    pub(super) fn mondrian(&self) -> Option<&MondrianQuantiles> {
+        self.mondrian.as_ref()
+    }
+
+    /// The q-hat a state of this sigma is served at `alpha`: its group's in a Mondrian
+    /// certification, else the one of all states.
+    pub(super) fn q_for(&self, sigma: f64, alpha: f64) -> Option<f64> {
+        match &self.mondrian {
+            Some(m) => m.q_hat(m.group_of(sigma), alpha),
+            None => self.level(alpha).q_hat,
         }
     }
 
@@ -290,13 +311,16 @@ pub(super) async fn certification(
             return Ok(None);
         };
         // Up to 200,000 drawn states to parse and sort: off the async threads.
-        let quantiles = tokio::task::spawn_blocking(move || {
-            serde_json::from_str::<Certification>(&text).map(|c| c.quantiles())
+        let (quantiles, mondrian) = tokio::task::spawn_blocking(move || {
+            serde_json::from_str::<Certification>(&text).map(|c| {
+                let mondrian = c.options.groups.map(|g| MondrianQuantiles::of(&c, g));
+                (c.quantiles(), mondrian)
+            })
         })
         .await
         .map_err(|e| StoreError::Corrupt(e.to_string()))?
         .map_err(|e| StoreError::Corrupt(format!("calibration {id}: {e}")))?;
-        Ok(Some(Arc::new(Certified::new(id, quantiles))))
+        Ok(Some(Arc::new(Certified::new(id, quantiles, mondrian))))
     })
     .await
 }

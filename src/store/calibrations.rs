@@ -10,6 +10,7 @@ use super::{JobStatus, Store, StoreError, StoreEvent, parse_json, to_json};
 use crate::agent::certify::{
     Certification, CertifiedLevel, CertifiedPolicy, CertifyOptions, ConditionalCoverage,
 };
+use crate::agent::mondrian::{GroupLevel, MondrianQuantiles};
 
 typed_id! {
     /// A calibration's id, the `calibrations` table's key.
@@ -60,11 +61,19 @@ pub struct CertificationSummary {
     /// certifications stored before it was kept).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub conditional: Option<ConditionalCoverage>,
+    /// A Mondrian certification's groups, each with its own q-hat and test coverage (the
+    /// level above is then the one-q-hat reading of the same episodes, for comparison).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub groups: Option<Vec<GroupLevel>>,
 }
 
 impl CertificationSummary {
     pub fn new(certification: &Certification, alpha: f64) -> CertificationSummary {
         CertificationSummary {
+            groups: certification
+                .options
+                .groups
+                .map(|groups| MondrianQuantiles::of(certification, groups).levels(alpha)),
             level: certification.level(alpha),
             uncertainty_head: certification.uncertainty_head,
             env_steps: certification.env_steps,
@@ -78,7 +87,7 @@ macro_rules! calibration_columns {
     () => {
         "id, job_id, checkpoint_n, status, at_job_end, episodes, test_episodes, seed, \
          episodes_done, error, attempts, created_at, started_at, finished_at, updated_at, summary, \
-         policy"
+         policy, groups"
     };
 }
 
@@ -117,6 +126,7 @@ impl Store {
         let existing: Option<CalibrationId> = sqlx::query_scalar(
             "SELECT id FROM calibrations WHERE job_id = $1 AND checkpoint_n = $2 AND episodes = $3 \
              AND test_episodes = $4 AND seed = $5 AND policy = $6 \
+             AND groups IS NOT DISTINCT FROM $7 \
              AND status IN ('queued', 'running', 'succeeded') ORDER BY id DESC LIMIT 1",
         )
         .bind(job_id)
@@ -125,6 +135,7 @@ impl Store {
         .bind(options.test_episodes as i64)
         .bind(options.seed as i64)
         .bind(options.policy.as_str())
+        .bind(groups_json(options)?)
         .fetch_optional(&mut *tx)
         .await?;
         let (id, created) = match existing {
@@ -393,7 +404,7 @@ pub(super) async fn own_certification(
     let existing = sqlx::query(
         "SELECT id, status FROM calibrations WHERE job_id = $1 AND checkpoint_n = $2 \
          AND at_job_end = 1 AND episodes = $3 AND test_episodes = $4 AND seed = $5 \
-         AND policy = $6 AND status IN ('queued', 'running', 'succeeded') \
+         AND policy = $6 AND groups IS NULL AND status IN ('queued', 'running', 'succeeded') \
          ORDER BY id DESC LIMIT 1",
     )
     .bind(job_id)
@@ -429,8 +440,8 @@ async fn insert_calibration(
 ) -> Result<CalibrationId, StoreError> {
     Ok(sqlx::query_scalar(concat!(
         "INSERT INTO calibrations (job_id, checkpoint_n, status, at_job_end, episodes, \
-         test_episodes, seed, policy, created_at, updated_at) \
-         VALUES ($1, $2, 'queued', $3, $4, $5, $6, $7, ",
+         test_episodes, seed, policy, groups, created_at, updated_at) \
+         VALUES ($1, $2, 'queued', $3, $4, $5, $6, $7, $8, ",
         now!(),
         ", ",
         now!(),
@@ -443,8 +454,14 @@ async fn insert_calibration(
     .bind(options.test_episodes as i64)
     .bind(options.seed as i64)
     .bind(options.policy.as_str())
+    .bind(groups_json(options)?)
     .fetch_one(&mut **tx)
     .await?)
+}
+
+/// A certification's groups as stored: JSON, NULL for none.
+fn groups_json(options: &CertifyOptions) -> Result<Option<String>, StoreError> {
+    options.groups.as_ref().map(to_json).transpose()
 }
 
 /// A `calibrations` row as SQLite holds it, read by column name ([`calibration_columns!`]).
@@ -469,6 +486,7 @@ struct CalibrationRow {
     updated_at: String,
     summary: Option<String>,
     policy: String,
+    groups: Option<String>,
 }
 
 impl TryFrom<CalibrationRow> for CalibrationRecord {
@@ -488,6 +506,11 @@ impl TryFrom<CalibrationRow> for CalibrationRecord {
                 policy: CertifiedPolicy::parse(&row.policy).ok_or_else(|| {
                     StoreError::Corrupt(format!("calibration {}: policy {}", row.id, row.policy))
                 })?,
+                groups: row
+                    .groups
+                    .as_deref()
+                    .map(|g| parse_json(g, "a calibration's groups"))
+                    .transpose()?,
             },
             episodes_done: row.episodes_done as u64,
             error: row.error,

@@ -589,6 +589,7 @@ pub(crate) mod testing {
         test_episodes: 5,
         seed: 0,
         policy: crate::agent::certify::CertifiedPolicy::Sampled,
+        groups: None,
     };
 
     pub(crate) fn checkpoint(step: u64) -> NewCheckpoint<'static> {

@@ -17,6 +17,8 @@ pub struct Feedback {
     /// The uniform draw that smooths the p-value's ties, from the feedback's own numbers, so
     /// that the same feedback gives the same monitor.
     pub tie_break: f64,
+    /// Inside the interval at the job's alpha.
+    pub covered: bool,
 }
 
 /// A calibration's monitor as stored.
@@ -25,6 +27,8 @@ pub struct Monitor {
     pub calibration_id: CalibrationId,
     /// Feedback taken.
     pub n: i64,
+    /// Of which inside their interval at the job's alpha.
+    pub covered: i64,
     pub martingale: Martingale,
     /// The feedback count at which the martingale first crossed the alarm level.
     pub alarm_at: Option<i64>,
@@ -53,7 +57,8 @@ impl Store {
     ) -> Result<FeedbackTaken, StoreError> {
         let mut tx = self.write_transaction().await?;
         sqlx::query(concat!(
-            "INSERT INTO monitors (calibration_id, n, martingale, updated_at) VALUES ($1, 0, $2, ",
+            "INSERT INTO monitors (calibration_id, n, covered, martingale, updated_at) \
+             VALUES ($1, 0, 0, $2, ",
             now!(),
             ") ON CONFLICT (calibration_id) DO NOTHING"
         ))
@@ -62,11 +67,12 @@ impl Store {
         .execute(&mut *tx)
         .await?;
         let lock = if self.dialect == super::Dialect::Postgres {
-            "SELECT n, martingale, alarm_at FROM monitors WHERE calibration_id = $1 FOR UPDATE"
+            "SELECT n, covered, martingale, alarm_at FROM monitors WHERE calibration_id = $1 \
+             FOR UPDATE"
         } else {
-            "SELECT n, martingale, alarm_at FROM monitors WHERE calibration_id = $1"
+            "SELECT n, covered, martingale, alarm_at FROM monitors WHERE calibration_id = $1"
         };
-        let (mut n, martingale, mut alarm_at): (i64, String, Option<i64>) =
+        let (mut n, mut covered, martingale, mut alarm_at): (i64, i64, String, Option<i64>) =
             sqlx::query_as(lock).bind(id).fetch_one(&mut *tx).await?;
         let mut martingale: Martingale = parse_json(&martingale, "a monitor's martingale")?;
         let (mut accepted, mut duplicates) = (0, 0);
@@ -98,12 +104,13 @@ impl Store {
             let p = p_value(greater, equal, bag, item.tie_break);
             martingale.update(p);
             n += 1;
+            covered += i64::from(item.covered);
             if alarm_at.is_none() && martingale.alarms() {
                 alarm_at = Some(n);
             }
             sqlx::query(concat!(
                 "INSERT INTO feedback (prediction_id, calibration_id, realized_return, score, \
-                 p_value, created_at) VALUES ($1, $2, $3, $4, $5, ",
+                 p_value, covered, created_at) VALUES ($1, $2, $3, $4, $5, $6, ",
                 now!(),
                 ")"
             ))
@@ -112,12 +119,14 @@ impl Store {
             .bind(item.realized_return)
             .bind(s)
             .bind(p)
+            .bind(i64::from(item.covered))
             .execute(&mut *tx)
             .await?;
             accepted += 1;
         }
         let updated_at: String = sqlx::query_scalar(concat!(
-            "UPDATE monitors SET n = $2, martingale = $3, alarm_at = $4, updated_at = ",
+            "UPDATE monitors SET n = $2, martingale = $3, alarm_at = $4, covered = $5, \
+             updated_at = ",
             now!(),
             " WHERE calibration_id = $1 RETURNING updated_at"
         ))
@@ -125,6 +134,7 @@ impl Store {
         .bind(n)
         .bind(to_json(&martingale)?)
         .bind(alarm_at)
+        .bind(covered)
         .fetch_one(&mut *tx)
         .await?;
         tx.commit().await?;
@@ -134,6 +144,7 @@ impl Store {
             monitor: Monitor {
                 calibration_id: id,
                 n,
+                covered,
                 martingale,
                 alarm_at,
                 updated_at,
@@ -143,16 +154,18 @@ impl Store {
 
     /// The monitor of a calibration, None before its first feedback.
     pub async fn monitor(&self, id: CalibrationId) -> Result<Option<Monitor>, StoreError> {
-        let row: Option<(i64, String, Option<i64>, String)> = sqlx::query_as(
-            "SELECT n, martingale, alarm_at, updated_at FROM monitors WHERE calibration_id = $1",
+        let row: Option<(i64, i64, String, Option<i64>, String)> = sqlx::query_as(
+            "SELECT n, covered, martingale, alarm_at, updated_at FROM monitors \
+             WHERE calibration_id = $1",
         )
         .bind(id)
         .fetch_optional(&self.pool)
         .await?;
-        row.map(|(n, martingale, alarm_at, updated_at)| {
+        row.map(|(n, covered, martingale, alarm_at, updated_at)| {
             Ok(Monitor {
                 calibration_id: id,
                 n,
+                covered,
                 martingale: parse_json(&martingale, "a monitor's martingale")?,
                 alarm_at,
                 updated_at,
@@ -172,17 +185,5 @@ impl Store {
         let config =
             config.ok_or_else(|| StoreError::Corrupt(format!("calibration {id} has no job")))?;
         Ok(parse_json::<crate::agent::config::TrainConfig>(&config, "a job's config")?.alpha)
-    }
-
-    /// How many of a calibration's feedback scores are at most `q` (covered by an interval of
-    /// that q-hat).
-    pub async fn feedback_within(&self, id: CalibrationId, q: f64) -> Result<i64, StoreError> {
-        Ok(sqlx::query_scalar(
-            "SELECT COUNT(*) FROM feedback WHERE calibration_id = $1 AND score <= $2",
-        )
-        .bind(id)
-        .bind(q)
-        .fetch_one(&self.pool)
-        .await?)
     }
 }

@@ -329,3 +329,90 @@ async fn a_job_that_asks_certifies_both_policies_before_it_succeeds() {
         assert_eq!(answer["calibration"]["calibration_id"], calibration["id"]);
     }
 }
+
+/// A Mondrian certification: each sigma bin gets its own q-hat and its own test coverage, and
+/// `/predict` builds each state's interval from its group's.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_mondrian_certification_serves_each_state_its_groups_interval() {
+    let t = spawn(1, ServiceConfig::default()).await;
+    let id = t.create(&short_job()).await;
+    t.wait_for(id, Duration::from_secs(60), status_is("succeeded"))
+        .await;
+    let asked =
+        json!({"episodes": 600, "test_episodes": 600, "groups": {"by": "sigma", "bins": 3}});
+    let r = t.post(&format!("/jobs/{id}/calibrations"), &asked).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let calibration: Value = r.json().await.unwrap();
+    assert_eq!(calibration["groups"], json!({"by": "sigma", "bins": 3}));
+    let list = t
+        .poll(
+            &format!("/jobs/{id}/calibrations"),
+            Duration::from_secs(60),
+            |list| list["calibrations"][0]["status"] == "succeeded",
+        )
+        .await;
+    let groups = list["calibrations"][0]["certification"]["groups"]
+        .as_array()
+        .unwrap()
+        .clone();
+    assert_eq!(groups.len(), 3);
+    // 480 calibrating states (the first fifth set the edges) over the groups; each group's
+    // held-out coverage is not shown below 1 - alpha.
+    assert_eq!(
+        groups.iter().map(|g| g["n"].as_u64().unwrap()).sum::<u64>(),
+        480
+    );
+    for group in &groups {
+        assert!(
+            group["test_coverage_high"].as_f64().unwrap() >= 0.9,
+            "{group}"
+        );
+    }
+    assert_eq!(groups[0]["low"], Value::Null);
+    assert_eq!(groups[0]["high"], groups[1]["low"]);
+    // The same checkpoint's newest certification serves: the Mondrian one.
+    let states = json!([
+        [0.0, 0.1, 0.02, -0.1],
+        [0.5, 0.0, -0.1, 0.3],
+        [0.0, 1.5, 0.2, -1.5]
+    ]);
+    let start = Instant::now();
+    let answer = loop {
+        let answer: Value = t
+            .post("/predict", &json!({"job_id": id, "states": states}))
+            .await
+            .json()
+            .await
+            .unwrap();
+        if answer["calibration"]["calibration_id"] == calibration["id"] {
+            break answer;
+        }
+        assert!(start.elapsed() < Duration::from_secs(5), "{answer}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    assert!(answer["calibration"]["q_hat"].is_null(), "no one q-hat");
+    let served = answer["calibration"]["groups"].as_array().unwrap();
+    for p in answer["predictions"].as_array().unwrap() {
+        let group = p["group"].as_u64().unwrap() as usize;
+        let q = served[group]["q_hat"].as_f64().unwrap();
+        let sigma = p["sigma"].as_f64().unwrap();
+        let low = served[group]["low"].as_f64().unwrap_or(f64::NEG_INFINITY);
+        let high = served[group]["high"].as_f64().unwrap_or(f64::INFINITY);
+        assert!(low <= sigma && sigma < high, "{p} in {}", served[group]);
+        let width = p["upper"].as_f64().unwrap() - p["lower"].as_f64().unwrap();
+        assert!(
+            (width - 2.0 * q * sigma).abs() < 1e-6 * (1.0 + width),
+            "{p}"
+        );
+    }
+    assert_problem(
+        t.post(
+            &format!("/jobs/{id}/calibrations"),
+            &json!({"groups": {"by": "sigma", "bins": 30}}),
+        )
+        .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "groups.bins",
+    )
+    .await;
+}

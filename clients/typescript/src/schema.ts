@@ -704,6 +704,7 @@ export interface components {
              */
             seed?: number | null;
             policy?: components["schemas"]["CertifiedPolicy"] | null;
+            groups?: components["schemas"]["Groups"] | null;
         };
         /**
          * @description Which tuples of the stream form the calibration set.
@@ -747,6 +748,12 @@ export interface components {
              */
             coverage_at_95_confidence?: number | null;
             /**
+             * @description A Mondrian certification's groups at this alpha, each with its own q-hat, n and test
+             *     coverage; a prediction's `group` names its own. `q_hat` is then None: no one q-hat
+             *     builds every interval.
+             */
+            groups?: components["schemas"]["GroupLevel"][] | null;
+            /**
              * Format: double
              * @description At most what the certification's targets left out past their horizon (certified only;
              *     see `CertifiedLevel`): beside the interval's width, whether the cut matters.
@@ -769,6 +776,11 @@ export interface components {
             /** Format: double */
             seconds: number;
             conditional?: components["schemas"]["ConditionalCoverage"] | null;
+            /**
+             * @description A Mondrian certification's groups, each with its own q-hat and test coverage (the
+             *     level above is then the one-q-hat reading of the same episodes, for comparison).
+             */
+            groups?: components["schemas"]["GroupLevel"][] | null;
         };
         /** @description A certification read at one miscoverage rate: q-hat and the measured test coverage. */
         CertifiedLevel: {
@@ -841,6 +853,7 @@ export interface components {
              *     Certifications stored before it was kept are `sampled`.
              */
             policy?: components["schemas"]["CertifiedPolicy"];
+            groups?: components["schemas"]["Groups"] | null;
         };
         /** @description A checkpoint's metadata (the blob is fetched separately). */
         CheckpointInfo: {
@@ -1110,6 +1123,26 @@ export interface components {
         FeedbackRequest: {
             /** @description 1 to 1000 realized returns. */
             feedback: components["schemas"]["FeedbackItem"][];
+        };
+        /** @enum {string} */
+        GroupBy: "sigma";
+        /** @description One group read at an alpha. */
+        GroupLevel: components["schemas"]["CertifiedLevel"] & {
+            group: number;
+            /**
+             * Format: double
+             * @description The group's range of sigma(s): [low, high), unbounded below for the first and above for
+             *     the last.
+             */
+            low?: number | null;
+            /** Format: double */
+            high?: number | null;
+        };
+        /** @description What a Mondrian certification groups the states by. */
+        Groups: {
+            by: components["schemas"]["GroupBy"];
+            /** @description Equal-count bins, 2 to 10. */
+            bins: number;
         };
         Health: {
             /** @description "ok" when the database answers. */
@@ -1609,6 +1642,11 @@ export interface components {
              *     (`POST /predictions/feedback`), which monitors the certification in use.
              */
             prediction_id?: string | null;
+            /**
+             * @description With a Mondrian certification: the state's group, whose own q-hat built its
+             *     intervals (`calibration.groups`).
+             */
+            group?: number | null;
         };
         /** @description An RFC 7807 problem document. */
         Problem: {
@@ -1634,6 +1672,7 @@ export interface components {
              */
             seed?: number | null;
             policy?: components["schemas"]["CertifiedPolicy"] | null;
+            groups?: components["schemas"]["Groups"] | null;
         };
         /** @description A remote env to register. */
         RegisterEnv: {

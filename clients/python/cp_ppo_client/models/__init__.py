@@ -37,6 +37,9 @@ from .family_comparison import FamilyComparison
 from .feedback_answer import FeedbackAnswer
 from .feedback_item import FeedbackItem
 from .feedback_request import FeedbackRequest
+from .group_by import GroupBy
+from .group_level import GroupLevel
+from .groups import Groups
 from .health import Health
 from .interval import Interval
 from .job import Job
@@ -133,6 +136,9 @@ __all__ = (
     "FeedbackAnswer",
     "FeedbackItem",
     "FeedbackRequest",
+    "GroupBy",
+    "GroupLevel",
+    "Groups",
     "Health",
     "Interval",
     "Job",

@@ -12,6 +12,7 @@ from ..types import UNSET, Unset
 
 if TYPE_CHECKING:
     from ..models.certification_summary import CertificationSummary
+    from ..models.groups import Groups
 
 
 T = TypeVar("T", bound="CalibrationRecord")
@@ -39,6 +40,7 @@ class CalibrationRecord:
             policy (CertifiedPolicy | Unset): Which policy a certification plays, and so what its interval is for: G(s) when
                 the episode
                 continues from s under that policy.
+            groups (Groups | None | Unset):
             error (None | str | Unset):
             started_at (None | str | Unset):
             finished_at (None | str | Unset):
@@ -58,6 +60,7 @@ class CalibrationRecord:
     created_at: str
     updated_at: str
     policy: CertifiedPolicy | Unset = UNSET
+    groups: Groups | None | Unset = UNSET
     error: None | str | Unset = UNSET
     started_at: None | str | Unset = UNSET
     finished_at: None | str | Unset = UNSET
@@ -66,6 +69,7 @@ class CalibrationRecord:
 
     def to_dict(self) -> dict[str, Any]:
         from ..models.certification_summary import CertificationSummary
+        from ..models.groups import Groups
 
         episodes = self.episodes
 
@@ -94,6 +98,14 @@ class CalibrationRecord:
         policy: str | Unset = UNSET
         if not isinstance(self.policy, Unset):
             policy = self.policy.value
+
+        groups: dict[str, Any] | None | Unset
+        if isinstance(self.groups, Unset):
+            groups = UNSET
+        elif isinstance(self.groups, Groups):
+            groups = self.groups.to_dict()
+        else:
+            groups = self.groups
 
         error: None | str | Unset
         if isinstance(self.error, Unset):
@@ -141,6 +153,8 @@ class CalibrationRecord:
         )
         if policy is not UNSET:
             field_dict["policy"] = policy
+        if groups is not UNSET:
+            field_dict["groups"] = groups
         if error is not UNSET:
             field_dict["error"] = error
         if started_at is not UNSET:
@@ -155,6 +169,7 @@ class CalibrationRecord:
     @classmethod
     def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
         from ..models.certification_summary import CertificationSummary
+        from ..models.groups import Groups
 
         d = dict(src_dict)
         episodes = d.pop("episodes")
@@ -187,6 +202,23 @@ class CalibrationRecord:
             policy = UNSET
         else:
             policy = CertifiedPolicy(_policy)
+
+        def _parse_groups(data: object) -> Groups | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            try:
+                if not isinstance(data, dict):
+                    raise TypeError()
+                groups_type_0 = Groups.from_dict(data)
+
+                return groups_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            return cast(Groups | None | Unset, data)
+
+        groups = _parse_groups(d.pop("groups", UNSET))
 
         def _parse_error(data: object) -> None | str | Unset:
             if data is None:
@@ -246,6 +278,7 @@ class CalibrationRecord:
             created_at=created_at,
             updated_at=updated_at,
             policy=policy,
+            groups=groups,
             error=error,
             started_at=started_at,
             finished_at=finished_at,

@@ -1,13 +1,17 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any, Self, TypeVar, cast
+from typing import TYPE_CHECKING, Any, Self, TypeVar, cast
 
 from attrs import define as _attrs_define
 from attrs import field as _attrs_field
 
 from ..models.calibration_kind import CalibrationKind
 from ..types import UNSET, Unset
+
+if TYPE_CHECKING:
+    from ..models.group_level import GroupLevel
+
 
 T = TypeVar("T", bound="CalibrationUsed")
 
@@ -30,6 +34,10 @@ class CalibrationUsed:
         coverage_at_95_confidence (float | None | Unset): With probability 0.95 over the draw of the calibration
             episodes, the interval's
             coverage is at least this (certified only; see `CertifiedLevel`).
+        groups (list[GroupLevel] | None | Unset): A Mondrian certification's groups at this alpha, each with its own
+            q-hat, n and test
+            coverage; a prediction's `group` names its own. `q_hat` is then None: no one q-hat
+            builds every interval.
         continuation_tail (float | None | Unset): At most what the certification's targets left out past their horizon
             (certified only;
             see `CertifiedLevel`): beside the interval's width, whether the cut matters.
@@ -44,6 +52,7 @@ class CalibrationUsed:
     test_coverage_low: float | None | Unset = UNSET
     test_coverage_high: float | None | Unset = UNSET
     coverage_at_95_confidence: float | None | Unset = UNSET
+    groups: list[GroupLevel] | None | Unset = UNSET
     continuation_tail: float | None | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
@@ -94,6 +103,18 @@ class CalibrationUsed:
         else:
             coverage_at_95_confidence = self.coverage_at_95_confidence
 
+        groups: list[dict[str, Any]] | None | Unset
+        if isinstance(self.groups, Unset):
+            groups = UNSET
+        elif isinstance(self.groups, list):
+            groups = []
+            for groups_type_0_item_data in self.groups:
+                groups_type_0_item = groups_type_0_item_data.to_dict()
+                groups.append(groups_type_0_item)
+
+        else:
+            groups = self.groups
+
         continuation_tail: float | None | Unset
         if isinstance(self.continuation_tail, Unset):
             continuation_tail = UNSET
@@ -122,6 +143,8 @@ class CalibrationUsed:
             field_dict["test_coverage_high"] = test_coverage_high
         if coverage_at_95_confidence is not UNSET:
             field_dict["coverage_at_95_confidence"] = coverage_at_95_confidence
+        if groups is not UNSET:
+            field_dict["groups"] = groups
         if continuation_tail is not UNSET:
             field_dict["continuation_tail"] = continuation_tail
 
@@ -129,6 +152,8 @@ class CalibrationUsed:
 
     @classmethod
     def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
+        from ..models.group_level import GroupLevel
+
         d = dict(src_dict)
         kind = CalibrationKind(d.pop("kind"))
 
@@ -201,6 +226,28 @@ class CalibrationUsed:
             d.pop("coverage_at_95_confidence", UNSET)
         )
 
+        def _parse_groups(data: object) -> list[GroupLevel] | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            try:
+                if not isinstance(data, list):
+                    raise TypeError()
+                groups_type_0 = []
+                _groups_type_0 = data
+                for groups_type_0_item_data in _groups_type_0:
+                    groups_type_0_item = GroupLevel.from_dict(groups_type_0_item_data)
+
+                    groups_type_0.append(groups_type_0_item)
+
+                return groups_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            return cast(list[GroupLevel] | None | Unset, data)
+
+        groups = _parse_groups(d.pop("groups", UNSET))
+
         def _parse_continuation_tail(data: object) -> float | None | Unset:
             if data is None:
                 return data
@@ -220,6 +267,7 @@ class CalibrationUsed:
             test_coverage_low=test_coverage_low,
             test_coverage_high=test_coverage_high,
             coverage_at_95_confidence=coverage_at_95_confidence,
+            groups=groups,
             continuation_tail=continuation_tail,
         )
 

@@ -10,6 +10,7 @@ from ..types import UNSET, Unset
 
 if TYPE_CHECKING:
     from ..models.conditional_coverage import ConditionalCoverage
+    from ..models.group_level import GroupLevel
 
 
 T = TypeVar("T", bound="CertificationSummary")
@@ -46,6 +47,9 @@ class CertificationSummary:
             certification saw. When it is not small beside the interval's width, the cut matters.
             None for certifications stored before the rewards' magnitude was kept.
         conditional (ConditionalCoverage | None | Unset):
+        groups (list[GroupLevel] | None | Unset): A Mondrian certification's groups, each with its own q-hat and test
+            coverage (the
+            level above is then the one-q-hat reading of the same episodes, for comparison).
     """
 
     alpha: float
@@ -62,6 +66,7 @@ class CertificationSummary:
     coverage_at_95_confidence: float | None | Unset = UNSET
     continuation_tail: float | None | Unset = UNSET
     conditional: ConditionalCoverage | None | Unset = UNSET
+    groups: list[GroupLevel] | None | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -129,6 +134,18 @@ class CertificationSummary:
         else:
             conditional = self.conditional
 
+        groups: list[dict[str, Any]] | None | Unset
+        if isinstance(self.groups, Unset):
+            groups = UNSET
+        elif isinstance(self.groups, list):
+            groups = []
+            for groups_type_0_item_data in self.groups:
+                groups_type_0_item = groups_type_0_item_data.to_dict()
+                groups.append(groups_type_0_item)
+
+        else:
+            groups = self.groups
+
         field_dict: dict[str, Any] = {}
         field_dict.update(self.additional_properties)
         field_dict.update(
@@ -157,12 +174,15 @@ class CertificationSummary:
             field_dict["continuation_tail"] = continuation_tail
         if conditional is not UNSET:
             field_dict["conditional"] = conditional
+        if groups is not UNSET:
+            field_dict["groups"] = groups
 
         return field_dict
 
     @classmethod
     def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
         from ..models.conditional_coverage import ConditionalCoverage
+        from ..models.group_level import GroupLevel
 
         d = dict(src_dict)
         alpha = d.pop("alpha")
@@ -261,6 +281,28 @@ class CertificationSummary:
 
         conditional = _parse_conditional(d.pop("conditional", UNSET))
 
+        def _parse_groups(data: object) -> list[GroupLevel] | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            try:
+                if not isinstance(data, list):
+                    raise TypeError()
+                groups_type_0 = []
+                _groups_type_0 = data
+                for groups_type_0_item_data in _groups_type_0:
+                    groups_type_0_item = GroupLevel.from_dict(groups_type_0_item_data)
+
+                    groups_type_0.append(groups_type_0_item)
+
+                return groups_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            return cast(list[GroupLevel] | None | Unset, data)
+
+        groups = _parse_groups(d.pop("groups", UNSET))
+
         certification_summary = cls(
             alpha=alpha,
             n=n,
@@ -276,6 +318,7 @@ class CertificationSummary:
             coverage_at_95_confidence=coverage_at_95_confidence,
             continuation_tail=continuation_tail,
             conditional=conditional,
+            groups=groups,
         )
 
         certification_summary.additional_properties = d

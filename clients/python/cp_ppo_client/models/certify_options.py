@@ -1,13 +1,17 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any, Self, TypeVar
+from typing import TYPE_CHECKING, Any, Self, TypeVar, cast
 
 from attrs import define as _attrs_define
 from attrs import field as _attrs_field
 
 from ..models.certified_policy import CertifiedPolicy
 from ..types import UNSET, Unset
+
+if TYPE_CHECKING:
+    from ..models.groups import Groups
+
 
 T = TypeVar("T", bound="CertifyOptions")
 
@@ -23,15 +27,19 @@ class CertifyOptions:
         policy (CertifiedPolicy | Unset): Which policy a certification plays, and so what its interval is for: G(s) when
             the episode
             continues from s under that policy.
+        groups (Groups | None | Unset):
     """
 
     episodes: int
     test_episodes: int
     seed: int
     policy: CertifiedPolicy | Unset = UNSET
+    groups: Groups | None | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
+        from ..models.groups import Groups
+
         episodes = self.episodes
 
         test_episodes = self.test_episodes
@@ -41,6 +49,14 @@ class CertifyOptions:
         policy: str | Unset = UNSET
         if not isinstance(self.policy, Unset):
             policy = self.policy.value
+
+        groups: dict[str, Any] | None | Unset
+        if isinstance(self.groups, Unset):
+            groups = UNSET
+        elif isinstance(self.groups, Groups):
+            groups = self.groups.to_dict()
+        else:
+            groups = self.groups
 
         field_dict: dict[str, Any] = {}
         field_dict.update(self.additional_properties)
@@ -53,11 +69,15 @@ class CertifyOptions:
         )
         if policy is not UNSET:
             field_dict["policy"] = policy
+        if groups is not UNSET:
+            field_dict["groups"] = groups
 
         return field_dict
 
     @classmethod
     def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
+        from ..models.groups import Groups
+
         d = dict(src_dict)
         episodes = d.pop("episodes")
 
@@ -72,11 +92,29 @@ class CertifyOptions:
         else:
             policy = CertifiedPolicy(_policy)
 
+        def _parse_groups(data: object) -> Groups | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            try:
+                if not isinstance(data, dict):
+                    raise TypeError()
+                groups_type_0 = Groups.from_dict(data)
+
+                return groups_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            return cast(Groups | None | Unset, data)
+
+        groups = _parse_groups(d.pop("groups", UNSET))
+
         certify_options = cls(
             episodes=episodes,
             test_episodes=test_episodes,
             seed=seed,
             policy=policy,
+            groups=groups,
         )
 
         certify_options.additional_properties = d

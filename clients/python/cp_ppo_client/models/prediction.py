@@ -37,6 +37,8 @@ class Prediction:
             (`alphas`), in their order.
         prediction_id (None | str | Unset): With a certified interval: the id to post the realized return G(s) under
             (`POST /predictions/feedback`), which monitors the certification in use.
+        group (int | None | Unset): With a Mondrian certification: the state's group, whose own q-hat built its
+            intervals (`calibration.groups`).
     """
 
     value: float
@@ -47,6 +49,7 @@ class Prediction:
     upper: float | None | Unset = UNSET
     intervals: list[LevelInterval] | None | Unset = UNSET
     prediction_id: None | str | Unset = UNSET
+    group: int | None | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -103,6 +106,12 @@ class Prediction:
         else:
             prediction_id = self.prediction_id
 
+        group: int | None | Unset
+        if isinstance(self.group, Unset):
+            group = UNSET
+        else:
+            group = self.group
+
         field_dict: dict[str, Any] = {}
         field_dict.update(self.additional_properties)
         field_dict.update(
@@ -122,6 +131,8 @@ class Prediction:
             field_dict["intervals"] = intervals
         if prediction_id is not UNSET:
             field_dict["prediction_id"] = prediction_id
+        if group is not UNSET:
+            field_dict["group"] = group
 
         return field_dict
 
@@ -230,6 +241,15 @@ class Prediction:
 
         prediction_id = _parse_prediction_id(d.pop("prediction_id", UNSET))
 
+        def _parse_group(data: object) -> int | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(int | None | Unset, data)
+
+        group = _parse_group(d.pop("group", UNSET))
+
         prediction = cls(
             value=value,
             action=action,
@@ -239,6 +259,7 @@ class Prediction:
             upper=upper,
             intervals=intervals,
             prediction_id=prediction_id,
+            group=group,
         )
 
         prediction.additional_properties = d

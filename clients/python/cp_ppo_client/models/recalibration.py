@@ -1,12 +1,16 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any, Self, TypeVar, cast
+from typing import TYPE_CHECKING, Any, Self, TypeVar, cast
 
 from attrs import define as _attrs_define
 
 from ..models.certified_policy import CertifiedPolicy
 from ..types import UNSET, Unset
+
+if TYPE_CHECKING:
+    from ..models.groups import Groups
+
 
 T = TypeVar("T", bound="Recalibration")
 
@@ -22,6 +26,7 @@ class Recalibration:
         seed (int | None | Unset): Seed of the episodes; a fresh random one when omitted, so that the episodes are new
             draws (the seed is in the answer's record).
         policy (CertifiedPolicy | None | Unset):
+        groups (Groups | None | Unset):
     """
 
     version: int | None | str | Unset = UNSET
@@ -29,8 +34,11 @@ class Recalibration:
     test_episodes: int | None | Unset = UNSET
     seed: int | None | Unset = UNSET
     policy: CertifiedPolicy | None | Unset = UNSET
+    groups: Groups | None | Unset = UNSET
 
     def to_dict(self) -> dict[str, Any]:
+        from ..models.groups import Groups
+
         version: int | None | str | Unset
         if isinstance(self.version, Unset):
             version = UNSET
@@ -63,6 +71,14 @@ class Recalibration:
         else:
             policy = self.policy
 
+        groups: dict[str, Any] | None | Unset
+        if isinstance(self.groups, Unset):
+            groups = UNSET
+        elif isinstance(self.groups, Groups):
+            groups = self.groups.to_dict()
+        else:
+            groups = self.groups
+
         field_dict: dict[str, Any] = {}
 
         field_dict.update({})
@@ -76,11 +92,15 @@ class Recalibration:
             field_dict["seed"] = seed
         if policy is not UNSET:
             field_dict["policy"] = policy
+        if groups is not UNSET:
+            field_dict["groups"] = groups
 
         return field_dict
 
     @classmethod
     def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
+        from ..models.groups import Groups
+
         d = dict(src_dict)
 
         def _parse_version(data: object) -> int | None | str | Unset:
@@ -136,12 +156,30 @@ class Recalibration:
 
         policy = _parse_policy(d.pop("policy", UNSET))
 
+        def _parse_groups(data: object) -> Groups | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            try:
+                if not isinstance(data, dict):
+                    raise TypeError()
+                groups_type_0 = Groups.from_dict(data)
+
+                return groups_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            return cast(Groups | None | Unset, data)
+
+        groups = _parse_groups(d.pop("groups", UNSET))
+
         recalibration = cls(
             version=version,
             episodes=episodes,
             test_episodes=test_episodes,
             seed=seed,
             policy=policy,
+            groups=groups,
         )
 
         return recalibration
