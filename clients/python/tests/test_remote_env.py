@@ -192,6 +192,8 @@ def test_a_discrete_observation_is_posted_as_its_index_or_one_hot(server, start_
     answer = server.post("/predict", json={"job_id": job["id"], "states": [[5], one_hot]})
     assert answer.status_code == 200, answer.text
     by_index, by_one_hot = answer.json()["predictions"]
+    # The same state's prediction, each with an id of its own (for its feedback).
+    assert by_index.pop("prediction_id") != by_one_hot.pop("prediction_id")
     assert by_index == by_one_hot
     for bad in ([0.5] * 16, [0.0] * 16, [16], [2.5]):
         refused = server.post("/predict", json={"job_id": job["id"], "states": [bad]})
