@@ -16,8 +16,9 @@
 //!
 //! **Guarantee.** The episodes are i.i.d., so calibration and test states are exchangeable and
 //! P(G(s) in [V(s) - q sigma(s), V(s) + q sigma(s)]) is in [1 - alpha, 1 - alpha + 1/(n + 1)],
-//! marginally over the states the policy visits from reset within the time limit (one drawn
-//! uniformly per episode) and over the calibration draw.
+//! marginally over one state drawn uniformly per episode among its steps inside the time limit
+//! and over the calibration draw. States collected along trajectories (every step of an
+//! episode) weigh long episodes more than that: the guarantee is not stated for them.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};

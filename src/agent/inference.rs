@@ -130,7 +130,7 @@ pub enum StateError {
 #[derive(Debug, Clone, PartialEq)]
 pub enum IntervalSource {
     /// The checkpoint's certified calibration, read at the alpha asked for (the run's when none
-    /// was): P(G(s) in interval) >= 1 - alpha over the states its policy visits.
+    /// was): P(G(s) in interval) >= 1 - alpha for one state drawn uniformly per episode.
     Certified(CertifiedLevel),
     /// The training window's q-hat at the run's alpha (None: no finite interval, or a run
     /// without intervals): a diagnostic of training, with no guarantee for the checkpoint.

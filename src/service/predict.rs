@@ -100,7 +100,7 @@ pub const SERVED_BY: &str = "served-by";
 pub enum CalibrationKind {
     /// The checkpoint's certified calibration: split conformal on i.i.d. episodes of this
     /// frozen checkpoint, so P(G(s) in interval) >= 1 - alpha (and < 1 - alpha + 1/(n + 1))
-    /// marginally over the states its policy visits.
+    /// marginally over one state drawn uniformly per episode of its policy.
     Certified,
     /// The training window's q-hat (eq. 4-5) on lambda-returns of a policy that kept changing:
     /// a diagnostic of training, with no guarantee for this checkpoint.
@@ -205,7 +205,8 @@ const INLINE_WORK: u64 = 1 << 20;
 /// discounted return-to-go of an episode continued from s with actions sampled from
 /// `distribution` (Gaussian samples clipped to the action bounds), not cut by the time limit.
 /// `calibration` says how it was calibrated: `certified` (the checkpoint's certified
-/// calibration: P(G(s) in interval) >= 1 - alpha over the states the policy visits), `online`
+/// calibration: P(G(s) in interval) >= 1 - alpha for one state drawn uniformly per episode of
+/// the policy), `online`
 /// (the training window's q-hat: no guarantee) or `none`. Works on running and finished jobs.
 #[utoipa::path(
     post, path = "/predict", tag = "predict", operation_id = "predict",

@@ -408,7 +408,8 @@ export interface paths {
          *     discounted return-to-go of an episode continued from s with actions sampled from
          *     `distribution` (Gaussian samples clipped to the action bounds), not cut by the time limit.
          *     `calibration` says how it was calibrated: `certified` (the checkpoint's certified
-         *     calibration: P(G(s) in interval) >= 1 - alpha over the states the policy visits), `online`
+         *     calibration: P(G(s) in interval) >= 1 - alpha for one state drawn uniformly per episode of
+         *     the policy), `online`
          *     (the training window's q-hat: no guarantee) or `none`. Works on running and finished jobs.
          */
         post: operations["predict"];
