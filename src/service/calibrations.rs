@@ -74,7 +74,7 @@ pub struct CalibrationRequest {
         responses::BodyTooLarge,
         responses::NotJson,
         (status = 429, description = "Too many calibrations queued", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Episodes out of range or beyond the server's --max-job-steps, or the job's gamma cannot be certified", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Episodes or groups out of range, episodes beyond the server's --max-job-steps, or the job's gamma cannot be certified", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn request_calibration(

@@ -195,7 +195,7 @@ pub(super) fn monitoring(id: CalibrationId, alpha: f64, monitor: Option<Monitor>
         (status = 404, description = "A prediction's calibration no longer exists (its job or checkpoint was deleted)", body = Problem, content_type = "application/problem+json"),
         responses::BodyTooLarge,
         responses::NotJson,
-        (status = 422, description = "No or too many items, a malformed prediction id, or a non-finite return", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "No or too many items, a malformed prediction id, a non-finite return, or an unknown field", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn post_feedback(

@@ -165,6 +165,7 @@ fn routes() -> (Router<AppState>, Router<AppState>, utoipa::openapi::OpenApi) {
         .split_for_parts();
     let (stream, stream_doc) = stream::router()
         .merge(sweeps::stream_router())
+        .merge(models::stream_router())
         .split_for_parts();
     openapi.merge(stream_doc);
     state_config_ranges(&mut openapi);

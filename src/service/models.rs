@@ -4,6 +4,7 @@
 //! `POST /predict` takes `model: "name"` (its newest version), `"name@alias"` or `"name/3"`.
 
 use axum::extract::State;
+use axum::extract::ws::WebSocketUpgrade;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
@@ -16,6 +17,7 @@ use super::calibrations::{CalibrationRequest, certify_options, queue_calibration
 use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem, responses};
 use super::feedback::{Monitoring, monitoring};
 use super::lookup::page_limit;
+use super::socket::{Followed, Stream, capped};
 use crate::agent::certify::CertifiedPolicy;
 use crate::store::Page;
 use crate::store::calibrations::CalibrationId;
@@ -32,6 +34,11 @@ pub fn router() -> OpenApiRouter<AppState> {
         .routes(routes!(delete_version))
         .routes(routes!(set_alias, delete_alias))
         .routes(routes!(recalibrate))
+}
+
+/// The model stream, without the request time limit.
+pub fn stream_router() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new().routes(routes!(stream_model))
 }
 
 /// Longest model name and alias.
@@ -248,7 +255,7 @@ fn no_model(name: &str) -> ApiError {
         responses::BodyTooLarge,
         responses::NotJson,
         (status = 409, description = "A model of that name exists", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "A name that is not allowed", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "A name that is not allowed, or an unknown field", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn create_model(
@@ -331,12 +338,64 @@ pub async fn get_model(
     State(state): State<AppState>,
     ApiPath(name): ApiPath<String>,
 ) -> Result<axum::Json<Model>, ApiError> {
-    let mut model = Model::new(find_model(&state, &name).await?);
+    Ok(axum::Json(model_view(&state, &name).await?))
+}
+
+/// A model as `GET /models/{name}` shows it: each version with its calibrations' monitoring.
+async fn model_view(state: &AppState, name: &str) -> Result<Model, ApiError> {
+    let mut model = Model::new(find_model(state, name).await?);
     for version in &mut model.versions {
-        version.certified =
-            version_calibrations(&state, version.job_id, version.checkpoint).await?;
+        version.certified = version_calibrations(state, version.job_id, version.checkpoint).await?;
     }
-    Ok(axum::Json(model))
+    Ok(model)
+}
+
+/// How often a model's stream reads it.
+const MODEL_POLL: std::time::Duration = std::time::Duration::from_secs(1);
+
+/// Follow a model over a WebSocket: its versions, aliases and monitoring.
+///
+/// Each message is the model as `GET /models/{name}` shows it (schema `Model`), sent on
+/// connect and whenever it changed (read every second): a new version, a moved alias, feedback
+/// taken, an alarm raised. The stream ends when the model is deleted. With an API token, send
+/// it as the `Authorization` header or as `?token=`. Bounded as the job stream is.
+#[utoipa::path(
+    get, path = "/models/{name}/stream", tag = "models", operation_id = "stream_model",
+    params(
+        ("name" = String, Path, description = "Model name"),
+        ("token" = Option<String>, Query, description = "The API token, for clients that cannot set headers"),
+    ),
+    responses(
+        (status = 101, description = "Switching to the WebSocket protocol; messages follow the Model schema"),
+        (status = 400, description = "Not a WebSocket upgrade request", body = Problem, content_type = "application/problem+json"),
+        responses::Unauthorized,
+        responses::ForeignOrigin,
+        responses::ModelNotFound,
+        (status = 429, description = "Too many streams open, in all or of this model", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn stream_model(
+    State(state): State<AppState>,
+    ApiPath(name): ApiPath<String>,
+    upgrade: Result<WebSocketUpgrade, axum::extract::ws::rejection::WebSocketUpgradeRejection>,
+) -> Result<Response, ApiError> {
+    let upgrade = upgrade
+        .map_err(|e| ApiError::BadRequest(format!("{e}: connect with a WebSocket client")))?;
+    let id = find_model(&state, &name).await?.id;
+    let limits = state.config.stream_limits;
+    let slot = state.streams.take(Followed::Model(id), &limits)?;
+    Ok(
+        capped(upgrade, &limits).on_upgrade(move |socket| async move {
+            let mut stream = Stream::new(socket, limits);
+            let followed = stream
+                .follow_polled(MODEL_POLL, || model_view(&state, &name), |_| false)
+                .await;
+            if let Err(e) = followed {
+                tracing::debug!("stream of model {name} ended: {e}");
+            }
+            drop(slot);
+        }),
+    )
 }
 
 /// Delete a model with its versions and aliases.
@@ -391,6 +450,7 @@ pub struct NewVersion {
         responses::NoCheckpointYet,
         responses::BodyTooLarge,
         responses::NotJson,
+        (status = 422, description = "An unknown field, or a field of the wrong type", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn create_version(
@@ -503,7 +563,7 @@ pub struct AliasMoved {
         (status = 404, description = "No such model or version", body = Problem, content_type = "application/problem+json"),
         responses::BodyTooLarge,
         responses::NotJson,
-        (status = 422, description = "An alias name that is not allowed", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "An alias name that is not allowed, or an unknown field", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn set_alias(
@@ -603,7 +663,7 @@ pub enum VersionOrAlias {
         responses::BodyTooLarge,
         responses::NotJson,
         (status = 429, description = "Too many calibrations queued", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Episodes out of range or beyond the server's --max-job-steps", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Episodes or groups out of range, episodes beyond the server's --max-job-steps, or an unknown field", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn recalibrate(

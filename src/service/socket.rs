@@ -14,6 +14,7 @@ use futures_util::SinkExt;
 
 use super::error::ApiError;
 use crate::store::jobs::JobId;
+use crate::store::models::ModelId;
 use crate::store::sweeps::SweepId;
 
 /// The limits of the streams of one process.
@@ -50,6 +51,7 @@ impl Default for StreamLimits {
 pub(super) enum Followed {
     Job(JobId),
     Sweep(SweepId),
+    Model(ModelId),
 }
 
 impl std::fmt::Display for Followed {
@@ -57,6 +59,7 @@ impl std::fmt::Display for Followed {
         match self {
             Followed::Job(id) => write!(f, "job {id}"),
             Followed::Sweep(id) => write!(f, "sweep {id}"),
+            Followed::Model(id) => write!(f, "model {id}"),
         }
     }
 }
@@ -185,6 +188,47 @@ impl Stream {
             return Err("the client stayed silent past the idle timeout: dropped".into());
         }
         self.send_frame(Message::Ping(Default::default())).await
+    }
+
+    /// Sends what `read` answers, on connect and whenever it changed (read every `every`),
+    /// until `ended` says of it that it has ended; a failed read ends the stream. For what
+    /// no worker publishes (a sweep's progress, a model's monitoring): one read a second per
+    /// stream, bounded by the streams' slots.
+    pub(super) async fn follow_polled<T, F, Fut>(
+        &mut self,
+        every: Duration,
+        mut read: F,
+        ended: impl Fn(&T) -> bool,
+    ) -> Result<(), String>
+    where
+        T: serde::Serialize,
+        F: FnMut() -> Fut,
+        Fut: std::future::Future<Output = Result<T, ApiError>>,
+    {
+        let mut sent: Option<String> = None;
+        let mut ping = self.pings();
+        let mut poll = tokio::time::interval(every);
+        poll.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        loop {
+            tokio::select! {
+                incoming = self.socket.recv() => match self.heard(incoming) {
+                    Heard::Gone => return Ok(()),
+                    Heard::Alive => {}
+                },
+                _ = ping.tick() => self.ping().await?,
+                _ = poll.tick() => {
+                    let value = read().await.map_err(|e| e.to_string())?;
+                    let text = serde_json::to_string(&value).map_err(|e| e.to_string())?;
+                    if sent.as_ref() != Some(&text) {
+                        self.send_frame(Message::Text(text.clone().into())).await?;
+                        sent = Some(text);
+                    }
+                    if ended(&value) {
+                        return self.close().await;
+                    }
+                }
+            }
+        }
     }
 
     /// The ping ticks, the first one interval from now.

@@ -16,7 +16,7 @@ use utoipa_axum::routes;
 use super::AppState;
 use super::error::{ApiError, ApiJson, ApiPath, ApiQuery, Problem, responses};
 use super::lookup::{ensure_env_known, page};
-use super::socket::{Followed, Heard, Stream, capped};
+use super::socket::{Followed, Stream, capped};
 use crate::experiments::sweep::{
     Comparison, ConfigSummary, FamilyComparison, Metric, RunOutcome, SweepSpec, compare,
     compare_with, summarize,
@@ -681,30 +681,11 @@ pub async fn stream_sweep(
 
 /// Sends the sweep whenever it changed, until it has ended.
 async fn follow_sweep(state: &AppState, id: SweepId, stream: &mut Stream) -> Result<(), String> {
-    let mut sent: Option<String> = None;
-    let mut ping = stream.pings();
-    let mut poll = tokio::time::interval(SWEEP_POLL);
-    poll.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
-    loop {
-        tokio::select! {
-            incoming = stream.socket.recv() => match stream.heard(incoming) {
-                Heard::Gone => return Ok(()),
-                Heard::Alive => {}
-            },
-            _ = ping.tick() => stream.ping().await?,
-            _ = poll.tick() => {
-                let sweep = find_sweep(state, id).await.map_err(|e| e.to_string())?;
-                let text = serde_json::to_string(&sweep).map_err(|e| e.to_string())?;
-                if sent.as_ref() != Some(&text) {
-                    stream
-                        .send_frame(axum::extract::ws::Message::Text(text.clone().into()))
-                        .await?;
-                    sent = Some(text);
-                }
-                if sweep.progress.queued + sweep.progress.running == 0 {
-                    return stream.close().await;
-                }
-            }
-        }
-    }
+    stream
+        .follow_polled(
+            SWEEP_POLL,
+            || find_sweep(state, id),
+            |sweep: &Sweep| sweep.progress.queued + sweep.progress.running == 0,
+        )
+        .await
 }

@@ -196,7 +196,25 @@ async fn feedback_from_a_drifted_world_raises_the_alarm_and_the_certified_world_
         .unwrap();
     // The certification /predict serves moves to the new one within a quarter of a second.
     t.poll_predict_until_calibration(second_calibration).await;
+    // The model's stream, followed from before the drift: it shows the alarm when it comes.
+    let url = format!("{}/models/pendulum/stream", t.base.replace("http", "ws"));
+    let (mut socket, _) = tokio_tungstenite::connect_async(url).await.unwrap();
     let monitor = feed_back(&t, &drifted).await;
+    let alarmed = tokio::time::timeout(Duration::from_secs(10), async {
+        use futures_util::StreamExt;
+        while let Some(message) = socket.next().await {
+            if let tokio_tungstenite::tungstenite::Message::Text(text) = message.unwrap() {
+                let model: Value = serde_json::from_str(&text).unwrap();
+                if model["versions"][0]["certified"][0]["monitoring"]["alarm"] == true {
+                    return model;
+                }
+            }
+        }
+        panic!("the stream ended without the alarm");
+    })
+    .await
+    .expect("the stream shows the alarm within a few seconds");
+    assert_eq!(alarmed["name"], "pendulum");
     assert_eq!(monitor["calibration_id"], second_calibration);
     assert_eq!(monitor["alarm"], true, "{monitor}");
     assert!(monitor["alarm_at"].as_i64().unwrap() <= 100, "{monitor}");

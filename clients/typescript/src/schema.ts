@@ -345,6 +345,29 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/models/{name}/stream": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Follow a model over a WebSocket: its versions, aliases and monitoring.
+         * @description Each message is the model as `GET /models/{name}` shows it (schema `Model`), sent on
+         *     connect and whenever it changed (read every second): a new version, a moved alias, feedback
+         *     taken, an alarm raised. The stream ends when the model is deleted. With an API token, send
+         *     it as the `Authorization` header or as `?token=`. Bounded as the job stream is.
+         */
+        get: operations["stream_model"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/models/{name}/versions": {
         parameters: {
             query?: never;
@@ -2721,7 +2744,7 @@ export interface operations {
                     "application/problem+json": components["schemas"]["Problem"];
                 };
             };
-            /** @description Episodes out of range or beyond the server's --max-job-steps, or the job's gamma cannot be certified */
+            /** @description Episodes or groups out of range, episodes beyond the server's --max-job-steps, or the job's gamma cannot be certified */
             422: {
                 headers: {
                     [name: string]: unknown;
@@ -3166,7 +3189,7 @@ export interface operations {
                     "application/problem+json": components["schemas"]["Problem"];
                 };
             };
-            /** @description A name that is not allowed */
+            /** @description A name that is not allowed, or an unknown field */
             422: {
                 headers: {
                     [name: string]: unknown;
@@ -3347,7 +3370,7 @@ export interface operations {
                     "application/problem+json": components["schemas"]["Problem"];
                 };
             };
-            /** @description An alias name that is not allowed */
+            /** @description An alias name that is not allowed, or an unknown field */
             422: {
                 headers: {
                     [name: string]: unknown;
@@ -3496,7 +3519,7 @@ export interface operations {
                     "application/problem+json": components["schemas"]["Problem"];
                 };
             };
-            /** @description Episodes out of range or beyond the server's --max-job-steps */
+            /** @description Episodes or groups out of range, episodes beyond the server's --max-job-steps, or an unknown field */
             422: {
                 headers: {
                     [name: string]: unknown;
@@ -3506,6 +3529,75 @@ export interface operations {
                 };
             };
             /** @description Too many calibrations queued */
+            429: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    stream_model: {
+        parameters: {
+            query?: {
+                /** @description The API token, for clients that cannot set headers */
+                token?: string;
+            };
+            header?: never;
+            path: {
+                /** @description Model name */
+                name: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Switching to the WebSocket protocol; messages follow the Model schema */
+            101: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Not a WebSocket upgrade request */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Missing or wrong bearer token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description From a foreign web origin (Origin), or to a name that is not this loopback server's (Host) */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description No such model */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Too many streams open, in all or of this model */
             429: {
                 headers: {
                     [name: string]: unknown;
@@ -3597,6 +3689,15 @@ export interface operations {
             };
             /** @description The body is not JSON */
             415: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description An unknown field, or a field of the wrong type */
+            422: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -3846,7 +3947,7 @@ export interface operations {
                     "application/problem+json": components["schemas"]["Problem"];
                 };
             };
-            /** @description No or too many items, a malformed prediction id, or a non-finite return */
+            /** @description No or too many items, a malformed prediction id, a non-finite return, or an unknown field */
             422: {
                 headers: {
                     [name: string]: unknown;
