@@ -2,3 +2,5 @@
 ALTER TABLE calibrations ADD COLUMN policy TEXT NOT NULL DEFAULT 'sampled'
     CHECK (policy IN ('sampled', 'greedy'));
 ALTER TABLE calibrations ADD COLUMN groups TEXT;
+ALTER TABLE calibrations ADD COLUMN score TEXT NOT NULL DEFAULT 'sigma'
+    CHECK (score IN ('sigma', 'constant', 'auto'));

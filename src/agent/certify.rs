@@ -35,6 +35,7 @@ use super::device::device_for;
 use super::error::TrainError;
 use super::model::{HostActor, HostCritic, PolicyKind, env_action, sample_action};
 use super::mondrian::Groups;
+use super::score::ScoreChoice;
 use super::stop::StopSignal;
 use crate::env::{Action, EnvBatch, EnvError, EnvOptions, LaneStep};
 
@@ -61,6 +62,10 @@ pub struct CertifyOptions {
     /// guarantee (agent::mondrian). The episodes are the same; only their reading differs.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub groups: Option<Groups>,
+    /// The conformal score the intervals are served with (agent::score); `sigma`, the
+    /// paper's, in certifications stored before the choice existed.
+    #[serde(default)]
+    pub score: ScoreChoice,
 }
 
 /// Which policy a certification plays, and so what its interval is for: G(s) when the episode
@@ -106,6 +111,7 @@ impl CertifyOptions {
             seed: config.seed,
             policy: CertifiedPolicy::Sampled,
             groups: None,
+            score: ScoreChoice::Sigma,
         })
     }
 
@@ -128,6 +134,7 @@ impl CertifyOptions {
             seed: seed.unwrap_or(config.seed),
             policy: policy.unwrap_or_default(),
             groups: None,
+            score: ScoreChoice::Sigma,
         }
     }
 
@@ -144,6 +151,9 @@ impl CertifyOptions {
             }
         }
         match &self.groups {
+            Some(_) if self.score != ScoreChoice::Sigma => {
+                Err("groups: the groups are bins of sigma(s), which needs the sigma score".into())
+            }
             Some(groups) => groups.validate(self.episodes),
             None => Ok(()),
         }
@@ -423,7 +433,7 @@ pub fn coverage_given_calibration(n: usize, alpha: f64, delta: f64) -> Option<f6
         .map(|beta| beta.inverse_cdf(delta))
 }
 
-fn median(xs: &mut [f64]) -> Option<f64> {
+pub(super) fn median(xs: &mut [f64]) -> Option<f64> {
     if xs.is_empty() {
         return None;
     }
@@ -594,6 +604,7 @@ impl FrozenPolicy {
             seed,
             policy,
             groups: None,
+            score: ScoreChoice::Sigma,
         };
         let (mut draws, _) = self.play(
             &mut batch,
@@ -913,6 +924,7 @@ mod tests {
             seed: 3,
             policy: CertifiedPolicy::Sampled,
             groups: None,
+            score: ScoreChoice::Sigma,
         };
         let (mut draws, _) = policy
             .play(
@@ -1032,6 +1044,7 @@ mod tests {
             seed: 11,
             policy: CertifiedPolicy::Sampled,
             groups: None,
+            score: ScoreChoice::Sigma,
         };
         let run = |threads| {
             policy
@@ -1088,6 +1101,7 @@ mod tests {
                 seed: 0,
                 policy: CertifiedPolicy::Sampled,
                 groups: None,
+                score: ScoreChoice::Sigma,
             },
             gamma: 0.99,
             uncertainty_head: true,
@@ -1155,6 +1169,7 @@ mod tests {
                 seed: 0,
                 policy: CertifiedPolicy::Sampled,
                 groups: None,
+                score: ScoreChoice::Sigma,
             },
             gamma: 0.99,
             uncertainty_head: true,
@@ -1255,6 +1270,7 @@ mod tests {
                         seed: 0,
                         policy: CertifiedPolicy::Sampled,
                         groups: None,
+                        score: ScoreChoice::Sigma,
                     },
                     gamma: 0.99,
                     uncertainty_head: true,

@@ -60,16 +60,16 @@ impl Prediction {
         self.sigma.unwrap_or(1.0)
     }
 
-    /// Sets the interval of q-hat `q` (None: no finite interval).
-    pub fn set_interval(&mut self, q: Option<f64>) {
-        let bounds = q.map(|q| interval(self.value, self.interval_sigma(), q));
+    /// Sets the interval of q-hat `q` at scale `sigma` (None: no finite interval).
+    pub fn set_interval(&mut self, q: Option<f64>, sigma: f64) {
+        let bounds = q.map(|q| interval(self.value, sigma, q));
         self.lower = bounds.map(|b| b.0);
         self.upper = bounds.map(|b| b.1);
     }
 
-    /// Adds the intervals of `levels`: (alpha, its q-hat, None for an infinite one).
-    pub fn add_levels(&mut self, levels: &[(f64, Option<f64>)]) {
-        let sigma = self.interval_sigma();
+    /// Adds the intervals of `levels` at scale `sigma`: (alpha, its q-hat, None for an
+    /// infinite one).
+    pub fn add_levels(&mut self, levels: &[(f64, Option<f64>)], sigma: f64) {
         self.intervals = Some(
             levels
                 .iter()

@@ -17,6 +17,7 @@ pub mod model;
 pub mod mondrian;
 pub mod monitor;
 pub mod rollout;
+pub mod score;
 pub mod stop;
 pub mod tanh;
 pub mod trainer;

@@ -183,6 +183,7 @@ mod tests {
                 seed,
                 policy: CertifiedPolicy::Sampled,
                 groups: None,
+                score: crate::agent::score::ScoreChoice::Sigma,
             },
             gamma: 0.99,
             uncertainty_head: true,

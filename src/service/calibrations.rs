@@ -16,6 +16,7 @@ use super::lookup::{check_alpha, find_job};
 use crate::agent::certify::{CertifiedLevel, CertifiedPolicy, CertifyOptions};
 use crate::agent::config::TrainConfig;
 use crate::agent::mondrian::Groups;
+use crate::agent::score::ScoreChoice;
 use crate::store::calibrations::{CalibrationRecord, RequestedCalibration};
 use crate::store::jobs::JobId;
 
@@ -49,6 +50,11 @@ pub struct CalibrationRequest {
     /// on average over them); `/predict` then names each state's group. The bin edges come
     /// from the first fifth of the calibration episodes, the q-hats from the rest.
     pub groups: Option<Groups>,
+    /// The conformal score to serve (default `sigma`, the paper's |G - V| / sigma(s)):
+    /// `constant` serves |G - V|, a width the same everywhere; `auto` chooses the narrower of
+    /// the two on the first third of the calibration episodes and calibrates it on the rest,
+    /// and reports each one's width (`certification.score`).
+    pub score: Option<ScoreChoice>,
 }
 
 /// Certify a checkpoint of a job.
@@ -111,6 +117,7 @@ pub(super) fn certify_options(
 ) -> Result<CertifyOptions, ApiError> {
     let options = CertifyOptions {
         groups: request.groups,
+        score: request.score.unwrap_or_default(),
         ..CertifyOptions::asked(
             config,
             request.episodes,
@@ -212,7 +219,7 @@ pub async fn list_calibrations(
                 .store
                 .certification(record.id)
                 .await?
-                .map(|c| c.level(alpha)),
+                .map(|c| c.served().0.level(alpha)),
             _ => None,
         };
         calibrations.push(CalibrationView { record, at_alpha });

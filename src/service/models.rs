@@ -633,6 +633,8 @@ pub struct Recalibration {
     pub policy: Option<CertifiedPolicy>,
     /// A Mondrian certification (see `POST /jobs/{id}/calibrations`).
     pub groups: Option<crate::agent::mondrian::Groups>,
+    /// The conformal score to serve (see `POST /jobs/{id}/calibrations`).
+    pub score: Option<crate::agent::score::ScoreChoice>,
 }
 
 /// A version by number (`3`) or by alias (`"champion"`).
@@ -694,6 +696,7 @@ pub async fn recalibrate(
         seed: Some(request.seed.unwrap_or_else(rand::random)),
         policy: request.policy,
         groups: request.groups,
+        score: request.score,
     };
     let options = certify_options(&state, &job.config, &asked)?;
     queue_calibration(&state, version.job_id, version.checkpoint_n, &options).await

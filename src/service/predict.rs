@@ -286,7 +286,9 @@ pub async fn predict(
     };
     let calibration =
         CalibrationUsed::new(source, certified.as_ref().map(|c| c.id)).grouped(mondrian);
-    let q = calibration.q_hat;
+    // A Mondrian or constant-score certification sizes each interval itself, below.
+    let by_state = certified.as_deref().filter(|c| c.by_state());
+    let q = calibration.q_hat.filter(|_| by_state.is_none());
     // A small forward (the presets' models: tens of microseconds) is cheaper inline than a
     // thread hop; a large one would stall every request on this async thread, /health too.
     let mut predictions = if work <= INLINE_WORK {
@@ -298,35 +300,35 @@ pub async fn predict(
             .map_err(|e| ApiError::Internal(e.to_string()))?
     }
     .map_err(|e| ApiError::Unprocessable(e.to_string()))?;
-    if let Some(mondrian) = mondrian {
-        // Each state's intervals are its group's.
-        for prediction in &mut predictions {
-            let group = mondrian.group_of(prediction.interval_sigma());
-            prediction.group = Some(group);
-            prediction.set_interval(mondrian.q_hat(group, calibration.alpha));
-            if let Some(levels) = &levels {
-                let qs: Vec<(f64, Option<f64>)> = levels
-                    .iter()
-                    .map(|l| (l.alpha, mondrian.q_hat(group, l.alpha)))
-                    .collect();
-                prediction.add_levels(&qs);
-            }
+    for prediction in &mut predictions {
+        let sigma = certified
+            .as_deref()
+            .map_or(prediction.interval_sigma(), |c| {
+                c.scale(prediction.interval_sigma())
+            });
+        let q_at = |alpha: f64, pooled: Option<f64>| match by_state {
+            Some(c) => c.q_for(sigma, alpha),
+            None => pooled,
+        };
+        if let Some(c) = by_state {
+            prediction.group = c.mondrian().map(|m| m.group_of(sigma));
+            prediction.set_interval(q_at(calibration.alpha, None), sigma);
         }
-    } else if let Some(levels) = &levels {
-        let qs: Vec<(f64, Option<f64>)> = levels.iter().map(|l| (l.alpha, l.q_hat)).collect();
-        for prediction in &mut predictions {
-            prediction.add_levels(&qs);
+        if let Some(levels) = &levels {
+            let qs: Vec<(f64, Option<f64>)> = levels
+                .iter()
+                .map(|l| (l.alpha, q_at(l.alpha, l.q_hat)))
+                .collect();
+            prediction.add_levels(&qs, sigma);
         }
-    }
-    if let (CalibrationKind::Certified, Some(calibration)) =
-        (calibration.kind, calibration.calibration_id)
-    {
-        for prediction in &mut predictions {
+        if let (CalibrationKind::Certified, Some(calibration)) =
+            (calibration.kind, calibration.calibration_id)
+        {
             prediction.prediction_id = Some(
                 PredictionToken {
                     calibration,
                     value: prediction.value,
-                    sigma: prediction.interval_sigma(),
+                    sigma,
                     nonce: rand::random(),
                 }
                 .encode(),

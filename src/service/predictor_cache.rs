@@ -28,6 +28,8 @@ pub(super) struct Certified {
     levels: quick_cache::sync::Cache<u64, CertifiedLevel>,
     /// A Mondrian certification's groups, each with its own scores.
     mondrian: Option<MondrianQuantiles>,
+    /// The constant score is served: every interval 2 q wide, whatever sigma(s).
+    constant: bool,
 }
 
 /// Alphas whose levels a certification keeps; a client sweeping more is served, and the
@@ -39,13 +41,27 @@ impl Certified {
         id: CalibrationId,
         quantiles: CertifiedQuantiles,
         mondrian: Option<MondrianQuantiles>,
+        constant: bool,
     ) -> Certified {
         Certified {
             id,
             quantiles,
             levels: quick_cache::sync::Cache::new(LEVELS_KEPT),
             mondrian,
+            constant,
         }
+    }
+
+    /// Whether an interval's width depends on the state beyond sigma(s) times one q-hat: its
+    /// group's q-hat, or no sigma at all.
+    pub(super) fn by_state(&self) -> bool {
+        self.mondrian.is_some() || self.constant
+    }
+
+    /// The scale of a state's interval under the served score: its sigma, or 1 for the
+    /// constant score.
+    pub(super) fn scale(&self, sigma: f64) -> f64 {
+        if self.constant { 1.0 } else { sigma }
     }
 
     pub(super) fn mondrian(&self) -> Option<&MondrianQuantiles> {
@@ -311,16 +327,19 @@ pub(super) async fn certification(
             return Ok(None);
         };
         // Up to 200,000 drawn states to parse and sort: off the async threads.
-        let (quantiles, mondrian) = tokio::task::spawn_blocking(move || {
+        let (quantiles, mondrian, constant) = tokio::task::spawn_blocking(move || {
             serde_json::from_str::<Certification>(&text).map(|c| {
-                let mondrian = c.options.groups.map(|g| MondrianQuantiles::of(&c, g));
-                (c.quantiles(), mondrian)
+                let (served, _) = c.served();
+                let mondrian = c.options.groups.map(|g| MondrianQuantiles::of(&served, g));
+                (served.quantiles(), mondrian, !served.uncertainty_head)
             })
         })
         .await
         .map_err(|e| StoreError::Corrupt(e.to_string()))?
         .map_err(|e| StoreError::Corrupt(format!("calibration {id}: {e}")))?;
-        Ok(Some(Arc::new(Certified::new(id, quantiles, mondrian))))
+        Ok(Some(Arc::new(Certified::new(
+            id, quantiles, mondrian, constant,
+        ))))
     })
     .await
 }

@@ -11,6 +11,7 @@ use crate::agent::certify::{
     Certification, CertifiedLevel, CertifiedPolicy, CertifyOptions, ConditionalCoverage,
 };
 use crate::agent::mondrian::{GroupLevel, MondrianQuantiles};
+use crate::agent::score::{ScoreChoice, ScoreReport};
 
 typed_id! {
     /// A calibration's id, the `calibrations` table's key.
@@ -65,11 +66,18 @@ pub struct CertificationSummary {
     /// level above is then the one-q-hat reading of the same episodes, for comparison).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub groups: Option<Vec<GroupLevel>>,
+    /// An `auto` score's choice, and each score's width on the test episodes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub score: Option<ScoreReport>,
 }
 
 impl CertificationSummary {
+    /// The certification as served (its score chosen) read at `alpha`.
     pub fn new(certification: &Certification, alpha: f64) -> CertificationSummary {
+        let (served, score) = certification.served();
+        let certification = &served;
         CertificationSummary {
+            score,
             groups: certification
                 .options
                 .groups
@@ -87,7 +95,7 @@ macro_rules! calibration_columns {
     () => {
         "id, job_id, checkpoint_n, status, at_job_end, episodes, test_episodes, seed, \
          episodes_done, error, attempts, created_at, started_at, finished_at, updated_at, summary, \
-         policy, groups"
+         policy, groups, score"
     };
 }
 
@@ -126,7 +134,7 @@ impl Store {
         let existing: Option<CalibrationId> = sqlx::query_scalar(
             "SELECT id FROM calibrations WHERE job_id = $1 AND checkpoint_n = $2 AND episodes = $3 \
              AND test_episodes = $4 AND seed = $5 AND policy = $6 \
-             AND groups IS NOT DISTINCT FROM $7 \
+             AND groups IS NOT DISTINCT FROM $7 AND score = $8 \
              AND status IN ('queued', 'running', 'succeeded') ORDER BY id DESC LIMIT 1",
         )
         .bind(job_id)
@@ -136,6 +144,7 @@ impl Store {
         .bind(options.seed as i64)
         .bind(options.policy.as_str())
         .bind(groups_json(options)?)
+        .bind(options.score.as_str())
         .fetch_optional(&mut *tx)
         .await?;
         let (id, created) = match existing {
@@ -404,7 +413,7 @@ pub(super) async fn own_certification(
     let existing = sqlx::query(
         "SELECT id, status FROM calibrations WHERE job_id = $1 AND checkpoint_n = $2 \
          AND at_job_end = 1 AND episodes = $3 AND test_episodes = $4 AND seed = $5 \
-         AND policy = $6 AND groups IS NULL AND status IN ('queued', 'running', 'succeeded') \
+         AND policy = $6 AND groups IS NULL AND score = 'sigma' AND status IN ('queued', 'running', 'succeeded') \
          ORDER BY id DESC LIMIT 1",
     )
     .bind(job_id)
@@ -440,8 +449,8 @@ async fn insert_calibration(
 ) -> Result<CalibrationId, StoreError> {
     Ok(sqlx::query_scalar(concat!(
         "INSERT INTO calibrations (job_id, checkpoint_n, status, at_job_end, episodes, \
-         test_episodes, seed, policy, groups, created_at, updated_at) \
-         VALUES ($1, $2, 'queued', $3, $4, $5, $6, $7, $8, ",
+         test_episodes, seed, policy, groups, score, created_at, updated_at) \
+         VALUES ($1, $2, 'queued', $3, $4, $5, $6, $7, $8, $9, ",
         now!(),
         ", ",
         now!(),
@@ -455,6 +464,7 @@ async fn insert_calibration(
     .bind(options.seed as i64)
     .bind(options.policy.as_str())
     .bind(groups_json(options)?)
+    .bind(options.score.as_str())
     .fetch_one(&mut **tx)
     .await?)
 }
@@ -487,6 +497,7 @@ struct CalibrationRow {
     summary: Option<String>,
     policy: String,
     groups: Option<String>,
+    score: String,
 }
 
 impl TryFrom<CalibrationRow> for CalibrationRecord {
@@ -511,6 +522,9 @@ impl TryFrom<CalibrationRow> for CalibrationRecord {
                     .as_deref()
                     .map(|g| parse_json(g, "a calibration's groups"))
                     .transpose()?,
+                score: ScoreChoice::parse(&row.score).ok_or_else(|| {
+                    StoreError::Corrupt(format!("calibration {}: score {}", row.id, row.score))
+                })?,
             },
             episodes_done: row.episodes_done as u64,
             error: row.error,

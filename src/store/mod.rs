@@ -590,6 +590,7 @@ pub(crate) mod testing {
         seed: 0,
         policy: crate::agent::certify::CertifiedPolicy::Sampled,
         groups: None,
+        score: crate::agent::score::ScoreChoice::Sigma,
     };
 
     pub(crate) fn checkpoint(step: u64) -> NewCheckpoint<'static> {

@@ -416,3 +416,63 @@ async fn a_mondrian_certification_serves_each_state_its_groups_interval() {
     )
     .await;
 }
+
+/// The constant score serves intervals of one width whatever sigma(s); `auto` chooses between
+/// the scores on a third of the calibration episodes and says what each would have cost.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_certification_serves_the_score_it_was_asked_for() {
+    let t = spawn(1, ServiceConfig::default()).await;
+    let id = t.create(&short_job()).await;
+    t.wait_for(id, Duration::from_secs(60), status_is("succeeded"))
+        .await;
+    let states = json!([[0.0, 0.1, 0.02, -0.1], [0.5, 0.0, -0.1, 0.3]]);
+    for score in ["constant", "auto"] {
+        let asked = json!({"episodes": 600, "test_episodes": 300, "score": score});
+        let r = t.post(&format!("/jobs/{id}/calibrations"), &asked).await;
+        assert_eq!(r.status(), StatusCode::ACCEPTED);
+        let calibration: Value = r.json().await.unwrap();
+        assert_eq!(calibration["score"], score);
+        let list = t
+            .poll(
+                &format!("/jobs/{id}/calibrations"),
+                Duration::from_secs(60),
+                |list| list["calibrations"][0]["status"] == "succeeded",
+            )
+            .await;
+        let summary = &list["calibrations"][0]["certification"];
+        let start = Instant::now();
+        let answer = loop {
+            let answer: Value = t
+                .post("/predict", &json!({"job_id": id, "states": states, "alphas": [0.2]}))
+                .await
+                .json()
+                .await
+                .unwrap();
+            if answer["calibration"]["calibration_id"] == calibration["id"] {
+                break answer;
+            }
+            assert!(start.elapsed() < Duration::from_secs(5), "{answer}");
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        };
+        let q = answer["calibration"]["q_hat"].as_f64().unwrap();
+        let widths: Vec<f64> = answer["predictions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p["upper"].as_f64().unwrap() - p["lower"].as_f64().unwrap())
+            .collect();
+        if score == "constant" {
+            for w in &widths {
+                assert!((w - 2.0 * q).abs() < 1e-9 * (1.0 + w), "{w} against 2 q = {}", 2.0 * q);
+            }
+            assert!(summary.get("score").is_none());
+        } else {
+            let report = &summary["score"];
+            assert_eq!(report["selection_episodes"], 200, "{report}");
+            assert_eq!(summary["n"], 400, "the other two thirds calibrate");
+            let chosen = report["chosen"].as_str().unwrap();
+            assert!(chosen == "sigma" || chosen == "constant", "{report}");
+            assert!(report["sigma_width"].is_f64() && report["constant_width"].is_f64());
+        }
+    }
+}
