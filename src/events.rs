@@ -28,7 +28,9 @@ pub enum StreamMessage {
     /// A checkpoint was stored.
     Checkpoint(CheckpointInfo),
     /// A certified calibration of one of the job's checkpoints started, made progress or ended.
-    Calibration(CalibrationRecord),
+    /// (Boxed: a record with its summary is the largest message by far, and every message of
+    /// a job's channel is as large as the largest.)
+    Calibration(Box<CalibrationRecord>),
     /// A line of the job's log.
     Log { message: String },
     /// This subscriber fell behind and `missed` events were dropped for it; the stream

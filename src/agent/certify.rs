@@ -238,7 +238,8 @@ pub struct CertifiedLevel {
     /// What the targets leave out: each G is the return-to-go continued for the horizon H at
     /// which gamma^H first falls below 1e-4, so the rewards after it are cut, and they add at
     /// most gamma^H max|r| / (1 - gamma), max|r| the largest reward magnitude the
-    /// certification saw. When it is not small beside the interval's width, the cut matters.
+    /// certification saw (an estimate: a larger reward it never saw is not bounded). When it
+    /// is not small beside the interval's width, the cut matters.
     /// None for certifications stored before the rewards' magnitude was kept.
     #[serde(default)]
     pub continuation_tail: Option<f64>,

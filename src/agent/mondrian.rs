@@ -120,10 +120,6 @@ impl MondrianQuantiles {
         }
     }
 
-    pub fn groups(&self) -> Groups {
-        self.groups
-    }
-
     /// The group of a state of this sigma.
     pub fn group_of(&self, sigma: f64) -> usize {
         match self.groups.by {

@@ -115,10 +115,7 @@ fn width_on(certification: &Certification, split: Split) -> Option<f64> {
         Split::Calibration => &certification.calibration,
         Split::Test => &certification.test,
     };
-    let mut widths: Vec<f64> = states
-        .iter()
-        .map(|s| 2.0 * q * s.sigma.max(1e-6))
-        .collect();
+    let mut widths: Vec<f64> = states.iter().map(|s| 2.0 * q * s.sigma.max(1e-6)).collect();
     median(&mut widths)
 }
 
@@ -174,7 +171,11 @@ mod tests {
             let report = report.unwrap();
             assert_eq!(report.chosen, narrower);
             assert_eq!(report.selection_episodes, 300);
-            assert_eq!(served.calibration.len(), 600, "the other two thirds calibrate");
+            assert_eq!(
+                served.calibration.len(),
+                600,
+                "the other two thirds calibrate"
+            );
             let (sigma, constant) = (report.sigma_width.unwrap(), report.constant_width.unwrap());
             match narrower {
                 ScoreChoice::Sigma => assert!(sigma < constant, "{sigma} {constant}"),

@@ -127,10 +127,19 @@ pub(super) fn certify_options(
         )
     };
     options.validate().map_err(ApiError::Unprocessable)?;
+    if options.groups.is_some() && !config.uncertainty_head {
+        return Err(ApiError::Unprocessable(
+            "groups: the groups are bins of sigma(s), and this run has no uncertainty head \
+             (sigma = 1 for every state)"
+                .into(),
+        ));
+    }
     crate::agent::config::horizon(config.gamma).map_err(ApiError::Unprocessable)?;
+    // One certification of one policy: what the limits weigh.
     let asked = TrainConfig {
         certify_episodes: options.episodes,
         certify_test_episodes: options.test_episodes,
+        certify_greedy: false,
         ..config.clone()
     };
     state

@@ -57,14 +57,15 @@ impl PredictionToken {
         URL_SAFE_NO_PAD.encode(bytes)
     }
 
-    /// The uniform draw that smooths a p-value's ties, from the feedback's numbers (not the
-    /// random part of the id), so that replaying the same predictions and returns gives the
-    /// same monitor.
+    /// The uniform draw that smooths a p-value's ties: of the prediction's own random part
+    /// and its return, so that two predictions' draws are independent (as the smoothed
+    /// p-values need, even for equal states and returns) and the same feedback replayed draws
+    /// the same.
     fn tie_break(&self, realized_return: f64) -> f64 {
         let mut bytes = Vec::with_capacity(32);
         for word in [
             self.calibration.0.to_le_bytes(),
-            self.value.to_le_bytes(),
+            self.nonce.to_le_bytes(),
             self.sigma.to_le_bytes(),
             realized_return.to_le_bytes(),
         ] {
@@ -182,8 +183,9 @@ pub(super) fn monitoring(id: CalibrationId, alpha: f64, monitor: Option<Monitor>
 /// certification's monitor takes it: the live coverage, and a conformal test martingale whose
 /// alarm says the world no longer looks like the certified one. The certification drew one
 /// state uniformly per episode: feedback for every state of each trajectory weighs long
-/// episodes more, which is itself a difference the martingale may see. A batch is taken whole
-/// or not at all; a prediction's feedback posted again counts once.
+/// episodes more, which is itself a difference the martingale may see. Each calibration's
+/// feedback in a batch is taken in one transaction, and a prediction's feedback posted again
+/// counts once, so a batch that failed part way is safe to post again whole.
 #[utoipa::path(
     post, path = "/predictions/feedback", tag = "predict", operation_id = "post_feedback",
     request_body = FeedbackRequest,
@@ -228,14 +230,21 @@ pub async fn post_feedback(
             .or_default()
             .push((token, item));
     }
+    let gone = |id: CalibrationId| {
+        ApiError::NotFound(format!(
+            "calibration {id} no longer exists: its job or checkpoint was deleted"
+        ))
+    };
+    // Every calibration is looked up before any feedback is taken: one that is gone refuses
+    // the batch whole (the cached scores may outlive it; its job is asked for).
     let mut certified = Vec::with_capacity(by_calibration.len());
     for &id in by_calibration.keys() {
-        let found = certification(&state, id).await?.ok_or_else(|| {
-            ApiError::NotFound(format!(
-                "calibration {id} no longer exists: its job or checkpoint was deleted"
-            ))
-        })?;
-        let alpha = state.store.calibration_alpha(id).await?;
+        let alpha = state
+            .store
+            .calibration_alpha(id)
+            .await?
+            .ok_or_else(|| gone(id))?;
+        let found = certification(&state, id).await?.ok_or_else(|| gone(id))?;
         certified.push((found, alpha));
     }
     let (mut accepted, mut duplicates, mut monitors) = (0, 0, Vec::new());
@@ -260,7 +269,8 @@ pub async fn post_feedback(
         let taken = state
             .store
             .record_feedback(id, certified.scores(), &feedback)
-            .await?;
+            .await?
+            .ok_or_else(|| gone(id))?;
         accepted += taken.accepted;
         duplicates += taken.duplicates;
         monitors.push(monitoring(id, alpha, Some(taken.monitor)));

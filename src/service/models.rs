@@ -222,7 +222,10 @@ async fn version_calibrations(
         let Some(id) = state.store.certified_calibration_id(job, n, policy).await? else {
             continue;
         };
-        let alpha = state.store.calibration_alpha(id).await?;
+        // Deleted since it was looked up: not listed.
+        let Some(alpha) = state.store.calibration_alpha(id).await? else {
+            continue;
+        };
         let monitor = state.store.monitor(id).await?;
         found.push(VersionCalibration {
             policy,
@@ -357,7 +360,7 @@ const MODEL_POLL: std::time::Duration = std::time::Duration::from_secs(1);
 ///
 /// Each message is the model as `GET /models/{name}` shows it (schema `Model`), sent on
 /// connect and whenever it changed (read every second): a new version, a moved alias, feedback
-/// taken, an alarm raised. The stream ends when the model is deleted. With an API token, send
+/// taken, an alarm raised. The stream closes when the model is deleted. With an API token, send
 /// it as the `Authorization` header or as `?token=`. Bounded as the job stream is.
 #[utoipa::path(
     get, path = "/models/{name}/stream", tag = "models", operation_id = "stream_model",
@@ -400,7 +403,7 @@ pub async fn stream_model(
 
 /// Delete a model with its versions and aliases.
 ///
-/// Its versions' checkpoints are then kept or pruned as any other.
+/// Its versions' checkpoints are then no longer held: they go with their job's delete.
 #[utoipa::path(
     delete, path = "/models/{name}", tag = "models", operation_id = "delete_model",
     params(("name" = String, Path, description = "Model name")),
@@ -482,7 +485,7 @@ pub async fn create_version(
     };
     let mut view = ModelVersion::new(&version, &[]);
     view.certified = version_calibrations(&state, job, version.checkpoint_n).await?;
-    let location = format!("/models/{name}/versions/{}", version.version);
+    let location = format!("/models/{name}");
     Ok((
         StatusCode::CREATED,
         [(axum::http::header::LOCATION, location)],
@@ -494,7 +497,8 @@ pub async fn create_version(
 /// Delete a version.
 ///
 /// Refused while an alias points at it (move the alias first), so that a served alias never
-/// vanishes with its version. Its checkpoint is then kept or pruned as any other.
+/// vanishes with its version. Its checkpoint is then no longer held: it goes with its job's
+/// delete.
 #[utoipa::path(
     delete, path = "/models/{name}/versions/{version}", tag = "models", operation_id = "delete_model_version",
     params(

@@ -191,7 +191,8 @@ impl Stream {
     }
 
     /// Sends what `read` answers, on connect and whenever it changed (read every `every`),
-    /// until `ended` says of it that it has ended; a failed read ends the stream. For what
+    /// until `ended` says of it that it has ended, or it is gone (a 404: deleted), when the
+    /// stream closes normally; another failed read drops the stream. For what
     /// no worker publishes (a sweep's progress, a model's monitoring): one read a second per
     /// stream, bounded by the streams' slots.
     pub(super) async fn follow_polled<T, F, Fut>(
@@ -217,7 +218,11 @@ impl Stream {
                 },
                 _ = ping.tick() => self.ping().await?,
                 _ = poll.tick() => {
-                    let value = read().await.map_err(|e| e.to_string())?;
+                    let value = match read().await {
+                        Ok(value) => value,
+                        Err(ApiError::NotFound(_)) => return self.close().await,
+                        Err(e) => return Err(e.to_string()),
+                    };
                     let text = serde_json::to_string(&value).map_err(|e| e.to_string())?;
                     if sent.as_ref() != Some(&text) {
                         self.send_frame(Message::Text(text.clone().into())).await?;

@@ -216,15 +216,14 @@ impl Store {
         .await?;
         // A job's own sampled certification is followed by its greedy one when it asks for
         // both: the job succeeds when the last ends.
-        let greedy = certification.options.policy == CertifiedPolicy::Sampled
-            && task.job_stage
-            && wants_greedy(&mut tx, task.job_id).await?;
-        let next = if greedy {
-            let options = CertifyOptions {
-                policy: CertifiedPolicy::Greedy,
-                ..certification.options
-            };
-            own_certification(&mut tx, task.job_id, &options).await?
+        let next = if task.job_stage && certification.options.policy == CertifiedPolicy::Sampled {
+            next_own_certification(
+                &mut tx,
+                task.job_id,
+                &certification.options,
+                CertifiedPolicy::Greedy,
+            )
+            .await?
         } else {
             None
         };
@@ -359,16 +358,31 @@ impl Store {
     }
 }
 
-/// Whether a job's config asks for its greedy policy to be certified too.
-async fn wants_greedy(
+/// The first of a job's own certifications from `from` on (sampled, then greedy when its
+/// config asks for it) that has not succeeded yet, queued to run; None when every one has.
+/// `options` are the sampled one's: the greedy one plays the same episodes.
+pub(super) async fn next_own_certification(
     tx: &mut sqlx::Transaction<'static, Any>,
     job_id: JobId,
-) -> Result<bool, StoreError> {
+    options: &CertifyOptions,
+    from: CertifiedPolicy,
+) -> Result<Option<CalibrationId>, StoreError> {
     let config: String = sqlx::query_scalar("SELECT config FROM jobs WHERE id = $1")
         .bind(job_id)
         .fetch_one(&mut **tx)
         .await?;
-    Ok(parse_json::<crate::agent::config::TrainConfig>(&config, "config")?.certify_greedy)
+    let greedy = parse_json::<crate::agent::config::TrainConfig>(&config, "config")?.certify_greedy;
+    let policies = [CertifiedPolicy::Sampled, CertifiedPolicy::Greedy];
+    for policy in policies.into_iter().skip_while(|&p| p != from) {
+        if policy == CertifiedPolicy::Greedy && !greedy {
+            break;
+        }
+        let options = CertifyOptions { policy, ..*options };
+        if let Some(id) = own_certification(tx, job_id, &options).await? {
+            return Ok(Some(id));
+        }
+    }
+    Ok(None)
 }
 
 /// What a claimed certification needs: its calibration, started afresh, and the checkpoint.
@@ -396,7 +410,7 @@ pub(super) async fn certification_work(
 /// The calibration a job's own certification of its final checkpoint runs in: a new one, or
 /// the one an older version left queued or running. None when an earlier attempt certified
 /// that checkpoint with these options already.
-pub(super) async fn own_certification(
+async fn own_certification(
     tx: &mut sqlx::Transaction<'static, Any>,
     job_id: JobId,
     options: &CertifyOptions,

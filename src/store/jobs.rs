@@ -8,7 +8,7 @@ use super::models::JobsHeld;
 use super::queue::{self, Lease, TaskKind, Work};
 use super::sweeps::SweepId;
 use super::{JobStatus, Page, Store, StoreError, StoreEvent, parse_json, to_json};
-use crate::agent::certify::CertifyOptions;
+use crate::agent::certify::{CertifiedPolicy, CertifyOptions};
 use crate::agent::config::TrainConfig;
 use crate::agent::trainer::{MetricPoint, TrainResult};
 
@@ -400,7 +400,15 @@ impl Store {
             .execute(&mut *tx)
             .await?;
         let certifying = match certify {
-            Some(options) => super::calibrations::own_certification(&mut tx, id, options).await?,
+            Some(options) => {
+                super::calibrations::next_own_certification(
+                    &mut tx,
+                    id,
+                    options,
+                    CertifiedPolicy::Sampled,
+                )
+                .await?
+            }
             None => None,
         };
         let end = match certifying {

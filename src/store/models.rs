@@ -163,12 +163,13 @@ impl Store {
         })
     }
 
-    /// The models of `rows` with their versions and aliases, in two queries: a page holds
-    /// every model whose name sorts between its first and its last.
+    /// The models of `rows` (in the database's order of names) with their versions and
+    /// aliases, in two queries: a page holds every model whose name sorts between its first
+    /// and its last, in the database's collation (which may not be Rust's byte order).
     async fn with_versions(&self, rows: Vec<ModelRow>) -> Result<Vec<ModelRecord>, StoreError> {
         let (Some(first), Some(last)) = (
-            rows.iter().map(|r| r.name.as_str()).min(),
-            rows.iter().map(|r| r.name.as_str()).max(),
+            rows.first().map(|r| r.name.as_str()),
+            rows.last().map(|r| r.name.as_str()),
         ) else {
             return Ok(Vec::new());
         };
@@ -347,8 +348,9 @@ impl Store {
         Ok(deleted > 0)
     }
 
-    /// Removes a version (its checkpoint is then pruned like any other); refused while an
-    /// alias points at it, so that a served alias never vanishes with it.
+    /// Removes a version (its checkpoint is then no longer held: it goes with its job's
+    /// delete, and a training job's retention prunes it); refused while an alias points at
+    /// it, so that a served alias never vanishes with it.
     pub async fn delete_version(
         &self,
         name: &str,

@@ -5,6 +5,7 @@
 
 use super::calibrations::CalibrationId;
 use super::{Store, StoreError, parse_json, to_json};
+use crate::agent::config::TrainConfig;
 use crate::agent::monitor::{Martingale, p_value};
 
 /// One realized return for a prediction.
@@ -46,16 +47,26 @@ pub struct FeedbackTaken {
 
 impl Store {
     /// Takes feedback for predictions served from calibration `id`, whose calibration scores
-    /// are `calibration` (sorted ascending), in their order. A prediction id that has feedback
-    /// already is skipped, so that a retried batch counts once. The monitor's row is locked
-    /// for the transaction (PostgreSQL), so that two batches at once rank against each other.
+    /// are `calibration` (sorted ascending), in their order; None when the calibration is gone
+    /// (its job or checkpoint was deleted). A prediction id that has feedback already is
+    /// skipped, so that a retried batch counts once. The monitor's row is locked for the
+    /// transaction (PostgreSQL), so that two batches at once rank against each other; the
+    /// earlier feedback scores are read once per batch and each new one is ranked in memory.
     pub async fn record_feedback(
         &self,
         id: CalibrationId,
         calibration: &[f64],
         feedback: &[Feedback],
-    ) -> Result<FeedbackTaken, StoreError> {
+    ) -> Result<Option<FeedbackTaken>, StoreError> {
         let mut tx = self.write_transaction().await?;
+        let exists: Option<i64> =
+            sqlx::query_scalar("SELECT 1 FROM calibrations WHERE id = $1 AND status = 'succeeded'")
+                .bind(id)
+                .fetch_optional(&mut *tx)
+                .await?;
+        if exists.is_none() {
+            return Ok(None);
+        }
         sqlx::query(concat!(
             "INSERT INTO monitors (calibration_id, n, covered, martingale, updated_at) \
              VALUES ($1, 0, 0, $2, ",
@@ -75,44 +86,33 @@ impl Store {
         let (mut n, mut covered, martingale, mut alarm_at): (i64, i64, String, Option<i64>) =
             sqlx::query_as(lock).bind(id).fetch_one(&mut *tx).await?;
         let mut martingale: Martingale = parse_json(&martingale, "a monitor's martingale")?;
+        let mut earlier: Vec<f64> =
+            sqlx::query_scalar("SELECT score FROM feedback WHERE calibration_id = $1")
+                .bind(id)
+                .fetch_all(&mut *tx)
+                .await?;
+        earlier.sort_by(f64::total_cmp);
         let (mut accepted, mut duplicates) = (0, 0);
         for item in feedback {
-            let seen: Option<i64> =
-                sqlx::query_scalar("SELECT 1 FROM feedback WHERE prediction_id = $1")
-                    .bind(&item.prediction_id)
-                    .fetch_optional(&mut *tx)
-                    .await?;
-            if seen.is_some() {
-                duplicates += 1;
-                continue;
-            }
             let s = item.score;
-            let (greater, equal): (i64, i64) = sqlx::query_as(
-                "SELECT COALESCE(SUM(CASE WHEN score > $2 THEN 1 ELSE 0 END), 0), \
-                 COALESCE(SUM(CASE WHEN score = $2 THEN 1 ELSE 0 END), 0) \
-                 FROM feedback WHERE calibration_id = $1 AND score >= $2",
-            )
-            .bind(id)
-            .bind(s)
-            .fetch_one(&mut *tx)
-            .await?;
-            let below = calibration.partition_point(|&c| c < s);
-            let not_above = calibration.partition_point(|&c| c <= s);
-            let greater = greater as usize + (calibration.len() - not_above);
-            let equal = equal as usize + (not_above - below);
-            let bag = calibration.len() + n as usize;
-            let p = p_value(greater, equal, bag, item.tie_break);
-            martingale.update(p);
-            n += 1;
-            covered += i64::from(item.covered);
-            if alarm_at.is_none() && martingale.alarms() {
-                alarm_at = Some(n);
-            }
-            sqlx::query(concat!(
+            let rank = |sorted: &[f64]| {
+                let below = sorted.partition_point(|&c| c < s);
+                let not_above = sorted.partition_point(|&c| c <= s);
+                (sorted.len() - not_above, not_above - below)
+            };
+            let (greater_c, equal_c) = rank(calibration);
+            let (greater_f, equal_f) = rank(&earlier);
+            let p = p_value(
+                greater_c + greater_f,
+                equal_c + equal_f,
+                calibration.len() + earlier.len(),
+                item.tie_break,
+            );
+            let inserted = sqlx::query(concat!(
                 "INSERT INTO feedback (prediction_id, calibration_id, realized_return, score, \
                  p_value, covered, created_at) VALUES ($1, $2, $3, $4, $5, $6, ",
                 now!(),
-                ")"
+                ") ON CONFLICT (prediction_id) DO NOTHING"
             ))
             .bind(&item.prediction_id)
             .bind(id)
@@ -121,7 +121,19 @@ impl Store {
             .bind(p)
             .bind(i64::from(item.covered))
             .execute(&mut *tx)
-            .await?;
+            .await?
+            .rows_affected();
+            if inserted == 0 {
+                duplicates += 1;
+                continue;
+            }
+            martingale.update(p);
+            n += 1;
+            covered += i64::from(item.covered);
+            if alarm_at.is_none() && martingale.alarms() {
+                alarm_at = Some(n);
+            }
+            earlier.insert(earlier.partition_point(|&c| c < s), s);
             accepted += 1;
         }
         let updated_at: String = sqlx::query_scalar(concat!(
@@ -138,7 +150,7 @@ impl Store {
         .fetch_one(&mut *tx)
         .await?;
         tx.commit().await?;
-        Ok(FeedbackTaken {
+        Ok(Some(FeedbackTaken {
             accepted,
             duplicates,
             monitor: Monitor {
@@ -149,7 +161,7 @@ impl Store {
                 alarm_at,
                 updated_at,
             },
-        })
+        }))
     }
 
     /// The monitor of a calibration, None before its first feedback.
@@ -174,16 +186,17 @@ impl Store {
         .transpose()
     }
 
-    /// The alpha of the job a calibration certifies (its coverage is read there).
-    pub async fn calibration_alpha(&self, id: CalibrationId) -> Result<f64, StoreError> {
+    /// The alpha of the job a calibration certifies (its coverage is read there); None when
+    /// the calibration is gone.
+    pub async fn calibration_alpha(&self, id: CalibrationId) -> Result<Option<f64>, StoreError> {
         let config: Option<String> = sqlx::query_scalar(
             "SELECT j.config FROM calibrations c JOIN jobs j ON j.id = c.job_id WHERE c.id = $1",
         )
         .bind(id)
         .fetch_optional(&self.pool)
         .await?;
-        let config =
-            config.ok_or_else(|| StoreError::Corrupt(format!("calibration {id} has no job")))?;
-        Ok(parse_json::<crate::agent::config::TrainConfig>(&config, "a job's config")?.alpha)
+        config
+            .map(|c| Ok(parse_json::<TrainConfig>(&c, "a job's config")?.alpha))
+            .transpose()
     }
 }

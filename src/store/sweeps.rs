@@ -234,6 +234,14 @@ impl Store {
         if exists.is_none() {
             return Ok(None);
         }
+        // Its jobs' rows, as a job's delete locks its row: a version registered meanwhile
+        // (which locks its job) is seen below or waits for this delete.
+        if self.dialect == super::Dialect::Postgres {
+            sqlx::query("SELECT id FROM jobs WHERE sweep_id = $1 FOR UPDATE")
+                .bind(id)
+                .execute(&mut *tx)
+                .await?;
+        }
         let live: i64 = sqlx::query_scalar(
             "SELECT COUNT(*) FROM jobs WHERE sweep_id = $1 AND status IN ('queued', 'running')",
         )

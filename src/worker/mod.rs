@@ -481,7 +481,7 @@ fn store_end(
 fn publish_calibration(ctx: &WorkerContext, id: CalibrationId) {
     if let Ok(Some(record)) = ctx.runtime.block_on(ctx.store.calibration(id)) {
         ctx.notifier
-            .publish(record.job_id, StreamMessage::Calibration(record));
+            .publish(record.job_id, StreamMessage::Calibration(Box::new(record)));
     }
 }
 

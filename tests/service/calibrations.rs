@@ -443,7 +443,10 @@ async fn a_certification_serves_the_score_it_was_asked_for() {
         let start = Instant::now();
         let answer = loop {
             let answer: Value = t
-                .post("/predict", &json!({"job_id": id, "states": states, "alphas": [0.2]}))
+                .post(
+                    "/predict",
+                    &json!({"job_id": id, "states": states, "alphas": [0.2]}),
+                )
                 .await
                 .json()
                 .await
@@ -463,7 +466,11 @@ async fn a_certification_serves_the_score_it_was_asked_for() {
             .collect();
         if score == "constant" {
             for w in &widths {
-                assert!((w - 2.0 * q).abs() < 1e-9 * (1.0 + w), "{w} against 2 q = {}", 2.0 * q);
+                assert!(
+                    (w - 2.0 * q).abs() < 1e-9 * (1.0 + w),
+                    "{w} against 2 q = {}",
+                    2.0 * q
+                );
             }
             assert!(summary.get("score").is_none());
         } else {

@@ -292,7 +292,7 @@ export interface paths {
         post?: never;
         /**
          * Delete a model with its versions and aliases.
-         * @description Its versions' checkpoints are then kept or pruned as any other.
+         * @description Its versions' checkpoints are then no longer held: they go with their job's delete.
          */
         delete: operations["delete_model"];
         options?: never;
@@ -356,7 +356,7 @@ export interface paths {
          * Follow a model over a WebSocket: its versions, aliases and monitoring.
          * @description Each message is the model as `GET /models/{name}` shows it (schema `Model`), sent on
          *     connect and whenever it changed (read every second): a new version, a moved alias, feedback
-         *     taken, an alarm raised. The stream ends when the model is deleted. With an API token, send
+         *     taken, an alarm raised. The stream closes when the model is deleted. With an API token, send
          *     it as the `Authorization` header or as `?token=`. Bounded as the job stream is.
          */
         get: operations["stream_model"];
@@ -403,7 +403,8 @@ export interface paths {
         /**
          * Delete a version.
          * @description Refused while an alias points at it (move the alias first), so that a served alias never
-         *     vanishes with its version. Its checkpoint is then kept or pruned as any other.
+         *     vanishes with its version. Its checkpoint is then no longer held: it goes with its job's
+         *     delete.
          */
         delete: operations["delete_model_version"];
         options?: never;
@@ -458,8 +459,9 @@ export interface paths {
          *     certification's monitor takes it: the live coverage, and a conformal test martingale whose
          *     alarm says the world no longer looks like the certified one. The certification drew one
          *     state uniformly per episode: feedback for every state of each trajectory weighs long
-         *     episodes more, which is itself a difference the martingale may see. A batch is taken whole
-         *     or not at all; a prediction's feedback posted again counts once.
+         *     episodes more, which is itself a difference the martingale may see. Each calibration's
+         *     feedback in a batch is taken in one transaction, and a prediction's feedback posted again
+         *     counts once, so a batch that failed part way is safe to post again whole.
          */
         post: operations["post_feedback"];
         delete?: never;
@@ -729,6 +731,7 @@ export interface components {
             seed?: number | null;
             policy?: components["schemas"]["CertifiedPolicy"] | null;
             groups?: components["schemas"]["Groups"] | null;
+            score?: components["schemas"]["ScoreChoice"] | null;
         };
         /**
          * @description Which tuples of the stream form the calibration set.
@@ -805,6 +808,7 @@ export interface components {
              *     level above is then the one-q-hat reading of the same episodes, for comparison).
              */
             groups?: components["schemas"]["GroupLevel"][] | null;
+            score?: components["schemas"]["ScoreReport"] | null;
         };
         /** @description A certification read at one miscoverage rate: q-hat and the measured test coverage. */
         CertifiedLevel: {
@@ -850,7 +854,8 @@ export interface components {
              * @description What the targets leave out: each G is the return-to-go continued for the horizon H at
              *     which gamma^H first falls below 1e-4, so the rewards after it are cut, and they add at
              *     most gamma^H max|r| / (1 - gamma), max|r| the largest reward magnitude the
-             *     certification saw. When it is not small beside the interval's width, the cut matters.
+             *     certification saw (an estimate: a larger reward it never saw is not bounded). When it
+             *     is not small beside the interval's width, the cut matters.
              *     None for certifications stored before the rewards' magnitude was kept.
              */
             continuation_tail?: number | null;
@@ -878,6 +883,11 @@ export interface components {
              */
             policy?: components["schemas"]["CertifiedPolicy"];
             groups?: components["schemas"]["Groups"] | null;
+            /**
+             * @description The conformal score the intervals are served with (agent::score); `sigma`, the
+             *     paper's, in certifications stored before the choice existed.
+             */
+            score?: components["schemas"]["ScoreChoice"];
         };
         /** @description A checkpoint's metadata (the blob is fetched separately). */
         CheckpointInfo: {
@@ -1697,6 +1707,7 @@ export interface components {
             seed?: number | null;
             policy?: components["schemas"]["CertifiedPolicy"] | null;
             groups?: components["schemas"]["Groups"] | null;
+            score?: components["schemas"]["ScoreChoice"] | null;
         };
         /** @description A remote env to register. */
         RegisterEnv: {
@@ -1743,6 +1754,28 @@ export interface components {
         };
         /** @enum {string} */
         Scale: "linear" | "log";
+        /**
+         * @description What a certification request asks for.
+         * @enum {string}
+         */
+        ScoreChoice: "sigma" | "constant" | "auto";
+        /**
+         * @description The score an `auto` certification chose, and each score's median width on the test
+         *     episodes, each calibrated on the same calibrating episodes.
+         */
+        ScoreReport: {
+            chosen: components["schemas"]["ScoreChoice"];
+            /** @description Calibration episodes that selected (and then took no part in the calibration). */
+            selection_episodes: number;
+            /**
+             * Format: double
+             * @description Median width on the test states at alpha = 0.1 of each score: the served one is the
+             *     narrower unless the selection split was misled.
+             */
+            sigma_width?: number | null;
+            /** Format: double */
+            constant_width?: number | null;
+        };
         StatusEvent: {
             status: components["schemas"]["JobStatus"];
             /** Format: int64 */

@@ -73,6 +73,8 @@ from .recalibration import Recalibration
 from .register_env import RegisterEnv
 from .registration import Registration
 from .scale import Scale
+from .score_choice import ScoreChoice
+from .score_report import ScoreReport
 from .status_event import StatusEvent
 from .sweep import Sweep
 from .sweep_config import SweepConfig
@@ -172,6 +174,8 @@ __all__ = (
     "RegisterEnv",
     "Registration",
     "Scale",
+    "ScoreChoice",
+    "ScoreReport",
     "StatusEvent",
     "Sweep",
     "SweepConfig",

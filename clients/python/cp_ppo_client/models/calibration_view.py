@@ -8,6 +8,7 @@ from attrs import field as _attrs_field
 
 from ..models.certified_policy import CertifiedPolicy
 from ..models.job_status import JobStatus
+from ..models.score_choice import ScoreChoice
 from ..types import UNSET, Unset
 
 if TYPE_CHECKING:
@@ -41,6 +42,7 @@ class CalibrationView:
             the episode
             continues from s under that policy.
         groups (Groups | None | Unset):
+        score (ScoreChoice | Unset): What a certification request asks for.
         error (None | str | Unset):
         started_at (None | str | Unset):
         finished_at (None | str | Unset):
@@ -62,6 +64,7 @@ class CalibrationView:
     updated_at: str
     policy: CertifiedPolicy | Unset = UNSET
     groups: Groups | None | Unset = UNSET
+    score: ScoreChoice | Unset = UNSET
     error: None | str | Unset = UNSET
     started_at: None | str | Unset = UNSET
     finished_at: None | str | Unset = UNSET
@@ -109,6 +112,10 @@ class CalibrationView:
             groups = self.groups.to_dict()
         else:
             groups = self.groups
+
+        score: str | Unset = UNSET
+        if not isinstance(self.score, Unset):
+            score = self.score.value
 
         error: None | str | Unset
         if isinstance(self.error, Unset):
@@ -166,6 +173,8 @@ class CalibrationView:
             field_dict["policy"] = policy
         if groups is not UNSET:
             field_dict["groups"] = groups
+        if score is not UNSET:
+            field_dict["score"] = score
         if error is not UNSET:
             field_dict["error"] = error
         if started_at is not UNSET:
@@ -233,6 +242,13 @@ class CalibrationView:
             return cast(Groups | None | Unset, data)
 
         groups = _parse_groups(d.pop("groups", UNSET))
+
+        _score = d.pop("score", UNSET)
+        score: ScoreChoice | Unset
+        if isinstance(_score, Unset):
+            score = UNSET
+        else:
+            score = ScoreChoice(_score)
 
         def _parse_error(data: object) -> None | str | Unset:
             if data is None:
@@ -310,6 +326,7 @@ class CalibrationView:
             updated_at=updated_at,
             policy=policy,
             groups=groups,
+            score=score,
             error=error,
             started_at=started_at,
             finished_at=finished_at,

@@ -11,6 +11,7 @@ from ..types import UNSET, Unset
 if TYPE_CHECKING:
     from ..models.conditional_coverage import ConditionalCoverage
     from ..models.group_level import GroupLevel
+    from ..models.score_report import ScoreReport
 
 
 T = TypeVar("T", bound="CertificationSummary")
@@ -44,12 +45,14 @@ class CertificationSummary:
             the horizon H at
             which gamma^H first falls below 1e-4, so the rewards after it are cut, and they add at
             most gamma^H max|r| / (1 - gamma), max|r| the largest reward magnitude the
-            certification saw. When it is not small beside the interval's width, the cut matters.
+            certification saw (an estimate: a larger reward it never saw is not bounded). When it
+            is not small beside the interval's width, the cut matters.
             None for certifications stored before the rewards' magnitude was kept.
         conditional (ConditionalCoverage | None | Unset):
         groups (list[GroupLevel] | None | Unset): A Mondrian certification's groups, each with its own q-hat and test
             coverage (the
             level above is then the one-q-hat reading of the same episodes, for comparison).
+        score (None | ScoreReport | Unset):
     """
 
     alpha: float
@@ -67,10 +70,12 @@ class CertificationSummary:
     continuation_tail: float | None | Unset = UNSET
     conditional: ConditionalCoverage | None | Unset = UNSET
     groups: list[GroupLevel] | None | Unset = UNSET
+    score: None | ScoreReport | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         from ..models.conditional_coverage import ConditionalCoverage
+        from ..models.score_report import ScoreReport
 
         alpha = self.alpha
 
@@ -146,6 +151,14 @@ class CertificationSummary:
         else:
             groups = self.groups
 
+        score: dict[str, Any] | None | Unset
+        if isinstance(self.score, Unset):
+            score = UNSET
+        elif isinstance(self.score, ScoreReport):
+            score = self.score.to_dict()
+        else:
+            score = self.score
+
         field_dict: dict[str, Any] = {}
         field_dict.update(self.additional_properties)
         field_dict.update(
@@ -176,6 +189,8 @@ class CertificationSummary:
             field_dict["conditional"] = conditional
         if groups is not UNSET:
             field_dict["groups"] = groups
+        if score is not UNSET:
+            field_dict["score"] = score
 
         return field_dict
 
@@ -183,6 +198,7 @@ class CertificationSummary:
     def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
         from ..models.conditional_coverage import ConditionalCoverage
         from ..models.group_level import GroupLevel
+        from ..models.score_report import ScoreReport
 
         d = dict(src_dict)
         alpha = d.pop("alpha")
@@ -303,6 +319,23 @@ class CertificationSummary:
 
         groups = _parse_groups(d.pop("groups", UNSET))
 
+        def _parse_score(data: object) -> None | ScoreReport | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            try:
+                if not isinstance(data, dict):
+                    raise TypeError()
+                score_type_0 = ScoreReport.from_dict(data)
+
+                return score_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            return cast(None | ScoreReport | Unset, data)
+
+        score = _parse_score(d.pop("score", UNSET))
+
         certification_summary = cls(
             alpha=alpha,
             n=n,
@@ -319,6 +352,7 @@ class CertificationSummary:
             continuation_tail=continuation_tail,
             conditional=conditional,
             groups=groups,
+            score=score,
         )
 
         certification_summary.additional_properties = d

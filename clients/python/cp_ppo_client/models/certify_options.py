@@ -7,6 +7,7 @@ from attrs import define as _attrs_define
 from attrs import field as _attrs_field
 
 from ..models.certified_policy import CertifiedPolicy
+from ..models.score_choice import ScoreChoice
 from ..types import UNSET, Unset
 
 if TYPE_CHECKING:
@@ -28,6 +29,7 @@ class CertifyOptions:
             the episode
             continues from s under that policy.
         groups (Groups | None | Unset):
+        score (ScoreChoice | Unset): What a certification request asks for.
     """
 
     episodes: int
@@ -35,6 +37,7 @@ class CertifyOptions:
     seed: int
     policy: CertifiedPolicy | Unset = UNSET
     groups: Groups | None | Unset = UNSET
+    score: ScoreChoice | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -58,6 +61,10 @@ class CertifyOptions:
         else:
             groups = self.groups
 
+        score: str | Unset = UNSET
+        if not isinstance(self.score, Unset):
+            score = self.score.value
+
         field_dict: dict[str, Any] = {}
         field_dict.update(self.additional_properties)
         field_dict.update(
@@ -71,6 +78,8 @@ class CertifyOptions:
             field_dict["policy"] = policy
         if groups is not UNSET:
             field_dict["groups"] = groups
+        if score is not UNSET:
+            field_dict["score"] = score
 
         return field_dict
 
@@ -109,12 +118,20 @@ class CertifyOptions:
 
         groups = _parse_groups(d.pop("groups", UNSET))
 
+        _score = d.pop("score", UNSET)
+        score: ScoreChoice | Unset
+        if isinstance(_score, Unset):
+            score = UNSET
+        else:
+            score = ScoreChoice(_score)
+
         certify_options = cls(
             episodes=episodes,
             test_episodes=test_episodes,
             seed=seed,
             policy=policy,
             groups=groups,
+            score=score,
         )
 
         certify_options.additional_properties = d

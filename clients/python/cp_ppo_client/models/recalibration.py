@@ -6,6 +6,7 @@ from typing import TYPE_CHECKING, Any, Self, TypeVar, cast
 from attrs import define as _attrs_define
 
 from ..models.certified_policy import CertifiedPolicy
+from ..models.score_choice import ScoreChoice
 from ..types import UNSET, Unset
 
 if TYPE_CHECKING:
@@ -27,6 +28,7 @@ class Recalibration:
             draws (the seed is in the answer's record).
         policy (CertifiedPolicy | None | Unset):
         groups (Groups | None | Unset):
+        score (None | ScoreChoice | Unset):
     """
 
     version: int | None | str | Unset = UNSET
@@ -35,6 +37,7 @@ class Recalibration:
     seed: int | None | Unset = UNSET
     policy: CertifiedPolicy | None | Unset = UNSET
     groups: Groups | None | Unset = UNSET
+    score: None | ScoreChoice | Unset = UNSET
 
     def to_dict(self) -> dict[str, Any]:
         from ..models.groups import Groups
@@ -79,6 +82,14 @@ class Recalibration:
         else:
             groups = self.groups
 
+        score: None | str | Unset
+        if isinstance(self.score, Unset):
+            score = UNSET
+        elif isinstance(self.score, ScoreChoice):
+            score = self.score.value
+        else:
+            score = self.score
+
         field_dict: dict[str, Any] = {}
 
         field_dict.update({})
@@ -94,6 +105,8 @@ class Recalibration:
             field_dict["policy"] = policy
         if groups is not UNSET:
             field_dict["groups"] = groups
+        if score is not UNSET:
+            field_dict["score"] = score
 
         return field_dict
 
@@ -173,6 +186,23 @@ class Recalibration:
 
         groups = _parse_groups(d.pop("groups", UNSET))
 
+        def _parse_score(data: object) -> None | ScoreChoice | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            try:
+                if not isinstance(data, str):
+                    raise TypeError()
+                score_type_0 = ScoreChoice(data)
+
+                return score_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            return cast(None | ScoreChoice | Unset, data)
+
+        score = _parse_score(d.pop("score", UNSET))
+
         recalibration = cls(
             version=version,
             episodes=episodes,
@@ -180,6 +210,7 @@ class Recalibration:
             seed=seed,
             policy=policy,
             groups=groups,
+            score=score,
         )
 
         return recalibration

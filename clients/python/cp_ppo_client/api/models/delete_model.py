@@ -70,7 +70,7 @@ def sync_detailed(
 ) -> Response[Any | Problem]:
     """Delete a model with its versions and aliases.
 
-     Its versions' checkpoints are then kept or pruned as any other.
+     Its versions' checkpoints are then no longer held: they go with their job's delete.
 
     Args:
         name (str):
@@ -101,7 +101,7 @@ def sync(
 ) -> Any | Problem | None:
     """Delete a model with its versions and aliases.
 
-     Its versions' checkpoints are then kept or pruned as any other.
+     Its versions' checkpoints are then no longer held: they go with their job's delete.
 
     Args:
         name (str):
@@ -127,7 +127,7 @@ async def asyncio_detailed(
 ) -> Response[Any | Problem]:
     """Delete a model with its versions and aliases.
 
-     Its versions' checkpoints are then kept or pruned as any other.
+     Its versions' checkpoints are then no longer held: they go with their job's delete.
 
     Args:
         name (str):
@@ -156,7 +156,7 @@ async def asyncio(
 ) -> Any | Problem | None:
     """Delete a model with its versions and aliases.
 
-     Its versions' checkpoints are then kept or pruned as any other.
+     Its versions' checkpoints are then no longer held: they go with their job's delete.
 
     Args:
         name (str):

@@ -84,7 +84,8 @@ def sync_detailed(
     """Delete a version.
 
      Refused while an alias points at it (move the alias first), so that a served alias never
-    vanishes with its version. Its checkpoint is then kept or pruned as any other.
+    vanishes with its version. Its checkpoint is then no longer held: it goes with its job's
+    delete.
 
     Args:
         name (str):
@@ -119,7 +120,8 @@ def sync(
     """Delete a version.
 
      Refused while an alias points at it (move the alias first), so that a served alias never
-    vanishes with its version. Its checkpoint is then kept or pruned as any other.
+    vanishes with its version. Its checkpoint is then no longer held: it goes with its job's
+    delete.
 
     Args:
         name (str):
@@ -149,7 +151,8 @@ async def asyncio_detailed(
     """Delete a version.
 
      Refused while an alias points at it (move the alias first), so that a served alias never
-    vanishes with its version. Its checkpoint is then kept or pruned as any other.
+    vanishes with its version. Its checkpoint is then no longer held: it goes with its job's
+    delete.
 
     Args:
         name (str):
@@ -182,7 +185,8 @@ async def asyncio(
     """Delete a version.
 
      Refused while an alias points at it (move the alias first), so that a served alias never
-    vanishes with its version. Its checkpoint is then kept or pruned as any other.
+    vanishes with its version. Its checkpoint is then no longer held: it goes with its job's
+    delete.
 
     Args:
         name (str):

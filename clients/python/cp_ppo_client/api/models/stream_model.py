@@ -92,7 +92,7 @@ def sync_detailed(
 
      Each message is the model as `GET /models/{name}` shows it (schema `Model`), sent on
     connect and whenever it changed (read every second): a new version, a moved alias, feedback
-    taken, an alarm raised. The stream ends when the model is deleted. With an API token, send
+    taken, an alarm raised. The stream closes when the model is deleted. With an API token, send
     it as the `Authorization` header or as `?token=`. Bounded as the job stream is.
 
     Args:
@@ -129,7 +129,7 @@ def sync(
 
      Each message is the model as `GET /models/{name}` shows it (schema `Model`), sent on
     connect and whenever it changed (read every second): a new version, a moved alias, feedback
-    taken, an alarm raised. The stream ends when the model is deleted. With an API token, send
+    taken, an alarm raised. The stream closes when the model is deleted. With an API token, send
     it as the `Authorization` header or as `?token=`. Bounded as the job stream is.
 
     Args:
@@ -161,7 +161,7 @@ async def asyncio_detailed(
 
      Each message is the model as `GET /models/{name}` shows it (schema `Model`), sent on
     connect and whenever it changed (read every second): a new version, a moved alias, feedback
-    taken, an alarm raised. The stream ends when the model is deleted. With an API token, send
+    taken, an alarm raised. The stream closes when the model is deleted. With an API token, send
     it as the `Authorization` header or as `?token=`. Bounded as the job stream is.
 
     Args:
@@ -196,7 +196,7 @@ async def asyncio(
 
      Each message is the model as `GET /models/{name}` shows it (schema `Model`), sent on
     connect and whenever it changed (read every second): a new version, a moved alias, feedback
-    taken, an alarm raised. The stream ends when the model is deleted. With an API token, send
+    taken, an alarm raised. The stream closes when the model is deleted. With an API token, send
     it as the `Authorization` header or as `?token=`. Bounded as the job stream is.
 
     Args:

@@ -102,8 +102,9 @@ def sync_detailed(
     certification's monitor takes it: the live coverage, and a conformal test martingale whose
     alarm says the world no longer looks like the certified one. The certification drew one
     state uniformly per episode: feedback for every state of each trajectory weighs long
-    episodes more, which is itself a difference the martingale may see. A batch is taken whole
-    or not at all; a prediction's feedback posted again counts once.
+    episodes more, which is itself a difference the martingale may see. Each calibration's
+    feedback in a batch is taken in one transaction, and a prediction's feedback posted again
+    counts once, so a batch that failed part way is safe to post again whole.
 
     Args:
         body (FeedbackRequest):
@@ -139,8 +140,9 @@ def sync(
     certification's monitor takes it: the live coverage, and a conformal test martingale whose
     alarm says the world no longer looks like the certified one. The certification drew one
     state uniformly per episode: feedback for every state of each trajectory weighs long
-    episodes more, which is itself a difference the martingale may see. A batch is taken whole
-    or not at all; a prediction's feedback posted again counts once.
+    episodes more, which is itself a difference the martingale may see. Each calibration's
+    feedback in a batch is taken in one transaction, and a prediction's feedback posted again
+    counts once, so a batch that failed part way is safe to post again whole.
 
     Args:
         body (FeedbackRequest):
@@ -171,8 +173,9 @@ async def asyncio_detailed(
     certification's monitor takes it: the live coverage, and a conformal test martingale whose
     alarm says the world no longer looks like the certified one. The certification drew one
     state uniformly per episode: feedback for every state of each trajectory weighs long
-    episodes more, which is itself a difference the martingale may see. A batch is taken whole
-    or not at all; a prediction's feedback posted again counts once.
+    episodes more, which is itself a difference the martingale may see. Each calibration's
+    feedback in a batch is taken in one transaction, and a prediction's feedback posted again
+    counts once, so a batch that failed part way is safe to post again whole.
 
     Args:
         body (FeedbackRequest):
@@ -206,8 +209,9 @@ async def asyncio(
     certification's monitor takes it: the live coverage, and a conformal test martingale whose
     alarm says the world no longer looks like the certified one. The certification drew one
     state uniformly per episode: feedback for every state of each trajectory weighs long
-    episodes more, which is itself a difference the martingale may see. A batch is taken whole
-    or not at all; a prediction's feedback posted again counts once.
+    episodes more, which is itself a difference the martingale may see. Each calibration's
+    feedback in a batch is taken in one transaction, and a prediction's feedback posted again
+    counts once, so a batch that failed part way is safe to post again whole.
 
     Args:
         body (FeedbackRequest):
