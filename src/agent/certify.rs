@@ -855,16 +855,7 @@ mod tests {
     fn the_greedy_policy_plays_the_predicted_action() {
         use crate::agent::inference::{PredictedAction, Predictor};
         for env in ["CartPole-v1", "Pendulum-v1"] {
-            let config = crate::agent::config::ConfigOverrides {
-                env: Some(env.into()),
-                ..Default::default()
-            }
-            .resolve()
-            .unwrap();
-            let checkpoint = crate::agent::trainer::Trainer::new(config)
-                .unwrap()
-                .checkpoint()
-                .unwrap();
+            let checkpoint = untrained_checkpoint(env);
             let frozen = FrozenPolicy::from_checkpoint(&checkpoint).unwrap();
             let predictor = Predictor::from_checkpoint(&checkpoint).unwrap();
             let greedy = frozen
@@ -899,19 +890,23 @@ mod tests {
         }
     }
 
-    /// The frozen, untrained policy of a fresh run on `env`.
-    fn untrained(env: &str) -> FrozenPolicy {
+    /// The checkpoint of a fresh, untrained run on `env`.
+    fn untrained_checkpoint(env: &str) -> Checkpoint {
         let config = crate::agent::config::ConfigOverrides {
             env: Some(env.into()),
             ..Default::default()
         }
         .resolve()
         .unwrap();
-        let checkpoint = crate::agent::trainer::Trainer::new(config)
+        crate::agent::trainer::Trainer::new(config)
             .unwrap()
             .checkpoint()
-            .unwrap();
-        FrozenPolicy::from_checkpoint(&checkpoint).unwrap()
+            .unwrap()
+    }
+
+    /// The frozen, untrained policy of a fresh run on `env`.
+    fn untrained(env: &str) -> FrozenPolicy {
+        FrozenPolicy::from_checkpoint(&untrained_checkpoint(env)).unwrap()
     }
 
     /// Episodes 0.. of seed 3 played in `lanes` lanes, in episode order.

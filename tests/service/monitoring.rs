@@ -1,7 +1,9 @@
 //! Monitoring a named model in use: realized returns fed back for its predictions keep its
 //! certification's live coverage and test martingale. Returns drawn in the certified world
 //! raise no alarm; returns drawn under another gravity raise it, and a recalibration starts the
-//! monitoring again. Fixed seeds: the same run every time on one machine.
+//! monitoring again. Fixed seeds: the same job and the same episodes every run; the p-values'
+//! tie-breaks are drawn from each prediction's random id, so the martingale's value moves a
+//! little from run to run, not its verdict (the margins are wide: see the asserts).
 
 use cp_ppo::agent::certify::{CertifiedPolicy, FrozenPolicy};
 use cp_ppo::agent::checkpoint::Checkpoint;
@@ -172,7 +174,10 @@ async fn feedback_from_a_drifted_world_raises_the_alarm_and_the_certified_world_
 
     // Recalibrated, the version serves a new certification, and its monitoring starts again.
     let r = t
-        .post("/models/pendulum/recalibrate", &json!({"version": 1}))
+        .post(
+            "/models/pendulum/recalibrate",
+            &json!({"version": 1, "seed": 7}),
+        )
         .await;
     assert_eq!(r.status(), StatusCode::ACCEPTED);
     let calibration: Value = r.json().await.unwrap();
