@@ -287,13 +287,11 @@ pub struct CertifiedQuantiles {
 impl Certification {
     /// The quantile table of this certification.
     pub fn quantiles(&self) -> CertifiedQuantiles {
-        let mut sorted: Vec<f64> = self.calibration.iter().map(DrawnState::score).collect();
-        sorted.sort_by(f64::total_cmp);
-        CertifiedQuantiles {
-            sorted,
-            test: self.test.clone(),
-            continuation_tail: self.continuation_tail(),
-        }
+        CertifiedQuantiles::of(
+            &self.calibration,
+            self.test.clone(),
+            self.continuation_tail(),
+        )
     }
 
     /// q-hat and test coverage at `alpha`.
@@ -368,6 +366,21 @@ impl Certification {
 }
 
 impl CertifiedQuantiles {
+    /// The table of `calibration`'s scores, to be read on `test`.
+    pub(super) fn of(
+        calibration: &[DrawnState],
+        test: Vec<DrawnState>,
+        continuation_tail: Option<f64>,
+    ) -> CertifiedQuantiles {
+        let mut sorted: Vec<f64> = calibration.iter().map(DrawnState::score).collect();
+        sorted.sort_by(f64::total_cmp);
+        CertifiedQuantiles {
+            sorted,
+            test,
+            continuation_tail,
+        }
+    }
+
     /// The calibration scores, ascending.
     pub fn sorted_scores(&self) -> &[f64] {
         &self.sorted

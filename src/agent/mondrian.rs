@@ -96,6 +96,7 @@ impl MondrianQuantiles {
             .map(|j| keys[j * keys.len() / groups.bins])
             .collect();
         let group_of = |s: &DrawnState| edges.partition_point(|&e| e <= groups.key(s));
+        let tail = certification.continuation_tail();
         let bins = (0..groups.bins)
             .map(|g| {
                 let pick = |states: &[DrawnState]| -> Vec<DrawnState> {
@@ -105,12 +106,11 @@ impl MondrianQuantiles {
                         .copied()
                         .collect()
                 };
-                Certification {
-                    calibration: pick(&calibration[edge_count..]),
-                    test: pick(&certification.test),
-                    ..certification.clone()
-                }
-                .quantiles()
+                CertifiedQuantiles::of(
+                    &pick(&calibration[edge_count..]),
+                    pick(&certification.test),
+                    tail,
+                )
             })
             .collect();
         MondrianQuantiles {

@@ -7,6 +7,8 @@
 //! score. The choice never sees the calibrating scores, so the split-conformal guarantee holds
 //! for the chosen score as for a score fixed in advance, on n - n/3 episodes.
 
+use std::borrow::Cow;
+
 use serde::{Deserialize, Serialize};
 
 use super::certify::{Certification, DrawnState, median};
@@ -62,11 +64,12 @@ impl ScoreChoice {
 
 impl Certification {
     /// The certification as it is served: its episodes read with the score its options ask
-    /// for, and for `auto` the report of the choice.
-    pub fn served(&self) -> (Certification, Option<ScoreReport>) {
+    /// for (itself, not a copy, for the default score), and for `auto` the report of the
+    /// choice.
+    pub fn served(&self) -> (Cow<'_, Certification>, Option<ScoreReport>) {
         match self.options.score {
-            ScoreChoice::Sigma => (self.clone(), None),
-            ScoreChoice::Constant => (self.constant_width(), None),
+            ScoreChoice::Sigma => (Cow::Borrowed(self), None),
+            ScoreChoice::Constant => (Cow::Owned(self.constant_width()), None),
             ScoreChoice::Auto => {
                 let selection = self.calibration.len() / 3;
                 let part = |calibration: &[DrawnState]| Certification {
@@ -94,7 +97,7 @@ impl Certification {
                     ScoreChoice::Constant => calibrating.constant_width(),
                     _ => calibrating,
                 };
-                (served, Some(report))
+                (Cow::Owned(served), Some(report))
             }
         }
     }
@@ -167,7 +170,8 @@ mod tests {
             ((|s| s) as fn(f64) -> f64, ScoreChoice::Sigma),
             (|_| 1.0, ScoreChoice::Constant),
         ] {
-            let (served, report) = certification(ScoreChoice::Auto, scale, 1).served();
+            let auto = certification(ScoreChoice::Auto, scale, 1);
+            let (served, report) = auto.served();
             let report = report.unwrap();
             assert_eq!(report.chosen, narrower);
             assert_eq!(report.selection_episodes, 300);
@@ -185,9 +189,21 @@ mod tests {
             let coverage = served.level(0.1).test_coverage.unwrap();
             assert!((0.87..=0.93).contains(&coverage), "{coverage}");
         }
-        let (plain, report) = certification(ScoreChoice::Sigma, |s| s, 2).served();
+        let sigma = certification(ScoreChoice::Sigma, |s| s, 2);
+        let (plain, report) = sigma.served();
         assert!(report.is_none() && plain.calibration.len() == 900);
-        let (constant, _) = certification(ScoreChoice::Constant, |s| s, 2).served();
-        assert!(constant.calibration.iter().all(|s| s.sigma == 1.0));
+        assert!(
+            matches!(plain, Cow::Borrowed(_)),
+            "the default score serves without a copy"
+        );
+        let constant = certification(ScoreChoice::Constant, |s| s, 2);
+        assert!(
+            constant
+                .served()
+                .0
+                .calibration
+                .iter()
+                .all(|s| s.sigma == 1.0)
+        );
     }
 }

@@ -271,13 +271,11 @@ impl Store {
         .bind(filter.limit + 1)
         .fetch_all(&self.pool)
         .await?;
-        let mut jobs = rows
+        let jobs = rows
             .into_iter()
             .map(JobRecord::try_from)
             .collect::<Result<Vec<_>, _>>()?;
-        let more = jobs.len() as i64 > filter.limit;
-        jobs.truncate(filter.limit as usize);
-        Ok(Page { items: jobs, more })
+        Ok(Page::of_overfetched(jobs, filter.limit))
     }
 
     pub async fn count_jobs(&self, filter: &JobFilter) -> Result<i64, StoreError> {

@@ -231,6 +231,16 @@ pub struct Page<T> {
     pub more: bool,
 }
 
+impl<T> Page<T> {
+    /// A page of `limit` from rows read with `LIMIT limit + 1`: the extra row only says that
+    /// more follow.
+    fn of_overfetched(mut rows: Vec<T>, limit: i64) -> Page<T> {
+        let more = rows.len() as i64 > limit;
+        rows.truncate(limit as usize);
+        Page { items: rows, more }
+    }
+}
+
 /// The lifecycle of a job: queued -> running -> succeeded | failed | cancelled.
 // The variants are the one list: serde names them for the API and for display, sqlx for the
 // `status` TEXT columns, both in snake_case.

@@ -147,7 +147,7 @@ impl Store {
         after: Option<&str>,
         limit: i64,
     ) -> Result<Page<ModelRecord>, StoreError> {
-        let mut rows: Vec<ModelRow> = sqlx::query_as(
+        let rows: Vec<ModelRow> = sqlx::query_as(
             "SELECT id, name, description, created_at FROM models \
              WHERE ($1 IS NULL OR name > $1) ORDER BY name LIMIT $2",
         )
@@ -155,11 +155,10 @@ impl Store {
         .bind(limit + 1)
         .fetch_all(&self.pool)
         .await?;
-        let more = rows.len() as i64 > limit;
-        rows.truncate(limit as usize);
+        let page = Page::of_overfetched(rows, limit);
         Ok(Page {
-            items: self.with_versions(rows).await?,
-            more,
+            items: self.with_versions(page.items).await?,
+            more: page.more,
         })
     }
 

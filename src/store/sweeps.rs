@@ -138,7 +138,7 @@ impl Store {
         before_id: Option<SweepId>,
         limit: i64,
     ) -> Result<Page<SweepRecord>, StoreError> {
-        let mut rows = sqlx::query_as::<_, SweepRow>(concat!(
+        let rows = sqlx::query_as::<_, SweepRow>(concat!(
             "SELECT ",
             sweep_columns!(),
             " FROM sweeps WHERE ($1 IS NULL OR id < $1) ORDER BY id DESC LIMIT $2"
@@ -147,11 +147,10 @@ impl Store {
         .bind(limit + 1)
         .fetch_all(&self.pool)
         .await?;
-        let more = rows.len() as i64 > limit;
-        rows.truncate(limit as usize);
+        let page = Page::of_overfetched(rows, limit);
         Ok(Page {
-            items: self.with_counts(rows).await?,
-            more,
+            items: self.with_counts(page.items).await?,
+            more: page.more,
         })
     }
 
