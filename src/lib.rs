@@ -8,6 +8,7 @@ pub mod agent;
 pub mod env;
 pub mod events;
 pub mod experiments;
+pub mod names;
 pub mod service;
 pub mod store;
 pub mod worker;

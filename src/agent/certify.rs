@@ -84,19 +84,10 @@ pub enum CertifiedPolicy {
     Greedy,
 }
 
-impl CertifiedPolicy {
-    /// As stored and as the API spells it.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            CertifiedPolicy::Sampled => "sampled",
-            CertifiedPolicy::Greedy => "greedy",
-        }
-    }
-
-    pub fn parse(text: &str) -> Option<CertifiedPolicy> {
-        [CertifiedPolicy::Sampled, CertifiedPolicy::Greedy]
-            .into_iter()
-            .find(|p| p.as_str() == text)
+impl std::fmt::Display for CertifiedPolicy {
+    /// The API's name (`sampled`, `greedy`).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&crate::names::name_of(self))
     }
 }
 

@@ -45,23 +45,6 @@ pub struct ScoreReport {
 /// The alpha the selection compares widths at.
 const SELECTION_ALPHA: f64 = 0.1;
 
-impl ScoreChoice {
-    /// As stored and as the API spells it.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            ScoreChoice::Sigma => "sigma",
-            ScoreChoice::Constant => "constant",
-            ScoreChoice::Auto => "auto",
-        }
-    }
-
-    pub fn parse(text: &str) -> Option<ScoreChoice> {
-        [ScoreChoice::Sigma, ScoreChoice::Constant, ScoreChoice::Auto]
-            .into_iter()
-            .find(|s| s.as_str() == text)
-    }
-}
-
 impl Certification {
     /// The certification as it is served: its episodes read with the score its options ask
     /// for (itself, not a copy, for the default score), and for `auto` the report of the

@@ -117,5 +117,5 @@ pub(super) fn calibrate(args: CalibrateArgs) -> CliResult {
 }
 
 fn parse_policy(text: &str) -> Result<CertifiedPolicy, String> {
-    CertifiedPolicy::parse(text).ok_or_else(|| format!("'{text}' is not sampled or greedy"))
+    cp_ppo::names::by_name(text).map_err(|_| format!("'{text}' is not sampled or greedy"))
 }

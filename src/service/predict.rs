@@ -352,8 +352,7 @@ pub async fn predict(
 fn uncertified(alpha: f64, policy: CertifiedPolicy) -> ApiError {
     ApiError::Unprocessable(format!(
         "alpha {alpha} can be served only from a certified calibration, and this checkpoint has \
-         none of the {} policy yet; certify it with POST /jobs/{{id}}/calibrations",
-        policy.as_str()
+         none of the {policy} policy yet; certify it with POST /jobs/{{id}}/calibrations",
     ))
 }
 
@@ -441,6 +440,6 @@ fn served_by(
     if let Some(calibration) = calibration {
         let _ = write!(value, ", calibration={calibration}");
     }
-    let _ = write!(value, ", policy={}", policy.as_str());
+    let _ = write!(value, ", policy={policy}");
     value
 }

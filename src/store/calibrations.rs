@@ -11,7 +11,8 @@ use crate::agent::certify::{
     Certification, CertifiedLevel, CertifiedPolicy, CertifyOptions, ConditionalCoverage,
 };
 use crate::agent::mondrian::{GroupLevel, MondrianQuantiles};
-use crate::agent::score::{ScoreChoice, ScoreReport};
+use crate::agent::score::ScoreReport;
+use crate::names::{by_name, name_of};
 
 typed_id! {
     /// A calibration's id, the `calibrations` table's key.
@@ -142,9 +143,9 @@ impl Store {
         .bind(options.episodes as i64)
         .bind(options.test_episodes as i64)
         .bind(options.seed as i64)
-        .bind(options.policy.as_str())
+        .bind(name_of(&options.policy))
         .bind(groups_json(options)?)
-        .bind(options.score.as_str())
+        .bind(name_of(&options.score))
         .fetch_optional(&mut *tx)
         .await?;
         let (id, created) = match existing {
@@ -319,7 +320,7 @@ impl Store {
         )
         .bind(job_id)
         .bind(n)
-        .bind(policy.as_str())
+        .bind(name_of(&policy))
         .fetch_one(&self.pool)
         .await?)
     }
@@ -435,7 +436,7 @@ async fn own_certification(
     .bind(options.episodes as i64)
     .bind(options.test_episodes as i64)
     .bind(options.seed as i64)
-    .bind(options.policy.as_str())
+    .bind(name_of(&options.policy))
     .fetch_optional(&mut **tx)
     .await?;
     match existing {
@@ -476,9 +477,9 @@ async fn insert_calibration(
     .bind(options.episodes as i64)
     .bind(options.test_episodes as i64)
     .bind(options.seed as i64)
-    .bind(options.policy.as_str())
+    .bind(name_of(&options.policy))
     .bind(groups_json(options)?)
-    .bind(options.score.as_str())
+    .bind(name_of(&options.score))
     .fetch_one(&mut **tx)
     .await?)
 }
@@ -528,7 +529,7 @@ impl TryFrom<CalibrationRow> for CalibrationRecord {
                 episodes: row.episodes as usize,
                 test_episodes: row.test_episodes as usize,
                 seed: row.seed as u64,
-                policy: CertifiedPolicy::parse(&row.policy).ok_or_else(|| {
+                policy: by_name(&row.policy).map_err(|_| {
                     StoreError::Corrupt(format!("calibration {}: policy {}", row.id, row.policy))
                 })?,
                 groups: row
@@ -536,7 +537,7 @@ impl TryFrom<CalibrationRow> for CalibrationRecord {
                     .as_deref()
                     .map(|g| parse_json(g, "a calibration's groups"))
                     .transpose()?,
-                score: ScoreChoice::parse(&row.score).ok_or_else(|| {
+                score: by_name(&row.score).map_err(|_| {
                     StoreError::Corrupt(format!("calibration {}: score {}", row.id, row.score))
                 })?,
             },

@@ -271,9 +271,7 @@ impl sqlx::Type<Any> for JobStatus {
 impl<'r> sqlx::Decode<'r, Any> for JobStatus {
     fn decode(value: sqlx::any::AnyValueRef<'r>) -> Result<Self, sqlx::error::BoxDynError> {
         let name = <&str as sqlx::Decode<Any>>::decode(value)?;
-        Ok(serde_json::from_value(serde_json::Value::String(
-            name.into(),
-        ))?)
+        Ok(crate::names::by_name(name)?)
     }
 }
 
@@ -289,8 +287,7 @@ impl JobStatus {
 impl std::fmt::Display for JobStatus {
     /// The API's name (`running`, ...).
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let quoted = serde_json::to_string(self).map_err(|_| std::fmt::Error)?;
-        f.write_str(quoted.trim_matches('"'))
+        f.write_str(&crate::names::name_of(self))
     }
 }
 
