@@ -48,6 +48,8 @@ import gymnasium as gym
 import numpy as np
 
 RETURN_TOLERANCE = 1e-4
+# The certification's floor of sigma(s) in its score (agent::conformal::floored_sigma).
+SIGMA_FLOOR = 1e-6
 # States per POST /predict (the service's limit).
 MAX_PREDICT_STATES = 1024
 # A remote check also reports the coverage counting a return within this fraction of the
@@ -144,10 +146,13 @@ def observation_encoder(space):
     raise SystemExit(f"observation space {space} is not supported (Box or Discrete only)")
 
 
-def check(args, job, alpha, check_seed, gym_id=None, options=None, max_episode_steps=None):
+def check(
+    args, job, alpha, check_seed, gym_id=None, options=None, max_episode_steps=None, scores=False
+):
     """Plays args.episodes episodes of gymnasium.make(gym_id or the job's env, **options) and
     measures the coverage of the job's certified interval at alpha; the time limit is
-    max_episode_steps, else the env's spec's."""
+    max_episode_steps, else the env's spec's. With `scores`, the result also lists every drawn
+    state's conformal score |G - V| / max(sigma, 1e-6), as the certification scores its own."""
     env_id, gamma = gym_id or job["env"], job["config"]["gamma"]
     k = horizon(gamma)
     rng = np.random.default_rng(check_seed)
@@ -180,7 +185,9 @@ def check(args, job, alpha, check_seed, gym_id=None, options=None, max_episode_s
         still = []
         for i, prediction in zip(active, predictions):
             if in_limit[i]:
-                intervals[i].append((prediction["lower"], prediction["upper"]))
+                intervals[i].append(
+                    (prediction["lower"], prediction["upper"], prediction["value"], prediction["sigma"])
+                )
             action = sample(prediction["distribution"], envs[i].action_space, rng)
             obs[i], reward, terminated, _, _ = envs[i].step(action)
             rewards[i].append(float(reward))
@@ -196,12 +203,16 @@ def check(args, job, alpha, check_seed, gym_id=None, options=None, max_episode_s
     covered = 0
     covered_loose = 0  # ties (within ENDPOINT_TOLERANCE widths of an endpoint) counted in
     widths = []
+    drawn_scores = []
     for i in range(len(envs)):
         t = drawn[i]
         g = 0.0
         for r in reversed(rewards[i][t : t + k]):
             g = r + gamma * g
-        lower, upper = intervals[i][t]
+        lower, upper, value, sigma = intervals[i][t]
+        # A run without an uncertainty head serves no sigma: its score is |G - V| (sigma = 1).
+        sigma = 1.0 if sigma is None else sigma
+        drawn_scores.append(abs(g - value) / max(sigma, SIGMA_FLOOR))
         if lower is not None and lower <= g <= upper:
             covered += 1
         if lower is not None:
@@ -230,6 +241,8 @@ def check(args, job, alpha, check_seed, gym_id=None, options=None, max_episode_s
         "certified_test_coverage": calibration["test_coverage"],
         "passed": calibration["kind"] == "certified" and abs(coverage - (1 - alpha)) <= 3 * se,
     }
+    if scores:
+        result["scores"] = drawn_scores
     if gym_id is not None:
         result.update(
             covered=covered,

@@ -26,7 +26,7 @@ use std::time::{Duration, Instant};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use statrs::distribution::{Beta, ContinuousCDF};
+use statrs::distribution::{Beta, Binomial, ContinuousCDF, DiscreteCDF};
 
 use super::checkpoint::Checkpoint;
 use super::config::{MAX_EPISODES, TrainConfig, horizon};
@@ -38,6 +38,7 @@ use super::mondrian::Groups;
 use super::score::ScoreChoice;
 use super::stop::StopSignal;
 use crate::env::{Action, EnvBatch, EnvError, EnvOptions, LaneStep};
+use crate::experiments::inference::holm;
 
 /// Calibration episodes of an on-demand certification of a run that skipped its own.
 pub const DEFAULT_EPISODES: usize = 1000;
@@ -188,6 +189,11 @@ pub struct Certification {
     pub calibration: Vec<DrawnState>,
     /// The held-out test states, in episode order.
     pub test: Vec<DrawnState>,
+    /// The test states' observations, as the agent sees them, in the order of `test`: what the
+    /// conditional coverage bins by feature (empty in certifications stored before they were
+    /// kept). The calibration states' are not kept: nothing reads them.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub test_observations: Vec<Vec<f32>>,
     /// Env steps played, continuations included.
     pub env_steps: u64,
     /// Wall time of the certification.
@@ -248,24 +254,80 @@ pub struct CoverageBin {
     /// 95% Clopper-Pearson interval of the bin's coverage.
     pub coverage_low: f64,
     pub coverage_high: f64,
+    /// The exact one-sided binomial p-value of "this bin's coverage is at least 1 - alpha":
+    /// small when the bin's misses are too many to be chance (None in tables stored before it
+    /// was kept).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p_below_target: Option<f64>,
+    /// That p-value Holm-adjusted over every bin of the table, so that a table of many bins
+    /// does not find a weak one by chance alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p_below_target_holm: Option<f64>,
 }
 
-/// Where the marginal guarantee may hide a weak spot: the test coverage by decile of sigma(s)
-/// and by decile of the state's step in its episode (equal-count bins), and the worst bin.
-/// Only the marginal coverage is guaranteed; a bin's coverage is a measurement, with its
-/// interval.
+/// The test coverage by bins of one coordinate of the observation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct FeatureCoverage {
+    /// The coordinate's index in the observation as the agent sees it (a Discrete
+    /// observation one-hot).
+    pub feature: usize,
+    pub bins: Vec<CoverageBin>,
+}
+
+/// Where the marginal guarantee may hide a weak spot: the test coverage by decile of sigma(s),
+/// by decile of the state's step in its episode and by quintile of each state feature
+/// (equal-count bins that never split equal values, so a feature of few values gets a bin per
+/// value), and the worst bin. Only the marginal coverage is guaranteed; a bin's coverage is a
+/// measurement, with its interval and a test against the target.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct ConditionalCoverage {
     pub alpha: f64,
     pub by_sigma: Vec<CoverageBin>,
     pub by_step: Vec<CoverageBin>,
-    /// The bin of lowest coverage, of either binning (`by`: "sigma" or "step").
+    /// One entry per coordinate of the observation (empty for certifications stored before
+    /// their test states' observations were kept).
+    #[serde(default)]
+    pub by_feature: Vec<FeatureCoverage>,
+    /// The bin of lowest coverage, of any binning (`by`: "sigma", "step" or "feature").
     pub worst_by: String,
+    /// The worst bin's feature, when it is a feature's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub worst_feature: Option<usize>,
     pub worst: CoverageBin,
+    /// Bins whose Holm-adjusted p-value is below 0.05: where the coverage is shown to fall
+    /// short of 1 - alpha, every bin of the table considered together.
+    #[serde(default)]
+    pub undercovered_bins: usize,
 }
 
-/// Bins of the conditional coverage.
+/// Bins of the conditional coverage by sigma and by step.
 const CONDITIONAL_BINS: usize = 10;
+
+/// Bins per state feature: fewer than by sigma, as an observation has many features and every
+/// bin is one more comparison against the target.
+const FEATURE_BINS: usize = 5;
+
+/// The family-wise level of the conditional table's test against the target.
+const UNDERCOVERAGE_LEVEL: f64 = 0.05;
+
+/// `sorted` (ascending by `key`) cut into at most `count` bins of about equal counts, each cut
+/// moved past a run of equal keys so that no value lies in two bins.
+fn equal_count_bins<T>(sorted: &[T], count: usize, key: impl Fn(&T) -> f64) -> Vec<&[T]> {
+    let count = count.min(sorted.len());
+    let mut bins = Vec::with_capacity(count);
+    let mut start = 0;
+    for i in 1..=count {
+        let mut end = (i * sorted.len() / count).max(start);
+        while end < sorted.len() && end > 0 && key(&sorted[end]) == key(&sorted[end - 1]) {
+            end += 1;
+        }
+        if end > start {
+            bins.push(&sorted[start..end]);
+            start = end;
+        }
+    }
+    bins
+}
 
 /// The calibration scores sorted once, so that any alpha is a lookup.
 #[derive(Debug, Clone, PartialEq)]
@@ -297,44 +359,84 @@ impl Certification {
         Some(self.gamma.powi(horizon as i32) * max_abs_reward / (1.0 - self.gamma))
     }
 
-    /// The test coverage at `alpha` by decile of sigma(s) and of the step (None without test
-    /// states).
+    /// The test coverage at `alpha` by decile of sigma(s), of the step and by quintile of each
+    /// feature of the observation (None without test states).
     pub fn conditional(&self, alpha: f64) -> Option<ConditionalCoverage> {
         let q = self.quantiles().q_hat(alpha);
         let covered = |s: &DrawnState| q.is_none_or(|q| s.score() <= q);
-        let bins = |key: fn(&DrawnState) -> f64| -> Vec<CoverageBin> {
-            let mut states: Vec<&DrawnState> = self.test.iter().collect();
-            states.sort_by(|a, b| key(a).total_cmp(&key(b)));
-            let count = CONDITIONAL_BINS.min(states.len());
-            (0..count)
-                .filter_map(|i| {
-                    let bin = &states[i * states.len() / count..(i + 1) * states.len() / count];
-                    let hits = bin.iter().filter(|s| covered(s)).count();
+        let bins = |count: usize, key: &dyn Fn(usize) -> f64| -> Vec<CoverageBin> {
+            let mut states: Vec<usize> = (0..self.test.len()).collect();
+            states.sort_by(|&a, &b| key(a).total_cmp(&key(b)));
+            equal_count_bins(&states, count, |&i| key(i))
+                .into_iter()
+                .filter_map(|bin| {
+                    let hits = bin.iter().filter(|&&i| covered(&self.test[i])).count();
                     let (low, high) = clopper_pearson(hits, bin.len(), 0.05)?;
+                    let p = Binomial::new(1.0 - alpha, bin.len() as u64)
+                        .ok()?
+                        .cdf(hits as u64);
                     Some(CoverageBin {
-                        low: key(bin.first()?),
-                        high: key(bin.last()?),
+                        low: key(*bin.first()?),
+                        high: key(*bin.last()?),
                         n: bin.len(),
                         coverage: hits as f64 / bin.len() as f64,
                         coverage_low: low,
                         coverage_high: high,
+                        p_below_target: Some(p),
+                        p_below_target_holm: None,
                     })
                 })
                 .collect()
         };
-        let by_sigma = bins(|s| s.sigma);
-        let by_step = bins(|s| s.step as f64);
-        let (worst_by, worst) = by_sigma
+        let mut by_sigma = bins(CONDITIONAL_BINS, &|i| self.test[i].sigma);
+        let mut by_step = bins(CONDITIONAL_BINS, &|i| self.test[i].step as f64);
+        let features = self.test_observations.first().map_or(0, Vec::len);
+        let mut by_feature: Vec<FeatureCoverage> = (0..features)
+            .map(|feature| FeatureCoverage {
+                feature,
+                bins: bins(FEATURE_BINS, &|i| {
+                    f64::from(self.test_observations[i][feature])
+                }),
+            })
+            .collect();
+        let mut table: Vec<&mut CoverageBin> = by_sigma
+            .iter_mut()
+            .chain(by_step.iter_mut())
+            .chain(by_feature.iter_mut().flat_map(|f| f.bins.iter_mut()))
+            .collect();
+        let p: Vec<f64> = table
             .iter()
-            .map(|b| ("sigma", b))
-            .chain(by_step.iter().map(|b| ("step", b)))
-            .min_by(|a, b| a.1.coverage.total_cmp(&b.1.coverage))?;
+            .map(|b| b.p_below_target.unwrap_or(f64::NAN))
+            .collect();
+        for (bin, adjusted) in table.iter_mut().zip(holm(&p)) {
+            bin.p_below_target_holm = Some(adjusted);
+        }
+        let undercovered_bins = table
+            .iter()
+            .filter(|b| {
+                b.p_below_target_holm
+                    .is_some_and(|p| p < UNDERCOVERAGE_LEVEL)
+            })
+            .count();
+        let (worst_by, worst_feature, worst) = by_sigma
+            .iter()
+            .map(|b| ("sigma", None, b))
+            .chain(by_step.iter().map(|b| ("step", None, b)))
+            .chain(
+                by_feature
+                    .iter()
+                    .flat_map(|f| f.bins.iter().map(|b| ("feature", Some(f.feature), b))),
+            )
+            .min_by(|a, b| a.2.coverage.total_cmp(&b.2.coverage))?;
         Some(ConditionalCoverage {
             alpha,
             worst_by: worst_by.to_string(),
+            worst_feature,
             worst: worst.clone(),
+            undercovered_bins,
             by_sigma,
             by_step,
+            by_feature,
         })
     }
 
@@ -572,6 +674,10 @@ impl FrozenPolicy {
             .iter()
             .map(|(_, d)| d.max_abs_reward)
             .fold(0.0, f64::max);
+        let test_observations = draws[options.episodes.min(draws.len())..]
+            .iter()
+            .map(|(_, d)| d.state.clone())
+            .collect();
         let mut states = self.score(draws.into_iter().map(|(_, d)| d).collect());
         let test = states.split_off(options.episodes);
         Ok(Some(Certification {
@@ -580,6 +686,7 @@ impl FrozenPolicy {
             uncertainty_head: self.uncertainty_head,
             calibration: states,
             test,
+            test_observations,
             env_steps,
             seconds: started.elapsed().as_secs_f64(),
             env_seconds,
@@ -1110,6 +1217,7 @@ mod tests {
                 .map(|i| state(0.0, 2.0, 2.0 * i as f64))
                 .collect(),
             test: Vec::new(),
+            test_observations: Vec::new(),
             env_steps: 0,
             seconds: 0.0,
             env_seconds: 0.0,
@@ -1180,6 +1288,7 @@ mod tests {
             test: (0..100)
                 .map(|i| state(1.0 + i as f64, i >= 90, (i * 37) % 100))
                 .collect(),
+            test_observations: Vec::new(),
             env_steps: 0,
             seconds: 0.0,
             env_seconds: 0.0,
@@ -1208,6 +1317,83 @@ mod tests {
         );
         let total: usize = c.by_step.iter().map(|b| b.n).sum();
         assert_eq!(total, 100);
+    }
+
+    /// Misses confined to the top fifth of one feature: that feature's bin is the worst and
+    /// the only one the Holm-adjusted test flags; a two-valued feature gets a bin per value
+    /// and the tied sigma a single bin.
+    #[test]
+    fn the_conditional_coverage_finds_the_feature_slab_that_misses() {
+        let n = 200;
+        let miss = |i: usize| i >= 170;
+        let certification = Certification {
+            options: CertifyOptions {
+                episodes: 50,
+                test_episodes: n,
+                seed: 0,
+                policy: CertifiedPolicy::Sampled,
+                groups: None,
+                score: ScoreChoice::Sigma,
+            },
+            gamma: 0.99,
+            uncertainty_head: false,
+            calibration: (0..50).map(|_| state(0.0, 1.0, 0.5)).collect(),
+            test: (0..n)
+                .map(|i| DrawnState {
+                    step: i % 7,
+                    ..state(0.0, 1.0, if miss(i) { 10.0 } else { 0.1 })
+                })
+                .collect(),
+            test_observations: (0..n)
+                .map(|i| vec![((i * 37) % n) as f32, i as f32, (i % 2) as f32])
+                .collect(),
+            env_steps: 0,
+            seconds: 0.0,
+            env_seconds: 0.0,
+            max_abs_reward: None,
+        };
+        let c = certification.conditional(0.1).unwrap();
+        assert_eq!(c.by_sigma.len(), 1, "one sigma value, one bin");
+        assert_eq!(c.by_sigma[0].n, n);
+        assert_eq!(c.by_step.len(), 7, "a bin per step value");
+        assert_eq!(c.by_feature.len(), 3);
+        let two_valued: Vec<(f64, f64, usize)> = c.by_feature[2]
+            .bins
+            .iter()
+            .map(|b| (b.low, b.high, b.n))
+            .collect();
+        assert_eq!(two_valued, [(0.0, 0.0, 100), (1.0, 1.0, 100)]);
+        let slab = &c.by_feature[1].bins;
+        assert_eq!(
+            slab.iter().map(|b| (b.n, b.coverage)).collect::<Vec<_>>(),
+            [(40, 1.0), (40, 1.0), (40, 1.0), (40, 1.0), (40, 0.25)]
+        );
+        assert_eq!(
+            (c.worst_by.as_str(), c.worst_feature, c.worst.coverage),
+            ("feature", Some(1), 0.25)
+        );
+        assert!(slab[4].p_below_target_holm.unwrap() < 1e-6, "{:?}", slab[4]);
+        assert_eq!(c.undercovered_bins, 1, "{c:?}");
+        // The same misses spread over feature 0 are not flagged, though its bins sit below 0.9.
+        assert!(c.by_feature[0].bins.iter().any(|b| b.coverage < 0.9));
+        assert!(
+            c.by_feature[0]
+                .bins
+                .iter()
+                .all(|b| b.p_below_target_holm.unwrap() > 0.05)
+        );
+    }
+
+    #[test]
+    fn equal_count_bins_never_split_equal_values() {
+        let keys = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 2.0, 3.0, 3.0];
+        let bins = equal_count_bins(&keys, 5, |&k| k);
+        // The cuts at 2 and 4 move past the six zeros; the next ones fall where they would.
+        assert_eq!(bins, [&keys[..6], &keys[6..8], &keys[8..]]);
+        let distinct: Vec<f64> = (0..10).map(f64::from).collect();
+        let bins = equal_count_bins(&distinct, 5, |&k| k);
+        assert!(bins.iter().all(|b| b.len() == 2), "{bins:?}");
+        assert!(equal_count_bins(&[] as &[f64], 5, |&k| k).is_empty());
     }
 
     #[test]
@@ -1276,6 +1462,7 @@ mod tests {
                     uncertainty_head: true,
                     calibration: (0..n).map(|_| draw(&mut rng)).collect(),
                     test: (0..test_n).map(|_| draw(&mut rng)).collect(),
+                    test_observations: Vec::new(),
                     env_steps: 0,
                     seconds: 0.0,
                     env_seconds: 0.0,

@@ -185,6 +185,7 @@ mod tests {
             uncertainty_head: true,
             calibration: misstated(n, &mut rng),
             test: misstated(test_n, &mut rng),
+            test_observations: Vec::new(),
             env_steps: 0,
             seconds: 0.0,
             env_seconds: 0.0,

@@ -140,6 +140,7 @@ mod tests {
             uncertainty_head: true,
             calibration: draw(900),
             test: draw(600),
+            test_observations: Vec::new(),
             env_steps: 0,
             seconds: 0.0,
             env_seconds: 0.0,

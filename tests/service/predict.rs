@@ -230,16 +230,36 @@ async fn several_levels_at_once_are_each_the_level_alone_and_a_tiny_alpha_is_unb
         }
     }
     assert_eq!(body["predictions"][0]["intervals"][2]["unbounded"], true);
-    // The job's certification shows its coverage by bins of sigma and of the step.
+    // The job's certification shows its coverage by bins of sigma, of the step and of each of
+    // CartPole's four state features, every test state in one bin of each, no value in two.
     let job: Value = t.get(&format!("/jobs/{id}")).await.json().await.unwrap();
     let conditional = &job["certification"]["certification"]["conditional"];
-    for by in ["by_sigma", "by_step"] {
-        let bins = conditional[by].as_array().unwrap();
-        assert_eq!(bins.len(), 10, "{conditional}");
+    let features = conditional["by_feature"].as_array().unwrap();
+    assert_eq!(features.len(), 4, "{conditional}");
+    let binnings = [&conditional["by_sigma"], &conditional["by_step"]]
+        .into_iter()
+        .chain(features.iter().map(|f| &f["bins"]));
+    for bins in binnings {
+        let bins = bins.as_array().unwrap();
+        assert!((1..=10).contains(&bins.len()), "{conditional}");
         let n: u64 = bins.iter().map(|b| b["n"].as_u64().unwrap()).sum();
         assert_eq!(n, 20, "every test state in one bin");
+        for pair in bins.windows(2) {
+            assert!(
+                pair[0]["high"].as_f64() < pair[1]["low"].as_f64(),
+                "{pair:?}"
+            );
+        }
+        for bin in bins {
+            let p = bin["p_below_target_holm"].as_f64().unwrap();
+            assert!(
+                bin["p_below_target"].as_f64().unwrap() <= p && p <= 1.0,
+                "{bin}"
+            );
+        }
     }
     assert!(conditional["worst"]["coverage"].as_f64().unwrap() <= 1.0);
+    assert!(conditional["undercovered_bins"].as_u64().is_some());
     assert_problem(
         t.post(
             "/predict",
