@@ -213,8 +213,9 @@ config_fields! {
     certify_test_episodes: usize,
     /// Also certify the greedy policy (the deterministic action `/predict` returns) after the
     /// sampled one, with the same episode counts, before the job succeeds: twice the
-    /// certification's time, so off by default (`POST /jobs/{id}/calibrations` with
-    /// `policy: greedy` certifies it later).
+    /// certification's time. The preset's: on for Pendulum-v1 and Acrobot-v1, where both fit
+    /// in a quarter of the training, off elsewhere (`POST /jobs/{id}/calibrations` with
+    /// `policy: greedy` certifies it later). A config stored before it existed reads as off.
     @config #[serde(default)]
     certify_greedy: bool,
 }
@@ -297,6 +298,9 @@ struct Table2Row {
     /// The certification of the final checkpoint: (M_cal, M_test) episodes (see
     /// [`CERTIFY_EPISODES`]).
     certify: (usize, usize),
+    /// Whether the final checkpoint's greedy policy is certified too, by default: where both
+    /// certifications together stay within a quarter of the training (see [`TABLE_2`]).
+    certify_greedy: bool,
 }
 
 /// M_cal = 1000, M_test = 500 where they cost the training little (Pendulum-v1, Acrobot-v1: at
@@ -316,6 +320,11 @@ const CART_POLE_CERTIFY: (usize, usize) = (500, 250);
 const LUNAR_LANDER_CERTIFY: (usize, usize) = (200, 100);
 const BIPEDAL_WALKER_CERTIFY: (usize, usize) = (300, 150);
 
+/// Both policies are certified by default on Pendulum-v1 and Acrobot-v1, whose sampled
+/// certification costs 4-5% of the training (`cp-ppo reproduce certified`): the greedy one
+/// plays as many episodes again, 8-10% for both. Not on CartPole-v1 (17-21% for one),
+/// BipedalWalker-v3 (18-22%) or LunarLander-v3 (above a quarter already), nor on a remote env,
+/// whose cost nobody has measured: `certify_greedy: true` asks for it there.
 const TABLE_2: [Table2Row; 5] = [
     Table2Row {
         env: "CartPole-v1",
@@ -330,6 +339,7 @@ const TABLE_2: [Table2Row; 5] = [
         total_steps: 200_000,
         exploration_lambda: 0.05,
         certify: CART_POLE_CERTIFY,
+        certify_greedy: false,
     },
     Table2Row {
         env: "Pendulum-v1",
@@ -344,6 +354,7 @@ const TABLE_2: [Table2Row; 5] = [
         total_steps: 100_000,
         exploration_lambda: 0.1,
         certify: CERTIFY_EPISODES,
+        certify_greedy: true,
     },
     Table2Row {
         env: "Acrobot-v1",
@@ -358,6 +369,7 @@ const TABLE_2: [Table2Row; 5] = [
         total_steps: 200_000,
         exploration_lambda: 0.1,
         certify: CERTIFY_EPISODES,
+        certify_greedy: true,
     },
     Table2Row {
         env: "LunarLander-v3",
@@ -372,6 +384,7 @@ const TABLE_2: [Table2Row; 5] = [
         total_steps: 1_000_000,
         exploration_lambda: 0.05,
         certify: LUNAR_LANDER_CERTIFY,
+        certify_greedy: false,
     },
     Table2Row {
         env: "BipedalWalker-v3",
@@ -386,6 +399,7 @@ const TABLE_2: [Table2Row; 5] = [
         total_steps: 1_000_000,
         exploration_lambda: 0.1,
         certify: BIPEDAL_WALKER_CERTIFY,
+        certify_greedy: false,
     },
 ];
 
@@ -406,6 +420,7 @@ const REMOTE_DEFAULTS: Table2Row = Table2Row {
     total_steps: 200_000,
     exploration_lambda: 0.1,
     certify: CERTIFY_EPISODES,
+    certify_greedy: false,
 };
 
 /// The environments that have a Table 2 preset, in the paper's order.
@@ -481,7 +496,7 @@ impl TrainConfig {
             backend: BackendKind::default(),
             certify_episodes: row.certify.0,
             certify_test_episodes: row.certify.1,
-            certify_greedy: false,
+            certify_greedy: row.certify_greedy,
         }
     }
 
@@ -1019,7 +1034,14 @@ mod tests {
         ] {
             assert!(object.remove(field).is_some(), "{field}");
         }
-        assert_eq!(serde_json::from_value::<TrainConfig>(json).unwrap(), c);
+        // A job stored before greedy certifications existed never asked for one, whatever its
+        // env's preset now says.
+        assert!(c.certify_greedy, "Acrobot's preset certifies both policies");
+        let stored = TrainConfig {
+            certify_greedy: false,
+            ..c
+        };
+        assert_eq!(serde_json::from_value::<TrainConfig>(json).unwrap(), stored);
     }
 
     #[test]

@@ -25,6 +25,9 @@ pub struct RunRecord {
     /// The certified calibration of the final checkpoint (the `certified` experiment).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub certification: Option<CertifiedRun>,
+    /// The greedy policy's, for a run whose config asks for it (`certify_greedy`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub certification_greedy: Option<CertifiedRun>,
 }
 
 /// A run's certification read at the experiment's alphas.

@@ -13,7 +13,7 @@ use super::records::{
     CertifiedRun, CurvePoint, RunRecord, append_record, load_records, open_runs_for_append,
     runs_path, write_curve,
 };
-use crate::agent::certify::{CertifyOptions, FrozenPolicy};
+use crate::agent::certify::{CertifiedPolicy, CertifyOptions, FrozenPolicy};
 use crate::agent::config::TrainConfig;
 use crate::agent::stop::StopSignal;
 use crate::agent::trainer::{MetricPoint, Observer, Outcome, Trainer};
@@ -38,12 +38,13 @@ fn run_steps(config: &TrainConfig) -> u64 {
 }
 
 /// Whether a finished run with `recorded` is the run `spec` asks for: the same config, where
-/// the certification's episode counts matter only to a run that certifies (the presets'
-/// counts changed after Table 3's runs, which certify nothing).
+/// the certification's episode counts and policies matter only to a run that certifies (the
+/// presets' counts changed after Table 3's runs, which certify nothing).
 fn same_run(recorded: &TrainConfig, spec: &RunSpec) -> bool {
     let training = |c: &TrainConfig| TrainConfig {
         certify_episodes: 0,
         certify_test_episodes: 0,
+        certify_greedy: false,
         ..c.clone()
     };
     if spec.certify {
@@ -176,10 +177,17 @@ fn execute(
         Ok(Outcome::Stopped | Outcome::Abandoned) => return Err(run_error("stopped".into())),
         Err(e) => return Err(run_error(e.to_string())),
     };
-    let certification = if spec.certify {
-        Some(certify_final(&trainer).map_err(run_error)?)
+    let (certification, certification_greedy) = if spec.certify {
+        let sampled = certify_final(&trainer, CertifiedPolicy::Sampled).map_err(run_error)?;
+        let greedy = trainer
+            .config()
+            .certify_greedy
+            .then(|| certify_final(&trainer, CertifiedPolicy::Greedy))
+            .transpose()
+            .map_err(run_error)?;
+        (Some(sampled), greedy)
     } else {
-        None
+        (None, None)
     };
     write_curve(dir, &spec.id, &observer.points)?;
     Ok(RunRecord {
@@ -188,12 +196,17 @@ fn execute(
         result: *result,
         config: spec.config.clone(),
         certification,
+        certification_greedy,
     })
 }
 
-/// The certification a service job takes of its final checkpoint, on this run's thread.
-fn certify_final(trainer: &Trainer) -> Result<CertifiedRun, String> {
-    let options = CertifyOptions::of_run(trainer.config()).ok_or("certify_episodes is 0")?;
+/// A certification a service job takes of its final checkpoint, of `policy`, on this run's
+/// thread.
+fn certify_final(trainer: &Trainer, policy: CertifiedPolicy) -> Result<CertifiedRun, String> {
+    let options = CertifyOptions {
+        policy,
+        ..CertifyOptions::of_run(trainer.config()).ok_or("certify_episodes is 0")?
+    };
     let policy = trainer
         .checkpoint()
         .and_then(|c| FrozenPolicy::from_checkpoint(&c))
