@@ -135,6 +135,10 @@ pub struct Model {
     pub versions: Vec<ModelVersion>,
     /// By name.
     pub aliases: Vec<ModelAlias>,
+    /// Whether the monitoring of a calibration that serves one of its versions has raised its
+    /// alarm (see each version's `certified[].monitoring`): in the list too, so that a
+    /// dashboard marks every drifted model without reading each.
+    pub alarm: bool,
 }
 
 #[derive(Debug, Deserialize, Serialize, ToSchema)]
@@ -181,6 +185,7 @@ impl Model {
             description: record.description,
             created_at: record.created_at,
             versions,
+            alarm: record.alarm,
             aliases: record
                 .aliases
                 .into_iter()

@@ -22,6 +22,9 @@ pub struct ModelRecord {
     pub created_at: String,
     pub versions: Vec<VersionRecord>,
     pub aliases: Vec<AliasRecord>,
+    /// Whether a calibration that serves one of its versions (the newest succeeded one of the
+    /// version's checkpoint, per policy) has raised its monitoring alarm.
+    pub alarm: bool,
 }
 
 #[derive(Debug, Clone, PartialEq, sqlx::FromRow)]
@@ -127,6 +130,7 @@ impl Store {
             created_at,
             versions: Vec::new(),
             aliases: Vec::new(),
+            alarm: false,
         }))
     }
 
@@ -190,9 +194,24 @@ impl Store {
         .bind(last)
         .fetch_all(&self.pool)
         .await?;
+        let alarmed: Vec<ModelId> = sqlx::query_scalar(
+            "SELECT DISTINCT v.model_id \
+             FROM model_versions v JOIN models m ON m.id = v.model_id \
+             JOIN calibrations c ON c.job_id = v.job_id AND c.checkpoint_n = v.checkpoint_n \
+             JOIN monitors mo ON mo.calibration_id = c.id \
+             WHERE m.name BETWEEN $1 AND $2 AND mo.alarm_at IS NOT NULL \
+             AND c.id = (SELECT MAX(s.id) FROM calibrations s WHERE s.job_id = c.job_id \
+                         AND s.checkpoint_n = c.checkpoint_n AND s.status = 'succeeded' \
+                         AND s.policy = c.policy)",
+        )
+        .bind(first)
+        .bind(last)
+        .fetch_all(&self.pool)
+        .await?;
         Ok(rows
             .into_iter()
             .map(|row| ModelRecord {
+                alarm: alarmed.contains(&row.id),
                 versions: versions
                     .iter()
                     .filter(|v| v.0 == row.id)

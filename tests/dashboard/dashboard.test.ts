@@ -205,6 +205,16 @@ test("a job launched from the form draws live charts, and a late viewer sees its
   // (CartPole's preset certifies with 250 test episodes).
   await page.waitForFunction(() => /test coverage/.test(document.getElementById("certification")?.textContent ?? ""));
   assert.match(await page.locator("#certification").innerText(), /q̂ \S+ at α 0\.1 · test coverage [\d.]+ \[[\d.]+, [\d.]+\] over 250 episodes/);
+  // Its coverage by bin: of sigma, of the step and of each of CartPole's four features, every
+  // one of the 250 test states in one bin of each.
+  const binnings = await page.evaluate(() =>
+    [...document.querySelectorAll<HTMLElement>("#conditional-table tr")].map((row) => [
+      row.dataset.binning,
+      [...row.querySelectorAll<HTMLElement>("td")].reduce((n, cell) => n + Number(cell.dataset.n), 0),
+    ]),
+  );
+  assert.deepEqual(binnings, [["σ(s)", 250], ["step", 250], ["feature 0", 250], ["feature 1", 250], ["feature 2", 250], ["feature 3", 250]]);
+  assert.equal(await page.locator("#conditional-table td.worst").count(), 1);
 
   const counts = await page.evaluate(() => (window as unknown as { qHatCounts: number[] }).qHatCounts);
   const distinct = [...new Set(counts)];
@@ -391,6 +401,9 @@ test("a model's page shows its versions, aliases and monitoring, and the alarm o
   }
   await post("/models", { name: "cartpole", description: "balances a pole" });
   await post("/models/cartpole/versions", { job_id: job.id });
+  // A second name for the same checkpoint, never opened: it is served by the same calibration.
+  await post("/models", { name: "twin" });
+  await post("/models/twin/versions", { job_id: job.id });
   await fetch(`${server.baseUrl}/models/cartpole/aliases/champion`, {
     method: "PUT",
     headers: { "content-type": "application/json" },
@@ -413,6 +426,8 @@ test("a model's page shows its versions, aliases and monitoring, and the alarm o
   assert.match(row, /sampled/);
   assert.match(row, /0 \[0, 0\.0\d+\] at α = 0\.1/);
   await page.waitForSelector(`#models tr.alarmed[data-model="cartpole"]`);
+  // The list marks a model that was never opened from the list alone.
+  await page.waitForSelector(`#models tr.alarmed[data-model="twin"]`, { timeout: 10_000 });
   mkdirSync(artifacts, { recursive: true });
   await page.screenshot({ path: join(artifacts, "model.png"), fullPage: true });
   assert.deepEqual(errors, []);

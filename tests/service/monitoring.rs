@@ -107,6 +107,8 @@ async fn feedback_from_a_drifted_world_raises_the_alarm_and_the_certified_world_
     assert_eq!(monitor["calibration_id"], first_calibration);
     assert_eq!(monitor["n"], 300);
     assert_eq!(monitor["alarm"], false, "{monitor}");
+    let listed: Value = t.get("/models").await.json().await.unwrap();
+    assert_eq!(listed["models"][0]["alarm"], false, "{listed}");
     let (low, high) = (
         monitor["coverage_low"].as_f64().unwrap(),
         monitor["coverage_high"].as_f64().unwrap(),
@@ -220,6 +222,7 @@ async fn feedback_from_a_drifted_world_raises_the_alarm_and_the_certified_world_
     .await
     .expect("the stream shows the alarm within a few seconds");
     assert_eq!(alarmed["name"], "pendulum");
+    assert_eq!(alarmed["alarm"], true, "the model says so beside its version");
     assert_eq!(monitor["calibration_id"], second_calibration);
     assert_eq!(monitor["alarm"], true, "{monitor}");
     assert!(monitor["alarm_at"].as_i64().unwrap() <= 100, "{monitor}");
@@ -232,5 +235,25 @@ async fn feedback_from_a_drifted_world_raises_the_alarm_and_the_certified_world_
         model["versions"][0]["certified"][0]["monitoring"]["alarm"],
         true
     );
+    assert_eq!(model["alarm"], true);
+    // The list marks it too, without reading the model's versions.
+    let listed: Value = t.get("/models").await.json().await.unwrap();
+    assert_eq!(listed["models"][0]["name"], "pendulum");
+    assert_eq!(listed["models"][0]["alarm"], true, "{listed}");
+    // Certified again, the version is served by a calibration without an alarm: the mark goes.
+    let r = t
+        .post(
+            "/models/pendulum/recalibrate",
+            &json!({"version": 1, "seed": 8}),
+        )
+        .await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let third_calibration = r.json::<Value>().await.unwrap()["id"].clone();
+    t.poll("/models/pendulum", Duration::from_secs(120), |m| {
+        m["versions"][0]["certified"][0]["calibration_id"] == third_calibration
+    })
+    .await;
+    let listed: Value = t.get("/models").await.json().await.unwrap();
+    assert_eq!(listed["models"][0]["alarm"], false, "{listed}");
     t.server.stop().await;
 }

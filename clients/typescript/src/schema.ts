@@ -920,19 +920,32 @@ export interface components {
             probability_of_improvement?: components["schemas"]["Interval"] | null;
         };
         /**
-         * @description Where the marginal guarantee may hide a weak spot: the test coverage by decile of sigma(s)
-         *     and by decile of the state's step in its episode (equal-count bins), and the worst bin.
-         *     Only the marginal coverage is guaranteed; a bin's coverage is a measurement, with its
-         *     interval.
+         * @description Where the marginal guarantee may hide a weak spot: the test coverage by decile of sigma(s),
+         *     by decile of the state's step in its episode and by quintile of each state feature
+         *     (equal-count bins that never split equal values, so a feature of few values gets a bin per
+         *     value), and the worst bin. Only the marginal coverage is guaranteed; a bin's coverage is a
+         *     measurement, with its interval and a test against the target.
          */
         ConditionalCoverage: {
             /** Format: double */
             alpha: number;
             by_sigma: components["schemas"]["CoverageBin"][];
             by_step: components["schemas"]["CoverageBin"][];
-            /** @description The bin of lowest coverage, of either binning (`by`: "sigma" or "step"). */
+            /**
+             * @description One entry per coordinate of the observation (empty for certifications stored before
+             *     their test states' observations were kept).
+             */
+            by_feature?: components["schemas"]["FeatureCoverage"][];
+            /** @description The bin of lowest coverage, of any binning (`by`: "sigma", "step" or "feature"). */
             worst_by: string;
+            /** @description The worst bin's feature, when it is a feature's. */
+            worst_feature?: number | null;
             worst: components["schemas"]["CoverageBin"];
+            /**
+             * @description Bins whose Holm-adjusted p-value is below 0.05: where the coverage is shown to fall
+             *     short of 1 - alpha, every bin of the table considered together.
+             */
+            undercovered_bins?: number;
         };
         /**
          * @description Every field of [`TrainConfig`] as optional: what a user posts or types. A field not
@@ -1031,8 +1044,9 @@ export interface components {
             /**
              * @description Also certify the greedy policy (the deterministic action `/predict` returns) after the
              *     sampled one, with the same episode counts, before the job succeeds: twice the
-             *     certification's time, so off by default (`POST /jobs/{id}/calibrations` with
-             *     `policy: greedy` certifies it later).
+             *     certification's time. The preset's: on for Pendulum-v1 and Acrobot-v1, where both fit
+             *     in a quarter of the training, off elsewhere (`POST /jobs/{id}/calibrations` with
+             *     `policy: greedy` certifies it later). A config stored before it existed reads as off.
              */
             certify_greedy?: boolean | null;
         };
@@ -1092,6 +1106,19 @@ export interface components {
             coverage_low: number;
             /** Format: double */
             coverage_high: number;
+            /**
+             * Format: double
+             * @description The exact one-sided binomial p-value of "this bin's coverage is at least 1 - alpha":
+             *     small when the bin's misses are too many to be chance (None in tables stored before it
+             *     was kept).
+             */
+            p_below_target?: number | null;
+            /**
+             * Format: double
+             * @description That p-value Holm-adjusted over every bin of the table, so that a table of many bins
+             *     does not find a weak one by chance alone.
+             */
+            p_below_target_holm?: number | null;
         };
         EnvInfo: {
             /** @description The name a job's `env` gives. */
@@ -1135,6 +1162,15 @@ export interface components {
              *     baseline), which keeps the chance of any false rejection at the level.
              */
             p_holm?: number | null;
+        };
+        /** @description The test coverage by bins of one coordinate of the observation. */
+        FeatureCoverage: {
+            /**
+             * @description The coordinate's index in the observation as the agent sees it (a Discrete
+             *     observation one-hot).
+             */
+            feature: number;
+            bins: components["schemas"]["CoverageBin"][];
         };
         FeedbackAnswer: {
             /** @description Feedback taken. */
@@ -1419,6 +1455,12 @@ export interface components {
             versions: components["schemas"]["ModelVersion"][];
             /** @description By name. */
             aliases: components["schemas"]["ModelAlias"][];
+            /**
+             * @description Whether the monitoring of a calibration that serves one of its versions has raised its
+             *     alarm (see each version's `certified[].monitoring`): in the list too, so that a
+             *     dashboard marks every drifted model without reading each.
+             */
+            alarm: boolean;
         };
         ModelAlias: {
             alias: string;
@@ -2018,8 +2060,9 @@ export interface components {
             /**
              * @description Also certify the greedy policy (the deterministic action `/predict` returns) after the
              *     sampled one, with the same episode counts, before the job succeeds: twice the
-             *     certification's time, so off by default (`POST /jobs/{id}/calibrations` with
-             *     `policy: greedy` certifies it later).
+             *     certification's time. The preset's: on for Pendulum-v1 and Acrobot-v1, where both fit
+             *     in a quarter of the training, off elsewhere (`POST /jobs/{id}/calibrations` with
+             *     `policy: greedy` certifies it later). A config stored before it existed reads as off.
              */
             certify_greedy?: boolean;
         };

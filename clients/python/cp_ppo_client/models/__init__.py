@@ -34,6 +34,7 @@ from .env_info_options import EnvInfoOptions
 from .env_kind import EnvKind
 from .episode_resume import EpisodeResume
 from .family_comparison import FamilyComparison
+from .feature_coverage import FeatureCoverage
 from .feedback_answer import FeedbackAnswer
 from .feedback_item import FeedbackItem
 from .feedback_request import FeedbackRequest
@@ -135,6 +136,7 @@ __all__ = (
     "EnvKind",
     "EpisodeResume",
     "FamilyComparison",
+    "FeatureCoverage",
     "FeedbackAnswer",
     "FeedbackItem",
     "FeedbackRequest",

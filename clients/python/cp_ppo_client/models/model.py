@@ -24,6 +24,9 @@ class Model:
         created_at (str):
         versions (list[ModelVersion]): Oldest first.
         aliases (list[ModelAlias]): By name.
+        alarm (bool): Whether the monitoring of a calibration that serves one of its versions has raised its
+            alarm (see each version's `certified[].monitoring`): in the list too, so that a
+            dashboard marks every drifted model without reading each.
         description (None | str | Unset):
     """
 
@@ -31,6 +34,7 @@ class Model:
     created_at: str
     versions: list[ModelVersion]
     aliases: list[ModelAlias]
+    alarm: bool
     description: None | str | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
@@ -49,6 +53,8 @@ class Model:
             aliases_item = aliases_item_data.to_dict()
             aliases.append(aliases_item)
 
+        alarm = self.alarm
+
         description: None | str | Unset
         if isinstance(self.description, Unset):
             description = UNSET
@@ -63,6 +69,7 @@ class Model:
                 "created_at": created_at,
                 "versions": versions,
                 "aliases": aliases,
+                "alarm": alarm,
             }
         )
         if description is not UNSET:
@@ -94,6 +101,8 @@ class Model:
 
             aliases.append(aliases_item)
 
+        alarm = d.pop("alarm")
+
         def _parse_description(data: object) -> None | str | Unset:
             if data is None:
                 return data
@@ -108,6 +117,7 @@ class Model:
             created_at=created_at,
             versions=versions,
             aliases=aliases,
+            alarm=alarm,
             description=description,
         )
 

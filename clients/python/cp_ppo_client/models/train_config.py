@@ -80,8 +80,9 @@ class TrainConfig:
         certify_greedy (bool | Unset): Also certify the greedy policy (the deterministic action `/predict` returns)
             after the
             sampled one, with the same episode counts, before the job succeeds: twice the
-            certification's time, so off by default (`POST /jobs/{id}/calibrations` with
-            `policy: greedy` certifies it later).
+            certification's time. The preset's: on for Pendulum-v1 and Acrobot-v1, where both fit
+            in a quarter of the training, off elsewhere (`POST /jobs/{id}/calibrations` with
+            `policy: greedy` certifies it later). A config stored before it existed reads as off.
     """
 
     env: str
