@@ -29,8 +29,9 @@ RUN mkdir -p src benches \
     && cargo build --release --locked \
     && rm -rf src benches
 
-# Read at compile time: the migrations by sqlx::migrate!, the dashboard and the experiments'
-# sweep specs by include_str!.
+# Read at compile time: the migrations by sqlx::migrate! (build.rs rebuilds the crate when they
+# change), the dashboard and the experiments' sweep specs by include_str!.
+COPY build.rs build.rs
 COPY migrations migrations
 COPY dashboard dashboard
 COPY specs specs

@@ -52,7 +52,8 @@ else
     fail "the dependency layer has no stub for the benches:$missing"
 fi
 
-# --- What the crate reads at compile time (include_str!, include_bytes!, sqlx::migrate!) is
+# --- What the crate reads at compile time (include_str!, include_bytes!, sqlx::migrate!, its
+# build script) is
 # copied into the build stage and let through by .dockerignore. ---
 unshipped="$(python3 - "$repo" "$dockerfile" <<'PY'
 import os, re, sys
@@ -71,6 +72,9 @@ for root, _, files in os.walk(os.path.join(repo, "src")):
             needed.add(os.path.relpath(os.path.normpath(os.path.join(root, rel)), repo).split(os.sep)[0])
         for rel in re.findall(r'migrate!\(\s*"([^"]+)"', source):
             needed.add(os.path.normpath(rel).split(os.sep)[0])
+# A build script runs at compile time too.
+if os.path.exists(os.path.join(repo, "build.rs")):
+    needed.add("build.rs")
 print(" ".join(sorted(d for d in needed if d not in copied or d not in kept)))
 PY
 )"

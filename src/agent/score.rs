@@ -1,11 +1,15 @@
 //! Which conformal score a certification serves. The paper's is sigma-normalised,
 //! |G - V| / sigma(s), an interval 2 q sigma(s) wide; where sigma(s) says little about the error
 //! (Acrobot's), the constant-width |G - V| is narrower at the same coverage, where it says much
-//! (Pendulum's) four times wider. `auto` chooses between them on a split of the calibration
-//! episodes apart from those that calibrate: the first third select (each score's median width
-//! there, q-hat from the same third, at alpha = 0.1), the other two thirds calibrate the chosen
-//! score. The choice never sees the calibrating scores, so the split-conformal guarantee holds
-//! for the chosen score as for a score fixed in advance, on n - n/3 episodes.
+//! (Pendulum's) four times wider. Between them, `refit` refits the scale on certification
+//! episodes: |G - V| / (a + b sigma(s)), a and b >= 0 the least-squares fit of |G - V| on
+//! sigma(s), so that a sigma(s) that ranks the errors only partly still shapes the interval.
+//! `refit` and `auto` set the first third of the calibration episodes apart: `refit` fits a and
+//! b on it; `auto` fits them on its first half and serves the score of the narrowest median
+//! width on its second half (q-hat from that half, at alpha = 0.1), so that the refit's
+//! in-sample fit does not flatter it; the other two thirds calibrate the chosen score. Neither
+//! the fit nor the choice sees the calibrating scores, so the split-conformal guarantee holds
+//! for the served score as for one fixed in advance, on n - n/3 episodes.
 
 use std::borrow::Cow;
 
@@ -25,63 +29,185 @@ pub enum ScoreChoice {
     Sigma,
     /// |G - V|: an interval of the same width everywhere.
     Constant,
-    /// The narrower of the two on a selection split (see the module).
+    /// |G - V| / (a + b sigma(s)), a and b fitted on a selection split (see the module).
+    Refit,
+    /// The narrowest of the three on a selection split (see the module).
     Auto,
 }
 
-/// The score an `auto` certification chose, and each score's median width on the test
-/// episodes, each calibrated on the same calibrating episodes.
+/// What a served interval's half-width is q-hat times: sigma(s), 1, or the refit a + b sigma(s).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum IntervalScale {
+    Sigma,
+    Constant,
+    Refit { intercept: f64, slope: f64 },
+}
+
+impl IntervalScale {
+    /// The scale of a state of this sigma(s) (before the 1e-6 floor every score applies).
+    pub fn of(&self, sigma: f64) -> f64 {
+        match *self {
+            IntervalScale::Sigma => sigma,
+            IntervalScale::Constant => 1.0,
+            IntervalScale::Refit { intercept, slope } => intercept + slope * sigma,
+        }
+    }
+
+    /// The least-squares fit of |G - V| on sigma(s) over `states`, with the intercept and the
+    /// slope held above 0: a slope at or below 0 (every error zero included) is the constant
+    /// score, an intercept at or below 0 the sigma score (a multiple of sigma, which q-hat
+    /// absorbs); states with a non-finite error or sigma take no part. The
+    /// mean absolute error is the interval's half-width up to a factor for errors of one shape
+    /// scaled by a + b sigma(s), and the factor is what q-hat calibrates.
+    fn fit(states: &[DrawnState]) -> IntervalScale {
+        let points: Vec<(f64, f64)> = states
+            .iter()
+            .map(|s| (s.sigma, (s.target - s.value).abs()))
+            .filter(|(x, y)| x.is_finite() && y.is_finite())
+            .collect();
+        let n = points.len() as f64;
+        if points.is_empty() {
+            return IntervalScale::Constant;
+        }
+        let (mean_x, mean_y) = (
+            points.iter().map(|p| p.0).sum::<f64>() / n,
+            points.iter().map(|p| p.1).sum::<f64>() / n,
+        );
+        let var_x = points.iter().map(|p| (p.0 - mean_x).powi(2)).sum::<f64>();
+        let cov = points
+            .iter()
+            .map(|p| (p.0 - mean_x) * (p.1 - mean_y))
+            .sum::<f64>();
+        let slope = if var_x > 0.0 { cov / var_x } else { 0.0 };
+        if slope <= 0.0 {
+            // Errors that do not grow with sigma: the constant score is the fit.
+            return IntervalScale::Constant;
+        }
+        let intercept = mean_y - slope * mean_x;
+        if intercept <= 0.0 {
+            // Errors at least proportional to sigma: a multiple of sigma, which q-hat absorbs.
+            return IntervalScale::Sigma;
+        }
+        IntervalScale::Refit { intercept, slope }
+    }
+}
+
+/// What a `refit` or `auto` certification chose and fitted, and each score's median width on
+/// the test episodes, each calibrated on the same calibrating episodes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct ScoreReport {
     pub chosen: ScoreChoice,
-    /// Calibration episodes that selected (and then took no part in the calibration).
+    /// The scale served: for `refit` (and `auto` when it chose it) the fitted a and b.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scale: Option<IntervalScale>,
+    /// Calibration episodes that fitted and selected (and then took no part in the
+    /// calibration).
     pub selection_episodes: usize,
     /// Median width on the test states at alpha = 0.1 of each score: the served one is the
-    /// narrower unless the selection split was misled.
+    /// narrowest unless the selection split was misled.
     pub sigma_width: Option<f64>,
     pub constant_width: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refit_width: Option<f64>,
+}
+
+/// A certification as it is served: its episodes read with the chosen score's scale, the
+/// scale a new state's interval takes, and for `refit` and `auto` the report of the choice.
+pub struct Served<'a> {
+    pub certification: Cow<'a, Certification>,
+    pub scale: IntervalScale,
+    pub report: Option<ScoreReport>,
 }
 
 /// The alpha the selection compares widths at.
 const SELECTION_ALPHA: f64 = 0.1;
 
 impl Certification {
+    /// The same episodes scored with `scale` in place of sigma(s); sigma itself needs no copy.
+    pub fn rescaled(&self, scale: IntervalScale) -> Cow<'_, Certification> {
+        let rescale = |states: &[DrawnState]| {
+            states
+                .iter()
+                .map(|s| DrawnState {
+                    sigma: scale.of(s.sigma),
+                    ..*s
+                })
+                .collect()
+        };
+        match scale {
+            IntervalScale::Sigma => Cow::Borrowed(self),
+            IntervalScale::Constant => Cow::Owned(self.constant_width()),
+            IntervalScale::Refit { .. } => Cow::Owned(Certification {
+                calibration: rescale(&self.calibration),
+                test: rescale(&self.test),
+                ..self.clone()
+            }),
+        }
+    }
+
     /// The certification as it is served: its episodes read with the score its options ask
-    /// for (itself, not a copy, for the default score), and for `auto` the report of the
-    /// choice.
-    pub fn served(&self) -> (Cow<'_, Certification>, Option<ScoreReport>) {
-        match self.options.score {
-            ScoreChoice::Sigma => (Cow::Borrowed(self), None),
-            ScoreChoice::Constant => (Cow::Owned(self.constant_width()), None),
-            ScoreChoice::Auto => {
-                let selection = self.calibration.len() / 3;
-                let part = |calibration: &[DrawnState]| Certification {
-                    calibration: calibration.to_vec(),
-                    ..self.clone()
-                };
-                let (choosing, calibrating) = (
-                    part(&self.calibration[..selection]),
-                    part(&self.calibration[selection..]),
-                );
-                let chosen = if width_on(&choosing.constant_width(), Split::Calibration)
-                    < width_on(&choosing, Split::Calibration)
-                {
-                    ScoreChoice::Constant
-                } else {
-                    ScoreChoice::Sigma
-                };
-                let report = ScoreReport {
-                    chosen,
-                    selection_episodes: selection,
-                    sigma_width: width_on(&calibrating, Split::Test),
-                    constant_width: width_on(&calibrating.constant_width(), Split::Test),
-                };
-                let served = match chosen {
-                    ScoreChoice::Constant => calibrating.constant_width(),
-                    _ => calibrating,
-                };
-                (Cow::Owned(served), Some(report))
+    /// for (itself, not a copy, for the default score).
+    pub fn served(&self) -> Served<'_> {
+        let fixed = |scale| Served {
+            certification: self.rescaled(scale),
+            scale,
+            report: None,
+        };
+        let chosen = match self.options.score {
+            ScoreChoice::Sigma => return fixed(IntervalScale::Sigma),
+            ScoreChoice::Constant => return fixed(IntervalScale::Constant),
+            chosen => chosen,
+        };
+        let selection = self.calibration.len() / 3;
+        let part = |calibration: &[DrawnState]| Certification {
+            calibration: calibration.to_vec(),
+            ..self.clone()
+        };
+        let (choosing, calibrating) = (
+            part(&self.calibration[..selection]),
+            part(&self.calibration[selection..]),
+        );
+        let (refit, scale) = match chosen {
+            ScoreChoice::Refit => {
+                let refit = IntervalScale::fit(&choosing.calibration);
+                (refit, refit)
             }
+            // The refit's in-sample width would flatter it: it is fitted on the first half of
+            // the selection episodes and the three widths compared on the second.
+            _ => {
+                let half = selection / 2;
+                let refit = IntervalScale::fit(&choosing.calibration[..half]);
+                let comparing = part(&choosing.calibration[half..]);
+                let chosen = [IntervalScale::Sigma, IntervalScale::Constant, refit]
+                    .into_iter()
+                    .map(|scale| {
+                        let width = width_on(&comparing.rescaled(scale), Split::Calibration);
+                        (scale, width.unwrap_or(f64::INFINITY))
+                    })
+                    // The first of equal widths: sigma before constant before the refit.
+                    .reduce(|best, next| if next.1 < best.1 { next } else { best })
+                    .map_or(IntervalScale::Sigma, |(scale, _)| scale);
+                (refit, chosen)
+            }
+        };
+        let test_width = |scale| width_on(&calibrating.rescaled(scale), Split::Test);
+        let report = ScoreReport {
+            chosen: match scale {
+                IntervalScale::Sigma => ScoreChoice::Sigma,
+                IntervalScale::Constant => ScoreChoice::Constant,
+                IntervalScale::Refit { .. } => ScoreChoice::Refit,
+            },
+            scale: matches!(scale, IntervalScale::Refit { .. }).then_some(scale),
+            selection_episodes: selection,
+            sigma_width: test_width(IntervalScale::Sigma),
+            constant_width: test_width(IntervalScale::Constant),
+            refit_width: test_width(refit),
+        };
+        Served {
+            certification: Cow::Owned(calibrating.rescaled(scale).into_owned()),
+            scale,
+            report: Some(report),
         }
     }
 }
@@ -155,9 +281,26 @@ mod tests {
             (|_| 1.0, ScoreChoice::Constant),
         ] {
             let auto = certification(ScoreChoice::Auto, scale, 1);
-            let (served, report) = auto.served();
-            let report = report.unwrap();
-            assert_eq!(report.chosen, narrower);
+            let served = auto.served();
+            let report = served.report.unwrap();
+            let served = served.certification;
+            // Where sigma or a constant is the true shape, the refit is near it: `auto` may
+            // serve either, and what it serves is as narrow on held-out states.
+            let served_width = match report.chosen {
+                ScoreChoice::Refit => report.refit_width.unwrap(),
+                chosen => {
+                    assert_eq!(chosen, narrower);
+                    match chosen {
+                        ScoreChoice::Sigma => report.sigma_width.unwrap(),
+                        _ => report.constant_width.unwrap(),
+                    }
+                }
+            };
+            let best = report
+                .sigma_width
+                .unwrap()
+                .min(report.constant_width.unwrap());
+            assert!(served_width <= 1.03 * best, "{report:?}");
             assert_eq!(report.selection_episodes, 300);
             assert_eq!(
                 served.calibration.len(),
@@ -174,20 +317,111 @@ mod tests {
             assert!((0.87..=0.93).contains(&coverage), "{coverage}");
         }
         let sigma = certification(ScoreChoice::Sigma, |s| s, 2);
-        let (plain, report) = sigma.served();
-        assert!(report.is_none() && plain.calibration.len() == 900);
+        let plain = sigma.served();
+        assert!(plain.report.is_none() && plain.certification.calibration.len() == 900);
+        assert_eq!(plain.scale, IntervalScale::Sigma);
         assert!(
-            matches!(plain, Cow::Borrowed(_)),
+            matches!(plain.certification, Cow::Borrowed(_)),
             "the default score serves without a copy"
         );
         let constant = certification(ScoreChoice::Constant, |s| s, 2);
+        let served = constant.served();
+        assert_eq!(served.scale, IntervalScale::Constant);
         assert!(
-            constant
-                .served()
-                .0
+            served
+                .certification
                 .calibration
                 .iter()
                 .all(|s| s.sigma == 1.0)
+        );
+    }
+
+    /// Errors of scale 1 + sigma: neither sigma alone nor a constant shapes them; the refit
+    /// finds about a = b = 1, is narrower than both on held-out states at the same coverage,
+    /// and `auto` chooses it. Each held-out coverage is at the target.
+    #[test]
+    fn the_refit_scale_is_narrower_where_sigma_ranks_the_errors_only_partly() {
+        let mut widths = [0.0; 3];
+        let mut coverage = Vec::new();
+        for seed in 0..20 {
+            let refit = certification(ScoreChoice::Refit, |s| 1.0 + s, seed);
+            let served = refit.served();
+            let report = served.report.unwrap();
+            let IntervalScale::Refit { intercept, slope } = served.scale else {
+                panic!("{:?}", served.scale)
+            };
+            // E|G - V| = (1 + sigma) E|U| for U uniform on [-1, 1]: a = b, up to the noise.
+            assert!(
+                intercept > 0.0 && (0.6..1.6).contains(&(slope / intercept)),
+                "{intercept} {slope}"
+            );
+            assert_eq!(report.chosen, ScoreChoice::Refit);
+            assert_eq!(served.certification.calibration.len(), 600);
+            coverage.push(served.certification.level(0.1).test_coverage.unwrap());
+            for (sum, width) in widths.iter_mut().zip([
+                report.refit_width,
+                report.sigma_width,
+                report.constant_width,
+            ]) {
+                *sum += width.unwrap() / 20.0;
+            }
+            let auto = certification(ScoreChoice::Auto, |s| 1.0 + s, seed);
+            let chosen = auto.served().scale;
+            assert!(matches!(chosen, IntervalScale::Refit { .. }), "{chosen:?}");
+            // The interval /predict serves is the rescaled calibration's: q (a + b sigma).
+            let state = &refit.test[0];
+            let q = served.certification.quantiles().q_hat(0.1).unwrap();
+            assert_eq!(
+                served.certification.test[0].sigma,
+                served.scale.of(state.sigma)
+            );
+            assert!(q.is_finite());
+        }
+        let [refit, sigma, constant] = widths;
+        assert!(
+            refit < 0.97 * sigma && refit < 0.97 * constant,
+            "{widths:?}"
+        );
+        let mean = coverage.iter().sum::<f64>() / coverage.len() as f64;
+        // 20 x 600 held-out states: the mean coverage's SE is about 0.003.
+        assert!((0.89..=0.915).contains(&mean), "{mean} {coverage:?}");
+    }
+
+    #[test]
+    fn the_fit_keeps_its_coefficients_at_or_above_zero() {
+        let state = |sigma: f64, error: f64| DrawnState {
+            value: 0.0,
+            sigma,
+            target: error,
+            step: 0,
+        };
+        // Errors falling with sigma: the constant score.
+        let falling: Vec<DrawnState> = (1..=10).map(|i| state(i as f64, 11.0 - i as f64)).collect();
+        assert_eq!(IntervalScale::fit(&falling), IntervalScale::Constant);
+        // Errors steeper than proportional: the sigma score.
+        let steep: Vec<DrawnState> = (1..=4)
+            .map(|i| state(i as f64, 3.0 * i as f64 - 2.0))
+            .collect();
+        assert_eq!(IntervalScale::fit(&steep), IntervalScale::Sigma);
+        // Errors 2 + 3 sigma: fitted exactly.
+        let affine: Vec<DrawnState> = (1..=4)
+            .map(|i| state(i as f64, 2.0 + 3.0 * i as f64))
+            .collect();
+        assert_eq!(
+            IntervalScale::fit(&affine),
+            IntervalScale::Refit {
+                intercept: 2.0,
+                slope: 3.0
+            }
+        );
+        // No errors at all, or nothing finite: the constant score.
+        assert_eq!(
+            IntervalScale::fit(&[state(1.0, 0.0), state(2.0, 0.0)]),
+            IntervalScale::Constant
+        );
+        assert_eq!(
+            IntervalScale::fit(&[state(f64::NAN, 1.0)]),
+            IntervalScale::Constant
         );
     }
 }

@@ -6,6 +6,7 @@ use clap::Args;
 
 use cp_ppo::agent::certify::{CertifiedPolicy, CertifyOptions, FrozenPolicy};
 use cp_ppo::agent::checkpoint::Checkpoint;
+use cp_ppo::agent::score::ScoreChoice;
 use cp_ppo::agent::stop::StopSignal;
 
 use super::{CliResult, progress_bar, write_file};
@@ -29,6 +30,11 @@ pub(super) struct CalibrateArgs {
     /// [default: sampled].
     #[arg(long, value_parser = parse_policy)]
     policy: Option<CertifiedPolicy>,
+    /// The conformal score: `sigma` (the paper's |G - V| / sigma(s)), `constant` (|G - V|),
+    /// `refit` (|G - V| / (a + b sigma(s)), fitted on a third of the calibration episodes) or
+    /// `auto` (the narrowest of the three, chosen on that third) [default: sigma].
+    #[arg(long, value_parser = parse_score)]
+    score: Option<ScoreChoice>,
     /// Miscoverage rate to read the certification at [default: the run's alpha].
     #[arg(long)]
     alpha: Option<f64>,
@@ -49,13 +55,16 @@ pub(super) fn calibrate(args: CalibrateArgs) -> CliResult {
     let checkpoint =
         Checkpoint::from_bytes(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
     let config = checkpoint.config();
-    let options = CertifyOptions::asked(
-        config,
-        args.episodes,
-        args.test_episodes,
-        args.seed,
-        args.policy,
-    );
+    let options = CertifyOptions {
+        score: args.score.unwrap_or_default(),
+        ..CertifyOptions::asked(
+            config,
+            args.episodes,
+            args.test_episodes,
+            args.seed,
+            args.policy,
+        )
+    };
     let alpha = args.alpha.unwrap_or(config.alpha);
     if !(alpha > 0.0 && alpha < 1.0) {
         return Err(format!(
@@ -82,14 +91,15 @@ pub(super) fn calibrate(args: CalibrateArgs) -> CliResult {
         let json = serde_json::to_vec(&certification).map_err(|e| e.to_string())?;
         write_file(out, &json)?;
     }
-    let level = certification.level(alpha);
+    let served = certification.served();
+    let level = served.certification.level(alpha);
     if args.json {
         let summary = serde_json::json!({
             "env": config.env, "algorithm": config.algorithm.name(), "step": checkpoint.step,
             "episodes": options.episodes, "test_episodes": options.test_episodes,
             "seed": options.seed, "uncertainty_head": certification.uncertainty_head,
             "env_steps": certification.env_steps, "seconds": certification.seconds,
-            "level": level,
+            "level": level, "score": served.report,
         });
         println!("{summary}");
     } else {
@@ -112,8 +122,24 @@ pub(super) fn calibrate(args: CalibrateArgs) -> CliResult {
             certification.env_steps,
             certification.seconds
         );
+        if let Some(report) = &served.report {
+            eprintln!(
+                "score {}: median test widths at alpha 0.1 of sigma {}, constant {}, refit {}                  (calibrated on the {} episodes after the {} that chose)",
+                cp_ppo::names::name_of(&report.chosen),
+                opt(report.sigma_width),
+                opt(report.constant_width),
+                opt(report.refit_width),
+                level.n,
+                report.selection_episodes
+            );
+        }
     }
     Ok(())
+}
+
+fn parse_score(text: &str) -> Result<ScoreChoice, String> {
+    cp_ppo::names::by_name(text)
+        .map_err(|_| format!("'{text}' is not sigma, constant, refit or auto"))
 }
 
 fn parse_policy(text: &str) -> Result<CertifiedPolicy, String> {

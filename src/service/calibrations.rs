@@ -228,7 +228,7 @@ pub async fn list_calibrations(
                 .store
                 .certification(record.id)
                 .await?
-                .map(|c| c.served().0.level(alpha)),
+                .map(|c| c.served().certification.level(alpha)),
             _ => None,
         };
         calibrations.push(CalibrationView { record, at_alpha });

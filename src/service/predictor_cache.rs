@@ -15,6 +15,7 @@ use crate::agent::certify::{Certification, CertifiedLevel, CertifiedPolicy, Cert
 use crate::agent::checkpoint::Checkpoint;
 use crate::agent::inference::Predictor;
 use crate::agent::mondrian::MondrianQuantiles;
+use crate::agent::score::IntervalScale;
 use crate::store::StoreError;
 use crate::store::calibrations::CalibrationId;
 use crate::store::jobs::JobId;
@@ -28,8 +29,8 @@ pub(super) struct Certified {
     levels: quick_cache::sync::Cache<u64, CertifiedLevel>,
     /// A Mondrian certification's groups, each with its own scores.
     mondrian: Option<MondrianQuantiles>,
-    /// The constant score is served: every interval 2 q wide, whatever sigma(s).
-    constant: bool,
+    /// What an interval's half-width is q-hat times under the served score.
+    scale: IntervalScale,
 }
 
 /// Alphas whose levels a certification keeps; a client sweeping more is served, and the
@@ -41,27 +42,27 @@ impl Certified {
         id: CalibrationId,
         quantiles: CertifiedQuantiles,
         mondrian: Option<MondrianQuantiles>,
-        constant: bool,
+        scale: IntervalScale,
     ) -> Certified {
         Certified {
             id,
             quantiles,
             levels: quick_cache::sync::Cache::new(LEVELS_KEPT),
             mondrian,
-            constant,
+            scale,
         }
     }
 
     /// Whether an interval's width depends on the state beyond sigma(s) times one q-hat: its
     /// group's q-hat, or no sigma at all.
     pub(super) fn by_state(&self) -> bool {
-        self.mondrian.is_some() || self.constant
+        self.mondrian.is_some() || self.scale != IntervalScale::Sigma
     }
 
-    /// The scale of a state's interval under the served score: its sigma, or 1 for the
-    /// constant score.
+    /// The scale of a state's interval under the served score: its sigma, 1 for the constant
+    /// score, a + b sigma for the refit one.
     pub(super) fn scale(&self, sigma: f64) -> f64 {
-        if self.constant { 1.0 } else { sigma }
+        self.scale.of(sigma)
     }
 
     pub(super) fn mondrian(&self) -> Option<&MondrianQuantiles> {
@@ -327,18 +328,22 @@ pub(super) async fn certification(
             return Ok(None);
         };
         // Up to 200,000 drawn states to parse and sort: off the async threads.
-        let (quantiles, mondrian, constant) = tokio::task::spawn_blocking(move || {
+        let (quantiles, mondrian, scale) = tokio::task::spawn_blocking(move || {
             serde_json::from_str::<Certification>(&text).map(|c| {
-                let (served, _) = c.served();
-                let mondrian = c.options.groups.map(|g| MondrianQuantiles::of(&served, g));
-                (served.quantiles(), mondrian, !served.uncertainty_head)
+                let served = c.served();
+                let certification = &served.certification;
+                let mondrian = c
+                    .options
+                    .groups
+                    .map(|g| MondrianQuantiles::of(certification, g));
+                (certification.quantiles(), mondrian, served.scale)
             })
         })
         .await
         .map_err(|e| StoreError::Corrupt(e.to_string()))?
         .map_err(|e| StoreError::Corrupt(format!("calibration {id}: {e}")))?;
         Ok(Some(Arc::new(Certified::new(
-            id, quantiles, mondrian, constant,
+            id, quantiles, mondrian, scale,
         ))))
     })
     .await

@@ -75,10 +75,10 @@ pub struct CertificationSummary {
 impl CertificationSummary {
     /// The certification as served (its score chosen) read at `alpha`.
     pub fn new(certification: &Certification, alpha: f64) -> CertificationSummary {
-        let (served, score) = certification.served();
-        let certification = &served;
+        let served = certification.served();
+        let certification = &served.certification;
         CertificationSummary {
-            score,
+            score: served.report,
             groups: certification
                 .options
                 .groups

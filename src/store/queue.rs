@@ -855,28 +855,94 @@ mod tests {
         assert_eq!((job.status, job.attempts), (JobStatus::Succeeded, 1));
     }
 
+    /// A fresh database at `url` migrated up to, not including, migration `before.0` (SQLite)
+    /// or `before.1` (PostgreSQL): a store an older version left.
+    async fn migrated_before(url: &str, before: (i64, i64)) -> sqlx::AnyPool {
+        sqlx::any::install_default_drivers();
+        let pool = sqlx::AnyPool::connect(&crate::store::creating(url))
+            .await
+            .unwrap();
+        let (mut migrator, before) = match Dialect::of_url(url).unwrap() {
+            Dialect::Sqlite => (sqlx::migrate!("./migrations/sqlite"), before.0),
+            Dialect::Postgres => (sqlx::migrate!("./migrations/postgres"), before.1),
+        };
+        migrator.migrations = migrator
+            .migrations
+            .iter()
+            .filter(|m| m.version < before)
+            .cloned()
+            .collect::<Vec<_>>()
+            .into();
+        migrator.run(&pool).await.unwrap();
+        pool
+    }
+
+    /// The calibrations of a store from before the refit score keep their scores when it
+    /// migrates, and the refit score is then taken.
+    #[tokio::test]
+    async fn the_refit_migration_keeps_every_stored_score() {
+        let dir = tempfile::tempdir().unwrap();
+        let url = test_database::url(dir.path());
+        let pool = migrated_before(&url, (11, 8)).await;
+        let config =
+            crate::store::to_json(&TrainConfig::preset("CartPole-v1", Algorithm::Ppo).unwrap())
+                .unwrap();
+        let now = "2026-01-01T00:00:00.000Z";
+        sqlx::query(
+            "INSERT INTO jobs (status, env, algorithm, config, total_steps, attempts, \
+             created_at, updated_at) VALUES ('succeeded', 'CartPole-v1', 'ppo', $1, 100, 1, $2, $2)",
+        )
+        .bind(&config)
+        .bind(now)
+        .execute(&pool)
+        .await
+        .unwrap();
+        sqlx::query(
+            "INSERT INTO checkpoints (job_id, n, step, created_at, data) VALUES (1, 1, 100, $1, $2)",
+        )
+        .bind(now)
+        .bind(b"checkpoint".to_vec())
+        .execute(&pool)
+        .await
+        .unwrap();
+        for score in ["sigma", "constant", "auto"] {
+            sqlx::query(
+                "INSERT INTO calibrations (job_id, checkpoint_n, status, at_job_end, episodes, \
+                 test_episodes, seed, created_at, updated_at, score) \
+                 VALUES (1, 1, 'failed', 0, 10, 5, 0, $1, $1, $2)",
+            )
+            .bind(now)
+            .bind(score)
+            .execute(&pool)
+            .await
+            .unwrap();
+        }
+        pool.close().await;
+
+        let store = Store::connect_with(&url, ending_leases()).await.unwrap();
+        let scores: Vec<String> = sqlx::query_scalar("SELECT score FROM calibrations ORDER BY id")
+            .fetch_all(&store.pool)
+            .await
+            .unwrap();
+        assert_eq!(scores, ["sigma", "constant", "auto"]);
+        sqlx::query("UPDATE calibrations SET score = 'refit' WHERE id = 1")
+            .execute(&store.pool)
+            .await
+            .unwrap();
+        let refused = sqlx::query("UPDATE calibrations SET score = 'other' WHERE id = 2")
+            .execute(&store.pool)
+            .await;
+        assert!(refused.is_err(), "the CHECK still guards the column");
+    }
+
     /// A store that an older version left with work in its job and calibration queues moves
     /// that work to the tasks, leases and all, when it migrates.
     #[tokio::test]
     async fn the_work_of_the_older_queues_moves_to_the_tasks() {
         let dir = tempfile::tempdir().unwrap();
         let url = test_database::url(dir.path());
-        sqlx::any::install_default_drivers();
-        let pool = sqlx::AnyPool::connect(&crate::store::creating(&url))
-            .await
-            .unwrap();
-        let (mut migrator, before_tasks) = match Dialect::of_url(&url).unwrap() {
-            Dialect::Sqlite => (sqlx::migrate!("./migrations/sqlite"), 6),
-            Dialect::Postgres => (sqlx::migrate!("./migrations/postgres"), 3),
-        };
-        migrator.migrations = migrator
-            .migrations
-            .iter()
-            .filter(|m| m.version < before_tasks)
-            .cloned()
-            .collect::<Vec<_>>()
-            .into();
-        migrator.run(&pool).await.unwrap();
+        // The tasks came with migration 6 (SQLite), 3 (PostgreSQL).
+        let pool = migrated_before(&url, (6, 3)).await;
         let config =
             crate::store::to_json(&TrainConfig::preset("CartPole-v1", Algorithm::Ppo).unwrap())
                 .unwrap();

@@ -417,8 +417,9 @@ async fn a_mondrian_certification_serves_each_state_its_groups_interval() {
     .await;
 }
 
-/// The constant score serves intervals of one width whatever sigma(s); `auto` chooses between
-/// the scores on a third of the calibration episodes and says what each would have cost.
+/// The constant score serves intervals of one width whatever sigma(s); the refit one
+/// q (a + b sigma(s)) with the a and b it reports; `auto` chooses between the scores on a third
+/// of the calibration episodes and says what each would have cost.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_certification_serves_the_score_it_was_asked_for() {
     let t = spawn(1, ServiceConfig::default()).await;
@@ -426,7 +427,7 @@ async fn a_certification_serves_the_score_it_was_asked_for() {
     t.wait_for(id, Duration::from_secs(60), status_is("succeeded"))
         .await;
     let states = json!([[0.0, 0.1, 0.02, -0.1], [0.5, 0.0, -0.1, 0.3]]);
-    for score in ["constant", "auto"] {
+    for score in ["constant", "refit", "auto"] {
         let asked = json!({"episodes": 600, "test_episodes": 300, "score": score});
         let r = t.post(&format!("/jobs/{id}/calibrations"), &asked).await;
         assert_eq!(r.status(), StatusCode::ACCEPTED);
@@ -478,8 +479,23 @@ async fn a_certification_serves_the_score_it_was_asked_for() {
             assert_eq!(report["selection_episodes"], 200, "{report}");
             assert_eq!(summary["n"], 400, "the other two thirds calibrate");
             let chosen = report["chosen"].as_str().unwrap();
-            assert!(chosen == "sigma" || chosen == "constant", "{report}");
-            assert!(report["sigma_width"].is_f64() && report["constant_width"].is_f64());
+            assert!(["sigma", "constant", "refit"].contains(&chosen), "{report}");
+            for width in ["sigma_width", "constant_width", "refit_width"] {
+                assert!(report[width].is_f64(), "{report}");
+            }
+            if chosen == "refit" {
+                // Each interval is 2 q (a + b sigma(s)), sigma(s) as /predict reports it.
+                let scale = &report["scale"];
+                let (a, b) = (
+                    scale["intercept"].as_f64().unwrap(),
+                    scale["slope"].as_f64().unwrap(),
+                );
+                for (w, p) in widths.iter().zip(answer["predictions"].as_array().unwrap()) {
+                    let sigma = p["sigma"].as_f64().unwrap();
+                    let expected = 2.0 * q * (a + b * sigma);
+                    assert!((w - expected).abs() < 1e-9 * (1.0 + w), "{w} {expected}");
+                }
+            }
         }
     }
 }

@@ -1228,6 +1228,21 @@ export interface components {
             /** Format: double */
             high: number;
         };
+        /** @description What a served interval's half-width is q-hat times: sigma(s), 1, or the refit a + b sigma(s). */
+        IntervalScale: {
+            /** @enum {string} */
+            kind: "sigma";
+        } | {
+            /** @enum {string} */
+            kind: "constant";
+        } | {
+            /** Format: double */
+            intercept: number;
+            /** Format: double */
+            slope: number;
+            /** @enum {string} */
+            kind: "refit";
+        };
         /** @description A job: its resolved configuration, state, progress and results. */
         Job: {
             /** Format: int64 */
@@ -1800,23 +1815,29 @@ export interface components {
          * @description What a certification request asks for.
          * @enum {string}
          */
-        ScoreChoice: "sigma" | "constant" | "auto";
+        ScoreChoice: "sigma" | "constant" | "refit" | "auto";
         /**
-         * @description The score an `auto` certification chose, and each score's median width on the test
-         *     episodes, each calibrated on the same calibrating episodes.
+         * @description What a `refit` or `auto` certification chose and fitted, and each score's median width on
+         *     the test episodes, each calibrated on the same calibrating episodes.
          */
         ScoreReport: {
             chosen: components["schemas"]["ScoreChoice"];
-            /** @description Calibration episodes that selected (and then took no part in the calibration). */
+            scale?: components["schemas"]["IntervalScale"] | null;
+            /**
+             * @description Calibration episodes that fitted and selected (and then took no part in the
+             *     calibration).
+             */
             selection_episodes: number;
             /**
              * Format: double
              * @description Median width on the test states at alpha = 0.1 of each score: the served one is the
-             *     narrower unless the selection split was misled.
+             *     narrowest unless the selection split was misled.
              */
             sigma_width?: number | null;
             /** Format: double */
             constant_width?: number | null;
+            /** Format: double */
+            refit_width?: number | null;
         };
         StatusEvent: {
             status: components["schemas"]["JobStatus"];

@@ -7,8 +7,11 @@ use crate::experiments::plan::CERTIFIED_ALPHAS;
 use crate::experiments::records::{CertifiedRun, RunRecord};
 use crate::experiments::{Group, Results};
 
+/// Where a run's record keeps one policy's certification.
+type CertificationOf = fn(&RunRecord) -> Option<&CertifiedRun>;
+
 /// The policies a run may be certified for, and where its record keeps each certification.
-const POLICIES: [(&str, fn(&RunRecord) -> Option<&CertifiedRun>); 2] = [
+const POLICIES: [(&str, CertificationOf); 2] = [
     ("sampled", |r| r.certification.as_ref()),
     ("greedy", |r| r.certification_greedy.as_ref()),
 ];

@@ -43,6 +43,12 @@ from .group_level import GroupLevel
 from .groups import Groups
 from .health import Health
 from .interval import Interval
+from .interval_scale_type_0 import IntervalScaleType0
+from .interval_scale_type_0_kind import IntervalScaleType0Kind
+from .interval_scale_type_1 import IntervalScaleType1
+from .interval_scale_type_1_kind import IntervalScaleType1Kind
+from .interval_scale_type_2 import IntervalScaleType2
+from .interval_scale_type_2_kind import IntervalScaleType2Kind
 from .job import Job
 from .job_list import JobList
 from .job_progress import JobProgress
@@ -145,6 +151,12 @@ __all__ = (
     "Groups",
     "Health",
     "Interval",
+    "IntervalScaleType0",
+    "IntervalScaleType0Kind",
+    "IntervalScaleType1",
+    "IntervalScaleType1Kind",
+    "IntervalScaleType2",
+    "IntervalScaleType2Kind",
     "Job",
     "JobList",
     "JobProgress",
