@@ -222,7 +222,10 @@ async fn feedback_from_a_drifted_world_raises_the_alarm_and_the_certified_world_
     .await
     .expect("the stream shows the alarm within a few seconds");
     assert_eq!(alarmed["name"], "pendulum");
-    assert_eq!(alarmed["alarm"], true, "the model says so beside its version");
+    assert_eq!(
+        alarmed["alarm"], true,
+        "the model says so beside its version"
+    );
     assert_eq!(monitor["calibration_id"], second_calibration);
     assert_eq!(monitor["alarm"], true, "{monitor}");
     assert!(monitor["alarm_at"].as_i64().unwrap() <= 100, "{monitor}");
