@@ -390,7 +390,15 @@ impl Certification {
         };
         let mut by_sigma = bins(CONDITIONAL_BINS, &|i| self.test[i].sigma);
         let mut by_step = bins(CONDITIONAL_BINS, &|i| self.test[i].step as f64);
-        let features = self.test_observations.first().map_or(0, Vec::len);
+        // Observations for every test state, all of one width, or no feature bins at all.
+        let width = self.test_observations.first().map_or(0, Vec::len);
+        let features = if self.test_observations.len() == self.test.len()
+            && self.test_observations.iter().all(|o| o.len() == width)
+        {
+            width
+        } else {
+            0
+        };
         let mut by_feature: Vec<FeatureCoverage> = (0..features)
             .map(|feature| FeatureCoverage {
                 feature,
