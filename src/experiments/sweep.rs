@@ -49,6 +49,74 @@ pub struct SweepSpec {
     /// Seeds a random sweep's draws (random only).
     #[serde(default)]
     pub sampler_seed: u64,
+    /// Successive halving of the configurations on the aggregate over seeds; off when left
+    /// out.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub early_stopping: Option<EarlyStopping>,
+}
+
+/// Successive halving: at each rung, once every configuration still running has every seed's
+/// run at that point of its training (or ended), the configurations are ranked by the mean over
+/// seeds of their evaluation reward there, and only the best `keep` of them go on; the others'
+/// jobs are cancelled. A run's reward at a rung is its first evaluation at or after the rung's
+/// step, so the decision depends on the runs alone, never on which job ran first: the same
+/// sweep stops the same configurations on any number of workers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct EarlyStopping {
+    /// Where the configurations are compared, as fractions of each job's `total_steps`:
+    /// increasing, each in (0, 1).
+    #[schema(min_items = 1)]
+    pub rungs: Vec<f64>,
+    /// The fraction of the configurations still running that each rung keeps, rounded up (at
+    /// least one); 0.5 halves them.
+    #[serde(default = "half")]
+    #[schema(exclusive_minimum = 0.0, exclusive_maximum = 1.0)]
+    pub keep: f64,
+}
+
+fn half() -> f64 {
+    0.5
+}
+
+impl EarlyStopping {
+    fn validate(&self, configs: usize) -> Result<(), SpecError> {
+        let fail = |message: &str| Err(SpecError(format!("early_stopping: {message}")));
+        if self.rungs.is_empty() || self.rungs.len() > MAX_RUNGS {
+            return fail(&format!("rungs must hold 1 to {MAX_RUNGS} fractions"));
+        }
+        if !self.rungs.iter().all(|&f| f > 0.0 && f < 1.0) {
+            return fail("each rung must be a fraction of total_steps in (0, 1)");
+        }
+        if !self.rungs.windows(2).all(|w| w[0] < w[1]) {
+            return fail("rungs must increase");
+        }
+        if !(self.keep > 0.0 && self.keep < 1.0) {
+            return fail("keep must be in (0, 1)");
+        }
+        if configs < 2 {
+            return fail("a sweep of one configuration has nothing to compare");
+        }
+        Ok(())
+    }
+}
+
+/// Most rungs a sweep's early stopping may have.
+const MAX_RUNGS: usize = 10;
+
+/// The configurations a rung keeps: of `scores` (a configuration and its mean evaluation
+/// reward over seeds at the rung; None when no seed reached it, which ranks last), the best
+/// ceil(keep x n), at least one; of equal scores the lower index first. In index order.
+pub fn kept_at_rung(keep: f64, scores: &[(usize, Option<f64>)]) -> Vec<usize> {
+    let kept = ((keep * scores.len() as f64).ceil() as usize).clamp(1, scores.len().max(1));
+    let mut ranked = scores.to_vec();
+    ranked.sort_by(|(a, x), (b, y)| {
+        let score = |s: &Option<f64>| s.filter(|v| !v.is_nan()).unwrap_or(f64::NEG_INFINITY);
+        score(y).total_cmp(&score(x)).then(a.cmp(b))
+    });
+    let mut kept: Vec<usize> = ranked.into_iter().take(kept).map(|(c, _)| c).collect();
+    kept.sort_unstable();
+    kept
 }
 
 /// A job body as it was given: the fields it sets, without the ones it leaves to the preset.
@@ -228,6 +296,9 @@ impl SweepSpec {
                 "{configs} configurations x {} seeds are {jobs} jobs; a sweep holds at most {MAX_SWEEP_JOBS}",
                 self.seeds.len()
             ));
+        }
+        if let Some(early_stopping) = &self.early_stopping {
+            early_stopping.validate(configs)?;
         }
         let configs = variants.into_iter().flat_map(|variant| {
             points.iter().map(move |point| {
@@ -544,6 +615,71 @@ mod tests {
                 assert_eq!(body.env.as_deref(), Some("CartPole-v1"));
             }
         }
+    }
+
+    #[test]
+    fn a_rung_keeps_the_best_half_rounded_up_ties_to_the_lower_index() {
+        let scores = [
+            (0, Some(10.0)),
+            (1, Some(30.0)),
+            (2, None),
+            (3, Some(20.0)),
+            (4, Some(30.0)),
+        ];
+        assert_eq!(kept_at_rung(0.5, &scores), [1, 3, 4]);
+        assert_eq!(
+            kept_at_rung(0.2, &scores),
+            [1],
+            "the tie at 30 goes to config 1"
+        );
+        assert_eq!(kept_at_rung(0.01, &scores[..1]), [0], "at least one");
+        // A configuration no seed of which reached the rung ranks below every score.
+        assert_eq!(kept_at_rung(0.6, &scores[..3]), [0, 1]);
+        assert_eq!(
+            kept_at_rung(0.5, &[(0, Some(f64::NAN)), (1, Some(-5.0))]),
+            [1]
+        );
+    }
+
+    #[test]
+    fn early_stopping_is_refused_where_it_cannot_work() {
+        let with = |early_stopping: serde_json::Value, values: serde_json::Value| {
+            spec(serde_json::json!({
+                "name": "halving",
+                "base": {"env": "CartPole-v1"},
+                "parameters": {"alpha": {"values": values}},
+                "seeds": [0, 1],
+                "early_stopping": early_stopping,
+            }))
+            .expand()
+            .map(|_| ())
+            .map_err(|e| e.0)
+        };
+        let two = serde_json::json!([0.1, 0.2]);
+        assert_eq!(
+            with(serde_json::json!({"rungs": [0.25, 0.5]}), two.clone()),
+            Ok(())
+        );
+        for (early_stopping, says) in [
+            (serde_json::json!({"rungs": []}), "rungs must hold 1 to 10"),
+            (
+                serde_json::json!({"rungs": [0.5, 0.25]}),
+                "rungs must increase",
+            ),
+            (serde_json::json!({"rungs": [1.0]}), "in (0, 1)"),
+            (
+                serde_json::json!({"rungs": [0.5], "keep": 1.0}),
+                "keep must be in (0, 1)",
+            ),
+        ] {
+            let refused = with(early_stopping, two.clone()).unwrap_err();
+            assert!(refused.contains(says), "{refused}");
+        }
+        let refused = with(
+            serde_json::json!({"rungs": [0.5]}),
+            serde_json::json!([0.1]),
+        );
+        assert!(refused.unwrap_err().contains("nothing to compare"));
     }
 
     #[test]

@@ -76,7 +76,10 @@ pub struct SweepProgress {
     pub running: i64,
     pub succeeded: i64,
     pub failed: i64,
+    /// Cancelled jobs, those that successive halving stopped included.
     pub cancelled: i64,
+    /// Of the cancelled, the jobs of configurations that successive halving cut.
+    pub stopped_early: i64,
     /// Ended jobs over all, in [0, 1].
     pub fraction: f64,
 }
@@ -94,7 +97,7 @@ impl Sweep {
             }
         } else if jobs.failed > 0 {
             SweepStatus::Failed
-        } else if jobs.cancelled > 0 {
+        } else if jobs.cancelled > jobs.stopped_early {
             SweepStatus::Cancelled
         } else {
             SweepStatus::Succeeded
@@ -112,6 +115,7 @@ impl Sweep {
                 succeeded: jobs.succeeded,
                 failed: jobs.failed,
                 cancelled: jobs.cancelled,
+                stopped_early: jobs.stopped_early,
                 fraction: jobs.ended() as f64 / jobs.total().max(1) as f64,
             },
             cancel_requested: record.cancel_requested,
@@ -484,6 +488,25 @@ pub struct ConfigSummaryEntry {
     pub parameters: serde_json::Map<String, serde_json::Value>,
     #[serde(flatten)]
     pub summary: ConfigSummary,
+    /// Its successive halving so far (a sweep with `early_stopping`): each rung decided
+    /// while it ran, its mean evaluation reward over seeds there and whether it went on.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rungs: Vec<RungOutcome>,
+    /// The rung, as a fraction of `total_steps`, at which it was cut (its unfinished jobs
+    /// cancelled); absent while it goes on.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stopped_at: Option<f64>,
+}
+
+/// A configuration at one rung of a sweep's successive halving.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+pub struct RungOutcome {
+    /// The rung, as a fraction of `total_steps`.
+    pub at: f64,
+    /// Its mean evaluation reward over seeds at the rung (each run's first evaluation at or
+    /// after it); absent when no seed reached it.
+    pub score: Option<f64>,
+    pub kept: bool,
 }
 
 /// A sweep's summary: per configuration, over the seeds it finished, the final reward's
@@ -510,6 +533,12 @@ pub async fn sweep_summary(
         .expand()
         .map_err(|e| ApiError::Internal(format!("sweep {id}: {e}")))?;
     let runs = outcomes(&state, &sweep).await?;
+    let decisions = state.store.rung_decisions(id).await?;
+    let rungs = sweep
+        .spec
+        .early_stopping
+        .as_ref()
+        .map_or(&[][..], |e| e.rungs.as_slice());
     // 50,000 resamples per configuration: off the async threads.
     let summaries =
         tokio::task::spawn_blocking(move || runs.iter().map(|r| summarize(r)).collect::<Vec<_>>())
@@ -521,10 +550,25 @@ pub async fn sweep_summary(
             .into_iter()
             .zip(summaries)
             .enumerate()
-            .map(|(index, (config, summary))| ConfigSummaryEntry {
-                index,
-                parameters: config.parameters,
-                summary,
+            .map(|(index, (config, summary))| {
+                let mine: Vec<RungOutcome> = decisions
+                    .iter()
+                    .filter(|d| d.config == index)
+                    .filter_map(|d| {
+                        Some(RungOutcome {
+                            at: *rungs.get(d.rung)?,
+                            score: d.score,
+                            kept: d.kept,
+                        })
+                    })
+                    .collect();
+                ConfigSummaryEntry {
+                    index,
+                    parameters: config.parameters,
+                    summary,
+                    stopped_at: mine.iter().find(|r| !r.kept).map(|r| r.at),
+                    rungs: mine,
+                }
             })
             .collect(),
     }))

@@ -42,16 +42,18 @@ macro_rules! lease_ended {
 }
 
 /// The claim's rule for a sweep's trainings, on the candidate row of `tasks`: none of a
-/// cancelled sweep starts, nor one of a sweep with `max_concurrency` jobs under way (the
-/// claim counts again after it took one: `sweeps::over_limit`). A job is under way from its
-/// training's claim to the end of its own certification, queued or running, so a job that
-/// certifies keeps its place; a certification is never held back.
+/// cancelled sweep starts, nor one held at a rung of its successive halving until the rung
+/// is decided (`sweeps::advance_sweep`), nor one of a sweep with `max_concurrency` jobs under
+/// way (the claim counts again after it took one: `sweeps::over_limit`). A job is under way
+/// from its training's claim to the end of its own certification, queued or running, so a
+/// job that certifies keeps its place; a held job waits queued and takes no place; a
+/// certification is never held back.
 macro_rules! sweep_allows {
     () => {
         concat!(
             "NOT EXISTS (SELECT 1 FROM jobs j JOIN sweeps s ON s.id = j.sweep_id \
              WHERE j.id = tasks.job_id AND tasks.kind = 'train' AND (s.cancel_requested = 1 OR \
-             (s.max_concurrency IS NOT NULL AND (",
+             j.held_at_rung IS NOT NULL OR (s.max_concurrency IS NOT NULL AND (",
             sweep_jobs_under_way!("s.id"),
             ") >= s.max_concurrency)))"
         )

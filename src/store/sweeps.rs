@@ -1,13 +1,17 @@
 //! Sweeps: rows that group ordinary jobs (a configuration index and a seed each) under a
 //! spec, a concurrency limit that the queue's claim honours, and a cancel. What a sweep has
-//! done is read from its jobs; it stores no status of its own that could disagree with theirs.
+//! done is read from its jobs; it stores no status of its own that could disagree with theirs,
+//! only its successive halving's decisions (`sweep_rungs`), each taken once from its runs'
+//! evaluations, which its cut configurations' cancelled jobs then follow.
 
 use sqlx::Any;
 
 use super::jobs::{CancelOutcome, JobId};
 use super::models::JobsHeld;
-use super::{JobStatus, Page, Store, StoreError};
+use super::{Dialect, JobStatus, Page, Store, StoreError, StoreEvent, parse_json};
 use crate::agent::config::TrainConfig;
+use crate::agent::trainer::MetricPoint;
+use crate::experiments::sweep::{SweepSpec, kept_at_rung};
 
 macro_rules! sweep_columns {
     () => {
@@ -42,6 +46,8 @@ pub struct StatusCounts {
     pub succeeded: i64,
     pub failed: i64,
     pub cancelled: i64,
+    /// Of the cancelled, those of configurations that successive halving cut.
+    pub stopped_early: i64,
 }
 
 impl StatusCounts {
@@ -171,6 +177,16 @@ impl Store {
         .bind(high)
         .fetch_all(&self.pool)
         .await?;
+        let stopped: Vec<(SweepId, i64)> = sqlx::query_as(
+            "SELECT j.sweep_id, COUNT(*) FROM jobs j WHERE j.sweep_id BETWEEN $1 AND $2 \
+             AND j.status = 'cancelled' AND EXISTS (SELECT 1 FROM sweep_rungs r \
+             WHERE r.sweep_id = j.sweep_id AND r.config = j.sweep_config AND r.kept = 0) \
+             GROUP BY j.sweep_id",
+        )
+        .bind(low)
+        .bind(high)
+        .fetch_all(&self.pool)
+        .await?;
         Ok(rows
             .into_iter()
             .map(|row| {
@@ -178,6 +194,10 @@ impl Store {
                 for (_, status, n) in counted.iter().filter(|(id, _, _)| *id == row.id) {
                     jobs.add(*status, *n);
                 }
+                jobs.stopped_early = stopped
+                    .iter()
+                    .find(|(id, _)| *id == row.id)
+                    .map_or(0, |(_, n)| *n);
                 SweepRecord {
                     id: row.id,
                     name: row.name,
@@ -279,6 +299,277 @@ impl Store {
         tx.commit().await?;
         Ok(Some(SweepDelete::Deleted(jobs)))
     }
+}
+
+/// One configuration's fate at one rung of a sweep's successive halving.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RungDecision {
+    /// The rung's index in the spec's `early_stopping.rungs`.
+    pub rung: usize,
+    pub config: usize,
+    /// Its mean evaluation reward over seeds at the rung; None when no seed reached it.
+    pub score: Option<f64>,
+    pub kept: bool,
+}
+
+impl Store {
+    /// The decisions of the sweep's successive halving so far, by rung and configuration.
+    pub async fn rung_decisions(&self, sweep: SweepId) -> Result<Vec<RungDecision>, StoreError> {
+        let rows: Vec<(i64, i64, Option<f64>, i64)> = sqlx::query_as(
+            "SELECT rung, config, score, kept FROM sweep_rungs WHERE sweep_id = $1 \
+             ORDER BY rung, config",
+        )
+        .bind(sweep)
+        .fetch_all(&self.pool)
+        .await?;
+        Ok(rows
+            .into_iter()
+            .map(|(rung, config, score, kept)| RungDecision {
+                rung: rung as usize,
+                config: config as usize,
+                score,
+                kept: kept != 0,
+            })
+            .collect())
+    }
+
+    /// Takes every decision of the sweep's successive halving that its runs now allow (after
+    /// a run of `job` evaluated or ended): the configurations it keeps go on, their jobs held
+    /// at the rung queued again; every unfinished job of a configuration cut, at this rung or
+    /// an earlier one, is cancelled (so that a cancel lost to a crash is made by the next
+    /// call). When `job` itself has reached the next rung still undecided, it is held there:
+    /// its worker pauses it at a rollout boundary, and the claim skips it until the rung is
+    /// decided. Nothing for a job outside a sweep or of a sweep without early stopping. The
+    /// sweep's row is locked (PostgreSQL), so that two workers deciding at once take each
+    /// decision once.
+    pub async fn advance_sweep(&self, job: JobId) -> Result<SweepAdvance, StoreError> {
+        let sweep: Option<Option<SweepId>> =
+            sqlx::query_scalar("SELECT sweep_id FROM jobs WHERE id = $1")
+                .bind(job)
+                .fetch_optional(&self.pool)
+                .await?;
+        let Some(Some(sweep)) = sweep else {
+            return Ok(SweepAdvance::default());
+        };
+        let mut tx = self.write_transaction().await?;
+        let lock = match self.dialect {
+            Dialect::Postgres => "SELECT spec, configs FROM sweeps WHERE id = $1 FOR UPDATE",
+            Dialect::Sqlite => "SELECT spec, configs FROM sweeps WHERE id = $1",
+        };
+        let row: Option<(String, i64)> = sqlx::query_as(lock)
+            .bind(sweep)
+            .fetch_optional(&mut *tx)
+            .await?;
+        let Some((spec, configs)) = row else {
+            return Ok(SweepAdvance::default());
+        };
+        let Some(stopping) = parse_json::<SweepSpec>(&spec, "spec")?.early_stopping else {
+            return Ok(SweepAdvance::default());
+        };
+        let jobs: Vec<SweepJobRow> = sqlx::query_as(
+            "SELECT id, sweep_config, status, total_steps, cancel_requested FROM jobs \
+             WHERE sweep_id = $1 ORDER BY sweep_config, id",
+        )
+        .bind(sweep)
+        .fetch_all(&mut *tx)
+        .await?;
+        let decided: Vec<(i64, i64, i64)> =
+            sqlx::query_as("SELECT rung, config, kept FROM sweep_rungs WHERE sweep_id = $1")
+                .bind(sweep)
+                .fetch_all(&mut *tx)
+                .await?;
+        let mut alive: Vec<usize> = (0..configs as usize)
+            .filter(|&c| {
+                !decided
+                    .iter()
+                    .any(|&(_, d, kept)| d as usize == c && kept == 0)
+            })
+            .collect();
+        let rung_step =
+            |fraction: f64, job: &SweepJobRow| (fraction * job.total_steps as f64).ceil() as i64;
+        let this = jobs.iter().find(|j| j.id == job);
+        // The first rung not decided once this call has decided what it can.
+        let mut open = None;
+        for (rung, &fraction) in stopping.rungs.iter().enumerate() {
+            if decided.iter().any(|&(r, _, _)| r as usize == rung) {
+                continue;
+            }
+            // A rung can only become decidable when a run reaches it or ends: a call for a
+            // run still short of it reads no other run.
+            if let Some(this) = this
+                && alive.contains(&(this.config as usize))
+                && !this.status.is_terminal()
+                && self
+                    .reward_at(&mut tx, this.id, rung_step(fraction, this))
+                    .await?
+                    .is_none()
+            {
+                open = Some((rung, fraction));
+                break;
+            }
+            let mut scores = Vec::with_capacity(alive.len());
+            let mut ready = true;
+            'configs: for &config in &alive {
+                let mut rewards = Vec::new();
+                for run in jobs.iter().filter(|j| j.config as usize == config) {
+                    match self
+                        .reward_at(&mut tx, run.id, rung_step(fraction, run))
+                        .await?
+                    {
+                        Some(reward) => rewards.push(reward),
+                        // A run that ended before the rung (failed, cancelled) has no say.
+                        None if run.status.is_terminal() => {}
+                        None => {
+                            ready = false;
+                            break 'configs;
+                        }
+                    }
+                }
+                let mean = (!rewards.is_empty())
+                    .then(|| rewards.iter().sum::<f64>() / rewards.len() as f64);
+                scores.push((config, mean));
+            }
+            if !ready {
+                open = Some((rung, fraction));
+                break;
+            }
+            let kept = kept_at_rung(stopping.keep, &scores);
+            for &(config, score) in &scores {
+                sqlx::query(concat!(
+                    "INSERT INTO sweep_rungs (sweep_id, rung, config, score, kept, decided_at) \
+                     VALUES ($1, $2, $3, $4, $5, ",
+                    now!(),
+                    ")"
+                ))
+                .bind(sweep)
+                .bind(rung as i64)
+                .bind(config as i64)
+                .bind(score)
+                .bind(i64::from(kept.contains(&config)))
+                .execute(&mut *tx)
+                .await?;
+            }
+            alive = kept;
+        }
+        // Held jobs whose rung is decided go on (the cut ones are cancelled below).
+        let released: Vec<JobId> = sqlx::query_scalar(
+            "UPDATE jobs SET held_at_rung = NULL WHERE sweep_id = $1 \
+             AND held_at_rung IS NOT NULL AND ($2 IS NULL OR held_at_rung < $2) RETURNING id",
+        )
+        .bind(sweep)
+        .bind(open.map(|(rung, _)| rung as i64))
+        .fetch_all(&mut *tx)
+        .await?;
+        for &id in &released {
+            self.announce(&mut *tx, StoreEvent::Queued(id)).await?;
+        }
+        let mut held = false;
+        if let (Some((rung, fraction)), Some(this)) = (open, this)
+            && alive.contains(&(this.config as usize))
+            && !this.status.is_terminal()
+            && self
+                .reward_at(&mut tx, this.id, rung_step(fraction, this))
+                .await?
+                .is_some()
+        {
+            sqlx::query("UPDATE jobs SET held_at_rung = $1 WHERE id = $2")
+                .bind(rung as i64)
+                .bind(job)
+                .execute(&mut *tx)
+                .await?;
+            held = true;
+        }
+        tx.commit().await?;
+        let cut: Vec<JobId> = jobs
+            .iter()
+            .filter(|j| {
+                !alive.contains(&(j.config as usize))
+                    && !j.status.is_terminal()
+                    && j.cancel_requested == 0
+            })
+            .map(|j| j.id)
+            .collect();
+        let mut cancelled = Vec::new();
+        for id in cut {
+            if matches!(
+                self.request_cancel(id).await?,
+                Some(CancelOutcome::Requested | CancelOutcome::CancelledWhileQueued)
+            ) {
+                cancelled.push(id);
+            }
+        }
+        Ok(SweepAdvance {
+            cut: cancelled,
+            released,
+            held,
+        })
+    }
+
+    /// Advances every sweep with a job held at a rung (after jobs ended outside a worker's
+    /// training, which advances its own sweep): whether any of them was released or cut.
+    pub async fn advance_held_sweeps(&self) -> Result<bool, StoreError> {
+        let held: Vec<JobId> = sqlx::query_scalar(
+            "SELECT MIN(id) FROM jobs WHERE held_at_rung IS NOT NULL GROUP BY sweep_id",
+        )
+        .fetch_all(&self.pool)
+        .await?;
+        let mut moved = false;
+        for job in held {
+            let advance = self.advance_sweep(job).await?;
+            moved |= !advance.cut.is_empty() || !advance.released.is_empty();
+        }
+        Ok(moved)
+    }
+
+    /// A run's evaluation reward at `step`: that of its first evaluation at or after it.
+    async fn reward_at(
+        &self,
+        tx: &mut sqlx::Transaction<'static, Any>,
+        job: JobId,
+        step: i64,
+    ) -> Result<Option<f64>, StoreError> {
+        let query = match self.dialect {
+            Dialect::Sqlite => {
+                "SELECT point FROM metrics WHERE job_id = $1 AND step >= $2 \
+                 AND json_extract(point, '$.eval_reward_mean') IS NOT NULL ORDER BY step LIMIT 1"
+            }
+            Dialect::Postgres => {
+                "SELECT point FROM metrics WHERE job_id = $1 AND step >= $2 \
+                 AND (point::jsonb ->> 'eval_reward_mean') IS NOT NULL ORDER BY step LIMIT 1"
+            }
+        };
+        let point: Option<String> = sqlx::query_scalar(query)
+            .bind(job)
+            .bind(step)
+            .fetch_optional(&mut **tx)
+            .await?;
+        Ok(match point {
+            Some(point) => parse_json::<MetricPoint>(&point, "metric point")?.eval_reward_mean,
+            None => None,
+        })
+    }
+}
+
+/// What [`Store::advance_sweep`] did.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct SweepAdvance {
+    /// The jobs whose cancel it requested, their configurations cut.
+    pub cut: Vec<JobId>,
+    /// The jobs held at a rung it decided, queued again.
+    pub released: Vec<JobId>,
+    /// Whether the job it was called for is now held at a rung: its worker pauses it.
+    pub held: bool,
+}
+
+/// A sweep's job as successive halving reads it.
+#[derive(sqlx::FromRow)]
+struct SweepJobRow {
+    id: JobId,
+    #[sqlx(rename = "sweep_config")]
+    config: i64,
+    status: JobStatus,
+    total_steps: i64,
+    cancel_requested: i64,
 }
 
 #[derive(sqlx::FromRow)]

@@ -309,6 +309,14 @@ async fn reap(ctx: WorkerContext) {
                 if recovery.requeued > 0 {
                     ctx.control.ring();
                 }
+                // A job failed here may be the last that a held rung of its sweep waited for.
+                if recovery.failed + recovery.cancelled > 0 {
+                    match ctx.store.advance_held_sweeps().await {
+                        Ok(released) if released => ctx.control.ring(),
+                        Ok(_) => {}
+                        Err(e) => tracing::warn!("deciding the sweeps' held rungs failed: {e}"),
+                    }
+                }
             }
             Err(e) => tracing::warn!("requeueing work whose lease ended failed: {e}"),
         }
@@ -419,6 +427,14 @@ fn run_task(ctx: &WorkerContext, task: ClaimedTask) {
     // The heartbeat lives on until the end is stored: the end's retries may outlast a lease.
     let stored = store_end(ctx, lease, outcome);
     drop(heartbeat);
+    // A training's end (whatever it was) may be the last a rung of its sweep waited for.
+    if stored.is_ok() && matches!(work, Work::Train { .. }) {
+        match with_retries(ctx, || ctx.store.advance_sweep(job_id)) {
+            Ok(advance) if !advance.released.is_empty() => ctx.control.ring(),
+            Ok(_) => {}
+            Err(e) => tracing::warn!("job {job_id}: its sweep's rung: {e}"),
+        }
+    }
     match stored {
         Ok(()) => {
             if let Some(id) = calibration {

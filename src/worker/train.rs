@@ -132,6 +132,25 @@ impl<'a> StoreObserver<'a> {
         if stored.cancel_requested {
             self.stop.cancel();
         }
+        // A checkpoint comes with an evaluation, which may decide a rung of its sweep's
+        // successive halving. A failed decision is taken at the next evaluation or end.
+        if new_checkpoint.is_some() {
+            match with_retries(self.ctx, || self.ctx.store.advance_sweep(self.job_id)) {
+                Ok(advance) => {
+                    if !advance.released.is_empty() {
+                        self.ctx.control.ring();
+                    }
+                    if advance.cut.contains(&self.job_id) {
+                        self.stop.cancel();
+                    } else if advance.held {
+                        // Held at its rung: to the queue from the next rollout boundary,
+                        // exactly resumable, until the other runs reach the rung.
+                        self.stop.pause();
+                    }
+                }
+                Err(e) => tracing::warn!("job {}: its sweep's rung: {e}", self.job_id),
+            }
+        }
         for point in self.pending.drain(..) {
             self.ctx
                 .notifier

@@ -376,7 +376,30 @@ test("a sweep's page draws each config's mean and band over seeds, its summary, 
   assert.match(compared, /config 1 − config 0 over 3 seeds: -?[\d.]+ \[-?[\d.]+, -?[\d.]+\], paired t = /);
   mkdirSync(artifacts, { recursive: true });
   await page.screenshot({ path: join(artifacts, "sweep.png"), fullPage: true });
-  assert.deepEqual(errors, []);
+
+  // With successive halving at half the steps: one configuration goes on, the other stops,
+  // and the summary's last column says so with each one's score at the rung.
+  const halving = await fetch(`${server.baseUrl}/sweeps`, {
+    method: "POST",
+    headers: { "content-type": "application/json" },
+    body: JSON.stringify({
+      name: "halving",
+      base: { env: "CartPole-v1", total_steps: 4096, ...JOB_FIELDS, certify_episodes: 0 },
+      parameters: { learning_rate: { values: [1e-4, 3e-3] } },
+      seeds: [0, 1],
+      early_stopping: { rungs: [0.5] },
+    }),
+  });
+  assert.equal(halving.status, 201);
+  const halved = (await halving.json()) as { id: number };
+  const later = await open(`${dashboard.origin}/#sweep=${halved.id}`);
+  await later.page.waitForFunction(() => {
+    const cells = [...document.querySelectorAll("#sweep-summary tbody tr")].map((row) => row.lastElementChild?.textContent ?? "");
+    return cells.length === 2 && cells.filter((c) => /^stopped at 50%/.test(c)).length === 1
+      && cells.filter((c) => /^kept \(50%: -?[\d.]+\)$/.test(c)).length === 1;
+  }, undefined, { timeout: 120_000 });
+  assert.equal(await later.page.locator("#sweep-summary td.stopped").count(), 1);
+  assert.deepEqual([...errors, ...later.errors], []);
 });
 
 test("a model's page shows its versions, aliases and monitoring, and the alarm once feedback drifts", async () => {

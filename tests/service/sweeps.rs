@@ -305,3 +305,132 @@ async fn a_sweeps_stream_sends_its_progress_until_it_ends() {
     )
     .await;
 }
+
+/// A sweep of `learning_rate`s on short CartPole jobs that certify nothing, with `early_stopping`
+/// when given.
+fn learning_rates(early_stopping: Option<Value>) -> Value {
+    let mut base = short_job();
+    let base = base.as_object_mut().unwrap();
+    base.remove("seed");
+    base.insert("certify_episodes".into(), json!(0));
+    let mut spec = json!({
+        "name": "halving",
+        "base": base,
+        "parameters": {"learning_rate": {"values": [1e-4, 3e-4, 1e-3, 3e-3]}},
+        "seeds": [0, 1],
+    });
+    if let Some(early_stopping) = early_stopping {
+        spec["early_stopping"] = early_stopping;
+    }
+    spec
+}
+
+/// The evaluation reward of job `id` at `step`: its first evaluation at or after it.
+async fn reward_at(t: &crate::support::TestServer, id: &Value, step: u64) -> f64 {
+    let history: Value = t
+        .get(&format!("/jobs/{id}/metrics?limit=10000"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    history["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["step"].as_u64().unwrap() >= step && p["eval_reward_mean"].is_f64())
+        .and_then(|p| p["eval_reward_mean"].as_f64())
+        .unwrap()
+}
+
+/// Successive halving on one worker: every run waits at the rung until all have reached it,
+/// the best half of the configurations by mean reward over seeds there goes on, and the rest
+/// are cancelled. The decision is the one the same sweep without early stopping implies, and
+/// the runs that go on end exactly as they do there (a held run resumes bit for bit).
+#[tokio::test]
+async fn successive_halving_keeps_the_best_half_at_the_rung_and_the_kept_runs_are_unchanged() {
+    let t = spawn(1, ServiceConfig::default()).await;
+    let plain: Value = t
+        .post("/sweeps", &learning_rates(None))
+        .await
+        .json()
+        .await
+        .unwrap();
+    let halving = t
+        .post(
+            "/sweeps",
+            &learning_rates(Some(json!({"rungs": [0.5], "keep": 0.5}))),
+        )
+        .await;
+    assert_eq!(halving.status(), StatusCode::CREATED);
+    let halving: Value = halving.json().await.unwrap();
+    let ended = |s: &Value| s["progress"]["fraction"] == 1.0;
+    let plain = t
+        .poll(
+            &format!("/sweeps/{}", plain["id"]),
+            Duration::from_secs(300),
+            ended,
+        )
+        .await;
+    let halving = t
+        .poll(
+            &format!("/sweeps/{}", halving["id"]),
+            Duration::from_secs(300),
+            ended,
+        )
+        .await;
+    assert_eq!(halving["status"], "succeeded", "{halving}");
+    assert_eq!(halving["progress"]["stopped_early"], 4, "{halving}");
+    assert_eq!(halving["progress"]["succeeded"], 4);
+
+    // The rung's scores, from the sweep that ran every job to its end (2048 steps: rung 1024).
+    let mut scores = Vec::new();
+    for config in plain["configs"].as_array().unwrap() {
+        let mut sum = 0.0;
+        for run in config["jobs"].as_array().unwrap() {
+            sum += reward_at(&t, &run["job_id"], 1024).await;
+        }
+        scores.push(sum / 2.0);
+    }
+    let mut ranked: Vec<usize> = (0..4).collect();
+    ranked.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]).then(a.cmp(&b)));
+    let mut expected_kept = ranked[..2].to_vec();
+    expected_kept.sort_unstable();
+
+    let summary: Value = t
+        .get(&format!("/sweeps/{}/summary", halving["id"]))
+        .await
+        .json()
+        .await
+        .unwrap();
+    let mut kept = Vec::new();
+    for (index, config) in summary["configs"].as_array().unwrap().iter().enumerate() {
+        let rung = &config["rungs"][0];
+        assert_eq!(rung["at"], 0.5, "{config}");
+        let score = rung["score"].as_f64().unwrap();
+        assert!(
+            (score - scores[index]).abs() < 1e-9,
+            "{score} {}",
+            scores[index]
+        );
+        if rung["kept"] == true {
+            kept.push(index);
+            assert!(config.get("stopped_at").is_none(), "{config}");
+            assert_eq!(config["n"], 2);
+        } else {
+            assert_eq!(config["stopped_at"], 0.5, "{config}");
+        }
+    }
+    assert_eq!(kept, expected_kept, "{scores:?}");
+    for index in 0..4 {
+        let runs = |sweep: &Value| sweep["configs"][index]["jobs"].as_array().unwrap().clone();
+        for (held, full) in runs(&halving).iter().zip(runs(&plain)) {
+            if kept.contains(&index) {
+                assert_eq!(held["status"], "succeeded");
+                assert_eq!(held["final_reward"], full["final_reward"], "config {index}");
+            } else {
+                assert_eq!(held["status"], "cancelled");
+            }
+        }
+    }
+    t.server.stop().await;
+}

@@ -1085,6 +1085,17 @@ export interface components {
         ConfigSummaryEntry: components["schemas"]["ConfigSummary"] & {
             index: number;
             parameters: Record<string, never>;
+            /**
+             * @description Its successive halving so far (a sweep with `early_stopping`): each rung decided
+             *     while it ran, its mean evaluation reward over seeds there and whether it went on.
+             */
+            rungs?: components["schemas"]["RungOutcome"][];
+            /**
+             * Format: double
+             * @description The rung, as a fraction of `total_steps`, at which it was cut (its unfinished jobs
+             *     cancelled); absent while it goes on.
+             */
+            stopped_at?: number | null;
         };
         /** @description The test coverage within one bin of the test states. */
         CoverageBin: {
@@ -1119,6 +1130,27 @@ export interface components {
              *     does not find a weak one by chance alone.
              */
             p_below_target_holm?: number | null;
+        };
+        /**
+         * @description Successive halving: at each rung, once every configuration still running has every seed's
+         *     run at that point of its training (or ended), the configurations are ranked by the mean over
+         *     seeds of their evaluation reward there, and only the best `keep` of them go on; the others'
+         *     jobs are cancelled. A run's reward at a rung is its first evaluation at or after the rung's
+         *     step, so the decision depends on the runs alone, never on which job ran first: the same
+         *     sweep stops the same configurations on any number of workers.
+         */
+        EarlyStopping: {
+            /**
+             * @description Where the configurations are compared, as fractions of each job's `total_steps`:
+             *     increasing, each in (0, 1).
+             */
+            rungs: number[];
+            /**
+             * Format: double
+             * @description The fraction of the configurations still running that each rung keeps, rounded up (at
+             *     least one); 0.5 halves them.
+             */
+            keep?: number;
         };
         EnvInfo: {
             /** @description The name a job's `env` gives. */
@@ -1809,6 +1841,21 @@ export interface components {
              */
             timeout_seconds: number;
         };
+        /** @description A configuration at one rung of a sweep's successive halving. */
+        RungOutcome: {
+            /**
+             * Format: double
+             * @description The rung, as a fraction of `total_steps`.
+             */
+            at: number;
+            /**
+             * Format: double
+             * @description Its mean evaluation reward over seeds at the rung (each run's first evaluation at or
+             *     after it); absent when no seed reached it.
+             */
+            score?: number | null;
+            kept: boolean;
+        };
         /** @enum {string} */
         Scale: "linear" | "log";
         /**
@@ -1913,8 +1960,16 @@ export interface components {
             succeeded: number;
             /** Format: int64 */
             failed: number;
-            /** Format: int64 */
+            /**
+             * Format: int64
+             * @description Cancelled jobs, those that successive halving stopped included.
+             */
             cancelled: number;
+            /**
+             * Format: int64
+             * @description Of the cancelled, the jobs of configurations that successive halving cut.
+             */
+            stopped_early: number;
             /**
              * Format: double
              * @description Ended jobs over all, in [0, 1].
@@ -1964,6 +2019,7 @@ export interface components {
              * @description Seeds a random sweep's draws (random only).
              */
             sampler_seed?: number;
+            early_stopping?: components["schemas"]["EarlyStopping"] | null;
         };
         /**
          * @description Where a sweep is: `queued` until one of its jobs starts, `running` until all have ended,

@@ -27,6 +27,7 @@ from .config_summary import ConfigSummary
 from .config_summary_entry import ConfigSummaryEntry
 from .config_summary_entry_parameters import ConfigSummaryEntryParameters
 from .coverage_bin import CoverageBin
+from .early_stopping import EarlyStopping
 from .env_info import EnvInfo
 from .env_info_action_space import EnvInfoActionSpace
 from .env_info_observation_space import EnvInfoObservationSpace
@@ -79,6 +80,7 @@ from .problem import Problem
 from .recalibration import Recalibration
 from .register_env import RegisterEnv
 from .registration import Registration
+from .rung_outcome import RungOutcome
 from .scale import Scale
 from .score_choice import ScoreChoice
 from .score_report import ScoreReport
@@ -135,6 +137,7 @@ __all__ = (
     "ConfigSummaryEntry",
     "ConfigSummaryEntryParameters",
     "CoverageBin",
+    "EarlyStopping",
     "EnvInfo",
     "EnvInfoActionSpace",
     "EnvInfoObservationSpace",
@@ -187,6 +190,7 @@ __all__ = (
     "Recalibration",
     "RegisterEnv",
     "Registration",
+    "RungOutcome",
     "Scale",
     "ScoreChoice",
     "ScoreReport",

@@ -11,6 +11,7 @@ from ..types import UNSET, Unset
 if TYPE_CHECKING:
     from ..models.config_summary_entry_parameters import ConfigSummaryEntryParameters
     from ..models.interval import Interval
+    from ..models.rung_outcome import RungOutcome
 
 
 T = TypeVar("T", bound="ConfigSummaryEntry")
@@ -31,6 +32,12 @@ class ConfigSummaryEntry:
         coverage_online (float | None | Unset): Means over seeds.
         coverage_certified (float | None | Unset):
         interval_width (float | None | Unset):
+        rungs (list[RungOutcome] | Unset): Its successive halving so far (a sweep with `early_stopping`): each rung
+            decided
+            while it ran, its mean evaluation reward over seeds there and whether it went on.
+        stopped_at (float | None | Unset): The rung, as a fraction of `total_steps`, at which it was cut (its unfinished
+            jobs
+            cancelled); absent while it goes on.
     """
 
     n: int
@@ -44,6 +51,8 @@ class ConfigSummaryEntry:
     coverage_online: float | None | Unset = UNSET
     coverage_certified: float | None | Unset = UNSET
     interval_width: float | None | Unset = UNSET
+    rungs: list[RungOutcome] | Unset = UNSET
+    stopped_at: float | None | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -105,6 +114,19 @@ class ConfigSummaryEntry:
         else:
             interval_width = self.interval_width
 
+        rungs: list[dict[str, Any]] | Unset = UNSET
+        if not isinstance(self.rungs, Unset):
+            rungs = []
+            for rungs_item_data in self.rungs:
+                rungs_item = rungs_item_data.to_dict()
+                rungs.append(rungs_item)
+
+        stopped_at: float | None | Unset
+        if isinstance(self.stopped_at, Unset):
+            stopped_at = UNSET
+        else:
+            stopped_at = self.stopped_at
+
         field_dict: dict[str, Any] = {}
         field_dict.update(self.additional_properties)
         field_dict.update(
@@ -130,6 +152,10 @@ class ConfigSummaryEntry:
             field_dict["coverage_certified"] = coverage_certified
         if interval_width is not UNSET:
             field_dict["interval_width"] = interval_width
+        if rungs is not UNSET:
+            field_dict["rungs"] = rungs
+        if stopped_at is not UNSET:
+            field_dict["stopped_at"] = stopped_at
 
         return field_dict
 
@@ -139,6 +165,7 @@ class ConfigSummaryEntry:
             ConfigSummaryEntryParameters,
         )
         from ..models.interval import Interval
+        from ..models.rung_outcome import RungOutcome
 
         d = dict(src_dict)
         n = d.pop("n")
@@ -229,6 +256,24 @@ class ConfigSummaryEntry:
 
         interval_width = _parse_interval_width(d.pop("interval_width", UNSET))
 
+        _rungs = d.pop("rungs", UNSET)
+        rungs: list[RungOutcome] | Unset = UNSET
+        if _rungs is not UNSET:
+            rungs = []
+            for rungs_item_data in _rungs:
+                rungs_item = RungOutcome.from_dict(rungs_item_data)
+
+                rungs.append(rungs_item)
+
+        def _parse_stopped_at(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        stopped_at = _parse_stopped_at(d.pop("stopped_at", UNSET))
+
         config_summary_entry = cls(
             n=n,
             index=index,
@@ -241,6 +286,8 @@ class ConfigSummaryEntry:
             coverage_online=coverage_online,
             coverage_certified=coverage_certified,
             interval_width=interval_width,
+            rungs=rungs,
+            stopped_at=stopped_at,
         )
 
         config_summary_entry.additional_properties = d

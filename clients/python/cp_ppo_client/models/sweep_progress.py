@@ -20,7 +20,8 @@ class SweepProgress:
         running (int):
         succeeded (int):
         failed (int):
-        cancelled (int):
+        cancelled (int): Cancelled jobs, those that successive halving stopped included.
+        stopped_early (int): Of the cancelled, the jobs of configurations that successive halving cut.
         fraction (float): Ended jobs over all, in [0, 1].
     """
 
@@ -31,6 +32,7 @@ class SweepProgress:
     succeeded: int
     failed: int
     cancelled: int
+    stopped_early: int
     fraction: float
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
@@ -49,6 +51,8 @@ class SweepProgress:
 
         cancelled = self.cancelled
 
+        stopped_early = self.stopped_early
+
         fraction = self.fraction
 
         field_dict: dict[str, Any] = {}
@@ -62,6 +66,7 @@ class SweepProgress:
                 "succeeded": succeeded,
                 "failed": failed,
                 "cancelled": cancelled,
+                "stopped_early": stopped_early,
                 "fraction": fraction,
             }
         )
@@ -85,6 +90,8 @@ class SweepProgress:
 
         cancelled = d.pop("cancelled")
 
+        stopped_early = d.pop("stopped_early")
+
         fraction = d.pop("fraction")
 
         sweep_progress = cls(
@@ -95,6 +102,7 @@ class SweepProgress:
             succeeded=succeeded,
             failed=failed,
             cancelled=cancelled,
+            stopped_early=stopped_early,
             fraction=fraction,
         )
 

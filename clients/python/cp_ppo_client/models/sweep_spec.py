@@ -10,6 +10,7 @@ from ..types import UNSET, Unset
 
 if TYPE_CHECKING:
     from ..models.config_overrides import ConfigOverrides
+    from ..models.early_stopping import EarlyStopping
     from ..models.sweep_spec_parameters import SweepSpecParameters
     from ..models.sweep_variant import SweepVariant
 
@@ -36,6 +37,7 @@ class SweepSpec:
         configs (int | None | Unset): How many configurations a random sweep draws (random only).
         max_concurrency (int | None | Unset): Most of the sweep's jobs training at once; all of them when left out.
         sampler_seed (int | Unset): Seeds a random sweep's draws (random only).
+        early_stopping (EarlyStopping | None | Unset):
     """
 
     name: str
@@ -47,8 +49,11 @@ class SweepSpec:
     configs: int | None | Unset = UNSET
     max_concurrency: int | None | Unset = UNSET
     sampler_seed: int | Unset = UNSET
+    early_stopping: EarlyStopping | None | Unset = UNSET
 
     def to_dict(self) -> dict[str, Any]:
+        from ..models.early_stopping import EarlyStopping
+
         name = self.name
 
         base = self.base.to_dict()
@@ -84,6 +89,14 @@ class SweepSpec:
 
         sampler_seed = self.sampler_seed
 
+        early_stopping: dict[str, Any] | None | Unset
+        if isinstance(self.early_stopping, Unset):
+            early_stopping = UNSET
+        elif isinstance(self.early_stopping, EarlyStopping):
+            early_stopping = self.early_stopping.to_dict()
+        else:
+            early_stopping = self.early_stopping
+
         field_dict: dict[str, Any] = {}
 
         field_dict.update(
@@ -105,12 +118,15 @@ class SweepSpec:
             field_dict["max_concurrency"] = max_concurrency
         if sampler_seed is not UNSET:
             field_dict["sampler_seed"] = sampler_seed
+        if early_stopping is not UNSET:
+            field_dict["early_stopping"] = early_stopping
 
         return field_dict
 
     @classmethod
     def from_dict(cls, src_dict: Mapping[str, Any]) -> Self:
         from ..models.config_overrides import ConfigOverrides
+        from ..models.early_stopping import EarlyStopping
         from ..models.sweep_spec_parameters import SweepSpecParameters
         from ..models.sweep_variant import SweepVariant
 
@@ -164,6 +180,23 @@ class SweepSpec:
 
         sampler_seed = d.pop("sampler_seed", UNSET)
 
+        def _parse_early_stopping(data: object) -> EarlyStopping | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            try:
+                if not isinstance(data, dict):
+                    raise TypeError()
+                early_stopping_type_0 = EarlyStopping.from_dict(data)
+
+                return early_stopping_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            return cast(EarlyStopping | None | Unset, data)
+
+        early_stopping = _parse_early_stopping(d.pop("early_stopping", UNSET))
+
         sweep_spec = cls(
             name=name,
             base=base,
@@ -174,6 +207,7 @@ class SweepSpec:
             configs=configs,
             max_concurrency=max_concurrency,
             sampler_seed=sampler_seed,
+            early_stopping=early_stopping,
         )
 
         return sweep_spec
