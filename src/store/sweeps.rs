@@ -292,6 +292,7 @@ impl Store {
         for statement in [
             "DELETE FROM checkpoints WHERE job_id IN (SELECT id FROM jobs WHERE sweep_id = $1)",
             "DELETE FROM jobs WHERE sweep_id = $1",
+            "DELETE FROM sweep_rungs WHERE sweep_id = $1",
             "DELETE FROM sweeps WHERE id = $1",
         ] {
             sqlx::query(statement).bind(id).execute(&mut *tx).await?;

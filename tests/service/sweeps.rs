@@ -342,13 +342,20 @@ async fn reward_at(t: &crate::support::TestServer, id: &Value, step: u64) -> f64
         .unwrap()
 }
 
-/// Successive halving on one worker: every run waits at the rung until all have reached it,
-/// the best half of the configurations by mean reward over seeds there goes on, and the rest
-/// are cancelled. The decision is the one the same sweep without early stopping implies, and
-/// the runs that go on end exactly as they do there (a held run resumes bit for bit).
-#[tokio::test]
+/// Successive halving on one worker and on two: every run waits at the rung until all have
+/// reached it, the best half of the configurations by mean reward over seeds there goes on,
+/// and the rest are cancelled. The decision is the one the same sweep without early stopping
+/// implies, and the runs that go on end exactly as they do there (a held run resumes bit for
+/// bit), however many workers take them.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn successive_halving_keeps_the_best_half_at_the_rung_and_the_kept_runs_are_unchanged() {
-    let t = spawn(1, ServiceConfig::default()).await;
+    for workers in [1, 2] {
+        halving_on(workers).await;
+    }
+}
+
+async fn halving_on(workers: usize) {
+    let t = spawn(workers, ServiceConfig::default()).await;
     let plain: Value = t
         .post("/sweeps", &learning_rates(None))
         .await
@@ -432,5 +439,10 @@ async fn successive_halving_keeps_the_best_half_at_the_rung_and_the_kept_runs_ar
             }
         }
     }
+    // Ended, it deletes with its decisions.
+    let location = format!("/sweeps/{}", halving["id"]);
+    let r = t.client.delete(t.url(&location)).send().await.unwrap();
+    assert_eq!(r.status(), StatusCode::NO_CONTENT);
+    assert_eq!(t.get(&location).await.status(), StatusCode::NOT_FOUND);
     t.server.stop().await;
 }
