@@ -344,29 +344,27 @@ impl Store {
     /// sweep's row is locked (PostgreSQL), so that two workers deciding at once take each
     /// decision once.
     pub async fn advance_sweep(&self, job: JobId) -> Result<SweepAdvance, StoreError> {
-        let sweep: Option<Option<SweepId>> =
-            sqlx::query_scalar("SELECT sweep_id FROM jobs WHERE id = $1")
-                .bind(job)
-                .fetch_optional(&self.pool)
-                .await?;
-        let Some(Some(sweep)) = sweep else {
-            return Ok(SweepAdvance::default());
-        };
-        let mut tx = self.write_transaction().await?;
-        let lock = match self.dialect {
-            Dialect::Postgres => "SELECT spec, configs FROM sweeps WHERE id = $1 FOR UPDATE",
-            Dialect::Sqlite => "SELECT spec, configs FROM sweeps WHERE id = $1",
-        };
-        let row: Option<(String, i64)> = sqlx::query_as(lock)
-            .bind(sweep)
-            .fetch_optional(&mut *tx)
-            .await?;
-        let Some((spec, configs)) = row else {
+        // Read first outside the write transaction: most sweeps stop nothing early.
+        let row: Option<(SweepId, String, i64)> = sqlx::query_as(
+            "SELECT s.id, s.spec, s.configs FROM sweeps s JOIN jobs j ON j.sweep_id = s.id \
+             WHERE j.id = $1",
+        )
+        .bind(job)
+        .fetch_optional(&self.pool)
+        .await?;
+        let Some((sweep, spec, configs)) = row else {
             return Ok(SweepAdvance::default());
         };
         let Some(stopping) = parse_json::<SweepSpec>(&spec, "spec")?.early_stopping else {
             return Ok(SweepAdvance::default());
         };
+        let mut tx = self.write_transaction().await?;
+        if self.dialect == Dialect::Postgres {
+            sqlx::query("SELECT id FROM sweeps WHERE id = $1 FOR UPDATE")
+                .bind(sweep)
+                .execute(&mut *tx)
+                .await?;
+        }
         let jobs: Vec<SweepJobRow> = sqlx::query_as(
             "SELECT id, sweep_config, status, total_steps, cancel_requested FROM jobs \
              WHERE sweep_id = $1 ORDER BY sweep_config, id",
