@@ -641,6 +641,129 @@ mod tests {
             .collect()
     }
 
+    /// A sweep of `configs` x 1 seed stopping early at half its steps, and its jobs' ids.
+    async fn halving_sweep(store: &Store, configs: usize) -> (SweepId, Vec<JobId>) {
+        let spec = r#"{"name": "s", "base": {"env": "CartPole-v1"}, "seeds": [0],
+                       "early_stopping": {"rungs": [0.5]}}"#;
+        let sweep = store
+            .create_sweep("s", spec, &runs(configs, 1), None, 100)
+            .await
+            .unwrap();
+        let jobs = store.sweep_jobs(sweep).await.unwrap();
+        (sweep, jobs.iter().map(|j| j.id).collect())
+    }
+
+    /// Job `job` evaluated `reward` at half its steps, the rung.
+    async fn evaluated_at_the_rung(store: &Store, job: JobId, reward: f64) {
+        let step = TrainConfig::preset("CartPole-v1", Algorithm::Ppo)
+            .unwrap()
+            .total_steps
+            / 2;
+        let point = MetricPoint {
+            step,
+            eval_reward_mean: Some(reward),
+            ..Default::default()
+        };
+        sqlx::query("INSERT INTO metrics (job_id, step, point) VALUES ($1, $2, $3)")
+            .bind(job)
+            .bind(step as i64)
+            .bind(crate::store::to_json(&point).unwrap())
+            .execute(&store.pool)
+            .await
+            .unwrap();
+    }
+
+    /// A decision whose cancels were lost (a crash between the two) is carried out by the
+    /// next call, and a run held at the decided rung is released and claimable again.
+    #[tokio::test]
+    async fn the_next_advance_cancels_a_cut_configuration_and_releases_the_held_runs() {
+        let (store, _dir) = store().await;
+        let (sweep, jobs) = halving_sweep(&store, 2).await;
+        for (config, kept, score) in [(0, 1, 10.0), (1, 0, 5.0)] {
+            sqlx::query(
+                "INSERT INTO sweep_rungs (sweep_id, rung, config, score, kept, decided_at) \
+                 VALUES ($1, 0, $2, $3, $4, 'then')",
+            )
+            .bind(sweep)
+            .bind(config)
+            .bind(score)
+            .bind(kept)
+            .execute(&store.pool)
+            .await
+            .unwrap();
+        }
+        sqlx::query("UPDATE jobs SET held_at_rung = 0 WHERE id = $1")
+            .bind(jobs[0])
+            .execute(&store.pool)
+            .await
+            .unwrap();
+        let advance = store.advance_sweep(jobs[0]).await.unwrap();
+        assert_eq!(
+            advance,
+            SweepAdvance {
+                cut: vec![jobs[1]],
+                released: vec![jobs[0]],
+                held: false
+            }
+        );
+        let cut = store.job(jobs[1]).await.unwrap().unwrap();
+        assert_eq!(cut.status, JobStatus::Cancelled);
+        assert_eq!(store.claim("w").await.unwrap().unwrap().job_id, jobs[0]);
+        // Nothing is left to do: the next call changes nothing.
+        assert_eq!(
+            store.advance_sweep(jobs[0]).await.unwrap(),
+            SweepAdvance::default()
+        );
+        let progress = store.sweep(sweep).await.unwrap().unwrap().jobs;
+        assert_eq!((progress.cancelled, progress.stopped_early), (1, 1));
+    }
+
+    /// A run that reached the rung is held while another has not; the claim skips it. When
+    /// the other fails (here as the reaper fails it), the rung is decided without it, the held
+    /// run goes on, and the failed run's configuration, with no score, is the one cut.
+    #[tokio::test]
+    async fn a_held_run_waits_for_the_others_and_a_failed_one_has_no_say() {
+        let (store, _dir) = store().await;
+        let (sweep, jobs) = halving_sweep(&store, 2).await;
+        let first = store.claim("w").await.unwrap().unwrap();
+        assert_eq!(first.job_id, jobs[0]);
+        evaluated_at_the_rung(&store, jobs[0], 20.0).await;
+        let advance = store.advance_sweep(jobs[0]).await.unwrap();
+        assert!(advance.held && advance.cut.is_empty(), "{advance:?}");
+        store.requeue(first.lease).await.unwrap();
+        let second = store.claim("w").await.unwrap().unwrap();
+        assert_eq!(second.job_id, jobs[1], "the held run is skipped");
+        assert!(store.claim("w").await.unwrap().is_none());
+        store
+            .end_task(second.lease, JobStatus::Failed, Some("diverged"))
+            .await
+            .unwrap();
+        assert!(store.advance_held_sweeps().await.unwrap());
+        let decided = store.rung_decisions(sweep).await.unwrap();
+        assert_eq!(
+            decided,
+            [
+                RungDecision {
+                    rung: 0,
+                    config: 0,
+                    score: Some(20.0),
+                    kept: true
+                },
+                RungDecision {
+                    rung: 0,
+                    config: 1,
+                    score: None,
+                    kept: false
+                }
+            ]
+        );
+        assert_eq!(store.claim("w").await.unwrap().unwrap().job_id, jobs[0]);
+        assert!(
+            !store.advance_held_sweeps().await.unwrap(),
+            "none held any more"
+        );
+    }
+
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
     async fn concurrent_claims_never_start_more_of_a_sweep_than_its_limit() {
         let (store, _dir) = store().await;
