@@ -85,6 +85,10 @@ impl IntervalScale {
             return IntervalScale::Constant;
         }
         let intercept = mean_y - slope * mean_x;
+        if !(slope.is_finite() && intercept.is_finite()) {
+            // Sigmas so large that their variance overflows: nothing to fit on.
+            return IntervalScale::Constant;
+        }
         if intercept <= 0.0 {
             // Errors at least proportional to sigma: a multiple of sigma, which q-hat absorbs.
             return IntervalScale::Sigma;

@@ -97,7 +97,7 @@ impl Sweep {
             }
         } else if jobs.failed > 0 {
             SweepStatus::Failed
-        } else if jobs.cancelled > jobs.stopped_early {
+        } else if record.cancel_requested || jobs.cancelled > jobs.stopped_early {
             SweepStatus::Cancelled
         } else {
             SweepStatus::Succeeded

@@ -345,9 +345,10 @@ impl Store {
     /// decision once.
     pub async fn advance_sweep(&self, job: JobId) -> Result<SweepAdvance, StoreError> {
         // Read first outside the write transaction: most sweeps stop nothing early.
+        // A cancelled sweep decides nothing more: its runs ended by the user's cancel.
         let row: Option<(SweepId, String, i64)> = sqlx::query_as(
             "SELECT s.id, s.spec, s.configs FROM sweeps s JOIN jobs j ON j.sweep_id = s.id \
-             WHERE j.id = $1",
+             WHERE j.id = $1 AND s.cancel_requested = 0",
         )
         .bind(job)
         .fetch_optional(&self.pool)
@@ -366,7 +367,8 @@ impl Store {
                 .await?;
         }
         let jobs: Vec<SweepJobRow> = sqlx::query_as(
-            "SELECT id, sweep_config, status, total_steps, cancel_requested FROM jobs \
+            "SELECT id, sweep_config, status, total_steps, cancel_requested, env, held_at_rung, \
+             CASE WHEN result IS NULL THEN 0 ELSE 1 END AS trained FROM jobs \
              WHERE sweep_id = $1 ORDER BY sweep_config, id",
         )
         .bind(sweep)
@@ -450,22 +452,31 @@ impl Store {
             }
             alive = kept;
         }
-        // Held jobs whose rung is decided go on (the cut ones are cancelled below).
-        let released: Vec<JobId> = sqlx::query_scalar(
-            "UPDATE jobs SET held_at_rung = NULL WHERE sweep_id = $1 \
-             AND held_at_rung IS NOT NULL AND ($2 IS NULL OR held_at_rung < $2) RETURNING id",
-        )
-        .bind(sweep)
-        .bind(open.map(|(rung, _)| rung as i64))
-        .fetch_all(&mut *tx)
-        .await?;
+        // Held runs of the configurations that go on, their rung decided, are queued again;
+        // those of the cut ones stay held, so that no claim takes them before their cancel.
+        let decided_before = |rung: i64| open.is_none_or(|(open, _)| rung < open as i64);
+        let released: Vec<JobId> = jobs
+            .iter()
+            .filter(|j| alive.contains(&(j.config as usize)))
+            .filter(|j| j.held_at_rung.is_some_and(decided_before))
+            .map(|j| j.id)
+            .collect();
         for &id in &released {
+            sqlx::query("UPDATE jobs SET held_at_rung = NULL WHERE id = $1")
+                .bind(id)
+                .execute(&mut *tx)
+                .await?;
             self.announce(&mut *tx, StoreEvent::Queued(id)).await?;
         }
+        // Only a run that resumes exactly waits at the rung: a remote env's run would resume
+        // on fresh episodes, and what it does after the rung would then depend on when it
+        // waited. It goes on instead; its score at the rung is the same either way.
         let mut held = false;
         if let (Some((rung, fraction)), Some(this)) = (open, this)
             && alive.contains(&(this.config as usize))
             && !this.status.is_terminal()
+            && this.trained == 0
+            && crate::env::is_builtin(&this.env)
             && self
                 .reward_at(&mut tx, this.id, rung_step(fraction, this))
                 .await?
@@ -481,9 +492,12 @@ impl Store {
         tx.commit().await?;
         let cut: Vec<JobId> = jobs
             .iter()
+            // A run whose training ended (certifying now) is kept whole: its rung's score
+            // counted, and nothing is left to save.
             .filter(|j| {
                 !alive.contains(&(j.config as usize))
                     && !j.status.is_terminal()
+                    && j.trained == 0
                     && j.cancel_requested == 0
             })
             .map(|j| j.id)
@@ -504,11 +518,13 @@ impl Store {
         })
     }
 
-    /// Advances every sweep with a job held at a rung (after jobs ended outside a worker's
-    /// training, which advances its own sweep): whether any of them was released or cut.
+    /// Advances every sweep with a run waiting, queued, at a rung (for the runs that ended
+    /// outside a worker's training, or a call lost to a crash): whether any run of them was
+    /// released or cut.
     pub async fn advance_held_sweeps(&self) -> Result<bool, StoreError> {
         let held: Vec<JobId> = sqlx::query_scalar(
-            "SELECT MIN(id) FROM jobs WHERE held_at_rung IS NOT NULL GROUP BY sweep_id",
+            "SELECT MIN(id) FROM jobs WHERE held_at_rung IS NOT NULL AND status = 'queued' \
+             GROUP BY sweep_id",
         )
         .fetch_all(&self.pool)
         .await?;
@@ -569,6 +585,10 @@ struct SweepJobRow {
     status: JobStatus,
     total_steps: i64,
     cancel_requested: i64,
+    env: String,
+    held_at_rung: Option<i64>,
+    /// 1 once its training ended (its result stored).
+    trained: i64,
 }
 
 #[derive(sqlx::FromRow)]
@@ -762,6 +782,41 @@ mod tests {
             !store.advance_held_sweeps().await.unwrap(),
             "none held any more"
         );
+    }
+
+    /// A cut configuration's run whose training had ended (its certification under way)
+    /// keeps it; a cancelled sweep decides nothing more.
+    #[tokio::test]
+    async fn a_trained_run_is_never_cut_and_a_cancelled_sweep_decides_nothing() {
+        let (store, _dir) = store().await;
+        let (sweep, jobs) = halving_sweep(&store, 2).await;
+        evaluated_at_the_rung(&store, jobs[0], 20.0).await;
+        evaluated_at_the_rung(&store, jobs[1], 5.0).await;
+        sqlx::query("UPDATE jobs SET result = '{}' WHERE id = $1")
+            .bind(jobs[1])
+            .execute(&store.pool)
+            .await
+            .unwrap();
+        let advance = store.advance_sweep(jobs[0]).await.unwrap();
+        assert!(advance.cut.is_empty(), "{advance:?}");
+        let decided = store.rung_decisions(sweep).await.unwrap();
+        assert_eq!(
+            decided.iter().map(|d| d.kept).collect::<Vec<_>>(),
+            [true, false]
+        );
+        assert_eq!(
+            store.job(jobs[1]).await.unwrap().unwrap().status,
+            JobStatus::Queued
+        );
+
+        let (other, jobs) = halving_sweep(&store, 2).await;
+        evaluated_at_the_rung(&store, jobs[0], 20.0).await;
+        store.cancel_sweep(other).await.unwrap();
+        assert_eq!(
+            store.advance_sweep(jobs[0]).await.unwrap(),
+            SweepAdvance::default()
+        );
+        assert!(store.rung_decisions(other).await.unwrap().is_empty());
     }
 
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -309,13 +309,13 @@ async fn reap(ctx: WorkerContext) {
                 if recovery.requeued > 0 {
                     ctx.control.ring();
                 }
-                // A job failed here may be the last that a held rung of its sweep waited for.
-                if recovery.failed + recovery.cancelled > 0 {
-                    match ctx.store.advance_held_sweeps().await {
-                        Ok(released) if released => ctx.control.ring(),
-                        Ok(_) => {}
-                        Err(e) => tracing::warn!("deciding the sweeps' held rungs failed: {e}"),
-                    }
+                // Runs held at a rung wait for a call that may never come from a training: a
+                // run ended here or by a cancel while queued, a call lost to a crash or a
+                // restart. Every tick looks (one query when nothing is held).
+                match ctx.store.advance_held_sweeps().await {
+                    Ok(moved) if moved => ctx.control.ring(),
+                    Ok(_) => {}
+                    Err(e) => tracing::warn!("deciding the sweeps' held rungs failed: {e}"),
                 }
             }
             Err(e) => tracing::warn!("requeueing work whose lease ended failed: {e}"),
