@@ -33,6 +33,7 @@ from scipy import stats
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import check_gymnasium_coverage as gymcheck  # noqa: E402
+from coverage_given_calibration import scores  # noqa: E402
 
 
 def clopper_pearson(k, n, level=0.05):
@@ -62,14 +63,7 @@ def ours(args, job, workdir):
         check=True,
         stdout=subprocess.DEVNULL,
     )
-    certification = json.loads(out.read_text())
-
-    def score(s):
-        if s["value"] is None or s["target"] is None or s["sigma"] is None:
-            return math.inf
-        return abs(s["target"] - s["value"]) / max(s["sigma"], gymcheck.SIGMA_FLOOR)
-
-    return [score(s) for s in certification["test"]]
+    return scores(json.loads(out.read_text())["test"])
 
 
 def study(args, spec, workdir):

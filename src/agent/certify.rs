@@ -35,7 +35,7 @@ use super::device::device_for;
 use super::error::TrainError;
 use super::model::{HostActor, HostCritic, PolicyKind, env_action, sample_action};
 use super::mondrian::Groups;
-use super::score::ScoreChoice;
+use super::score::{IntervalScale, ScoreChoice};
 use super::stop::StopSignal;
 use crate::env::{Action, EnvBatch, EnvError, EnvOptions, LaneStep};
 use crate::experiments::inference::holm;
@@ -451,18 +451,7 @@ impl Certification {
     /// The same episodes scored with sigma = 1: the constant-width interval of plain split
     /// conformal, for comparing against the sigma-shaped one at equal certified coverage.
     pub fn constant_width(&self) -> Certification {
-        let constant = |states: &[DrawnState]| {
-            states
-                .iter()
-                .map(|s| DrawnState { sigma: 1.0, ..*s })
-                .collect()
-        };
-        Certification {
-            uncertainty_head: false,
-            calibration: constant(&self.calibration),
-            test: constant(&self.test),
-            ..self.clone()
-        }
+        self.rescaled(IntervalScale::Constant).into_owned()
     }
 }
 

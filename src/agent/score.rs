@@ -15,7 +15,7 @@ use std::borrow::Cow;
 
 use serde::{Deserialize, Serialize};
 
-use super::certify::{Certification, DrawnState, median};
+use super::certify::{Certification, CertifiedQuantiles, DrawnState, median};
 
 /// What a certification request asks for.
 #[derive(
@@ -130,23 +130,32 @@ const SELECTION_ALPHA: f64 = 0.1;
 impl Certification {
     /// The same episodes scored with `scale` in place of sigma(s); sigma itself needs no copy.
     pub fn rescaled(&self, scale: IntervalScale) -> Cow<'_, Certification> {
-        let rescale = |states: &[DrawnState]| {
-            states
-                .iter()
-                .map(|s| DrawnState {
-                    sigma: scale.of(s.sigma),
-                    ..*s
-                })
-                .collect()
-        };
         match scale {
             IntervalScale::Sigma => Cow::Borrowed(self),
-            IntervalScale::Constant => Cow::Owned(self.constant_width()),
-            IntervalScale::Refit { .. } => Cow::Owned(Certification {
-                calibration: rescale(&self.calibration),
-                test: rescale(&self.test),
-                ..self.clone()
-            }),
+            _ => Cow::Owned(self.with_states(&self.calibration, &self.test, scale)),
+        }
+    }
+
+    /// This certification with `calibration` and `test` (states of its own episodes) scored
+    /// with `scale`; every other field its own.
+    fn with_states(
+        &self,
+        calibration: &[DrawnState],
+        test: &[DrawnState],
+        scale: IntervalScale,
+    ) -> Certification {
+        Certification {
+            options: self.options,
+            gamma: self.gamma,
+            // The constant score's intervals take no sigma.
+            uncertainty_head: self.uncertainty_head && scale != IntervalScale::Constant,
+            calibration: rescale(calibration, scale),
+            test: rescale(test, scale),
+            test_observations: self.test_observations.clone(),
+            env_steps: self.env_steps,
+            seconds: self.seconds,
+            env_seconds: self.env_seconds,
+            max_abs_reward: self.max_abs_reward,
         }
     }
 
@@ -164,29 +173,22 @@ impl Certification {
             chosen => chosen,
         };
         let selection = self.calibration.len() / 3;
-        let part = |calibration: &[DrawnState]| Certification {
-            calibration: calibration.to_vec(),
-            ..self.clone()
-        };
-        let (choosing, calibrating) = (
-            part(&self.calibration[..selection]),
-            part(&self.calibration[selection..]),
-        );
+        let (choosing, calibrating) = self.calibration.split_at(selection);
         let (refit, scale) = match chosen {
             ScoreChoice::Refit => {
-                let refit = IntervalScale::fit(&choosing.calibration);
+                let refit = IntervalScale::fit(choosing);
                 (refit, refit)
             }
             // The refit's in-sample width would flatter it: it is fitted on the first half of
             // the selection episodes and the three widths compared on the second.
             _ => {
-                let half = selection / 2;
-                let refit = IntervalScale::fit(&choosing.calibration[..half]);
-                let comparing = part(&choosing.calibration[half..]);
+                let (fitting, comparing) = choosing.split_at(selection / 2);
+                let refit = IntervalScale::fit(fitting);
                 let chosen = [IntervalScale::Sigma, IntervalScale::Constant, refit]
                     .into_iter()
                     .map(|scale| {
-                        let width = width_on(&comparing.rescaled(scale), Split::Calibration);
+                        let states = rescale(comparing, scale);
+                        let width = median_width(&states, &states);
                         (scale, width.unwrap_or(f64::INFINITY))
                     })
                     // The first of equal widths: sigma before constant before the refit.
@@ -195,7 +197,8 @@ impl Certification {
                 (refit, chosen)
             }
         };
-        let test_width = |scale| width_on(&calibrating.rescaled(scale), Split::Test);
+        let test_width =
+            |scale| median_width(&rescale(calibrating, scale), &rescale(&self.test, scale));
         let report = ScoreReport {
             chosen: match scale {
                 IntervalScale::Sigma => ScoreChoice::Sigma,
@@ -209,29 +212,29 @@ impl Certification {
             refit_width: test_width(refit),
         };
         Served {
-            certification: Cow::Owned(calibrating.rescaled(scale).into_owned()),
+            certification: Cow::Owned(self.with_states(calibrating, &self.test, scale)),
             scale,
             report: Some(report),
         }
     }
 }
 
-/// Which states a width is the median over.
-#[derive(Clone, Copy)]
-enum Split {
-    Calibration,
-    Test,
+/// `states` with `scale` in place of their sigma.
+fn rescale(states: &[DrawnState], scale: IntervalScale) -> Vec<DrawnState> {
+    states
+        .iter()
+        .map(|s| DrawnState {
+            sigma: scale.of(s.sigma),
+            ..*s
+        })
+        .collect()
 }
 
-/// The median of 2 q sigma(s) over the split's states, q-hat at [`SELECTION_ALPHA`] from the
-/// certification's calibration states; None without a finite q-hat or states.
-fn width_on(certification: &Certification, split: Split) -> Option<f64> {
-    let q = certification.quantiles().q_hat(SELECTION_ALPHA)?;
-    let states = match split {
-        Split::Calibration => &certification.calibration,
-        Split::Test => &certification.test,
-    };
-    let mut widths: Vec<f64> = states.iter().map(|s| 2.0 * q * s.sigma.max(1e-6)).collect();
+/// The median of 2 q sigma(s) over `on`, q-hat at [`SELECTION_ALPHA`] from `calibration`'s
+/// scores; None without a finite q-hat or states.
+fn median_width(calibration: &[DrawnState], on: &[DrawnState]) -> Option<f64> {
+    let q = CertifiedQuantiles::of(calibration, Vec::new(), None).q_hat(SELECTION_ALPHA)?;
+    let mut widths: Vec<f64> = on.iter().map(|s| 2.0 * q * s.sigma.max(1e-6)).collect();
     median(&mut widths)
 }
 
