@@ -51,9 +51,10 @@ pub struct CalibrationRequest {
     /// from the first fifth of the calibration episodes, the q-hats from the rest.
     pub groups: Option<Groups>,
     /// The conformal score to serve (default `sigma`, the paper's |G - V| / sigma(s)):
-    /// `constant` serves |G - V|, a width the same everywhere; `auto` chooses the narrower of
-    /// the two on the first third of the calibration episodes and calibrates it on the rest,
-    /// and reports each one's width (`certification.score`).
+    /// `constant` serves |G - V|, a width the same everywhere; `refit` |G - V| / (a + b
+    /// sigma(s)), a and b fitted on the first third of the calibration episodes; `auto` the
+    /// narrowest of the three, chosen on that third. The rest calibrate, and
+    /// `certification.score` reports each one's width.
     pub score: Option<ScoreChoice>,
 }
 
