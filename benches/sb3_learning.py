@@ -9,7 +9,7 @@ follows paper section 5.1 as src/agent/trainer.rs and src/agent/eval.rs implemen
   then evaluations_done = num_timesteps // eval_interval. In SB3 "after an update" is the next
   rollout's on_rollout_start, and after the last update on_training_end.
 - An evaluation plays 10 episodes on its own gymnasium.make(env_id) (default TimeLimit), episode
-  i reset with seed = seed + 1_000_000 + i, actions model.predict(obs, deterministic=True) (which
+  i reset with seed = 1_000_000 + seed * 2**20 + i (its own block per seed, EvalSeeds::Disjoint), actions model.predict(obs, deterministic=True) (which
   clips Box actions to the bounds); it records the mean and population std of the undiscounted
   returns.
 
@@ -41,16 +41,17 @@ TOTAL_STEPS = {"CartPole-v1": 200_000, "Pendulum-v1": 100_000, "Acrobot-v1": 200
 
 N_EVALUATIONS = 20
 EVAL_EPISODES = 10
-# src/agent/trainer.rs EVAL_SEED_OFFSET: evaluation seeds sit far from the training envs' seeds.
+# EvalSeeds::Disjoint (src/agent/config.rs): seed s evaluates on its own block of env seeds.
 EVAL_SEED_OFFSET = 1_000_000
+EVAL_SEED_BLOCK = 2**20
 
 
 def evaluate(model, env, seed):
-    """Our EvalProtocol: EVAL_EPISODES deterministic episodes, episode i reset with seed + i."""
+    """Our EvalProtocol: EVAL_EPISODES deterministic episodes, episode i on seed's block + i."""
     discrete = isinstance(env.action_space, gymnasium.spaces.Discrete)
     returns = []
     for episode in range(EVAL_EPISODES):
-        obs, _ = env.reset(seed=seed + EVAL_SEED_OFFSET + episode)
+        obs, _ = env.reset(seed=EVAL_SEED_OFFSET + seed * EVAL_SEED_BLOCK + episode)
         total, done = 0.0, False
         while not done:
             action, _ = model.predict(obs, deterministic=True)

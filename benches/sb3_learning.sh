@@ -171,7 +171,7 @@ Notes:
   the same seeds; n/a when absent. Regenerate with `benches/sb3_learning.sh --summary-only` after table3 changes.
 - Protocol as our trainer (paper 5.1): 20 evaluations, one after each PPO update that crosses a multiple of
   total_steps // 20 and one after the last update; each 10 episodes of the deterministic policy on a separate
-  `gymnasium.make(env)` (default TimeLimit), episode i reset with seed + 1000000 + i, undiscounted return.
+  `gymnasium.make(env)` (default TimeLimit), episode i reset with 1000000 + seed * 2^20 + i (each seed its own block), undiscounted return.
   Final reward: the last evaluation's mean.
 - SB3 model: `benches/sb3_ppo.py` `make_model` (Table 2 preset, clip 0.2, vf_coef 0.5, max_grad_norm 0.5,
   normalized advantages, separate 64x64 Tanh actor and critic); training envs `make_vec_env(env, n_envs, seed)`.

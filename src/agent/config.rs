@@ -29,14 +29,22 @@ pub enum Calibration {
     /// The window's quantile, recomputed after every rollout, times a factor that steps once per
     /// rollout by `tracked_window_eta (err - alpha)`: q fixed within a rollout, as deployed.
     TrackedWindow,
+    /// ACI fed the error a deployment sees: q fixed within a rollout, the level stepping once
+    /// after it by `aci_rollout_eta (alpha - err)` on the rollout's miscoverage.
+    AciPerRollout,
+    /// Quantile tracking fed the error a deployment sees: q fixed within a rollout, ln q stepping
+    /// once after it by `tracking_rollout_lr (err - alpha)`.
+    QuantileTrackingPerRollout,
 }
 
 impl Calibration {
-    pub const ALL: [Calibration; 4] = [
+    pub const ALL: [Calibration; 6] = [
         Calibration::Window,
         Calibration::Aci,
         Calibration::QuantileTracking,
         Calibration::TrackedWindow,
+        Calibration::AciPerRollout,
+        Calibration::QuantileTrackingPerRollout,
     ];
 }
 
@@ -48,6 +56,10 @@ impl CalibrationMode {
             CalibrationMode::Aci { .. } => Calibration::Aci,
             CalibrationMode::QuantileTracking { .. } => Calibration::QuantileTracking,
             CalibrationMode::TrackedWindow { .. } => Calibration::TrackedWindow,
+            CalibrationMode::AciPerRollout { .. } => Calibration::AciPerRollout,
+            CalibrationMode::QuantileTrackingPerRollout { .. } => {
+                Calibration::QuantileTrackingPerRollout
+            }
         }
     }
 }
@@ -82,6 +94,31 @@ impl std::str::FromStr for Algorithm {
                 field: "algorithm",
                 message: format!("unknown algorithm '{other}'; allowed: ppo, cp-ppo"),
             }),
+        }
+    }
+}
+
+/// The env seeds of a run's evaluation episodes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum EvalSeeds {
+    /// Episode i of seed s resets with s + 10^6 + i: seeds s and s + 1 share all start states
+    /// but one, so their rewards are not independent samples. What runs stored before
+    /// `eval_seeds` existed were evaluated with.
+    #[default]
+    Shared,
+    /// Seed s has its own block: episode i resets with 10^6 + s 2^20 + i (wrapping), disjoint
+    /// from every other seed's for seeds below 2^44 (`eval_episodes` is at most 10,000 < 2^20).
+    Disjoint,
+}
+
+impl EvalSeeds {
+    /// The reset seed of evaluation episode 0 of the run seeded `seed`; episode i adds i.
+    pub fn base(self, seed: u64) -> u64 {
+        const OFFSET: u64 = 1_000_000;
+        match self {
+            EvalSeeds::Shared => seed.wrapping_add(OFFSET),
+            EvalSeeds::Disjoint => OFFSET.wrapping_add(seed.wrapping_mul(1 << 20)),
         }
     }
 }
@@ -184,6 +221,14 @@ config_fields! {
     /// `calibration = "tracked_window"`.
     @config #[serde(default = "default_tracked_window_eta")]
     tracked_window_eta: f64,
+    /// The per-rollout ACI's step of the level per rollout; used only with
+    /// `calibration = "aci_per_rollout"`.
+    @config #[serde(default = "default_aci_rollout_eta")]
+    aci_rollout_eta: f64,
+    /// The per-rollout quantile tracking's step of ln q per unit of a rollout's miscoverage; used
+    /// only with `calibration = "quantile_tracking_per_rollout"`.
+    @config #[serde(default = "default_tracking_rollout_lr")]
+    tracking_rollout_lr: f64,
     /// Also score every other calibration (method and set) on this run's stream, reported side by
     /// side in the summary's `calibrations`. The training is the same: the others only watch.
     @config #[serde(default)]
@@ -199,6 +244,10 @@ config_fields! {
     /// Number of evaluations over the run: one every floor(total_steps / n_evaluations) steps.
     n_evaluations: usize,
     eval_episodes: usize,
+    /// Which env seeds the evaluation episodes reset with. A config stored before it existed
+    /// reads as `shared`, the protocol its run was evaluated with.
+    @config #[serde(default)]
+    eval_seeds: EvalSeeds,
     backend: BackendKind,
     // --- certified calibration of the final checkpoint (agent::certify) ---
     /// Calibration episodes M_cal run with the frozen final checkpoint before a service job
@@ -239,6 +288,14 @@ fn default_tracking_lr() -> f64 {
 /// intervals by e^0.2 = 22%. Chosen among 0.5, 1 and 2 on seed 1 of CartPole and Pendulum at
 /// alpha = 0.1: the deployable coverage 0.900 / 0.893-0.896 at 2, 0.900 / 0.878 at 0.5.
 fn default_tracked_window_eta() -> f64 {
+    2.0
+}
+
+fn default_aci_rollout_eta() -> f64 {
+    0.2
+}
+
+fn default_tracking_rollout_lr() -> f64 {
     2.0
 }
 
@@ -486,6 +543,8 @@ impl TrainConfig {
             aci_eta: 0.005,
             tracking_lr: default_tracking_lr(),
             tracked_window_eta: default_tracked_window_eta(),
+            aci_rollout_eta: default_aci_rollout_eta(),
+            tracking_rollout_lr: default_tracking_rollout_lr(),
             compare_calibrations: false,
             uncertainty_head: cp,
             conformal: cp,
@@ -493,6 +552,7 @@ impl TrainConfig {
             detach_uncertainty: false,
             n_evaluations: 20,
             eval_episodes: 10,
+            eval_seeds: EvalSeeds::Disjoint,
             backend: BackendKind::default(),
             certify_episodes: row.certify.0,
             certify_test_episodes: row.certify.1,
@@ -514,6 +574,43 @@ impl TrainConfig {
     /// no calibration) has no interval to report.
     pub fn measures_coverage(&self) -> bool {
         self.uncertainty_head || self.conformal
+    }
+
+    /// The step size `calibration` runs with in this config; None for the window, which has none.
+    pub fn calibration_step(&self, calibration: Calibration) -> Option<f64> {
+        match calibration {
+            Calibration::Window => None,
+            Calibration::Aci => Some(self.aci_eta),
+            Calibration::QuantileTracking => Some(self.tracking_lr),
+            Calibration::TrackedWindow => Some(self.tracked_window_eta),
+            Calibration::AciPerRollout => Some(self.aci_rollout_eta),
+            Calibration::QuantileTrackingPerRollout => Some(self.tracking_rollout_lr),
+        }
+    }
+
+    /// This config with the step size of every calibration it neither calibrates with nor
+    /// compares set to 0: what is left is all that can change its run.
+    pub fn without_unused_calibration_steps(mut self) -> TrainConfig {
+        if self.compare_calibrations && self.measures_coverage() {
+            return self;
+        }
+        let own = self.measures_coverage().then_some(self.calibration);
+        if own != Some(Calibration::Aci) {
+            self.aci_eta = 0.0;
+        }
+        if own != Some(Calibration::QuantileTracking) {
+            self.tracking_lr = 0.0;
+        }
+        if own != Some(Calibration::TrackedWindow) {
+            self.tracked_window_eta = 0.0;
+        }
+        if own != Some(Calibration::AciPerRollout) {
+            self.aci_rollout_eta = 0.0;
+        }
+        if own != Some(Calibration::QuantileTrackingPerRollout) {
+            self.tracking_rollout_lr = 0.0;
+        }
+        self
     }
 
     /// The calibrator's share of the config.
@@ -541,6 +638,14 @@ impl TrainConfig {
                 Calibration::TrackedWindow => CalibrationMode::TrackedWindow {
                     eta: self.tracked_window_eta,
                 },
+                Calibration::AciPerRollout => CalibrationMode::AciPerRollout {
+                    eta: self.aci_rollout_eta,
+                },
+                Calibration::QuantileTrackingPerRollout => {
+                    CalibrationMode::QuantileTrackingPerRollout {
+                        lr: self.tracking_rollout_lr,
+                    }
+                }
             },
             set,
             conformal: self.conformal,
@@ -601,7 +706,7 @@ impl TrainConfig {
 
 impl TrainConfig {
     /// The real fields, each with its value and allowed range.
-    fn real_fields(&self) -> [(&'static str, f64, Real); 12] {
+    fn real_fields(&self) -> [(&'static str, f64, Real); 14] {
         [
             ("learning_rate", self.learning_rate, Real::above(0.0, 1.0)),
             ("gamma", self.gamma, Real::above(0.0, 1.0)),
@@ -621,6 +726,17 @@ impl TrainConfig {
             (
                 "tracked_window_eta",
                 self.tracked_window_eta,
+                Real::above(0.0, 100.0),
+            ),
+            // A step above 1 may move the level past [0, 1] in one rollout, and back.
+            (
+                "aci_rollout_eta",
+                self.aci_rollout_eta,
+                Real::above(0.0, 10.0),
+            ),
+            (
+                "tracking_rollout_lr",
+                self.tracking_rollout_lr,
                 Real::above(0.0, 100.0),
             ),
         ]
@@ -836,7 +952,7 @@ mod tests {
         }
         assert_eq!(
             field_ranges().len(),
-            25,
+            27,
             "every numeric field with a fixed bound"
         );
     }
@@ -915,12 +1031,15 @@ mod tests {
         config.aci_eta = 0.01;
         config.tracking_lr = 0.2;
         config.tracked_window_eta = 1.0;
+        config.aci_rollout_eta = 0.3;
+        config.tracking_rollout_lr = 1.5;
         config.compare_calibrations = true;
         config.uncertainty_head = true;
         config.conformal = true;
         config.detach_uncertainty = true;
         config.n_evaluations = 4;
         config.eval_episodes = 2;
+        config.eval_seeds = EvalSeeds::Shared;
         config.backend = BackendKind::Ndarray;
         config.certify_episodes = 10;
         config.certify_test_episodes = 5;
@@ -1028,17 +1147,23 @@ mod tests {
             "calibration_set",
             "tracking_lr",
             "tracked_window_eta",
+            "aci_rollout_eta",
+            "tracking_rollout_lr",
             "compare_calibrations",
             "detach_uncertainty",
             "certify_greedy",
+            "eval_seeds",
         ] {
             assert!(object.remove(field).is_some(), "{field}");
         }
         // A job stored before greedy certifications existed never asked for one, whatever its
-        // env's preset now says.
+        // env's preset now says; one stored before disjoint evaluation seeds was evaluated on
+        // the shared ones.
         assert!(c.certify_greedy, "Acrobot's preset certifies both policies");
+        assert_eq!(c.eval_seeds, EvalSeeds::Disjoint);
         let stored = TrainConfig {
             certify_greedy: false,
+            eval_seeds: EvalSeeds::Shared,
             ..c
         };
         assert_eq!(serde_json::from_value::<TrainConfig>(json).unwrap(), stored);
@@ -1049,5 +1174,55 @@ mod tests {
         let c = TrainConfig::preset("Acrobot-v1", Algorithm::CpPpo).unwrap();
         let back: TrainConfig = serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
         assert_eq!(c, back);
+    }
+
+    #[test]
+    fn every_seed_evaluates_on_its_own_block() {
+        let episodes = 10_000;
+        let block = |seed: u64| {
+            let base = EvalSeeds::Disjoint.base(seed);
+            base..base + episodes
+        };
+        for (a, b) in [(0, 1), (1, 2), (7, 8), (0, (1 << 44) - 1)] {
+            let (a, b) = (block(a), block(b));
+            assert!(
+                a.end <= b.start || b.end <= a.start,
+                "{a:?} and {b:?} overlap"
+            );
+        }
+        // The protocol of the runs stored before: seeds s and s + 1 share 9 of 10 episodes.
+        assert_eq!(EvalSeeds::Shared.base(3), 1_000_003);
+        assert_eq!(EvalSeeds::Shared.base(4), EvalSeeds::Shared.base(3) + 1);
+    }
+
+    #[test]
+    fn only_a_calibration_in_use_keeps_its_step_size() {
+        let window = TrainConfig::preset("CartPole-v1", Algorithm::CpPpo).unwrap();
+        let retuned = TrainConfig {
+            tracked_window_eta: 0.5,
+            aci_eta: 0.5,
+            ..window.clone()
+        };
+        assert_eq!(
+            window.clone().without_unused_calibration_steps(),
+            retuned.clone().without_unused_calibration_steps()
+        );
+        let tracked = |c: &TrainConfig| TrainConfig {
+            calibration: Calibration::TrackedWindow,
+            ..c.clone()
+        };
+        assert_ne!(
+            tracked(&window).without_unused_calibration_steps(),
+            tracked(&retuned).without_unused_calibration_steps()
+        );
+        let comparing = |c: &TrainConfig| TrainConfig {
+            compare_calibrations: true,
+            ..c.clone()
+        };
+        assert_ne!(
+            comparing(&window).without_unused_calibration_steps(),
+            comparing(&retuned).without_unused_calibration_steps(),
+            "a comparison runs every calibration"
+        );
     }
 }

@@ -142,15 +142,36 @@ pub enum CalibrationMode {
         /// Step of ln q per unit of miscoverage, per tuple.
         lr: f64,
     },
+    /// ACI fed the deployable error: q is the set's conformal quantile at `alpha_r`, fixed for a
+    /// whole rollout, and the level steps once after it on that rollout's miscoverage,
+    /// `alpha_{r+1} = alpha_r + eta (alpha - err_r)`. Gibbs & Candes' argument holds with rollouts
+    /// for tuples (the level stays within [-eta, 1 + eta]: an infinite q misses nothing, an
+    /// empty set everything), so over R rollouts, on any stream:
+    /// `|mean err_r - alpha| <= (max(alpha, 1 - alpha) + eta) / (eta R)`.
+    AciPerRollout {
+        /// Step size of the level update, per rollout.
+        eta: f64,
+    },
+    /// Quantile tracking fed the deployable error: q is fixed for a whole rollout and steps
+    /// once after it, `ln q_{r+1} = ln q_r + lr (err_r - alpha)`, from the set's conformal
+    /// quantile. Over R rollouts, on a stream whose log-scores lie in a range of width W, and
+    /// while the clamp [1e-30, 1e30] never binds (`OnlineRecord::clamp_binds` = 0):
+    /// `|mean err_r - alpha| <= (W + lr) / (lr R)`.
+    QuantileTrackingPerRollout {
+        /// Step of ln q per unit of a rollout's miscoverage.
+        lr: f64,
+    },
     /// The window corrected between rollouts, for the deployable protocol: q is the set's
     /// conformal quantile at alpha, recomputed after every rollout, times a factor tracked once
     /// per rollout on that rollout's miscoverage, `ln c_{r+1} = ln c_r + eta (err_r - alpha)`.
     /// q moves only between rollouts, so every tuple meets the q in force when its rollout
     /// began. The set's quantile follows the scale of the scores (the scorecaster of conformal
     /// PID), the factor corrects the bias that the window's exchangeability assumption leaves.
-    /// Guarantee, for any stream on which ln c stays inside its clamp [-ln 1000, ln 1000]: the
-    /// steps telescope, so the mean over R rollouts of err_r is within ln 1000 / (eta R) of
-    /// alpha (the mean over tuples too, a trainer's rollouts being all of one size).
+    /// Guarantee, exactly: while the clamp of ln c to [-ln 1000, ln 1000] never binds
+    /// (`OnlineRecord::clamp_binds` = 0, which the runs log), the steps telescope,
+    /// `ln c_{R+1} = eta sum_r (err_r - alpha)`, so the mean over R rollouts of err_r is within
+    /// ln 1000 / (eta R) of alpha (the mean over tuples too, a trainer's rollouts being all of
+    /// one size). A bind breaks the telescoping, and with it the bound.
     TrackedWindow {
         /// Step of ln c per unit of a rollout's miscoverage.
         eta: f64,
@@ -225,8 +246,8 @@ pub struct RolloutCalibration {
     /// Whether the q this rollout met was calibrated on data. The rollouts before (burn-in,
     /// scored with the initial q = 1) are left out of the run's online record.
     pub calibrated: bool,
-    /// Whether q-hat was recomputed from the set at the end of this rollout (Window, Aci,
-    /// TrackedWindow), or the set refreshed (QuantileTracking, whose q moves by itself).
+    /// Whether q-hat was recomputed from the set at the end of this rollout (Window, the ACIs,
+    /// TrackedWindow), or the set refreshed (the quantile trackings, whose q moves by itself).
     pub q_updated: bool,
 }
 
@@ -252,6 +273,10 @@ pub struct OnlineRecord {
     pub width_median: Option<f64>,
     /// Rollouts counted.
     pub rollouts: u64,
+    /// Steps at which a clamp bound: of the tracked window's factor, or of quantile tracking's
+    /// q. The methods' long-run bounds hold only while it is 0.
+    #[serde(default)]
+    pub clamp_binds: u64,
 }
 
 /// Counts targets that fall inside their intervals. Serves `coverage_eval` (Monte-Carlo returns on
@@ -325,6 +350,9 @@ pub struct Calibrator {
     /// The tracked window's ln c; 0 in the other modes.
     #[serde(default)]
     log_factor: f64,
+    /// Steps whose clamp bound: see [`OnlineRecord::clamp_binds`].
+    #[serde(default)]
+    clamp_binds: u64,
 }
 
 impl Calibrator {
@@ -342,6 +370,7 @@ impl Calibrator {
             rollout_width: Vec::new(),
             alpha_t: cfg.alpha,
             log_factor: 0.0,
+            clamp_binds: 0,
             cfg,
         }
     }
@@ -362,16 +391,18 @@ impl Calibrator {
     }
 
     /// Algorithm 1 lines 5-11 for one PPO rollout (`tuples` in time order, oldest first):
-    /// 1. each tuple is scored against the q in force for it: q-hat (Window, TrackedWindow), the
-    ///    set's quantile at `alpha_t` (Aci) or the tracked q (QuantileTracking), the last two
-    ///    stepping after every tuple once the set holds `n_min` tuples; TrackedWindow steps its
-    ///    factor once on the rollout's miscoverage;
+    /// 1. each tuple is scored against the q in force for it: q-hat (Window, TrackedWindow and
+    ///    the per-rollout methods), the set's quantile at `alpha_t` (Aci) or the tracked q
+    ///    (QuantileTracking), the last two stepping after every tuple once the set holds `n_min`
+    ///    tuples; TrackedWindow steps its factor, AciPerRollout its level and
+    ///    QuantileTrackingPerRollout its q once, on the rollout's miscoverage;
     /// 2. the tuples enter the set (line 8): the newest `n_cal`, or an even spread (Spread);
     /// 3. Window: `finished_episodes` add to the episode counter; once it reaches `n_update` and
     ///    the set holds `n_min` tuples (line 9), q-hat is recomputed at level alpha (line 10) and
     ///    the counter reset. Episodes finished while the set is short keep counting, so the first
     ///    update comes as soon as the set is full enough. The other modes refresh after every
-    ///    rollout: Aci its q-hat at `alpha_t`, TrackedWindow its q-hat as quantile times factor.
+    ///    rollout: the ACIs their q-hat at `alpha_t`, TrackedWindow its q-hat as quantile times
+    ///    factor.
     ///
     /// With `conformal == false` q-hat stays 1.0 and `alpha_t` stays `alpha`; coverage is measured.
     pub fn observe_rollout(
@@ -390,8 +421,11 @@ impl Calibrator {
             _ => self.q_hat,
         };
         // ACI's empty set at the rollout's start, as for every tuple below.
-        let empty_at_start =
-            matches!(self.cfg.mode, CalibrationMode::Aci { .. }) && stepping && self.alpha_t >= 1.0;
+        let levelled = matches!(
+            self.cfg.mode,
+            CalibrationMode::Aci { .. } | CalibrationMode::AciPerRollout { .. }
+        ) && stepping;
+        let empty_at_start = levelled && self.alpha_t >= 1.0;
         let mut covered = 0u64;
         let mut covered_at_start = 0u64;
         let mut infinite = 0u64;
@@ -403,9 +437,7 @@ impl Calibrator {
             };
             // A level alpha_t >= 1 asks for the empty set: a miss even for a score of 0, or
             // alpha_t would keep rising past Gibbs & Candes' range [-eta, 1 + eta].
-            let empty = matches!(self.cfg.mode, CalibrationMode::Aci { .. })
-                && stepping
-                && self.alpha_t >= 1.0;
+            let empty = levelled && self.alpha_t >= 1.0;
             let hit = !empty && is_covered(t, q);
             let err = if hit { 0.0 } else { 1.0 };
             match self.cfg.mode {
@@ -413,10 +445,7 @@ impl Calibrator {
                     self.alpha_t += eta * (self.cfg.alpha - err);
                 }
                 CalibrationMode::QuantileTracking { lr } if stepping => {
-                    // Clamped, so a diverged stream (every score infinite) cannot drive q to
-                    // infinity or to 0, from where no number of steps brings it back.
-                    self.q_hat = (self.q_hat * (lr * (err - self.cfg.alpha)).exp())
-                        .clamp(TRACKED_Q_RANGE.0, TRACKED_Q_RANGE.1);
+                    self.step_tracked_q(lr * (err - self.cfg.alpha));
                 }
                 _ => {}
             }
@@ -430,15 +459,23 @@ impl Calibrator {
         widths.sort_by(f64::total_cmp);
         let median_width = percentile(&widths, 0.5).unwrap_or(f64::NAN);
         let coverage_online = covered as f64 / n;
-        // Not while the set's quantile is infinite (a short set at a small alpha): every tuple
-        // is covered then, and the factor would fall to its clamp before q is first finite.
-        if let CalibrationMode::TrackedWindow { eta } = self.cfg.mode
-            && stepping
-            && !tuples.is_empty()
-            && self.q_hat.is_finite()
-        {
-            self.log_factor = (self.log_factor + eta * (1.0 - coverage_online - self.cfg.alpha))
-                .clamp(-LOG_FACTOR_BOUND, LOG_FACTOR_BOUND);
+        let miss_gap = 1.0 - coverage_online - self.cfg.alpha;
+        if stepping && !tuples.is_empty() {
+            match self.cfg.mode {
+                // Not while the set's quantile is infinite (a short set at a small alpha): every
+                // tuple is covered then, and the factor would fall to its clamp before q is
+                // first finite.
+                CalibrationMode::TrackedWindow { eta } if self.q_hat.is_finite() => {
+                    let raw = self.log_factor + eta * miss_gap;
+                    self.log_factor = raw.clamp(-LOG_FACTOR_BOUND, LOG_FACTOR_BOUND);
+                    self.clamp_binds += u64::from(self.log_factor != raw);
+                }
+                CalibrationMode::AciPerRollout { eta } => self.alpha_t -= eta * miss_gap,
+                CalibrationMode::QuantileTrackingPerRollout { lr } => {
+                    self.step_tracked_q(lr * miss_gap);
+                }
+                _ => {}
+            }
         }
         if counted && !tuples.is_empty() {
             self.online.record_many(covered, tuples.len() as u64);
@@ -464,14 +501,18 @@ impl Calibrator {
                     self.q_hat = quantile_in_place(&mut scores, self.cfg.alpha);
                     self.episodes_since_update = 0;
                 }
-                CalibrationMode::Aci { .. } => {
+                CalibrationMode::Aci { .. } | CalibrationMode::AciPerRollout { .. } => {
                     self.q_hat = quantile_in_place(&mut scores, self.alpha_t);
                 }
-                CalibrationMode::QuantileTracking { .. } if !counted => {
+                CalibrationMode::QuantileTracking { .. }
+                | CalibrationMode::QuantileTrackingPerRollout { .. }
+                    if !counted =>
+                {
                     // Start from the set's own quantile instead of the arbitrary 1.
                     self.q_hat = tracking_start(&mut scores, self.cfg.alpha);
                 }
-                CalibrationMode::QuantileTracking { .. } => {}
+                CalibrationMode::QuantileTracking { .. }
+                | CalibrationMode::QuantileTrackingPerRollout { .. } => {}
                 CalibrationMode::TrackedWindow { .. } => {
                     self.q_hat =
                         quantile_in_place(&mut scores, self.cfg.alpha) * self.log_factor.exp();
@@ -555,6 +596,7 @@ impl Calibrator {
             infinite_share: self.infinite.fraction(),
             width_median: percentile(&widths, 0.5).filter(|w| w.is_finite()),
             rollouts: coverage.len() as u64,
+            clamp_binds: self.clamp_binds,
         }
     }
 
@@ -566,6 +608,15 @@ impl Calibrator {
     /// ACI's level after the latest tuple, or `alpha` in the other modes.
     pub fn alpha_t(&self) -> f64 {
         self.alpha_t
+    }
+
+    /// Quantile tracking's step `ln q += step`, clamped, so a diverged stream (every score
+    /// infinite) cannot drive q to infinity or to 0, from where no number of steps brings it
+    /// back; a step the clamp cut is counted.
+    fn step_tracked_q(&mut self, step: f64) {
+        let raw = self.q_hat * step.exp();
+        self.q_hat = raw.clamp(TRACKED_Q_RANGE.0, TRACKED_Q_RANGE.1);
+        self.clamp_binds += u64::from(self.q_hat != raw);
     }
 
     fn window_scores(&self) -> Vec<f64> {
@@ -1084,6 +1135,11 @@ mod tests {
         // NaN values score infinity: every tuple misses (ln q + 0.9), q grows until the clamp.
         cal.observe_rollout(&[tuple(f32::NAN, 0.0, 1.0); 100], 0);
         assert_eq!(cal.q_hat(), 1e30);
+        let binds = cal.online_record().clamp_binds;
+        assert!(
+            binds > 0 && binds < 100,
+            "the clamp bound at the last steps: {binds}"
+        );
         // Once the stream recovers, q comes back down to the scores (ln q - 0.1 per hit).
         cal.observe_rollout(&[scored(0.5); 1_000], 0);
         assert!((0.1..10.0).contains(&cal.q_hat()), "{}", cal.q_hat());
@@ -1230,5 +1286,40 @@ mod tests {
             "ACI infinite share {:?}",
             aci.infinite_share
         );
+    }
+
+    /// The per-rollout variants, fed the deployable error, on the drifting stream: q moves only
+    /// between rollouts, so what they are scored on is what a deployment sees. The per-rollout
+    /// ACI has Gibbs & Candes' bound with rollouts for tuples, (max(alpha, 1 - alpha) + eta) /
+    /// (eta R); the per-rollout tracking lags a growth of g per rollout of the scores' log by
+    /// about g / lr (0.04 here); the tracked window's telescoping bound holds, its clamp never
+    /// having bound.
+    #[test]
+    fn the_per_rollout_variants_hold_long_run_coverage_as_deployed() {
+        let alpha = 0.1;
+        let (growth, eta, lr) = (0.04, 0.5, 1.0);
+        let stream = drifting_stream(growth, 1_000, 64);
+        let gap = |r: &OnlineRecord| (r.coverage.expect("counted rollouts") - 0.9).abs();
+        let aci = run_online(CalibrationMode::AciPerRollout { eta }, alpha, &stream);
+        let tracking = run_online(
+            CalibrationMode::QuantileTrackingPerRollout { lr },
+            alpha,
+            &stream,
+        );
+        let tracked_window =
+            run_online(CalibrationMode::TrackedWindow { eta: 1.0 }, alpha, &stream);
+        for record in [&aci, &tracking, &tracked_window] {
+            assert_eq!(record.coverage, record.coverage_delayed);
+            assert_eq!(record.clamp_binds, 0);
+        }
+        let bound = (0.9 + eta) / (eta * aci.rollouts as f64);
+        assert!(gap(&aci) <= bound, "ACI off by {} > {bound}", gap(&aci));
+        assert!(
+            gap(&tracking) <= 1.5 * growth / lr,
+            "tracking off by {}",
+            gap(&tracking)
+        );
+        let window = run_online(CalibrationMode::Window, alpha, &stream);
+        assert!(gap(&aci) < gap(&window) && gap(&tracking) < gap(&window));
     }
 }

@@ -195,8 +195,6 @@ fn compared_calibrators(config: &TrainConfig) -> Vec<Calibrator> {
         .collect()
 }
 
-/// Seeds of the evaluation episodes sit far from the training envs' seeds.
-const EVAL_SEED_OFFSET: u64 = 1_000_000;
 /// Window of finished training episodes behind `train_reward`.
 const RECENT_EPISODES: usize = 100;
 
@@ -502,7 +500,7 @@ impl Trainer {
             self.eval_env.as_mut(),
             &EvalProtocol {
                 episodes: self.run.config.eval_episodes,
-                seed_base: self.run.config.seed.wrapping_add(EVAL_SEED_OFFSET),
+                seed_base: self.run.config.eval_seeds.base(self.run.config.seed),
                 intervals: intervals.as_ref(),
             },
             self.learner.infer_device(),

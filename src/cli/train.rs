@@ -40,7 +40,8 @@ pub(super) struct TrainArgs {
     /// Calibration window size N_cal.
     #[arg(long)]
     n_cal: Option<usize>,
-    /// How q-hat follows the stream: window (the paper), aci or quantile_tracking.
+    /// How q-hat follows the stream: window (the paper), aci, quantile_tracking, tracked_window,
+    /// aci_per_rollout or quantile_tracking_per_rollout.
     #[arg(long, value_parser = serde_name::<Calibration>)]
     calibration: Option<Calibration>,
     /// The calibration set: fifo (the paper's newest N_cal tuples) or spread (over the rollout).

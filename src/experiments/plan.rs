@@ -27,6 +27,9 @@ pub enum Experiment {
     /// Not in the paper: every calibration method and set scored online on the same training
     /// streams, all five envs, at three alphas.
     Calibration,
+    /// Not in the paper: the step sizes of the online calibrations, chosen on seeds no other
+    /// experiment evaluates (100 and 101), every env at alpha = 0.1.
+    CalibrationTuning,
     /// Not in the paper: the certified calibration of every run's final checkpoint (PPO and
     /// CP-PPO, all five envs), its test coverage at several alphas and its width against the
     /// constant-width interval of the same checkpoint.
@@ -39,6 +42,7 @@ pub const EXPERIMENTS: &[Experiment] = &[
     Experiment::Alpha,
     Experiment::Ncal,
     Experiment::Overhead,
+    Experiment::CalibrationTuning,
     Experiment::Calibration,
     Experiment::Certified,
 ];
@@ -53,6 +57,7 @@ impl Experiment {
             Experiment::Ncal => "ncal",
             Experiment::Overhead => "overhead",
             Experiment::Calibration => "calibration",
+            Experiment::CalibrationTuning => "calibration_tuning",
             Experiment::Certified => "certified",
         }
     }
@@ -73,6 +78,7 @@ impl Experiment {
             Experiment::Ncal => include_str!("../../specs/ncal.json"),
             Experiment::Overhead => include_str!("../../specs/overhead.json"),
             Experiment::Calibration => include_str!("../../specs/calibration.json"),
+            Experiment::CalibrationTuning => include_str!("../../specs/calibration_tuning.json"),
             Experiment::Certified => include_str!("../../specs/certified.json"),
         };
         serde_json::from_str(text).expect("the committed specs parse (a test reads them all)")
@@ -84,7 +90,8 @@ impl Experiment {
             Experiment::Table3
             | Experiment::Overhead
             | Experiment::Certified
-            | Experiment::Calibration => &PRESET_ENVS,
+            | Experiment::Calibration
+            | Experiment::CalibrationTuning => &PRESET_ENVS,
             Experiment::Table4 | Experiment::Alpha | Experiment::Ncal => &["Pendulum-v1"],
         }
     }
@@ -191,7 +198,7 @@ pub struct RunSpec {
     pub certify: bool,
 }
 
-/// The runs of `experiment` with seeds 0..seeds, seed-major (every configuration of seed 0
+/// The runs of `experiment` on its first `seeds` seeds, seed-major (every configuration of seed 0
 /// first), so an interrupted experiment leaves balanced groups and the overhead's PPO and
 /// CP-PPO runs of a pair sit next to each other. `total_steps` overrides every preset.
 pub fn plan(
@@ -209,11 +216,11 @@ pub fn plan(
         planned.push((spec.base.env.clone().unwrap_or_default(), configs));
     }
     let mut runs = Vec::new();
-    for seed in 0..seeds {
+    for slot in 0..seeds {
         for (env, configs) in &planned {
             for config in configs {
                 let variant = config.variant.as_ref().map_or("base", |v| &v.name);
-                let (seed, body) = &config.jobs[seed];
+                let (seed, body) = &config.jobs[slot];
                 runs.push(RunSpec {
                     id: format!("{env}.{variant}.s{seed}"),
                     variant: variant.to_string(),
@@ -226,12 +233,14 @@ pub fn plan(
     Ok(runs)
 }
 
-/// The experiment's specs on seeds 0..seeds, with `total_steps` over every run when given:
-/// what `cp-ppo reproduce --spec` prints for `POST /sweeps`.
+/// The experiment's specs on their first `seeds` seeds (more continue after the last: the
+/// specs' seeds are consecutive), with `total_steps` over every run when given: what
+/// `cp-ppo reproduce --spec` prints for `POST /sweeps`.
 pub fn sized(experiment: Experiment, seeds: usize, total_steps: Option<u64>) -> Vec<SweepSpec> {
     let mut specs = experiment.specs();
     for spec in &mut specs {
-        spec.seeds = (0..seeds as u64).collect();
+        let first = spec.seeds.first().copied().unwrap_or(0);
+        spec.seeds = (first..first + seeds as u64).collect();
         if total_steps.is_some() {
             spec.base.total_steps = total_steps;
         }
@@ -390,5 +399,24 @@ mod tests {
         }
         let err = "table9".parse::<Experiment>().unwrap_err();
         assert!(err.contains("table3") && err.contains("overhead"), "{err}");
+    }
+
+    /// The step sizes are chosen on seeds whose runs no other experiment reports.
+    #[test]
+    fn the_tuning_seeds_are_evaluated_nowhere_else() {
+        let tuning = Experiment::CalibrationTuning.specs()[0].seeds.clone();
+        for experiment in EXPERIMENTS {
+            if *experiment == Experiment::CalibrationTuning {
+                continue;
+            }
+            for spec in experiment.specs() {
+                assert!(
+                    spec.seeds.iter().all(|s| !tuning.contains(s)),
+                    "{experiment} shares a seed with the tuning"
+                );
+            }
+        }
+        let runs = plan(Experiment::CalibrationTuning, 2, None).unwrap();
+        assert!(runs.iter().all(|r| tuning.contains(&r.config.seed)));
     }
 }

@@ -18,7 +18,7 @@ use plotters::style::FontStyle;
 use super::aggregate::{Stats, band, stats};
 use super::records::{CurvePoint, RunRecord};
 use super::{Experiment, ExperimentError, Results};
-use crate::agent::conformal::OnlineRecord;
+use crate::agent::conformal::{CalibrationSet, OnlineRecord};
 
 /// The family every text style below names.
 const FONT: &str = "sans-serif";
@@ -107,7 +107,7 @@ pub fn draw(results: &Results) -> Result<Vec<PathBuf>, ExperimentError> {
         )],
         Experiment::Alpha => vec![("coverage_vs_alpha.png", 2, alpha_panels(results))],
         Experiment::Ncal => vec![("ncal_sensitivity.png", 2, ncal_panels(results))],
-        Experiment::Overhead => Vec::new(),
+        Experiment::Overhead | Experiment::CalibrationTuning => Vec::new(),
         Experiment::Calibration => {
             let envs = available_envs(results);
             vec![
@@ -277,8 +277,9 @@ enum MethodView {
     Rollouts,
 }
 
-/// Per environment, every calibration method and set against its target (the diagonal), read
-/// from the runs' side-by-side `calibrations`.
+/// Per environment, every calibration method on the spread set (the one the runs train with;
+/// twelve lines would not read, the FIFO set's are in `summary.md`) against its target (the
+/// diagonal), read from the runs' side-by-side `calibrations`.
 fn method_panels(results: &Results, envs: &[&str], view: MethodView) -> Vec<Panel> {
     let alphas = super::plan::CALIBRATION_ALPHAS;
     let (lo, hi) = (1.0 - alphas.iter().cloned().fold(0.0, f64::max), 1.0);
@@ -287,6 +288,7 @@ fn method_panels(results: &Results, envs: &[&str], view: MethodView) -> Vec<Pane
             let groups: Vec<_> = results.groups.iter().filter(|g| g.env == *env).collect();
             let mut series: Vec<Series> = super::summary::calibration::methods()
                 .into_iter()
+                .filter(|(_, set)| *set == CalibrationSet::Spread)
                 .enumerate()
                 .map(|(i, method)| Series {
                     label: super::summary::calibration::method_name(method),
@@ -320,11 +322,11 @@ fn method_panels(results: &Results, envs: &[&str], view: MethodView) -> Vec<Pane
             series.push(reference("coverage = target", [(lo, lo), (hi, hi)]));
             let (title, y_label) = match view {
                 MethodView::Coverage => (
-                    "deployable online coverage",
+                    "deployable online coverage, spread set",
                     "coverage (mean ± std over seeds)",
                 ),
                 MethodView::Rollouts => (
-                    "per-rollout coverage (sequential)",
+                    "per-rollout coverage (sequential), spread set",
                     "median, interquartile band (mean over seeds)",
                 ),
             };

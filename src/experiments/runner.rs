@@ -39,7 +39,9 @@ fn run_steps(config: &TrainConfig) -> u64 {
 
 /// Whether a finished run with `recorded` is the run `spec` asks for: the same config, where
 /// the certification's episode counts and policies matter only to a run that certifies (the
-/// presets' counts changed after Table 3's runs, which certify nothing).
+/// presets' counts changed after Table 3's runs, which certify nothing), and a calibration's
+/// step size only to a run that calibrates with it or compares it (so a tuned default does not
+/// orphan the runs of the other calibrations).
 fn same_run(recorded: &TrainConfig, spec: &RunSpec) -> bool {
     let training = |c: &TrainConfig| TrainConfig {
         certify_episodes: 0,
@@ -47,10 +49,11 @@ fn same_run(recorded: &TrainConfig, spec: &RunSpec) -> bool {
         certify_greedy: false,
         ..c.clone()
     };
+    let used = |c: TrainConfig| c.without_unused_calibration_steps();
     if spec.certify {
-        *recorded == spec.config
+        used(recorded.clone()) == used(spec.config.clone())
     } else {
-        training(recorded) == training(&spec.config)
+        used(training(recorded)) == used(training(&spec.config))
     }
 }
 

@@ -658,7 +658,7 @@ export interface components {
          * @description How q-hat follows the stream during training (agent::conformal has each one's guarantee).
          * @enum {string}
          */
-        Calibration: "window" | "aci" | "quantile_tracking" | "tracked_window";
+        Calibration: "window" | "aci" | "quantile_tracking" | "tracked_window" | "aci_per_rollout" | "quantile_tracking_per_rollout";
         /**
          * @description Which calibration built the intervals of a response.
          * @enum {string}
@@ -1016,6 +1016,18 @@ export interface components {
              */
             tracked_window_eta?: number | null;
             /**
+             * Format: double
+             * @description The per-rollout ACI's step of the level per rollout; used only with
+             *     `calibration = "aci_per_rollout"`.
+             */
+            aci_rollout_eta?: number | null;
+            /**
+             * Format: double
+             * @description The per-rollout quantile tracking's step of ln q per unit of a rollout's miscoverage; used
+             *     only with `calibration = "quantile_tracking_per_rollout"`.
+             */
+            tracking_rollout_lr?: number | null;
+            /**
              * @description Also score every other calibration (method and set) on this run's stream, reported side by
              *     side in the summary's `calibrations`. The training is the same: the others only watch.
              */
@@ -1028,6 +1040,7 @@ export interface components {
             /** @description Number of evaluations over the run: one every floor(total_steps / n_evaluations) steps. */
             n_evaluations?: number | null;
             eval_episodes?: number | null;
+            eval_seeds?: components["schemas"]["EvalSeeds"] | null;
             backend?: components["schemas"]["BackendKind"] | null;
             /**
              * @description Calibration episodes M_cal run with the frozen final checkpoint before a service job
@@ -1184,6 +1197,11 @@ export interface components {
          * @enum {string}
          */
         EpisodeResume: "exact" | "fresh";
+        /**
+         * @description The env seeds of a run's evaluation episodes.
+         * @enum {string}
+         */
+        EvalSeeds: "shared" | "disjoint";
         /** @description One configuration against the baseline, among several compared at once. */
         FamilyComparison: components["schemas"]["Comparison"] & {
             /** @description The configuration compared with the baseline. */
@@ -1650,6 +1668,12 @@ export interface components {
              * @description Rollouts counted.
              */
             rollouts: number;
+            /**
+             * Format: int64
+             * @description Steps at which a clamp bound: of the tracked window's factor, or of quantile tracking's
+             *     q. The methods' long-run bounds hold only while it is 0.
+             */
+            clamp_binds?: number;
         };
         /** @description How a parameter varies. */
         Parameter: {
@@ -2109,6 +2133,18 @@ export interface components {
              */
             tracked_window_eta?: number;
             /**
+             * Format: double
+             * @description The per-rollout ACI's step of the level per rollout; used only with
+             *     `calibration = "aci_per_rollout"`.
+             */
+            aci_rollout_eta?: number;
+            /**
+             * Format: double
+             * @description The per-rollout quantile tracking's step of ln q per unit of a rollout's miscoverage; used
+             *     only with `calibration = "quantile_tracking_per_rollout"`.
+             */
+            tracking_rollout_lr?: number;
+            /**
              * @description Also score every other calibration (method and set) on this run's stream, reported side by
              *     side in the summary's `calibrations`. The training is the same: the others only watch.
              */
@@ -2121,6 +2157,11 @@ export interface components {
             /** @description Number of evaluations over the run: one every floor(total_steps / n_evaluations) steps. */
             n_evaluations: number;
             eval_episodes: number;
+            /**
+             * @description Which env seeds the evaluation episodes reset with. A config stored before it existed
+             *     reads as `shared`, the protocol its run was evaluated with.
+             */
+            eval_seeds?: components["schemas"]["EvalSeeds"];
             backend: components["schemas"]["BackendKind"];
             /**
              * @description Calibration episodes M_cal run with the frozen final checkpoint before a service job

@@ -1,7 +1,7 @@
 //! The calibration comparison: every method and set, online on the same training streams.
 
 use super::{markdown, reward, serde_name};
-use crate::agent::config::{Calibration, PRESET_ENVS};
+use crate::agent::config::{Algorithm, Calibration, PRESET_ENVS, TrainConfig};
 use crate::agent::conformal::{CalibrationSet, OnlineRecord};
 use crate::agent::trainer::CalibrationReport;
 use crate::experiments::aggregate::{Stats, format_stats, stats};
@@ -147,6 +147,10 @@ pub(super) fn calibration(results: &Results) -> String {
             format!("{:.1}", 100.0 * worst_run(|o| o.coverage_delayed)),
             format!("{:.1}", 100.0 * worst_run(|o| o.coverage)),
             format!("{:.2}", 100.0 * worst_infinite),
+            runs.iter()
+                .filter(|(r, _)| r.online.clamp_binds > 0)
+                .count()
+                .to_string(),
         ]);
         for (g, c) in cells.iter().zip(&records) {
             detail_rows.push(vec![
@@ -165,6 +169,11 @@ pub(super) fn calibration(results: &Results) -> String {
                     .map_or("-".into(), |i| format!("{:.2}", 100.0 * i.mean)),
                 c.median_width(),
                 c.mean(|o| Some(o.rollouts as f64), 0),
+                c.reports
+                    .iter()
+                    .map(|r| r.online.clamp_binds)
+                    .sum::<u64>()
+                    .to_string(),
                 format!(
                     "{}/{}",
                     c.reports.iter().filter(|r| meets_goal(r, c.target)).count(),
@@ -199,10 +208,15 @@ pub(super) fn calibration(results: &Results) -> String {
          lambda-return is known only at its rollout's end. The per-tuple methods (aci, \
          quantile_tracking) also have a sequential coverage, each tuple against the q that the \
          targets before it left; those targets overlap its own, so it meets 1 - alpha by \
-         construction (agent::conformal::CalibrationMode) and is shown, not ranked.\n\n{}\n\
+         construction (agent::conformal::CalibrationMode) and is shown, not ranked. Their \
+         per-rollout variants (aci_per_rollout, quantile_tracking_per_rollout) step once per \
+         rollout on its deployable miscoverage, as the tracked window does. Step sizes: chosen \
+         on seeds 100-101 (`cp-ppo reproduce calibration_tuning`). Clamp binds: steps at which \
+         the clamp of the tracked window's factor or of quantile tracking's q bound; a \
+         method's long-run bound holds only in a run without any.\n\n{}\n\
          ## Every cell\n\nThe per-rollout median and IQR, and the infinite share, are of the \
-         sequential intervals (the same as the deployable ones for the window and the tracked \
-         window).\n\n{}\n## The training runs\n\n{}",
+         sequential intervals (the same as the deployable ones for the methods that move only \
+         between rollouts).\n\n{}\n## The training runs\n\n{}",
         100.0 * COVERAGE_GOAL,
         100.0 * INFINITE_GOAL,
         markdown(
@@ -214,6 +228,7 @@ pub(super) fn calibration(results: &Results) -> String {
                 "worst run's gap (points)",
                 "worst run's sequential gap (points)",
                 "worst cell's infinite share (%)",
+                "runs whose clamp bound",
             ],
             &goal_rows
         ),
@@ -229,11 +244,159 @@ pub(super) fn calibration(results: &Results) -> String {
                 "infinite (%)",
                 "median width",
                 "rollouts counted",
+                "clamp binds",
                 "seeds meeting the goal",
             ],
             &detail_rows
         ),
         markdown(&["env", "alpha", "Reward", "seeds"], &rewards),
+    )
+}
+
+/// How one step size of one method did over the tuning runs, both sets pooled.
+struct Candidate<'a> {
+    step: f64,
+    /// Each run's report of the method on each set, with the run's target.
+    runs: Vec<(&'a CalibrationReport, f64)>,
+}
+
+impl Candidate<'_> {
+    fn gaps(&self) -> impl Iterator<Item = f64> + '_ {
+        self.runs.iter().map(|(r, target)| {
+            r.online
+                .coverage_delayed
+                .map_or(f64::INFINITY, |c| (c - target).abs())
+        })
+    }
+
+    fn mean_gap(&self) -> f64 {
+        self.gaps().sum::<f64>() / self.runs.len().max(1) as f64
+    }
+
+    fn infinite_share(&self) -> f64 {
+        let shares = self
+            .runs
+            .iter()
+            .map(|(r, _)| r.online.infinite_share.unwrap_or(1.0));
+        shares.sum::<f64>() / self.runs.len().max(1) as f64
+    }
+}
+
+/// The step of each method with the smallest mean gap among those meeting the infinite-share
+/// goal (among all when none does): the index into `candidates`.
+fn chosen(candidates: &[Candidate]) -> Option<usize> {
+    let acceptable: Vec<usize> = (0..candidates.len())
+        .filter(|&i| candidates[i].infinite_share() <= INFINITE_GOAL)
+        .collect();
+    let pool = if acceptable.is_empty() {
+        (0..candidates.len()).collect()
+    } else {
+        acceptable
+    };
+    pool.into_iter().min_by(|&a, &b| {
+        candidates[a]
+            .mean_gap()
+            .total_cmp(&candidates[b].mean_gap())
+    })
+}
+
+/// The tuning of the step sizes: each method at each step tried, on every env and seed and
+/// both sets, and the step chosen beside the config's default.
+pub(super) fn tuning(results: &Results) -> String {
+    let defaults = TrainConfig::preset(PRESET_ENVS[0], Algorithm::CpPpo)
+        .expect("every preset env has a preset");
+    let mut rows = Vec::new();
+    let mut choices = Vec::new();
+    for calibration in Calibration::ALL {
+        let Some(default) = defaults.calibration_step(calibration) else {
+            continue;
+        };
+        let candidates: Vec<Candidate> = results
+            .experiment
+            .variants()
+            .iter()
+            .filter_map(|variant| {
+                let records: Vec<&RunRecord> = results
+                    .groups
+                    .iter()
+                    .filter(|g| g.variant.key == variant.key)
+                    .flat_map(|g| &g.records)
+                    .collect();
+                let step = records.first()?.config.calibration_step(calibration)?;
+                let runs = records
+                    .iter()
+                    .flat_map(|r| {
+                        let target = 1.0 - r.config.alpha;
+                        r.result
+                            .calibrations
+                            .iter()
+                            .filter(|c| c.calibration == calibration)
+                            .map(move |c| (c, target))
+                    })
+                    .collect();
+                Some(Candidate { step, runs })
+            })
+            .collect();
+        let best = chosen(&candidates);
+        for (i, c) in candidates.iter().enumerate() {
+            let mut widths: Vec<f64> = c
+                .runs
+                .iter()
+                .map(|(r, _)| r.online.width_median.unwrap_or(f64::INFINITY))
+                .collect();
+            widths.sort_by(f64::total_cmp);
+            rows.push(vec![
+                serde_name(&calibration),
+                format!("{}", c.step),
+                c.runs.len().to_string(),
+                format!("{:.2}", 100.0 * c.mean_gap()),
+                format!("{:.2}", 100.0 * c.gaps().fold(0.0, f64::max)),
+                format!("{:.2}", 100.0 * c.infinite_share()),
+                crate::agent::conformal::percentile(&widths, 0.5)
+                    .map_or("-".into(), |w| format!("{w:.3}")),
+                c.runs
+                    .iter()
+                    .map(|(r, _)| r.online.clamp_binds)
+                    .sum::<u64>()
+                    .to_string(),
+                if best == Some(i) { "chosen" } else { "" }.into(),
+            ]);
+        }
+        choices.push(vec![
+            serde_name(&calibration),
+            best.map_or("-".into(), |i| format!("{}", candidates[i].step)),
+            format!("{default}"),
+        ]);
+    }
+    format!(
+        "Each run trains with the window (so every step size is scored on the same stream) and \
+         scores every method and set on it (`compare_calibrations`); a variant sets every \
+         method's step at once. Gap: |deployable coverage - target| of each run and set, in \
+         points, its mean over the {} runs x 2 sets of a row and their worst. Chosen: the \
+         smallest mean gap among the steps with at most {:.0}% infinite intervals.\n\n{}\n\
+         ## The steps chosen and the defaults\n\n{}",
+        results
+            .groups
+            .iter()
+            .map(|g| g.records.len())
+            .sum::<usize>()
+            / results.experiment.variants().len().max(1),
+        100.0 * INFINITE_GOAL,
+        markdown(
+            &[
+                "method",
+                "step",
+                "runs x sets",
+                "mean gap (points)",
+                "worst gap (points)",
+                "infinite (%)",
+                "median width",
+                "clamp binds",
+                "",
+            ],
+            &rows
+        ),
+        markdown(&["method", "chosen step", "config default"], &choices),
     )
 }
 
@@ -262,5 +425,39 @@ mod tests {
             !meets_goal(&report(0.90, 0.90, 0.02), 0.9),
             "too many infinite intervals"
         );
+    }
+
+    #[test]
+    fn the_chosen_step_has_the_smallest_gap_with_few_infinite_intervals() {
+        let report = |delayed: f64, infinite: f64| CalibrationReport {
+            calibration: Calibration::Aci,
+            calibration_set: CalibrationSet::Fifo,
+            online: OnlineRecord {
+                coverage_delayed: Some(delayed),
+                infinite_share: Some(infinite),
+                ..OnlineRecord::default()
+            },
+        };
+        let (loose, tight, infinite) = (report(0.85, 0.0), report(0.89, 0.0), report(0.90, 0.2));
+        let candidate = |step, r| Candidate {
+            step,
+            runs: vec![(r, 0.9)],
+        };
+        let candidates = [
+            candidate(0.1, &loose),
+            candidate(0.2, &tight),
+            candidate(0.3, &infinite),
+        ];
+        assert_eq!(
+            chosen(&candidates),
+            Some(1),
+            "the exact one has infinite intervals"
+        );
+        assert_eq!(
+            chosen(&candidates[2..]),
+            Some(0),
+            "none meets the goal: the smallest gap"
+        );
+        assert_eq!(chosen(&[]), None);
     }
 }

@@ -46,6 +46,10 @@ pub fn render(results: &Results) -> Result<String, ExperimentError> {
             "Calibration: every method and set, online on the same training streams",
             calibration::calibration(results),
         ),
+        Experiment::CalibrationTuning => (
+            "Calibration step sizes, chosen on seeds no other experiment evaluates",
+            calibration::tuning(results),
+        ),
         Experiment::Certified => (
             "Certified calibration of the final checkpoint",
             certified::certified(results),

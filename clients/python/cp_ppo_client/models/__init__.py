@@ -34,6 +34,7 @@ from .env_info_observation_space import EnvInfoObservationSpace
 from .env_info_options import EnvInfoOptions
 from .env_kind import EnvKind
 from .episode_resume import EpisodeResume
+from .eval_seeds import EvalSeeds
 from .family_comparison import FamilyComparison
 from .feature_coverage import FeatureCoverage
 from .feedback_answer import FeedbackAnswer
@@ -144,6 +145,7 @@ __all__ = (
     "EnvInfoOptions",
     "EnvKind",
     "EpisodeResume",
+    "EvalSeeds",
     "FamilyComparison",
     "FeatureCoverage",
     "FeedbackAnswer",

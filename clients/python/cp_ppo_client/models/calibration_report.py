@@ -35,6 +35,9 @@ class CalibrationReport:
         infinite_share (float | None | Unset): Share of their intervals that were infinite.
         width_median (float | None | Unset): Median over rollouts of each rollout's median width; None when it is
             infinite.
+        clamp_binds (int | Unset): Steps at which a clamp bound: of the tracked window's factor, or of quantile
+            tracking's
+            q. The methods' long-run bounds hold only while it is 0.
     """
 
     rollouts: int
@@ -47,6 +50,7 @@ class CalibrationReport:
     coverage_q75: float | None | Unset = UNSET
     infinite_share: float | None | Unset = UNSET
     width_median: float | None | Unset = UNSET
+    clamp_binds: int | Unset = UNSET
     additional_properties: dict[str, Any] = _attrs_field(init=False, factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -98,6 +102,8 @@ class CalibrationReport:
         else:
             width_median = self.width_median
 
+        clamp_binds = self.clamp_binds
+
         field_dict: dict[str, Any] = {}
         field_dict.update(self.additional_properties)
         field_dict.update(
@@ -121,6 +127,8 @@ class CalibrationReport:
             field_dict["infinite_share"] = infinite_share
         if width_median is not UNSET:
             field_dict["width_median"] = width_median
+        if clamp_binds is not UNSET:
+            field_dict["clamp_binds"] = clamp_binds
 
         return field_dict
 
@@ -196,6 +204,8 @@ class CalibrationReport:
 
         width_median = _parse_width_median(d.pop("width_median", UNSET))
 
+        clamp_binds = d.pop("clamp_binds", UNSET)
+
         calibration_report = cls(
             rollouts=rollouts,
             calibration=calibration,
@@ -207,6 +217,7 @@ class CalibrationReport:
             coverage_q75=coverage_q75,
             infinite_share=infinite_share,
             width_median=width_median,
+            clamp_binds=clamp_binds,
         )
 
         calibration_report.additional_properties = d

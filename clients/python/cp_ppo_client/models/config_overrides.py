@@ -9,6 +9,7 @@ from ..models.algorithm import Algorithm
 from ..models.backend_kind import BackendKind
 from ..models.calibration import Calibration
 from ..models.calibration_set import CalibrationSet
+from ..models.eval_seeds import EvalSeeds
 from ..types import UNSET, Unset
 
 if TYPE_CHECKING:
@@ -59,6 +60,11 @@ class ConfigOverrides:
             tracked_window_eta (float | None | Unset): The tracked window's step of ln c per unit of a rollout's
                 miscoverage; used only with
                 `calibration = "tracked_window"`.
+            aci_rollout_eta (float | None | Unset): The per-rollout ACI's step of the level per rollout; used only with
+                `calibration = "aci_per_rollout"`.
+            tracking_rollout_lr (float | None | Unset): The per-rollout quantile tracking's step of ln q per unit of a
+                rollout's miscoverage; used
+                only with `calibration = "quantile_tracking_per_rollout"`.
             compare_calibrations (bool | None | Unset): Also score every other calibration (method and set) on this run's
                 stream, reported side by
                 side in the summary's `calibrations`. The training is the same: the others only watch.
@@ -70,6 +76,7 @@ class ConfigOverrides:
             n_evaluations (int | None | Unset): Number of evaluations over the run: one every floor(total_steps /
                 n_evaluations) steps.
             eval_episodes (int | None | Unset):
+            eval_seeds (EvalSeeds | None | Unset):
             backend (BackendKind | None | Unset):
             certify_episodes (int | None | Unset): Calibration episodes M_cal run with the frozen final checkpoint before a
                 service job
@@ -115,6 +122,8 @@ class ConfigOverrides:
     aci_eta: float | None | Unset = UNSET
     tracking_lr: float | None | Unset = UNSET
     tracked_window_eta: float | None | Unset = UNSET
+    aci_rollout_eta: float | None | Unset = UNSET
+    tracking_rollout_lr: float | None | Unset = UNSET
     compare_calibrations: bool | None | Unset = UNSET
     uncertainty_head: bool | None | Unset = UNSET
     conformal: bool | None | Unset = UNSET
@@ -122,6 +131,7 @@ class ConfigOverrides:
     detach_uncertainty: bool | None | Unset = UNSET
     n_evaluations: int | None | Unset = UNSET
     eval_episodes: int | None | Unset = UNSET
+    eval_seeds: EvalSeeds | None | Unset = UNSET
     backend: BackendKind | None | Unset = UNSET
     certify_episodes: int | None | Unset = UNSET
     certify_test_episodes: int | None | Unset = UNSET
@@ -308,6 +318,18 @@ class ConfigOverrides:
         else:
             tracked_window_eta = self.tracked_window_eta
 
+        aci_rollout_eta: float | None | Unset
+        if isinstance(self.aci_rollout_eta, Unset):
+            aci_rollout_eta = UNSET
+        else:
+            aci_rollout_eta = self.aci_rollout_eta
+
+        tracking_rollout_lr: float | None | Unset
+        if isinstance(self.tracking_rollout_lr, Unset):
+            tracking_rollout_lr = UNSET
+        else:
+            tracking_rollout_lr = self.tracking_rollout_lr
+
         compare_calibrations: bool | None | Unset
         if isinstance(self.compare_calibrations, Unset):
             compare_calibrations = UNSET
@@ -349,6 +371,14 @@ class ConfigOverrides:
             eval_episodes = UNSET
         else:
             eval_episodes = self.eval_episodes
+
+        eval_seeds: None | str | Unset
+        if isinstance(self.eval_seeds, Unset):
+            eval_seeds = UNSET
+        elif isinstance(self.eval_seeds, EvalSeeds):
+            eval_seeds = self.eval_seeds.value
+        else:
+            eval_seeds = self.eval_seeds
 
         backend: None | str | Unset
         if isinstance(self.backend, Unset):
@@ -435,6 +465,10 @@ class ConfigOverrides:
             field_dict["tracking_lr"] = tracking_lr
         if tracked_window_eta is not UNSET:
             field_dict["tracked_window_eta"] = tracked_window_eta
+        if aci_rollout_eta is not UNSET:
+            field_dict["aci_rollout_eta"] = aci_rollout_eta
+        if tracking_rollout_lr is not UNSET:
+            field_dict["tracking_rollout_lr"] = tracking_rollout_lr
         if compare_calibrations is not UNSET:
             field_dict["compare_calibrations"] = compare_calibrations
         if uncertainty_head is not UNSET:
@@ -449,6 +483,8 @@ class ConfigOverrides:
             field_dict["n_evaluations"] = n_evaluations
         if eval_episodes is not UNSET:
             field_dict["eval_episodes"] = eval_episodes
+        if eval_seeds is not UNSET:
+            field_dict["eval_seeds"] = eval_seeds
         if backend is not UNSET:
             field_dict["backend"] = backend
         if certify_episodes is not UNSET:
@@ -758,6 +794,26 @@ class ConfigOverrides:
             d.pop("tracked_window_eta", UNSET)
         )
 
+        def _parse_aci_rollout_eta(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        aci_rollout_eta = _parse_aci_rollout_eta(d.pop("aci_rollout_eta", UNSET))
+
+        def _parse_tracking_rollout_lr(data: object) -> float | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(float | None | Unset, data)
+
+        tracking_rollout_lr = _parse_tracking_rollout_lr(
+            d.pop("tracking_rollout_lr", UNSET)
+        )
+
         def _parse_compare_calibrations(data: object) -> bool | None | Unset:
             if data is None:
                 return data
@@ -824,6 +880,23 @@ class ConfigOverrides:
             return cast(int | None | Unset, data)
 
         eval_episodes = _parse_eval_episodes(d.pop("eval_episodes", UNSET))
+
+        def _parse_eval_seeds(data: object) -> EvalSeeds | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            try:
+                if not isinstance(data, str):
+                    raise TypeError()
+                eval_seeds_type_0 = EvalSeeds(data)
+
+                return eval_seeds_type_0
+            except (TypeError, ValueError, AttributeError, KeyError):
+                pass
+            return cast(EvalSeeds | None | Unset, data)
+
+        eval_seeds = _parse_eval_seeds(d.pop("eval_seeds", UNSET))
 
         def _parse_backend(data: object) -> BackendKind | None | Unset:
             if data is None:
@@ -900,6 +973,8 @@ class ConfigOverrides:
             aci_eta=aci_eta,
             tracking_lr=tracking_lr,
             tracked_window_eta=tracked_window_eta,
+            aci_rollout_eta=aci_rollout_eta,
+            tracking_rollout_lr=tracking_rollout_lr,
             compare_calibrations=compare_calibrations,
             uncertainty_head=uncertainty_head,
             conformal=conformal,
@@ -907,6 +982,7 @@ class ConfigOverrides:
             detach_uncertainty=detach_uncertainty,
             n_evaluations=n_evaluations,
             eval_episodes=eval_episodes,
+            eval_seeds=eval_seeds,
             backend=backend,
             certify_episodes=certify_episodes,
             certify_test_episodes=certify_test_episodes,

@@ -9,6 +9,7 @@ from ..models.algorithm import Algorithm
 from ..models.backend_kind import BackendKind
 from ..models.calibration import Calibration
 from ..models.calibration_set import CalibrationSet
+from ..models.eval_seeds import EvalSeeds
 from ..types import UNSET, Unset
 
 if TYPE_CHECKING:
@@ -64,11 +65,17 @@ class TrainConfig:
         tracked_window_eta (float | Unset): The tracked window's step of ln c per unit of a rollout's miscoverage; used
             only with
             `calibration = "tracked_window"`.
+        aci_rollout_eta (float | Unset): The per-rollout ACI's step of the level per rollout; used only with
+            `calibration = "aci_per_rollout"`.
+        tracking_rollout_lr (float | Unset): The per-rollout quantile tracking's step of ln q per unit of a rollout's
+            miscoverage; used
+            only with `calibration = "quantile_tracking_per_rollout"`.
         compare_calibrations (bool | Unset): Also score every other calibration (method and set) on this run's stream,
             reported side by
             side in the summary's `calibrations`. The training is the same: the others only watch.
         detach_uncertainty (bool | Unset): The uncertainty head reads the critic's features detached: L_UNC trains the
             head only.
+        eval_seeds (EvalSeeds | Unset): The env seeds of a run's evaluation episodes.
         certify_episodes (int | Unset): Calibration episodes M_cal run with the frozen final checkpoint before a service
             job
             succeeds; 0 skips the certification (then `/predict` serves the training window's q-hat).
@@ -119,8 +126,11 @@ class TrainConfig:
     calibration_set: CalibrationSet | Unset = UNSET
     tracking_lr: float | Unset = UNSET
     tracked_window_eta: float | Unset = UNSET
+    aci_rollout_eta: float | Unset = UNSET
+    tracking_rollout_lr: float | Unset = UNSET
     compare_calibrations: bool | Unset = UNSET
     detach_uncertainty: bool | Unset = UNSET
+    eval_seeds: EvalSeeds | Unset = UNSET
     certify_episodes: int | Unset = UNSET
     certify_test_episodes: int | Unset = UNSET
     certify_greedy: bool | Unset = UNSET
@@ -198,9 +208,17 @@ class TrainConfig:
 
         tracked_window_eta = self.tracked_window_eta
 
+        aci_rollout_eta = self.aci_rollout_eta
+
+        tracking_rollout_lr = self.tracking_rollout_lr
+
         compare_calibrations = self.compare_calibrations
 
         detach_uncertainty = self.detach_uncertainty
+
+        eval_seeds: str | Unset = UNSET
+        if not isinstance(self.eval_seeds, Unset):
+            eval_seeds = self.eval_seeds.value
 
         certify_episodes = self.certify_episodes
 
@@ -252,10 +270,16 @@ class TrainConfig:
             field_dict["tracking_lr"] = tracking_lr
         if tracked_window_eta is not UNSET:
             field_dict["tracked_window_eta"] = tracked_window_eta
+        if aci_rollout_eta is not UNSET:
+            field_dict["aci_rollout_eta"] = aci_rollout_eta
+        if tracking_rollout_lr is not UNSET:
+            field_dict["tracking_rollout_lr"] = tracking_rollout_lr
         if compare_calibrations is not UNSET:
             field_dict["compare_calibrations"] = compare_calibrations
         if detach_uncertainty is not UNSET:
             field_dict["detach_uncertainty"] = detach_uncertainty
+        if eval_seeds is not UNSET:
+            field_dict["eval_seeds"] = eval_seeds
         if certify_episodes is not UNSET:
             field_dict["certify_episodes"] = certify_episodes
         if certify_test_episodes is not UNSET:
@@ -348,9 +372,20 @@ class TrainConfig:
 
         tracked_window_eta = d.pop("tracked_window_eta", UNSET)
 
+        aci_rollout_eta = d.pop("aci_rollout_eta", UNSET)
+
+        tracking_rollout_lr = d.pop("tracking_rollout_lr", UNSET)
+
         compare_calibrations = d.pop("compare_calibrations", UNSET)
 
         detach_uncertainty = d.pop("detach_uncertainty", UNSET)
+
+        _eval_seeds = d.pop("eval_seeds", UNSET)
+        eval_seeds: EvalSeeds | Unset
+        if isinstance(_eval_seeds, Unset):
+            eval_seeds = UNSET
+        else:
+            eval_seeds = EvalSeeds(_eval_seeds)
 
         certify_episodes = d.pop("certify_episodes", UNSET)
 
@@ -393,8 +428,11 @@ class TrainConfig:
             calibration_set=calibration_set,
             tracking_lr=tracking_lr,
             tracked_window_eta=tracked_window_eta,
+            aci_rollout_eta=aci_rollout_eta,
+            tracking_rollout_lr=tracking_rollout_lr,
             compare_calibrations=compare_calibrations,
             detach_uncertainty=detach_uncertainty,
+            eval_seeds=eval_seeds,
             certify_episodes=certify_episodes,
             certify_test_episodes=certify_test_episodes,
             certify_greedy=certify_greedy,
