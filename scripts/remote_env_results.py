@@ -344,6 +344,21 @@ def fmt(x, digits=3):
     return f"{x:.{digits}f}"
 
 
+def certification_counts(runs):
+    """The calibration + test episodes the jobs certified with, per env when they differ."""
+    counts = {}
+    for r in runs:
+        config = r["config"]
+        counts.setdefault((config["certify_episodes"], config["certify_test_episodes"]), set()).add(r["env"])
+    phrases = [f"{cal} calibration + {test} test episodes" for cal, test in sorted(counts, reverse=True)]
+    if len(phrases) == 1:
+        return phrases[0]
+    return "; ".join(
+        f"{phrase} on {', '.join(sorted(counts[key]))}"
+        for phrase, key in zip(phrases, sorted(counts, reverse=True), strict=True)
+    )
+
+
 def summary_markdown(meta, runs, checks, comparison, figures):
     lines = [
         "# CP-PPO on remote envs (the env-server protocol)",
@@ -355,8 +370,7 @@ def summary_markdown(meta, runs, checks, comparison, figures):
             f"gymnasium {gym.__version__}, numpy {np.__version__}, mujoco {meta['mujoco']}. "
             f"Wall time {meta['wall_seconds'] / 60:.1f} min. Every env below (but the built-in "
             "CartPole-v1) was stepped by `python -m cp_ppo_client.env_server` over TCP loopback; every "
-            "job certified its final checkpoint (1000 calibration + 500 test episodes) before it "
-            "succeeded."
+            f"job certified its final checkpoint ({certification_counts(runs)}) before it succeeded."
         ),
         "",
         "## a. InvertedPendulum-v5 and FrozenLake-v1, the remote preset",

@@ -278,25 +278,36 @@ fn default_certify_test_episodes() -> usize {
     CERTIFY_EPISODES.1
 }
 
-/// A miss at alpha = 0.1 raises q by 1 - e^0.09 = 9%, so a tenfold jump of the scores is caught
-/// within ~26 misses; the long-run bound (R + lr) / (lr T) is ~1e-3 at T = 1e5 for R = 10.
+// The presets' step sizes of the online calibrations: what `cp-ppo reproduce
+// calibration_tuning` chose (results/calibration_tuning/summary.md; a test checks they agree) on
+// seeds 100-101, which no reported experiment runs, every env at alpha = 0.1: the step meeting
+// the calibration comparison's goal in the most runs and sets, the narrower among equals. The
+// per-tuple methods chose the smallest step tried, 50 times below Gibbs & Candes' 0.005: as
+// deployed (q fixed within a rollout) they do best when they barely move.
+const TUNED_ACI_ETA: f64 = 0.0001;
+const TUNED_TRACKING_LR: f64 = 0.001;
+/// A rollout that misses twice as often as asked (0.2 at alpha = 0.1) widens the next one's
+/// intervals by e^0.4 = 49%.
+const TUNED_TRACKED_WINDOW_ETA: f64 = 4.0;
+const TUNED_ACI_ROLLOUT_ETA: f64 = 0.05;
+const TUNED_TRACKING_ROLLOUT_LR: f64 = 8.0;
+
+/// What a config stored before `tracking_lr` existed reads as: the step it ran with.
 fn default_tracking_lr() -> f64 {
     0.1
 }
 
-/// A rollout that misses twice as often as asked (0.2 at alpha = 0.1) widens the next one's
-/// intervals by e^0.2 = 22%. Chosen among 0.5, 1 and 2 on seed 1 of CartPole and Pendulum at
-/// alpha = 0.1: the deployable coverage 0.900 / 0.893-0.896 at 2, 0.900 / 0.878 at 0.5.
+/// What a config stored before `tracked_window_eta` existed reads as: the step it ran with.
 fn default_tracked_window_eta() -> f64 {
     2.0
 }
 
 fn default_aci_rollout_eta() -> f64 {
-    0.2
+    TUNED_ACI_ROLLOUT_ETA
 }
 
 fn default_tracking_rollout_lr() -> f64 {
-    2.0
+    TUNED_TRACKING_ROLLOUT_LR
 }
 
 // Limits of a certification (`agent::certify`), checked here with the rest of a config.
@@ -539,12 +550,11 @@ impl TrainConfig {
             n_update: 15,
             calibration: Calibration::Window,
             calibration_set: CalibrationSet::Fifo,
-            // Gibbs & Candes' own step (2021, section 5).
-            aci_eta: 0.005,
-            tracking_lr: default_tracking_lr(),
-            tracked_window_eta: default_tracked_window_eta(),
-            aci_rollout_eta: default_aci_rollout_eta(),
-            tracking_rollout_lr: default_tracking_rollout_lr(),
+            aci_eta: TUNED_ACI_ETA,
+            tracking_lr: TUNED_TRACKING_LR,
+            tracked_window_eta: TUNED_TRACKED_WINDOW_ETA,
+            aci_rollout_eta: TUNED_ACI_ROLLOUT_ETA,
+            tracking_rollout_lr: TUNED_TRACKING_ROLLOUT_LR,
             compare_calibrations: false,
             uncertainty_head: cp,
             conformal: cp,
@@ -1158,12 +1168,14 @@ mod tests {
         }
         // A job stored before greedy certifications existed never asked for one, whatever its
         // env's preset now says; one stored before disjoint evaluation seeds was evaluated on
-        // the shared ones.
+        // the shared ones; one stored before a step size existed ran with the step of then.
         assert!(c.certify_greedy, "Acrobot's preset certifies both policies");
         assert_eq!(c.eval_seeds, EvalSeeds::Disjoint);
         let stored = TrainConfig {
             certify_greedy: false,
             eval_seeds: EvalSeeds::Shared,
+            tracking_lr: 0.1,
+            tracked_window_eta: 2.0,
             ..c
         };
         assert_eq!(serde_json::from_value::<TrainConfig>(json).unwrap(), stored);

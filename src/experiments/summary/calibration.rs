@@ -280,24 +280,82 @@ impl Candidate<'_> {
             .map(|(r, _)| r.online.infinite_share.unwrap_or(1.0));
         shares.sum::<f64>() / self.runs.len().max(1) as f64
     }
+
+    /// The median over runs and sets of each one's median width; infinite when most are.
+    fn median_width(&self) -> Option<f64> {
+        let mut widths: Vec<f64> = self
+            .runs
+            .iter()
+            .map(|(r, _)| r.online.width_median.unwrap_or(f64::INFINITY))
+            .collect();
+        widths.sort_by(f64::total_cmp);
+        crate::agent::conformal::percentile(&widths, 0.5)
+    }
+
+    /// Runs (and sets) that meet the experiment's goal with this step.
+    fn meeting_goal(&self) -> usize {
+        self.runs
+            .iter()
+            .filter(|(r, target)| meets_goal(r, *target))
+            .count()
+    }
 }
 
-/// The step of each method with the smallest mean gap among those meeting the infinite-share
-/// goal (among all when none does): the index into `candidates`.
+/// The step of a method that meets the experiment's goal (deployable coverage within 2 points,
+/// at most 1% infinite intervals) in the most runs, the narrower median width among equals: the
+/// index into `candidates`. The goal is what the comparison ranks on, so the step is chosen on
+/// it (the gap alone would reward a method for intervals that are infinite); once intervals
+/// cover as asked, the narrower are the better (a larger step buys a smaller gap with width).
 fn chosen(candidates: &[Candidate]) -> Option<usize> {
-    let acceptable: Vec<usize> = (0..candidates.len())
-        .filter(|&i| candidates[i].infinite_share() <= INFINITE_GOAL)
-        .collect();
-    let pool = if acceptable.is_empty() {
-        (0..candidates.len()).collect()
-    } else {
-        acceptable
-    };
-    pool.into_iter().min_by(|&a, &b| {
-        candidates[a]
-            .mean_gap()
-            .total_cmp(&candidates[b].mean_gap())
+    let width = |c: &Candidate| c.median_width().unwrap_or(f64::INFINITY);
+    (0..candidates.len()).min_by(|&a, &b| {
+        let (a, b) = (&candidates[a], &candidates[b]);
+        b.meeting_goal()
+            .cmp(&a.meeting_goal())
+            .then(width(a).total_cmp(&width(b)))
     })
+}
+
+/// Each step tried of `calibration` in the tuning runs, in the variants' order.
+fn candidates(results: &Results, calibration: Calibration) -> Vec<Candidate<'_>> {
+    results
+        .experiment
+        .variants()
+        .iter()
+        .filter_map(|variant| {
+            let records: Vec<&RunRecord> = results
+                .groups
+                .iter()
+                .filter(|g| g.variant.key == variant.key)
+                .flat_map(|g| &g.records)
+                .collect();
+            let step = records.first()?.config.calibration_step(calibration)?;
+            let runs = records
+                .iter()
+                .flat_map(|r| {
+                    let target = 1.0 - r.config.alpha;
+                    r.result
+                        .calibrations
+                        .iter()
+                        .filter(|c| c.calibration == calibration)
+                        .map(move |c| (c, target))
+                })
+                .collect();
+            Some(Candidate { step, runs })
+        })
+        .collect()
+}
+
+/// The step the tuning chose for each method that has one.
+pub(in crate::experiments) fn chosen_steps(results: &Results) -> Vec<(Calibration, Option<f64>)> {
+    Calibration::ALL
+        .into_iter()
+        .filter(|&c| c != Calibration::Window)
+        .map(|calibration| {
+            let candidates = candidates(results, calibration);
+            (calibration, chosen(&candidates).map(|i| candidates[i].step))
+        })
+        .collect()
 }
 
 /// The tuning of the step sizes: each method at each step tried, on every env and seed and
@@ -306,45 +364,10 @@ pub(super) fn tuning(results: &Results) -> String {
     let defaults = TrainConfig::preset(PRESET_ENVS[0], Algorithm::CpPpo)
         .expect("every preset env has a preset");
     let mut rows = Vec::new();
-    let mut choices = Vec::new();
     for calibration in Calibration::ALL {
-        let Some(default) = defaults.calibration_step(calibration) else {
-            continue;
-        };
-        let candidates: Vec<Candidate> = results
-            .experiment
-            .variants()
-            .iter()
-            .filter_map(|variant| {
-                let records: Vec<&RunRecord> = results
-                    .groups
-                    .iter()
-                    .filter(|g| g.variant.key == variant.key)
-                    .flat_map(|g| &g.records)
-                    .collect();
-                let step = records.first()?.config.calibration_step(calibration)?;
-                let runs = records
-                    .iter()
-                    .flat_map(|r| {
-                        let target = 1.0 - r.config.alpha;
-                        r.result
-                            .calibrations
-                            .iter()
-                            .filter(|c| c.calibration == calibration)
-                            .map(move |c| (c, target))
-                    })
-                    .collect();
-                Some(Candidate { step, runs })
-            })
-            .collect();
+        let candidates = candidates(results, calibration);
         let best = chosen(&candidates);
         for (i, c) in candidates.iter().enumerate() {
-            let mut widths: Vec<f64> = c
-                .runs
-                .iter()
-                .map(|(r, _)| r.online.width_median.unwrap_or(f64::INFINITY))
-                .collect();
-            widths.sort_by(f64::total_cmp);
             rows.push(vec![
                 serde_name(&calibration),
                 format!("{}", c.step),
@@ -352,8 +375,8 @@ pub(super) fn tuning(results: &Results) -> String {
                 format!("{:.2}", 100.0 * c.mean_gap()),
                 format!("{:.2}", 100.0 * c.gaps().fold(0.0, f64::max)),
                 format!("{:.2}", 100.0 * c.infinite_share()),
-                crate::agent::conformal::percentile(&widths, 0.5)
-                    .map_or("-".into(), |w| format!("{w:.3}")),
+                c.meeting_goal().to_string(),
+                c.median_width().map_or("-".into(), |w| format!("{w:.3}")),
                 c.runs
                     .iter()
                     .map(|(r, _)| r.online.clamp_binds)
@@ -362,18 +385,27 @@ pub(super) fn tuning(results: &Results) -> String {
                 if best == Some(i) { "chosen" } else { "" }.into(),
             ]);
         }
-        choices.push(vec![
-            serde_name(&calibration),
-            best.map_or("-".into(), |i| format!("{}", candidates[i].step)),
-            format!("{default}"),
-        ]);
     }
+    let choices: Vec<Vec<String>> = chosen_steps(results)
+        .into_iter()
+        .map(|(calibration, step)| {
+            vec![
+                serde_name(&calibration),
+                step.map_or("-".into(), |s| format!("{s}")),
+                defaults
+                    .calibration_step(calibration)
+                    .map_or("-".into(), |s| format!("{s}")),
+            ]
+        })
+        .collect();
     format!(
         "Each run trains with the window (so every step size is scored on the same stream) and \
          scores every method and set on it (`compare_calibrations`); a variant sets every \
          method's step at once. Gap: |deployable coverage - target| of each run and set, in \
-         points, its mean over the {} runs x 2 sets of a row and their worst. Chosen: the \
-         smallest mean gap among the steps with at most {:.0}% infinite intervals.\n\n{}\n\
+         points, its mean over the {} runs x 2 sets of a row and their worst. Chosen: the step \
+         meeting the comparison's goal (a gap of at most {:.0} points, at most {:.0}% of the \
+         intervals infinite) in the most runs and sets, the narrower median width among \
+         equals.\n\n{}\n\
          ## The steps chosen and the defaults\n\n{}",
         results
             .groups
@@ -381,6 +413,7 @@ pub(super) fn tuning(results: &Results) -> String {
             .map(|g| g.records.len())
             .sum::<usize>()
             / results.experiment.variants().len().max(1),
+        100.0 * COVERAGE_GOAL,
         100.0 * INFINITE_GOAL,
         markdown(
             &[
@@ -390,6 +423,7 @@ pub(super) fn tuning(results: &Results) -> String {
                 "mean gap (points)",
                 "worst gap (points)",
                 "infinite (%)",
+                "meeting the goal",
                 "median width",
                 "clamp binds",
                 "",
@@ -428,36 +462,74 @@ mod tests {
     }
 
     #[test]
-    fn the_chosen_step_has_the_smallest_gap_with_few_infinite_intervals() {
-        let report = |delayed: f64, infinite: f64| CalibrationReport {
+    fn the_chosen_step_meets_the_goal_in_the_most_runs() {
+        let report = |delayed: f64, infinite: f64, width: f64| CalibrationReport {
             calibration: Calibration::Aci,
             calibration_set: CalibrationSet::Fifo,
             online: OnlineRecord {
                 coverage_delayed: Some(delayed),
                 infinite_share: Some(infinite),
+                width_median: Some(width),
                 ..OnlineRecord::default()
             },
         };
-        let (loose, tight, infinite) = (report(0.85, 0.0), report(0.89, 0.0), report(0.90, 0.2));
-        let candidate = |step, r| Candidate {
-            step,
-            runs: vec![(r, 0.9)],
-        };
+        let (off, near, exact, infinite) = (
+            report(0.85, 0.0, 1.0),
+            report(0.885, 0.0, 2.0),
+            report(0.895, 0.0, 1.5),
+            report(0.90, 0.2, 1.0),
+        );
+        fn candidate<'a>(step: f64, runs: Vec<&'a CalibrationReport>) -> Candidate<'a> {
+            Candidate {
+                step,
+                runs: runs.into_iter().map(|r| (r, 0.9)).collect(),
+            }
+        }
         let candidates = [
-            candidate(0.1, &loose),
-            candidate(0.2, &tight),
-            candidate(0.3, &infinite),
+            candidate(0.1, vec![&exact, &off]),
+            candidate(0.2, vec![&near, &near]),
+            candidate(0.3, vec![&infinite, &infinite]),
+            candidate(0.4, vec![&exact, &exact]),
         ];
         assert_eq!(
-            chosen(&candidates),
+            chosen(&candidates[..3]),
             Some(1),
-            "the exact one has infinite intervals"
+            "two runs meet the goal, not one"
         );
+        assert_eq!(chosen(&candidates), Some(3), "as many, and narrower");
         assert_eq!(
-            chosen(&candidates[2..]),
+            chosen(&candidates[2..3]),
             Some(0),
-            "none meets the goal: the smallest gap"
+            "exact only by infinite intervals, yet the one there is"
         );
         assert_eq!(chosen(&[]), None);
+    }
+
+    /// The presets' step sizes are the ones the committed tuning chose.
+    #[test]
+    fn the_default_steps_are_the_committed_tunings_choices() {
+        use crate::experiments::{Experiment, plan};
+        let experiment = Experiment::CalibrationTuning;
+        let runs = plan::plan(experiment, experiment.default_seeds(), None).unwrap();
+        let dir =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("results/calibration_tuning");
+        let results = Results::load(experiment, &dir, &runs).unwrap();
+        assert_eq!(
+            results
+                .groups
+                .iter()
+                .map(|g| g.records.len())
+                .sum::<usize>(),
+            runs.len(),
+            "every tuning run is committed"
+        );
+        let preset = TrainConfig::preset("Pendulum-v1", Algorithm::CpPpo).unwrap();
+        for (calibration, step) in chosen_steps(&results) {
+            assert_eq!(
+                step,
+                preset.calibration_step(calibration),
+                "{calibration:?}"
+            );
+        }
     }
 }

@@ -66,7 +66,8 @@ pub fn render(results: &Results) -> Result<String, ExperimentError> {
 const NOTES: &str = "
 Notes:
 - mean ± std over seeds, std the sample standard deviation (n - 1); a single seed shows its value.
-- Reward: the last evaluation (10 deterministic episodes), paper section 5.1.
+- Reward: the last evaluation (10 deterministic episodes), paper section 5.1, each seed on its
+  own block of evaluation start states (`eval_seeds`: disjoint).
 - Differences are absolute (a reward's zero is arbitrary); Delta (%) = 100 (treatment -
   baseline) / |baseline| is the paper's, quoted as its claim.
 - coverage online: each tuple's lambda-return against the q in force for it, before it entered
