@@ -180,7 +180,8 @@ fn compared_calibrations_watch_the_same_stream_without_changing_the_run() {
         .iter()
         .map(|c| (c.calibration, c.calibration_set))
         .collect();
-    assert_eq!((result.calibrations.len(), methods.len()), (8, 8));
+    let every = Calibration::ALL.len() * CalibrationSet::ALL.len();
+    assert_eq!((result.calibrations.len(), methods.len()), (every, every));
     let own = &result.calibrations[0];
     assert_eq!(
         (own.calibration, own.calibration_set),
