@@ -346,17 +346,15 @@ def fmt(x, digits=3):
 
 def certification_counts(runs):
     """The calibration + test episodes the jobs certified with, per env when they differ."""
-    counts = {}
+    envs = {}
     for r in runs:
         config = r["config"]
-        counts.setdefault((config["certify_episodes"], config["certify_test_episodes"]), set()).add(r["env"])
-    phrases = [f"{cal} calibration + {test} test episodes" for cal, test in sorted(counts, reverse=True)]
-    if len(phrases) == 1:
-        return phrases[0]
-    return "; ".join(
-        f"{phrase} on {', '.join(sorted(counts[key]))}"
-        for phrase, key in zip(phrases, sorted(counts, reverse=True), strict=True)
-    )
+        envs.setdefault((config["certify_episodes"], config["certify_test_episodes"]), set()).add(r["env"])
+    counts = sorted(envs, reverse=True)
+    phrase = "{} calibration + {} test episodes".format
+    if len(counts) == 1:
+        return phrase(*counts[0])
+    return "; ".join(f"{phrase(*c)} on {', '.join(sorted(envs[c]))}" for c in counts)
 
 
 def summary_markdown(meta, runs, checks, comparison, figures):

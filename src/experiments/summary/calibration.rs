@@ -346,14 +346,32 @@ fn candidates(results: &Results, calibration: Calibration) -> Vec<Candidate<'_>>
         .collect()
 }
 
-/// The step the tuning chose for each method that has one.
-pub(in crate::experiments) fn chosen_steps(results: &Results) -> Vec<(Calibration, Option<f64>)> {
+/// One method's tuning: every step tried, and the one chosen.
+struct Tuned<'a> {
+    calibration: Calibration,
+    candidates: Vec<Candidate<'a>>,
+    chosen: Option<usize>,
+}
+
+impl Tuned<'_> {
+    fn step(&self) -> Option<f64> {
+        self.chosen.map(|i| self.candidates[i].step)
+    }
+}
+
+/// The tuning of each method that has a step size.
+fn tuned(results: &Results) -> Vec<Tuned<'_>> {
     Calibration::ALL
         .into_iter()
         .filter(|&c| c != Calibration::Window)
         .map(|calibration| {
             let candidates = candidates(results, calibration);
-            (calibration, chosen(&candidates).map(|i| candidates[i].step))
+            let chosen = chosen(&candidates);
+            Tuned {
+                calibration,
+                candidates,
+                chosen,
+            }
         })
         .collect()
 }
@@ -363,13 +381,12 @@ pub(in crate::experiments) fn chosen_steps(results: &Results) -> Vec<(Calibratio
 pub(super) fn tuning(results: &Results) -> String {
     let defaults = TrainConfig::preset(PRESET_ENVS[0], Algorithm::CpPpo)
         .expect("every preset env has a preset");
+    let tuned = tuned(results);
     let mut rows = Vec::new();
-    for calibration in Calibration::ALL {
-        let candidates = candidates(results, calibration);
-        let best = chosen(&candidates);
-        for (i, c) in candidates.iter().enumerate() {
+    for method in &tuned {
+        for (i, c) in method.candidates.iter().enumerate() {
             rows.push(vec![
-                serde_name(&calibration),
+                serde_name(&method.calibration),
                 format!("{}", c.step),
                 c.runs.len().to_string(),
                 format!("{:.2}", 100.0 * c.mean_gap()),
@@ -382,18 +399,23 @@ pub(super) fn tuning(results: &Results) -> String {
                     .map(|(r, _)| r.online.clamp_binds)
                     .sum::<u64>()
                     .to_string(),
-                if best == Some(i) { "chosen" } else { "" }.into(),
+                if method.chosen == Some(i) {
+                    "chosen"
+                } else {
+                    ""
+                }
+                .into(),
             ]);
         }
     }
-    let choices: Vec<Vec<String>> = chosen_steps(results)
-        .into_iter()
-        .map(|(calibration, step)| {
+    let choices: Vec<Vec<String>> = tuned
+        .iter()
+        .map(|method| {
             vec![
-                serde_name(&calibration),
-                step.map_or("-".into(), |s| format!("{s}")),
+                serde_name(&method.calibration),
+                method.step().map_or("-".into(), |s| format!("{s}")),
                 defaults
-                    .calibration_step(calibration)
+                    .calibration_step(method.calibration)
                     .map_or("-".into(), |s| format!("{s}")),
             ]
         })
@@ -524,7 +546,8 @@ mod tests {
             "every tuning run is committed"
         );
         let preset = TrainConfig::preset("Pendulum-v1", Algorithm::CpPpo).unwrap();
-        for (calibration, step) in chosen_steps(&results) {
+        for method in tuned(&results) {
+            let (calibration, step) = (method.calibration, method.step());
             assert_eq!(
                 step,
                 preset.calibration_step(calibration),
