@@ -355,6 +355,12 @@ async fn model_view(state: &AppState, name: &str) -> Result<Model, ApiError> {
     for version in &mut model.versions {
         version.certified = version_calibrations(state, version.job_id, version.checkpoint).await?;
     }
+    // Feedback taken between the model's read and its monitors' would otherwise show a version
+    // alarmed under a model that is not: the view's flag is the one its versions show.
+    model.alarm = model
+        .versions
+        .iter()
+        .any(|v| v.certified.iter().any(|c| c.monitoring.alarm));
     Ok(model)
 }
 
