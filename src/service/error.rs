@@ -1,10 +1,12 @@
 //! The service's one error type and its RFC 7807 `application/problem+json` rendering.
 
+use axum::body::Bytes;
 use axum::extract::rejection::{JsonRejection, PathRejection, QueryRejection};
 use axum::extract::{FromRequest, FromRequestParts};
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::Serialize;
+use serde::de::DeserializeOwned;
 
 use crate::store::StoreError;
 
@@ -172,9 +174,38 @@ impl From<QueryRejection> for ApiError {
 }
 
 /// `axum::Json` whose rejections are problem documents.
-#[derive(FromRequest)]
-#[from_request(via(axum::Json), rejection(ApiError))]
+///
+/// axum's Json parses through serde_path_to_error, to name a bad field's path in its message,
+/// which costs about as much again as the parse (a seventh of a single-state `/predict`'s own
+/// CPU time). A body sent as `application/json` is parsed by serde_json alone first; only one
+/// that fails is parsed again by axum's, for its message. Any other content type is axum's to
+/// judge (`application/problem+json` is JSON, `text/plain` is not).
 pub struct ApiJson<T>(pub T);
+
+impl<T: DeserializeOwned, S: Send + Sync> FromRequest<S> for ApiJson<T> {
+    type Rejection = ApiError;
+
+    async fn from_request(request: axum::extract::Request, state: &S) -> Result<Self, ApiError> {
+        let plain_json = request
+            .headers()
+            .get(header::CONTENT_TYPE)
+            .is_some_and(|t| t == "application/json");
+        if !plain_json {
+            let axum::Json(value) = axum::Json::from_request(request, state).await?;
+            return Ok(ApiJson(value));
+        }
+        let body = Bytes::from_request(request, state)
+            .await
+            .map_err(JsonRejection::from)?;
+        match serde_json::from_slice(&body) {
+            Ok(value) => Ok(ApiJson(value)),
+            Err(_) => {
+                let axum::Json(value) = axum::Json::from_bytes(&body)?;
+                Ok(ApiJson(value))
+            }
+        }
+    }
+}
 
 /// `axum::extract::Query` whose rejections are problem documents.
 #[derive(FromRequestParts)]

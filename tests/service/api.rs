@@ -118,6 +118,48 @@ async fn every_error_is_a_problem_document_with_the_right_status() {
     t.server.stop().await;
 }
 
+/// A body is judged alike under every JSON content type: plain `application/json` takes the
+/// fast parse, the others axum's extractor, and a bad body's message names the bad field in
+/// either.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_body_is_judged_alike_under_every_json_content_type() {
+    let t = spawn(0, ServiceConfig::default()).await;
+    for (body, status, says) in [
+        (
+            r#"{"env": "CartPole-v1", "n_cal": "many"}"#,
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "n_cal: invalid type",
+        ),
+        (
+            r#"{"env": "CartPole-v1", "colour": 1}"#,
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "colour: unknown field",
+        ),
+        (r#"{"env": "CartPole-v1""#, StatusCode::BAD_REQUEST, "EOF"),
+    ] {
+        let mut problems = Vec::new();
+        for content_type in [
+            "application/json",
+            "application/json; charset=utf-8",
+            "application/problem+json",
+        ] {
+            let send = || {
+                t.client
+                    .post(t.url("/jobs"))
+                    .header("content-type", content_type)
+                    .body(body)
+                    .send()
+            };
+            assert_problem(send().await.unwrap(), status, says).await;
+            problems.push(send().await.unwrap().text().await.unwrap());
+        }
+        assert!(problems.iter().all(|p| p == &problems[0]), "{problems:?}");
+    }
+    let list: Value = t.get("/jobs").await.json().await.unwrap();
+    assert_eq!(list["meta"]["total"], 0, "nothing was stored");
+    t.server.stop().await;
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn with_a_token_every_route_but_health_needs_it() {
     let t = spawn(
