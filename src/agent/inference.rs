@@ -127,11 +127,13 @@ pub enum StateError {
 }
 
 /// Where the intervals of a prediction come from: the serving policy of [`Predictor::interval_source`].
+/// `L` is what the certified calibration gives at an alpha: its level, or what a server made
+/// of it once.
 #[derive(Debug, Clone, PartialEq)]
-pub enum IntervalSource {
+pub enum IntervalSource<L = CertifiedLevel> {
     /// The checkpoint's certified calibration, read at the alpha asked for (the run's when none
     /// was): P(G(s) in interval) >= 1 - alpha for one state drawn uniformly per episode.
-    Certified(CertifiedLevel),
+    Certified(L),
     /// The training window's q-hat at the run's alpha (None: no finite interval, or a run
     /// without intervals): a diagnostic of training, with no guarantee for the checkpoint.
     Online {
@@ -171,12 +173,12 @@ impl Predictor {
     /// The serving policy: the certified calibration first, at any alpha (`certified` reads
     /// it at one); without one, the training window's q-hat, at the run's own alpha only, and
     /// only for the sampled policy it was measured on (the greedy one then has no interval).
-    pub fn interval_source(
+    pub fn interval_source<L>(
         &self,
-        certified: Option<impl FnOnce(f64) -> CertifiedLevel>,
+        certified: Option<impl FnOnce(f64) -> L>,
         alpha: Option<f64>,
         policy: CertifiedPolicy,
-    ) -> Result<IntervalSource, UncertifiedAlpha> {
+    ) -> Result<IntervalSource<L>, UncertifiedAlpha> {
         match (certified, alpha) {
             (Some(level), alpha) => Ok(IntervalSource::Certified(level(
                 alpha.unwrap_or(self.alpha),

@@ -1,9 +1,12 @@
 //! `POST /predict`: calibrated value intervals `[V(s) - q sigma(s), V(s) + q sigma(s)]` and the
 //! policy's action for posted states, from a job's checkpoint (the latest by default).
 
+use std::sync::Arc;
+
 use axum::extract::State;
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
+use serde_json::value::RawValue;
 use utoipa::ToSchema;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
@@ -13,8 +16,8 @@ use super::error::{ApiError, ApiJson, Problem, responses};
 use super::feedback::PredictionToken;
 use super::lookup::{check_alpha, find_job};
 use super::models::{describe_reference, parse_reference};
-use super::predictor_cache::{Certified, certified, latest_checkpoint, model_version, predictor};
-use crate::agent::certify::CertifiedPolicy;
+use super::predictor_cache::{certified, latest_checkpoint, model_version, predictor};
+use crate::agent::certify::{CertifiedLevel, CertifiedPolicy};
 use crate::agent::inference::{IntervalSource, Prediction};
 use crate::agent::mondrian::{GroupLevel, MondrianQuantiles};
 use crate::store::calibrations::CalibrationId;
@@ -57,7 +60,7 @@ pub struct PredictRequest {
     pub policy: Option<CertifiedPolicy>,
 }
 
-#[derive(Debug, Deserialize, Serialize, ToSchema)]
+#[derive(Debug, Serialize, ToSchema)]
 pub struct PredictResponse {
     /// The model version that answered, when the request named a model.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -70,13 +73,47 @@ pub struct PredictResponse {
     /// The checkpoint that answered.
     pub checkpoint: i64,
     /// How the intervals were calibrated.
-    pub calibration: CalibrationUsed,
+    #[schema(value_type = CalibrationUsed)]
+    pub calibration: Arc<Rendered<CalibrationUsed>>,
     /// One prediction per posted state, in order.
     pub predictions: Vec<Prediction>,
     /// With `alphas`: the certified level of each (its q-hat, None when unbounded, and its
     /// test coverage), in their order.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub levels: Option<Vec<CalibrationUsed>>,
+    #[schema(value_type = Option<Vec<CalibrationUsed>>)]
+    pub levels: Option<Vec<Arc<Rendered<CalibrationUsed>>>>,
+}
+
+/// A part of a response with its JSON written once: a certification's level at an alpha is the
+/// same in every response that serves it, and writing its numbers took a fifth of a
+/// single-state `/predict`'s own CPU time.
+#[derive(Debug)]
+pub struct Rendered<T> {
+    value: T,
+    json: Box<RawValue>,
+}
+
+impl<T: Serialize> Rendered<T> {
+    pub fn new(value: T) -> Rendered<T> {
+        // Numbers, strings and lists only: serde_json writes a non-finite number as null, and
+        // nothing else in such a value can fail.
+        let json = serde_json::value::to_raw_value(&value).expect("plain data serializes");
+        Rendered { value, json }
+    }
+}
+
+impl<T> std::ops::Deref for Rendered<T> {
+    type Target = T;
+
+    fn deref(&self) -> &T {
+        &self.value
+    }
+}
+
+impl<T> Serialize for Rendered<T> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        self.json.serialize(serializer)
+    }
 }
 
 /// The model version a reference resolved to.
@@ -141,49 +178,46 @@ pub struct CalibrationUsed {
 }
 
 impl CalibrationUsed {
-    /// With a Mondrian certification: its groups at this alpha, in place of one q-hat.
-    fn grouped(mut self, mondrian: Option<&MondrianQuantiles>) -> CalibrationUsed {
-        if let Some(mondrian) = mondrian {
-            self.groups = Some(mondrian.levels(self.alpha));
-            self.q_hat = None;
+    /// A level of the certified calibration `calibration_id`; with a Mondrian certification,
+    /// its groups at this alpha in place of one q-hat.
+    pub(super) fn certified(
+        level: CertifiedLevel,
+        calibration_id: CalibrationId,
+        mondrian: Option<&MondrianQuantiles>,
+    ) -> CalibrationUsed {
+        CalibrationUsed {
+            kind: CalibrationKind::Certified,
+            alpha: level.alpha,
+            q_hat: level.q_hat.filter(|_| mondrian.is_none()),
+            n: Some(level.n),
+            calibration_id: Some(calibration_id),
+            test_coverage: level.test_coverage,
+            test_coverage_low: level.test_coverage_low,
+            test_coverage_high: level.test_coverage_high,
+            coverage_at_95_confidence: level.coverage_at_95_confidence,
+            continuation_tail: level.continuation_tail,
+            groups: mondrian.map(|m| m.levels(level.alpha)),
         }
-        self
     }
 
-    /// What a response says of its intervals' source (`calibration_id`: the certified
-    /// calibration's, when that is the source).
-    fn new(source: IntervalSource, calibration_id: Option<CalibrationId>) -> CalibrationUsed {
-        match source {
-            IntervalSource::Certified(level) => CalibrationUsed {
-                kind: CalibrationKind::Certified,
-                alpha: level.alpha,
-                q_hat: level.q_hat,
-                n: Some(level.n),
-                calibration_id,
-                test_coverage: level.test_coverage,
-                test_coverage_low: level.test_coverage_low,
-                test_coverage_high: level.test_coverage_high,
-                coverage_at_95_confidence: level.coverage_at_95_confidence,
-                continuation_tail: level.continuation_tail,
-                groups: None,
+    /// The training window's q-hat, or no interval (kind `none`) without one.
+    fn online(alpha: f64, q_hat: Option<f64>, n: Option<usize>) -> CalibrationUsed {
+        CalibrationUsed {
+            kind: if q_hat.is_some() {
+                CalibrationKind::Online
+            } else {
+                CalibrationKind::None
             },
-            IntervalSource::Online { alpha, q_hat, n } => CalibrationUsed {
-                kind: if q_hat.is_some() {
-                    CalibrationKind::Online
-                } else {
-                    CalibrationKind::None
-                },
-                alpha,
-                q_hat,
-                n,
-                calibration_id: None,
-                test_coverage: None,
-                test_coverage_low: None,
-                test_coverage_high: None,
-                coverage_at_95_confidence: None,
-                continuation_tail: None,
-                groups: None,
-            },
+            alpha,
+            q_hat,
+            n,
+            calibration_id: None,
+            test_coverage: None,
+            test_coverage_low: None,
+            test_coverage_high: None,
+            coverage_at_95_confidence: None,
+            continuation_tail: None,
+            groups: None,
         }
     }
 }
@@ -269,23 +303,18 @@ pub async fn predict(
             policy,
         )
         .map_err(|e| uncertified(e.0, policy))?;
-    let mondrian = certified.as_deref().and_then(Certified::mondrian);
+    let calibration = match source {
+        IntervalSource::Certified(level) => level,
+        IntervalSource::Online { alpha, q_hat, n } => {
+            Arc::new(Rendered::new(CalibrationUsed::online(alpha, q_hat, n)))
+        }
+    };
     // Every asked level from the same certification (the one of the intervals above).
-    let levels = match (&request.alphas, &certified) {
+    let levels: Option<Vec<_>> = match (&request.alphas, &certified) {
         (None, _) => None,
-        (Some(alphas), Some(c)) => Some(
-            alphas
-                .iter()
-                .map(|&alpha| {
-                    CalibrationUsed::new(IntervalSource::Certified(c.level(alpha)), Some(c.id))
-                        .grouped(mondrian)
-                })
-                .collect::<Vec<_>>(),
-        ),
+        (Some(alphas), Some(c)) => Some(alphas.iter().map(|&alpha| c.level(alpha)).collect()),
         (Some(alphas), None) => return Err(uncertified(alphas[0], policy)),
     };
-    let calibration =
-        CalibrationUsed::new(source, certified.as_ref().map(|c| c.id)).grouped(mondrian);
     // A Mondrian or constant-score certification sizes each interval itself, below.
     let by_state = certified.as_deref().filter(|c| c.by_state());
     let q = calibration.q_hat.filter(|_| by_state.is_none());
@@ -345,7 +374,11 @@ pub async fn predict(
         predictions,
         levels,
     };
-    Ok(([(SERVED_BY, served_by)], axum::Json(response)).into_response())
+    // axum's Json starts at 128 bytes and grows by copies; a prediction takes about 500.
+    let mut body = Vec::with_capacity(512 * (1 + response.predictions.len()));
+    serde_json::to_writer(&mut body, &response).map_err(|e| ApiError::Internal(e.to_string()))?;
+    let json = [(axum::http::header::CONTENT_TYPE, "application/json")];
+    Ok((json, [(SERVED_BY, served_by)], body).into_response())
 }
 
 /// An alpha asked of a checkpoint without a certification of the policy.
@@ -428,7 +461,8 @@ fn served_by(
     policy: CertifiedPolicy,
 ) -> String {
     use std::fmt::Write;
-    let mut value = String::new();
+    // Room for the longest model name: no reallocation on the way.
+    let mut value = String::with_capacity(192);
     if let Some(model) = model {
         let _ = write!(
             value,

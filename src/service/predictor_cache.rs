@@ -11,7 +11,8 @@ use std::time::{Duration, Instant};
 use super::AppState;
 use super::error::ApiError;
 use super::lookup::{ensure_env_known, find_job};
-use crate::agent::certify::{Certification, CertifiedLevel, CertifiedPolicy, CertifiedQuantiles};
+use super::predict::{CalibrationUsed, Rendered};
+use crate::agent::certify::{Certification, CertifiedPolicy, CertifiedQuantiles};
 use crate::agent::checkpoint::Checkpoint;
 use crate::agent::inference::Predictor;
 use crate::agent::mondrian::MondrianQuantiles;
@@ -22,11 +23,12 @@ use crate::store::jobs::JobId;
 use crate::store::models::{ResolvedVersion, VersionSelector};
 
 /// A certified calibration ready to serve any alpha: its scores sorted once, and each level
-/// (q-hat, test coverage, Clopper-Pearson interval, median width) computed once per alpha.
+/// (q-hat, test coverage, Clopper-Pearson interval, median width, a Mondrian certification's
+/// groups) computed and written as JSON once per alpha.
 pub(super) struct Certified {
     pub(super) id: CalibrationId,
     quantiles: CertifiedQuantiles,
-    levels: quick_cache::sync::Cache<u64, CertifiedLevel>,
+    levels: quick_cache::sync::Cache<u64, Arc<Rendered<CalibrationUsed>>>,
     /// A Mondrian certification's groups, each with its own scores.
     mondrian: Option<MondrianQuantiles>,
     /// What an interval's half-width is q-hat times under the served score.
@@ -83,9 +85,12 @@ impl Certified {
         self.quantiles.sorted_scores()
     }
 
-    pub(super) fn level(&self, alpha: f64) -> CertifiedLevel {
+    /// The level at `alpha`, as a response shows it.
+    pub(super) fn level(&self, alpha: f64) -> Arc<Rendered<CalibrationUsed>> {
         let Ok(level) = self.levels.get_or_insert_with(&alpha.to_bits(), || {
-            Ok::<_, std::convert::Infallible>(self.quantiles.level(alpha))
+            let level = self.quantiles.level(alpha);
+            let used = CalibrationUsed::certified(level, self.id, self.mondrian.as_ref());
+            Ok::<_, std::convert::Infallible>(Arc::new(Rendered::new(used)))
         });
         level
     }
@@ -146,6 +151,8 @@ where
     }
 
     /// `key`'s value, read with `load` when it is not held (None when the store has none).
+    /// `load` runs only on a miss or a refresh: what it clones (the store's pool, shared by
+    /// every thread) would otherwise bounce between the cores' caches on every request.
     async fn get<L, F>(&self, key: K, load: L) -> Result<Option<V>, ApiError>
     where
         L: FnOnce() -> F,
@@ -270,12 +277,11 @@ pub(super) async fn latest_checkpoint(
     state: &AppState,
     job_id: JobId,
 ) -> Result<Option<i64>, ApiError> {
-    let store = state.store.clone();
     (state.predictors.latest)
-        .get(
-            job_id,
-            || async move { store.latest_checkpoint_n(job_id).await },
-        )
+        .get(job_id, || {
+            let store = state.store.clone();
+            async move { store.latest_checkpoint_n(job_id).await }
+        })
         .await
 }
 
@@ -285,11 +291,11 @@ pub(super) async fn model_version(
     name: String,
     selector: VersionSelector,
 ) -> Result<Option<ResolvedVersion>, ApiError> {
-    let store = state.store.clone();
     let key = (name.clone(), selector.clone());
     (state.predictors.models)
-        .get(key, || async move {
-            store.resolve_version(&name, &selector).await
+        .get(key, || {
+            let store = state.store.clone();
+            async move { store.resolve_version(&name, &selector).await }
         })
         .await
 }
@@ -301,11 +307,10 @@ pub(super) async fn certified(
     n: i64,
     policy: CertifiedPolicy,
 ) -> Result<Option<Arc<Certified>>, ApiError> {
-    let cache = &state.predictors;
-    let store = state.store.clone();
-    let id = (cache.certified_id)
-        .get((job_id, n, policy), || async move {
-            store.certified_calibration_id(job_id, n, policy).await
+    let id = (state.predictors.certified_id)
+        .get((job_id, n, policy), || {
+            let store = state.store.clone();
+            async move { store.certified_calibration_id(job_id, n, policy).await }
         })
         .await?;
     let Some(id) = id else {
