@@ -477,3 +477,33 @@ fn served_by(
     let _ = write!(value, ", policy={policy}");
     value
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A rendered part is written as its value would be, in whatever holds it (a non-finite
+    /// number as null, as serde_json writes one).
+    #[test]
+    fn a_rendered_part_writes_what_its_value_would() {
+        #[derive(Serialize)]
+        struct Holder<T> {
+            calibration: T,
+            levels: Vec<T>,
+        }
+        let used = CalibrationUsed::online(0.1, Some(f64::INFINITY), Some(30));
+        let plain = serde_json::to_string(&Holder {
+            calibration: &used,
+            levels: vec![&used, &used],
+        })
+        .unwrap();
+        assert!(plain.contains(r#""q_hat":null"#), "{plain}");
+        let rendered = Arc::new(Rendered::new(used));
+        let written = serde_json::to_string(&Holder {
+            calibration: rendered.clone(),
+            levels: vec![rendered.clone(), rendered],
+        })
+        .unwrap();
+        assert_eq!(written, plain);
+    }
+}
