@@ -41,7 +41,10 @@ pub fn tanh(x: f32) -> f32 {
     if x.abs() < TINY { x } else { fit }
 }
 
-/// tanh of every element, in place.
+/// tanh of every element, in place; compiled a second time for AVX2 and chosen at run time
+/// where the CPU has it (eight lanes instead of four: the same operations in the same order,
+/// so the same bits either way).
+#[multiversion::multiversion(targets("x86_64+avx2"))]
 pub fn tanh_in_place(xs: &mut [f32]) {
     for x in xs {
         *x = tanh(*x);
@@ -57,6 +60,20 @@ mod tests {
         let exact32 = exact as f32;
         let ulp = (f32::from_bits(exact32.abs().to_bits() + 1) - exact32.abs()) as f64;
         (approx as f64 - exact).abs() / ulp
+    }
+
+    /// The loop's AVX2 copy (where the CPU has it) gives the scalar function's bits: a
+    /// training run is the same on any x86-64 CPU.
+    #[test]
+    fn the_loop_gives_the_scalar_bits() {
+        let mut xs: Vec<f32> = (0..200_000)
+            .map(|i| (i as f32 - 100_000.0) * 1e-4)
+            .chain([0.0, -0.0, 3e-4, -5e-4, 7.9, -8.0, f32::MAX, f32::MIN])
+            .collect();
+        let scalar: Vec<u32> = xs.iter().map(|&x| tanh(x).to_bits()).collect();
+        tanh_in_place(&mut xs);
+        let looped: Vec<u32> = xs.iter().map(|x| x.to_bits()).collect();
+        assert!(looped == scalar);
     }
 
     #[test]
