@@ -151,8 +151,8 @@ where
     }
 
     /// `key`'s value, read with `load` when it is not held (None when the store has none).
-    /// `load` runs only on a miss or a refresh: what it clones (the store's pool, shared by
-    /// every thread) would otherwise bounce between the cores' caches on every request.
+    /// `load` runs only on a miss or a refresh, so a hit clones nothing of the store's (its
+    /// pool's counts are shared by every thread).
     async fn get<L, F>(&self, key: K, load: L) -> Result<Option<V>, ApiError>
     where
         L: FnOnce() -> F,
