@@ -605,22 +605,27 @@ impl TrainConfig {
             return self;
         }
         let own = self.measures_coverage().then_some(self.calibration);
-        if own != Some(Calibration::Aci) {
-            self.aci_eta = 0.0;
-        }
-        if own != Some(Calibration::QuantileTracking) {
-            self.tracking_lr = 0.0;
-        }
-        if own != Some(Calibration::TrackedWindow) {
-            self.tracked_window_eta = 0.0;
-        }
-        if own != Some(Calibration::AciPerRollout) {
-            self.aci_rollout_eta = 0.0;
-        }
-        if own != Some(Calibration::QuantileTrackingPerRollout) {
-            self.tracking_rollout_lr = 0.0;
+        for calibration in Calibration::ALL {
+            if Some(calibration) != own
+                && let Some(step) = self.calibration_step_mut(calibration)
+            {
+                *step = 0.0;
+            }
         }
         self
+    }
+
+    /// [`TrainConfig::calibration_step`]'s field, to set: an exhaustive match, so a new
+    /// calibration's step cannot be missed where the unused ones are zeroed.
+    fn calibration_step_mut(&mut self, calibration: Calibration) -> Option<&mut f64> {
+        match calibration {
+            Calibration::Window => None,
+            Calibration::Aci => Some(&mut self.aci_eta),
+            Calibration::QuantileTracking => Some(&mut self.tracking_lr),
+            Calibration::TrackedWindow => Some(&mut self.tracked_window_eta),
+            Calibration::AciPerRollout => Some(&mut self.aci_rollout_eta),
+            Calibration::QuantileTrackingPerRollout => Some(&mut self.tracking_rollout_lr),
+        }
     }
 
     /// The calibrator's share of the config.
