@@ -85,10 +85,20 @@ pub enum CertifiedPolicy {
     Greedy,
 }
 
+impl CertifiedPolicy {
+    /// The API's name (`sampled`, `greedy`), without serializing: `/predict` writes it into
+    /// every response's `Served-By` header.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            CertifiedPolicy::Sampled => "sampled",
+            CertifiedPolicy::Greedy => "greedy",
+        }
+    }
+}
+
 impl std::fmt::Display for CertifiedPolicy {
-    /// The API's name (`sampled`, `greedy`).
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&crate::names::name_of(self))
+        f.write_str(self.as_str())
     }
 }
 
@@ -946,6 +956,14 @@ fn episode_rng(seed: u64, episode: usize) -> ChaCha8Rng {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The names written without serde are the ones the API reads.
+    #[test]
+    fn a_policy_is_named_as_it_is_serialized() {
+        for policy in [CertifiedPolicy::Sampled, CertifiedPolicy::Greedy] {
+            assert_eq!(policy.as_str(), crate::names::name_of(&policy));
+        }
+    }
 
     fn state(value: f64, sigma: f64, target: f64) -> DrawnState {
         DrawnState {

@@ -3,8 +3,11 @@
 
 use std::sync::Arc;
 
+use axum::body::Body;
 use axum::extract::State;
-use axum::response::{IntoResponse, Response};
+use axum::http::header::CONTENT_TYPE;
+use axum::http::{HeaderName, HeaderValue};
+use axum::response::Response;
 use serde::{Deserialize, Serialize};
 use serde_json::value::RawValue;
 use utoipa::ToSchema;
@@ -129,7 +132,7 @@ pub struct ModelServed {
 /// `model="cartpole", version=3, job=12, checkpoint=5, calibration=7, policy=sampled` (model and
 /// version when a model was asked, calibration when the intervals are certified), for a log or
 /// a proxy that does not read bodies.
-pub const SERVED_BY: &str = "served-by";
+pub const SERVED_BY: HeaderName = HeaderName::from_static("served-by");
 
 /// Which calibration built the intervals of a response.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
@@ -364,7 +367,7 @@ pub async fn predict(
             );
         }
     }
-    let served_by = served_by(model.as_ref(), id, n, calibration.calibration_id, policy);
+    let served_by = served_by(model.as_ref(), id, n, calibration.calibration_id, policy)?;
     let response = PredictResponse {
         model,
         job_id: id,
@@ -377,8 +380,13 @@ pub async fn predict(
     // axum's Json starts at 128 bytes and grows by copies; a prediction takes about 500.
     let mut body = Vec::with_capacity(512 * (1 + response.predictions.len()));
     serde_json::to_writer(&mut body, &response).map_err(|e| ApiError::Internal(e.to_string()))?;
-    let json = [(axum::http::header::CONTENT_TYPE, "application/json")];
-    Ok((json, [(SERVED_BY, served_by)], body).into_response())
+    // Headers set directly: a body's and a header tuple's IntoResponse parse the header name
+    // and set a content type that is then replaced.
+    let mut answer = Response::new(Body::from(body));
+    let headers = answer.headers_mut();
+    headers.insert(CONTENT_TYPE, HeaderValue::from_static("application/json"));
+    headers.insert(SERVED_BY, served_by);
+    Ok(answer)
 }
 
 /// An alpha asked of a checkpoint without a certification of the policy.
@@ -452,30 +460,36 @@ async fn answering(state: &AppState, request: &PredictRequest) -> Result<Answeri
 }
 
 /// The `Served-By` header's value ([`SERVED_BY`]). A model name is letters, digits, `.`, `_`
-/// and `-`: a valid quoted string as it is.
+/// and `-`: a valid quoted string as it is. Written with itoa, not `write!`: the formatting
+/// machinery was most of this header's cost on every response.
 fn served_by(
     model: Option<&ModelServed>,
     job: JobId,
     checkpoint: i64,
     calibration: Option<CalibrationId>,
     policy: CertifiedPolicy,
-) -> String {
-    use std::fmt::Write;
+) -> Result<HeaderValue, ApiError> {
+    let mut digits = itoa::Buffer::new();
     // Room for the longest model name: no reallocation on the way.
     let mut value = String::with_capacity(192);
     if let Some(model) = model {
-        let _ = write!(
-            value,
-            "model=\"{}\", version={}, ",
-            model.name, model.version
-        );
+        value.push_str("model=\"");
+        value.push_str(&model.name);
+        value.push_str("\", version=");
+        value.push_str(digits.format(model.version));
+        value.push_str(", ");
     }
-    let _ = write!(value, "job={job}, checkpoint={checkpoint}");
+    value.push_str("job=");
+    value.push_str(digits.format(job.0));
+    value.push_str(", checkpoint=");
+    value.push_str(digits.format(checkpoint));
     if let Some(calibration) = calibration {
-        let _ = write!(value, ", calibration={calibration}");
+        value.push_str(", calibration=");
+        value.push_str(digits.format(calibration.0));
     }
-    let _ = write!(value, ", policy={policy}");
-    value
+    value.push_str(", policy=");
+    value.push_str(policy.as_str());
+    HeaderValue::try_from(value).map_err(|e| ApiError::Internal(e.to_string()))
 }
 
 #[cfg(test)]
