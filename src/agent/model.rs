@@ -374,57 +374,97 @@ impl HostLinear {
     /// `x W + b` for `rows` rows of `x`. Every output is summed in one order whatever the
     /// blocking: the bias, then `x_i w_i` for i = 0, 1, ... (so a row's outputs do not depend
     /// on the other rows of its batch, and the blocked and the plain loops agree bit for bit).
-    /// Blocks of [`BLOCK_ROWS`] rows x [`BLOCK_OUTPUTS`] outputs keep their sums in registers
-    /// over the whole input, so each weight is loaded once per block and no sum goes back to
-    /// memory before it is done. A row left over (a single state's forward, /predict's) takes
-    /// [`WIDE_OUTPUTS`] outputs at once: its sums are independent chains, so the adds do not
-    /// wait on each other's latency.
+    /// Blocks of a few rows x a few outputs keep their sums in registers over the whole
+    /// input, so each weight is loaded once per block and no sum goes back to memory before it
+    /// is done. A row left over (a single state's forward, /predict's) takes a wide block of
+    /// outputs at once: its sums are independent chains, so the adds do not wait on each
+    /// other's latency.
     fn forward(&self, x: &[f32], rows: usize) -> Vec<f32> {
-        affine(&self.weight, &self.bias, x, rows)
+        if rows < BLOCK_ROWS {
+            affine_few(&self.weight, &self.bias, x, rows)
+        } else {
+            affine(&self.weight, &self.bias, x, rows)
+        }
     }
 }
 
-/// [`HostLinear::forward`]'s sums, compiled a second time for AVX2 and chosen at run time
-/// where the CPU has it: the same adds and multiplies in the same order, eight lanes at once
-/// instead of four (no fused multiply-add, so the outputs are bit-identical either way).
-#[multiversion::multiversion(targets("x86_64+avx2"))]
+/// [`HostLinear::forward`]'s sums, compiled again for AVX2 and for AVX-512 and chosen at run
+/// time by what the CPU has: the same adds and multiplies in the same order, four, eight or
+/// sixteen lanes at once (no fused multiply-add, so the outputs are bit-identical on every
+/// CPU). Each build's blocks hold as many sums as its registers do: 32 by default (eight SSE
+/// registers, four AVX ones), 64 with AVX-512 (four of its registers: four chains of adds, as
+/// many as its adders keep busy).
+#[multiversion::multiversion(targets("x86_64+avx2+avx512f", "x86_64+avx2"))]
 fn affine(weight: &[f32], bias: &[f32], x: &[f32], rows: usize) -> Vec<f32> {
+    if multiversion::target::selected_target!().supports_feature_str("avx512f") {
+        affine_blocked::<16, 64>(weight, bias, x, rows)
+    } else {
+        affine_blocked::<8, 32>(weight, bias, x, rows)
+    }
+}
+
+/// [`affine`] for fewer rows than a block's (/predict's single states): AVX-512 is left out,
+/// because a 16-lane forward of one state took more of a request's server CPU than the 8-lane
+/// one (4-5% in interleaved runs, `benches/predict_load.sh`'s setup), where a batch's forward
+/// (a certification's) took half the time.
+#[multiversion::multiversion(targets("x86_64+avx2"))]
+fn affine_few(weight: &[f32], bias: &[f32], x: &[f32], rows: usize) -> Vec<f32> {
+    affine_blocked::<8, 32>(weight, bias, x, rows)
+}
+
+/// [`affine`] in blocks of [`BLOCK_ROWS`] rows x `BLOCK` outputs, and `WIDE` outputs of a row
+/// left over.
+#[inline(always)]
+fn affine_blocked<const BLOCK: usize, const WIDE: usize>(
+    weight: &[f32],
+    bias: &[f32],
+    x: &[f32],
+    rows: usize,
+) -> Vec<f32> {
     let d_out = bias.len();
     let mut out = vec![0.0; rows * d_out];
     let blocked_rows = rows - rows % BLOCK_ROWS;
-    let blocked_outputs = d_out - d_out % BLOCK_OUTPUTS;
-    for o in (0..blocked_outputs).step_by(BLOCK_OUTPUTS) {
+    let blocked_outputs = d_out - d_out % BLOCK;
+    for o in (0..blocked_outputs).step_by(BLOCK) {
         for r in (0..blocked_rows).step_by(BLOCK_ROWS) {
-            block::<BLOCK_ROWS, BLOCK_OUTPUTS>(weight, bias, x, &mut out, r, o);
+            block::<BLOCK_ROWS, BLOCK>(weight, bias, x, &mut out, r, o);
         }
     }
-    let wide_outputs = d_out - d_out % WIDE_OUTPUTS;
+    let wide_outputs = d_out - d_out % WIDE;
     for r in blocked_rows..rows {
-        for o in (0..wide_outputs).step_by(WIDE_OUTPUTS) {
-            block::<1, WIDE_OUTPUTS>(weight, bias, x, &mut out, r, o);
+        for o in (0..wide_outputs).step_by(WIDE) {
+            block::<1, WIDE>(weight, bias, x, &mut out, r, o);
         }
-        for o in (wide_outputs..blocked_outputs).step_by(BLOCK_OUTPUTS) {
-            block::<1, BLOCK_OUTPUTS>(weight, bias, x, &mut out, r, o);
+        for o in (wide_outputs..blocked_outputs).step_by(BLOCK) {
+            block::<1, BLOCK>(weight, bias, x, &mut out, r, o);
         }
     }
-    // The outputs past the last whole block (a policy's or a value's head: 1 to 7 of them),
+    // The outputs past the last whole block (a policy's or a value's head: 1 to 15 of them),
     // row by row, with their sums in registers too: summed in memory, each add waited on the
     // store before it, and these few hundred multiply-adds took a quarter of a forward.
     for r in 0..rows {
-        match d_out - blocked_outputs {
+        let mut o = blocked_outputs;
+        if d_out - o >= 8 {
+            block::<1, 8>(weight, bias, x, &mut out, r, o);
+            o += 8;
+        }
+        match d_out - o {
             0 => {}
-            1 => block::<1, 1>(weight, bias, x, &mut out, r, blocked_outputs),
-            2 => block::<1, 2>(weight, bias, x, &mut out, r, blocked_outputs),
-            3 => block::<1, 3>(weight, bias, x, &mut out, r, blocked_outputs),
-            4 => block::<1, 4>(weight, bias, x, &mut out, r, blocked_outputs),
-            5 => block::<1, 5>(weight, bias, x, &mut out, r, blocked_outputs),
-            6 => block::<1, 6>(weight, bias, x, &mut out, r, blocked_outputs),
-            7 => block::<1, 7>(weight, bias, x, &mut out, r, blocked_outputs),
+            1 => block::<1, 1>(weight, bias, x, &mut out, r, o),
+            2 => block::<1, 2>(weight, bias, x, &mut out, r, o),
+            3 => block::<1, 3>(weight, bias, x, &mut out, r, o),
+            4 => block::<1, 4>(weight, bias, x, &mut out, r, o),
+            5 => block::<1, 5>(weight, bias, x, &mut out, r, o),
+            6 => block::<1, 6>(weight, bias, x, &mut out, r, o),
+            7 => block::<1, 7>(weight, bias, x, &mut out, r, o),
             _ => unreachable!("fewer outputs than a block's are left"),
         }
     }
     out
 }
+
+/// Rows of a block of [`affine`].
+const BLOCK_ROWS: usize = 4;
 
 /// Outputs `o..o + O` of rows `r..r + R` of [`affine`].
 #[inline(always)]
@@ -455,12 +495,6 @@ fn block<const R: usize, const O: usize>(
         out[start..start + O].copy_from_slice(sums);
     }
 }
-
-/// Rows and outputs of a block of [`affine`]: 32 sums, eight SSE registers (four AVX ones).
-const BLOCK_ROWS: usize = 4;
-const BLOCK_OUTPUTS: usize = 8;
-/// Outputs of a single row's block: 32 sums again, as eight independent chains.
-const WIDE_OUTPUTS: usize = 32;
 
 /// A float tensor's values, row-major, on the host.
 pub fn to_host<const D: usize>(t: Tensor<D>) -> Vec<f32> {
@@ -663,9 +697,10 @@ mod tests {
     }
 
     /// The blocks change where the sums are kept, not their order: every shape, blocked or in
-    /// the leftover rows and outputs (1 to 7 of them), gives the plain row-by-row sum bit for
-    /// bit; on a CPU with AVX2 this also checks that build of the layer against the plain loop
-    /// of the default one.
+    /// the leftover rows and outputs (1 to 15 of them), gives the plain row-by-row sum bit for
+    /// bit, in both blockings; the layer itself runs the builds this CPU has (AVX2 for a few
+    /// rows, AVX-512 for more where it has it), so this also checks them against the plain
+    /// loop of the default build.
     #[test]
     fn a_blocked_layer_sums_every_output_as_the_plain_loop_does() {
         let mut rng = ChaCha8Rng::seed_from_u64(6);
@@ -680,6 +715,9 @@ mod tests {
             (9, 1, 6),
             (6, 14, 2),
             (3, 15, 5),
+            (64, 64, 6),
+            (11, 24, 4),
+            (64, 130, 3),
         ] {
             let mut values =
                 |n: usize| -> Vec<f32> { (0..n).map(|_| rng.random_range(-2.0..2.0)).collect() };
@@ -700,9 +738,19 @@ mod tests {
                     acc
                 })
                 .collect();
-            let blocked = layer.forward(&x, rows);
             let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
-            assert_eq!(bits(&blocked), bits(&plain), "{d_in}x{d_out}, {rows} rows");
+            let (w, b) = (&layer.weight, &layer.bias);
+            for (blocking, blocked) in [
+                ("this CPU's", layer.forward(&x, rows)),
+                ("8-wide", affine_blocked::<8, 32>(w, b, &x, rows)),
+                ("16-wide", affine_blocked::<16, 64>(w, b, &x, rows)),
+            ] {
+                assert_eq!(
+                    bits(&blocked),
+                    bits(&plain),
+                    "{blocking} blocks, {d_in}x{d_out}, {rows} rows"
+                );
+            }
         }
     }
 

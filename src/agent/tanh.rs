@@ -41,10 +41,10 @@ pub fn tanh(x: f32) -> f32 {
     if x.abs() < TINY { x } else { fit }
 }
 
-/// tanh of every element, in place; compiled a second time for AVX2 and chosen at run time
-/// where the CPU has it (eight lanes instead of four: the same operations in the same order,
-/// so the same bits either way).
-#[multiversion::multiversion(targets("x86_64+avx2"))]
+/// tanh of every element, in place; compiled again for AVX2 and for AVX-512 and chosen at run
+/// time by what the CPU has (eight or sixteen lanes instead of four: the same operations in
+/// the same order, so the same bits either way).
+#[multiversion::multiversion(targets("x86_64+avx2+avx512f", "x86_64+avx2"))]
 pub fn tanh_in_place(xs: &mut [f32]) {
     for x in xs {
         *x = tanh(*x);
@@ -62,8 +62,8 @@ mod tests {
         (approx as f64 - exact).abs() / ulp
     }
 
-    /// The loop's AVX2 copy (where the CPU has it) gives the scalar function's bits: a
-    /// training run is the same on any x86-64 CPU.
+    /// The loop's copy this CPU runs (AVX2 or AVX-512 where it has them) gives the scalar
+    /// function's bits: a training run is the same on any x86-64 CPU.
     #[test]
     fn the_loop_gives_the_scalar_bits() {
         let mut xs: Vec<f32> = (0..200_000)
